@@ -1,0 +1,33 @@
+# trimopt: the two quick-start commands are `make demo` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test test-all bench venv clean
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/trimopt trim models/cases/linear_cruise.toml --output out/linear_cruise.json
+	$(VENV)/bin/trimopt trim models/cases/linear_cruise.toml --solver ipopt --quiet --output out/linear_cruise_ipopt.json
+	MPLBACKEND=Agg $(PY) scripts/paper_fig1.py --output out/paper_fig1.png
+
+test: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
+test-all: $(STAMP)
+	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	-$(PY) -m pip install --quiet -e '.[bench]'
+	MPLBACKEND=Agg $(PY) benchmarks/run_all.py
+
+clean:
+	rm -rf $(VENV) out build *.egg-info

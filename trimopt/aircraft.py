@@ -1,0 +1,119 @@
+"""Aircraft description: plain frozen dataclasses in SI units and geometry axes.
+
+These are what a model file (``models/*.toml``) is loaded into (see :mod:`trimopt.io.model_file`).
+They hold data only; the physics lives in :mod:`trimopt.aero`, :mod:`trimopt.flight` and
+:mod:`trimopt.structure`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class MassProperties:
+    """Mass, centre of gravity and inertia tensor.
+
+    Attributes
+    ----------
+    mass : float
+        Aircraft mass [kg].
+    cg_g : numpy.ndarray, shape (3,)
+        Centre of gravity in geometry axes [m].
+    inertia_b : numpy.ndarray, shape (3, 3)
+        Inertia tensor about the CG in body axes [kg m^2], products of inertia included
+        (``I[0, 2] = -Ixz``, see :func:`trimopt.flight.frames.inertia_tensor`).
+    """
+
+    mass: float
+    cg_g: np.ndarray
+    inertia_b: np.ndarray
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Reference geometry for coefficients.
+
+    Attributes
+    ----------
+    S : float
+        Reference area [m^2].
+    cbar : float
+        Reference (mean aerodynamic) chord [m], normalises Cm and the pitch rate.
+    b : float
+        Reference span [m], normalises Cl, Cn and the roll and yaw rates.
+    point_g : numpy.ndarray, shape (3,)
+        Moment reference point in geometry axes [m].
+    """
+
+    S: float
+    cbar: float
+    b: float
+    point_g: np.ndarray
+
+
+@dataclass(frozen=True)
+class Engine:
+    """One engine; the ``thrust`` trim input is shared among engines in proportion to ``max_thrust``.
+
+    Attributes
+    ----------
+    name : str
+    position_g : numpy.ndarray, shape (3,)
+        Point of thrust application in geometry axes [m].
+    direction_g : numpy.ndarray, shape (3,)
+        Unit thrust direction in geometry axes (forward thrust is ``[-1, 0, 0]``).
+    max_thrust : float
+        Maximum thrust at sea level [N].
+    lapse_exponent : float
+        Maximum thrust scales as ``(rho / rho0) ** lapse_exponent`` [-] (0: no lapse).
+    """
+
+    name: str
+    position_g: np.ndarray
+    direction_g: np.ndarray
+    max_thrust: float
+    lapse_exponent: float = 0.0
+
+
+@dataclass(frozen=True)
+class Aircraft:
+    """A complete aircraft model.
+
+    Attributes
+    ----------
+    name : str
+    mass : MassProperties
+    reference : Reference
+    engines : tuple of Engine
+    aero_model : str
+        Name of the aerodynamic model (``"linear"``, ``"vlm"``).
+    aero : Any
+        The model's data (e.g. :class:`trimopt.aero.linear.LinearAeroData`).
+    control_limits : dict of str to (float, float)
+        Deflection limits of the controls [rad]; trims use them as default absolute bounds.
+    source : str or None
+        File the aircraft was loaded from (for error messages and provenance).
+    extra : dict
+        Sections of the file that later stages read (structure, surfaces …), already validated
+        by their own loaders.
+    """
+
+    name: str
+    mass: MassProperties
+    reference: Reference
+    engines: tuple[Engine, ...]
+    aero_model: str
+    aero: Any
+    control_limits: dict = field(default_factory=dict)
+    source: str | None = None
+    extra: dict = field(default_factory=dict)
+
+    def max_thrust(self, rho: float) -> float:
+        """Total maximum thrust [N] at air density ``rho`` [kg/m^3], with each engine's lapse."""
+        from trimopt.atmosphere import RHO0
+
+        return float(sum(e.max_thrust * (rho / RHO0) ** e.lapse_exponent for e in self.engines))

@@ -1,0 +1,213 @@
+"""Rigid-body flight mechanics as named CasADi Functions (3-DoF longitudinal and 6-DoF).
+
+The flight model maps an input vector ``x`` (named :attr:`FlightModel.input_names`) and the
+environment ``env = (rho, a, g)`` to an output vector ``y`` (named :attr:`FlightModel.output_names`)::
+
+    flight_6dof(x[n_x], env[3]) -> y[n_y]
+
+6-DoF, body axes, Euler angles (Etkin; Stevens & Lewis eqs. 2.5-x)::
+
+    v̇_b = (F_aero + F_thrust) / m + g_b(φ, θ) − ω × v_b
+    ω̇   = I⁻¹ (M_cg − ω × I ω)            (full inertia tensor, products included)
+
+Forces: aerodynamic (coefficients from the aero Function, about the moment reference point,
+transferred to the CG), thrust of each engine at its position along its direction (so it makes a
+moment), and gravity. The 3-DoF longitudinal model solves the same equations with
+``β = p = r = φ = 0`` and ``q̇ = M / Iyy``; the two agree exactly on symmetric states when
+``Ixy = Iyz = 0``.
+
+Derived outputs: ``gamma`` (flight-path angle), ``chi`` (track), load factors ``nx, ny, nz``
+(non-gravitational force over weight, ``nz`` positive up), ``Vdot, alphadot, betadot``, Euler-angle
+rates, aerodynamic coefficients, ``L, D`` [N], ``qbar`` [Pa], ``mach``, the weight coefficient
+``CW = m g / (qbar S)``, and the paper's simplified equilibrium ``L_minus_W = L − m g`` [N],
+``M_aero = M_y`` [N m] (aerodynamic pitching moment about the CG).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from trimopt.aero.base import COEFFICIENT_NAMES, STATE_NAMES, AeroModel
+from trimopt.aircraft import Aircraft
+from trimopt.errors import ModelError
+from trimopt.flight import frames
+
+#: Environment parameter names, in order.
+ENV_NAMES: tuple[str, ...] = ("rho", "a", "g")
+
+_STATE_INPUTS_6DOF = ("alpha", "beta", "theta", "phi", "psi", "p", "q", "r", "V", "thrust")
+_STATE_INPUTS_3DOF = ("alpha", "theta", "q", "V", "thrust")
+
+_OUTPUTS_6DOF = (
+    "udot", "vdot", "wdot", "pdot", "qdot", "rdot",
+    "gamma", "chi", "nx", "ny", "nz", "Vdot", "alphadot", "betadot",
+    "phidot", "thetadot", "psidot",
+    *COEFFICIENT_NAMES,
+    "L", "D", "qbar", "mach", "CW", "L_minus_W", "M_aero",
+)  # fmt: skip
+_OUTPUTS_3DOF = (
+    "udot", "wdot", "qdot", "gamma", "nx", "nz", "Vdot", "alphadot", "thetadot",
+    *COEFFICIENT_NAMES,
+    "L", "D", "qbar", "mach", "CW", "L_minus_W", "M_aero",
+)  # fmt: skip
+
+
+class FlightModel:
+    """Equations of motion of one aircraft with one aerodynamic model.
+
+    Parameters
+    ----------
+    aircraft : Aircraft
+    aero : AeroModel
+        Any provider of the aero Function contract (:mod:`trimopt.aero.base`).
+    dof : {3, 6}
+        Longitudinal 3-DoF or full 6-DoF rigid body.
+
+    Attributes
+    ----------
+    input_names : tuple of str
+        Names of ``x``: flight state, ``V`` [m/s], total ``thrust`` [N], then the controls [rad].
+    output_names : tuple of str
+        Names of ``y`` (see the module docstring).
+    function : casadi.Function
+        ``flight_{dof}dof(x, env) -> y``, built once.
+    """
+
+    def __init__(self, aircraft: Aircraft, aero: AeroModel, dof: int = 6):
+        if dof not in (3, 6):
+            raise ModelError(f"dof must be 3 or 6, got {dof!r}", key="model.dof")
+        self.aircraft = aircraft
+        self.aero = aero
+        self.dof = dof
+        self.control_names = tuple(aero.control_names)
+        states = _STATE_INPUTS_6DOF if dof == 6 else _STATE_INPUTS_3DOF
+        clash = set(states) & set(self.control_names)
+        if clash:
+            raise ModelError(f"control names {sorted(clash)} clash with state names", key="aero.controls")
+        self.input_names = states + self.control_names
+        self.output_names = _OUTPUTS_6DOF if dof == 6 else _OUTPUTS_3DOF
+        self.env_names = ENV_NAMES
+        self.expensive = bool(getattr(aero, "expensive", False))
+        self.function = self._build()
+
+    # ------------------------------------------------------------------ helpers
+    def input_index(self, name: str) -> int:
+        """Position of input ``name`` in ``x``."""
+        return self.input_names.index(name)
+
+    def output_index(self, name: str) -> int:
+        """Position of output ``name`` in ``y``."""
+        return self.output_names.index(name)
+
+    def evaluate(self, x, env) -> dict[str, float]:
+        """Numeric outputs by name for a full input vector ``x`` (n_x,) and ``env`` (3,)."""
+        y = np.asarray(self.function(np.asarray(x, float), np.asarray(env, float))).ravel()
+        return dict(zip(self.output_names, y.tolist()))
+
+    def loads_evaluations(self) -> int:
+        """Number of expensive loads evaluations made so far by the aero model (0 if symbolic)."""
+        return int(getattr(self.aero, "n_loads_evaluations", 0))
+
+    def engine_shares(self) -> np.ndarray:
+        """Fraction of the total ``thrust`` input taken by each engine [-], shape (n_engines,)."""
+        T = np.array([e.max_thrust for e in self.aircraft.engines], dtype=float)
+        if T.size == 0:
+            return T
+        return T / T.sum() if T.sum() > 0 else np.full(T.size, 1.0 / T.size)
+
+    # ------------------------------------------------------------------ build
+    def _build(self) -> ca.Function:
+        ac = self.aircraft
+        x = ca.MX.sym("x", len(self.input_names))
+        env = ca.MX.sym("env", len(ENV_NAMES))
+        rho, a_sound, g = env[0], env[1], env[2]
+        named = {n: x[i] for i, n in enumerate(self.input_names)}
+        zero = 0 * named["alpha"]
+        if self.dof == 3:
+            named.update(beta=zero, phi=zero, psi=zero, p=zero, r=zero)
+        alpha, beta, theta, phi, psi = (named[k] for k in ("alpha", "beta", "theta", "phi", "psi"))
+        p, q, r, V, thrust = (named[k] for k in ("p", "q", "r", "V", "thrust"))
+        controls = ca.vertcat(*[named[c] for c in self.control_names]) if self.control_names else ca.MX(0, 1)
+
+        m = ac.mass.mass
+        S, cbar, b = ac.reference.S, ac.reference.cbar, ac.reference.b
+        mach = V / a_sound
+        qbar = 0.5 * rho * V**2
+
+        # --- aerodynamics (about the moment reference point) --------------------------------
+        state = ca.vertcat(*[named[s] for s in STATE_NAMES])
+        C = self.aero.function()(state, controls, V, mach)
+        CL, CD, CY, Cl, Cm, Cn = (C[i] for i in range(6))
+        F_aero_b = qbar * S * frames.wind_coefficients_to_body_force(CL, CD, CY, alpha, beta)
+        M_ref_b = qbar * S * ca.vertcat(b * Cl, cbar * Cm, b * Cn)
+        r_ref_b = frames.geometry_to_body(ac.reference.point_g - ac.mass.cg_g)
+        M_aero_b = M_ref_b + ca.cross(ca.DM(r_ref_b), F_aero_b)
+
+        # --- thrust ---------------------------------------------------------------------------
+        F_T_b = ca.DM.zeros(3)
+        M_T_b = ca.DM.zeros(3)
+        for share, eng in zip(self.engine_shares(), ac.engines):
+            d_b = frames.geometry_to_body(eng.direction_g)
+            r_b = frames.geometry_to_body(eng.position_g - ac.mass.cg_g)
+            F_i = thrust * share * ca.DM(d_b)
+            F_T_b = F_T_b + F_i
+            M_T_b = M_T_b + ca.cross(ca.DM(r_b), F_i)
+
+        F_b = F_aero_b + F_T_b  # non-gravitational force
+        M_b = M_aero_b + M_T_b
+        g_b = frames.gravity_body(phi, theta, g)
+        v_b = frames.velocity_body(V, alpha, beta)
+        omega = ca.vertcat(p, q, r)
+        I_b = ca.DM(ac.mass.inertia_b)
+
+        if self.dof == 6:
+            vdot_b = F_b / m + g_b - ca.cross(omega, v_b)
+            omegadot = ca.solve(I_b, M_b - ca.cross(omega, ca.mtimes(I_b, omega)))
+        else:
+            u, w = v_b[0], v_b[2]
+            udot = F_b[0] / m + g_b[0] - q * w
+            wdot = F_b[2] / m + g_b[2] + q * u
+            vdot_b = ca.vertcat(udot, 0, wdot)
+            omegadot = ca.vertcat(0, M_b[1] / float(ac.mass.inertia_b[1, 1]), 0)
+
+        u, v, w = v_b[0], v_b[1], v_b[2]
+        udot, vdot, wdot = vdot_b[0], vdot_b[1], vdot_b[2]
+        Vdot = (u * udot + v * vdot + w * wdot) / V
+        alphadot = (u * wdot - w * udot) / (u**2 + w**2)
+        betadot = (vdot * V - v * Vdot) / (V**2 * ca.cos(beta))
+        phidot, thetadot, psidot = frames.euler_rates(phi, theta, p, q, r)
+        if self.dof == 6:
+            v_e = ca.mtimes(frames.dcm_earth_to_body(phi, theta, psi).T, v_b)
+            gamma = ca.asin(-v_e[2] / V)
+            chi = ca.atan2(v_e[1], v_e[0])
+        else:
+            gamma = theta - alpha
+        weight = m * g
+        load = F_b / weight
+        L, D = qbar * S * CL, qbar * S * CD
+        out = {
+            "udot": udot, "vdot": vdot, "wdot": wdot,
+            "pdot": omegadot[0], "qdot": omegadot[1], "rdot": omegadot[2],
+            "gamma": gamma, "nx": load[0], "ny": load[1], "nz": -load[2],
+            "Vdot": Vdot, "alphadot": alphadot, "betadot": betadot,
+            "phidot": phidot, "thetadot": thetadot, "psidot": psidot,
+            "CL": CL, "CD": CD, "CY": CY, "Cl": Cl, "Cm": Cm, "Cn": Cn,
+            "L": L, "D": D, "qbar": qbar, "mach": mach, "CW": weight / (qbar * S),
+            "L_minus_W": L - weight, "M_aero": M_aero_b[1],
+        }  # fmt: skip
+        if self.dof == 6:
+            out["chi"] = chi
+        y = ca.vertcat(*[out[name] for name in self.output_names])
+        return ca.Function(f"flight_{self.dof}dof", [x, env], [y], ["x", "env"], ["y"])
+
+    def simplified_function(self) -> ca.Function:
+        """The paper's simplified equilibrium (eqs. 3-4) as ``flight_simplified(x, env) -> [L − G, M]``.
+
+        ``L − G`` [N] is lift minus weight; ``M`` [N m] the aerodynamic pitching moment about the CG.
+        """
+        x = ca.MX.sym("x", len(self.input_names))
+        env = ca.MX.sym("env", len(ENV_NAMES))
+        y = self.function(x, env)
+        sel = [self.output_index("L_minus_W"), self.output_index("M_aero")]
+        return ca.Function("flight_simplified", [x, env], [y[sel]], ["x", "env"], ["LG_M"])

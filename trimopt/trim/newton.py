@@ -1,0 +1,306 @@
+"""The paper's trim algorithm: a bounded Newton method with an SVD-solved Jacobian (eqs. 1–2).
+
+Each iteration solves ``J Δz̃ = q`` in the least-squares / minimum-norm sense by a truncated SVD
+(singular values below ``rcond · σ_max`` dropped), so m ≠ n and ill-conditioned Jacobians are handled.
+The step is scaled by ``κ ≤ 1`` so that no input changes by more than its relative bound
+(``max_step``) and none leaves its absolute bounds. Inputs sitting on a bound with the step pushing
+outwards are frozen and the step is re-solved with the remaining columns (so the others can still
+make progress); if that leaves no progress the trim stops with ``BOUND_BLOCKED`` naming them.
+
+Stopping criteria (the paper's five, :mod:`trimopt.trim.status`): (1) maximum iterations,
+(2) ``Q ≤ tol_quality`` (success), (3) ``||κ Δz̃||`` (scaled) ``≤ tol_step`` (success), (4) the
+quality rose by more than ``max_quality_increase`` (relative) even after ``max_backtracks`` step
+halvings, (5) an active bound blocks progress.
+
+The Jacobian is the exact AD one (``jacobian="ad"``) or finite differences (``"fd"``, forward or
+central, step ``fd_step`` in scaled input units), as the paper does.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from trimopt.errors import CouplingError, ModelError
+from trimopt.trim.problem import TrimProblem
+from trimopt.trim.result import TrimIteration, TrimResult
+from trimopt.trim.status import TrimStatus
+
+
+@dataclass(frozen=True)
+class NewtonOptions:
+    """Options of :func:`solve_newton`.
+
+    Attributes
+    ----------
+    max_iterations : int
+        Criterion (1).
+    tol_quality : float
+        Criterion (2): tolerance on Q = ||q||_2 (scaled residual).
+    tol_step : float
+        Criterion (3): tolerance on the norm of the applied step in scaled inputs.
+    max_quality_increase : float
+        Criterion (4): allowed relative increase of Q in one iteration (0: none).
+    max_backtracks : int
+        Step halvings tried before criterion (4) stops the trim.
+    jacobian : {"ad", "fd"}
+        Exact algorithmic derivatives or finite differences.
+    fd_scheme : {"forward", "central"}
+    fd_step : float
+        Finite-difference step in scaled input units.
+    rcond : float
+        Relative singular-value cut-off of the truncated SVD.
+    """
+
+    max_iterations: int = 25
+    tol_quality: float = 1e-10
+    tol_step: float = 1e-12
+    max_quality_increase: float = 0.0
+    max_backtracks: int = 4
+    jacobian: str = "ad"
+    fd_scheme: str = "forward"
+    fd_step: float = 1e-7
+    rcond: float = 1e-10
+
+    def __post_init__(self):
+        if self.jacobian not in ("ad", "fd"):
+            raise ModelError(f"jacobian must be 'ad' or 'fd', got {self.jacobian!r}", key="newton.jacobian")
+        if self.fd_scheme not in ("forward", "central"):
+            raise ModelError(f"fd_scheme must be 'forward' or 'central', got {self.fd_scheme!r}",
+                             key="newton.fd_scheme")
+        for name in ("tol_quality", "tol_step", "fd_step", "rcond"):
+            if not getattr(self, name) > 0:
+                raise ModelError(f"{name} must be positive", key=f"newton.{name}")
+        if self.max_iterations < 0 or self.max_backtracks < 0 or self.max_quality_increase < 0:
+            raise ModelError("iteration counts and max_quality_increase must be non-negative", key="newton")
+
+
+def _bound_tol(bound_s: np.ndarray) -> np.ndarray:
+    """Distance (scaled units) within which an input counts as sitting on a bound."""
+    return 1e-12 * np.maximum(1.0, np.abs(np.where(np.isfinite(bound_s), bound_s, 0.0)))
+
+
+def scaled_jacobian(problem: TrimProblem, z: np.ndarray, q: np.ndarray, options: NewtonOptions) -> np.ndarray:
+    """``dỹ/dz̃`` in scaled units ``(dỹ/s_y)/(dz̃/s_z)`` (m, n), by AD or finite differences."""
+    s_z = problem.input_scale
+    if options.jacobian == "ad":
+        J = problem.jacobian(z)
+        return J / problem.output_scale[:, None] * s_z[None, :]
+    J = np.empty((problem.m, problem.n))
+    for i in range(problem.n):
+        h = options.fd_step * s_z[i]
+        # step inwards when a bound is near, so that no evaluation leaves the box
+        direction = -1.0 if z[i] + h > problem.upper[i] else 1.0
+        zp = z.copy()
+        zp[i] += direction * h
+        qp = problem.residual(zp)
+        if options.fd_scheme == "central" and problem.lower[i] <= z[i] - direction * h <= problem.upper[i]:
+            zm = z.copy()
+            zm[i] -= direction * h
+            J[:, i] = -(qp - problem.residual(zm)) / (2 * direction * options.fd_step)
+        else:
+            J[:, i] = -(qp - q) / (direction * options.fd_step)
+    return J
+
+
+def svd_step(J_s: np.ndarray, q: np.ndarray, rcond: float, columns=None):
+    """Truncated-SVD solution of ``J_s Δ = q`` restricted to ``columns``.
+
+    Returns
+    -------
+    step : numpy.ndarray (n,)
+        Minimum-norm least-squares step in scaled inputs (zero in excluded columns).
+    s : numpy.ndarray
+        Singular values of the restricted Jacobian.
+    rank : int
+    """
+    n = J_s.shape[1]
+    cols = np.arange(n) if columns is None else np.asarray(columns, int)
+    step = np.zeros(n)
+    if cols.size == 0:
+        return step, np.zeros(0), 0
+    U, s, Vt = np.linalg.svd(J_s[:, cols], full_matrices=False)
+    if s.size == 0 or s[0] == 0:
+        return step, s, 0
+    keep = s > rcond * s[0]
+    rank = int(keep.sum())
+    step[cols] = Vt[keep].T @ ((U[:, keep].T @ q) / s[keep])
+    return step, s, rank
+
+
+def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, callback=None) -> TrimResult:
+    """Trim by the paper's bounded SVD Newton method.
+
+    Parameters
+    ----------
+    problem : TrimProblem
+    options : NewtonOptions, optional
+    callback : callable, optional
+        ``callback(iteration: TrimIteration)`` after each iteration (e.g. a live table).
+
+    Returns
+    -------
+    TrimResult
+        ``success`` for criteria (2)/(3); otherwise the best point reached with a diagnosis.
+        A failing loads provider (``CouplingError``) ends the trim with ``LOADS_FAILED`` and the
+        history so far.
+    """
+    opts = options or NewtonOptions()
+    t0 = time.perf_counter()
+    s_z = problem.input_scale
+    lo_s, hi_s = problem.lower / s_z, problem.upper / s_z
+    max_step_s = problem.max_step / s_z
+    history: list[TrimIteration] = []
+    z = problem.z0.copy()
+    status = message = None
+    k = 0
+
+    def record(k, z, q, y, **kw):
+        it = TrimIteration(
+            k=k,
+            z=dict(zip(problem.trim_inputs, z.tolist())),
+            y={n: float(y[problem.model.output_index(n)]) for n in problem.trim_outputs},
+            q=q.copy(), Q=float(np.linalg.norm(q)),
+            evaluations=problem.evaluation_counts(), **kw)
+        history.append(it)
+        if callback is not None:
+            callback(it)
+        return it
+
+    try:
+        q, y = problem.evaluate(z)
+        if not np.all(np.isfinite(q)):
+            raise FloatingPointError
+        Q = float(np.linalg.norm(q))
+        while True:
+            if Q <= opts.tol_quality:
+                status = TrimStatus.QUALITY_TOLERANCE
+                message = f"trimmed: Q = {Q:.3e} <= tol_quality {opts.tol_quality:.1e} after {k} iterations"
+                break
+            if k >= opts.max_iterations:
+                status = TrimStatus.MAX_ITERATIONS
+                message = (f"no trim after {k} iterations (Q = {Q:.3e}): "
+                           + problem.diagnose(z, q))
+                break
+            J_s = scaled_jacobian(problem, z, q, opts)
+            if not np.all(np.isfinite(J_s)):
+                raise FloatingPointError
+            zs = z / s_z
+            at_upper = zs >= hi_s - _bound_tol(hi_s)
+            at_lower = zs <= lo_s + _bound_tol(lo_s)
+            free = np.arange(problem.n)
+            frozen: list[int] = []
+            while True:
+                step, s, rank = svd_step(J_s, q, opts.rcond, free)
+                # freeze inputs on a bound whose step points outwards
+                outward = ((step > 0) & at_upper) | ((step < 0) & at_lower)
+                pushing = [i for i in free if outward[i]]
+                if not pushing:
+                    break
+                frozen.extend(pushing)
+                free = np.array([i for i in free if i not in pushing], dtype=int)
+            kappa = 1.0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rel = np.where(np.abs(step) > 0, max_step_s / np.abs(step), np.inf)
+                room = np.where(step > 0, (hi_s - zs) / step, np.where(step < 0, (lo_s - zs) / step, np.inf))
+            kappa = float(min(1.0, rel.min(initial=np.inf), room.min(initial=np.inf)))
+            kappa = max(kappa, 0.0)
+            frozen_names = tuple(problem.trim_inputs[i] for i in frozen)
+            # criterion (4) with backtracking
+            accepted = False
+            for _ in range(opts.max_backtracks + 1):
+                zs_new = np.clip(zs + kappa * step, lo_s, hi_s)
+                z_new = zs_new * s_z
+                q_new, y_new = problem.evaluate(z_new)
+                Q_new = float(np.linalg.norm(q_new)) if np.all(np.isfinite(q_new)) else np.inf
+                if Q_new <= Q * (1.0 + opts.max_quality_increase):
+                    accepted = True
+                    break
+                kappa *= 0.5
+            record(k, z, q, y, dz=step * s_z, kappa=kappa, singular_values=s, rank=rank, frozen=frozen_names)
+            if not accepted:
+                status = TrimStatus.QUALITY_INCREASED
+                message = (f"quality would increase from {Q:.3e} (best {Q_new:.3e} after "
+                           f"{opts.max_backtracks} halvings of the step): " + problem.diagnose(z, q))
+                break
+            applied = float(np.linalg.norm(zs_new - zs))
+            z, q, y, Q = z_new, q_new, y_new, Q_new
+            k += 1
+            if applied <= opts.tol_step and Q > opts.tol_quality:
+                if frozen_names and problem.m <= problem.n:
+                    status = TrimStatus.BOUND_BLOCKED
+                    message = (f"bound blocks progress (inputs {list(frozen_names)} held at their bounds), "
+                               f"Q = {Q:.3e}: " + problem.diagnose(z, q))
+                elif kappa == 0.0 and problem.m <= problem.n:
+                    status = TrimStatus.BOUND_BLOCKED
+                    message = "step scaled to zero by a bound: " + problem.diagnose(z, q)
+                else:
+                    status = TrimStatus.STEP_TOLERANCE
+                    message = (f"converged: step {applied:.3e} <= tol_step {opts.tol_step:.1e}, "
+                               f"Q = {Q:.3e} after {k} iterations")
+                break
+    except CouplingError as err:
+        status = TrimStatus.LOADS_FAILED
+        message = f"loads provider failed at iteration {k}: {err}"
+    except FloatingPointError:
+        status = TrimStatus.NUMERICAL_ERROR
+        message = f"a model evaluation returned NaN/Inf at z = {dict(zip(problem.trim_inputs, z.tolist()))}"
+
+    return finish(problem, z, status, message, history, "newton", t0, iterations=k, rcond=opts.rcond)
+
+
+def finish(problem: TrimProblem, z, status: TrimStatus, message: str, history: list, solver: str,
+           t0: float, iterations: int, rcond: float = 1e-10, solver_stats=None) -> TrimResult:
+    """Build the :class:`TrimResult` at ``z``: residual, outputs and Jacobian are re-evaluated there.
+
+    The returned point is appended to ``history`` as its last row when it is not already there.
+    For expensive (loads-provider) models the Jacobian is not recomputed.
+    """
+    z = np.asarray(z, float)
+    stats = dict(solver_stats or {})
+    jac = s = cond = rank = None
+    try:
+        q, y = problem.evaluate(z)
+        outputs = problem.outputs_dict(y)
+        if np.all(np.isfinite(q)) and not problem.model.expensive:
+            jac = problem.jacobian(z)
+            Js = jac / problem.output_scale[:, None] * problem.input_scale[None, :]
+            s = np.linalg.svd(Js, compute_uv=False)
+            rank = int((s > rcond * s[0]).sum()) if s.size and s[0] > 0 else 0
+            smallest = s[min(problem.m, problem.n) - 1]
+            cond = float(s[0] / smallest) if smallest > 0 else float("inf")
+    except CouplingError as err:
+        q = np.full(problem.m, np.nan)
+        outputs = {n: float("nan") for n in problem.model.output_names}
+        status = TrimStatus.LOADS_FAILED
+        message = f"{message}; re-evaluation at the returned point failed: {err}"
+    Q = float(np.linalg.norm(q))
+    if not history or not np.array_equal(np.array(list(history[-1].z.values())), z):
+        history.append(TrimIteration(
+            k=len(history), z=dict(zip(problem.trim_inputs, z.tolist())),
+            y={n: outputs[n] for n in problem.trim_outputs}, q=np.asarray(q).copy(), Q=Q,
+            evaluations=problem.evaluation_counts()))
+    stats["wall_time"] = time.perf_counter() - t0
+    return TrimResult(
+        success=status.success,
+        status=status,
+        message=message,
+        trim_inputs=problem.trim_inputs,
+        inputs=problem.full_inputs(z),
+        outputs=outputs,
+        targets=dict(problem.targets),
+        residual=np.asarray(q) * problem.output_scale,
+        quality=Q,
+        iterations=int(iterations),
+        evaluations=problem.evaluation_counts(),
+        jacobian=jac,
+        singular_values=s,
+        rank=rank,
+        condition_number=cond,
+        active_bounds=problem.active_bounds(z),
+        history=tuple(history),
+        solver=solver,
+        solver_stats=stats,
+    )

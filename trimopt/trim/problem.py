@@ -1,0 +1,311 @@
+"""The trim problem: chosen inputs z̃, targets ŷ for chosen outputs, fixed values, bounds.
+
+The residual (the paper's quality vector) ``q(z̃) = (ŷ − ỹ(z̃)) / s_y`` is compiled once into the
+named CasADi Function ``trim_residual(z, p) -> q`` where ``p = [x_base, env]`` carries the fixed
+inputs and the environment, so changing a fixed value or the flight condition (a sweep) needs no
+rebuild. Solvers work on scaled inputs ``z̃ / s_z``; everything they report is in SI.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+
+from trimopt.errors import CouplingError, ModelError
+from trimopt.flight.conditions import FlightCondition
+from trimopt.flight.eom import FlightModel
+
+#: Trim inputs that are angles or angular rates (their file keys may end in ``_deg``).
+ANGULAR_STATE_INPUTS = ("alpha", "beta", "theta", "phi", "psi", "p", "q", "r")
+
+
+def is_angular(name: str, model: FlightModel) -> bool:
+    """True for inputs in radians or rad/s: flight angles, body rates and every control."""
+    return name in ANGULAR_STATE_INPUTS or name in model.control_names
+
+
+class TrimProblem:
+    """A trim problem on one flight model at one flight condition.
+
+    Parameters
+    ----------
+    model : FlightModel
+    condition : FlightCondition
+    inputs : sequence of str
+        Trim inputs z̃ (n names from ``model.input_names``).
+    targets : mapping str -> float
+        Trim outputs ỹ and their prescribed values ŷ (m names from ``model.output_names``);
+        m ≠ n is allowed.
+    fixed : mapping, optional
+        Values of inputs not trimmed (default 0, and ``V`` from the condition).
+    initial : mapping, optional
+        Initial guess of trim inputs (default: the fixed/default value).
+    bounds : mapping str -> (lo, hi), optional
+        Absolute bounds on trim inputs; ``None`` or ±inf for none. Defaults: the aircraft's control
+        limits and ``0 ≤ thrust ≤ T_max(ρ)``.
+    max_step : mapping str -> float, optional
+        Relative bounds: largest change of an input from one iteration to the next.
+    output_scale : mapping str -> float, optional
+        Residual scaling ``s_y`` (default 1).
+    input_scale : mapping str -> float, optional
+        Input scaling ``s_z`` used inside the solvers (default 1; thrust: weight; V: V).
+    objective : str, optional
+        For Ipopt with m < n: what to minimise (see :mod:`trimopt.trim.nlp`).
+    source : str, optional
+        File the problem came from (for messages).
+
+    Raises
+    ------
+    ModelError
+        For unknown names, duplicates, non-finite values, empty or inverted bounds and an initial
+        guess outside its bounds — before any work is done.
+    """
+
+    def __init__(
+        self,
+        model: FlightModel,
+        condition: FlightCondition,
+        inputs: Sequence[str],
+        targets: Mapping[str, float],
+        fixed: Mapping[str, float] | None = None,
+        initial: Mapping[str, float] | None = None,
+        bounds: Mapping[str, tuple] | None = None,
+        max_step: Mapping[str, float] | None = None,
+        output_scale: Mapping[str, float] | None = None,
+        input_scale: Mapping[str, float] | None = None,
+        objective: str | None = None,
+        source: str | None = None,
+    ):
+        self.model = model
+        self.condition = condition
+        self.source = source
+        self.trim_inputs = tuple(inputs)
+        self.trim_outputs = tuple(targets)
+        self.objective = objective
+        fixed, initial = dict(fixed or {}), dict(initial or {})
+        bounds, max_step = dict(bounds or {}), dict(max_step or {})
+        output_scale, input_scale = dict(output_scale or {}), dict(input_scale or {})
+
+        self._check_names(self.trim_inputs, model.input_names, "trim.inputs", "input")
+        self._check_names(self.trim_outputs, model.output_names, "trim.targets", "output")
+        if not self.trim_inputs:
+            raise ModelError("at least one trim input is needed", source, "trim.inputs")
+        if not self.trim_outputs:
+            raise ModelError("at least one trim target is needed", source, "trim.targets")
+        for key, mapping, allowed in (
+            ("trim.fixed", fixed, model.input_names),
+            ("trim.initial", initial, self.trim_inputs),
+            ("trim.bounds", bounds, self.trim_inputs),
+            ("trim.max_step", max_step, self.trim_inputs),
+            ("trim.input_scale", input_scale, self.trim_inputs),
+            ("trim.output_scale", output_scale, self.trim_outputs),
+        ):
+            for name in mapping:
+                if name not in allowed:
+                    what = "a trim input" if allowed is self.trim_inputs else (
+                        "a trim output" if allowed is self.trim_outputs else "a model input")
+                    raise ModelError(f"'{name}' is not {what} (expected one of {list(allowed)})",
+                                     source, f"{key}.{name}")
+        clash = set(fixed) & set(self.trim_inputs)
+        if clash:
+            raise ModelError(f"inputs {sorted(clash)} are both trimmed and fixed", source, "trim.fixed")
+
+        ac = model.aircraft
+        x_base = np.zeros(len(model.input_names))
+        x_base[model.input_index("V")] = condition.V
+        for name, value in fixed.items():
+            x_base[model.input_index(name)] = self._finite(value, f"trim.fixed.{name}")
+        self.x_base = x_base
+        self.targets = {n: self._finite(v, f"trim.targets.{n}") for n, v in targets.items()}
+        self.y_hat = np.array([self.targets[n] for n in self.trim_outputs])
+
+        # bounds: defaults from the aircraft, then the caller's
+        lower = np.full(self.n, -np.inf)
+        upper = np.full(self.n, np.inf)
+        for i, name in enumerate(self.trim_inputs):
+            if name in ac.control_limits:
+                lower[i], upper[i] = ac.control_limits[name]
+            if name == "thrust" and ac.engines:
+                lower[i], upper[i] = 0.0, ac.max_thrust(condition.rho)
+            if name == "V":
+                lower[i] = 1e-3
+            if name in bounds:
+                lo, hi = self._pair(bounds[name], f"trim.bounds.{name}")
+                lower[i], upper[i] = lo, hi
+        self.lower, self.upper = lower, upper
+
+        self.max_step = np.array(
+            [self._positive(max_step[n], f"trim.max_step.{n}") if n in max_step else np.inf
+             for n in self.trim_inputs]
+        )
+        weight = ac.mass.mass * condition.g
+        default_scale = {"thrust": weight, "V": condition.V}
+        self.input_scale = np.array(
+            [self._positive(input_scale[n], f"trim.input_scale.{n}") if n in input_scale
+             else default_scale.get(n, 1.0) for n in self.trim_inputs]
+        )
+        self.output_scale = np.array(
+            [self._positive(output_scale[n], f"trim.output_scale.{n}") if n in output_scale else 1.0
+             for n in self.trim_outputs]
+        )
+
+        z0 = np.array([x_base[model.input_index(n)] for n in self.trim_inputs])
+        for i, name in enumerate(self.trim_inputs):
+            if name in initial:
+                z0[i] = self._finite(initial[name], f"trim.initial.{name}")
+            elif not (lower[i] <= z0[i] <= upper[i]):
+                z0[i] = min(max(z0[i], lower[i]), upper[i])
+            if not (lower[i] <= z0[i] <= upper[i]):
+                raise ModelError(
+                    f"initial value {z0[i]:.6g} of '{name}' lies outside its bounds "
+                    f"[{lower[i]:.6g}, {upper[i]:.6g}]", source, f"trim.initial.{name}")
+        self.z0 = z0
+        self.n_residual_evaluations = 0
+        self.n_jacobian_evaluations = 0
+        self._compile()
+
+    # ------------------------------------------------------------------ validation helpers
+    def _check_names(self, names, allowed, key, what):
+        seen = set()
+        for name in names:
+            if name not in allowed:
+                raise ModelError(f"unknown {what} '{name}'; the model has {list(allowed)}", self.source, key)
+            if name in seen:
+                raise ModelError(f"{what} '{name}' given twice", self.source, key)
+            seen.add(name)
+
+    def _finite(self, value, key):
+        try:
+            v = float(value)
+        except (TypeError, ValueError) as err:
+            raise ModelError(f"expected a number, got {value!r}", self.source, key) from err
+        if not math.isfinite(v):
+            raise ModelError(f"expected a finite number, got {value!r}", self.source, key)
+        return v
+
+    def _positive(self, value, key):
+        v = self._finite(value, key)
+        if v <= 0:
+            raise ModelError(f"expected a positive number, got {value!r}", self.source, key)
+        return v
+
+    def _pair(self, value, key):
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            raise ModelError(f"expected [lower, upper], got {value!r}", self.source, key)
+        lo = -np.inf if value[0] is None else float(value[0])
+        hi = np.inf if value[1] is None else float(value[1])
+        if math.isnan(lo) or math.isnan(hi) or not lo < hi:
+            raise ModelError(f"bounds must satisfy lower < upper, got {value!r}", self.source, key)
+        return lo, hi
+
+    # ------------------------------------------------------------------ compiled functions
+    @property
+    def n(self) -> int:
+        """Number of trim inputs."""
+        return len(self.trim_inputs)
+
+    @property
+    def m(self) -> int:
+        """Number of trim outputs."""
+        return len(self.trim_outputs)
+
+    def expressions(self, z, p):
+        """Symbolic ``(x, y, q)`` for MX symbols ``z`` (n,) in SI and ``p = [x_base, env]``."""
+        nx = len(self.model.input_names)
+        x = p[:nx]
+        for i, name in enumerate(self.trim_inputs):
+            x[self.model.input_index(name)] = z[i]
+        y = self.model.function(x, p[nx:])
+        sel = [self.model.output_index(n) for n in self.trim_outputs]
+        q = (ca.DM(self.y_hat) - y[sel]) / ca.DM(self.output_scale)
+        return x, y, q
+
+    def _compile(self):
+        z = ca.MX.sym("z", self.n)
+        p = ca.MX.sym("p", len(self.model.input_names) + len(self.model.env_names))
+        x, y, q = self.expressions(z, p)
+        self.residual_function = ca.Function("trim_residual", [z, p], [q, y], ["z", "p"], ["q", "y"])
+        self.jacobian_function = ca.Function(
+            "trim_residual_jacobian", [z, p], [ca.jacobian(q, z)], ["z", "p"], ["dq_dz"])
+
+    def parameters(self) -> np.ndarray:
+        """The parameter vector ``p = [x_base, env]``."""
+        return np.concatenate([self.x_base, self.condition.env()])
+
+    # ------------------------------------------------------------------ numeric evaluation
+    def _call(self, fn, z):
+        try:
+            out = fn(np.asarray(z, float), self.parameters())
+        except CouplingError:
+            raise
+        except RuntimeError as err:
+            cause = getattr(self.model.aero, "last_error", None)
+            if isinstance(cause, CouplingError):
+                raise cause from err
+            raise
+        return out
+
+    def evaluate(self, z) -> tuple[np.ndarray, np.ndarray]:
+        """Scaled residual q (m,) and all outputs y (n_y,) at trim inputs ``z`` (n,) [SI]."""
+        self.n_residual_evaluations += 1
+        q, y = self._call(self.residual_function, z)
+        return np.asarray(q).ravel(), np.asarray(y).ravel()
+
+    def residual(self, z) -> np.ndarray:
+        """Scaled residual ``q(z)`` (m,)."""
+        return self.evaluate(z)[0]
+
+    def jacobian(self, z) -> np.ndarray:
+        """Exact (AD) Jacobian ``d ỹ / d z̃`` (m, n), unscaled SI."""
+        self.n_jacobian_evaluations += 1
+        dq = np.asarray(self._call(self.jacobian_function, z))
+        return -dq * self.output_scale[:, None]
+
+    def full_inputs(self, z) -> dict[str, float]:
+        """Every model input by name with the trim inputs set to ``z``."""
+        x = self.x_base.copy()
+        for i, name in enumerate(self.trim_inputs):
+            x[self.model.input_index(name)] = z[i]
+        return dict(zip(self.model.input_names, x.tolist()))
+
+    def outputs_dict(self, y) -> dict[str, float]:
+        """Output vector (n_y,) → dict by name."""
+        return dict(zip(self.model.output_names, np.asarray(y, float).tolist()))
+
+    def evaluation_counts(self) -> dict[str, int]:
+        """Cumulative residual, AD-Jacobian and expensive loads evaluations."""
+        return {
+            "residual": self.n_residual_evaluations,
+            "jacobian": self.n_jacobian_evaluations,
+            "loads": self.model.loads_evaluations(),
+        }
+
+    def active_bounds(self, z, tol: float = 1e-10) -> dict[str, str]:
+        """Inputs at (within ``tol`` scaled units of) a bound → ``"lower"``/``"upper"``."""
+        active = {}
+        for i, name in enumerate(self.trim_inputs):
+            t = tol * self.input_scale[i]
+            if z[i] <= self.lower[i] + t:
+                active[name] = "lower"
+            elif z[i] >= self.upper[i] - t:
+                active[name] = "upper"
+        return active
+
+    def diagnose(self, z, q) -> str:
+        """Name the worst-met target and the active bounds at ``z`` (for failure messages)."""
+        q = np.asarray(q, float)
+        parts = []
+        if q.size:
+            j = int(np.argmax(np.abs(q)))
+            name = self.trim_outputs[j]
+            y_val = self.targets[name] - q[j] * self.output_scale[j]
+            parts.append(f"target '{name}' = {self.targets[name]:.6g} not met (value {y_val:.6g}, "
+                         f"residual {q[j] * self.output_scale[j]:.3g})")
+        for name, side in self.active_bounds(z).items():
+            i = self.trim_inputs.index(name)
+            value = self.lower[i] if side == "lower" else self.upper[i]
+            parts.append(f"input '{name}' at its {side} bound {value:.6g}")
+        return "; ".join(parts)

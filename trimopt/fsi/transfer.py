@@ -408,13 +408,18 @@ class VolumeSpline:
         self.kernel = kernel
         self._phi, self._grad = _KERNELS[kernel]
         if kernel == "wendland_c2":
-            if support_radius is None or not np.isfinite(support_radius) or support_radius <= 0.0:
+            try:
+                radius = float(support_radius)
+            except (TypeError, ValueError):
+                radius = float("nan")
+            if not np.isfinite(radius) or radius <= 0.0:
                 raise ModelError(f"kernel 'wendland_c2' needs a positive finite support_radius [m], "
                                  f"got {support_radius!r}", key="support_radius")
-            self.support_radius = float(support_radius)
+            self.support_radius = radius
         else:
             self.support_radius = None
-        if not np.isfinite(smoothing) or smoothing < 0.0:
+        if not isinstance(smoothing, (int, float, np.floating, np.integer)) or not np.isfinite(smoothing) \
+                or smoothing < 0.0:
             raise ModelError(f"smoothing must be finite and >= 0, got {smoothing!r}", key="smoothing")
         if not 0.0 < plane_tol < 1.0:
             raise ModelError(f"plane_tol must lie in (0, 1), got {plane_tol!r}", key="plane_tol")
@@ -427,12 +432,20 @@ class VolumeSpline:
         sv = np.concatenate([sv, np.zeros(3 - sv.size)])
         self.dim = int(np.count_nonzero(sv > plane_tol * sv[0])) if sv[0] > 0.0 else 0
         self.basis, self.normals = vt[: self.dim], vt[self.dim:]
-        self._xi = (x - self.centre) @ self.basis.T                     # local coordinates [m]
-        self._scale = float(np.abs(self._xi).max()) if self.dim else 1.0  # polynomial scaling [m]
-        self._extent = max(float(sv[0]), float(np.abs(x).max()), 1e-300)   # length scale [m]
+        xi = (x - self.centre) @ self.basis.T                          # local coordinates [m]
+        self._scale = float(np.abs(xi).max()) if self.dim else 1.0      # length scale L [m]
+        self._extent = max(float(sv[0]), float(np.abs(x).max()), 1e-300)
+        # Everything below works in the scaled coordinates ξ / L (conditioning). For the thin-plate
+        # kernel φ(r/L) = (φ(r) − r² log L) / L², and the r² part is annihilated by the polynomial
+        # side conditions, so with smoothing / L² the interpolant is exactly the unscaled one.
+        self._xi = xi / self._scale
+        if kernel == "wendland_c2":
+            self._radius, self._smooth = self.support_radius / self._scale, self.smoothing
+        else:
+            self._radius, self._smooth = None, self.smoothing / self._scale**2
         if self.smoothing == 0.0 and ns > 1:
             pairs = cKDTree(self._xi if self.dim else np.zeros((ns, 1))).query_pairs(
-                1e-12 * max(self._scale, 1.0), output_type="ndarray")
+                1e-12, output_type="ndarray")
             if pairs.size:
                 i, j = pairs[0]
                 raise ModelError(f"struct_points {i} and {j} coincide (after projection on their "
@@ -440,8 +453,8 @@ class VolumeSpline:
                                  key="struct_points")
         m = 1 + self.dim
         lhs = np.zeros((ns + m, ns + m))
-        lhs[:ns, :ns] = self._phi(self._sqdist(self._xi, self._xi)[0], self.support_radius)
-        lhs[:ns, :ns] += self.smoothing * np.eye(ns)
+        lhs[:ns, :ns] = self._phi(self._sqdist(self._xi, self._xi)[0], self._radius)
+        lhs[:ns, :ns] += self._smooth * np.eye(ns)
         poly = self._poly(self._xi)
         lhs[:ns, ns:], lhs[ns:, :ns] = poly, poly.T
         rhs = np.zeros((ns + m, ns))
@@ -461,15 +474,15 @@ class VolumeSpline:
         return np.einsum("ijk,ijk->ij", diff, diff), diff
 
     def _poly(self, xi: np.ndarray) -> np.ndarray:
-        """Polynomial basis ``[1, ξ / scale]``, shape (n, 1 + d)."""
-        return np.hstack([np.ones((xi.shape[0], 1)), xi / self._scale])
+        """Polynomial basis ``[1, ξ / L]`` of scaled local coordinates, shape (n, 1 + d)."""
+        return np.hstack([np.ones((xi.shape[0], 1)), xi])
 
     def _local(self, target_points):
-        """Validated targets → local coordinates ``ξ (nt, d)`` and normal offsets ``ζ (nt, 3 − d)`` [m]."""
+        """Validated targets → scaled local coordinates ``ξ / L (nt, d)``, normal offsets ``ζ (nt, 3 − d)`` [m]."""
         rel = _points(target_points, "target_points", min_count=0) - self.centre
         zeta = rel @ self.normals.T
         zeta[np.abs(zeta) <= 1e-12 * self._extent] = 0.0        # on the span up to round-off
-        return rel @ self.basis.T, zeta
+        return rel @ self.basis.T / self._scale, zeta
 
     def _chunks(self, nt: int):
         """Row slices of the targets keeping one kernel block below ``_CHUNK_ENTRIES``."""
@@ -479,11 +492,11 @@ class VolumeSpline:
     def _rows(self, xi_t: np.ndarray, with_grad: bool):
         """Cardinal rows ``H (nt, ns)`` and, optionally, their gradients ``G (d, nt, ns)`` [1/m]."""
         r2, diff = self._sqdist(xi_t, self._xi)
-        h = self._phi(r2, self.support_radius) @ self._lam + self._poly(xi_t) @ self._coef
+        h = self._phi(r2, self._radius) @ self._lam + self._poly(xi_t) @ self._coef
         if not with_grad:
             return h, None
-        g = self._grad(r2, self.support_radius)
-        grad = np.einsum("tj,tjk,jl->ktl", g, diff, self._lam) + self._coef[1:, None, :] / self._scale
+        g = self._grad(r2, self._radius)
+        grad = (np.einsum("tj,tjk,jl->ktl", g, diff, self._lam) + self._coef[1:, None, :]) / self._scale
         return h, grad
 
     # -- public ------------------------------------------------------------------------------------
@@ -512,11 +525,11 @@ class VolumeSpline:
         out = np.empty((xi_t.shape[0], 3))
         for rows in self._chunks(xi_t.shape[0]):
             r2, diff = self._sqdist(xi_t[rows], self._xi)
-            out[rows] = self._phi(r2, self.support_radius) @ lam + self._poly(xi_t[rows]) @ coef
+            out[rows] = self._phi(r2, self._radius) @ lam + self._poly(xi_t[rows]) @ coef
             if off_span:
                 lam_n = lam @ self.normals.T                        # (ns, 3 − d)
-                grad_n = (np.einsum("tj,tjk,jm->tkm", self._grad(r2, self.support_radius), diff, lam_n)
-                          + (coef[1:] @ self.normals.T)[None] / self._scale)   # ∂(n_m·s)/∂ξ_k
+                grad_n = (np.einsum("tj,tjk,jm->tkm", self._grad(r2, self._radius), diff, lam_n)
+                          + (coef[1:] @ self.normals.T)[None]) / self._scale   # ∂(n_m·s)/∂ξ_k [1]
                 out[rows] -= np.einsum("tm,tkm,ka->ta", zeta[rows], grad_n, self.basis)
         return out
 

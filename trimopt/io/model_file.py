@@ -213,12 +213,13 @@ def aircraft_from_dict(data: dict, file=None) -> Aircraft:
     limits_t = r.table(data, "limits", required=False)
     limits = si_table(limits_t, lambda n: n in controls, file, "limits")
     control_limits = {}
-    for name, pair in limits.items():
-        if name not in controls:
-            raise ModelError(f"'{name}' is not a control of this aircraft ({controls})", file, f"limits.{name}")
+    for control, pair in limits.items():
+        key = f"limits.{control}"
+        if control not in controls:
+            raise ModelError(f"'{control}' is not a control of this aircraft ({controls})", file, key)
         if not isinstance(pair, list) or len(pair) != 2 or None in pair or not pair[0] < pair[1]:
-            raise ModelError(f"expected [lower, upper] with lower < upper, got {pair!r}", file, f"limits.{name}")
-        control_limits[name] = (float(pair[0]), float(pair[1]))
+            raise ModelError(f"expected [lower, upper] with lower < upper, got {pair!r}", file, key)
+        control_limits[control] = (float(pair[0]), float(pair[1]))
 
     extra = {k: data[k] for k in ("surfaces", "structure", "sources") if k in data}
     return Aircraft(name=name, mass=mass, reference=reference, engines=tuple(engines), aero_model=model,

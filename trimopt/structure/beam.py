@@ -119,16 +119,6 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
-def _skew(r: np.ndarray) -> np.ndarray:
-    """Cross-product matrices ``S(r) @ v = r x v`` for ``r`` of shape (m, 3) -> (m, 3, 3)."""
-    m = r.shape[0]
-    s = np.zeros((m, 3, 3))
-    s[:, 0, 1], s[:, 0, 2] = -r[:, 2], r[:, 1]
-    s[:, 1, 0], s[:, 1, 2] = r[:, 2], -r[:, 0]
-    s[:, 2, 0], s[:, 2, 1] = -r[:, 1], r[:, 0]
-    return s
-
-
 # --------------------------------------------------------------------------------------------------
 # Specification
 # --------------------------------------------------------------------------------------------------
@@ -368,6 +358,7 @@ class BeamModel:
         self.stiffness = self.stiffness_full[6:, 6:].tocsc()
         self._lu = spla.splu(self.stiffness)
         self._mass_full = None
+        self._mass = None
         self._load_matrix = None
         self._disp_matrix = None
 
@@ -450,7 +441,9 @@ class BeamModel:
     @property
     def mass(self) -> sp.csc_matrix:
         """Consistent mass matrix on the free DoF, shape (6n-6, 6n-6)."""
-        return self.mass_full[6:, 6:].tocsc()
+        if self._mass is None:
+            self._mass = self.mass_full[6:, 6:].tocsc()
+        return self._mass
 
     # ------------------------------------------------------------------ rigid links
     def point_load_matrix(self) -> sp.csr_matrix:
@@ -509,7 +502,7 @@ class BeamModel:
             Nodal DoF (root rows zero).
         """
         f = _finite_array(loads_dofs, "loads_dofs", None)
-        if f.shape[0] != self.n_dof or f.ndim not in (1, 2):
+        if f.ndim not in (1, 2) or f.shape[0] != self.n_dof:
             raise ModelError(f"expected shape ({self.n_dof},) or ({self.n_dof}, k), got {f.shape}",
                              key="loads_dofs")
         u = np.zeros_like(f)

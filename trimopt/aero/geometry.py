@@ -1,0 +1,418 @@
+"""Lifting-surface geometry: plain dataclasses in SI units, radians, geometry axes.
+
+Geometry axes (``_g``) are x aft, y starboard, z up (as AVL, see :mod:`trimopt.flight.frames`).
+
+Conventions
+-----------
+* A :class:`LiftingSurface` is a list of :class:`Section` objects that march *outboard* (for a
+  wing: root to tip, increasing y; for a fin: bottom to top, increasing z). Dihedral and sweep come
+  from the section leading-edge positions; between sections everything is interpolated linearly in
+  the spanwise coordinate ``eta`` (arc length of the leading edge projected on the y–z plane,
+  0 at the first section, 1 at the last).
+* **Twist** ``Section.twist`` [rad] is a rotation of the chord line about the local spanwise axis
+  through the section's *leading edge* (as AVL), by the right-hand rule about the axis pointing in
+  the section-marching direction. On a starboard wing (axis +y_g) positive twist is leading edge up.
+* **Controls** (:class:`ControlSurface`) deflect the part of the chord aft of ``hinge_xc`` over the
+  span range ``eta_start .. eta_end`` (fractions of the surface's ``eta``, a strip belongs to the
+  control when its mid-span ``eta`` lies inside the range). A positive deflection is a right-hand
+  rotation about the hinge line pointing in the section-marching direction: trailing edge *down*
+  on a starboard wing or tail, trailing edge to *starboard* on a fin whose sections march upwards.
+  On the mirrored half the deflection is ``mirror_gain * gain * delta`` in the mirror-image sense
+  (``mirror_gain = +1``: symmetric, elevator/flap; ``-1``: antisymmetric, aileron).
+* **All-moving surface** (:class:`AllMoving`): the whole surface (both halves) rotates about an axis
+  parallel to y_g through ``(hinge_x, *, hinge_z)`` by the input (``eta``); positive is leading edge up
+  (right-hand rotation about +y_g), so a positive ``eta`` raises the tail lift.
+* **Profile drag** of a strip: ``cd = cd0 + cd2 * cl**2`` per unit strip area, with the strip's
+  sectional lift coefficient ``cl = 2 Gamma_strip / (V c)``; the force acts along the local free
+  stream at the strip's area-weighted quarter-chord centre.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from trimopt.errors import ModelError
+
+SPACINGS = ("uniform", "cosine")
+
+
+def _finite(value, name, file, key):
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ModelError(f"{name} must be finite, got {value!r}", file=file, key=key)
+    return arr
+
+
+def _as_float(value, name, file, key) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError) as err:
+        raise ModelError(f"{name} must be a number, got {value!r}", file=file, key=key) from err
+    if not math.isfinite(out):
+        raise ModelError(f"{name} must be finite, got {value!r}", file=file, key=key)
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# camber lines
+# --------------------------------------------------------------------------------------------
+def _parse_naca4(code: str, file=None, key=None) -> tuple[float, float]:
+    code = str(code).strip()
+    if len(code) != 4 or not code.isdigit():
+        raise ModelError(f"NACA 4-digit code expected (e.g. '2412'), got {code!r}", file=file, key=key)
+    m = int(code[0]) / 100.0
+    p = int(code[1]) / 10.0
+    if m > 0.0 and p == 0.0:
+        raise ModelError(f"NACA {code}: camber without a camber position", file=file, key=key)
+    if int(code[2:]) == 0:
+        raise ModelError(f"NACA {code}: zero thickness", file=file, key=key)
+    return m, p
+
+
+def naca4_camber(code: str, x_c):
+    """Mean (camber) line of a NACA 4-digit aerofoil.
+
+    Parameters
+    ----------
+    code : str
+        Four digits ``"MPTT"``: maximum camber M % chord at P/10 chord (thickness is ignored).
+    x_c : array_like
+        Chordwise stations x/c in [0, 1].
+
+    Returns
+    -------
+    numpy.ndarray
+        z/c of the mean line at ``x_c`` (same shape).
+    """
+    m, p = _parse_naca4(code)
+    x = np.clip(np.asarray(x_c, dtype=float), 0.0, 1.0)
+    if m == 0.0:
+        return np.zeros_like(x)
+    fore = m / p**2 * (2.0 * p * x - x**2)
+    aft = m / (1.0 - p) ** 2 * ((1.0 - 2.0 * p) + 2.0 * p * x - x**2)
+    return np.where(x < p, fore, aft)
+
+
+def naca4_camber_slope(code: str, x_c):
+    """Slope d(z/c)/d(x/c) of the NACA 4-digit mean line at ``x_c`` (array_like in [0, 1])."""
+    m, p = _parse_naca4(code)
+    x = np.clip(np.asarray(x_c, dtype=float), 0.0, 1.0)
+    if m == 0.0:
+        return np.zeros_like(x)
+    fore = 2.0 * m / p**2 * (p - x)
+    aft = 2.0 * m / (1.0 - p) ** 2 * (p - x)
+    return np.where(x < p, fore, aft)
+
+
+# --------------------------------------------------------------------------------------------
+# dataclasses
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Reference:
+    """Reference quantities for coefficients.
+
+    Attributes
+    ----------
+    S : float
+        Reference area [m^2].
+    cbar : float
+        Reference (mean aerodynamic) chord [m], normalises Cm.
+    b : float
+        Reference span [m], normalises Cl and Cn.
+    point_g : (3,) array
+        Moment reference point in geometry axes [m] (usually the CG).
+    """
+
+    S: float
+    cbar: float
+    b: float
+    point_g: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self, file=None, key: str = "reference"):
+        for name in ("S", "cbar", "b"):
+            v = _as_float(getattr(self, name), name, file, f"{key}.{name}")
+            if v <= 0.0:
+                raise ModelError(f"{name} must be positive, got {v}", file=file, key=f"{key}.{name}")
+        pt = _finite(self.point_g, "point_g", file, f"{key}.point_g")
+        if pt.shape != (3,):
+            raise ModelError("point_g must have three components", file=file, key=f"{key}.point_g")
+
+
+@dataclass(frozen=True, eq=False)
+class Section:
+    """One spanwise station of a lifting surface.
+
+    Attributes
+    ----------
+    le : (3,) array
+        Leading-edge point in geometry axes [m].
+    chord : float
+        Chord length [m], > 0.
+    twist : float
+        Incidence [rad] about the spanwise axis through the leading edge (right-hand rule about the
+        section-marching direction; leading edge up on a starboard wing).
+    camber : None, str or (k, 2) array
+        ``None`` (flat), a NACA 4-digit code ``"2412"``, or a mean line as columns ``(x/c, z/c)``
+        with x/c increasing from 0 to 1.
+    """
+
+    le: Sequence[float]
+    chord: float
+    twist: float = 0.0
+    camber: object = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "le", np.asarray(self.le, dtype=float))
+        if isinstance(self.camber, (list, tuple, np.ndarray)):
+            object.__setattr__(self, "camber", np.asarray(self.camber, dtype=float))
+        self.validate()
+
+    def validate(self, file=None, key: str = "section"):
+        """Raise :class:`ModelError` (naming ``key``) for a bad value."""
+        le = _finite(self.le, "le", file, f"{key}.le")
+        if le.shape != (3,):
+            raise ModelError(f"le must be [x, y, z], got {self.le!r}", file=file, key=f"{key}.le")
+        c = _as_float(self.chord, "chord", file, f"{key}.chord")
+        if c <= 0.0:
+            raise ModelError(f"chord must be positive, got {c}", file=file, key=f"{key}.chord")
+        _as_float(self.twist, "twist", file, f"{key}.twist")
+        cam = self.camber
+        if cam is None:
+            return
+        if isinstance(cam, str):
+            _parse_naca4(cam, file=file, key=f"{key}.naca")
+            return
+        arr = np.asarray(cam, dtype=float)
+        if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 2:
+            raise ModelError("camber line must be a (k >= 2, 2) table of x/c, z/c", file=file, key=f"{key}.camber")
+        _finite(arr, "camber", file, f"{key}.camber")
+        if np.any(np.diff(arr[:, 0]) <= 0.0) or arr[0, 0] < 0.0 or arr[-1, 0] > 1.0:
+            raise ModelError("camber x/c must increase strictly within [0, 1]", file=file, key=f"{key}.camber")
+
+    def camber_slope(self, x_c):
+        """Camber-line slope d(z/c)/d(x/c) at chord fractions ``x_c`` (array_like)."""
+        x = np.asarray(x_c, dtype=float)
+        if self.camber is None:
+            return np.zeros_like(x)
+        if isinstance(self.camber, str):
+            return naca4_camber_slope(self.camber, x)
+        tab = np.asarray(self.camber, dtype=float)
+        slope = np.gradient(tab[:, 1], tab[:, 0])
+        return np.interp(x, tab[:, 0], slope)
+
+
+@dataclass(frozen=True)
+class ControlSurface:
+    """A trailing-edge control surface on a lifting surface.
+
+    Attributes
+    ----------
+    name : str
+        Name of the control input (``"elevator"``, ``"aileron"``, ``"rudder"`` …). Controls with the
+        same name on several surfaces are driven by one input.
+    hinge_xc : float
+        Hinge position as a chord fraction, in (0, 1).
+    eta_start, eta_end : float
+        Span range as fractions of the surface's spanwise coordinate, 0 <= start < end <= 1.
+    gain : float
+        Deflection per unit input [-].
+    mirror_gain : float
+        Sign on the mirrored half: +1 symmetric (elevator, flap), -1 antisymmetric (aileron).
+    """
+
+    name: str
+    hinge_xc: float
+    eta_start: float = 0.0
+    eta_end: float = 1.0
+    gain: float = 1.0
+    mirror_gain: float = 1.0
+
+    def __post_init__(self):
+        self.validate(key=f"control '{self.name}'")
+
+    def validate(self, file=None, key: str = "control"):
+        if not isinstance(self.name, str) or not self.name.isidentifier():
+            raise ModelError(f"control name must be an identifier, got {self.name!r}", file=file, key=f"{key}.name")
+        h = _as_float(self.hinge_xc, "hinge_xc", file, f"{key}.hinge_xc")
+        if not 0.0 < h < 1.0:
+            raise ModelError(f"hinge_xc must lie in (0, 1), got {h}", file=file, key=f"{key}.hinge_xc")
+        a = _as_float(self.eta_start, "span_start", file, f"{key}.span_start")
+        b = _as_float(self.eta_end, "span_end", file, f"{key}.span_end")
+        if not 0.0 <= a <= 1.0:
+            raise ModelError(f"span_start must lie in [0, 1], got {a}", file=file, key=f"{key}.span_start")
+        if not 0.0 <= b <= 1.0:
+            raise ModelError(f"span_end must lie in [0, 1], got {b}", file=file, key=f"{key}.span_end")
+        if b <= a:
+            raise ModelError(f"span_end ({b}) must exceed span_start ({a})", file=file, key=f"{key}.span_end")
+        _as_float(self.gain, "gain", file, f"{key}.gain")
+        mg = _as_float(self.mirror_gain, "mirror_gain", file, f"{key}.mirror_gain")
+        if mg not in (-1.0, 1.0):
+            raise ModelError(f"mirror_gain must be +1 or -1, got {mg}", file=file, key=f"{key}.mirror_gain")
+
+
+@dataclass(frozen=True)
+class AllMoving:
+    """All-moving surface: rotation of the whole surface about an axis parallel to y_g.
+
+    Attributes
+    ----------
+    input : str
+        Name of the input (``"eta"``); positive is leading edge up [rad].
+    hinge_x : float
+        x_g of the hinge axis [m].
+    hinge_z : float or None
+        z_g of the hinge axis [m]; ``None`` = z of the first section's leading edge.
+    """
+
+    input: str = "eta"
+    hinge_x: float = 0.0
+    hinge_z: float | None = None
+
+    def __post_init__(self):
+        self.validate(key="all_moving")
+
+    def validate(self, file=None, key: str = "all_moving"):
+        if not isinstance(self.input, str) or not self.input.isidentifier():
+            raise ModelError(f"input must be an identifier, got {self.input!r}", file=file, key=f"{key}.input")
+        _as_float(self.hinge_x, "hinge_x", file, f"{key}.hinge_x")
+        if self.hinge_z is not None:
+            _as_float(self.hinge_z, "hinge_z", file, f"{key}.hinge_z")
+
+
+@dataclass(frozen=True, eq=False)
+class LiftingSurface:
+    """A lifting surface (wing, tail, fin) made of sections.
+
+    Attributes
+    ----------
+    name : str
+        Surface name.
+    sections : list of Section
+        At least two, marching outboard (see the module docstring).
+    mirror : bool
+        Add the mirror image about y = 0 (sections must then have y >= 0).
+    n_chord, n_span : int
+        Chordwise panels, and spanwise strips per side (over the whole surface, distributed
+        by ``span_spacing`` in ``eta``; section breaks are not snapped to strip edges).
+    chord_spacing : {'uniform', 'cosine'}
+        Chordwise node distribution (a node is moved onto each control hinge).
+    span_spacing : {'uniform', 'cosine'}
+        ``'cosine'`` on a mirrored surface is cosine over the full (two-sided) span, i.e. a sine
+        distribution on this half, clustered at the tip; on an unmirrored surface it clusters
+        at both ends.
+    controls : list of ControlSurface
+    all_moving : AllMoving or None
+    cd0, cd2 : float
+        Profile drag polar of the sections, ``cd = cd0 + cd2 cl^2`` (see module docstring).
+    """
+
+    name: str
+    sections: list
+    mirror: bool = True
+    n_chord: int = 8
+    n_span: int = 16
+    chord_spacing: str = "uniform"
+    span_spacing: str = "cosine"
+    controls: list = field(default_factory=list)
+    all_moving: AllMoving | None = None
+    cd0: float = 0.0
+    cd2: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "sections", list(self.sections))
+        object.__setattr__(self, "controls", list(self.controls))
+        self.validate(key=f"surface '{self.name}'")
+
+    # -- derived geometry ------------------------------------------------------------------
+    def section_eta(self) -> np.ndarray:
+        """Spanwise coordinate of each section, 0 .. 1 (projected LE arc length), shape (k,)."""
+        le = np.array([s.le for s in self.sections])
+        seg = np.linalg.norm(np.diff(le[:, 1:], axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        return s / s[-1]
+
+    def span_length(self) -> float:
+        """Projected (y–z) length of the leading edge over this half [m]."""
+        le = np.array([s.le for s in self.sections])
+        return float(np.sum(np.linalg.norm(np.diff(le[:, 1:], axis=0), axis=1)))
+
+    def input_names(self) -> tuple[str, ...]:
+        """Names of the inputs acting on this surface (controls, then the all-moving input)."""
+        names = []
+        for c in self.controls:
+            if c.name not in names:
+                names.append(c.name)
+        if self.all_moving is not None and self.all_moving.input not in names:
+            names.append(self.all_moving.input)
+        return tuple(names)
+
+    # -- validation -----------------------------------------------------------------------
+    def validate(self, file=None, key: str = "surface"):
+        """Raise :class:`ModelError` naming ``key`` + the dotted sub-key of the first bad value."""
+        if not isinstance(self.name, str) or not self.name:
+            raise ModelError("surface name must be a non-empty string", file=file, key=f"{key}.name")
+        for attr in ("n_chord", "n_span"):
+            v = getattr(self, attr)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ModelError(f"{attr} must be an integer >= 1, got {v!r}", file=file, key=f"{key}.{attr}")
+        for attr in ("chord_spacing", "span_spacing"):
+            if getattr(self, attr) not in SPACINGS:
+                raise ModelError(
+                    f"{attr} must be one of {SPACINGS}, got {getattr(self, attr)!r}", file=file, key=f"{key}.{attr}"
+                )
+        for attr in ("cd0", "cd2"):
+            v = _as_float(getattr(self, attr), attr, file, f"{key}.{attr}")
+            if v < 0.0:
+                raise ModelError(f"{attr} must be >= 0, got {v}", file=file, key=f"{key}.{attr}")
+        if len(self.sections) < 2:
+            raise ModelError("a surface needs at least two sections", file=file, key=f"{key}.sections")
+        for i, sec in enumerate(self.sections):
+            if not isinstance(sec, Section):
+                raise ModelError("sections must be Section objects", file=file, key=f"{key}.sections[{i}]")
+            sec.validate(file=file, key=f"{key}.sections[{i}]")
+        le = np.array([s.le for s in self.sections])
+        yz = le[:, 1:]
+        axis = yz[-1] - yz[0]
+        norm = np.linalg.norm(axis)
+        if norm <= 0.0:
+            raise ModelError("first and last sections coincide in the y-z plane", file=file, key=f"{key}.sections")
+        proj = (yz - yz[0]) @ (axis / norm)
+        steps = np.diff(proj)
+        seg = np.linalg.norm(np.diff(yz, axis=0), axis=1)
+        for i in range(len(steps)):
+            if steps[i] <= 1e-9 * norm or seg[i] <= 1e-9 * norm:
+                raise ModelError(
+                    "sections cross or coincide: the spanwise coordinate must increase along the section "
+                    "list (sections march outboard)",
+                    file=file,
+                    key=f"{key}.sections[{i + 1}].le",
+                )
+        if self.mirror:
+            bad = np.nonzero(le[:, 1] < -1e-9 * norm)[0]
+            if bad.size:
+                raise ModelError(
+                    "a mirrored surface must lie at y >= 0 (its image is added at y <= 0)",
+                    file=file,
+                    key=f"{key}.sections[{bad[0]}].le",
+                )
+        for k, ctl in enumerate(self.controls):
+            if not isinstance(ctl, ControlSurface):
+                raise ModelError("controls must be ControlSurface objects", file=file, key=f"{key}.controls[{k}]")
+            ctl.validate(file=file, key=f"{key}.controls[{k}]")
+        if self.all_moving is not None:
+            if not isinstance(self.all_moving, AllMoving):
+                raise ModelError("all_moving must be an AllMoving object", file=file, key=f"{key}.all_moving")
+            self.all_moving.validate(file=file, key=f"{key}.all_moving")
+            if self.all_moving.input in [c.name for c in self.controls]:
+                raise ModelError(
+                    f"input '{self.all_moving.input}' is also a control name of this surface",
+                    file=file,
+                    key=f"{key}.all_moving.input",
+                )

@@ -1,0 +1,427 @@
+"""Vortex-lattice meshing of lifting surfaces (vectorised, geometry axes x aft, y starboard, z up).
+
+A surface half is meshed into ``n_span`` strips x ``n_chord`` panels. Strip edges are placed by the
+surface's ``span_spacing`` in the spanwise coordinate ``eta`` and everything (LE point, chord,
+twist, camber slope) is interpolated linearly between the two bracketing sections. Each strip owns
+its own edge points, so a deflected control can rotate whole panels without touching neighbours.
+
+Per panel (``n`` panels, arrays in geometry axes):
+
+* corners ``[LE_a, LE_b, TE_b, TE_a]`` — edge ``a`` to edge ``b`` is the direction of the bound
+  vortex (outboard on a starboard half; on the mirror image ``a``/``b`` are swapped so that the
+  mirrored normals are the mirror images of the originals);
+* bound vortex ``A -> B`` on the panel's quarter-chord line, control point at three-quarter chord
+  (mid-span), trailing legs from ``A`` and ``B`` to +infinity along +x_g;
+* normal: the flat-panel normal (chord x span, "up" on a wing) rotated about ``B - A`` by
+  ``-atan(dz/dx)`` of the camber line at the control point (camber by normals only, as AVL).
+
+Inputs (controls and all-moving surfaces) are stored as a rotation *axis* (unit hinge vector times
+gain, zero for unaffected panels) and a *pivot* point on the hinge line per panel, so
+``dn/d(delta) = axis x n`` is the small-angle normal derivative and :meth:`Lattice.deflect`
+rotates the panels exactly. The mirrored half of a panel (``mirror_gain``) is folded into its axis.
+
+Rotations about arbitrary axes use ``scipy.spatial.transform.Rotation`` (frames.py has no
+axis-angle rotation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from trimopt.aero.geometry import LiftingSurface
+from trimopt.errors import ModelError
+
+_REFLECT_Y = np.array([1.0, -1.0, 1.0])
+
+
+def spacing(n: int, kind: str, half: bool = False) -> np.ndarray:
+    """Node fractions in [0, 1], shape (n + 1,).
+
+    ``'uniform'``: equal steps. ``'cosine'``: ``(1 - cos(pi k / n)) / 2`` (clustered at both ends);
+    with ``half=True`` (spanwise on a mirrored surface) ``sin(pi k / (2 n))``, which is the cosine
+    distribution of the two-sided span restricted to one side (clustered at the tip only).
+    """
+    k = np.arange(n + 1, dtype=float)
+    if kind == "uniform":
+        return k / n
+    if kind == "cosine":
+        if half:
+            return np.sin(0.5 * np.pi * k / n)
+        return 0.5 * (1.0 - np.cos(np.pi * k / n))
+    raise ModelError(f"unknown spacing {kind!r}", key="spacing")
+
+
+def _unit(v):
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(norm > 0.0, norm, 1.0)
+
+
+def _rotate_about(points, rotvec, pivot):
+    """Rotate ``points`` (..., k, 3) about lines through ``pivot`` (..., 3) by ``rotvec`` (..., 3)."""
+    shape = points.shape
+    k = shape[-2]
+    rv = np.repeat(rotvec.reshape(-1, 3), k, axis=0)
+    pv = np.repeat(pivot.reshape(-1, 3), k, axis=0)
+    rel = points.reshape(-1, 3) - pv
+    return (Rotation.from_rotvec(rv).apply(rel) + pv).reshape(shape)
+
+
+def _chord_nodes(surface: LiftingSurface) -> np.ndarray:
+    xi = spacing(surface.n_chord, surface.chord_spacing)
+    used: set[int] = set()
+    for h in sorted({c.hinge_xc for c in surface.controls}):
+        if surface.n_chord < 2:
+            break
+        order = np.argsort(np.abs(xi[1:-1] - h)) + 1
+        for j in order:
+            if j not in used and xi[j - 1] < h < xi[j + 1]:
+                xi[j] = h
+                used.add(int(j))
+                break
+    return xi
+
+
+def _mesh_half(surface: LiftingSurface, input_names: tuple[str, ...]):
+    """Corners, camber slopes and input axes/pivots of one (starboard-side) half of ``surface``."""
+    secs = surface.sections
+    le = np.array([s.le for s in secs])  # (k, 3)
+    chord = np.array([s.chord for s in secs])
+    twist = np.array([s.twist for s in secs])
+    eta_k = surface.section_eta()
+    ns, nc = surface.n_span, surface.n_chord
+
+    eta_e = spacing(ns, surface.span_spacing, half=surface.mirror)
+    eta_a, eta_b = eta_e[:-1], eta_e[1:]
+    eta_m = 0.5 * (eta_a + eta_b)
+    interval = np.clip(np.searchsorted(eta_k, eta_m, side="right") - 1, 0, len(secs) - 2)  # (ns,)
+
+    # spanwise (twist) axis of each interval, projected onto the y-z plane
+    d = np.diff(le, axis=0)
+    d[:, 0] = 0.0
+    axis_int = _unit(d)  # (k-1, 3)
+    axis_s = axis_int[interval]  # (ns, 3)
+
+    def edge(eta):
+        p = np.stack([np.interp(eta, eta_k, le[:, i]) for i in range(3)], axis=-1)
+        c = np.interp(eta, eta_k, chord)
+        t = np.interp(eta, eta_k, twist)
+        cvec = Rotation.from_rotvec(axis_s * t[:, None]).apply(np.array([1.0, 0.0, 0.0])) * c[:, None]
+        return p, cvec
+
+    le_a, cv_a = edge(eta_a)
+    le_b, cv_b = edge(eta_b)
+    xi = _chord_nodes(surface)
+    x0, x1 = xi[:-1], xi[1:]
+    P = lambda p, cv, x: p[:, None, :] + x[None, :, None] * cv[:, None, :]  # noqa: E731
+    corners = np.stack([P(le_a, cv_a, x0), P(le_b, cv_b, x0), P(le_b, cv_b, x1), P(le_a, cv_a, x1)], axis=2)
+
+    # camber slope at the control point, interpolated between the bracketing sections
+    x_cp = x0 + 0.75 * (x1 - x0)
+    slopes = np.array([s.camber_slope(x_cp) for s in secs])  # (k, nc)
+    w = (eta_m - eta_k[interval]) / (eta_k[interval + 1] - eta_k[interval])
+    slope = (1.0 - w)[:, None] * slopes[interval] + w[:, None] * slopes[interval + 1]  # (ns, nc)
+
+    n_in = len(input_names)
+    axis = np.zeros((n_in, ns, nc, 3))
+    pivot = np.zeros((n_in, ns, nc, 3))
+    mgain = np.ones(n_in)
+    xi_mid = 0.5 * (x0 + x1)
+    for ctl in surface.controls:
+        k = input_names.index(ctl.name)
+        in_span = (eta_m >= ctl.eta_start) & (eta_m <= ctl.eta_end)
+        mask = in_span[:, None] & (xi_mid[None, :] > ctl.hinge_xc)
+        ha = le_a + ctl.hinge_xc * cv_a
+        hb = le_b + ctl.hinge_xc * cv_b
+        h = _unit(hb - ha)  # (ns, 3)
+        axis[k] += mask[..., None] * ctl.gain * h[:, None, :]
+        pivot[k] = np.where(mask[..., None], ha[:, None, :], pivot[k])
+        mgain[k] = ctl.mirror_gain
+    am = surface.all_moving
+    if am is not None:
+        k = input_names.index(am.input)
+        hz = le[0, 2] if am.hinge_z is None else am.hinge_z
+        axis[k] = np.array([0.0, 1.0, 0.0])
+        pivot[k] = np.array([am.hinge_x, 0.0, hz])
+    return dict(corners=corners, slope=slope, axis=axis, pivot=pivot, mgain=mgain, eta=eta_m)
+
+
+@dataclass(frozen=True, eq=False)
+class Lattice:
+    """Vortex lattice of a set of lifting surfaces (``n`` panels, ``n_s`` strips, ``n_in`` inputs).
+
+    Constructed by :func:`build_lattice`; :meth:`deflect` and :meth:`deformed` return new lattices.
+    Stored fields (geometry axes, metres):
+
+    Attributes
+    ----------
+    surfaces : tuple of LiftingSurface
+    corners_g : (n, 4, 3)
+        ``[LE_a, LE_b, TE_b, TE_a]`` per panel.
+    camber_slope : (n,)
+        Camber-line slope dz/dx at the control point [-].
+    surface_index, strip_index, chord_index : (n,) int
+        Surface, global strip and chordwise index of each panel.
+    side : (n,) int
+        +1 defined half, -1 mirror image.
+    strip_eta : (n_s,)
+        Mid-strip spanwise coordinate of the surface (0 root .. 1 tip).
+    input_names : tuple of str
+        Control and all-moving inputs, in order of first appearance.
+    input_axis_g : (n_in, n, 3)
+        Rotation axis x gain per unit input (zero where the input does not act).
+    input_pivot_g : (n_in, n, 3)
+        A point on that axis.
+    input_all_moving : (n_in,) bool
+        All-moving inputs are applied after the controls by :meth:`deflect`.
+    deflections : (n_in,)
+        Inputs already applied to the geometry [rad].
+
+    Derived (computed on construction)
+    ----------------------------------
+    vortex_a_g, vortex_b_g, mid_g, control_g, normal_g : (n, 3)
+    area : (n,) [m^2]; span_width : (n,) [m] (|B - A| projected on the y-z plane)
+    strip_surface : (n_s,); strip_area, strip_width, strip_chord : (n_s,)
+    strip_center_g : (n_s, 3) area-weighted quarter-chord centre; strip_normal_g : (n_s, 3)
+    strip_te_a_g, strip_te_b_g : (n_s, 3) trailing-edge ends (Trefftz-plane wake)
+    strip_cd0, strip_cd2 : (n_s,)
+    """
+
+    surfaces: tuple
+    corners_g: np.ndarray
+    camber_slope: np.ndarray
+    surface_index: np.ndarray
+    strip_index: np.ndarray
+    chord_index: np.ndarray
+    side: np.ndarray
+    strip_eta: np.ndarray
+    input_names: tuple
+    input_axis_g: np.ndarray
+    input_pivot_g: np.ndarray
+    input_all_moving: np.ndarray
+    deflections: np.ndarray = field(default=None)
+
+    def __post_init__(self):
+        if self.deflections is None:
+            object.__setattr__(self, "deflections", np.zeros(len(self.input_names)))
+        c = self.corners_g
+        if not np.all(np.isfinite(c)):
+            raise ModelError("lattice corners are not finite (bad deformation or deflection?)", key="lattice")
+        le_a, le_b, te_b, te_a = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
+        A = le_a + 0.25 * (te_a - le_a)
+        B = le_b + 0.25 * (te_b - le_b)
+        le_m, te_m = 0.5 * (le_a + le_b), 0.5 * (te_a + te_b)
+        cp = le_m + 0.75 * (te_m - le_m)
+        d1, d2 = te_b - le_a, te_a - le_b
+        cr = np.cross(d2, d1)
+        area = 0.5 * np.linalg.norm(cr, axis=1)
+        n_flat = _unit(cr)
+        span_axis = _unit(B - A)
+        normal = Rotation.from_rotvec(-np.arctan(self.camber_slope)[:, None] * span_axis).apply(n_flat)
+        l_yz = (B - A)[:, 1:]
+        width = np.linalg.norm(l_yz, axis=1)
+        s = self.strip_index
+        n_s = int(s.max()) + 1
+        strip_area = np.bincount(s, area, minlength=n_s)
+        center = np.stack([np.bincount(s, area * (0.5 * (A + B))[:, i], n_s) for i in range(3)], -1)
+        center /= strip_area[:, None]
+        nrm = _unit(np.stack([np.bincount(s, area * normal[:, i], n_s) for i in range(3)], -1))
+        last = np.zeros(len(s), dtype=bool)
+        last[:-1] = s[1:] != s[:-1]
+        last[-1] = True
+        first = np.zeros(len(s), dtype=bool)
+        first[1:] = s[1:] != s[:-1]
+        first[0] = True
+        strip_width = width[first]
+        surf = self.surface_index[first]
+        cd0 = np.array([sf.cd0 for sf in self.surfaces])[surf]
+        cd2 = np.array([sf.cd2 for sf in self.surfaces])[surf]
+        for name, val in dict(
+            vortex_a_g=A, vortex_b_g=B, mid_g=0.5 * (A + B), control_g=cp, normal_g=normal, area=area,
+            span_width=width, strip_surface=surf, strip_area=strip_area, strip_width=strip_width,
+            strip_chord=strip_area / strip_width, strip_center_g=center, strip_normal_g=nrm,
+            strip_te_a_g=te_a[last], strip_te_b_g=te_b[last], strip_cd0=cd0, strip_cd2=cd2,
+            strip_side=self.side[first],
+        ).items():
+            object.__setattr__(self, name, val)
+
+    # -- sizes -----------------------------------------------------------------------------
+    @property
+    def n_panels(self) -> int:
+        return int(self.corners_g.shape[0])
+
+    @property
+    def n_strips(self) -> int:
+        return int(self.strip_area.shape[0])
+
+    @property
+    def surface_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.surfaces)
+
+    def input_dnormal_g(self) -> np.ndarray:
+        """Small-angle normal derivatives ``dn/d(input) = axis x n``, shape (n_in, n, 3) [1/rad]."""
+        return np.cross(self.input_axis_g, self.normal_g[None, :, :])
+
+    # -- new lattices ----------------------------------------------------------------------
+    def deflection_vector(self, deflections) -> np.ndarray:
+        """Input vector (n_in,) from a dict ``{name: rad}`` (missing = 0) or a sequence."""
+        if isinstance(deflections, dict):
+            unknown = set(deflections) - set(self.input_names)
+            if unknown:
+                raise ModelError(
+                    f"unknown control input(s) {sorted(unknown)}; this lattice has {list(self.input_names)}",
+                    key="controls",
+                )
+            return np.array([float(deflections.get(k, 0.0)) for k in self.input_names])
+        vec = np.asarray(deflections, dtype=float).reshape(-1)
+        if vec.shape != (len(self.input_names),):
+            raise ModelError(f"expected {len(self.input_names)} control values, got {vec.size}", key="controls")
+        return vec
+
+    def deflect(self, deflections, rotate_geometry: bool = True) -> "Lattice":
+        """Lattice with the inputs applied (on top of those already applied).
+
+        Parameters
+        ----------
+        deflections : dict or (n_in,) array
+            Input values [rad].
+        rotate_geometry : bool
+            True: rotate the affected panels about their hinge lines (exact, large angles; controls
+            first, then all-moving surfaces). False: turn the normals only (see Notes).
+
+        Notes
+        -----
+        With ``rotate_geometry=False`` each affected panel is rotated about the line through its
+        own *control point* parallel to the hinge: the normal turns exactly as for a hinge rotation,
+        while the control point, the bound-vortex midpoint and the lattice topology stay (almost)
+        where they were. This is the exact-normal counterpart of the small-angle model used by
+        :class:`trimopt.aero.vlm_model.SymbolicVLM`.
+        """
+        delta = self.deflection_vector(deflections)
+        corners = self.corners_g.copy()
+        order = [k for k in range(len(delta)) if not self.input_all_moving[k]]
+        order += [k for k in range(len(delta)) if self.input_all_moving[k]]
+        for k in order:
+            if delta[k] == 0.0:
+                continue
+            ax = self.input_axis_g[k]
+            hit = np.linalg.norm(ax, axis=1) > 0.0
+            if not np.any(hit):
+                continue
+            if rotate_geometry:
+                piv = self.input_pivot_g[k][hit]
+            else:
+                c = corners[hit]
+                le_m, te_m = 0.5 * (c[:, 0] + c[:, 1]), 0.5 * (c[:, 3] + c[:, 2])
+                piv = le_m + 0.75 * (te_m - le_m)
+            corners[hit] = _rotate_about(corners[hit], ax[hit] * delta[k], piv)
+        return replace(self, corners_g=corners, deflections=self.deflections + delta)
+
+    def deformed(self, dx_corners_g) -> "Lattice":
+        """Lattice with corner displacements ``dx_corners_g`` (n, 4, 3) [m] added (elastic wing).
+
+        Input axes and pivots are kept (valid for small deformations).
+        """
+        dx = np.asarray(dx_corners_g, dtype=float)
+        if dx.shape != self.corners_g.shape:
+            raise ModelError(
+                f"deformation must have shape {self.corners_g.shape}, got {dx.shape}", key="deformation"
+            )
+        if not np.all(np.isfinite(dx)):
+            raise ModelError("deformation must be finite", key="deformation")
+        return replace(self, corners_g=self.corners_g + dx)
+
+
+def build_lattice(surfaces, deflections=None, rotate_geometry: bool = True, input_names=None) -> Lattice:
+    """Mesh ``surfaces`` into one :class:`Lattice`.
+
+    Parameters
+    ----------
+    surfaces : sequence of LiftingSurface
+    deflections : dict or array, optional
+        Inputs to apply (see :meth:`Lattice.deflect`) [rad].
+    rotate_geometry : bool
+        Passed to :meth:`Lattice.deflect`.
+    input_names : sequence of str, optional
+        Order of the inputs; default: order of first appearance over the surfaces. Must contain
+        every input of every surface (extra names are allowed: they act on no panel).
+
+    Returns
+    -------
+    Lattice
+        Mirrored halves come first in each surface, strips reversed so that y increases.
+    """
+    surfaces = tuple(surfaces)
+    if not surfaces:
+        raise ModelError("no lifting surfaces", key="surfaces")
+    names = [s.name for s in surfaces]
+    if len(set(names)) != len(names):
+        raise ModelError(f"surface names must be unique, got {names}", key="surfaces")
+    found: list[str] = []
+    for s in surfaces:
+        for k in s.input_names():
+            if k not in found:
+                found.append(k)
+    if input_names is None:
+        input_names = tuple(found)
+    else:
+        input_names = tuple(input_names)
+        missing = [k for k in found if k not in input_names]
+        if missing:
+            raise ModelError(f"input_names misses {missing}", key="controls")
+    all_moving_names = {s.all_moving.input for s in surfaces if s.all_moving is not None}
+    ctl_names = {c.name for s in surfaces for c in s.controls}
+    both = all_moving_names & ctl_names
+    if both:
+        raise ModelError(f"input(s) {sorted(both)} used both as control and all-moving input", key="controls")
+
+    parts = []
+    strip0 = 0
+    for isurf, surf in enumerate(surfaces):
+        half = _mesh_half(surf, input_names)
+        ns, nc = half["slope"].shape
+        blocks = []
+        if surf.mirror:
+            # reflect y, swap edges a <-> b (corner order [LE_b, LE_a, TE_a, TE_b]), reverse strips
+            cm = (half["corners"][:, :, [1, 0, 3, 2], :] * _REFLECT_Y)[::-1]
+            ax = (-(half["axis"] * _REFLECT_Y) * half["mgain"][:, None, None, None])[:, ::-1]
+            # (-R axis: mirror image of a right-hand rotation; the all-moving +y axis maps onto itself)
+            pv = (half["pivot"] * _REFLECT_Y)[:, ::-1]
+            blocks.append((cm, half["slope"][::-1], ax, pv, -1, half["eta"][::-1]))
+        blocks.append((half["corners"], half["slope"], half["axis"], half["pivot"], 1, half["eta"]))
+        for corners, slope, ax, pv, side, eta in blocks:
+            parts.append(
+                dict(
+                    corners=corners.reshape(-1, 4, 3),
+                    slope=slope.reshape(-1),
+                    axis=ax.reshape(len(input_names), -1, 3),
+                    pivot=pv.reshape(len(input_names), -1, 3),
+                    surface=np.full(ns * nc, isurf),
+                    strip=strip0 + np.repeat(np.arange(ns), nc),
+                    chord=np.tile(np.arange(nc), ns),
+                    side=np.full(ns * nc, side),
+                    eta=eta,
+                )
+            )
+            strip0 += ns
+
+    cat = lambda key, axis=0: np.concatenate([p[key] for p in parts], axis=axis)  # noqa: E731
+    lat = Lattice(
+        surfaces=surfaces,
+        corners_g=cat("corners"),
+        camber_slope=cat("slope"),
+        surface_index=cat("surface"),
+        strip_index=cat("strip"),
+        chord_index=cat("chord"),
+        side=cat("side"),
+        strip_eta=cat("eta"),
+        input_names=input_names,
+        input_axis_g=cat("axis", 1),
+        input_pivot_g=cat("pivot", 1),
+        input_all_moving=np.array([k in all_moving_names for k in input_names], dtype=bool),
+    )
+    if deflections is not None:
+        lat = lat.deflect(deflections, rotate_geometry=rotate_geometry)
+    return lat

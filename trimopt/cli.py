@@ -1,0 +1,164 @@
+"""Command-line interface: ``trimopt trim CASE.toml [...]``.
+
+Exit codes (the same for every command): 0 success (trimmed), 1 the trim failed (a result with
+``success=False`` was still written), 2 bad input (file, key or argument).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from trimopt.errors import ModelError, TrimoptError
+from trimopt.trim.result import TrimIteration, TrimResult
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+EPILOG = """examples:
+  trimopt trim models/cases/linear_cruise.toml
+  trimopt trim models/cases/linear_cruise.toml --solver ipopt --output out/cruise.json
+  trimopt trim models/cases/linear_cruise_2x2.toml --jacobian ad --quiet
+
+exit codes: 0 trimmed, 1 trim failed (result still written), 2 bad input
+"""
+
+
+def display_value(name: str, value: float, angular: bool) -> tuple[str, float]:
+    """(label, value) in display units: degrees for angles, kN for thrust, SI otherwise."""
+    if angular:
+        return f"{name}[deg]", math.degrees(value)
+    if name == "thrust":
+        return "thrust[kN]", value / 1000.0
+    return name, value
+
+
+class IterationTable:
+    """Prints one row per Newton iteration as it happens."""
+
+    def __init__(self, problem, stream):
+        from trimopt.trim.problem import is_angular
+
+        self.problem, self.stream = problem, stream
+        self.angular = [is_angular(n, problem.model) for n in problem.trim_inputs]
+        labels = [display_value(n, 0.0, a)[0] for n, a in zip(problem.trim_inputs, self.angular)]
+        self.header = f"{'it':>3} {'Q':>10} {'|dz|':>10} {'kappa':>6} {'rank':>4} " + " ".join(
+            f"{lab:>13}" for lab in labels)
+
+    def start(self):
+        print(self.header, file=self.stream)
+
+    def __call__(self, it: TrimIteration):
+        import numpy as np
+
+        vals = [display_value(n, it.z[n], a)[1] for n, a in zip(self.problem.trim_inputs, self.angular)]
+        dz = "" if it.dz is None else f"{np.linalg.norm(it.dz / self.problem.input_scale):10.3e}"
+        kappa = "" if it.kappa is None else f"{it.kappa:6.3f}"
+        rank = "" if it.rank is None else f"{it.rank:4d}"
+        print(f"{it.k:3d} {it.Q:10.3e} {dz:>10} {kappa:>6} {rank:>4} "
+              + " ".join(f"{v:13.6g}" for v in vals), file=self.stream)
+
+
+def print_summary(result: TrimResult, problem, stream):
+    """Human-readable summary of a trim result."""
+    from trimopt.trim.problem import is_angular
+
+    print(f"\nstatus : {result.status.value} ({'trimmed' if result.success else 'FAILED'})", file=stream)
+    print(f"message: {result.message}", file=stream)
+    print("trim inputs:", file=stream)
+    for name in result.trim_inputs:
+        label, v = display_value(name, result.inputs[name], is_angular(name, problem.model))
+        print(f"  {label:>14} = {v:.8g}", file=stream)
+    print("trim outputs (value / target):", file=stream)
+    for name, target in result.targets.items():
+        print(f"  {name:>14} = {result.outputs[name]: .6e} / {target: .6e}", file=stream)
+    o = result.outputs
+    print(f"  CL = {o['CL']:.6f}  CD = {o['CD']:.6f}  Cm = {o['Cm']:.3e}  nz = {o['nz']:.4f}  "
+          f"gamma = {math.degrees(o['gamma']):.4f} deg", file=stream)
+    ev = result.evaluations
+    print(f"quality {result.quality:.3e}, {result.iterations} iterations, evaluations: residual "
+          f"{ev['residual']}, jacobian {ev['jacobian']}, loads {ev['loads']}, "
+          f"{result.solver_stats.get('wall_time', 0.0) * 1e3:.1f} ms ({result.solver})", file=stream)
+
+
+def cmd_trim(args) -> int:
+    from trimopt.io.case_file import load_case
+
+    case = load_case(args.case, solver=args.solver, jacobian=args.jacobian)
+    out = sys.stdout
+    table = None
+    if not args.quiet:
+        print(f"case {case.name!r}: {case.model.aircraft.name}, {case.model.dof}-DoF, Mach {case.condition.mach:.3f}, "
+              f"{case.condition.altitude:.0f} m, solver {args.solver or case.solver}", file=out)
+        if (args.solver or case.solver) == "newton":
+            table = IterationTable(case.problem, out)
+            table.start()
+    result = case.run(args.solver, callback=table)
+    if table is not None and result.history:
+        table(result.history[-1])  # the returned point
+    if not args.quiet:
+        if result.solver == "ipopt" and args.verbose:
+            for it in result.history:
+                print(f"{it.k:3d} obj {it.extra.get('objective', float('nan')):.6e} "
+                      f"inf_pr {it.extra.get('inf_pr', float('nan')):.3e}", file=out)
+        print_summary(result, case.problem, out)
+    elif not result.success:
+        print(f"trim failed: {result.status.value}: {result.message}", file=sys.stderr)
+    if args.output:
+        write_result_json(result, case, args.output)
+    return EXIT_OK if result.success else EXIT_FAILED
+
+
+def write_result_json(result: TrimResult, case, path) -> None:
+    """Write the result with its case provenance as JSON (SI units, radians)."""
+    payload = result.to_dict()
+    payload["case"] = {
+        "file": str(case.path), "name": case.name, "aircraft": case.model.aircraft.name,
+        "dof": case.model.dof,
+        "condition": {"mach": case.condition.mach, "altitude": case.condition.altitude,
+                      "V": case.condition.V, "rho": case.condition.rho, "a": case.condition.a,
+                      "g": case.condition.g},
+    }
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(payload, indent=2, allow_nan=True))
+    tmp.replace(path)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="trimopt", description="Trimmed flight states of rigid and elastic aircraft.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("trim", help="trim one case file", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("case", help="case file (TOML)")
+    p.add_argument("--solver", choices=["newton", "ipopt"], help="override the case's solver")
+    p.add_argument("--jacobian", choices=["fd", "ad"], help="Newton Jacobian: finite differences or exact AD")
+    p.add_argument("--output", "-o", help="write the result as JSON to this file")
+    verbosity = p.add_mutually_exclusive_group()
+    verbosity.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+    verbosity.add_argument("--verbose", "-v", action="store_true", help="print solver details")
+    p.set_defaults(func=cmd_trim)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``trimopt`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ModelError as err:
+        print(f"trimopt: bad input: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except TrimoptError as err:
+        print(f"trimopt: {type(err).__name__}: {err}", file=sys.stderr)
+        return EXIT_FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,207 @@
+"""Trim case files (TOML): an aircraft, a flight condition, a trim problem and solver options.
+
+Layout (SI and radians; ``*_deg`` keys for angles)::
+
+    aircraft = "../linear_demo.toml"     # relative to the case file
+    solver = "newton"                    # or "ipopt"
+    [model]      dof = 3 | 6
+    [condition]  type = "cruise" | "climb" | "descent" | "acceleration" | "simplified" (optional),
+                 mach or V [m/s], altitude [m], gamma_deg | rate_of_climb [m/s], acceleration [m/s²], CL
+    [trim]       inputs = [...], objective = "..." (Ipopt, m < n)
+    [trim.targets] [trim.fixed] [trim.initial] [trim.bounds] [trim.max_step]
+    [trim.output_scale] [trim.input_scale]
+    [newton]     NewtonOptions fields      [ipopt]  IpoptOptions fields
+
+A condition ``type`` fills inputs, targets and initial values (:func:`trimopt.flight.conditions.preset`);
+``[trim]`` entries override them (``inputs`` replaces the list, tables are merged).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+from trimopt.aero.factory import make_aero_model
+from trimopt.errors import ModelError
+from trimopt.flight.conditions import FlightCondition, preset
+from trimopt.flight.eom import FlightModel
+from trimopt.io.model_file import _Reader, load_aircraft, read_toml
+from trimopt.io.units import si_table
+from trimopt.trim.newton import NewtonOptions, solve_newton
+from trimopt.trim.nlp import IpoptOptions, solve_ipopt
+from trimopt.trim.problem import TrimProblem, is_angular
+from trimopt.trim.result import TrimResult
+
+SOLVERS = ("newton", "ipopt")
+CASE_KEYS = {"name", "description", "aircraft", "solver", "model", "condition", "trim", "newton", "ipopt"}
+CONDITION_KEYS = {"type", "mach", "V", "altitude", "gamma", "gamma_deg", "rate_of_climb", "acceleration", "CL"}
+TRIM_KEYS = {"inputs", "targets", "fixed", "initial", "bounds", "max_step", "output_scale", "input_scale",
+             "objective"}
+#: Outputs in radians (or rad/s) whose file keys may end in ``_deg``.
+ANGULAR_OUTPUTS = {"gamma", "chi", "alphadot", "betadot", "phidot", "thetadot", "psidot", "pdot", "qdot", "rdot"}
+
+
+@dataclass
+class Case:
+    """A loaded trim case, ready to run.
+
+    Attributes
+    ----------
+    path : Path
+    name : str
+    model : FlightModel
+    condition : FlightCondition
+    problem : TrimProblem
+    solver : str
+    newton : NewtonOptions
+    ipopt : IpoptOptions
+    data : dict
+        The parsed file (for provenance in result files).
+    """
+
+    path: Path
+    name: str
+    model: FlightModel
+    condition: FlightCondition
+    problem: TrimProblem
+    solver: str
+    newton: NewtonOptions
+    ipopt: IpoptOptions
+    data: dict
+
+    def run(self, solver: str | None = None, callback=None) -> TrimResult:
+        """Trim with ``solver`` (default: the case's)."""
+        name = solver or self.solver
+        if name == "newton":
+            return solve_newton(self.problem, self.newton, callback=callback)
+        if name == "ipopt":
+            return solve_ipopt(self.problem, self.ipopt)
+        raise ModelError(f"unknown solver {name!r}; expected one of {SOLVERS}", self.path, "solver")
+
+
+def _options(cls, table: dict, file, key):
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(table) - set(fields))
+    if unknown:
+        raise ModelError(f"unknown option; expected one of {sorted(fields)}", file, f"{key}.{unknown[0]}")
+    try:
+        return cls(**table)
+    except ModelError as err:
+        raise ModelError(err.detail, file, err.key or key) from err
+    except TypeError as err:
+        raise ModelError(str(err), file, key) from err
+
+
+def load_case(path, solver: str | None = None, jacobian: str | None = None) -> Case:
+    """Read a case file and build its flight model and trim problem.
+
+    Parameters
+    ----------
+    path : str or path-like
+    solver : {"newton", "ipopt"}, optional
+        Overrides the file's ``solver``.
+    jacobian : {"ad", "fd"}, optional
+        Overrides ``newton.jacobian``.
+
+    Raises
+    ------
+    ModelError
+        Naming the file (case or aircraft) and the key at fault.
+    """
+    path = Path(path)
+    data = read_toml(path)
+    r = _Reader(path)
+    r.only(data, CASE_KEYS, "")
+    ac_rel = r.string(data, "aircraft")
+    ac_path = (path.parent / ac_rel).resolve()
+    if not ac_path.exists():
+        raise ModelError(f"aircraft file {ac_rel!r} not found (resolved to {ac_path})", path, "aircraft")
+    aircraft = load_aircraft(ac_path)
+    solver_name = solver or r.string(data, "solver", default="newton", choices=SOLVERS)
+    if solver_name not in SOLVERS:
+        raise ModelError(f"unknown solver {solver_name!r}; expected one of {SOLVERS}", path, "solver")
+
+    model_t = r.table(data, "model", required=False)
+    r.only(model_t, {"dof"}, "model")
+    dof = model_t.get("dof", 6)
+    if dof not in (3, 6) or isinstance(dof, bool):
+        raise ModelError(f"dof must be 3 or 6, got {dof!r}", path, "model.dof")
+    try:
+        aero = make_aero_model(aircraft)
+        model = FlightModel(aircraft, aero, dof=dof)
+    except ModelError as err:
+        raise ModelError(err.detail, err.file or path, err.key) from err
+
+    cond_t = r.table(data, "condition")
+    r.only(cond_t, CONDITION_KEYS, "condition")
+    kind = r.string(data, "condition.type", default="") or None
+    cond_t = si_table({k: v for k, v in cond_t.items() if k != "type"}, lambda n: n == "gamma", path,
+                      "condition")
+    altitude = r.number(data, "condition.altitude", nonnegative=True)
+    if ("mach" in cond_t) == ("V" in cond_t):
+        raise ModelError("give exactly one of 'mach' or 'V'", path, "condition")
+    try:
+        condition = (FlightCondition.from_mach(cond_t["mach"], altitude) if "mach" in cond_t
+                     else FlightCondition.from_speed(cond_t["V"], altitude))
+    except ModelError as err:
+        raise ModelError(err.detail, path, err.key) from err
+
+    trim_t = r.table(data, "trim", required=False)
+    r.only(trim_t, TRIM_KEYS, "trim")
+    inputs, targets, initial, fixed = None, {}, {}, {"V": condition.V}
+    if kind is not None:
+        try:
+            spec = preset(kind, model, condition, gamma=cond_t.get("gamma"),
+                          rate_of_climb=cond_t.get("rate_of_climb"),
+                          acceleration=cond_t.get("acceleration", 0.0), CL=cond_t.get("CL"))
+        except ModelError as err:
+            raise ModelError(err.detail, path, err.key) from err
+        inputs, targets, initial, fixed = list(spec.inputs), dict(spec.targets), dict(spec.initial), dict(spec.fixed)
+    elif any(k in cond_t for k in ("gamma", "rate_of_climb", "acceleration", "CL")):
+        raise ModelError("gamma/rate_of_climb/acceleration/CL need a condition 'type'", path, "condition.type")
+
+    if "inputs" in trim_t:
+        value = trim_t["inputs"]
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise ModelError(f"expected a list of input names, got {value!r}", path, "trim.inputs")
+        inputs = list(value)
+    if inputs is None:
+        raise ModelError("no trim inputs: give [trim] inputs = [...] or a condition type", path, "trim.inputs")
+
+    def angular_input(n):
+        return n in model.input_names and is_angular(n, model)
+
+    tables = {}
+    for key, angular in (("targets", lambda n: n in ANGULAR_OUTPUTS), ("fixed", angular_input),
+                         ("initial", angular_input), ("bounds", angular_input), ("max_step", angular_input),
+                         ("output_scale", lambda n: n in ANGULAR_OUTPUTS), ("input_scale", angular_input)):
+        t = r.table(data, f"trim.{key}", required=False)
+        tables[key] = si_table(t, angular, path, f"trim.{key}")
+    targets.update(tables["targets"])
+    if not targets:
+        raise ModelError("no trim targets: give [trim.targets] or a condition type", path, "trim.targets")
+    fixed.update(tables["fixed"])
+    for name in inputs:
+        fixed.pop(name, None)
+    initial = {k: v for k, v in initial.items() if k in inputs}
+    initial.update(tables["initial"])
+    objective = trim_t.get("objective")
+    if objective is not None and not isinstance(objective, str):
+        raise ModelError(f"expected a string, got {objective!r}", path, "trim.objective")
+
+    problem = TrimProblem(
+        model, condition, inputs, targets, fixed=fixed, initial=initial, bounds=tables["bounds"],
+        max_step=tables["max_step"], output_scale=tables["output_scale"],
+        input_scale=tables["input_scale"], objective=objective, source=str(path))
+
+    newton_t = dict(r.table(data, "newton", required=False))
+    if jacobian is not None:
+        newton_t["jacobian"] = jacobian
+    newton = _options(NewtonOptions, newton_t, path, "newton")
+    ipopt = _options(IpoptOptions, dict(r.table(data, "ipopt", required=False)), path, "ipopt")
+    return Case(path=path, name=r.string(data, "name", default=path.stem), model=model, condition=condition,
+                problem=problem, solver=solver_name, newton=newton, ipopt=ipopt, data=data)
+
+
+__all__ = ["Case", "load_case"]

@@ -95,6 +95,9 @@ def _mesh_half(surface: LiftingSurface, input_names: tuple[str, ...]):
 
     eta_e = spacing(ns, surface.span_spacing, half=surface.mirror)
     eta_a, eta_b = eta_e[:-1], eta_e[1:]
+    # spanwise control-point position within each strip: the mid-angle of the cosine mapping
+    eta_c = spacing(2 * ns, surface.span_spacing, half=surface.mirror)[1::2]
+    cp_frac = (eta_c - eta_a) / (eta_b - eta_a)
     eta_m = 0.5 * (eta_a + eta_b)
     interval = np.clip(np.searchsorted(eta_k, eta_m, side="right") - 1, 0, len(secs) - 2)  # (ns,)
 
@@ -145,7 +148,7 @@ def _mesh_half(surface: LiftingSurface, input_names: tuple[str, ...]):
         hz = le[0, 2] if am.hinge_z is None else am.hinge_z
         axis[k] = np.array([0.0, 1.0, 0.0])
         pivot[k] = np.array([am.hinge_x, 0.0, hz])
-    return dict(corners=corners, slope=slope, axis=axis, pivot=pivot, mgain=mgain, eta=eta_m)
+    return dict(corners=corners, slope=slope, axis=axis, pivot=pivot, mgain=mgain, eta=eta_m, cp_frac=cp_frac)
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,6 +204,7 @@ class Lattice:
     input_axis_g: np.ndarray
     input_pivot_g: np.ndarray
     input_all_moving: np.ndarray
+    cp_span_fraction: np.ndarray
     deflections: np.ndarray = field(default=None)
 
     def __post_init__(self):
@@ -212,8 +216,8 @@ class Lattice:
         le_a, le_b, te_b, te_a = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
         A = le_a + 0.25 * (te_a - le_a)
         B = le_b + 0.25 * (te_b - le_b)
-        le_m, te_m = 0.5 * (le_a + le_b), 0.5 * (te_a + te_b)
-        cp = le_m + 0.75 * (te_m - le_m)
+        f = self.cp_span_fraction[:, None]
+        cp = (1.0 - f) * (le_a + 0.75 * (te_a - le_a)) + f * (le_b + 0.75 * (te_b - le_b))
         d1, d2 = te_b - le_a, te_a - le_b
         cr = np.cross(d2, d1)
         area = 0.5 * np.linalg.norm(cr, axis=1)
@@ -244,6 +248,7 @@ class Lattice:
             strip_chord=strip_area / strip_width, strip_center_g=center, strip_normal_g=nrm,
             strip_te_a_g=te_a[last], strip_te_b_g=te_b[last], strip_cd0=cd0, strip_cd2=cd2,
             strip_side=self.side[first],
+            strip_cp_fraction=self.cp_span_fraction[first],
         ).items():
             object.__setattr__(self, name, val)
 
@@ -389,20 +394,22 @@ def build_lattice(surfaces, deflections=None, rotate_geometry: bool = True, inpu
             ax = (-(half["axis"] * _REFLECT_Y) * half["mgain"][:, None, None, None])[:, ::-1]
             # (-R axis: mirror image of a right-hand rotation; the all-moving +y axis maps onto itself)
             pv = (half["pivot"] * _REFLECT_Y)[:, ::-1]
-            blocks.append((cm, half["slope"][::-1], ax, pv, -1, half["eta"][::-1]))
-        blocks.append((half["corners"], half["slope"], half["axis"], half["pivot"], 1, half["eta"]))
-        for corners, slope, ax, pv, side, eta in blocks:
+            fr = 1.0 - half["cp_frac"][::-1]
+            blocks.append((cm, half["slope"][::-1], ax, pv, -1, half["eta"][::-1], fr))
+        blocks.append((half["corners"], half["slope"], half["axis"], half["pivot"], 1, half["eta"], half["cp_frac"]))
+        for corners, slope, ax, pv, side, eta, fr in blocks:
             parts.append(
                 dict(
                     corners=corners.reshape(-1, 4, 3),
                     slope=slope.reshape(-1),
-                    axis=ax.reshape(len(input_names), -1, 3),
-                    pivot=pv.reshape(len(input_names), -1, 3),
+                    axis=ax.reshape(len(input_names), ns * nc, 3),
+                    pivot=pv.reshape(len(input_names), ns * nc, 3),
                     surface=np.full(ns * nc, isurf),
                     strip=strip0 + np.repeat(np.arange(ns), nc),
                     chord=np.tile(np.arange(nc), ns),
                     side=np.full(ns * nc, side),
                     eta=eta,
+                    cp_frac=np.repeat(fr, nc),
                 )
             )
             strip0 += ns
@@ -421,6 +428,7 @@ def build_lattice(surfaces, deflections=None, rotate_geometry: bool = True, inpu
         input_axis_g=cat("axis", 1),
         input_pivot_g=cat("pivot", 1),
         input_all_moving=np.array([k in all_moving_names for k in input_names], dtype=bool),
+        cp_span_fraction=cat("cp_frac"),
     )
     if deflections is not None:
         lat = lat.deflect(deflections, rotate_geometry=rotate_geometry)

@@ -161,8 +161,8 @@ def inverted_panels(points_before, points_after, *, min_area_ratio: float = 1e-2
         raise ModelError(f"points_before must have shape (ni, nj, 3) with ni, nj >= 2, got {before.shape}",
                          key="points_before")
     if after.shape != before.shape:
-        raise ModelError(f"points_after must have the shape of points_before {before.shape}, got {after.shape}",
-                         key="points_after")
+        raise ModelError(f"points_after must have the shape of points_before {before.shape}, "
+                         f"got {after.shape}", key="points_after")
     if not 0.0 <= min_area_ratio < 1.0:
         raise ModelError(f"min_area_ratio must lie in [0, 1), got {min_area_ratio!r}", key="min_area_ratio")
 

@@ -23,6 +23,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
+from scipy.spatial.distance import cdist
 from scipy.special import xlogy
 
 from trimopt.errors import ModelError
@@ -453,7 +454,7 @@ class VolumeSpline:
                                  key="struct_points")
         m = 1 + self.dim
         lhs = np.zeros((ns + m, ns + m))
-        lhs[:ns, :ns] = self._phi(self._sqdist(self._xi, self._xi)[0], self._radius)
+        lhs[:ns, :ns] = self._phi(self._sqdist(self._xi, self._xi), self._radius)
         lhs[:ns, :ns] += self._smooth * np.eye(ns)
         poly = self._poly(self._xi)
         lhs[:ns, ns:], lhs[ns:, :ns] = poly, poly.T
@@ -468,17 +469,19 @@ class VolumeSpline:
 
     # -- kernel pieces ---------------------------------------------------------------------------
     @staticmethod
-    def _sqdist(a: np.ndarray, b: np.ndarray):
-        """Squared distances ``(na, nb)`` and differences ``(na, nb, d)`` of local coordinates."""
-        diff = a[:, None, :] - b[None, :, :]
-        return np.einsum("ijk,ijk->ij", diff, diff), diff
+    def _sqdist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Squared distances ``(na, nb)`` of local coordinates ``(na, d)``, ``(nb, d)``."""
+        if a.shape[1] == 0:
+            return np.zeros((a.shape[0], b.shape[0]))
+        return cdist(a, b, "sqeuclidean")
 
     def _poly(self, xi: np.ndarray) -> np.ndarray:
         """Polynomial basis ``[1, ξ / L]`` of scaled local coordinates, shape (n, 1 + d)."""
         return np.hstack([np.ones((xi.shape[0], 1)), xi])
 
     def _local(self, target_points):
-        """Validated targets → scaled local coordinates ``ξ / L (nt, d)``, normal offsets ``ζ (nt, 3 − d)`` [m]."""
+        """Validated targets → scaled local coordinates ``ξ / L (nt, d)`` and normal offsets
+        ``ζ (nt, 3 − d)`` [m]."""
         rel = _points(target_points, "target_points", min_count=0) - self.centre
         zeta = rel @ self.normals.T
         zeta[np.abs(zeta) <= 1e-12 * self._extent] = 0.0        # on the span up to round-off
@@ -491,12 +494,13 @@ class VolumeSpline:
 
     def _rows(self, xi_t: np.ndarray, with_grad: bool):
         """Cardinal rows ``H (nt, ns)`` and, optionally, their gradients ``G (d, nt, ns)`` [1/m]."""
-        r2, diff = self._sqdist(xi_t, self._xi)
+        r2 = self._sqdist(xi_t, self._xi)
         h = self._phi(r2, self._radius) @ self._lam + self._poly(xi_t) @ self._coef
         if not with_grad:
             return h, None
-        g = self._grad(r2, self._radius)
-        grad = (np.einsum("tj,tjk,jl->ktl", g, diff, self._lam) + self._coef[1:, None, :]) / self._scale
+        diff = xi_t.T[:, :, None] - self._xi.T[:, None, :]                # (d, nt, ns)
+        gdiff = self._grad(r2, self._radius)[None] * diff
+        grad = (gdiff @ self._lam + self._coef[1:, None, :]) / self._scale
         return h, grad
 
     # -- public ------------------------------------------------------------------------------------
@@ -524,11 +528,13 @@ class VolumeSpline:
         off_span = bool(np.any(zeta != 0.0))
         out = np.empty((xi_t.shape[0], 3))
         for rows in self._chunks(xi_t.shape[0]):
-            r2, diff = self._sqdist(xi_t[rows], self._xi)
+            r2 = self._sqdist(xi_t[rows], self._xi)
             out[rows] = self._phi(r2, self._radius) @ lam + self._poly(xi_t[rows]) @ coef
             if off_span:
                 lam_n = lam @ self.normals.T                        # (ns, 3 − d)
-                grad_n = (np.einsum("tj,tjk,jm->tkm", self._grad(r2, self._radius), diff, lam_n)
+                diff = xi_t[rows].T[:, :, None] - self._xi.T[:, None, :]          # (d, nt, ns)
+                gdiff = self._grad(r2, self._radius)[None] * diff
+                grad_n = (np.moveaxis(gdiff @ lam_n, 0, 1)
                           + (coef[1:] @ self.normals.T)[None]) / self._scale   # ∂(n_m·s)/∂ξ_k [1]
                 out[rows] -= np.einsum("tm,tkm,ka->ta", zeta[rows], grad_n, self.basis)
         return out
@@ -598,7 +604,7 @@ class SplineOperator:
         out = self.H @ u
         if self._coupling is not None:
             zeta, grad, basis, normals = self._coupling
-            slope = np.einsum("ktj,jm->tkm", grad, u @ normals.T)
+            slope = np.moveaxis(grad @ (u @ normals.T), 0, 1)                # (nt, d, 3 − d)
             out -= np.einsum("tm,tkm,ka->ta", zeta, slope, basis)
         return out
 
@@ -608,7 +614,8 @@ class SplineOperator:
         out = self.H.T @ f
         if self._coupling is not None:
             zeta, grad, basis, normals = self._coupling
-            out -= np.einsum("tm,tk,ktj->jm", zeta, f @ basis.T, grad) @ normals
+            weight = (f @ basis.T).T[:, :, None] * zeta[None, :, :]          # (d, nt, 3 − d)
+            out -= np.einsum("ktj,ktm->jm", grad, weight, optimize=True) @ normals
         return out
 
     def matrix(self) -> np.ndarray:
@@ -619,7 +626,7 @@ class SplineOperator:
             full[:, a, :, a] = self.H
         if self._coupling is not None:
             zeta, grad, basis, normals = self._coupling
-            full -= np.einsum("tm,ktj,ka,mb->tajb", zeta, grad, basis, normals)
+            full -= np.einsum("tm,ktj,ka,mb->tajb", zeta, grad, basis, normals, optimize=True)
         return full.reshape(3 * nt, 3 * ns)
 
 

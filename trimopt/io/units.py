@@ -52,7 +52,7 @@ def si_table(table: dict, is_angular, file=None, prefix: str = "") -> dict:
         if key.endswith("_deg"):
             name = key[:-4]
             if not is_angular(name):
-                raise ModelError(f"'{name}' is not an angle; '_deg' is only for angles and rates", file, full)
+                raise ModelError(f"'{name}' is not an angle or angular rate of this model; '_deg' is only for those", file, full)
             factor = DEG
         else:
             name, factor = key, 1.0

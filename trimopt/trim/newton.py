@@ -215,7 +215,8 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                 z_new = zs_new * s_z
                 q_new, y_new = problem.evaluate(z_new)
                 Q_new = float(np.linalg.norm(q_new)) if np.all(np.isfinite(q_new)) else np.inf
-                if Q_new <= Q * (1.0 + opts.max_quality_increase):
+                # round-off slack: at a least-squares optimum Q only fluctuates in its last digits
+                if Q_new <= Q * (1.0 + opts.max_quality_increase) + 1e-14 * (1.0 + Q):
                     accepted = True
                     break
                 kappa *= 0.5

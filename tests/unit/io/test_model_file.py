@@ -1,0 +1,69 @@
+"""Model files: the shipped demo loads; malformed files give ModelError naming the file and the key."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trimopt.errors import ModelError
+from trimopt.io.model_file import load_aircraft
+
+DEMO = Path(__file__).resolve().parents[3] / "models" / "linear_demo.toml"
+
+
+def test_demo_loads(linear_aircraft):
+    ac = linear_aircraft
+    assert ac.mass.mass == 60000.0 and ac.reference.S == 122.6
+    assert ac.mass.inertia_b[0, 2] == -0.05e6  # Ixz = ∫xz dm enters with a minus sign
+    assert len(ac.engines) == 2 and np.allclose(ac.engines[0].direction_g, [-1, 0, 0])
+    assert ac.aero.control_names == ("eta", "aileron", "rudder")
+    assert ac.control_limits["eta"] == pytest.approx((np.radians(-14), np.radians(4)))
+
+
+def mutate(tmp_path, pattern, replacement, count=1):
+    text = DEMO.read_text()
+    new, n = re.subn(pattern, replacement, text, count=count, flags=re.M)
+    assert n == count, pattern
+    path = tmp_path / "bad.toml"
+    path.write_text(new)
+    return path
+
+
+BAD = [
+    (r"^mass = 60000.0", "mass = -5.0", "mass.mass"),
+    (r"^mass = 60000.0", 'mass = "heavy"', "mass.mass"),
+    (r"^cg = \[16.0, 0.0, 0.0\]", "cg = [16.0, 0.0]", "mass.cg"),
+    (r"^Ixx = 1.30e6", "Ixx = 0.0", "mass.inertia.Ixx"),
+    (r"^Ixz = 0.05e6", "Ixz = 9.0e6", "mass.inertia"),
+    (r"^S = 122.6", "S = nan", "reference.S"),
+    (r"^cbar = 4.19", "", "reference.cbar"),
+    (r"^max_thrust = 120000.0", "max_thrust = -1.0", "engines[0].max_thrust"),
+    (r"^direction = \[-1.0, 0.0, 0.0\]", "direction = [0.0, 0.0, 0.0]", "engines[0].direction"),
+    (r'^model = "linear"', 'model = "cfd"', "aero.model"),
+    (r"^CL_alpha = 5.5", "CL_alfa = 5.5", "aero.linear.CL_alfa"),
+    (r"^CD0 = 0.022", "CD0 = -0.01", "aero.linear.CD0"),
+    (r"^eta_deg = \[-14.0, 4.0\]", "eta_deg = [4.0, -14.0]", "limits.eta"),
+    (r"^eta_deg = \[-14.0, 4.0\]", "flap_deg = [0.0, 40.0]", "limits.flap_deg"),
+    (r"^name = \"linear demo transport\"", "name = \"x\"\nwingspan = 3", "wingspan"),
+    (r'^controls = \["eta", "aileron", "rudder"\]', 'controls = ["eta", "eta"]', "aero.controls"),
+]
+
+
+@pytest.mark.parametrize("pattern, replacement, key", BAD, ids=[b[2] for b in BAD])
+def test_malformed_model_file(tmp_path, pattern, replacement, key):
+    """Each malformed file raises ModelError whose message names the file and the exact key."""
+    path = mutate(tmp_path, pattern, replacement)
+    with pytest.raises(ModelError) as info:
+        load_aircraft(path)
+    assert info.value.key == key
+    assert str(path) in str(info.value) and key in str(info.value)
+
+
+def test_syntax_error_and_missing_file(tmp_path):
+    bad = tmp_path / "broken.toml"
+    bad.write_text("[mass\nmass = 1")
+    with pytest.raises(ModelError, match="TOML syntax"):
+        load_aircraft(bad)
+    with pytest.raises(ModelError, match="not found"):
+        load_aircraft(tmp_path / "missing.toml")

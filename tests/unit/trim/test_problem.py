@@ -1,0 +1,62 @@
+"""TrimProblem: validation before any work, residual definition, defaults, compiled once."""
+
+import numpy as np
+import pytest
+
+from conftest import make_problem
+from trimopt.errors import ModelError
+from trimopt.trim.problem import TrimProblem
+
+
+def test_residual_is_target_minus_output(flight3, cruise_condition):
+    """q = (ŷ − ỹ)/s_y at the initial guess, against a direct EOM evaluation."""
+    p = make_problem(flight3, cruise_condition, output_scale={"udot": 2.0})
+    q, y = p.evaluate(p.z0)
+    out = flight3.evaluate(np.array(list(p.full_inputs(p.z0).values())), cruise_condition.env())
+    expected = [(p.targets[n] - out[n]) / (2.0 if n == "udot" else 1.0) for n in p.trim_outputs]
+    assert np.allclose(q, expected, rtol=1e-14)
+    assert p.residual_function.name() == "trim_residual"
+
+
+def test_defaults_thrust_bound_and_control_limits(flight3, cruise_condition):
+    """Thrust in [0, T_max(ρ)] with the engines' lapse; eta within the aircraft's limits."""
+    p = make_problem(flight3, cruise_condition)
+    ac = flight3.aircraft
+    i = p.trim_inputs.index("thrust")
+    assert p.lower[i] == 0.0 and p.upper[i] == pytest.approx(2 * 120000 * (cruise_condition.rho / 1.225) ** 0.75)
+    j = p.trim_inputs.index("eta")
+    assert (p.lower[j], p.upper[j]) == ac.control_limits["eta"]
+
+
+def test_fixed_values_change_without_rebuild(flight3, cruise_condition):
+    p = make_problem(flight3, cruise_condition)
+    f = p.residual_function
+    q1 = p.residual(p.z0)
+    p.x_base[flight3.input_index("V")] *= 1.1
+    assert p.residual_function is f
+    assert not np.allclose(p.residual(p.z0), q1)
+
+
+@pytest.mark.parametrize(
+    "kwargs, key",
+    [
+        (dict(inputs=["alpha", "nonsense"]), "trim.inputs"),
+        (dict(inputs=["alpha", "alpha"]), "trim.inputs"),
+        (dict(targets={"lift": 1.0}), "trim.targets"),
+        (dict(inputs=[]), "trim.inputs"),
+        (dict(fixed={"alpha": 0.1}), "trim.fixed"),
+        (dict(bounds={"alpha": (0.2, 0.1)}), "trim.bounds.alpha"),
+        (dict(bounds={"beta": (0.0, 0.1)}), "trim.bounds.beta"),
+        (dict(initial={"alpha": 0.5}, bounds={"alpha": (-0.1, 0.2)}), "trim.initial.alpha"),
+        (dict(max_step={"alpha": -1.0}), "trim.max_step.alpha"),
+        (dict(initial={"alpha": float("nan")}), "trim.initial.alpha"),
+        (dict(output_scale={"udot": 0.0}), "trim.output_scale.udot"),
+    ],
+)
+def test_invalid_problem_is_model_error(flight3, cruise_condition, kwargs, key):
+    base = dict(inputs=["alpha", "eta", "theta", "thrust"], targets={"udot": 0, "wdot": 0, "qdot": 0, "gamma": 0},
+                fixed={"V": cruise_condition.V})
+    base.update(kwargs)
+    with pytest.raises(ModelError) as info:
+        TrimProblem(flight3, cruise_condition, base.pop("inputs"), base.pop("targets"), **base)
+    assert info.value.key == key

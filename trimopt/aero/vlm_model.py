@@ -1,0 +1,345 @@
+"""Vortex-lattice aerodynamic models implementing the contract of :mod:`trimopt.aero.base`.
+
+Both expose ``aero(state[5], controls[n_c], V, mach) -> C[6]`` (see :mod:`trimopt.aero.base`).
+
+* :class:`SymbolicVLM` — one symbolic CasADi graph with exact AD Jacobians. The influence matrix
+  is built and LU-factored **once, at the Mach number given to the constructor**; the ``mach``
+  input of the Function is accepted for the contract but **ignored**. Boundary conditions are
+  affine in the basis vector
+
+  ``s = [v, w, d_1 v, d_1 w, ..., d_nc v, d_nc w]`` (length ``6 (1 + n_c)``),
+
+  with ``v`` the unit free-stream flow direction and ``w = omega / V`` [1/m] the reduced rates in
+  geometry axes and ``d_k`` the control inputs; control normals are rotated linearly (small angle)
+  about their hinge, ``n(d) = n0 + sum_k d_k axis_k x n0``. The non-dimensional circulation is
+  ``Gamma / V = G s`` with the constant ``G = A^-1 B`` (B the basis right-hand sides), so the
+  Kutta–Joukowski forces and moments and the Trefftz drag are constant quadratic forms in ``s``,
+  and the profile drag is a polynomial of ``s``. Definitions follow :func:`trimopt.aero.vlm.solve_vlm`
+  exactly (with linearised normals), so both agree at zero deflection to round-off.
+* :class:`CallbackVLM` — a ``casadi.Callback`` black box: for every evaluation it applies the
+  deflections to the lattice (panels really rotated about their hinges, large angles allowed,
+  optional elastic deformation), solves the VLM with NumPy at the Function's ``mach`` input and
+  returns ``C``. Influence systems are cached per (deflections, Mach, deformation), so derivatives
+  with respect to the state and V reuse the LU factorisation. Its Jacobian is by **CasADi finite
+  differences** (``enable_fd``, central differences by default, step ``fd_step``).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import casadi as ca
+import numpy as np
+
+from trimopt.aero.base import AERO_FUNCTION_INPUTS, AERO_FUNCTION_OUTPUTS, STATE_NAMES
+from trimopt.aero.lattice import Lattice, build_lattice
+from trimopt.aero.vlm import AeroLoads, build_system, solve_vlm
+from trimopt.errors import ModelError
+from trimopt.flight import frames
+
+_C_G2B = ca.DM(frames.GEOMETRY_TO_BODY)
+
+
+def _skew(v):
+    """Cross-product matrices ``[v]x`` (..., 3, 3) with ``[v]x u = v x u``."""
+    z = np.zeros(v.shape[:-1])
+    x, y, w = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack(
+        [np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], axis=-2
+    )
+
+
+def _control_index(lattice: Lattice, control_names):
+    """Indices of ``control_names`` in ``lattice.input_names`` (unknown names -> ModelError)."""
+    if control_names is None:
+        return tuple(lattice.input_names), list(range(len(lattice.input_names)))
+    names = tuple(control_names)
+    if len(set(names)) != len(names):
+        raise ModelError(f"duplicate control names {list(names)}", key="controls")
+    unknown = [k for k in names if k not in lattice.input_names]
+    if unknown:
+        raise ModelError(
+            f"control(s) {unknown} act on no surface; known inputs {list(lattice.input_names)}", key="controls"
+        )
+    return names, [lattice.input_names.index(k) for k in names]
+
+
+class SymbolicVLM:
+    """Vortex lattice as one symbolic CasADi Function (exact AD Jacobians).
+
+    Parameters
+    ----------
+    lattice : Lattice
+        Undeflected lattice (:func:`trimopt.aero.lattice.build_lattice`).
+    reference : Reference-like
+        ``S, cbar, b, point_g``.
+    mach : float
+        Mach number at which the influence matrix is built (the Function's ``mach`` input is
+        ignored).
+    control_names : sequence of str, optional
+        Order of the ``controls`` input; default ``lattice.input_names``. Inputs of the lattice not
+        listed are held at zero.
+    name : str
+        Name of the Function.
+
+    Attributes
+    ----------
+    control_names : tuple of str
+    expensive : bool
+        False.
+    n_loads_evaluations : int
+        Always 0 (no loads solves during evaluation).
+    """
+
+    expensive = False
+
+    def __init__(self, lattice: Lattice, reference, mach: float = 0.0, control_names=None, name: str = "aero"):
+        self.lattice = lattice
+        self.reference = reference
+        self.control_names, self._idx = _control_index(lattice, control_names)
+        self.mach = float(mach)
+        self.name = name
+        self.n_loads_evaluations = 0
+        self.system = build_system(lattice, self.mach)
+        self._precompute()
+        self._function = None
+
+    # ------------------------------------------------------------------------------------
+    def _precompute(self):
+        lat, ref = self.lattice, self.reference
+        r0 = np.asarray(ref.point_g, dtype=float)
+        n = lat.n_panels
+        nc = len(self.control_names)
+        m = 6 * (1 + nc)
+        n0 = lat.normal_g
+        dn = lat.input_dnormal_g()[self._idx] if nc else np.zeros((0, n, 3))
+        r_cp = lat.control_g - r0
+        cols = [-n0, np.cross(r_cp, n0)]
+        for k in range(nc):
+            cols += [-dn[k], np.cross(r_cp, dn[k])]
+        Bmat = np.concatenate(cols, axis=1)  # (n, m)
+        G = self.system.solve(Bmat)  # (n, m): Gamma / V = G s
+        K = np.einsum("ijk,jm->ikm", self.system.W_mid, G)  # induced part of v_loc / V
+        K[:, :, 0:3] += np.eye(3)[None]
+        K[:, :, 3:6] += _skew(lat.mid_g - r0)  # -w x r = r x w
+        l_g = lat.vortex_b_g - lat.vortex_a_g
+        J = -np.einsum("iab,ibm->iam", _skew(l_g), K)  # v_loc x l
+        S = float(ref.S)
+        self._QF = (2.0 / S) * np.einsum("im,icn->cmn", G, J)
+        JM = np.einsum("iab,ibm->iam", _skew(lat.mid_g - r0), J)
+        self._QM = (2.0 / S) * np.einsum("im,icn->cmn", G, JM)
+        Gs = np.zeros((lat.n_strips, m))
+        np.add.at(Gs, lat.strip_index, G)
+        self._QT = Gs.T @ self.system.M_trefftz @ Gs / S
+        self._Lcl = 2.0 * Gs / lat.strip_chord[:, None]
+        self._prof_a = lat.strip_area / S
+        self._r_strip = lat.strip_center_g - r0
+        self._m = m
+
+    def _coefficients_sx(self, state, controls):
+        lat = self.lattice
+        alpha, beta, p, q, r = (state[i] for i in range(5))
+        V = self._V
+        v_g = ca.mtimes(_C_G2B, -frames.velocity_body(1.0, alpha, beta))
+        w_g = ca.mtimes(_C_G2B, ca.vertcat(p, q, r)) / V
+        parts = [v_g, w_g]
+        for k in range(len(self.control_names)):
+            parts += [controls[k] * v_g, controls[k] * w_g]
+        s = ca.vertcat(*parts)
+
+        def quad(Q):
+            return ca.mtimes(s.T, ca.mtimes(ca.DM(Q), s))
+
+        CF_g = ca.vertcat(*[quad(self._QF[c]) for c in range(3)])
+        CM_g = ca.vertcat(*[quad(self._QM[c]) for c in range(3)])
+        CDi = quad(0.5 * (self._QT + self._QT.T))
+        cl = ca.mtimes(ca.DM(self._Lcl), s)
+        d = ca.DM(self._prof_a * lat.strip_cd0) + ca.DM(self._prof_a * lat.strip_cd2) * cl**2
+        CD0 = ca.sum1(d)
+        CM_g = CM_g + ca.cross(ca.mtimes(ca.DM(self._r_strip).T, d), v_g)
+        CL, _CDnf, CY = frames.body_force_to_wind_coefficients(ca.mtimes(_C_G2B, CF_g), alpha, beta)
+        CM_b = ca.mtimes(_C_G2B, CM_g)
+        ref = self.reference
+        return ca.vertcat(CL, CDi + CD0, CY, CM_b[0] / ref.b, CM_b[1] / ref.cbar, CM_b[2] / ref.b)
+
+    def function(self) -> ca.Function:
+        """``aero(state[5], controls[n_c], V, mach) -> C[6]`` (SX graph, callable with MX)."""
+        if self._function is None:
+            state = ca.SX.sym("state", len(STATE_NAMES))
+            controls = ca.SX.sym("controls", len(self.control_names))
+            V = ca.SX.sym("V")
+            mach = ca.SX.sym("mach")
+            self._V = V
+            C = self._coefficients_sx(state, controls)
+            self._function = ca.Function(
+                self.name, [state, controls, V, mach], [C], list(AERO_FUNCTION_INPUTS), list(AERO_FUNCTION_OUTPUTS)
+            )
+        return self._function
+
+
+class _VLMCallback(ca.Callback):
+    """The CasADi node of :class:`CallbackVLM` (evaluation delegated to the owner)."""
+
+    def __init__(self, owner: "CallbackVLM", name: str, opts: dict):
+        ca.Callback.__init__(self)
+        self._owner = owner
+        self._sizes = (len(STATE_NAMES), len(owner.control_names), 1, 1)
+        self.construct(name, opts)
+
+    def get_n_in(self):
+        return 4
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return AERO_FUNCTION_INPUTS[i]
+
+    def get_name_out(self, i):
+        return AERO_FUNCTION_OUTPUTS[i]
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._sizes[i], 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(6, 1)
+
+    def eval(self, arg):
+        st = np.asarray(arg[0], dtype=float).reshape(-1)
+        ctl = np.asarray(arg[1], dtype=float).reshape(-1)
+        loads = self._owner.loads(st, ctl, float(arg[2]), float(arg[3]))
+        return [ca.DM(loads.coefficients)]
+
+
+class CallbackVLM:
+    """Vortex lattice behind a ``casadi.Callback`` (geometry rebuilt per evaluation).
+
+    Parameters
+    ----------
+    lattice : Lattice
+        Undeflected lattice (:func:`trimopt.aero.lattice.build_lattice`).
+    reference : Reference-like
+    control_names : sequence of str, optional
+        Order of the ``controls`` input (default ``lattice.input_names``).
+    rotate_geometry : bool
+        True (default): deflected panels are really rotated about their hinges (exact, large
+        angles). False: only their normals are turned (see :meth:`Lattice.deflect`).
+    rho : float
+        Density [kg/m^3] for the dimensional loads kept in :attr:`last_loads`.
+    fd_method : str
+        CasADi finite-difference scheme for the Jacobian (``'central'``, ``'forward'`` …).
+    fd_step : float
+        Finite-difference step (absolute, in the units of each input).
+    cache_size : int
+        Number of factored influence systems kept (per deflection / Mach / deformation).
+    name : str
+
+    Attributes
+    ----------
+    expensive : bool
+        True.
+    n_loads_evaluations : int
+        VLM solves performed (each Function evaluation, including FD perturbations).
+    n_matrix_builds : int
+        Influence matrices built and factored.
+    last_loads : AeroLoads or None
+        The loads of the last evaluation (distributed forces for FSI).
+
+    Notes
+    -----
+    Keep this object alive while the Function (or any graph using it) is in use.
+    """
+
+    expensive = True
+
+    def __init__(
+        self,
+        lattice: Lattice,
+        reference,
+        control_names=None,
+        rotate_geometry: bool = True,
+        rho: float = 1.225,
+        fd_method: str = "central",
+        fd_step: float = 1e-6,
+        cache_size: int = 8,
+        name: str = "aero",
+    ):
+        self.lattice = lattice
+        self.reference = reference
+        self.control_names, self._idx = _control_index(lattice, control_names)
+        self.rotate_geometry = bool(rotate_geometry)
+        self.rho = float(rho)
+        self.n_loads_evaluations = 0
+        self.n_matrix_builds = 0
+        self.last_loads: AeroLoads | None = None
+        self._dx = None
+        self._version = 0
+        self._cache: OrderedDict = OrderedDict()
+        self._cache_size = int(cache_size)
+        self._opts = {"enable_fd": True, "fd_method": fd_method, "fd_options": {"h": float(fd_step)}}
+        self._name = name
+        self._callback = None
+
+    # ------------------------------------------------------------------------------------
+    def set_deformation(self, dx_corners_g=None):
+        """Set (or clear with ``None``) panel-corner displacements (n, 4, 3) [m], geometry axes.
+
+        The displacements are added after the control deflections. Clears the system cache.
+        """
+        if dx_corners_g is not None:
+            self.lattice.deformed(dx_corners_g)  # validates the shape
+            dx_corners_g = np.array(dx_corners_g, dtype=float)
+        self._dx = dx_corners_g
+        self._version += 1
+        self._cache.clear()
+
+    def current_lattice(self, controls) -> Lattice:
+        """The lattice for control values ``controls`` (n_c,) [rad], with the deformation applied."""
+        ctl = np.asarray(controls, dtype=float).reshape(-1)
+        if ctl.shape != (len(self.control_names),):
+            raise ModelError(f"expected {len(self.control_names)} control values, got {ctl.size}", key="controls")
+        full = np.zeros(len(self.lattice.input_names))
+        full[self._idx] = ctl
+        lat = self.lattice.deflect(full, rotate_geometry=self.rotate_geometry) if np.any(full) else self.lattice
+        if self._dx is not None:
+            lat = lat.deformed(self._dx)
+        return lat
+
+    def _system(self, controls, mach):
+        key = (tuple(np.asarray(controls, dtype=float).reshape(-1).tolist()), float(mach), self._version)
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            return self._cache[key]
+        lat = self.current_lattice(controls)
+        system = build_system(lat, mach)
+        self.n_matrix_builds += 1
+        self._cache[key] = system
+        while len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+        return system
+
+    def loads(self, state, controls, V, mach) -> AeroLoads:
+        """Solve the VLM: ``state = (alpha, beta, p, q, r)``, ``controls`` (n_c,) [rad], V [m/s], Mach."""
+        st = np.asarray(state, dtype=float).reshape(-1)
+        if st.shape != (5,):
+            raise ModelError(f"state must have 5 entries {STATE_NAMES}, got {st.size}", key="state")
+        system = self._system(controls, mach)
+        loads = solve_vlm(
+            system.lattice, self.reference, V, st[0], st[1], st[2], st[3], st[4], mach=mach, rho=self.rho,
+            system=system,
+        )
+        self.n_loads_evaluations += 1
+        self.last_loads = loads
+        return loads
+
+    def function(self) -> ca.Function:
+        """The ``casadi.Callback`` ``aero(state[5], controls[n_c], V, mach) -> C[6]`` (FD Jacobian)."""
+        if self._callback is None:
+            self._callback = _VLMCallback(self, self._name, self._opts)
+        return self._callback
+
+
+def vlm_models(surfaces, reference, mach: float = 0.0, control_names=None):
+    """Convenience: ``(SymbolicVLM, CallbackVLM)`` on the lattice of ``surfaces``."""
+    lat = build_lattice(surfaces, input_names=None)
+    return SymbolicVLM(lat, reference, mach, control_names), CallbackVLM(lat, reference, control_names)

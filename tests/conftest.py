@@ -51,7 +51,8 @@ def make_problem(model, condition, kind="cruise", **overrides):
     from trimopt.flight.conditions import preset
     from trimopt.trim.problem import TrimProblem
 
-    preset_kw = {k: overrides.pop(k) for k in ("gamma", "rate_of_climb", "acceleration", "CL") if k in overrides}
+    preset_kw = {k: overrides.pop(k) for k in ("gamma", "rate_of_climb", "acceleration", "CL", "load_factor", "phi", "beta")
+                 if k in overrides}
     spec = preset(kind, model, condition, **preset_kw)
     kw = dict(fixed=spec.fixed, initial=spec.initial)
     kw.update(overrides)

@@ -111,9 +111,3 @@ class Aircraft:
     control_limits: dict = field(default_factory=dict)
     source: str | None = None
     extra: dict = field(default_factory=dict)
-
-    def max_thrust(self, rho: float) -> float:
-        """Total maximum thrust [N] at air density ``rho`` [kg/m^3], with each engine's lapse."""
-        from trimopt.atmosphere import RHO0
-
-        return float(sum(e.max_thrust * (rho / RHO0) ** e.lapse_exponent for e in self.engines))

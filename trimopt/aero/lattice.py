@@ -206,10 +206,13 @@ class Lattice:
     input_all_moving: np.ndarray
     cp_span_fraction: np.ndarray
     deflections: np.ndarray = field(default=None)
+    normal_rotation_g: np.ndarray = field(default=None)
 
     def __post_init__(self):
         if self.deflections is None:
             object.__setattr__(self, "deflections", np.zeros(len(self.input_names)))
+        if self.normal_rotation_g is None:
+            object.__setattr__(self, "normal_rotation_g", np.zeros((self.corners_g.shape[0], 3)))
         c = self.corners_g
         if not np.all(np.isfinite(c)):
             raise ModelError("lattice corners are not finite (bad deformation or deflection?)", key="lattice")
@@ -224,6 +227,8 @@ class Lattice:
         n_flat = _unit(cr)
         span_axis = _unit(B - A)
         normal = Rotation.from_rotvec(-np.arctan(self.camber_slope)[:, None] * span_axis).apply(n_flat)
+        if np.any(self.normal_rotation_g):
+            normal = Rotation.from_rotvec(self.normal_rotation_g).apply(normal)
         l_yz = (B - A)[:, 1:]
         width = np.linalg.norm(l_yz, axis=1)
         s = self.strip_index
@@ -298,14 +303,14 @@ class Lattice:
 
         Notes
         -----
-        With ``rotate_geometry=False`` each affected panel is rotated about the line through its
-        own *control point* parallel to the hinge: the normal turns exactly as for a hinge rotation,
-        while the control point, the bound-vortex midpoint and the lattice topology stay (almost)
-        where they were. This is the exact-normal counterpart of the small-angle model used by
-        :class:`trimopt.aero.vlm_model.SymbolicVLM`.
+        With ``rotate_geometry=False`` the panel geometry is unchanged and the normals of the
+        affected panels are rotated exactly by ``axis * delta`` (accumulated in
+        ``normal_rotation_g``): the exact-normal counterpart of the small-angle model of
+        :class:`trimopt.aero.vlm_model.SymbolicVLM` (same first derivatives at zero deflection).
         """
         delta = self.deflection_vector(deflections)
         corners = self.corners_g.copy()
+        nrot = self.normal_rotation_g.copy()
         order = [k for k in range(len(delta)) if not self.input_all_moving[k]]
         order += [k for k in range(len(delta)) if self.input_all_moving[k]]
         for k in order:
@@ -316,13 +321,10 @@ class Lattice:
             if not np.any(hit):
                 continue
             if rotate_geometry:
-                piv = self.input_pivot_g[k][hit]
+                corners[hit] = _rotate_about(corners[hit], ax[hit] * delta[k], self.input_pivot_g[k][hit])
             else:
-                c = corners[hit]
-                le_m, te_m = 0.5 * (c[:, 0] + c[:, 1]), 0.5 * (c[:, 3] + c[:, 2])
-                piv = le_m + 0.75 * (te_m - le_m)
-            corners[hit] = _rotate_about(corners[hit], ax[hit] * delta[k], piv)
-        return replace(self, corners_g=corners, deflections=self.deflections + delta)
+                nrot[hit] += ax[hit] * delta[k]
+        return replace(self, corners_g=corners, deflections=self.deflections + delta, normal_rotation_g=nrot)
 
     def deformed(self, dx_corners_g) -> "Lattice":
         """Lattice with corner displacements ``dx_corners_g`` (n, 4, 3) [m] added (elastic wing).

@@ -192,6 +192,8 @@ class VLMSystem:
     lu : LU factors from ``scipy.linalg.lu_factor``
     W_mid : (n, n, 3) velocity at the bound-vortex midpoints per unit circulation [1/m]
     M_trefftz : (n_s, n_s) Trefftz drag matrix (see :func:`trefftz_matrix`)
+    W_cp : (n, n, 3) or None
+        Velocity at the control points per unit circulation [1/m] (kept on request only).
     """
 
     lattice: Lattice
@@ -200,19 +202,27 @@ class VLMSystem:
     lu: tuple
     W_mid: np.ndarray
     M_trefftz: np.ndarray
+    W_cp: np.ndarray | None = None
 
     def solve(self, rhs) -> np.ndarray:
         """``A^-1 rhs`` for (n,) or (n, k) right-hand sides."""
         return sla.lu_solve(self.lu, rhs)
 
 
-def build_system(lattice: Lattice, mach: float = 0.0) -> VLMSystem:
-    """Build and LU-factor the influence matrix, the midpoint velocities and the Trefftz matrix."""
+def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = False) -> VLMSystem:
+    """Build and LU-factor the influence matrix, the midpoint velocities and the Trefftz matrix.
+
+    ``keep_cp_velocity=True`` also keeps the (n, n, 3) control-point velocities ``W_cp``.
+    """
     m = _check_mach(mach)
-    A = influence_matrix(lattice, m)
+    W_cp = induced_velocity(lattice.control_g, lattice, m)
+    A = np.einsum("ijk,ik->ij", W_cp, lattice.normal_g)
     lu = sla.lu_factor(A, check_finite=True)
     W = induced_velocity(lattice.mid_g, lattice, m)
-    return VLMSystem(lattice=lattice, mach=m, A=A, lu=lu, W_mid=W, M_trefftz=trefftz_matrix(lattice))
+    return VLMSystem(
+        lattice=lattice, mach=m, A=A, lu=lu, W_mid=W, M_trefftz=trefftz_matrix(lattice),
+        W_cp=W_cp if keep_cp_velocity else None,
+    )
 
 
 # --------------------------------------------------------------------------------------------

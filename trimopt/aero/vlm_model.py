@@ -11,8 +11,11 @@ Both expose ``aero(state[5], controls[n_c], V, mach) -> C[6]`` (see :mod:`trimop
 
   with ``v`` the unit free-stream flow direction and ``w = omega / V`` [1/m] the reduced rates in
   geometry axes and ``d_k`` the control inputs; control normals are rotated linearly (small angle)
-  about their hinge, ``n(d) = n0 + sum_k d_k axis_k x n0``. The non-dimensional circulation is
-  ``Gamma / V = G s`` with the constant ``G = A^-1 B`` (B the basis right-hand sides), so the
+  about their hinge, ``n(d) = n0 + sum_k d_k axis_k x n0``, and the tangency condition
+  ``(V_loc + w_ind) . n(d) = 0`` is linearised in ``d`` (the induced velocity in the ``d dn`` term is
+  that of the undeflected solution), which is exact to first order in ``d``. The non-dimensional
+  circulation is ``Gamma / V = G s`` with the constant ``G = A^-1 B`` (B the basis right-hand
+  sides), so the
   Kutta–Joukowski forces and moments and the Trefftz drag are constant quadratic forms in ``s``,
   and the profile drag is a polynomial of ``s``. Definitions follow :func:`trimopt.aero.vlm.solve_vlm`
   exactly (with linearised normals), so both agree at zero deflection to round-off.
@@ -100,7 +103,7 @@ class SymbolicVLM:
         self.mach = float(mach)
         self.name = name
         self.n_loads_evaluations = 0
-        self.system = build_system(lattice, self.mach)
+        self.system = build_system(lattice, self.mach, keep_cp_velocity=True)
         self._precompute()
         self._function = None
 
@@ -114,9 +117,13 @@ class SymbolicVLM:
         n0 = lat.normal_g
         dn = lat.input_dnormal_g()[self._idx] if nc else np.zeros((0, n, 3))
         r_cp = lat.control_g - r0
-        cols = [-n0, np.cross(r_cp, n0)]
-        for k in range(nc):
-            cols += [-dn[k], np.cross(r_cp, dn[k])]
+        # undeflected problem: rhs = -(v - w x r_cp) . n0 for the six base components of s
+        G0 = self.system.solve(np.concatenate([-n0, np.cross(r_cp, n0)], axis=1))  # (n, 6)
+        # total local velocity at the control points per unit base component (free stream + induced)
+        E = np.concatenate([np.broadcast_to(np.eye(3), (n, 3, 3)), _skew(r_cp)], axis=2)  # (n, 3, 6)
+        E = E + np.einsum("ijk,jc->ikc", self.system.W_cp, G0)
+        # deflected normals to first order: (v_loc + w_ind(Gamma_0)) . (n0 + d dn) = 0
+        cols = [-n0, np.cross(r_cp, n0)] + [-np.einsum("ikc,ik->ic", E, dn[k]) for k in range(nc)]
         Bmat = np.concatenate(cols, axis=1)  # (n, m)
         G = self.system.solve(Bmat)  # (n, m): Gamma / V = G s
         K = np.einsum("ijk,jm->ikm", self.system.W_mid, G)  # induced part of v_loc / V

@@ -12,6 +12,10 @@ Presets
 ``acceleration``  z̃ = [α, η, Θ, T], ỹ = [V̇, α̇, q̇, γ] = [a, 0, 0, γ̂] (constant acceleration along the path)
 ``simplified``    z̃ = [α, η], ỹ = [CL, Cm] = [ĈL, 0] (the paper's eqs. 3–4, L = G and M = 0;
                   ĈL = m g cos γ̂ / (q̄ S) unless given)
+``pullup``        symmetric pull-up at load factor n: q = g (n − cos γ̂) / V fixed, steady accelerations
+``turn``          steady level turn at bank φ (6-DoF): n = 1/cos φ, ψ̇ = g tan φ / V, body rates trimmed
+``sideslip``      steady sideslip at β (6-DoF): bank, aileron and rudder trimmed
+``engine_out``    one (or more) engines out (6-DoF): sideslip, aileron and rudder trimmed at a bank φ
 """
 
 from __future__ import annotations
@@ -90,7 +94,8 @@ class TrimSpec:
     fixed: dict
 
 
-PRESETS = ("cruise", "climb", "descent", "acceleration", "simplified")
+PRESETS = ("cruise", "climb", "descent", "acceleration", "simplified", "pullup", "turn", "sideslip",
+           "engine_out")
 
 
 def pitch_control(control_names) -> str:
@@ -102,6 +107,14 @@ def pitch_control(control_names) -> str:
         f"no pitch control ('eta' or 'elevator') among the aircraft's controls {list(control_names)}",
         key="aero.controls",
     )
+
+
+def _lateral_controls(model, kind):
+    missing = [c for c in ("aileron", "rudder") if c not in model.control_names]
+    if model.dof != 6 or missing:
+        raise ModelError(f"condition '{kind}' needs the 6-DoF model with aileron and rudder controls "
+                         f"(dof = {model.dof}, missing {missing})", key="condition.type")
+    return ["aileron", "rudder"]
 
 
 def flight_path_angle(condition: FlightCondition, gamma=None, rate_of_climb=None) -> float:
@@ -119,6 +132,16 @@ def flight_path_angle(condition: FlightCondition, gamma=None, rate_of_climb=None
     return 0.0 if gamma is None else float(gamma)
 
 
+def pullup_pitch_rate(load_factor: float, gamma: float, V: float, g: float) -> float:
+    """Pitch rate [rad/s] of a symmetric pull-up at load factor n: ``q = g (n − cos γ) / V``."""
+    return g * (load_factor - math.cos(gamma)) / V
+
+
+def turn_rate(phi: float, V: float, g: float) -> float:
+    """Turn rate [rad/s] of a steady level coordinated turn at bank φ: ``ψ̇ = g tan φ / V``."""
+    return g * math.tan(phi) / V
+
+
 def preset(
     name: str,
     model,
@@ -127,13 +150,26 @@ def preset(
     rate_of_climb=None,
     acceleration: float = 0.0,
     CL=None,
+    load_factor=None,
+    phi=None,
+    beta=None,
 ) -> TrimSpec:
     """Fill a :class:`TrimSpec` for a named trimmed state.
 
     Parameters
     ----------
     name : str
-        One of :data:`PRESETS`.
+        One of :data:`PRESETS`:
+
+        * ``cruise`` / ``climb`` / ``descent``: z̃ = [α, η, Θ, T], ỹ = [u̇, ẇ, q̇, γ] = [0, 0, 0, γ̂];
+        * ``acceleration``: ỹ = [V̇, α̇, q̇, γ] = [a, 0, 0, γ̂];
+        * ``simplified``: z̃ = [α, η], ỹ = [CL, Cm] = [ĈL, 0] (paper eqs. 3–4);
+        * ``pullup``: as cruise with the pitch rate fixed at ``q = g (n − cos γ̂) / V``;
+        * ``turn`` (6-DoF): bank φ fixed; z̃ = [α, β, Θ, T, η, ξ, ζ, p, q, r],
+          ỹ = [u̇, v̇, ẇ, ṗ, q̇, ṙ, γ, φ̇, Θ̇, ψ̇] = [0 …, γ̂, 0, 0, g tan φ / V];
+        * ``sideslip`` (6-DoF): β fixed; z̃ = [α, Θ, T, η, φ, ξ, ζ], ỹ = six accelerations and γ;
+        * ``engine_out`` (6-DoF, a model with ``engines_out``): bank φ fixed (default 0);
+          z̃ = [α, β, Θ, T, η, ξ, ζ], ỹ = six accelerations and γ.
     model : FlightModel
         Supplies the aircraft (mass, reference area, thrust limit) and the control names.
     condition : FlightCondition
@@ -143,6 +179,12 @@ def preset(
         Acceleration along the flight path [m/s^2] for ``acceleration``.
     CL : float, optional
         Lift-coefficient target for ``simplified`` (default: weight balance).
+    load_factor : float, optional
+        Load factor n [-] for ``pullup``.
+    phi : float, optional
+        Bank angle [rad] for ``turn`` (required) and ``engine_out``.
+    beta : float, optional
+        Sideslip angle [rad] for ``sideslip`` (required).
     """
     if name not in PRESETS:
         raise ModelError(f"unknown condition type {name!r}; expected one of {PRESETS}", key="condition.type")
@@ -153,18 +195,49 @@ def preset(
         raise ModelError(f"a climb needs gamma > 0 or a positive rate of climb (got {gam!r} rad)", key="condition")
     if name == "descent" and gam >= 0:
         raise ModelError(f"a descent needs gamma < 0 or a negative rate of climb (got {gam!r} rad)", key="condition")
-    weight = ac.mass.mass * condition.g
+    g, V = condition.g, condition.V
+    weight = ac.mass.mass * g
     CW = weight / (condition.qbar * ac.reference.S)
     alpha0 = 0.03
-    thrust0 = min(weight * (0.06 + max(gam, 0.0)), 0.9 * ac.max_thrust(condition.rho)) if ac.engines else 0.0
-    fixed = {"V": condition.V}
+    T_max = model.max_thrust(condition.rho)
+    thrust0 = min(weight * (0.06 + max(gam, 0.0)), 0.9 * T_max) if ac.engines else 0.0
+    fixed = {"V": V}
+    steady = {"udot": 0.0, "wdot": 0.0, "qdot": 0.0, "gamma": gam}
+    initial = {"alpha": alpha0, eta: 0.0, "theta": alpha0 + gam, "thrust": thrust0}
+    longitudinal = ("alpha", eta, "theta", "thrust")
     if name == "simplified":
         target_CL = CW * math.cos(gam) if CL is None else float(CL)
         return TrimSpec(("alpha", eta), {"CL": target_CL, "Cm": 0.0}, {"alpha": alpha0, eta: 0.0}, fixed)
-    inputs = ("alpha", eta, "theta", "thrust")
-    initial = {"alpha": alpha0, eta: 0.0, "theta": alpha0 + gam, "thrust": thrust0}
     if name == "acceleration":
         targets = {"Vdot": float(acceleration), "alphadot": 0.0, "qdot": 0.0, "gamma": gam}
-    else:
-        targets = {"udot": 0.0, "wdot": 0.0, "qdot": 0.0, "gamma": gam}
-    return TrimSpec(inputs, targets, initial, fixed)
+        return TrimSpec(longitudinal, targets, initial, fixed)
+    if name in ("cruise", "climb", "descent"):
+        return TrimSpec(longitudinal, steady, initial, fixed)
+    if name == "pullup":
+        if load_factor is None or not math.isfinite(load_factor):
+            raise ModelError("a pull-up needs load_factor", key="condition.load_factor")
+        q = pullup_pitch_rate(float(load_factor), gam, V, g)
+        initial["alpha"] = alpha0 * load_factor
+        return TrimSpec(longitudinal, steady, initial, {**fixed, "q": q})
+    lateral = _lateral_controls(model, name)
+    six = {"udot": 0.0, "vdot": 0.0, "wdot": 0.0, "pdot": 0.0, "qdot": 0.0, "rdot": 0.0, "gamma": gam}
+    lat_init = {c: 0.0 for c in lateral}
+    if name == "turn":
+        if phi is None or not abs(phi) < math.pi / 2:
+            raise ModelError("a steady turn needs a bank angle |phi| < 90 deg", key="condition.phi")
+        psidot = turn_rate(phi, V, g)
+        p0, q0, r0 = (-psidot * math.sin(alpha0), psidot * math.sin(phi), psidot * math.cos(phi))
+        inputs = ("alpha", "beta", "theta", "thrust", eta, *lateral, "p", "q", "r")
+        targets = {**six, "phidot": 0.0, "thetadot": 0.0, "psidot": psidot}
+        init = {**initial, "alpha": alpha0 / math.cos(phi), "beta": 0.0, **lat_init, "p": p0, "q": q0, "r": r0}
+        return TrimSpec(inputs, targets, init, {**fixed, "phi": float(phi)})
+    if name == "sideslip":
+        if beta is None or not abs(beta) < math.pi / 2:
+            raise ModelError("a steady sideslip needs a sideslip angle beta", key="condition.beta")
+        inputs = ("alpha", "theta", "thrust", eta, "phi", *lateral)
+        return TrimSpec(inputs, six, {**initial, "phi": 0.0, **lat_init}, {**fixed, "beta": float(beta)})
+    # engine_out
+    if not model.engines_out:
+        raise ModelError("condition 'engine_out' needs [model] engines_out = [...]", key="model.engines_out")
+    inputs = ("alpha", "beta", "theta", "thrust", eta, *lateral)
+    return TrimSpec(inputs, six, {**initial, "beta": 0.0, **lat_init}, {**fixed, "phi": float(phi or 0.0)})

@@ -63,6 +63,8 @@ class FlightModel:
         Any provider of the aero Function contract (:mod:`trimopt.aero.base`).
     dof : {3, 6}
         Longitudinal 3-DoF or full 6-DoF rigid body.
+    engines_out : sequence of str, optional
+        Names of failed engines (no thrust); the others share the ``thrust`` input.
 
     Attributes
     ----------
@@ -74,9 +76,17 @@ class FlightModel:
         ``flight_{dof}dof(x, env) -> y``, built once.
     """
 
-    def __init__(self, aircraft: Aircraft, aero: AeroModel, dof: int = 6):
+    def __init__(self, aircraft: Aircraft, aero: AeroModel, dof: int = 6, engines_out=()):
         if dof not in (3, 6):
             raise ModelError(f"dof must be 3 or 6, got {dof!r}", key="model.dof")
+        names = [e.name for e in aircraft.engines]
+        for name in engines_out:
+            if name not in names:
+                raise ModelError(f"unknown engine {name!r}; the aircraft has {names}", aircraft.source,
+                                 "model.engines_out")
+        if engines_out and len(set(engines_out)) == len(names):
+            raise ModelError("every engine is out", aircraft.source, "model.engines_out")
+        self.engines_out = tuple(engines_out)
         self.aircraft = aircraft
         self.aero = aero
         self.dof = dof
@@ -110,11 +120,23 @@ class FlightModel:
         return int(getattr(self.aero, "n_loads_evaluations", 0))
 
     def engine_shares(self) -> np.ndarray:
-        """Fraction of the total ``thrust`` input taken by each engine [-], shape (n_engines,)."""
-        T = np.array([e.max_thrust for e in self.aircraft.engines], dtype=float)
+        """Fraction of the total ``thrust`` input taken by each engine [-], shape (n_engines,).
+
+        Engines in ``engines_out`` take none; the others share in proportion to their maximum thrust.
+        """
+        engines = self.aircraft.engines
+        alive = np.array([e.name not in self.engines_out for e in engines], dtype=float)
+        T = np.array([e.max_thrust for e in engines], dtype=float) * alive
         if T.size == 0:
             return T
-        return T / T.sum() if T.sum() > 0 else np.full(T.size, 1.0 / T.size)
+        return T / T.sum() if T.sum() > 0 else alive / max(alive.sum(), 1.0)
+
+    def max_thrust(self, rho: float) -> float:
+        """Total maximum thrust [N] of the operating engines at density ``rho`` [kg/m^3]."""
+        from trimopt.atmosphere import RHO0
+
+        return float(sum(e.max_thrust * (rho / RHO0) ** e.lapse_exponent
+                         for e in self.aircraft.engines if e.name not in self.engines_out))
 
     # ------------------------------------------------------------------ build
     def _build(self) -> ca.Function:

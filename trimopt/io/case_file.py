@@ -35,7 +35,9 @@ from trimopt.trim.result import TrimResult
 
 SOLVERS = ("newton", "ipopt")
 CASE_KEYS = {"name", "description", "aircraft", "solver", "model", "condition", "trim", "newton", "ipopt"}
-CONDITION_KEYS = {"type", "mach", "V", "altitude", "gamma", "gamma_deg", "rate_of_climb", "acceleration", "CL"}
+CONDITION_KEYS = {"type", "mach", "V", "altitude", "gamma", "gamma_deg", "rate_of_climb", "acceleration", "CL",
+                  "load_factor", "phi", "phi_deg", "beta", "beta_deg"}
+PRESET_ARGUMENTS = ("gamma", "rate_of_climb", "acceleration", "CL", "load_factor", "phi", "beta")
 TRIM_KEYS = {"inputs", "targets", "fixed", "initial", "bounds", "max_step", "output_scale", "input_scale",
              "objective"}
 #: Outputs in radians (or rad/s) whose file keys may end in ``_deg``.
@@ -123,21 +125,24 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None) -> C
         raise ModelError(f"unknown solver {solver_name!r}; expected one of {SOLVERS}", path, "solver")
 
     model_t = r.table(data, "model", required=False)
-    r.only(model_t, {"dof"}, "model")
+    r.only(model_t, {"dof", "engines_out"}, "model")
     dof = model_t.get("dof", 6)
     if dof not in (3, 6) or isinstance(dof, bool):
         raise ModelError(f"dof must be 3 or 6, got {dof!r}", path, "model.dof")
+    engines_out = model_t.get("engines_out", [])
+    if not isinstance(engines_out, list) or not all(isinstance(e, str) for e in engines_out):
+        raise ModelError(f"expected a list of engine names, got {engines_out!r}", path, "model.engines_out")
     try:
         aero = make_aero_model(aircraft)
-        model = FlightModel(aircraft, aero, dof=dof)
+        model = FlightModel(aircraft, aero, dof=dof, engines_out=engines_out)
     except ModelError as err:
         raise ModelError(err.detail, err.file or path, err.key) from err
 
     cond_t = r.table(data, "condition")
     r.only(cond_t, CONDITION_KEYS, "condition")
     kind = r.string(data, "condition.type", default="") or None
-    cond_t = si_table({k: v for k, v in cond_t.items() if k != "type"}, lambda n: n == "gamma", path,
-                      "condition")
+    cond_t = si_table({k: v for k, v in cond_t.items() if k != "type"}, lambda n: n in ("gamma", "phi", "beta"),
+                      path, "condition")
     altitude = r.number(data, "condition.altitude", nonnegative=True)
     if ("mach" in cond_t) == ("V" in cond_t):
         raise ModelError("give exactly one of 'mach' or 'V'", path, "condition")
@@ -152,14 +157,13 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None) -> C
     inputs, targets, initial, fixed = None, {}, {}, {"V": condition.V}
     if kind is not None:
         try:
-            spec = preset(kind, model, condition, gamma=cond_t.get("gamma"),
-                          rate_of_climb=cond_t.get("rate_of_climb"),
-                          acceleration=cond_t.get("acceleration", 0.0), CL=cond_t.get("CL"))
+            spec = preset(kind, model, condition, **{k: cond_t[k] for k in PRESET_ARGUMENTS if k in cond_t})
         except ModelError as err:
             raise ModelError(err.detail, path, err.key) from err
         inputs, targets, initial, fixed = list(spec.inputs), dict(spec.targets), dict(spec.initial), dict(spec.fixed)
-    elif any(k in cond_t for k in ("gamma", "rate_of_climb", "acceleration", "CL")):
-        raise ModelError("gamma/rate_of_climb/acceleration/CL need a condition 'type'", path, "condition.type")
+    elif any(k in cond_t for k in PRESET_ARGUMENTS):
+        raise ModelError(f"{[k for k in PRESET_ARGUMENTS if k in cond_t]} need a condition 'type'", path,
+                         "condition.type")
 
     if "inputs" in trim_t:
         value = trim_t["inputs"]

@@ -129,7 +129,7 @@ class TrimProblem:
             if name in ac.control_limits:
                 lower[i], upper[i] = ac.control_limits[name]
             if name == "thrust" and ac.engines:
-                lower[i], upper[i] = 0.0, ac.max_thrust(condition.rho)
+                lower[i], upper[i] = 0.0, model.max_thrust(condition.rho)
             if name == "V":
                 lower[i] = 1e-3
             if name in bounds:

@@ -1,0 +1,235 @@
+"""Lifting surfaces from a TOML model file (``[[surfaces]]`` list of tables).
+
+Example::
+
+    [[surfaces]]
+    name = "wing"
+    mirror = true            # default true
+    n_chord = 8              # default 8
+    n_span = 16              # default 16 (strips per side)
+    chord_spacing = "uniform"  # or "cosine"
+    span_spacing = "cosine"    # or "uniform"
+    cd0 = 0.008              # default 0
+    cd2 = 0.01               # default 0: cd = cd0 + cd2 cl^2
+      [[surfaces.sections]]
+      le = [0.0, 0.0, 0.0]   # m, geometry axes (x aft, y starboard, z up)
+      chord = 2.0            # m
+      twist_deg = 2.0        # default 0
+      naca = "2412"          # or camber_file = "root.dat" (two columns x/c z/c, relative to the model file)
+      [[surfaces.controls]]
+      name = "aileron"
+      hinge_xc = 0.75
+      span_start = 0.6       # fractions of the surface span (default 0 .. 1)
+      span_end = 0.95
+      gain = 1.0             # default 1
+      mirror_gain = -1.0     # default +1 (symmetric)
+      [surfaces.all_moving]  # optional
+      input = "eta"          # default "eta"
+      hinge_x = 6.25         # m
+      hinge_z = 0.8          # m, optional (default: z of the first section)
+
+Every bad value raises :class:`trimopt.errors.ModelError` naming the file and the dotted key
+(``surfaces[1].sections[0].chord``); unknown keys are errors too.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from trimopt.aero.geometry import AllMoving, ControlSurface, LiftingSurface, Section
+from trimopt.errors import ModelError
+
+_SURFACE_KEYS = {
+    "name", "mirror", "n_chord", "n_span", "chord_spacing", "span_spacing", "cd0", "cd2",
+    "sections", "controls", "all_moving",
+}
+_SECTION_KEYS = {"le", "chord", "twist_deg", "naca", "camber_file"}
+_CONTROL_KEYS = {"name", "hinge_xc", "span_start", "span_end", "gain", "mirror_gain"}
+_ALL_MOVING_KEYS = {"input", "hinge_x", "hinge_z"}
+
+
+def _check_keys(table, allowed, file, key):
+    if not isinstance(table, dict):
+        raise ModelError(f"expected a table, got {type(table).__name__}", file=file, key=key)
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ModelError(
+            f"unknown key(s) {unknown}; allowed: {sorted(allowed)}", file=file, key=f"{key}.{unknown[0]}"
+        )
+
+
+def _require(table, name, file, key):
+    if name not in table:
+        raise ModelError(f"missing required key '{name}'", file=file, key=f"{key}.{name}")
+    return table[name]
+
+
+def _number(value, file, key) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ModelError(f"expected a number, got {value!r}", file=file, key=key)
+    v = float(value)
+    if not math.isfinite(v):
+        raise ModelError(f"expected a finite number, got {value!r}", file=file, key=key)
+    return v
+
+
+def _integer(value, file, key) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ModelError(f"expected an integer, got {value!r}", file=file, key=key)
+    return value
+
+
+def _string(value, file, key) -> str:
+    if not isinstance(value, str):
+        raise ModelError(f"expected a string, got {value!r}", file=file, key=key)
+    return value
+
+
+def _boolean(value, file, key) -> bool:
+    if not isinstance(value, bool):
+        raise ModelError(f"expected true or false, got {value!r}", file=file, key=key)
+    return value
+
+
+def _list_of_tables(value, file, key):
+    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+        raise ModelError("expected an array of tables", file=file, key=key)
+    return value
+
+
+def _rekey(err: ModelError, old_prefix: str, new_prefix: str, file) -> ModelError:
+    """Re-issue a dataclass validation error with the file and the TOML key path."""
+    key = err.key or old_prefix
+    if key.startswith(old_prefix):
+        key = new_prefix + key[len(old_prefix):]
+    key = key.replace(".twist", ".twist_deg").replace(".camber", ".camber")
+    return ModelError(err.detail, file=file, key=key)
+
+
+def _read_camber_file(path_value, file, key):
+    base = Path(file).parent if file is not None else Path.cwd()
+    path = base / _string(path_value, file, key)
+    try:
+        data = np.loadtxt(path, ndmin=2, comments=("#", "!"))
+    except OSError as err:
+        raise ModelError(f"cannot read camber file {str(path)!r}: {err}", file=file, key=key) from err
+    except ValueError as err:
+        raise ModelError(f"camber file {str(path)!r} is not two numeric columns: {err}", file=file, key=key) from err
+    if data.ndim != 2 or data.shape[1] != 2:
+        raise ModelError(f"camber file {str(path)!r} must have two columns x/c z/c", file=file, key=key)
+    return data
+
+
+def _section(tab, file, key) -> Section:
+    _check_keys(tab, _SECTION_KEYS, file, key)
+    le = _require(tab, "le", file, key)
+    if not isinstance(le, list) or len(le) != 3:
+        raise ModelError(f"le must be [x, y, z] in metres, got {le!r}", file=file, key=f"{key}.le")
+    le = [_number(v, file, f"{key}.le") for v in le]
+    chord = _number(_require(tab, "chord", file, key), file, f"{key}.chord")
+    twist = math.radians(_number(tab.get("twist_deg", 0.0), file, f"{key}.twist_deg"))
+    if "naca" in tab and "camber_file" in tab:
+        raise ModelError("give either naca or camber_file, not both", file=file, key=f"{key}.camber_file")
+    camber = None
+    camber_key = f"{key}.naca"
+    if "naca" in tab:
+        camber = _string(tab["naca"], file, camber_key)
+    elif "camber_file" in tab:
+        camber_key = f"{key}.camber_file"
+        camber = _read_camber_file(tab["camber_file"], file, camber_key)
+    try:
+        return Section(le=le, chord=chord, twist=twist, camber=camber)
+    except ModelError as err:
+        new = _rekey(err, "section", key, file)
+        if new.key.endswith((".camber", ".naca")):
+            new = ModelError(err.detail, file=file, key=camber_key)
+        raise new from err
+
+
+def _control(tab, file, key) -> ControlSurface:
+    _check_keys(tab, _CONTROL_KEYS, file, key)
+    name = _string(_require(tab, "name", file, key), file, f"{key}.name")
+    vals = {}
+    for k, default in (("hinge_xc", None), ("span_start", 0.0), ("span_end", 1.0), ("gain", 1.0), ("mirror_gain", 1.0)):
+        raw = _require(tab, k, file, key) if default is None else tab.get(k, default)
+        vals[k] = _number(raw, file, f"{key}.{k}")
+    try:
+        return ControlSurface(
+            name=name, hinge_xc=vals["hinge_xc"], eta_start=vals["span_start"], eta_end=vals["span_end"],
+            gain=vals["gain"], mirror_gain=vals["mirror_gain"],
+        )
+    except ModelError as err:
+        raise _rekey(err, f"control '{name}'", key, file) from err
+
+
+def _all_moving(tab, file, key) -> AllMoving:
+    _check_keys(tab, _ALL_MOVING_KEYS, file, key)
+    inp = _string(tab.get("input", "eta"), file, f"{key}.input")
+    hx = _number(_require(tab, "hinge_x", file, key), file, f"{key}.hinge_x")
+    hz = _number(tab["hinge_z"], file, f"{key}.hinge_z") if "hinge_z" in tab else None
+    try:
+        return AllMoving(input=inp, hinge_x=hx, hinge_z=hz)
+    except ModelError as err:
+        raise _rekey(err, "all_moving", key, file) from err
+
+
+def surface_from_table(tab: dict, file=None, key: str = "surfaces[0]") -> LiftingSurface:
+    """One :class:`LiftingSurface` from its TOML table (``key`` is used in error messages)."""
+    _check_keys(tab, _SURFACE_KEYS, file, key)
+    name = _string(_require(tab, "name", file, key), file, f"{key}.name")
+    secs_raw = _list_of_tables(_require(tab, "sections", file, key), file, f"{key}.sections")
+    sections = [_section(s, file, f"{key}.sections[{i}]") for i, s in enumerate(secs_raw)]
+    ctl_raw = _list_of_tables(tab.get("controls", []), file, f"{key}.controls")
+    controls = [_control(c, file, f"{key}.controls[{i}]") for i, c in enumerate(ctl_raw)]
+    am = tab.get("all_moving")
+    all_moving = _all_moving(am, file, f"{key}.all_moving") if am is not None else None
+    kwargs = dict(
+        mirror=_boolean(tab.get("mirror", True), file, f"{key}.mirror"),
+        n_chord=_integer(tab.get("n_chord", 8), file, f"{key}.n_chord"),
+        n_span=_integer(tab.get("n_span", 16), file, f"{key}.n_span"),
+        chord_spacing=_string(tab.get("chord_spacing", "uniform"), file, f"{key}.chord_spacing"),
+        span_spacing=_string(tab.get("span_spacing", "cosine"), file, f"{key}.span_spacing"),
+        cd0=_number(tab.get("cd0", 0.0), file, f"{key}.cd0"),
+        cd2=_number(tab.get("cd2", 0.0), file, f"{key}.cd2"),
+    )
+    try:
+        return LiftingSurface(name=name, sections=sections, controls=controls, all_moving=all_moving, **kwargs)
+    except ModelError as err:
+        raise _rekey(err, f"surface '{name}'", key, file) from err
+
+
+def surfaces_from_toml(data, file=None) -> list[LiftingSurface]:
+    """Lifting surfaces from a parsed TOML model file.
+
+    Parameters
+    ----------
+    data : dict or list
+        The whole parsed file (its ``surfaces`` array of tables is read) or that array itself.
+    file : str or path-like, optional
+        The model file (for error messages and relative ``camber_file`` paths).
+
+    Returns
+    -------
+    list of LiftingSurface
+
+    Raises
+    ------
+    ModelError
+        For any missing, unknown or bad key, naming ``file`` and the dotted key.
+    """
+    if isinstance(data, dict):
+        if "surfaces" not in data:
+            raise ModelError("no [[surfaces]] defined", file=file, key="surfaces")
+        data = data["surfaces"]
+    tables = _list_of_tables(data, file, "surfaces")
+    if not tables:
+        raise ModelError("no [[surfaces]] defined", file=file, key="surfaces")
+    out = [surface_from_table(t, file, f"surfaces[{i}]") for i, t in enumerate(tables)]
+    names = [s.name for s in out]
+    for i, n in enumerate(names):
+        if n in names[:i]:
+            raise ModelError(f"duplicate surface name {n!r}", file=file, key=f"surfaces[{i}].name")
+    return out

@@ -26,7 +26,7 @@ from trimopt.aero.factory import make_aero_model
 from trimopt.errors import ModelError
 from trimopt.flight.conditions import FlightCondition, preset
 from trimopt.flight.eom import FlightModel
-from trimopt.io.model_file import _Reader, load_aircraft, read_toml
+from trimopt.io.model_file import _Reader, aircraft_from_dict, load_aircraft, read_toml
 from trimopt.io.units import si_table
 from trimopt.trim.newton import NewtonOptions, solve_newton
 from trimopt.trim.nlp import IpoptOptions, solve_ipopt
@@ -72,13 +72,13 @@ class Case:
     ipopt: IpoptOptions
     data: dict
 
-    def run(self, solver: str | None = None, callback=None) -> TrimResult:
-        """Trim with ``solver`` (default: the case's)."""
+    def run(self, solver: str | None = None, callback=None, z0=None) -> TrimResult:
+        """Trim with ``solver`` (default: the case's), optionally warm-started from ``z0`` [SI]."""
         name = solver or self.solver
         if name == "newton":
-            return solve_newton(self.problem, self.newton, callback=callback)
+            return solve_newton(self.problem, self.newton, callback=callback, z0=z0)
         if name == "ipopt":
-            return solve_ipopt(self.problem, self.ipopt)
+            return solve_ipopt(self.problem, self.ipopt, z0=z0)
         raise ModelError(f"unknown solver {name!r}; expected one of {SOLVERS}", self.path, "solver")
 
 
@@ -95,7 +95,24 @@ def _options(cls, table: dict, file, key):
         raise ModelError(str(err), file, key) from err
 
 
-def load_case(path, solver: str | None = None, jacobian: str | None = None) -> Case:
+def apply_overrides(data: dict, overrides: dict, file, prefix: str = "") -> dict:
+    """Set dotted keys (``"condition.mach"``) in a copy of a parsed file; tables are created as needed."""
+    import copy
+
+    data = copy.deepcopy(data)
+    for dotted, value in overrides.items():
+        node = data
+        parts = dotted.split(".")
+        for part in parts[:-1]:
+            nxt = node.setdefault(part, {})
+            if not isinstance(nxt, dict):
+                raise ModelError(f"cannot override inside a non-table value {part!r}", file, prefix + dotted)
+            node = nxt
+        node[parts[-1]] = value
+    return data
+
+
+def load_case(path, solver: str | None = None, jacobian: str | None = None, overrides: dict | None = None) -> Case:
     """Read a case file and build its flight model and trim problem.
 
     Parameters
@@ -105,6 +122,10 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None) -> C
         Overrides the file's ``solver``.
     jacobian : {"ad", "fd"}, optional
         Overrides ``newton.jacobian``.
+    overrides : dict, optional
+        Dotted keys set before parsing, e.g. ``{"condition.mach": 0.7, "trim.initial.alpha_deg": 2}``;
+        keys starting with ``aircraft.`` go into the aircraft file (``"aircraft.mass.mass": 65000``,
+        ``"aircraft.mass.cg": [16.2, 0, 0]``). Used by sweeps; errors name the overridden key.
 
     Raises
     ------
@@ -113,13 +134,20 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None) -> C
     """
     path = Path(path)
     data = read_toml(path)
+    overrides = dict(overrides or {})
+    ac_over = {k[len("aircraft."):]: v for k, v in overrides.items() if k.startswith("aircraft.")}
+    data = apply_overrides(data, {k: v for k, v in overrides.items() if not k.startswith("aircraft.")}, path)
     r = _Reader(path)
     r.only(data, CASE_KEYS, "")
     ac_rel = r.string(data, "aircraft")
     ac_path = (path.parent / ac_rel).resolve()
     if not ac_path.exists():
         raise ModelError(f"aircraft file {ac_rel!r} not found (resolved to {ac_path})", path, "aircraft")
-    aircraft = load_aircraft(ac_path)
+    if ac_over:
+        ac_data = apply_overrides(read_toml(ac_path), ac_over, ac_path, "aircraft.")
+        aircraft = aircraft_from_dict(ac_data, ac_path)
+    else:
+        aircraft = load_aircraft(ac_path)
     solver_name = solver or r.string(data, "solver", default="newton", choices=SOLVERS)
     if solver_name not in SOLVERS:
         raise ModelError(f"unknown solver {solver_name!r}; expected one of {SOLVERS}", path, "solver")

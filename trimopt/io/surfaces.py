@@ -105,7 +105,8 @@ def _rekey(err: ModelError, old_prefix: str, new_prefix: str, file) -> ModelErro
     key = err.key or old_prefix
     if key.startswith(old_prefix):
         key = new_prefix + key[len(old_prefix):]
-    key = key.replace(".twist", ".twist_deg").replace(".camber", ".camber")
+    if key.endswith(".twist"):
+        key += "_deg"
     return ModelError(err.detail, file=file, key=key)
 
 

@@ -130,7 +130,8 @@ def svd_step(J_s: np.ndarray, q: np.ndarray, rcond: float, columns=None):
     return step, s, rank
 
 
-def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, callback=None) -> TrimResult:
+def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, callback=None,
+                 z0=None) -> TrimResult:
     """Trim by the paper's bounded SVD Newton method.
 
     Parameters
@@ -139,6 +140,8 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
     options : NewtonOptions, optional
     callback : callable, optional
         ``callback(iteration: TrimIteration)`` after each iteration (e.g. a live table).
+    z0 : array_like (n,), optional
+        Initial trim inputs [SI] instead of ``problem.z0`` (warm start); clipped to the bounds.
 
     Returns
     -------
@@ -153,7 +156,7 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
     lo_s, hi_s = problem.lower / s_z, problem.upper / s_z
     max_step_s = problem.max_step / s_z
     history: list[TrimIteration] = []
-    z = problem.z0.copy()
+    z = problem.start_point(z0)
     status = message = None
     k = 0
 

@@ -143,8 +143,15 @@ def build_solver(problem: TrimProblem, options: IpoptOptions):
     return solver, kind
 
 
-def solve_ipopt(problem: TrimProblem, options: IpoptOptions | None = None) -> TrimResult:
+def solve_ipopt(problem: TrimProblem, options: IpoptOptions | None = None, z0=None) -> TrimResult:
     """Trim with Ipopt on the same problem (see the module docstring).
+
+    Parameters
+    ----------
+    problem : TrimProblem
+    options : IpoptOptions, optional
+    z0 : array_like (n,), optional
+        Initial trim inputs [SI] (warm start) instead of ``problem.z0``; clipped to the bounds.
 
     Returns
     -------
@@ -157,7 +164,8 @@ def solve_ipopt(problem: TrimProblem, options: IpoptOptions | None = None) -> Tr
     solver, kind = build_solver(problem, opts)
     s_z = problem.input_scale
     lbx, ubx = problem.lower / s_z, problem.upper / s_z
-    args = {"x0": problem.z0 / s_z, "p": problem.parameters(), "lbx": lbx, "ubx": ubx}
+    start = problem.start_point(z0)
+    args = {"x0": start / s_z, "p": problem.parameters(), "lbx": lbx, "ubx": ubx}
     if kind != "least_squares":
         args.update(lbg=0.0, ubg=0.0)
     history: list[TrimIteration] = []
@@ -168,7 +176,7 @@ def solve_ipopt(problem: TrimProblem, options: IpoptOptions | None = None) -> Tr
         cause = getattr(problem.model.aero, "last_error", None)
         status = TrimStatus.LOADS_FAILED if isinstance(cause, CouplingError) else TrimStatus.SOLVER_ERROR
         message = f"Ipopt stopped with an error: {cause if cause is not None else err}"
-        return finish(problem, problem.z0, status, message, history, "ipopt", t0, iterations=0,
+        return finish(problem, start, status, message, history, "ipopt", t0, iterations=0,
                       solver_stats={"error": str(err), "formulation": kind})
     return_status = stats.get("return_status", "unknown")
     status = ipopt_status(return_status)

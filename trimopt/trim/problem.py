@@ -231,6 +231,16 @@ class TrimProblem:
         self.jacobian_function = ca.Function(
             "trim_residual_jacobian", [z, p], [ca.jacobian(q, z)], ["z", "p"], ["dq_dz"])
 
+    def start_point(self, z0=None) -> np.ndarray:
+        """A copy of the initial trim inputs: ``z0`` (clipped to the bounds) or the problem's own."""
+        if z0 is None:
+            return self.z0.copy()
+        z0 = np.asarray(z0, dtype=float).ravel()
+        if z0.shape != (self.n,) or not np.all(np.isfinite(z0)):
+            raise ModelError(f"initial point must be {self.n} finite numbers, got {z0!r}", self.source,
+                             "trim.initial")
+        return np.clip(z0, self.lower, self.upper)
+
     def parameters(self) -> np.ndarray:
         """The parameter vector ``p = [x_base, env]``."""
         return np.concatenate([self.x_base, self.condition.env()])

@@ -3,8 +3,9 @@
 Model
 -----
 Each panel carries a horseshoe vortex of strength ``Gamma`` [m^2/s]: bound leg ``A -> B`` on the
-panel's quarter-chord line, trailing legs from ``A`` and ``B`` to +infinity along +x_g (the wake
-is fixed along the geometry x axis, as AVL). The flow-tangency condition is enforced at the
+panel's quarter-chord line, trailing legs from ``A`` and ``B`` along the strip's side edges on the
+surface to the trailing edge and from there to +infinity along +x_g (the wake is fixed along the
+geometry x axis, as AVL; see :func:`induced_velocity`). The flow-tangency condition is enforced at the
 three-quarter-chord control points::
 
     sum_j A_ij Gamma_j = -V_loc(cp_i) . n_i,   V_loc(r) = V_inf_g - omega_g x (r - r_ref)
@@ -105,8 +106,38 @@ def _leg(rx, ry, rz, width2):
     return 0.0 * rx, -k * rz, k * ry
 
 
+def _seg3(r1, r2, len2):
+    """Stacked (…, 3) velocity of unit straight vortices with r1 = P - start, r2 = P - end."""
+    return np.stack(
+        _segment(r1[..., 0], r1[..., 1], r1[..., 2], r2[..., 0], r2[..., 1], r2[..., 2], len2), axis=-1
+    )
+
+
+def _leg3(r, width2):
+    return np.stack(_leg(r[..., 0], r[..., 1], r[..., 2], width2), axis=-1)
+
+
+def _suffix_within_strips(F, lattice: Lattice):
+    """``S[:, j] = sum of F[:, k]`` over the panels k behind panel j in its strip, (m, n, 3)."""
+    out = np.empty_like(F)
+    bounds = np.searchsorted(lattice.surface_index, np.arange(len(lattice.surfaces) + 1))
+    for k, surf in enumerate(lattice.surfaces):  # loop over surfaces (uniform n_chord in each)
+        sl = slice(bounds[k], bounds[k + 1])
+        nc = surf.n_chord
+        blk = F[:, sl].reshape(F.shape[0], -1, nc, 3)
+        rev = np.cumsum(blk[:, :, ::-1], axis=2)[:, :, ::-1]
+        out[:, sl] = (rev - blk).reshape(F.shape[0], -1, 3)
+    return out
+
+
 def induced_velocity(points_g, lattice: Lattice, mach: float = 0.0) -> np.ndarray:
     """Velocity induced at ``points_g`` by unit-strength horseshoes of every panel.
+
+    The horseshoe of panel j is the closed path ``inf -> TE_a -> (edge a) -> A -> B -> (edge b) ->
+    TE_b -> inf``: bound leg on the quarter-chord line, trailing legs along the strip's side edges
+    on the surface to the trailing edge (through the corner nodes of the panels behind), then
+    straight to +infinity along +x_g. The legs on the surface keep the horseshoe attached to twisted,
+    deflected or deformed panels.
 
     Parameters
     ----------
@@ -124,26 +155,32 @@ def induced_velocity(points_g, lattice: Lattice, mach: float = 0.0) -> np.ndarra
     beta = prandtl_glauert_beta(mach)
     scale = np.array([1.0 / beta, 1.0, 1.0])
     P = np.asarray(points_g, dtype=float) * scale
-    A = lattice.vortex_a_g * scale
-    B = lattice.vortex_b_g * scale
-    len2 = np.sum((B - A) ** 2, axis=1)[None, :]
-    w2 = (lattice.span_width**2)[None, :]
-    m, n = P.shape[0], A.shape[0]
+    c = lattice.corners_g * scale
+    nodes = dict(
+        A=lattice.vortex_a_g * scale, B=lattice.vortex_b_g * scale,
+        LEa=c[:, 0], LEb=c[:, 1], TEb=c[:, 2], TEa=c[:, 3],
+    )
+    te_a = lattice.strip_te_a_g * scale
+    te_b = lattice.strip_te_b_g * scale
+    L2 = lambda a, b: np.sum((nodes[b] - nodes[a]) ** 2, axis=1)[None, :]  # noqa: E731
+    len_ab, len_bt, len_at = L2("A", "B"), L2("B", "TEb"), L2("A", "TEa")
+    len_fa, len_fb = L2("LEa", "TEa"), L2("LEb", "TEb")
+    w2 = (lattice.strip_width**2)[None, :]
+    strip = lattice.strip_index
+    m, n = P.shape[0], c.shape[0]
     out = np.empty((m, n, 3))
     bs = max(1, _BLOCK_ELEMENTS // max(n, 1))
     for i0 in range(0, m, bs):  # blocks of field points (memory bound), not a loop over panels
         p = P[i0 : i0 + bs, None, :]
-        r1 = p - A[None, :, :]
-        r2 = p - B[None, :, :]
-        r1x, r1y, r1z = r1[..., 0], r1[..., 1], r1[..., 2]
-        r2x, r2y, r2z = r2[..., 0], r2[..., 1], r2[..., 2]
-        sx, sy, sz = _segment(r1x, r1y, r1z, r2x, r2y, r2z, len2)
-        bx, by, bz = _leg(r2x, r2y, r2z, w2)
-        ax, ay, az = _leg(r1x, r1y, r1z, w2)
-        blk = out[i0 : i0 + bs]
-        blk[..., 0] = (sx + bx - ax) / beta
-        blk[..., 1] = sy + by - ay
-        blk[..., 2] = sz + bz - az
+        r = {k: p - v[None, :, :] for k, v in nodes.items()}
+        v = _seg3(r["A"], r["B"], len_ab)
+        v += _seg3(r["B"], r["TEb"], len_bt)
+        v -= _seg3(r["A"], r["TEa"], len_at)
+        v += _suffix_within_strips(_seg3(r["LEb"], r["TEb"], len_fb) - _seg3(r["LEa"], r["TEa"], len_fa), lattice)
+        legs = _leg3(p - te_b[None], w2) - _leg3(p - te_a[None], w2)  # (mb, n_s, 3)
+        v += legs[:, strip]
+        v[..., 0] /= beta
+        out[i0 : i0 + bs] = v
     return out
 
 

@@ -52,6 +52,12 @@ class NewtonOptions:
         Finite-difference step in scaled input units.
     rcond : float
         Relative singular-value cut-off of the truncated SVD.
+    jacobian_update : {"none", "broyden"}
+        ``"broyden"``: after one full Jacobian, later iterations use Broyden's rank-one update
+        (no extra model evaluations); a fresh Jacobian is taken when Q falls by less than
+        ``broyden_restart`` in a step or a step is rejected. Cuts expensive (FSI) evaluations.
+    broyden_restart : float
+        Ratio Q_new/Q above which the next iteration recomputes the Jacobian.
     """
 
     max_iterations: int = 25
@@ -63,8 +69,13 @@ class NewtonOptions:
     fd_scheme: str = "forward"
     fd_step: float = 1e-7
     rcond: float = 1e-10
+    jacobian_update: str = "none"
+    broyden_restart: float = 0.5
 
     def __post_init__(self):
+        if self.jacobian_update not in ("none", "broyden"):
+            raise ModelError(f"jacobian_update must be 'none' or 'broyden', got {self.jacobian_update!r}",
+                             key="newton.jacobian_update")
         if self.jacobian not in ("ad", "fd"):
             raise ModelError(f"jacobian must be 'ad' or 'fd', got {self.jacobian!r}", key="newton.jacobian")
         if self.fd_scheme not in ("forward", "central"):
@@ -159,6 +170,10 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
     z = problem.start_point(z0)
     status = message = None
     k = 0
+    broyden = opts.jacobian_update == "broyden"
+    J_s = None
+    fresh = True
+    n_full_jacobians = 0
 
     def record(k, z, q, y, **kw):
         it = TrimIteration(
@@ -187,9 +202,12 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                 message = (f"no trim after {k} iterations (Q = {Q:.3e}): "
                            + problem.diagnose(z, q))
                 break
-            J_s = scaled_jacobian(problem, z, q, opts)
-            if not np.all(np.isfinite(J_s)):
-                raise FloatingPointError
+            if J_s is None or not broyden:
+                J_s = scaled_jacobian(problem, z, q, opts)
+                n_full_jacobians += 1
+                fresh = True
+                if not np.all(np.isfinite(J_s)):
+                    raise FloatingPointError
             zs = z / s_z
             at_upper = zs >= hi_s - _bound_tol(hi_s)
             at_lower = zs <= lo_s + _bound_tol(lo_s)
@@ -223,13 +241,26 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                     accepted = True
                     break
                 kappa *= 0.5
-            record(k, z, q, y, dz=step * s_z, kappa=kappa, singular_values=s, rank=rank, frozen=frozen_names)
+            if not accepted and not fresh:
+                J_s = None  # a stale Broyden Jacobian: retry this iteration with a fresh one
+                continue
+            record(k, z, q, y, dz=step * s_z, kappa=kappa, singular_values=s, rank=rank, frozen=frozen_names,
+                   extra={"jacobian": "full" if fresh else "broyden"})
             if not accepted:
                 status = TrimStatus.QUALITY_INCREASED
                 message = (f"quality would increase from {Q:.3e} (best {Q_new:.3e} after "
                            f"{opts.max_backtracks} halvings of the step): " + problem.diagnose(z, q))
                 break
             applied = float(np.linalg.norm(zs_new - zs))
+            if broyden:
+                ds = zs_new - zs
+                dds = float(ds @ ds)
+                if dds > 0 and Q_new <= opts.broyden_restart * Q:
+                    dy = -(q_new - q)  # change of the scaled outputs
+                    J_s = J_s + np.outer(dy - J_s @ ds, ds) / dds
+                    fresh = False
+                else:
+                    J_s = None
             z, q, y, Q = z_new, q_new, y_new, Q_new
             k += 1
             if applied <= opts.tol_step and Q > opts.tol_quality:
@@ -252,7 +283,8 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
         status = TrimStatus.NUMERICAL_ERROR
         message = f"a model evaluation returned NaN/Inf at z = {dict(zip(problem.trim_inputs, z.tolist()))}"
 
-    return finish(problem, z, status, message, history, "newton", t0, iterations=k, rcond=opts.rcond)
+    return finish(problem, z, status, message, history, "newton", t0, iterations=k, rcond=opts.rcond,
+                  solver_stats={"full_jacobians": n_full_jacobians, "jacobian_update": opts.jacobian_update})
 
 
 def finish(problem: TrimProblem, z, status: TrimStatus, message: str, history: list, solver: str,

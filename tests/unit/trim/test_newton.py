@@ -295,3 +295,17 @@ def test_nan_model_is_numerical_error(linear_aircraft, cruise_condition):
     model = FlightModel(linear_aircraft, NaNAero(), dof=3)
     r = solve_newton(make_problem(model, cruise_condition))
     assert r.status is TrimStatus.NUMERICAL_ERROR and not r.success
+
+
+def test_broyden_updates_cut_jacobians(flight3, cruise_condition):
+    """Broyden's update reaches the same trim (1e-8) with fewer full Jacobians (fewer FD evaluations)."""
+    problem = make_problem(flight3, cruise_condition, initial={"alpha": 0.0, "eta": 0.0, "theta": 0.0,
+                                                               "thrust": 60000.0})
+    full = solve_newton(problem, NewtonOptions(jacobian="fd"))
+    n_full = full.evaluations["residual"]
+    problem.n_residual_evaluations = 0
+    bro = solve_newton(problem, NewtonOptions(jacobian="fd", jacobian_update="broyden"))
+    assert bro.success and np.allclose(bro.z / problem.input_scale, full.z / problem.input_scale, atol=1e-8)
+    assert bro.solver_stats["full_jacobians"] < full.solver_stats["full_jacobians"]
+    assert bro.evaluations["residual"] < n_full
+    assert any(h.extra.get("jacobian") == "broyden" for h in bro.history)

@@ -9,9 +9,11 @@ Conventions
   from the section leading-edge positions; between sections everything is interpolated linearly in
   the spanwise coordinate ``eta`` (arc length of the leading edge projected on the y–z plane,
   0 at the first section, 1 at the last).
-* **Twist** ``Section.twist`` [rad] is a rotation of the chord line about the local spanwise axis
-  through the section's *leading edge* (as AVL), by the right-hand rule about the axis pointing in
-  the section-marching direction. On a starboard wing (axis +y_g) positive twist is leading edge up.
+* **Twist** ``Section.twist`` [rad] is a rotation of the chord line about an axis through the
+  section's *leading edge*, by the right-hand rule about the axis pointing in the section-marching
+  direction: +-y_g where the surface marches mainly in y (streamwise sections: wings, tails, even with
+  dihedral), +-z_g where it marches mainly in z (fins). On a starboard wing positive twist is
+  leading edge up. The twist is built into the panel geometry (camber is by normals only).
 * **Controls** (:class:`ControlSurface`) deflect the part of the chord aft of ``hinge_xc`` over the
   span range ``eta_start .. eta_end`` (fractions of the surface's ``eta``, a strip belongs to the
   control when its mid-span ``eta`` lies inside the range). A positive deflection is a right-hand
@@ -35,6 +37,7 @@ from typing import Sequence
 
 import numpy as np
 
+from trimopt.aircraft import Reference  # noqa: F401  (the one reference type; re-exported)
 from trimopt.errors import ModelError
 
 SPACINGS = ("uniform", "cosine")
@@ -111,38 +114,22 @@ def naca4_camber_slope(code: str, x_c):
 # --------------------------------------------------------------------------------------------
 # dataclasses
 # --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Reference:
-    """Reference quantities for coefficients.
+def validate_reference(reference, file=None, key: str = "reference"):
+    """Check a :class:`trimopt.aircraft.Reference` (``S, cbar, b > 0``, finite ``point_g`` (3,)).
 
-    Attributes
-    ----------
-    S : float
-        Reference area [m^2].
-    cbar : float
-        Reference (mean aerodynamic) chord [m], normalises Cm.
-    b : float
-        Reference span [m], normalises Cl and Cn.
-    point_g : (3,) array
-        Moment reference point in geometry axes [m] (usually the CG).
+    Raises
+    ------
+    ModelError
+        Naming ``key.S`` / ``key.cbar`` / ``key.b`` / ``key.point_g``.
     """
-
-    S: float
-    cbar: float
-    b: float
-    point_g: tuple = (0.0, 0.0, 0.0)
-
-    def __post_init__(self):
-        self.validate()
-
-    def validate(self, file=None, key: str = "reference"):
-        for name in ("S", "cbar", "b"):
-            v = _as_float(getattr(self, name), name, file, f"{key}.{name}")
-            if v <= 0.0:
-                raise ModelError(f"{name} must be positive, got {v}", file=file, key=f"{key}.{name}")
-        pt = _finite(self.point_g, "point_g", file, f"{key}.point_g")
-        if pt.shape != (3,):
-            raise ModelError("point_g must have three components", file=file, key=f"{key}.point_g")
+    for name in ("S", "cbar", "b"):
+        v = _as_float(getattr(reference, name, None), name, file, f"{key}.{name}")
+        if v <= 0.0:
+            raise ModelError(f"{name} must be positive, got {v}", file=file, key=f"{key}.{name}")
+    pt = _finite(getattr(reference, "point_g", None), "point_g", file, f"{key}.point_g")
+    if pt.shape != (3,):
+        raise ModelError("point_g must have three components", file=file, key=f"{key}.point_g")
+    return reference
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,8 +143,8 @@ class Section:
     chord : float
         Chord length [m], > 0.
     twist : float
-        Incidence [rad] about the spanwise axis through the leading edge (right-hand rule about the
-        section-marching direction; leading edge up on a starboard wing).
+        Incidence [rad] about the y_g (or z_g, for fins) axis through the leading edge (right-hand
+        rule about the section-marching direction; leading edge up on a starboard wing).
     camber : None, str or (k, 2) array
         ``None`` (flat), a NACA 4-digit code ``"2412"``, or a mean line as columns ``(x/c, z/c)``
         with x/c increasing from 0 to 1.

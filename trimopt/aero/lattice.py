@@ -101,10 +101,13 @@ def _mesh_half(surface: LiftingSurface, input_names: tuple[str, ...]):
     eta_m = 0.5 * (eta_a + eta_b)
     interval = np.clip(np.searchsorted(eta_k, eta_m, side="right") - 1, 0, len(secs) - 2)  # (ns,)
 
-    # spanwise (twist) axis of each interval, projected onto the y-z plane
+    # twist axis of each interval: +-y_g (streamwise sections) where the interval marches mainly in
+    # y, +-z_g where it marches mainly in z; keeps root chords in the plane of symmetry
     d = np.diff(le, axis=0)
-    d[:, 0] = 0.0
-    axis_int = _unit(d)  # (k-1, 3)
+    mostly_y = np.abs(d[:, 1]) >= np.abs(d[:, 2])
+    axis_int = np.zeros_like(d)
+    axis_int[mostly_y, 1] = np.sign(d[mostly_y, 1])
+    axis_int[~mostly_y, 2] = np.sign(d[~mostly_y, 2])
     axis_s = axis_int[interval]  # (ns, 3)
 
     def edge(eta):

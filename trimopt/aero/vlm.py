@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from trimopt.aero.geometry import validate_reference
 from trimopt.aero.lattice import Lattice
 from trimopt.errors import ModelError
 from trimopt.flight import frames
@@ -401,7 +402,7 @@ def solve_vlm(
     Parameters
     ----------
     lattice : Lattice
-    reference : Reference-like
+    reference : trimopt.aircraft.Reference (or any object with these attributes)
         ``S`` [m^2], ``cbar`` [m], ``b`` [m], ``point_g`` (3,) [m] (moment reference, geometry axes).
     V : float
         Air speed [m/s], > 0.
@@ -427,6 +428,7 @@ def solve_vlm(
     if V <= 0.0 or rho <= 0.0:
         raise ModelError("V and rho must be positive", key="V" if V <= 0.0 else "rho")
     mach = _check_mach(mach)
+    validate_reference(reference)
     if system is None:
         system = build_system(lattice, mach)
     elif system.lattice is not lattice or abs(system.mach - mach) > 1e-12:

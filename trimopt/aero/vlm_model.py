@@ -35,6 +35,7 @@ import casadi as ca
 import numpy as np
 
 from trimopt.aero.base import AERO_FUNCTION_INPUTS, AERO_FUNCTION_OUTPUTS, STATE_NAMES
+from trimopt.aero.geometry import validate_reference
 from trimopt.aero.lattice import Lattice, build_lattice
 from trimopt.aero.vlm import AeroLoads, build_system, solve_vlm
 from trimopt.errors import ModelError
@@ -98,7 +99,7 @@ class SymbolicVLM:
 
     def __init__(self, lattice: Lattice, reference, mach: float = 0.0, control_names=None, name: str = "aero"):
         self.lattice = lattice
-        self.reference = reference
+        self.reference = validate_reference(reference)
         self.control_names, self._idx = _control_index(lattice, control_names)
         self.mach = float(mach)
         self.name = name
@@ -272,7 +273,7 @@ class CallbackVLM:
         name: str = "aero",
     ):
         self.lattice = lattice
-        self.reference = reference
+        self.reference = validate_reference(reference)
         self.control_names, self._idx = _control_index(lattice, control_names)
         self.rotate_geometry = bool(rotate_geometry)
         self.rho = float(rho)

@@ -1,0 +1,147 @@
+"""SymbolicVLM and CallbackVLM: the aero Function contract, agreement, AD vs finite differences."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from trimopt.aero.base import AERO_FUNCTION_INPUTS, AeroModel
+from trimopt.aero.geometry import AllMoving, ControlSurface, LiftingSurface, Reference, Section
+from trimopt.aero.lattice import build_lattice
+from trimopt.aero.vlm import solve_vlm
+from trimopt.aero.vlm_model import CallbackVLM, SymbolicVLM
+from trimopt.errors import ModelError
+
+d = np.radians
+STATE = np.array([0.05, 0.03, 0.1, 0.05, -0.08])
+V, MACH = 60.0, 0.3
+
+
+@pytest.fixture(scope="module")
+def model():
+    """Small wing (camber, twist, aileron) + all-moving tail with elevator + fin with rudder (216 panels)."""
+    wing = LiftingSurface("wing", [Section([0, 0, 0], 2.0, d(2), "2412"), Section([0.8, 6, 0.4], 1.0, d(-1), "2412")],
+                          n_chord=6, n_span=12, controls=[ControlSurface("aileron", 0.75, 0.6, 0.95, 1.0, -1.0)],
+                          cd0=0.008, cd2=0.01)
+    ht = LiftingSurface("htail", [Section([6, 0, 0.8], 1.0), Section([6.5, 2, 0.8], 0.6)], n_chord=4, n_span=6,
+                        controls=[ControlSurface("elevator", 0.7)], all_moving=AllMoving("eta", 6.25), cd0=0.01)
+    vt = LiftingSurface("fin", [Section([6, 0, 0.2], 1.2), Section([6.6, 0, 2.2], 0.7)], mirror=False, n_chord=4,
+                        n_span=6, controls=[ControlSurface("rudder", 0.7)], cd0=0.01)
+    ref = Reference(S=18.0, cbar=1.5, b=12.0, point_g=(0.8, 0, 0))
+    lat = build_lattice([wing, ht, vt])
+    return lat, ref, SymbolicVLM(lat, ref, mach=MACH)
+
+
+def jac(f, state, u):
+    x = ca.MX.sym("x", 5)
+    c = ca.MX.sym("c", len(u))
+    J = ca.Function("J", [x, c], [ca.jacobian(f(x, c, V, MACH), ca.vertcat(x, c))])
+    return np.array(J(state, u))
+
+
+def test_contract(model):
+    """Reference: trimopt/aero/base.py contract — names, sizes, protocol membership, MX callable."""
+    lat, ref, sym = model
+    f = sym.function()
+    assert isinstance(sym, AeroModel) and sym.expensive is False
+    assert sym.control_names == ("aileron", "elevator", "eta", "rudder")
+    assert tuple(f.name_in()) == AERO_FUNCTION_INPUTS and f.name_out() == ["C"]
+    assert f.size_in(1) == (4, 1) and f.size_out(0) == (6, 1)
+    st = ca.MX.sym("s", 5)
+    out = f(st, ca.MX.zeros(4), ca.MX(V), ca.MX(MACH))
+    assert isinstance(out, ca.MX)
+    cb = CallbackVLM(lat, ref)
+    assert isinstance(cb, AeroModel) and cb.expensive is True
+    assert tuple(cb.function().name_in()) == AERO_FUNCTION_INPUTS
+
+
+def test_symbolic_equals_numeric_at_zero_deflection(model):
+    """Reference: solve_vlm (same definitions); tolerance 1e-10 absolute on all six coefficients."""
+    lat, ref, sym = model
+    L = solve_vlm(lat, ref, V, *STATE, mach=MACH)
+    C = np.array(sym.function()(STATE, np.zeros(4), V, MACH)).ravel()
+    assert np.allclose(C, L.coefficients, atol=1e-10, rtol=0)
+
+
+def test_ad_jacobian_vs_finite_differences(model):
+    """Reference: central finite differences (h = 1e-6) of the symbolic Function itself; tolerance 1e-6
+    absolute on d(C)/d(state, controls) at a non-zero deflection."""
+    _, _, sym = model
+    f = sym.function()
+    u = np.array([0.02, -0.01, 0.03, 0.01])
+    J = jac(f, STATE, u)
+    z0 = np.concatenate([STATE, u])
+    h = 1e-6
+    fd = np.zeros_like(J)
+    for k in range(z0.size):
+        e = np.zeros(z0.size)
+        e[k] = h
+        zp, zm = z0 + e, z0 - e
+        fd[:, k] = (np.array(f(zp[:5], zp[5:], V, MACH)) - np.array(f(zm[:5], zm[5:], V, MACH))).ravel() / (2 * h)
+    assert np.allclose(J, fd, atol=1e-6, rtol=0)
+
+
+def test_symbolic_vs_callback_normals_only(model):
+    """Reference: CallbackVLM with exact normal rotation (rotate_geometry=False), which has the same first
+    derivatives as the small-angle symbolic model: coefficients at zero deflection to 1e-10, Jacobians
+    (casadi central FD, h = 1e-6) to 1e-6 absolute."""
+    lat, ref, sym = model
+    cb = CallbackVLM(lat, ref, rotate_geometry=False)
+    g = cb.function()
+    C0 = np.array(g(STATE, np.zeros(4), V, MACH)).ravel()
+    assert np.allclose(C0, np.array(sym.function()(STATE, np.zeros(4), V, MACH)).ravel(), atol=1e-10)
+    n0 = cb.n_loads_evaluations
+    Jc = jac(g, STATE, np.zeros(4))
+    Js = jac(sym.function(), STATE, np.zeros(4))
+    assert np.allclose(Jc, Js, atol=1e-6, rtol=0)
+    assert cb.n_loads_evaluations > n0 + 9  # FD perturbations are counted
+    assert cb.n_matrix_builds < cb.n_loads_evaluations  # state perturbations reuse the factorisation
+
+
+def test_symbolic_vs_callback_rotated_geometry(model):
+    """Reference: CallbackVLM with the panels really rotated (hinge lines, all-moving tail): at 1 deg
+    deflections the coefficients agree with the symbolic model to 5% of each coefficient's control effect
+    (the geometric motion of the panels is first order too; measured 0.2-3%), and the control Jacobian columns to 3% of
+    their largest entry."""
+    lat, ref, sym = model
+    cb = CallbackVLM(lat, ref, rotate_geometry=True)
+    u = np.full(4, d(1.0))
+    Cs = np.array(sym.function()(STATE, u, V, MACH)).ravel()
+    Cc = np.array(cb.function()(STATE, u, V, MACH)).ravel()
+    Js = jac(sym.function(), STATE, np.zeros(4))[:, 5:]
+    effect = np.abs(Js).sum(axis=1) * d(1.0)
+    assert np.all(np.abs(Cs - Cc) <= 0.05 * effect + 1e-9)
+    Jc = jac(cb.function(), STATE, np.zeros(4))[:, 5:]
+    assert np.all(np.abs(Jc - Js) <= 0.03 * np.abs(Js).max(axis=0))
+
+
+def test_callback_large_deflection_and_deformation(model):
+    """Reference: physics/contract — a 15 deg all-moving tail still solves (no small-angle limit) and gives
+    more negative Cm than 5 deg; a zero deformation changes nothing (1e-14); a tip-down bending changes CL
+    and is cleared by set_deformation(None)."""
+    lat, ref, _ = model
+    cb = CallbackVLM(lat, ref, control_names=("eta",))
+    f = cb.function()
+    cm5 = float(f(STATE, [d(5)], V, MACH)[4])
+    cm15 = float(f(STATE, [d(15)], V, MACH)[4])
+    assert cm15 < cm5
+    C0 = np.array(f(STATE, [0.0], V, MACH)).ravel()
+    cb.set_deformation(np.zeros(lat.corners_g.shape))
+    assert np.allclose(np.array(f(STATE, [0.0], V, MACH)).ravel(), C0, atol=1e-14)
+    twist = np.zeros(lat.corners_g.shape)
+    wing = lat.surface_index == 0
+    x = lat.corners_g[..., 0]
+    twist[..., 2] = np.where(wing[:, None], -0.05 * (x - 0.5) * np.abs(lat.corners_g[..., 1]) / 6.0, 0.0)
+    cb.set_deformation(twist)
+    assert float(f(STATE, [0.0], V, MACH)[0]) != pytest.approx(C0[0], rel=1e-3)
+    assert cb.last_loads is not None and cb.last_loads.panel_force_g.shape == (lat.n_panels, 3)
+    cb.set_deformation(None)
+    assert np.allclose(np.array(f(STATE, [0.0], V, MACH)).ravel(), C0, atol=1e-14)
+
+
+def test_unknown_control_name(model):
+    """Reference: error contract — a control acting on no surface is a ModelError."""
+    lat, ref, _ = model
+    with pytest.raises(ModelError):
+        SymbolicVLM(lat, ref, control_names=("flaps",))
+    with pytest.raises(ModelError):
+        CallbackVLM(lat, ref, control_names=("eta", "eta"))

@@ -1,0 +1,248 @@
+"""Where sweep points run: in this process, on local processes, or on a Dask cluster.
+
+CasADi Functions cannot be pickled, so a task carries only the case file path, the overrides and the
+warm start; the worker loads its case itself (:func:`solve_point`). Every executor has the same two
+methods: ``submit(task)`` and ``next_done() -> (task, outcome)``. The sweep driver keeps at most one
+task per chunk in flight, so the warm start of the next point is known when it is submitted.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import traceback
+from collections import deque
+from dataclasses import dataclass
+
+from trimopt.errors import ModelError, TrimoptError
+
+EXECUTORS = ("local", "dask")
+
+
+@dataclass(frozen=True)
+class PointTask:
+    """Everything a worker needs to solve one sweep point (plain, picklable data).
+
+    Attributes
+    ----------
+    point : int
+        Point index.
+    case : str
+        Absolute path of the base case file (must be readable where the worker runs).
+    overrides : dict
+        Dotted key -> value for :func:`~trimopt.io.case_file.load_case`.
+    solver, jacobian : str or None
+        Overrides of the case's solver and Newton Jacobian.
+    z0 : dict or None
+        Warm start: trim inputs by name [SI]; names the case does not trim are ignored,
+        missing ones take the case's initial value. None: cold start.
+    start : str
+        ``"cold"``, ``"nearest"`` or ``"secant"`` (how ``z0`` was made).
+    compare_cold : bool
+        Also solve from the case's own initial guess and report its iteration count.
+    delay : float
+        Seconds to sleep before solving (tests of killed sweeps).
+    """
+
+    point: int
+    case: str
+    overrides: dict
+    solver: str | None = None
+    jacobian: str | None = None
+    z0: dict | None = None
+    start: str = "cold"
+    compare_cold: bool = False
+    delay: float = 0.0
+
+
+def _failure(status: str, err: BaseException, t0: float) -> dict:
+    info = {"type": type(err).__name__, "message": str(err)}
+    if isinstance(err, ModelError):
+        info.update(file=err.file, key=err.key)
+    elif not isinstance(err, TrimoptError):
+        info["traceback"] = traceback.format_exc(limit=8)
+    return {"success": False, "status": status, "message": str(err), "iterations": 0, "iterations_spent": 0,
+            "iterations_cold": None, "start": "cold", "warm_start": False, "result": None, "error": info,
+            "wall_time": time.perf_counter() - t0}
+
+
+def solve_point(task: PointTask) -> dict:
+    """Load the case with the task's overrides and trim it; never raises.
+
+    If a warm start fails, the point is tried again from the case's own initial guess.
+
+    Returns
+    -------
+    dict
+        ``success``, ``status``, ``message``, ``iterations`` (of the returned result),
+        ``iterations_spent`` (all attempts), ``iterations_cold`` (cold solve, when asked or when the
+        result is cold, else None), ``start``, ``warm_start``, ``result`` (``TrimResult.to_dict()`` or
+        None), ``error`` (for a ModelError or another exception: status ``"bad_input"``/``"error"``),
+        ``wall_time`` [s], ``worker`` (pid).
+    """
+    from trimopt.io.case_file import load_case
+
+    if task.delay > 0:
+        time.sleep(task.delay)
+    t0 = time.perf_counter()
+    try:
+        case = load_case(task.case, solver=task.solver, jacobian=task.jacobian, overrides=task.overrides)
+        problem = case.problem
+        start, z0 = "cold", None
+        if task.z0:
+            common = [n for n in problem.trim_inputs if n in task.z0]
+            if common:
+                z0 = [float(task.z0[n]) if n in task.z0 else float(v)
+                      for n, v in zip(problem.trim_inputs, problem.z0)]
+                start = task.start
+        result = case.run(z0=z0)
+        spent = result.iterations
+        cold_iterations = result.iterations if z0 is None else None
+        if z0 is not None and (not result.success or task.compare_cold):
+            cold = case.run()
+            cold_iterations = cold.iterations
+            if not result.success:
+                spent += cold.iterations
+                result, start = cold, "cold_retry"
+        out = {"success": bool(result.success), "status": result.status.value, "message": result.message,
+               "iterations": int(result.iterations), "iterations_spent": int(spent),
+               "iterations_cold": cold_iterations, "start": start,
+               "warm_start": start in ("nearest", "secant"), "result": result.to_dict(), "error": None,
+               "wall_time": time.perf_counter() - t0}
+    except ModelError as err:
+        out = _failure("bad_input", err, t0)
+    except Exception as err:  # noqa: BLE001 - a broken point must not stop the sweep
+        out = _failure("error", err, t0)
+    out["worker"] = os.getpid()
+    return out
+
+
+class SerialExecutor:
+    """Runs tasks one by one in this process, when their outcome is asked for."""
+
+    name = "serial"
+    workers = 1
+
+    def __init__(self):
+        self._queue: deque = deque()
+
+    def submit(self, task: PointTask) -> None:
+        self._queue.append(task)
+
+    def next_done(self) -> tuple[PointTask, dict]:
+        task = self._queue.popleft()
+        return task, solve_point(task)
+
+    def close(self) -> None:
+        self._queue.clear()
+
+
+def _warm_up():
+    import trimopt.io.case_file  # noqa: F401 - import CasADi and the models once per worker
+
+
+class ProcessExecutor:
+    """Local worker processes (:class:`concurrent.futures.ProcessPoolExecutor`).
+
+    Parameters
+    ----------
+    workers : int
+        Number of processes.
+    """
+
+    name = "local"
+
+    def __init__(self, workers: int):
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.workers = workers
+        self._pool = ProcessPoolExecutor(max_workers=workers, initializer=_warm_up)
+        self._futures: dict = {}
+
+    def submit(self, task: PointTask) -> None:
+        self._futures[self._pool.submit(solve_point, task)] = task
+
+    def next_done(self) -> tuple[PointTask, dict]:
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        done, _ = wait(list(self._futures), return_when=FIRST_COMPLETED)
+        fut = min(done, key=lambda f: self._futures[f].point)
+        return self._futures.pop(fut), fut.result()
+
+    def close(self) -> None:
+        for fut in self._futures:
+            fut.cancel()
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _import_distributed():
+    try:
+        import distributed
+    except ImportError as err:
+        raise ModelError("the dask executor needs the optional dependency dask.distributed: "
+                         "pip install 'dask[distributed]'", key="--executor") from err
+    return distributed
+
+
+class DaskExecutor:
+    """A Dask distributed cluster (optional extra ``dask[distributed]``).
+
+    Workers import trimopt and read the case files by their absolute paths, so they need the package
+    and the files (a shared file system) where they run.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Scheduler address (``tcp://host:8786``); ignored when ``client`` is given.
+    client : distributed.Client, optional
+        An existing client (kept open on :meth:`close`).
+    """
+
+    name = "dask"
+
+    def __init__(self, scheduler: str | None = None, client=None):
+        distributed = _import_distributed()
+        self._own = client is None
+        if client is None:
+            if not scheduler:
+                raise ModelError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)",
+                                 key="--scheduler")
+            try:
+                client = distributed.Client(scheduler, timeout="20s")
+            except (OSError, TimeoutError) as err:
+                raise ModelError(f"cannot reach the Dask scheduler {scheduler!r}: {err}", key="--scheduler") from err
+        self.client = client
+        self.workers = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()))
+        self._wait = distributed.wait
+        self._futures: dict = {}
+
+    def submit(self, task: PointTask) -> None:
+        fut = self.client.submit(solve_point, task, pure=False, key=f"trimopt-point-{task.point}-{time.time_ns()}")
+        self._futures[fut] = task
+
+    def next_done(self) -> tuple[PointTask, dict]:
+        done, _ = self._wait(list(self._futures), return_when="FIRST_COMPLETED")
+        fut = min(done, key=lambda f: self._futures[f].point)
+        task = self._futures.pop(fut)
+        return task, fut.result()
+
+    def close(self) -> None:
+        for fut in self._futures:
+            fut.cancel()
+        self._futures.clear()
+        if self._own:
+            self.client.close()
+
+
+def make_executor(name: str = "local", workers: int = 1, scheduler: str | None = None, client=None):
+    """The executor for ``--executor name``: ``local`` with one worker runs in this process."""
+    if name not in EXECUTORS:
+        raise ModelError(f"unknown executor {name!r}; expected one of {EXECUTORS}", key="--executor")
+    if name == "dask" or client is not None:
+        return DaskExecutor(scheduler, client)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ModelError(f"--workers must be a positive integer, got {workers!r}", key="--workers")
+    return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
+
+
+__all__ = ["DaskExecutor", "PointTask", "ProcessExecutor", "SerialExecutor", "make_executor", "solve_point"]

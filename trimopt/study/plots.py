@@ -1,0 +1,169 @@
+"""Comparison plots of sweep results: one subplot per y quantity, one line per group, failures marked.
+
+Examples: α, η, thrust and drag against Mach per altitude (or rigid vs elastic); trim drag against CG
+position; climb, cruise and descent side by side. Columns are those of the results CSV and anything
+:func:`~trimopt.study.store.record_value` resolves: parameters, record fields (``iterations`` …), every
+trim input and output in SI, and ``name_deg`` for angles.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from trimopt.errors import ModelError
+from trimopt.study.store import load_records, record_value, result_paths, results_stem
+
+#: Names whose ``_deg`` columns derive from radians when the results carry no plan.
+DEFAULT_ANGULAR = {"alpha", "beta", "theta", "phi", "psi", "p", "q", "r", "eta", "elevator", "aileron", "rudder",
+                   "gamma", "chi", "alphadot", "betadot", "phidot", "thetadot", "psidot", "pdot", "qdot", "rdot"}
+DEFAULT_Y = ("alpha_deg", "eta_deg", "thrust", "D")
+UNITS = {"thrust": "N", "D": "N", "L": "N", "V": "m/s", "qbar": "Pa", "altitude": "m", "udot": "m/s²",
+         "wdot": "m/s²"}
+
+
+def load_results(paths) -> tuple[list[dict], dict]:
+    """Records of one or more results files (``.jsonl``, ``.csv`` or stems) and the first plan.
+
+    Each record gets ``source`` = the file stem, for ``by="source"`` across sweeps.
+
+    Returns
+    -------
+    records : list of dict
+    meta : dict
+        The stored plan (``parameters``, ``angular`` …) of the first file, ``{}`` if missing.
+    """
+    if isinstance(paths, (str, Path)):
+        paths = [paths]
+    records, meta = [], {}
+    for p in paths:
+        stem = results_stem(p, "")
+        for rec in load_records(stem):
+            records.append(dict(rec, source=stem.name))
+        mp = result_paths(stem)["meta"]
+        if not meta and mp.exists():
+            meta = json.loads(mp.read_text(encoding="utf-8"))
+    return records, meta
+
+
+def _number(value):
+    if isinstance(value, bool) or value is None:
+        return None
+    if isinstance(value, (int, float)):
+        return float(value) if math.isfinite(value) else None
+    return None
+
+
+def _label(name: str) -> str:
+    if name.endswith("_deg"):
+        return f"{name[:-4]} [deg]"
+    return f"{name} [{UNITS[name]}]" if name in UNITS else name
+
+
+def plot_results(records, x: str | None = None, y=None, by: str | None = None, output=None, title: str | None = None,
+                 meta: dict | None = None):
+    """Plot sweep results.
+
+    Parameters
+    ----------
+    records : list of dict or path-like or list of path-like
+        Records (:func:`load_results`) or results files.
+    x : str, optional
+        Abscissa column (default: the first parameter).
+    y : str or sequence of str, optional
+        One subplot each (comma-separated string allowed; default α, η, thrust, drag).
+    by : str, optional
+        One line per distinct value (default: the second parameter if any; ``"source"`` for the file).
+    output : path-like, optional
+        Save the figure there (PNG, PDF, SVG …).
+    title : str, optional
+    meta : dict, optional
+        The stored plan (read with the files when ``records`` are paths).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ModelError
+        For a column that no record has.
+    """
+    import matplotlib.pyplot as plt
+
+    if not records or isinstance(records, (str, Path)) or isinstance(records[0], (str, Path)):
+        records, meta = load_results(records)
+    meta = meta or {}
+    if not records:
+        raise ModelError("no results to plot", key="RESULTS")
+    params = [p["name"] for p in meta.get("parameters", [])] or list(records[0].get("parameters", {}))
+    angular = set(meta.get("angular", ())) or DEFAULT_ANGULAR
+    x = x or (params[0] if params else "point")
+    if y is None:
+        y = list(DEFAULT_Y)
+    elif isinstance(y, str):
+        y = [s.strip() for s in y.split(",") if s.strip()]
+    if by is None and len(params) > 1:
+        by = next(p for p in params if p != x)
+    for name, what in [(x, "--x"), *((n, "--y") for n in y), *(((by, "--by"),) if by else ())]:
+        if all(record_value(r, name, angular) is None for r in records):
+            raise ModelError(f"no column {name!r} in the results (parameters: {params})", key=what)
+
+    groups: dict = {}
+    for r in records:
+        key = record_value(r, by, angular) if by else None
+        groups.setdefault(json.dumps(key) if isinstance(key, (list, dict)) else key, []).append(r)
+
+    n = len(y)
+    ncols = 1 if n == 1 else 2
+    nrows = math.ceil(n / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(6.0 * ncols, 3.6 * nrows), squeeze=False)
+    categorical_x = any(_number(record_value(r, x, angular)) is None and record_value(r, x, angular) is not None
+                        for r in records)
+    xticks = sorted({str(record_value(r, x, angular)) for r in records}) if categorical_x else None
+    n_failed = 0
+    for k, name in enumerate(y):
+        ax = axes[k // ncols][k % ncols]
+        failed_label = "failed"
+        for gi, (gkey, recs) in enumerate(groups.items()):
+            color = f"C{gi % 10}"
+            ok, bad = [], []
+            for r in recs:
+                xv = record_value(r, x, angular)
+                xv = xticks.index(str(xv)) if categorical_x else _number(xv)
+                yv = _number(record_value(r, name, angular))
+                if xv is None:
+                    continue
+                (ok if r.get("success") else bad).append((xv, yv))
+            ok.sort()
+            label = None if by is None else f"{by} = {gkey}"
+            if ok:
+                ax.plot([p[0] for p in ok], [p[1] for p in ok], "o-", color=color, ms=3.5, label=label)
+            shown = [p for p in bad if p[1] is not None]
+            if shown:
+                ax.plot([p[0] for p in shown], [p[1] for p in shown], "x", color="red", ms=8, mew=2,
+                        label=failed_label)
+                failed_label = None
+            for xv, yv in bad:  # failures without a value: a mark on the axis
+                if yv is None:
+                    ax.axvline(xv, color="red", lw=0.8, ls=":")
+            n_failed += len(bad) if k == 0 else 0
+        ax.set_xlabel(_label(x))
+        ax.set_ylabel(_label(name))
+        ax.grid(True, alpha=0.3)
+        if categorical_x:
+            ax.set_xticks(range(len(xticks)), xticks)
+        if by is not None or n_failed:
+            ax.legend(fontsize="small")
+    for k in range(n, nrows * ncols):
+        axes[k // ncols][k % ncols].set_visible(False)
+    fig.suptitle(title or (meta.get("name", "sweep") + (f" ({n_failed} failed points)" if n_failed else "")))
+    fig.tight_layout()
+    if output is not None:
+        Path(output).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(output, dpi=120)
+    return fig
+
+
+__all__ = ["load_results", "plot_results"]

@@ -1,0 +1,384 @@
+"""Run a sweep: plan, warm-started points on an executor, results appended as they finish.
+
+:func:`run_sweep` is the public entry point; ``trimopt sweep`` (:mod:`trimopt.cli_study`) is a thin
+layer over it.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from trimopt.errors import ModelError
+from trimopt.study.continuation import normalised_coordinates, plan, predict
+from trimopt.study.executors import PointTask, make_executor
+from trimopt.study.progress import Progress
+from trimopt.study.store import ResultStore, results_stem, write_atomic
+from trimopt.study.sweep import PREDICTORS, SweepSpec, load_sweep, resolve_overrides
+
+#: Trim outputs written as CSV columns unless the sweep file lists its own ``outputs``.
+DEFAULT_OUTPUTS = ("gamma", "nz", "CL", "CD", "Cm", "L", "D", "qbar", "mach")
+#: Probe at most this many points when no single parameter value gives a valid case.
+_PROBE_POINTS = 5
+
+
+@dataclass
+class SweepSummary:
+    """What a sweep did (also written to ``STEM.summary.json``).
+
+    Attributes
+    ----------
+    name : str
+    paths : dict of str to str
+        ``jsonl``, ``csv``, ``meta``, ``summary`` files.
+    n_points, n_resumed, n_run, n_ok, n_failed : int
+        All points; already in the store at the start; solved now; successful; failed (all points).
+    failed : list of dict
+        ``point``, ``parameters``, ``status``, ``message`` of each failed point.
+    iterations : int
+        Newton/Ipopt iterations spent on all points (warm attempts and cold retries included).
+    iterations_cold : int or None
+        Iterations of cold solves of the points that have one (every point with ``compare_cold``).
+    iterations_warm_compared : int or None
+        Iterations spent on those same points.
+    n_warm : int
+        Points that started from a neighbour.
+    wall_time : float
+        [s] of this run.
+    time_to_first : float or None
+        [s] from the start until the first point of this run finished (start-up cost).
+    steady_rate : float or None
+        [points/s] between the first and the last finished point of this run.
+    executor : str
+    workers : int
+    chunks : int
+    """
+
+    name: str
+    paths: dict
+    n_points: int
+    n_resumed: int
+    n_run: int
+    n_ok: int
+    n_failed: int
+    failed: list = field(default_factory=list)
+    iterations: int = 0
+    iterations_cold: int | None = None
+    iterations_warm_compared: int | None = None
+    n_warm: int = 0
+    wall_time: float = 0.0
+    time_to_first: float | None = None
+    steady_rate: float | None = None
+    executor: str = "serial"
+    workers: int = 1
+    chunks: int = 1
+
+    @property
+    def success(self) -> bool:
+        return self.n_failed == 0 and self.n_ok == self.n_points
+
+    @property
+    def iterations_saved(self) -> int | None:
+        """Cold minus warm iterations over the compared points (None without a cold reference)."""
+        if self.iterations_cold is None:
+            return None
+        return self.iterations_cold - self.iterations_warm_compared
+
+    def to_dict(self) -> dict:
+        return dict(asdict(self), iterations_saved=self.iterations_saved, success=self.success)
+
+
+def _input_columns(case) -> tuple[list[str], set]:
+    from trimopt.trim.problem import is_angular
+
+    model = case.model
+    names = list(case.problem.trim_inputs) + [n for n in ("V",) if n not in case.problem.trim_inputs]
+    angular = {n for n in model.input_names if is_angular(n, model)}
+    return names, angular
+
+
+def columns_for(spec: SweepSpec, case) -> tuple[list[str], list[str]]:
+    """CSV columns and the names whose ``_deg`` columns derive from radians, from a loaded base case."""
+    from trimopt.io.case_file import ANGULAR_OUTPUTS
+
+    inputs, angular = _input_columns(case)
+    angular |= set(ANGULAR_OUTPUTS)
+    outputs = list(spec.outputs) or [o for o in DEFAULT_OUTPUTS if o in case.model.output_names]
+    unknown = [o for o in outputs if o not in case.model.output_names]
+    if unknown:
+        raise ModelError(f"{unknown[0]!r} is not an output of the model; expected one of "
+                         f"{sorted(case.model.output_names)}", spec.path, "outputs")
+    params = [p.name for p in spec.parameters]
+    cols = ["point", *params, "success", "status", "iterations", "iterations_cold", "warm_start", "start",
+            "chunk", "quality"]
+    for name in inputs + outputs:
+        for col in (name, f"{name}_deg") if name in angular else (name,):
+            if col not in params and col not in cols:
+                cols.append(col)
+    cols.append("message")
+    return cols, sorted(angular)
+
+
+def check_sweep(spec: SweepSpec, points=None):
+    """Load the base case once per parameter to catch bad keys before any work.
+
+    A parameter is accepted when at least one of its values (alone, with the fixed overrides) gives a
+    valid case, or when one of the first points does; a value that is invalid only at some points is
+    recorded as a failed point later, not raised here.
+
+    Returns
+    -------
+    Case
+        A loaded base case (for the CSV columns).
+
+    Raises
+    ------
+    ModelError
+        Naming the sweep file and the key (``overrides``, ``parameters[i].key``) at fault.
+    """
+    from trimopt.io.case_file import load_case
+
+    def load(over):
+        return load_case(spec.case, solver=spec.solver, jacobian=spec.jacobian,
+                         overrides=resolve_overrides(spec, over))
+
+    points = points if points is not None else spec.points()
+
+    def any_point():
+        err = None
+        for pt in points[:_PROBE_POINTS]:
+            try:
+                return load(pt.overrides), None
+            except ModelError as e:
+                err = err or e
+        return None, err
+
+    try:
+        case = load(spec.overrides)
+    except ModelError as err:
+        case, _ = any_point()
+        if case is None:
+            raise ModelError(f"the base case with the sweep's fixed overrides is invalid: {err}", spec.path,
+                             "overrides" if spec.overrides else "case") from err
+    for i, par in enumerate(spec.parameters):
+        if par.key is None:
+            continue
+        first_err = None
+        for value in par.values:
+            try:
+                load({**spec.overrides, par.key: value})
+                break
+            except ModelError as err:
+                first_err = first_err or err
+        else:
+            ok, _ = any_point()
+            if ok is None:
+                raise ModelError(f"no value of {par.name!r} gives a valid case: {first_err}", spec.path,
+                                 f"parameters[{i}].key") from first_err
+    return case
+
+
+def _trim_inputs(record: dict) -> dict | None:
+    result = record.get("result")
+    if not record.get("success") or not result:
+        return None
+    return {n: result["inputs"][n] for n in result["trim_inputs"]}
+
+
+def summarise(spec: SweepSpec, store: ResultStore, n_resumed: int, n_run: int, wall: float, first, last,
+              executor, n_chunks: int) -> SweepSummary:
+    """Build the :class:`SweepSummary` from every record in the store."""
+    recs = list(store.done.values())
+    failed = [{"point": r["point"], "parameters": r["parameters"], "status": r["status"], "message": r["message"]}
+              for r in sorted(recs, key=lambda r: r["point"]) if not r["success"]]
+    compared = [r for r in recs if r.get("iterations_cold") is not None and r.get("result")]
+    if not any(r.get("warm_from") for r in compared):
+        compared = []  # only cold points: no comparison to report
+    steady = (n_run - 1) / (last - first) if n_run >= 2 and last > first else None
+    return SweepSummary(
+        name=spec.name, paths={k: str(v) for k, v in store.paths.items()}, n_points=spec.n_points,
+        n_resumed=n_resumed, n_run=n_run, n_ok=sum(1 for r in recs if r["success"]), n_failed=len(failed),
+        failed=failed, iterations=sum(int(r.get("iterations_spent", 0)) for r in recs),
+        iterations_cold=sum(int(r["iterations_cold"]) for r in compared) if compared else None,
+        iterations_warm_compared=sum(int(r["iterations_spent"]) for r in compared) if compared else None,
+        n_warm=sum(1 for r in recs if r.get("warm_start")), wall_time=wall, time_to_first=first,
+        steady_rate=steady, executor=executor.name, workers=executor.workers, chunks=n_chunks)
+
+
+def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", scheduler: str | None = None,
+              client=None, chunks: int | None = None, resume: bool = False, overwrite: bool = False,
+              warm_start: bool | None = None, predictor: str | None = None, compare_cold: bool | None = None,
+              progress: bool = False, verbose: bool = False, point_delay: float = 0.0, fsync: bool = True,
+              stream=None) -> SweepSummary:
+    """Solve every point of a sweep and append each result to the store as it finishes.
+
+    Parameters
+    ----------
+    sweep : str, path-like or SweepSpec
+        The sweep file (or a parsed one).
+    output : path-like, optional
+        Results stem or directory (:func:`~trimopt.study.store.results_stem`); default ``out/<name>``.
+    workers : int
+        Local worker processes (1: in this process).
+    executor : {"local", "dask"}
+    scheduler : str, optional
+        Dask scheduler address (``executor="dask"``).
+    client : distributed.Client, optional
+        Use this Dask client instead of connecting to ``scheduler``.
+    chunks : int, optional
+        Contiguous pieces of the walk solved in parallel (default: the sweep file's, else the number of
+        workers). A resumed sweep keeps its stored plan.
+    resume, overwrite : bool
+        Continue existing results (skip the points done) / replace them.
+    warm_start, predictor, compare_cold : optional
+        Override the sweep file's ``[continuation]``.
+    progress : bool
+        Show a progress bar (tqdm if installed, else a line on ``stream``).
+    verbose : bool
+        One line per finished point on ``stream``.
+    point_delay : float
+        Seconds each worker sleeps before a point (to test killed sweeps).
+    fsync : bool
+        fsync after every appended line.
+    stream : file, optional
+        For progress and verbose lines (default ``sys.stderr``).
+
+    Returns
+    -------
+    SweepSummary
+
+    Raises
+    ------
+    ModelError
+        Bad sweep file, base case, options, or results from a different sweep.
+    """
+    t_start = time.perf_counter()
+    stream = stream or sys.stderr
+    spec = sweep if isinstance(sweep, SweepSpec) else load_sweep(sweep)
+    cont = spec.continuation
+    warm = cont.warm_start if warm_start is None else bool(warm_start)
+    pred = predictor or cont.predictor
+    if pred not in PREDICTORS:
+        raise ModelError(f"unknown predictor {pred!r}; expected one of {PREDICTORS}", key="--predictor")
+    cold_ref = cont.compare_cold if compare_cold is None else bool(compare_cold)
+    points = spec.points()
+    base = check_sweep(spec, points)
+    columns, angular = columns_for(spec, base)
+    pool = make_executor(executor, workers, scheduler, client)
+    store = None
+    try:
+        n_chunks = chunks or cont.chunks or pool.workers
+        meta = {
+            "sweep": str(spec.path), "case": str(spec.case), "name": spec.name, "mode": spec.mode,
+            "solver": spec.solver or base.solver, "trim_inputs": list(base.problem.trim_inputs),
+            "parameters": [{"name": p.name, "key": p.key, "values": list(p.values)} for p in spec.parameters],
+            "points": [{"point": pt.index, "parameters": pt.values} for pt in points],
+            "chunks": plan(spec, points, n_chunks), "columns": columns, "angular": angular,
+            "continuation": {"warm_start": warm, "predictor": pred, "compare_cold": cold_ref},
+        }
+        store = ResultStore(results_stem(output, spec.name), meta, resume=resume, overwrite=overwrite, fsync=fsync)
+        summary = _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, point_delay,
+                         stream, t_start)
+    finally:
+        pool.close()
+        if store is not None:
+            store.close()
+    write_atomic(Path(summary.paths["summary"]), json.dumps(summary.to_dict(), indent=1, allow_nan=True))
+    return summary
+
+
+def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, delay, stream, t_start):
+    chunks = store.meta["chunks"]
+    x = normalised_coordinates(spec, points)
+    chunk_of = {p: c for c, chunk in enumerate(chunks) for p in chunk}
+    cursor = [0] * len(chunks)
+    solved: list[list] = [[] for _ in chunks]
+    n_resumed = len(store.done)
+
+    def advance(c):
+        """Skip the chunk's points already done; submit the next one. False when the chunk is finished."""
+        chunk = chunks[c]
+        while cursor[c] < len(chunk) and chunk[cursor[c]] in store.done:
+            z = _trim_inputs(store.done[chunk[cursor[c]]])
+            if z is not None:
+                solved[c].append((chunk[cursor[c]], z))
+            cursor[c] += 1
+        if cursor[c] == len(chunk):
+            return False
+        i = chunk[cursor[c]]
+        z0, sources = predict(x, i, solved[c], pred) if warm else (None, ())
+        start = "cold" if z0 is None else ("secant" if len(sources) == 2 else "nearest")
+        pool.submit(PointTask(point=i, case=str(spec.case), overrides=points[i].overrides, solver=spec.solver,
+                              jacobian=spec.jacobian, z0=z0, start=start, compare_cold=cold_ref, delay=delay))
+        pending[i] = list(sources)
+        return True
+
+    pending: dict = {}
+    bar = Progress(spec.n_points, n_resumed, enabled=progress, stream=stream, desc=spec.name)
+    n_run, first, last = 0, None, None
+    try:
+        active = sum(advance(c) for c in range(len(chunks)))
+        while active:
+            task, outcome = pool.next_done()
+            i = task.point
+            c = chunk_of[i]
+            result = outcome.get("result") or {}
+            record = {"point": i, "chunk": c, "parameters": points[i].values, "overrides": points[i].overrides,
+                      "warm_from": pending.pop(i), **outcome, "quality": result.get("quality"),
+                      "solver": result.get("solver")}
+            store.append(record)
+            n_run += 1
+            last = time.perf_counter() - t_start
+            first = last if first is None else first
+            bar.update(record)
+            if verbose:
+                bar.write(_point_line(record))
+            cursor[c] += 1
+            z = _trim_inputs(record)
+            if z is not None:
+                solved[c].append((i, z))
+            if not advance(c):
+                active -= 1
+    finally:
+        bar.close()
+    return summarise(spec, store, n_resumed, n_run, time.perf_counter() - t_start, first, last or 0.0, pool,
+                     len(chunks))
+
+
+def _point_line(rec: dict) -> str:
+    params = " ".join(f"{k}={v}" for k, v in rec["parameters"].items())
+    src = f" from {rec['warm_from']}" if rec.get("warm_start") else ""
+    cold = f", cold {rec['iterations_cold']}" if rec.get("iterations_cold") is not None and rec["warm_start"] else ""
+    return (f"point {rec['point']:4d} [{params}]: {rec['status']}, {rec['iterations']} it ({rec['start']}{src}"
+            f"{cold}), {rec['wall_time'] * 1e3:.1f} ms" + ("" if rec["success"] else f": {rec['message']}"))
+
+
+def format_summary(summary: SweepSummary) -> str:
+    """A few human-readable lines about a finished sweep."""
+    s = summary
+    lines = [f"sweep {s.name!r}: {s.n_ok}/{s.n_points} points trimmed, {s.n_failed} failed "
+             f"({s.n_run} solved now, {s.n_resumed} resumed; {s.executor}, {s.workers} worker(s), {s.chunks} chunk(s))"]
+    if s.iterations_cold is not None:
+        saved = s.iterations_saved
+        pct = 100.0 * saved / s.iterations_cold if s.iterations_cold else 0.0
+        lines.append(f"iterations: {s.iterations_warm_compared} with warm starts vs {s.iterations_cold} cold "
+                     f"(saved {saved}, {pct:.0f}%; {s.n_warm} warm-started points)")
+    else:
+        lines.append(f"iterations: {s.iterations} ({s.n_warm} warm-started points; no cold reference, "
+                     f"use --compare-cold)")
+    rate = "" if s.steady_rate is None else f", steady {s.steady_rate:.1f} points/s"
+    lines.append(f"wall time {s.wall_time:.2f} s{rate}")
+    for f in s.failed[:20]:
+        params = " ".join(f"{k}={v}" for k, v in f["parameters"].items())
+        lines.append(f"  FAILED point {f['point']} [{params}]: {f['status']}: {f['message']}")
+    if len(s.failed) > 20:
+        lines.append(f"  … and {len(s.failed) - 20} more failed points")
+    lines.append(f"results: {s.paths['csv']}, {s.paths['jsonl']}")
+    return "\n".join(lines)
+
+
+__all__ = ["DEFAULT_OUTPUTS", "SweepSummary", "check_sweep", "columns_for", "format_summary", "run_sweep",
+           "summarise"]

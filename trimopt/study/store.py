@@ -1,0 +1,257 @@
+"""Resumable results store of a sweep: ``STEM.jsonl``, ``STEM.csv``, ``STEM.sweep.json``.
+
+* ``STEM.jsonl`` — one JSON record per finished point (the full :meth:`TrimResult.to_dict` under
+  ``"result"`` plus the parameter values, start and iteration counts). It is the authoritative file.
+* ``STEM.csv`` — one row per point, derived from the JSON record (:func:`csv_row`): point index,
+  parameter values, success, status, iterations, warm-start flag, the trim inputs and key outputs in SI
+  plus ``_deg`` columns for angles.
+* ``STEM.sweep.json`` — the plan (points, chunks, columns), written once, atomically.
+
+Each record is appended with a single ``write`` of a complete line, then ``fsync`` (JSON lines first,
+then CSV). On resume a torn last line (no newline, or not parseable) is cut off, duplicate points are
+dropped, and the CSV is rebuilt from the JSON lines, so a sweep killed at any moment resumes and ends
+with every point exactly once.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from pathlib import Path
+
+from trimopt.errors import ModelError
+
+FORMAT = "trimopt-sweep/1"
+SUFFIXES = (".jsonl", ".csv", ".sweep.json", ".summary.json")
+
+
+def result_paths(stem) -> dict[str, Path]:
+    """``{"jsonl", "csv", "meta", "summary"}`` paths of a results stem."""
+    stem = Path(stem)
+    return {"jsonl": stem.with_name(stem.name + ".jsonl"), "csv": stem.with_name(stem.name + ".csv"),
+            "meta": stem.with_name(stem.name + ".sweep.json"),
+            "summary": stem.with_name(stem.name + ".summary.json")}
+
+
+def results_stem(output, sweep_name: str) -> Path:
+    """The results stem for ``--output``: a directory (existing, or ending in ``/``) gets
+    ``DIR/<sweep name>``; a path ending in one of the result suffixes loses it; else it is the stem."""
+    if output is None:
+        return Path("out") / sweep_name
+    text = str(output)
+    path = Path(output)
+    if text.endswith(("/", os.sep)) or path.is_dir():
+        return path / sweep_name
+    for suffix in SUFFIXES:
+        if text.endswith(suffix):
+            return Path(text[: -len(suffix)])
+    return path
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write a whole file via a temporary file, fsync and rename."""
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", encoding="utf-8", newline="") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _append_line(fd: int, line: str, fsync: bool) -> None:
+    data = line.encode("utf-8")
+    view = memoryview(data)
+    while view:  # one write for a regular file; loop only if the kernel wrote less
+        n = os.write(fd, view)
+        view = view[n:]
+    if fsync:
+        os.fsync(fd)
+
+
+def read_jsonl(path) -> tuple[list[dict], int]:
+    """Complete records of a JSON-lines file and the byte length of its valid prefix.
+
+    A torn last line (no trailing newline or invalid JSON) is ignored; an invalid line elsewhere is a
+    :class:`ModelError` naming the line.
+    """
+    path = Path(path)
+    if not path.exists():
+        return [], 0
+    raw = path.read_bytes()
+    records, offset = [], 0
+    lines = raw.split(b"\n")
+    for i, line in enumerate(lines):
+        last = i == len(lines) - 1
+        if last:  # text after the final newline: torn (or empty)
+            break
+        try:
+            rec = json.loads(line)
+            if not isinstance(rec, dict) or "point" not in rec:
+                raise ValueError("not a point record")
+        except ValueError as err:
+            if i == len(lines) - 2 and not lines[-1]:
+                break  # a garbled final line: treat as torn
+            raise ModelError(f"corrupt results record: {err}", path, f"line {i + 1}") from err
+        records.append(rec)
+        offset += len(line) + 1
+    return records, offset
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)
+    if isinstance(value, (list, tuple, dict)):
+        return json.dumps(value)
+    return str(value)
+
+
+def record_value(record: dict, name: str, angular=()):
+    """A value of one record by column name: a parameter, a record field, a trim input or output [SI],
+    or ``name_deg`` (degrees) for a name in ``angular``; None when absent."""
+    params = record.get("parameters", {})
+    if name in params:
+        return params[name]
+    if name in record and name not in ("result", "parameters"):
+        return record[name]
+    result = record.get("result") or {}
+    inputs, outputs = result.get("inputs", {}), result.get("outputs", {})
+    if name.endswith("_deg") and name[:-4] in angular:
+        v = inputs.get(name[:-4], outputs.get(name[:-4]))
+        return None if v is None else math.degrees(v)
+    if name in inputs:
+        return inputs[name]
+    return outputs.get(name)
+
+
+def csv_row(record: dict, columns: list[str], angular=()) -> list[str]:
+    """The CSV cells of one record for ``columns`` (see :func:`record_value`)."""
+    return [_fmt(record_value(record, col, angular)) for col in columns]
+
+
+def _csv_line(cells: list[str]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(cells)
+    return buf.getvalue()
+
+
+class ResultStore:
+    """Append-only results of one sweep (see the module docstring).
+
+    Parameters
+    ----------
+    stem : path-like
+        Results stem: files ``STEM.jsonl``, ``STEM.csv``, ``STEM.sweep.json``.
+    meta : dict
+        The plan: ``points`` (index and parameter values), ``chunks``, ``columns`` (CSV), ``angular``
+        (names whose ``_deg`` columns derive from radians) and provenance.
+    resume : bool
+        Reuse existing files (they must come from the same sweep) and skip the points already done.
+    overwrite : bool
+        Start afresh even if results exist.
+    fsync : bool
+        fsync after every appended line (durability against power loss; off only for benchmarks).
+
+    Attributes
+    ----------
+    done : dict of int to dict
+        Records already in the store, by point index.
+    meta : dict
+        The plan in force (the stored one on resume).
+    """
+
+    def __init__(self, stem, meta: dict, resume: bool = False, overwrite: bool = False, fsync: bool = True):
+        self.paths = result_paths(stem)
+        self.fsync = fsync
+        self.paths["jsonl"].parent.mkdir(parents=True, exist_ok=True)
+        exists = any(self.paths[k].exists() for k in ("jsonl", "csv", "meta"))
+        if exists and not (resume or overwrite):
+            raise ModelError("results already exist; pass --resume to continue them or --overwrite to start afresh",
+                             self.paths["jsonl"])
+        self.done: dict[int, dict] = {}
+        if resume and not self.paths["meta"].exists() and self.paths["jsonl"].exists() \
+                and self.paths["jsonl"].stat().st_size:
+            raise ModelError("results without their plan STEM.sweep.json; cannot resume", self.paths["jsonl"])
+        if resume and self.paths["meta"].exists():
+            self.meta = self._check_meta(meta)
+            records, valid = read_jsonl(self.paths["jsonl"])
+            for rec in records:
+                self.done.setdefault(int(rec["point"]), rec)
+            if (not self.paths["jsonl"].exists() or len(self.done) != len(records)
+                    or valid != self.paths["jsonl"].stat().st_size):
+                write_atomic(self.paths["jsonl"], "".join(
+                    json.dumps(r, allow_nan=True) + "\n" for r in sorted(self.done.values(), key=_order(self.meta))))
+        else:
+            self.meta = dict(meta, format=FORMAT)
+            write_atomic(self.paths["meta"], json.dumps(self.meta, indent=1, allow_nan=True))
+            write_atomic(self.paths["jsonl"], "")
+        self.columns = list(self.meta["columns"])
+        self.angular = set(self.meta.get("angular", ()))
+        ordered = sorted(self.done.values(), key=_order(self.meta))
+        write_atomic(self.paths["csv"], _csv_line(self.columns) + "".join(
+            _csv_line(csv_row(r, self.columns, self.angular)) for r in ordered))
+        flags = os.O_WRONLY | os.O_APPEND | getattr(os, "O_BINARY", 0)
+        self._fd_jsonl = os.open(self.paths["jsonl"], flags)
+        self._fd_csv = os.open(self.paths["csv"], flags)
+
+    def _check_meta(self, meta: dict) -> dict:
+        path = self.paths["meta"]
+        try:
+            stored = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as err:
+            raise ModelError(f"cannot read the sweep plan: {err}", path) from err
+        if stored.get("format") != FORMAT:
+            raise ModelError(f"unknown results format {stored.get('format')!r}", path, "format")
+        for key in ("parameters", "points", "case"):
+            if json.loads(json.dumps(meta.get(key))) != stored.get(key):
+                raise ModelError("these results come from a different sweep; use another --output or "
+                                 "--overwrite", path, key)
+        return stored
+
+    def append(self, record: dict) -> None:
+        """Record one finished point: a JSON line, then a CSV row, each one write + fsync."""
+        point = int(record["point"])
+        if point in self.done:
+            return
+        _append_line(self._fd_jsonl, json.dumps(record, allow_nan=True) + "\n", self.fsync)
+        _append_line(self._fd_csv, _csv_line(csv_row(record, self.columns, self.angular)), self.fsync)
+        self.done[point] = record
+
+    def close(self) -> None:
+        for fd in (self._fd_jsonl, self._fd_csv):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _order(meta: dict):
+    rank = {p: i for i, p in enumerate(p for chunk in meta.get("chunks", []) for p in chunk)}
+    return lambda rec: (rank.get(int(rec["point"]), len(rank)), int(rec["point"]))
+
+
+def load_records(path) -> list[dict]:
+    """The records of a results file or stem (``.jsonl``), sorted by point index."""
+    paths = result_paths(results_stem(path, ""))
+    records, _ = read_jsonl(paths["jsonl"])
+    if not records and not paths["jsonl"].exists():
+        raise ModelError("results file not found", paths["jsonl"])
+    unique = {}
+    for rec in records:
+        unique.setdefault(int(rec["point"]), rec)
+    return [unique[k] for k in sorted(unique)]
+
+
+__all__ = ["ResultStore", "csv_row", "record_value", "load_records", "read_jsonl", "result_paths", "results_stem", "write_atomic"]

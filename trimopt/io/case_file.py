@@ -152,20 +152,6 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
     if solver_name not in SOLVERS:
         raise ModelError(f"unknown solver {solver_name!r}; expected one of {SOLVERS}", path, "solver")
 
-    model_t = r.table(data, "model", required=False)
-    r.only(model_t, {"dof", "engines_out"}, "model")
-    dof = model_t.get("dof", 6)
-    if dof not in (3, 6) or isinstance(dof, bool):
-        raise ModelError(f"dof must be 3 or 6, got {dof!r}", path, "model.dof")
-    engines_out = model_t.get("engines_out", [])
-    if not isinstance(engines_out, list) or not all(isinstance(e, str) for e in engines_out):
-        raise ModelError(f"expected a list of engine names, got {engines_out!r}", path, "model.engines_out")
-    try:
-        aero = make_aero_model(aircraft)
-        model = FlightModel(aircraft, aero, dof=dof, engines_out=engines_out)
-    except ModelError as err:
-        raise ModelError(err.detail, err.file or path, err.key) from err
-
     cond_t = r.table(data, "condition")
     r.only(cond_t, CONDITION_KEYS, "condition")
     kind = r.string(data, "condition.type", default="") or None
@@ -179,6 +165,21 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
                      else FlightCondition.from_speed(cond_t["V"], altitude))
     except ModelError as err:
         raise ModelError(err.detail, path, err.key) from err
+
+    model_t = r.table(data, "model", required=False)
+    r.only(model_t, {"dof", "engines_out", "aero_provider"}, "model")
+    dof = model_t.get("dof", 6)
+    if dof not in (3, 6) or isinstance(dof, bool):
+        raise ModelError(f"dof must be 3 or 6, got {dof!r}", path, "model.dof")
+    engines_out = model_t.get("engines_out", [])
+    if not isinstance(engines_out, list) or not all(isinstance(e, str) for e in engines_out):
+        raise ModelError(f"expected a list of engine names, got {engines_out!r}", path, "model.engines_out")
+    try:
+        aero = make_aero_model(aircraft, mach=condition.mach, rho=condition.rho,
+                               provider=model_t.get("aero_provider"))
+        model = FlightModel(aircraft, aero, dof=dof, engines_out=engines_out)
+    except ModelError as err:
+        raise ModelError(err.detail, err.file or path, err.key) from err
 
     trim_t = r.table(data, "trim", required=False)
     r.only(trim_t, TRIM_KEYS, "trim")

@@ -208,7 +208,7 @@ def aircraft_from_dict(data: dict, file=None) -> Aircraft:
         coeffs = {k: r.number(data, f"aero.linear.{k}", nonnegative=(k in ("CD0", "k"))) for k in lin}
         aero = LinearAeroData(control_names=tuple(controls), coefficients=coeffs)
     else:
-        aero = dict(aero_t)  # the VLM loader validates its own tables
+        aero = _vlm_data(data, aero_t, controls, r, file)
 
     limits_t = r.table(data, "limits", required=False)
     limits = si_table(limits_t, lambda n: n in controls, file, "limits")
@@ -225,6 +225,40 @@ def aircraft_from_dict(data: dict, file=None) -> Aircraft:
     return Aircraft(name=name, mass=mass, reference=reference, engines=tuple(engines), aero_model=model,
                     aero=aero, control_limits=control_limits, source=str(file) if file else None,
                     extra=extra)
+
+
+def _vlm_data(data, aero_t, controls, r, file):
+    """Surfaces and options of a vortex-lattice model; every control must act on some surface."""
+    from trimopt.aero.lattice import build_lattice
+    from trimopt.aero.factory import VLMAeroData
+    from trimopt.io.surfaces import surfaces_from_toml
+
+    r.only(aero_t, {"model", "controls", "vlm"}, "aero")
+    vlm_t = r.table(data, "aero.vlm", required=False)
+    r.only(vlm_t, {"provider", "CD0", "Cm0_body", "Cm_alpha_body", "rotate_geometry"}, "aero.vlm")
+    provider = r.string(data, "aero.vlm.provider", default="symbolic", choices=("symbolic", "callback"))
+    CD0 = r.number(data, "aero.vlm.CD0", nonnegative=True, default=0.0)
+    Cm0_body = r.number(data, "aero.vlm.Cm0_body", default=0.0)
+    Cm_alpha_body = r.number(data, "aero.vlm.Cm_alpha_body", default=0.0)
+    rotate = vlm_t.get("rotate_geometry", True)
+    if not isinstance(rotate, bool):
+        raise ModelError(f"expected true or false, got {rotate!r}", file, "aero.vlm.rotate_geometry")
+    if "surfaces" not in data:
+        raise ModelError("a vortex-lattice model needs [[surfaces]]", file, "surfaces")
+    surfaces = tuple(surfaces_from_toml(data, file))
+    try:
+        lattice = build_lattice(surfaces, input_names=list(controls) or None)
+    except ModelError as err:
+        raise ModelError(err.detail, file, err.key) from err
+    unknown = [c for c in lattice.input_names if c not in controls]
+    if unknown:
+        raise ModelError(f"surfaces use inputs {unknown} that are not listed in aero.controls", file,
+                         "aero.controls")
+    idle = [c for c in controls if not np.any(lattice.input_axis_g[lattice.input_names.index(c)])]
+    if idle:
+        raise ModelError(f"controls {idle} act on no surface", file, "aero.controls")
+    return VLMAeroData(surfaces=surfaces, lattice=lattice, control_names=tuple(controls), provider=provider,
+                       CD0=CD0, Cm0_body=Cm0_body, Cm_alpha_body=Cm_alpha_body, rotate_geometry=rotate)
 
 
 def _keyed(reader_fn, table, name, prefix, **kw):

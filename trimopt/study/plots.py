@@ -121,7 +121,7 @@ def plot_results(records, x: str | None = None, y=None, by: str | None = None, o
     fig, axes = plt.subplots(nrows, ncols, figsize=(6.0 * ncols, 3.6 * nrows), squeeze=False)
     categorical_x = any(_number(record_value(r, x, angular)) is None and record_value(r, x, angular) is not None
                         for r in records)
-    xticks = sorted({str(record_value(r, x, angular)) for r in records}) if categorical_x else None
+    xticks = list(dict.fromkeys(str(record_value(r, x, angular)) for r in records)) if categorical_x else None
     n_failed = 0
     for k, name in enumerate(y):
         ax = axes[k // ncols][k % ncols]
@@ -154,7 +154,7 @@ def plot_results(records, x: str | None = None, y=None, by: str | None = None, o
         ax.grid(True, alpha=0.3)
         if categorical_x:
             ax.set_xticks(range(len(xticks)), xticks)
-        if by is not None or n_failed:
+        if k == 0 and (by is not None or n_failed):
             ax.legend(fontsize="small")
     for k in range(n, nrows * ncols):
         axes[k // ncols][k % ncols].set_visible(False)

@@ -1,0 +1,124 @@
+"""Sweeps on local processes and Dask equal the serial run; warm starts save iterations; a failed point
+is recorded and the sweep goes on."""
+
+from pathlib import Path
+
+import pytest
+
+from trimopt.study import load_records, run_sweep
+
+ROOT = Path(__file__).resolve().parents[2]
+CASES = ROOT / "models" / "cases"
+
+
+def sweep_file(tmp_path, body, case="linear_cruise.toml", name="s.toml"):
+    path = tmp_path / name
+    path.write_text(f'case = "{(CASES / case).as_posix()}"\n' + body)
+    return path
+
+
+GRID = """
+[[parameters]]
+key = "condition.mach"
+range = [0.45, 0.75, 6]
+[[parameters]]
+key = "condition.altitude"
+values = [5000.0, 10000.0]
+"""
+
+
+def by_point(stem):
+    return {r["point"]: r for r in load_records(stem)}
+
+
+def assert_same(a, b, tol=1e-12):
+    assert a.keys() == b.keys()
+    for i in a:
+        ra, rb = a[i], b[i]
+        assert (ra["success"], ra["warm_from"], ra["iterations"]) == (rb["success"], rb["warm_from"], rb["iterations"])
+        for part in ("inputs", "outputs"):
+            for name, value in ra["result"][part].items():
+                assert rb["result"][part][name] == pytest.approx(value, rel=tol, abs=tol), (i, name)
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("grid")
+    path = sweep_file(tmp, GRID)
+    summary = run_sweep(path, tmp / "serial", chunks=2, compare_cold=True)
+    return path, summary, by_point(tmp / "serial")
+
+
+def test_local_processes_equal_the_serial_run(grid, tmp_path):
+    path, _, serial = grid
+    summary = run_sweep(path, tmp_path / "local", workers=2, compare_cold=True)
+    assert summary.executor == "local" and summary.workers == 2 and summary.chunks == 2
+    assert summary.success and summary.n_ok == 12
+    records = by_point(tmp_path / "local")
+    assert len({r["worker"] for r in records.values()}) == 2  # both processes did work
+    assert_same(serial, records)
+
+
+def test_dask_local_cluster_equals_the_local_run(grid, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    path, _, serial = grid
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=":0") as cluster:
+        summary = run_sweep(path, tmp_path / "dask", executor="dask", scheduler=cluster.scheduler_address,
+                            compare_cold=True)
+    assert summary.executor == "dask" and summary.chunks == 2 and summary.success
+    assert_same(serial, by_point(tmp_path / "dask"))
+
+
+def test_warm_starts_reduce_newton_iterations(grid, tmp_path):
+    path, summary, serial = grid
+    assert summary.n_warm == 10  # every point but the first of each chunk
+    assert summary.iterations_warm_compared < summary.iterations_cold
+    assert summary.iterations_saved == summary.iterations_cold - summary.iterations_warm_compared > 0
+    cold = run_sweep(path, tmp_path / "cold", chunks=2, warm_start=False)
+    assert cold.n_warm == 0 and cold.iterations == summary.iterations_cold
+    assert summary.iterations < cold.iterations
+    # warm and cold starts converge to the same trim
+    for i, r in by_point(tmp_path / "cold").items():
+        for name, value in r["result"]["inputs"].items():
+            assert serial[i]["result"]["inputs"][name] == pytest.approx(value, rel=1e-7, abs=1e-9)
+
+
+def test_impossible_points_are_recorded_and_the_sweep_goes_on(tmp_path):
+    path = sweep_file(tmp_path, """
+mode = "list"
+[[parameters]]
+name = "gamma_deg"
+key = "condition.gamma_deg"
+values = [2.0, 12.0, -1.0, 3.0]
+""", case="linear_climb_beyond_thrust.toml")
+    summary = run_sweep(path, tmp_path / "fail")
+    assert not summary.success and summary.n_ok == 2 and summary.n_failed == 2
+    recs = by_point(tmp_path / "fail")
+    assert [recs[i]["success"] for i in range(4)] == [True, False, False, True]
+    assert recs[1]["status"] == "bound_blocked" and "thrust" in recs[1]["message"]
+    assert recs[2]["status"] == "bad_input" and recs[2]["result"] is None
+    assert recs[2]["error"]["type"] == "ModelError" and "climb needs gamma > 0" in recs[2]["message"]
+    assert {f["point"] for f in summary.failed} == {1, 2}
+    # a warm start that fails is retried cold before the point is given up
+    assert recs[1]["start"] in ("cold", "cold_retry")
+
+
+def test_bad_parameter_key_is_a_model_error_naming_the_sweep(tmp_path):
+    from trimopt.errors import ModelError
+
+    path = sweep_file(tmp_path, '[[parameters]]\nkey = "condition.mahc"\nvalues = [0.5, 0.6]\n')
+    with pytest.raises(ModelError) as info:
+        run_sweep(path, tmp_path / "bad")
+    assert info.value.file == str(path.resolve()) and info.value.key == "parameters[0].key"
+    assert "condition.mahc" in str(info.value)
+    assert not (tmp_path / "bad.jsonl").exists()
+
+
+def test_bad_output_name_is_a_model_error(tmp_path):
+    from trimopt.errors import ModelError
+
+    path = sweep_file(tmp_path, 'outputs = ["CL", "lift"]\n' + GRID)
+    with pytest.raises(ModelError) as info:
+        run_sweep(path, tmp_path / "bad")
+    assert info.value.key == "outputs" and "'lift'" in str(info.value)

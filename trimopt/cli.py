@@ -106,14 +106,38 @@ def cmd_trim(args) -> int:
         print_summary(result, case.problem, out)
     elif not result.success:
         print(f"trim failed: {result.status.value}: {result.message}", file=sys.stderr)
+    derivatives = None
+    if args.derivatives and result.success:
+        from trimopt.flight.derivatives import stability_derivatives
+
+        derivatives = stability_derivatives(case.model, result.inputs, case.condition)
+        if not args.quiet:
+            print_derivatives(derivatives, out)
     if args.output:
-        write_result_json(result, case, args.output)
+        write_result_json(result, case, args.output, derivatives=derivatives)
     return EXIT_OK if result.success else EXIT_FAILED
 
 
-def write_result_json(result: TrimResult, case, path) -> None:
+def print_derivatives(d, stream):
+    """Stability and control derivatives as a table (per rad; rates non-dimensional)."""
+    print("\nstability and control derivatives (per rad, rates non-dimensional):", file=stream)
+    rows = {}
+    for key, value in d.values.items():
+        coeff, var = key.split("_", 1)
+        rows.setdefault(var, {})[coeff] = value
+    coeffs = ["CL", "CD", "CY", "Cl", "Cm", "Cn"]
+    print(f"  {'':>10}" + "".join(f"{c:>11}" for c in coeffs), file=stream)
+    for var, vals in rows.items():
+        print(f"  {var:>10}" + "".join(f"{vals[c]:11.4f}" for c in coeffs), file=stream)
+    print(f"  neutral point x_g = {d.neutral_point_x_g:.3f} m, static margin = {100 * d.static_margin:.1f} % MAC",
+          file=stream)
+
+
+def write_result_json(result: TrimResult, case, path, derivatives=None) -> None:
     """Write the result with its case provenance as JSON (SI units, radians)."""
     payload = result.to_dict()
+    if derivatives is not None:
+        payload["stability"] = derivatives.to_dict()
     payload["case"] = {
         "file": str(case.path), "name": case.name, "aircraft": case.model.aircraft.name,
         "dof": case.model.dof,
@@ -139,6 +163,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--solver", choices=["newton", "ipopt"], help="override the case's solver")
     p.add_argument("--jacobian", choices=["fd", "ad"], help="Newton Jacobian: finite differences or exact AD")
     p.add_argument("--output", "-o", help="write the result as JSON to this file")
+    p.add_argument("--derivatives", "-d", action="store_true",
+                   help="also print (and write) stability and control derivatives at the trimmed state")
     verbosity = p.add_mutually_exclusive_group()
     verbosity.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     verbosity.add_argument("--verbose", "-v", action="store_true", help="print solver details")

@@ -137,7 +137,18 @@ class SerialExecutor:
         self._queue.clear()
 
 
-def _warm_up():
+def _watch_parent(parent: int, period: float = 0.5) -> None:
+    """Exit this worker when its parent is gone (a killed sweep must not leave workers behind)."""
+    while True:
+        time.sleep(period)
+        if os.getppid() != parent:
+            os._exit(1)
+
+
+def _init_worker(parent: int) -> None:
+    import threading
+
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True, name="trimopt-parent-watch").start()
     import trimopt.io.case_file  # noqa: F401 - import CasADi and the models once per worker
 
 
@@ -156,7 +167,7 @@ class ProcessExecutor:
         from concurrent.futures import ProcessPoolExecutor
 
         self.workers = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers, initializer=_warm_up)
+        self._pool = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(os.getpid(),))
         self._futures: dict = {}
 
     def submit(self, task: PointTask) -> None:

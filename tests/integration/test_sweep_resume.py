@@ -118,3 +118,13 @@ def test_resume_of_a_finished_sweep_solves_nothing(sweep_file, tmp_path):
     again = run_sweep(sweep_file, stem, resume=True)
     assert again.n_run == 0 and again.n_resumed == 10 and again.success
     assert len(load_records(stem)) == 10
+
+
+def test_resume_keeps_the_stored_continuation(sweep_file, tmp_path):
+    stem = tmp_path / "cold"
+    run_sweep(sweep_file, stem, warm_start=False)
+    jsonl = result_paths(stem)["jsonl"]
+    jsonl.write_text("".join(jsonl.read_text().splitlines(keepends=True)[:3]))
+    summary = run_sweep(sweep_file, stem, resume=True, warm_start=True, chunks=3)
+    assert summary.n_resumed == 3 and summary.n_run == 7 and summary.chunks == 1
+    assert not any(r["warm_start"] for r in load_records(stem))

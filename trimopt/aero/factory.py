@@ -88,7 +88,11 @@ class WithBodyTerms:
         return self._function
 
 
-def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, provider: str | None = None):
+ROUTES = ("rigid", "partitioned")
+
+
+def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, provider: str | None = None,
+                    route: str = "rigid", coupling=None):
     """The :class:`~trimopt.aero.base.AeroModel` for ``aircraft.aero_model``.
 
     Parameters
@@ -100,7 +104,16 @@ def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, p
         Air density [kg/m^3] (dimensional loads of the callback VLM, for FSI).
     provider : {"symbolic", "callback"}, optional
         VLM route into the trim graph; default the aircraft file's ``aero.vlm.provider``.
+    route : {"rigid", "partitioned"}
+        ``"partitioned"``: the elastic surface of ``[structure]`` coupled to the VLM by the FSI loop
+        behind a ``casadi.Callback`` (:class:`trimopt.fsi.callback.ElasticVLM`).
+    coupling : CouplingOptions, optional
+        Options of the FSI loop.
     """
+    if route not in ROUTES:
+        raise ModelError(f"unknown route {route!r}; expected one of {ROUTES}", aircraft.source, "model.route")
+    if route == "partitioned":
+        return _partitioned(aircraft, mach, rho, coupling)
     if aircraft.aero_model == "linear":
         return LinearAero(aircraft.aero, aircraft.reference)
     if aircraft.aero_model == "vlm":
@@ -121,3 +134,23 @@ def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, p
             return WithBodyTerms(model, data.CD0, data.Cm0_body, data.Cm_alpha_body)
         return model
     raise ModelError(f"aero model {aircraft.aero_model!r} is not available", aircraft.source, "aero.model")
+
+
+def _partitioned(aircraft: Aircraft, mach: float, rho: float, coupling):
+    """The FSI loads provider for an aircraft with a ``[structure]`` table."""
+    from trimopt.aero.vlm_model import CallbackVLM
+    from trimopt.fsi.callback import ElasticVLM
+    from trimopt.fsi.coupling import ElasticCoupling
+    from trimopt.structure.wing import build_wing_beam
+
+    spec = aircraft.extra.get("structure")
+    if aircraft.aero_model != "vlm" or spec is None:
+        raise ModelError("the partitioned route needs a vortex-lattice aircraft with a [structure] table",
+                         aircraft.source, "structure")
+    data: VLMAeroData = aircraft.aero
+    surface = next(s for s in data.surfaces if s.name == spec.surface)
+    vlm = CallbackVLM(data.lattice, aircraft.reference, control_names=data.control_names, rotate_geometry=True,
+                      rho=rho, name="aero_vlm_elastic")
+    beam = build_wing_beam(spec, surface)
+    return ElasticVLM(vlm, ElasticCoupling(vlm, beam, spec.surface), coupling,
+                      body_terms=(data.CD0, data.Cm0_body, data.Cm_alpha_body))

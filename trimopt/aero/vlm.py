@@ -43,7 +43,9 @@ the panel span width (trailing legs) receives no velocity from that line.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+import weakref
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
@@ -75,59 +77,288 @@ def prandtl_glauert_beta(mach) -> float:
 
 
 # --------------------------------------------------------------------------------------------
-# Biot–Savart kernels, component-wise on (m, n) arrays
+# Wake topology: the unique vortex segments of the lattice
 # --------------------------------------------------------------------------------------------
-def _segment(r1x, r1y, r1z, r2x, r2y, r2z, len2):
-    """Velocity of a unit straight vortex A -> B at points with r1 = P - A, r2 = P - B."""
-    cx = r1y * r2z - r1z * r2y
-    cy = r1z * r2x - r1x * r2z
-    cz = r1x * r2y - r1y * r2x
-    c2 = cx * cx + cy * cy + cz * cz
-    n1 = np.sqrt(r1x * r1x + r1y * r1y + r1z * r1z)
-    n2 = np.sqrt(r2x * r2x + r2y * r2y + r2z * r2z)
-    ok = c2 > (_CORE * len2) ** 2
-    n1 = np.where(ok, n1, 1.0)
-    n2 = np.where(ok, n2, 1.0)
-    r0x, r0y, r0z = r1x - r2x, r1y - r2y, r1z - r2z
-    dot = (r0x * r1x + r0y * r1y + r0z * r1z) / n1 - (r0x * r2x + r0y * r2y + r0z * r2z) / n2
-    k = np.where(ok, dot / (_FOUR_PI * np.where(ok, c2, 1.0)), 0.0)
-    return k * cx, k * cy, k * cz
+_MERGE_TOL = 1e-11  # nodes closer than this x lattice extent are one node (round-off of the mesher)
+_SEG_CORE = 2e-12  # segment core: (|r_a| + |r_b| - l) / l below this (on the segment to ~1e-6 l)
 
 
-def _leg(rx, ry, rz, width2):
-    """Velocity of a unit semi-infinite vortex from the point to +infinity along +x (r = P - start)."""
-    rho2 = ry * ry + rz * rz
-    nr = np.sqrt(rx * rx + rho2)
-    ok = rho2 > (_CORE**2) * width2
-    rho2s = np.where(ok, rho2, 1.0)
-    nrs = np.where(ok, nr, 1.0)
-    # |r| (|r| - r_x), written without cancellation on both sides
-    den = np.where(rx > 0.0, nrs * rho2s / (nrs + rx), nrs * (nrs - rx))
-    k = np.where(ok, 1.0 / (_FOUR_PI * np.where(ok, den, 1.0)), 0.0)
-    return 0.0 * rx, -k * rz, k * ry
+@dataclass(frozen=True, eq=False)
+class _Block:
+    """Unique vortex segments of one surface (both halves), see :func:`wake_topology`.
+
+    Attributes
+    ----------
+    panels : slice
+        The surface's panels in the lattice (strip-major: panel = strip * n_chord + row).
+    nodes_g : (n_e, L, 3)
+        Chains of nodes along the strip edges, LE to TE (geometry axes). Node slots: the
+        quarter-chord point of every row, plus the trailing/leading-edge nodes of a row only where
+        some chain of the surface has a kink or a gap there, plus the trailing edge of the last row.
+    pair_on : (L - 1,) bool
+        False for the (zero-weight) gap pairs ``TE_k -> LE_k+1``.
+    qslot : (n_chord,) int
+        Slot of each row's quarter-chord node.
+    chain_a : (n_strips_b,) int
+        Chain of each strip's edge ``a``; its edge ``b`` is chain ``chain_a + 1``.
+    width2 : (n_e,)
+        Squared y-z span width of the narrowest strip that uses the chain (trailing-leg core).
+    """
+
+    panels: slice
+    nodes_g: np.ndarray
+    pair_on: np.ndarray
+    qslot: np.ndarray
+    chain_a: np.ndarray
+    width2: np.ndarray
+
+    @property
+    def contiguous(self) -> bool:
+        return bool(np.array_equal(self.chain_a, np.arange(self.nodes_g.shape[0] - 1)))
+
+    @property
+    def n_segments(self) -> int:
+        n_e, L = self.nodes_g.shape[:2]
+        return int(n_e * np.count_nonzero(self.pair_on) + (n_e - 1) * self.qslot.size + n_e)
 
 
-def _seg3(r1, r2, len2):
-    """Stacked (…, 3) velocity of unit straight vortices with r1 = P - start, r2 = P - end."""
-    return np.stack(
-        _segment(r1[..., 0], r1[..., 1], r1[..., 2], r2[..., 0], r2[..., 1], r2[..., 2], len2), axis=-1
-    )
+_TOPOLOGY: "weakref.WeakKeyDictionary[Lattice, tuple]" = weakref.WeakKeyDictionary()
 
 
-def _leg3(r, width2):
-    return np.stack(_leg(r[..., 0], r[..., 1], r[..., 2], width2), axis=-1)
+def wake_topology(lattice: Lattice) -> tuple:
+    """The unique vortex segments of ``lattice``, one :class:`_Block` per surface (cached).
 
-
-def _suffix_within_strips(F, lattice: Lattice):
-    """``S[:, j] = sum of F[:, k]`` over the panels k behind panel j in its strip, (m, n, 3)."""
-    out = np.empty_like(F)
+    Every horseshoe runs ``inf -> TE_a -> (edge a) -> A -> B -> (edge b) -> TE_b -> inf``. The
+    chordwise pieces of all horseshoes of a strip edge lie on one chain of nodes (``Q_0 .. Q_nc-1,
+    TE``; a node is inserted at a row's trailing edge only where the edge has a kink, e.g. a
+    deflected control, and a second one at the next leading edge where the edge has a gap), and
+    the edge ``b`` of a strip is the edge ``a`` of the next one wherever the two coincide. So a
+    surface has ``n_e`` chains (``n_strips + 1`` on a connected surface, one trailing leg each),
+    ``(L - 1) n_e`` chordwise segments and ``(n_e - 1) n_chord`` bound segments: about
+    ``2 n_panels + n_strips`` unique segments instead of ``O(n_panels n_chord)`` horseshoe pieces.
+    Nodes are merged when they coincide to ``1e-11`` of the lattice extent (mesher round-off);
+    collinear nodes are dropped (a straight segment split at a point on it induces the same
+    velocity, analytically).
+    """
+    cached = _TOPOLOGY.get(lattice)
+    if cached is not None:
+        return cached
+    c = lattice.corners_g
+    extent = float(np.max(np.ptp(c.reshape(-1, 3), axis=0)))
+    tol = _MERGE_TOL * max(extent, 1.0)
     bounds = np.searchsorted(lattice.surface_index, np.arange(len(lattice.surfaces) + 1))
-    for k, surf in enumerate(lattice.surfaces):  # loop over surfaces (uniform n_chord in each)
-        sl = slice(bounds[k], bounds[k + 1])
+    blocks = []
+    for k, surf in enumerate(lattice.surfaces):
+        i0, i1 = int(bounds[k]), int(bounds[k + 1])
         nc = surf.n_chord
-        blk = F[:, sl].reshape(F.shape[0], -1, nc, 3)
-        rev = np.cumsum(blk[:, :, ::-1], axis=2)[:, :, ::-1]
-        out[:, sl] = (rev - blk).reshape(F.shape[0], -1, 3)
+        ns = (i1 - i0) // nc
+        cs = c[i0:i1].reshape(ns, nc, 4, 3)
+        qa = lattice.vortex_a_g[i0:i1].reshape(ns, nc, 3)
+        qb = lattice.vortex_b_g[i0:i1].reshape(ns, nc, 3)
+        # candidate chains (2 per strip): rows x (LE, Q, TE) x xyz
+        ea = np.stack([cs[:, :, 0], qa, cs[:, :, 3]], axis=2)
+        eb = np.stack([cs[:, :, 1], qb, cs[:, :, 2]], axis=2)
+        shared = np.zeros(ns, dtype=bool)
+        if ns > 1:
+            gap = np.max(np.abs(ea[1:] - eb[:-1]), axis=(1, 2, 3))
+            shared[1:] = gap <= tol
+        keep = np.stack([~shared, np.ones(ns, dtype=bool)], axis=1).reshape(-1)
+        cand = np.stack([ea, eb], axis=1).reshape(2 * ns, nc, 3, 3)
+        chains = cand[keep]  # (n_e, nc, 3, 3)
+        pos = np.cumsum(keep) - 1
+        chain_a = pos[0::2]
+        # row-to-row continuity of the chains
+        if nc > 1:
+            te, le1 = chains[:, :-1, 2], chains[:, 1:, 0]
+            q0, q1 = chains[:, :-1, 1], chains[:, 1:, 1]
+            need_le = np.any(np.max(np.abs(te - le1), axis=-1) > tol, axis=0)
+            u = q1 - q0
+            u = u / np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), tol)
+            off = np.linalg.norm(np.cross(te - q0, u), axis=-1)
+            need_te = need_le | np.any(off > tol, axis=0)
+        else:
+            need_le = need_te = np.zeros(0, dtype=bool)
+        rows, kinds, qslot = [], [], []
+        for r in range(nc):  # loop over chordwise rows of one surface (not panels)
+            qslot.append(len(rows))
+            rows.append(r), kinds.append(1)
+            if r < nc - 1 and need_te[r]:
+                rows.append(r), kinds.append(2)
+            if r < nc - 1 and need_le[r]:
+                rows.append(r + 1), kinds.append(0)
+        rows.append(nc - 1), kinds.append(2)
+        rows, kinds = np.array(rows), np.array(kinds)
+        nodes = chains[:, rows, kinds]  # (n_e, L, 3)
+        pair_on = ~((kinds[:-1] == 2) & (kinds[1:] == 0))
+        # trailing-leg core: the narrowest strip touching the chain
+        w2_strip = lattice.strip_width[lattice.strip_index[i0:i1:nc]] ** 2
+        w2 = np.full(chains.shape[0], np.inf)
+        np.minimum.at(w2, chain_a, w2_strip)
+        np.minimum.at(w2, chain_a + 1, w2_strip)
+        blocks.append(_Block(slice(i0, i1), np.ascontiguousarray(nodes), pair_on, np.array(qslot), chain_a, w2))
+    out = tuple(blocks)
+    _TOPOLOGY[lattice] = out
+    return out
+
+
+def _plucker(a, b):
+    """Line coordinates ``[d; a x d]`` (6, ...) of segments a -> b, d = b - a."""
+    d = b - a
+    return np.concatenate([np.moveaxis(d, -1, 0), np.moveaxis(np.cross(a, d), -1, 0)], axis=0)
+
+
+@dataclass(frozen=True, eq=False)
+class _ScaledBlock:
+    """A :class:`_Block` in Prandtl–Glauert-stretched coordinates about the block's centroid."""
+
+    block: _Block
+    origin: np.ndarray
+    X: tuple  # (Xx, Xy, Xz), each (n_e, L)
+    pl_chord: np.ndarray  # (6, n_e * (L - 1))
+    len_chord: np.ndarray  # (n_e, L - 1)
+    thr_chord: np.ndarray
+    pl_bound: np.ndarray  # (6, (n_e - 1) * nc)
+    len_bound: np.ndarray  # (n_e - 1, nc)
+    thr_bound: np.ndarray
+    pl_leg: np.ndarray  # (6, n_e)
+    core2_leg: np.ndarray  # (n_e,)
+
+
+def _scaled_blocks(lattice: Lattice, scale: np.ndarray) -> list:
+    out = []
+    for b in wake_topology(lattice):
+        Xs = b.nodes_g * scale
+        origin = Xs.reshape(-1, 3).mean(axis=0)
+        Xs = Xs - origin
+        pc = _plucker(Xs[:, :-1], Xs[:, 1:])  # (6, n_e, L - 1)
+        pc[:, :, ~b.pair_on] = 0.0
+        lc = np.linalg.norm(pc[:3], axis=0)
+        Q = Xs[:, b.qslot]
+        pb = _plucker(Q[:-1], Q[1:])
+        lb = np.linalg.norm(pb[:3], axis=0)
+        te = Xs[:, -1]
+        xh = np.broadcast_to(np.array([1.0, 0.0, 0.0]), te.shape)
+        pl = _plucker(te, te + xh)
+        out.append(
+            _ScaledBlock(
+                block=b, origin=origin, X=tuple(np.ascontiguousarray(Xs[..., i]) for i in range(3)),
+                pl_chord=pc.reshape(6, -1), len_chord=lc, thr_chord=_SEG_CORE * lc,
+                pl_bound=pb.reshape(6, -1), len_bound=lb, thr_bound=_SEG_CORE * lb,
+                pl_leg=pl, core2_leg=(_CORE**2) * b.width2,
+            )
+        )
+    return out
+
+
+def _segment_kernel(na, nb, length, thr):
+    """Scalar factor ``2 pi |v| / |r_a x r_b|`` of unit straight vortices (0 inside the core).
+
+    With ``S = |r_a| + |r_b|`` the Biot–Savart law reads ``v = (r_a x r_b) S / (2 pi |r_a| |r_b|
+    (S - l)(S + l))`` (``|r_a||r_b| + r_a.r_b = (S^2 - l^2) / 2``): only norms of node vectors.
+    """
+    S = na + nb
+    u = S - length
+    u[u <= thr] = np.inf
+    den = na * nb
+    den *= u
+    den *= S + length
+    np.divide(S, den, out=den)
+    return den
+
+
+def _field_chunk(Pb, Et, sb: _ScaledBlock):
+    """Projected influence ``(mb, n_proj, n_strips_b, n_chord)`` of the block's unit horseshoes."""
+    blk = sb.block
+    mb, npj = Et.shape[:2]
+    n_e, L = sb.X[0].shape
+    nc = blk.qslot.size
+    U = np.concatenate([np.cross(Pb[:, None, :], Et), Et], axis=-1).reshape(mb * npj, 6) / (2.0 * np.pi)
+    rx = Pb[:, 0, None, None] - sb.X[0]
+    ry = Pb[:, 1, None, None] - sb.X[1]
+    rz = Pb[:, 2, None, None] - sb.X[2]
+    na = rx * rx
+    na += ry * ry
+    na += rz * rz
+    np.sqrt(na, out=na)  # (mb, n_e, L)
+    # chordwise segments, tails summed from the trailing edge forward
+    Kc = _segment_kernel(na[:, :, :-1], na[:, :, 1:], sb.len_chord, sb.thr_chord)
+    seg = (U @ sb.pl_chord).reshape(mb, npj, n_e, L - 1)
+    seg *= Kc[:, None]
+    # trailing legs from the last node to +infinity along +x
+    lx, ly, lz, ln = rx[:, :, -1], ry[:, :, -1], rz[:, :, -1], na[:, :, -1]
+    rho2 = ly * ly + lz * lz
+    ok = rho2 > sb.core2_leg
+    rho2s = np.where(ok, rho2, 1.0)
+    lns = np.where(ok, ln, 1.0)
+    den = np.where(lx > 0.0, lns * rho2s / (lns + lx), lns * (lns - lx))  # |r| (|r| - r_x), no cancellation
+    Kl = np.where(ok, 0.5 / np.where(ok, den, 1.0), 0.0)
+    leg = (U @ sb.pl_leg).reshape(mb, npj, n_e)
+    leg *= Kl[:, None]
+    tail = np.cumsum(seg[..., ::-1], axis=-1)[..., ::-1][..., blk.qslot]  # (mb, npj, n_e, nc)
+    tail += leg[..., None]
+    # bound segments between neighbouring chains
+    nq = na[:, :, blk.qslot]
+    Kb = _segment_kernel(nq[:, :-1], nq[:, 1:], sb.len_bound, sb.thr_bound)
+    H = (U @ sb.pl_bound).reshape(mb, npj, n_e - 1, nc)
+    H *= Kb[:, None]
+    H += tail[:, :, 1:]
+    H -= tail[:, :, :-1]
+    return H if blk.contiguous else H[:, :, blk.chain_a]
+
+
+def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0, weights=None) -> np.ndarray:
+    """Projected velocity induced by the unit horseshoes of every panel.
+
+    ``F[i, p, j] = v_j(points_g[i]) . directions_g[i, p]`` with ``v_j`` the velocity per unit
+    circulation of horseshoe j (path as in :func:`induced_velocity`). Evaluated segment by
+    segment over the unique segments of :func:`wake_topology` (Plücker line coordinates give
+    ``(r_a x r_b) . e`` as one small matrix product; the Biot–Savart factor needs only the node
+    distances), with the horseshoes assembled by summing the chain segments from the trailing
+    edge forward. Field points are processed in blocks (temporaries ~ ``_BLOCK_ELEMENTS`` x 8
+    bytes each).
+
+    Parameters
+    ----------
+    points_g : (m, 3)
+        Field points, geometry axes [m].
+    directions_g : (m, n_proj, 3) or (n_proj, 3)
+        Projection directions (physical velocity components) per point.
+    lattice : Lattice
+    mach : float
+        Prandtl–Glauert stretching (module docstring).
+    weights : (n, k) array, optional
+        Return ``F @ weights`` (m, n_proj, k) instead, without storing F (velocities of k given
+        circulation distributions).
+
+    Returns
+    -------
+    (m, n_proj, n) or (m, n_proj, k) array [1/m]
+    """
+    beta = prandtl_glauert_beta(mach)
+    scale = np.array([1.0 / beta, 1.0, 1.0])
+    P = np.asarray(points_g, dtype=float).reshape(-1, 3)
+    m = P.shape[0]
+    E = np.asarray(directions_g, dtype=float)
+    if E.ndim == 2:
+        E = np.broadcast_to(E, (m,) + E.shape)
+    npj = E.shape[1]
+    Et_all = E * scale  # v . e = v'_x e_x / beta + v'_y e_y + v'_z e_z (v' in stretched space)
+    Ps = P * scale
+    n = lattice.n_panels
+    sbs = _scaled_blocks(lattice, scale)
+    per_point = sum(sb.X[0].size + sb.pl_chord.shape[1] + sb.pl_bound.shape[1] for sb in sbs) * npj
+    bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
+    W = None if weights is None else np.asarray(weights, dtype=float)
+    out = np.empty((m, npj, n if W is None else W.shape[1]))
+    buf = np.empty((bs, npj, n)) if W is not None else None
+    for i0 in range(0, m, bs):  # blocks of field points (memory bound), not a loop over panels
+        i1 = min(m, i0 + bs)
+        dst = out[i0:i1] if W is None else buf[: i1 - i0]
+        for sb in sbs:
+            H = _field_chunk(Ps[i0:i1] - sb.origin, Et_all[i0:i1], sb)
+            dst[:, :, sb.block.panels] = H.reshape(i1 - i0, npj, -1)
+        if W is not None:
+            out[i0:i1] = dst @ W
     return out
 
 
@@ -138,7 +369,7 @@ def induced_velocity(points_g, lattice: Lattice, mach: float = 0.0) -> np.ndarra
     TE_b -> inf``: bound leg on the quarter-chord line, trailing legs along the strip's side edges
     on the surface to the trailing edge (through the corner nodes of the panels behind), then
     straight to +infinity along +x_g. The legs on the surface keep the horseshoe attached to twisted,
-    deflected or deformed panels.
+    deflected or deformed panels. Computed by :func:`horseshoe_field` (unique segments).
 
     Parameters
     ----------
@@ -153,42 +384,13 @@ def induced_velocity(points_g, lattice: Lattice, mach: float = 0.0) -> np.ndarra
     (m, n, 3) array
         ``V[i, j]`` = velocity at point i per unit circulation of horseshoe j [1/m].
     """
-    beta = prandtl_glauert_beta(mach)
-    scale = np.array([1.0 / beta, 1.0, 1.0])
-    P = np.asarray(points_g, dtype=float) * scale
-    c = lattice.corners_g * scale
-    nodes = dict(
-        A=lattice.vortex_a_g * scale, B=lattice.vortex_b_g * scale,
-        LEa=c[:, 0], LEb=c[:, 1], TEb=c[:, 2], TEa=c[:, 3],
-    )
-    te_a = lattice.strip_te_a_g * scale
-    te_b = lattice.strip_te_b_g * scale
-    L2 = lambda a, b: np.sum((nodes[b] - nodes[a]) ** 2, axis=1)[None, :]  # noqa: E731
-    len_ab, len_bt, len_at = L2("A", "B"), L2("B", "TEb"), L2("A", "TEa")
-    len_fa, len_fb = L2("LEa", "TEa"), L2("LEb", "TEb")
-    w2 = (lattice.strip_width**2)[None, :]
-    strip = lattice.strip_index
-    m, n = P.shape[0], c.shape[0]
-    out = np.empty((m, n, 3))
-    bs = max(1, _BLOCK_ELEMENTS // max(n, 1))
-    for i0 in range(0, m, bs):  # blocks of field points (memory bound), not a loop over panels
-        p = P[i0 : i0 + bs, None, :]
-        r = {k: p - v[None, :, :] for k, v in nodes.items()}
-        v = _seg3(r["A"], r["B"], len_ab)
-        v += _seg3(r["B"], r["TEb"], len_bt)
-        v -= _seg3(r["A"], r["TEa"], len_at)
-        v += _suffix_within_strips(_seg3(r["LEb"], r["TEb"], len_fb) - _seg3(r["LEa"], r["TEa"], len_fa), lattice)
-        legs = _leg3(p - te_b[None], w2) - _leg3(p - te_a[None], w2)  # (mb, n_s, 3)
-        v += legs[:, strip]
-        v[..., 0] /= beta
-        out[i0 : i0 + bs] = v
-    return out
+    F = horseshoe_field(points_g, np.eye(3), lattice, mach)
+    return np.ascontiguousarray(F.transpose(0, 2, 1))
 
 
 def influence_matrix(lattice: Lattice, mach: float = 0.0) -> np.ndarray:
     """Normal-wash influence matrix ``A[i, j] = v_ij . n_i`` (n, n) [1/m] at the control points."""
-    V = induced_velocity(lattice.control_g, lattice, mach)
-    return np.einsum("ijk,ik->ij", V, lattice.normal_g)
+    return horseshoe_field(lattice.control_g, lattice.normal_g[:, None, :], lattice, mach)[:, 0, :]
 
 
 def trefftz_matrix(lattice: Lattice) -> np.ndarray:
@@ -197,25 +399,44 @@ def trefftz_matrix(lattice: Lattice) -> np.ndarray:
     ``M[s, t] = (v_T[s, t] x l_s) . x_g`` with ``v_T[s, t]`` the 2-D velocity at the middle of strip
     s's trailing-edge segment induced by the infinite trailing-vortex pair of strip t (unit Gamma),
     and ``l_s`` the segment projected on the y-z plane. Returned symmetrised (the quadratic form is
-    unchanged).
+    unchanged). Evaluated once per unique trailing vortex (the chains of :func:`wake_topology`)
+    and assembled with the signed chain/strip incidence.
     """
     ta, tb = lattice.strip_te_a_g, lattice.strip_te_b_g
     f = lattice.strip_cp_fraction[:, None]
     mid = ((1.0 - f) * ta + f * tb)[:, 1:]
     l_yz = (tb - ta)[:, 1:]
-
-    def pair(ends):
-        d = mid[:, None, :] - ends[None, :, 1:]  # (n_s, n_s, 2): (dy, dz)
-        r2 = np.sum(d * d, axis=-1)
-        ok = r2 > (_CORE**2) * np.sum(l_yz**2, axis=1)[None, :]
-        k = np.where(ok, 1.0 / (2.0 * np.pi * np.where(ok, r2, 1.0)), 0.0)
-        # x_hat x (0, dy, dz) = (0, -dz, dy)
-        return np.stack([-k * d[..., 1], k * d[..., 0]], axis=-1)
-
-    vT = pair(tb) - pair(ta)  # trailing vortex along +x at TE_b, along -x at TE_a
-    # (v x l) . x = v_y l_z - v_z l_y
-    M = vT[..., 0] * l_yz[:, None, 1] - vT[..., 1] * l_yz[:, None, 0]
+    blocks = wake_topology(lattice)
+    ends = np.concatenate([b.nodes_g[:, -1, 1:] for b in blocks])  # (n_e, 2) trailing vortices
+    w2 = np.concatenate([b.width2 for b in blocks])
+    n_s = lattice.n_strips
+    inc = np.zeros((ends.shape[0], n_s))  # +1: edge b (vortex along +x), -1: edge a
+    e0, s0 = 0, 0
+    for b in blocks:
+        ns = b.chain_a.size
+        cols = s0 + np.arange(ns)
+        inc[e0 + b.chain_a + 1, cols] += 1.0
+        inc[e0 + b.chain_a, cols] -= 1.0
+        e0 += b.nodes_g.shape[0]
+        s0 += ns
+    d = mid[:, None, :] - ends[None, :, :]  # (n_s, n_e, 2): (dy, dz)
+    r2 = np.sum(d * d, axis=-1)
+    ok = r2 > (_CORE**2) * w2[None, :]
+    k = np.where(ok, 1.0 / (2.0 * np.pi * np.where(ok, r2, 1.0)), 0.0)
+    # x_hat x (0, dy, dz) = (0, -dz, dy);  (v x l) . x = v_y l_z - v_z l_y
+    vy, vz = (-k * d[..., 1]) @ inc, (k * d[..., 0]) @ inc
+    M = vy * l_yz[:, None, 1] - vz * l_yz[:, None, 0]
     return 0.5 * (M + M.T)
+
+
+def _perp_basis(l_g):
+    """Orthonormal ``(e1, e2)`` (n, 2, 3) perpendicular to ``l`` with ``(l_hat, e1, e2)`` right-handed."""
+    lh = l_g / np.linalg.norm(l_g, axis=1, keepdims=True)
+    trial = np.where((np.abs(lh[:, 2]) < 0.9)[:, None], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
+    e1 = np.cross(trial, lh)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(lh, e1)
+    return np.stack([e1, e2], axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -228,23 +449,51 @@ class VLMSystem:
     mach : float
     A : (n, n) influence matrix [1/m]
     lu : LU factors from ``scipy.linalg.lu_factor``
-    W_mid : (n, n, 3) velocity at the bound-vortex midpoints per unit circulation [1/m]
+    mid_basis_g : (n, 2, 3)
+        Unit vectors ``e1, e2`` perpendicular to each bound vortex ``l = B - A`` (``(l_hat, e1, e2)``
+        right-handed).
+    W_mid_perp : (2, n, n)
+        ``W_mid_perp[p, i, j] = w_ij . e_p,i``: velocity at bound-vortex midpoint i per unit
+        circulation of horseshoe j, projected on ``mid_basis_g`` [1/m]. These are the only
+        components the Kutta–Joukowski force ``Gamma w x l = Gamma |l| ((w.e2) e1 - (w.e1) e2)``
+        needs.
     M_trefftz : (n_s, n_s) Trefftz drag matrix (see :func:`trefftz_matrix`)
     W_cp : (n, n, 3) or None
         Velocity at the control points per unit circulation [1/m] (kept on request only).
+    timings : dict
+        Wall-clock seconds: ``influence`` (normal-wash matrix), ``midpoint`` (W_mid_perp),
+        ``trefftz``, ``factor`` (LU).
     """
 
     lattice: Lattice
     mach: float
     A: np.ndarray
     lu: tuple
-    W_mid: np.ndarray
+    mid_basis_g: np.ndarray
+    W_mid_perp: np.ndarray
     M_trefftz: np.ndarray
     W_cp: np.ndarray | None = None
+    timings: dict = field(default_factory=dict)
 
     def solve(self, rhs) -> np.ndarray:
         """``A^-1 rhs`` for (n,) or (n, k) right-hand sides."""
         return sla.lu_solve(self.lu, rhs)
+
+    def mid_cross_l(self, G) -> np.ndarray:
+        """``w(G)_i x l_i`` (n, 3) or (n, 3, k) for circulations ``G`` (n,) or (n, k) [1/m · m/s · m]."""
+        lat = self.lattice
+        l_len = np.linalg.norm(lat.vortex_b_g - lat.vortex_a_g, axis=1)
+        w1 = self.W_mid_perp[0] @ G
+        w2 = self.W_mid_perp[1] @ G
+        e1, e2 = self.mid_basis_g[:, 0], self.mid_basis_g[:, 1]
+        if np.ndim(G) == 1:
+            return l_len[:, None] * (w2[:, None] * e1 - w1[:, None] * e2)
+        return l_len[:, None, None] * (w2[:, None, :] * e1[:, :, None] - w1[:, None, :] * e2[:, :, None])
+
+    @property
+    def W_mid(self) -> np.ndarray:
+        """Full midpoint velocities (n, n, 3) [1/m] (recomputed on each access: ~n^2 work, 24 n^2 bytes)."""
+        return induced_velocity(self.lattice.mid_g, self.lattice, self.mach)
 
 
 def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = False) -> VLMSystem:
@@ -253,13 +502,24 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     ``keep_cp_velocity=True`` also keeps the (n, n, 3) control-point velocities ``W_cp``.
     """
     m = _check_mach(mach)
-    W_cp = induced_velocity(lattice.control_g, lattice, m)
-    A = np.einsum("ijk,ik->ij", W_cp, lattice.normal_g)
+    t0 = time.perf_counter()
+    W_cp = None
+    if keep_cp_velocity:
+        W_cp = induced_velocity(lattice.control_g, lattice, m)
+        A = np.einsum("ijk,ik->ij", W_cp, lattice.normal_g)
+    else:
+        A = influence_matrix(lattice, m)
+    t1 = time.perf_counter()
+    basis = _perp_basis(lattice.vortex_b_g - lattice.vortex_a_g)
+    W = np.ascontiguousarray(horseshoe_field(lattice.mid_g, basis, lattice, m).transpose(1, 0, 2))
+    t2 = time.perf_counter()
+    M = trefftz_matrix(lattice)
+    t3 = time.perf_counter()
     lu = sla.lu_factor(A, check_finite=True)
-    W = induced_velocity(lattice.mid_g, lattice, m)
+    t4 = time.perf_counter()
     return VLMSystem(
-        lattice=lattice, mach=m, A=A, lu=lu, W_mid=W, M_trefftz=trefftz_matrix(lattice),
-        W_cp=W_cp if keep_cp_velocity else None,
+        lattice=lattice, mach=m, A=A, lu=lu, mid_basis_g=basis, W_mid_perp=W, M_trefftz=M, W_cp=W_cp,
+        timings=dict(influence=t1 - t0, midpoint=t2 - t1, trefftz=t3 - t2, factor=t4 - t3),
     )
 
 
@@ -441,9 +701,9 @@ def solve_vlm(
     rhs = -np.einsum("ik,ik->i", v_cp, lat.normal_g)
     gamma = system.solve(rhs)
 
-    v_mid = v_inf - np.cross(omega, lat.mid_g - ref) + np.einsum("ijk,j->ik", system.W_mid, gamma)
+    v_mid = v_inf - np.cross(omega, lat.mid_g - ref)
     l_g = lat.vortex_b_g - lat.vortex_a_g
-    F_kj = rho * gamma[:, None] * np.cross(v_mid, l_g)
+    F_kj = rho * gamma[:, None] * (np.cross(v_mid, l_g) + system.mid_cross_l(gamma))
 
     qbar = 0.5 * rho * V * V
     S = float(reference.S)

@@ -26,6 +26,7 @@ from trimopt.aero.factory import make_aero_model
 from trimopt.errors import ModelError
 from trimopt.flight.conditions import FlightCondition, preset
 from trimopt.flight.eom import FlightModel
+from trimopt.fsi.coupling import CouplingOptions
 from trimopt.io.model_file import _Reader, aircraft_from_dict, load_aircraft, read_toml
 from trimopt.io.units import si_table
 from trimopt.trim.newton import NewtonOptions, solve_newton
@@ -34,7 +35,8 @@ from trimopt.trim.problem import TrimProblem, is_angular
 from trimopt.trim.result import TrimResult
 
 SOLVERS = ("newton", "ipopt")
-CASE_KEYS = {"name", "description", "aircraft", "solver", "model", "condition", "trim", "newton", "ipopt"}
+CASE_KEYS = {"name", "description", "aircraft", "solver", "model", "condition", "trim", "newton", "ipopt",
+             "coupling"}
 CONDITION_KEYS = {"type", "mach", "V", "altitude", "gamma", "gamma_deg", "rate_of_climb", "acceleration", "CL",
                   "load_factor", "phi", "phi_deg", "beta", "beta_deg"}
 PRESET_ARGUMENTS = ("gamma", "rate_of_climb", "acceleration", "CL", "load_factor", "phi", "beta")
@@ -167,7 +169,9 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
         raise ModelError(err.detail, path, err.key) from err
 
     model_t = r.table(data, "model", required=False)
-    r.only(model_t, {"dof", "engines_out", "aero_provider"}, "model")
+    r.only(model_t, {"dof", "engines_out", "aero_provider", "route"}, "model")
+    route = r.string(data, "model.route", default="rigid")
+    coupling = _options(CouplingOptions, dict(r.table(data, "coupling", required=False)), path, "coupling")
     dof = model_t.get("dof", 6)
     if dof not in (3, 6) or isinstance(dof, bool):
         raise ModelError(f"dof must be 3 or 6, got {dof!r}", path, "model.dof")
@@ -176,7 +180,7 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
         raise ModelError(f"expected a list of engine names, got {engines_out!r}", path, "model.engines_out")
     try:
         aero = make_aero_model(aircraft, mach=condition.mach, rho=condition.rho,
-                               provider=model_t.get("aero_provider"))
+                               provider=model_t.get("aero_provider"), route=route, coupling=coupling)
         model = FlightModel(aircraft, aero, dof=dof, engines_out=engines_out)
     except ModelError as err:
         raise ModelError(err.detail, err.file or path, err.key) from err
@@ -228,6 +232,8 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
         max_step=tables["max_step"], output_scale=tables["output_scale"],
         input_scale=tables["input_scale"], objective=objective, source=str(path))
 
+    if hasattr(aero, "active_inputs"):  # FSI: differentiate only what the trim varies
+        aero.active_inputs = tuple(n for n in problem.trim_inputs if n in aero.active_inputs)
     newton_t = dict(r.table(data, "newton", required=False))
     if jacobian is not None:
         newton_t["jacobian"] = jacobian

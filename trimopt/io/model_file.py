@@ -221,7 +221,13 @@ def aircraft_from_dict(data: dict, file=None) -> Aircraft:
             raise ModelError(f"expected [lower, upper] with lower < upper, got {pair!r}", file, key)
         control_limits[control] = (float(pair[0]), float(pair[1]))
 
-    extra = {k: data[k] for k in ("surfaces", "structure", "sources") if k in data}
+    extra = {k: data[k] for k in ("sources",) if k in data}
+    if "structure" in data:
+        from trimopt.structure.wing import structure_from_toml
+
+        if model != "vlm":
+            raise ModelError("an elastic [structure] needs the vortex-lattice aero model", file, "structure")
+        extra["structure"] = structure_from_toml(data["structure"], [srf.name for srf in aero.surfaces], file)
     return Aircraft(name=name, mass=mass, reference=reference, engines=tuple(engines), aero_model=model,
                     aero=aero, control_limits=control_limits, source=str(file) if file else None,
                     extra=extra)

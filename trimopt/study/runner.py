@@ -12,7 +12,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from trimopt.errors import ModelError
+from trimopt.errors import ModelError, TrimError
 from trimopt.study.continuation import normalised_coordinates, plan, predict
 from trimopt.study.executors import PointTask, make_executor
 from trimopt.study.progress import Progress
@@ -232,7 +232,8 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         Contiguous pieces of the walk solved in parallel (default: the sweep file's, else the number of
         workers). A resumed sweep keeps its stored plan.
     resume, overwrite : bool
-        Continue existing results (skip the points done) / replace them.
+        Continue existing results (skip the points done) / replace them. A resumed sweep keeps the
+        stored plan: chunks, warm start, predictor and cold comparison.
     warm_start, predictor, compare_cold : optional
         Override the sweep file's ``[continuation]``.
     progress : bool
@@ -254,6 +255,8 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     ------
     ModelError
         Bad sweep file, base case, options, or results from a different sweep.
+    TrimError
+        The executor failed (a worker process crashed, the cluster went away); finished points are saved.
     """
     t_start = time.perf_counter()
     stream = stream or sys.stderr
@@ -280,6 +283,8 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
             "continuation": {"warm_start": warm, "predictor": pred, "compare_cold": cold_ref},
         }
         store = ResultStore(results_stem(output, spec.name), meta, resume=resume, overwrite=overwrite, fsync=fsync)
+        stored = store.meta.get("continuation", meta["continuation"])  # a resumed sweep keeps its plan
+        warm, pred, cold_ref = stored["warm_start"], stored["predictor"], stored["compare_cold"]
         summary = _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, point_delay,
                          stream, t_start)
     finally:
@@ -317,12 +322,17 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
         return True
 
     pending: dict = {}
-    bar = Progress(spec.n_points, n_resumed, enabled=progress, stream=stream, desc=spec.name)
     n_run, first, last = 0, None, None
+    bar = None
     try:
-        active = sum(advance(c) for c in range(len(chunks)))
+        active = sum(advance(c) for c in range(len(chunks)))  # starts the workers (before tqdm's thread)
+        bar = Progress(spec.n_points, n_resumed, enabled=progress, stream=stream, desc=spec.name)
         while active:
-            task, outcome = pool.next_done()
+            try:
+                task, outcome = pool.next_done()
+            except Exception as err:  # noqa: BLE001 - a crashed worker pool or a lost cluster
+                raise TrimError(f"the {pool.name} executor failed ({type(err).__name__}: {err}); the finished "
+                                f"points are saved, continue with --resume") from err
             i = task.point
             c = chunk_of[i]
             result = outcome.get("result") or {}
@@ -343,7 +353,8 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
             if not advance(c):
                 active -= 1
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     return summarise(spec, store, n_resumed, n_run, time.perf_counter() - t_start, first, last or 0.0, pool,
                      len(chunks))
 

@@ -1,0 +1,215 @@
+"""The partitioned FSI loop as a loads provider behind a ``casadi.Callback`` (the paper's coupling).
+
+:class:`ElasticVLM` implements the aero Function contract (:mod:`trimopt.aero.base`): for each
+evaluation it runs the FSI loop (:mod:`trimopt.fsi.coupling`) to the static aeroelastic equilibrium and
+returns the coefficients. What it does to keep the number of FSI solves small:
+
+* **cache** — an evaluation at inputs already solved costs nothing. In a finite-difference trim
+  Jacobian the Θ and thrust columns leave the aerodynamic inputs unchanged, so they need no FSI solve
+  (the paper: "not every variation of the trim input parameters requires a CFD computation");
+* **warm start** — every loop starts from the converged deformation of the nearest solved state, so
+  perturbed (FD) solves take few coupling iterations;
+* **active inputs** — the Callback's own Jacobian (used by Ipopt and AD trims) differentiates only the
+  inputs that vary in the trim (``active_inputs``), one forward-difference FSI solve per column.
+
+Counts: ``n_loads_evaluations`` (FSI solves), ``n_coupling_iterations`` (aero solves inside them),
+``n_cache_hits``.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import casadi as ca
+import numpy as np
+
+from trimopt.aero.base import STATE_NAMES
+from trimopt.errors import CouplingError
+from trimopt.fsi.coupling import CouplingOptions, ElasticCoupling
+
+
+class _FSICallback(ca.Callback):
+    def __init__(self, owner: "ElasticVLM", name: str):
+        ca.Callback.__init__(self)
+        self.owner = owner
+        self._jac = None
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 4
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ("state", "controls", "V", "mach")[i]
+
+    def get_name_out(self, i):
+        return "C"
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense((5, len(self.owner.control_names), 1, 1)[i], 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(6, 1)
+
+    def eval(self, arg):
+        x = [np.asarray(a, dtype=float).ravel() for a in arg]
+        return [ca.DM(self.owner.evaluate(x[0], x[1], float(x[2][0]), float(x[3][0])))]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        self._jac = _FSIJacobian(self.owner, name, inames, onames)
+        return self._jac
+
+
+class _FSIJacobian(ca.Callback):
+    """Forward-difference Jacobian of the FSI coefficients, active columns only."""
+
+    def __init__(self, owner, name, inames, onames):
+        ca.Callback.__init__(self)
+        self.owner = owner
+        self._inames, self._onames = list(inames), list(onames)
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 5
+
+    def get_n_out(self):
+        return 4
+
+    def get_name_in(self, i):
+        return self._inames[i]
+
+    def get_name_out(self, i):
+        return self._onames[i]
+
+    def get_sparsity_in(self, i):
+        sizes = (5, len(self.owner.control_names), 1, 1, 6)
+        return ca.Sparsity.dense(sizes[i], 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(6, (5, len(self.owner.control_names), 1, 1)[i])
+
+    def eval(self, arg):
+        x = [np.asarray(a, dtype=float).ravel() for a in arg[:4]]
+        blocks = self.owner.jacobian_blocks(x[0], x[1], float(x[2][0]), float(x[3][0]))
+        return [ca.DM(b) for b in blocks]
+
+
+class ElasticVLM:
+    """Loads provider: VLM on the deformed lattice ⇄ beam, to the static aeroelastic equilibrium.
+
+    Parameters
+    ----------
+    vlm : CallbackVLM
+        Vortex lattice that rebuilds its geometry (controls really rotated, deformation applied).
+    coupling : ElasticCoupling
+    options : CouplingOptions, optional
+    body_terms : (CD0, Cm0_body, Cm_alpha_body), optional
+        Unmodelled-body drag and pitching moment added to the coefficients (as the rigid provider).
+    fd_step : float
+        Forward-difference step of the Callback's Jacobian [rad, rad/s, m/s].
+    cache_size : int
+        Solved states kept (inputs → coefficients and deformation).
+    """
+
+    expensive = True
+
+    def __init__(self, vlm, coupling: ElasticCoupling, options: CouplingOptions | None = None,
+                 body_terms=(0.0, 0.0, 0.0), fd_step: float = 1e-5, cache_size: int = 64):
+        self.vlm = vlm
+        self.coupling = coupling
+        self.options = options or CouplingOptions()
+        self.control_names = tuple(vlm.control_names)
+        self.body_terms = tuple(float(b) for b in body_terms)
+        self.fd_step = float(fd_step)
+        self.cache_size = int(cache_size)
+        self.active_inputs = STATE_NAMES + self.control_names  # narrowed by the trim set-up
+        self.n_loads_evaluations = 0
+        self.n_coupling_iterations = 0
+        self.n_cache_hits = 0
+        self.last_error = None
+        self.last_result = None
+        self.results = []  # CouplingResult of every FSI solve, in order
+        self._cache: OrderedDict = OrderedDict()
+        self._callback = None
+
+    # ------------------------------------------------------------------ evaluation
+    def _key(self, state, controls, V, mach):
+        return tuple(np.concatenate([state, controls, [V, mach]]).tolist())
+
+    def _warm_start(self, key):
+        if not self._cache:
+            return None
+        x = np.array(key)
+        keys = np.array(list(self._cache))
+        scale = np.maximum(np.abs(keys).max(axis=0), 1e-3)
+        best = int(np.argmin(np.abs((keys - x) / scale).sum(axis=1)))
+        return list(self._cache.values())[best][1]
+
+    def solve(self, state, controls, V, mach):
+        """The coupling result at one state (cached); raises CouplingError on failure."""
+        key = self._key(state, controls, V, mach)
+        if key in self._cache:
+            self.n_cache_hits += 1
+            self._cache.move_to_end(key)
+            return self._cache[key][2]
+        try:
+            result = self.coupling.solve(np.asarray(state), np.asarray(controls), V, mach,
+                                         u0=self._warm_start(key), options=self.options)
+        except CouplingError as err:
+            self.last_error = err
+            raise
+        self.n_loads_evaluations += 1
+        self.n_coupling_iterations += result.iterations
+        self.last_result = result
+        self.results.append(result)
+        self._cache[key] = (result.coefficients, result.point_displacements_g, result)
+        while len(self._cache) > self.cache_size:
+            self._cache.popitem(last=False)
+        return result
+
+    def evaluate(self, state, controls, V, mach) -> np.ndarray:
+        """Coefficients ``(CL, CD, CY, Cl, Cm, Cn)`` at the aeroelastic equilibrium (6,)."""
+        C = np.array(self.solve(state, controls, V, mach).coefficients, dtype=float)
+        CD0, Cm0, Cma = self.body_terms
+        C[1] += CD0
+        C[4] += Cm0 + Cma * float(state[0])
+        return C
+
+    def jacobian_blocks(self, state, controls, V, mach):
+        """dC/d(state, controls, V, mach) by forward differences in the active inputs only."""
+        C0 = self.evaluate(state, controls, V, mach)
+        blocks = [np.zeros((6, 5)), np.zeros((6, len(self.control_names))), np.zeros((6, 1)), np.zeros((6, 1))]
+        for j, name in enumerate(STATE_NAMES):
+            if name in self.active_inputs:
+                s = np.array(state, float)
+                s[j] += self.fd_step
+                blocks[0][:, j] = (self.evaluate(s, controls, V, mach) - C0) / self.fd_step
+        for j, name in enumerate(self.control_names):
+            if name in self.active_inputs:
+                c = np.array(controls, float)
+                c[j] += self.fd_step
+                blocks[1][:, j] = (self.evaluate(state, c, V, mach) - C0) / self.fd_step
+        if "V" in self.active_inputs:
+            h = self.fd_step * max(1.0, V)
+            blocks[2][:, 0] = (self.evaluate(state, controls, V + h, mach) - C0) / h
+        return blocks
+
+    def function(self) -> ca.Function:
+        """The ``casadi.Callback`` ``aero_fsi(state, controls, V, mach) -> C`` (kept alive here)."""
+        if self._callback is None:
+            self._callback = _FSICallback(self, "aero_fsi")
+        return self._callback
+
+    def coupling_summary(self) -> dict:
+        """Counts and the last equilibrium, for result files."""
+        r = self.last_result
+        out = {"fsi_solves": self.n_loads_evaluations, "coupling_iterations": self.n_coupling_iterations,
+               "cache_hits": self.n_cache_hits}
+        if r is not None:
+            out.update(tip_deflection=r.tip_deflection, tip_twist=r.tip_twist, last_solve=r.summary())
+        return out

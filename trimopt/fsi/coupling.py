@@ -1,0 +1,255 @@
+"""The partitioned fluid–structure loop of the paper (§3): the static aeroelastic equilibrium.
+
+One coupling iteration, as in the paper:
+
+1. **CFD** — vortex-lattice solve on the (deformed) lattice;
+2. **CFD → CSM** — panel forces to the structural points (nearest-neighbour, rib-split variant, which
+   conserves force and the torsion moment);
+3. **CSM** — beam solve for the point displacements;
+4. **CSM → CFD** — volume spline (thin-plate, linear polynomial) of the point displacements to every
+   lattice corner of the elastic surface;
+5. **stopping criteria** — (A) maximum iterations, (B) the coefficients no longer change, (C) the
+   change of the maximum structural displacement is negligible; otherwise **deform** the lattice
+   (under-relaxed or Aitken-accelerated) and go back to 1.
+
+The converged coefficients are those of the last aerodynamic solve. The starboard beam carries both
+halves: port loads are mirrored (x, −y, z), solved as a second load case and mirrored back.
+Divergence (a growing residual) and non-convergence are reported in :class:`CouplingResult` and,
+through :class:`~trimopt.errors.CouplingError`, stop a trim cleanly.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from trimopt.errors import CouplingError, ModelError
+from trimopt.fsi.deform import inverted_panels  # noqa: F401  (quality check for structured lattices)
+from trimopt.fsi.transfer import NearestNeighbourForceMap, VolumeSpline
+
+MIRROR = np.array([1.0, -1.0, 1.0])
+
+
+@dataclass(frozen=True)
+class CouplingOptions:
+    """Options of the partitioned loop.
+
+    Attributes
+    ----------
+    max_iterations : int
+        Criterion (A).
+    tol_coefficients : float
+        Criterion (B): largest change of (CL, CD, CY, Cl, Cm, Cn) between iterations.
+    tol_displacement : float
+        Criterion (C): change of the maximum structural displacement between iterations [m].
+    relaxation : float
+        Initial (or fixed) under-relaxation factor ω ∈ (0, 1].
+    aitken : bool
+        Aitken's dynamic relaxation of ω.
+    divergence_factor : float
+        The loop is declared divergent when the residual exceeds this multiple of its first value.
+    accept_unconverged : bool
+        Return the last iterate instead of raising when (A) ends the loop.
+    """
+
+    max_iterations: int = 30
+    tol_coefficients: float = 1e-9
+    tol_displacement: float = 1e-7
+    relaxation: float = 1.0
+    aitken: bool = True
+    divergence_factor: float = 1e3
+    accept_unconverged: bool = False
+
+    def __post_init__(self):
+        if not 0 < self.relaxation <= 1:
+            raise ModelError("relaxation must lie in (0, 1]", key="coupling.relaxation")
+        if self.max_iterations < 1 or self.tol_coefficients <= 0 or self.tol_displacement <= 0:
+            raise ModelError("max_iterations >= 1 and positive tolerances required", key="coupling")
+
+
+@dataclass(frozen=True)
+class CouplingIteration:
+    """One coupling iteration: coefficients of its aero solve, structural response, timing."""
+
+    k: int
+    coefficients: np.ndarray
+    max_displacement: float
+    residual: float
+    relaxation: float
+    time: float
+
+
+@dataclass(frozen=True)
+class CouplingResult:
+    """Outcome of one partitioned FSI solve.
+
+    Attributes
+    ----------
+    converged : bool
+    reason : str
+        ``"coefficients"`` (B), ``"displacement"`` (C), ``"max_iterations"`` (A) or ``"diverged"``.
+    coefficients : numpy.ndarray (6,)
+        (CL, CD, CY, Cl, Cm, Cn) of the last aerodynamic solve.
+    iterations : int
+    history : tuple of CouplingIteration
+    point_displacements_g : numpy.ndarray (2, m, 3)
+        Starboard and port structural point displacements [m] (the coupling state).
+    tip_deflection, tip_twist : float
+        Starboard tip deflection along z [m] and twist [rad] (nose-up positive).
+    loads : AeroLoads
+        Distributed loads of the last aero solve.
+    deflection : BeamDeflection
+        Starboard beam deflection.
+    """
+
+    converged: bool
+    reason: str
+    coefficients: np.ndarray
+    iterations: int
+    history: tuple
+    point_displacements_g: np.ndarray
+    tip_deflection: float
+    tip_twist: float
+    loads: object = None
+    deflection: object = None
+    deflection_port: object = None
+    force_conservation: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        return {"converged": self.converged, "reason": self.reason, "iterations": self.iterations,
+                "coefficients": self.coefficients.tolist(), "tip_deflection": self.tip_deflection,
+                "tip_twist": self.tip_twist,
+                "history": [{"k": h.k, "CL": float(h.coefficients[0]), "Cm": float(h.coefficients[4]),
+                             "max_displacement": h.max_displacement, "residual": h.residual,
+                             "relaxation": h.relaxation, "time": h.time} for h in self.history]}
+
+
+class ElasticCoupling:
+    """The transfer operators between one elastic lifting surface of a lattice and its beam.
+
+    Parameters
+    ----------
+    vlm : CallbackVLM
+        The aerodynamic solver (its lattice is deformed through ``set_deformation``).
+    beam : BeamModel
+        Starboard beam (``trimopt.structure.wing.build_wing_beam``); root clamped.
+    surface : str
+        Name of the elastic surface in the lattice.
+    """
+
+    def __init__(self, vlm, beam, surface: str):
+        lat = vlm.lattice
+        names = [s.name for s in lat.surfaces]
+        if surface not in names:
+            raise ModelError(f"no surface {surface!r} in the lattice ({names})", key="structure.surface")
+        self.vlm, self.beam = vlm, beam
+        self.surface = surface
+        wing = lat.surface_index == names.index(surface)
+        self.panels = {+1: np.flatnonzero(wing & (lat.side == 1)), -1: np.flatnonzero(wing & (lat.side == -1))}
+        self.sides = tuple(s for s in (+1, -1) if self.panels[s].size)
+        pts = beam.spec.points_g
+        self.struct_points_g = pts
+        self.spline = VolumeSpline(pts)
+        self.force_maps, self.displacement_ops = {}, {}
+        for s in self.sides:
+            idx = self.panels[s]
+            mirror = MIRROR if s == -1 else np.ones(3)
+            self.force_maps[s] = NearestNeighbourForceMap(lat.mid_g[idx] * mirror, pts, method="rib_split",
+                                                          rib_ids=beam.spec.point_nodes)
+            self.displacement_ops[s] = self.spline.operator((lat.corners_g[idx] * mirror).reshape(-1, 3))
+        self.n_points = pts.shape[0]
+
+    def corner_displacements(self, u_points) -> np.ndarray:
+        """Lattice-corner displacements (n_panels, 4, 3) [m] from point displacements (2, m, 3)."""
+        dx = np.zeros_like(self.vlm.lattice.corners_g)
+        for i, s in enumerate(self.sides):
+            mirror = MIRROR if s == -1 else np.ones(3)
+            d = self.displacement_ops[s].apply(u_points[i] * mirror) * mirror
+            dx[self.panels[s]] = d.reshape(-1, 4, 3)
+        return dx
+
+    def structural_response(self, loads, extra_nodal_loads=None):
+        """Point forces from the panel forces of ``loads`` and the beam's answer, per side."""
+        out, defl, cons = [], [], {}
+        for s in self.sides:
+            mirror = MIRROR if s == -1 else np.ones(3)
+            F = loads.panel_force_g[self.panels[s]] * mirror
+            F_pts = self.force_maps[s].apply(F)
+            d = self.beam.solve_point_forces(F_pts, extra_nodal_loads)
+            out.append(d.point_displacements_g * 1.0)
+            defl.append(d)
+            if s == +1:
+                cons = {"force_sum_aero": F.sum(axis=0).tolist(), "force_sum_struct": F_pts.sum(axis=0).tolist()}
+        return np.array(out), defl, cons
+
+    def solve(self, state, controls, V, mach, u0=None, options: CouplingOptions | None = None,
+              extra_nodal_loads=None) -> CouplingResult:
+        """Run the loop for one flight state (see the module docstring).
+
+        Parameters
+        ----------
+        state : (5,) alpha, beta [rad], p, q, r [rad/s]
+        controls : (n_c,) [rad]
+        V : float [m/s]; mach : float
+        u0 : (2, m, 3), optional
+            Initial point displacements (the last converged deformation); default undeformed.
+        extra_nodal_loads : (n, 6), optional
+            Further beam loads (inertial relief) [N, N m].
+
+        Raises
+        ------
+        CouplingError
+            When the loop diverges or, unless ``accept_unconverged``, does not converge.
+        """
+        opts = options or CouplingOptions()
+        shape = (len(self.sides), self.n_points, 3)
+        u = np.zeros(shape) if u0 is None else np.array(u0, dtype=float).reshape(shape)
+        history = []
+        C_prev, dmax_prev, r_prev = None, None, None
+        omega = opts.relaxation
+        r0 = None
+        t0 = time.perf_counter()
+        reason = "max_iterations"
+        for k in range(1, opts.max_iterations + 1):
+            self.vlm.set_deformation(self.corner_displacements(u) if np.any(u) else None)
+            loads = self.vlm.loads(state, controls, V, mach)
+            u_new, defl, cons = self.structural_response(loads, extra_nodal_loads)
+            C = loads.coefficients
+            r = u_new - u
+            res = float(np.linalg.norm(r))
+            r0 = res if r0 is None else r0
+            dmax = float(max(np.linalg.norm(u_new, axis=-1).max(), 0.0))
+            history.append(CouplingIteration(k, C, dmax, res, omega, time.perf_counter() - t0))
+            if not np.all(np.isfinite(C)) or not np.isfinite(res) or (r0 > 0 and res > opts.divergence_factor * r0):
+                self.vlm.set_deformation(None)
+                raise CouplingError(f"FSI loop diverged at coupling iteration {k} (residual {res:.3e}, first "
+                                    f"{r0:.3e}); the dynamic pressure may be above divergence")
+            done_B = C_prev is not None and np.max(np.abs(C - C_prev)) <= opts.tol_coefficients
+            done_C = dmax_prev is not None and abs(dmax - dmax_prev) <= opts.tol_displacement \
+                and res <= 10 * opts.tol_displacement
+            if done_B or done_C:
+                reason = "coefficients" if done_B else "displacement"
+                u = u_new
+                break
+            if opts.aitken and r_prev is not None:
+                dr = (r - r_prev).ravel()
+                denom = float(dr @ dr)
+                if denom > 0:
+                    omega = float(np.clip(-omega * (r_prev.ravel() @ dr) / denom, 0.05, 1.5))
+            u = u + omega * r
+            C_prev, dmax_prev, r_prev = C, dmax, r
+        converged = reason != "max_iterations"
+        if not converged and not opts.accept_unconverged:
+            raise CouplingError(f"FSI loop did not converge in {opts.max_iterations} coupling iterations "
+                                f"(last residual {history[-1].residual:.3e} m, coefficient change "
+                                f"{np.max(np.abs(history[-1].coefficients - history[-2].coefficients)) if len(history) > 1 else np.nan:.3e})")
+        star = defl[0] if self.sides[0] == +1 else None
+        port = defl[self.sides.index(-1)] if -1 in self.sides else None
+        return CouplingResult(
+            converged=converged, reason=reason, coefficients=np.asarray(history[-1].coefficients),
+            iterations=len(history), history=tuple(history), point_displacements_g=u,
+            tip_deflection=float(star.tip_deflection) if star is not None else 0.0,
+            tip_twist=float(star.tip_twist) if star is not None else 0.0,
+            loads=loads, deflection=star, deflection_port=port, force_conservation=cons)

@@ -59,7 +59,8 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="skip the VLM transport case (~2 min)")
     args = parser.parse_args(argv)
     n = args.points_per_axis
-    print(f"sweep benchmark: {n}×{n} points, {os.cpu_count()} CPUs; every configuration uses 2 chunks, so "
+    print(f"sweep benchmark: {n}×{n} points, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} "
+          "(other work on the machine skews the parallel ratios); every configuration uses 2 chunks, so "
           "1 and 2 workers solve the same plan")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -95,6 +96,7 @@ def main(argv=None) -> int:
                 cut = 1.0 - warm.iterations / cold1.iterations
                 print(f"warm start ({pred}) vs cold: iterations {warm.iterations} vs {cold1.iterations} "
                       f"({100 * cut:.0f}% fewer), wall {cold1.wall_time / warm.wall_time:.2f}x")
+    print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
     return 0
 
 

@@ -92,13 +92,14 @@ class _Block:
     panels : slice
         The surface's panels in the lattice (strip-major: panel = strip * n_chord + row).
     nodes_g : (n_e, L, 3)
-        Chains of nodes along the strip edges, LE to TE (geometry axes). Node slots: the
-        quarter-chord point of every row, plus the trailing/leading-edge nodes of a row only where
-        some chain of the surface has a kink or a gap there, plus the trailing edge of the last row.
+        Chains of nodes along the strip edges, stored from the trailing edge forward (geometry
+        axes). Node slots: the trailing edge of the last row (slot 0), the quarter-chord point of
+        every row, and the trailing/leading-edge nodes of a row only where some chain of the
+        surface has a kink or a gap there. Pair ``p`` is the segment slot ``p+1 -> p``.
     pair_on : (L - 1,) bool
         False for the (zero-weight) gap pairs ``TE_k -> LE_k+1``.
     qslot : (n_chord,) int
-        Slot of each row's quarter-chord node.
+        Slot of each row's quarter-chord node (``n_chord - row`` on a straight, gap-free chain).
     chain_a : (n_strips_b,) int
         Chain of each strip's edge ``a``; its edge ``b`` is chain ``chain_a + 1``.
     width2 : (n_e,)
@@ -115,6 +116,12 @@ class _Block:
     @property
     def contiguous(self) -> bool:
         return bool(np.array_equal(self.chain_a, np.arange(self.nodes_g.shape[0] - 1)))
+
+    @property
+    def straight(self) -> bool:
+        """Only quarter-chord nodes and the trailing edge (slot of row r = n_chord - r)."""
+        nc = self.qslot.size
+        return bool(self.nodes_g.shape[1] == nc + 1 and np.array_equal(self.qslot, np.arange(nc, 0, -1)))
 
     @property
     def n_segments(self) -> int:
@@ -187,15 +194,17 @@ def wake_topology(lattice: Lattice) -> tuple:
             if r < nc - 1 and need_le[r]:
                 rows.append(r + 1), kinds.append(0)
         rows.append(nc - 1), kinds.append(2)
-        rows, kinds = np.array(rows), np.array(kinds)
+        # stored from the trailing edge forward (slot 0 = TE): tails are then plain cumulative sums
+        rows, kinds = np.array(rows[::-1]), np.array(kinds[::-1])
+        qslot = len(rows) - 1 - np.array(qslot)
         nodes = chains[:, rows, kinds]  # (n_e, L, 3)
-        pair_on = ~((kinds[:-1] == 2) & (kinds[1:] == 0))
+        pair_on = ~((kinds[1:] == 2) & (kinds[:-1] == 0))  # pair p joins slots p+1 -> p (downstream)
         # trailing-leg core: the narrowest strip touching the chain
         w2_strip = lattice.strip_width[lattice.strip_index[i0:i1:nc]] ** 2
         w2 = np.full(chains.shape[0], np.inf)
         np.minimum.at(w2, chain_a, w2_strip)
         np.minimum.at(w2, chain_a + 1, w2_strip)
-        blocks.append(_Block(slice(i0, i1), np.ascontiguousarray(nodes), pair_on, np.array(qslot), chain_a, w2))
+        blocks.append(_Block(slice(i0, i1), np.ascontiguousarray(nodes), pair_on, qslot, chain_a, w2))
     out = tuple(blocks)
     _TOPOLOGY[lattice] = out
     return out
@@ -215,13 +224,14 @@ class _ScaledBlock:
     origin: np.ndarray
     X: tuple  # (Xx, Xy, Xz), each (n_e, L)
     pl_chord: np.ndarray  # (6, n_e * (L - 1))
-    len_chord: np.ndarray  # (n_e, L - 1)
+    len2_chord: np.ndarray  # (n_e, L - 1)
     thr_chord: np.ndarray
     pl_bound: np.ndarray  # (6, (n_e - 1) * nc)
-    len_bound: np.ndarray  # (n_e - 1, nc)
+    len2_bound: np.ndarray  # (n_e - 1, nc)
     thr_bound: np.ndarray
     pl_leg: np.ndarray  # (6, n_e)
     core2_leg: np.ndarray  # (n_e,)
+    q: object  # slots of the quarter-chord nodes (slice on straight chains), rows reversed if straight
 
 
 def _scaled_blocks(lattice: Lattice, scale: np.ndarray) -> list:
@@ -230,92 +240,109 @@ def _scaled_blocks(lattice: Lattice, scale: np.ndarray) -> list:
         Xs = b.nodes_g * scale
         origin = Xs.reshape(-1, 3).mean(axis=0)
         Xs = Xs - origin
-        pc = _plucker(Xs[:, :-1], Xs[:, 1:])  # (6, n_e, L - 1)
+        pc = _plucker(Xs[:, 1:], Xs[:, :-1])  # (6, n_e, L - 1), downstream direction
         pc[:, :, ~b.pair_on] = 0.0
-        lc = np.linalg.norm(pc[:3], axis=0)
-        Q = Xs[:, b.qslot]
-        pb = _plucker(Q[:-1], Q[1:])
-        lb = np.linalg.norm(pb[:3], axis=0)
-        te = Xs[:, -1]
-        xh = np.broadcast_to(np.array([1.0, 0.0, 0.0]), te.shape)
-        pl = _plucker(te, te + xh)
+        lc = np.sum(pc[:3] ** 2, axis=0)
+        q = slice(1, None) if b.straight else b.qslot
+        Q = Xs[:, q]
+        pb = _plucker(Q[:-1], Q[1:])  # edge a -> edge b
+        lb = np.sum(pb[:3] ** 2, axis=0)
+        te = Xs[:, 0]
+        pl = _plucker(te, te + np.array([1.0, 0.0, 0.0]))
         out.append(
             _ScaledBlock(
                 block=b, origin=origin, X=tuple(np.ascontiguousarray(Xs[..., i]) for i in range(3)),
-                pl_chord=pc.reshape(6, -1), len_chord=lc, thr_chord=_SEG_CORE * lc,
-                pl_bound=pb.reshape(6, -1), len_bound=lb, thr_bound=_SEG_CORE * lb,
-                pl_leg=pl, core2_leg=(_CORE**2) * b.width2,
+                pl_chord=pc.reshape(6, -1), len2_chord=lc, thr_chord=2.0 * _SEG_CORE * lc,
+                pl_bound=pb.reshape(6, -1), len2_bound=lb, thr_bound=2.0 * _SEG_CORE * lb,
+                pl_leg=pl, core2_leg=(_CORE**2) * b.width2, q=q,
             )
         )
     return out
 
 
-def _segment_kernel(na, nb, length, thr):
+def _segment_kernel(na, nb, len2, thr):
     """Scalar factor ``2 pi |v| / |r_a x r_b|`` of unit straight vortices (0 inside the core).
 
     With ``S = |r_a| + |r_b|`` the Biot–Savart law reads ``v = (r_a x r_b) S / (2 pi |r_a| |r_b|
-    (S - l)(S + l))`` (``|r_a||r_b| + r_a.r_b = (S^2 - l^2) / 2``): only norms of node vectors.
+    (S^2 - l^2))`` (since ``|r_a||r_b| + r_a.r_b = (S^2 - l^2) / 2``): only the node distances are
+    needed. Core: ``S^2 - l^2 <= thr``, i.e. the point lies on the segment (to ~1e-6 l).
     """
-    S = na + nb
-    u = S - length
-    u[u <= thr] = np.inf
-    den = na * nb
-    den *= u
-    den *= S + length
+    S = np.add(na, nb)
+    q = np.multiply(S, S)
+    q -= len2
+    np.copyto(q, np.inf, where=q <= thr)
+    den = np.multiply(na, nb)
+    den *= q
     np.divide(S, den, out=den)
     return den
 
 
-def _field_chunk(Pb, Et, sb: _ScaledBlock):
-    """Projected influence ``(mb, n_proj, n_strips_b, n_chord)`` of the block's unit horseshoes."""
+def _leg_field(Pb, U, sb: _ScaledBlock):
+    """Projected velocity (m, n_proj, n_e) of the unit trailing legs (TE node to +inf along +x)."""
+    rx = Pb[:, 0, None] - sb.X[0][:, 0]
+    ry = Pb[:, 1, None] - sb.X[1][:, 0]
+    rz = Pb[:, 2, None] - sb.X[2][:, 0]
+    rho2 = ry * ry + rz * rz
+    nr = np.sqrt(rx * rx + rho2)
+    ok = rho2 > sb.core2_leg
+    rho2s = np.where(ok, rho2, 1.0)
+    nrs = np.where(ok, nr, 1.0)
+    # |r| (|r| - r_x), written without cancellation on both sides
+    den = np.where(rx > 0.0, nrs * rho2s / (nrs + rx), nrs * (nrs - rx))
+    k = np.where(ok, 0.5 / np.where(ok, den, 1.0), 0.0)
+    m, npj = U.shape[:2]
+    return (U.reshape(-1, 6) @ sb.pl_leg).reshape(m, npj, -1) * k[:, None, :]
+
+
+def _field_chunk(Pb, U, leg, sb: _ScaledBlock):
+    """Projected influence ``(mb, n_proj, n_strips_b, n_chord)`` of the block's unit horseshoes.
+
+    ``Pb`` (mb, 3) stretched points about the block origin, ``U`` (mb, n_proj, 6) their Plücker
+    projection rows, ``leg`` (mb, n_proj, n_e) the trailing-leg velocities.
+    """
     blk = sb.block
-    mb, npj = Et.shape[:2]
+    mb, npj = U.shape[:2]
     n_e, L = sb.X[0].shape
-    nc = blk.qslot.size
-    U = np.concatenate([np.cross(Pb[:, None, :], Et), Et], axis=-1).reshape(mb * npj, 6) / (2.0 * np.pi)
+    U2 = U.reshape(mb * npj, 6)
     rx = Pb[:, 0, None, None] - sb.X[0]
     ry = Pb[:, 1, None, None] - sb.X[1]
     rz = Pb[:, 2, None, None] - sb.X[2]
     na = rx * rx
-    na += ry * ry
-    na += rz * rz
-    np.sqrt(na, out=na)  # (mb, n_e, L)
-    # chordwise segments, tails summed from the trailing edge forward
-    Kc = _segment_kernel(na[:, :, :-1], na[:, :, 1:], sb.len_chord, sb.thr_chord)
-    seg = (U @ sb.pl_chord).reshape(mb, npj, n_e, L - 1)
-    seg *= Kc[:, None]
-    # trailing legs from the last node to +infinity along +x
-    lx, ly, lz, ln = rx[:, :, -1], ry[:, :, -1], rz[:, :, -1], na[:, :, -1]
-    rho2 = ly * ly + lz * lz
-    ok = rho2 > sb.core2_leg
-    rho2s = np.where(ok, rho2, 1.0)
-    lns = np.where(ok, ln, 1.0)
-    den = np.where(lx > 0.0, lns * rho2s / (lns + lx), lns * (lns - lx))  # |r| (|r| - r_x), no cancellation
-    Kl = np.where(ok, 0.5 / np.where(ok, den, 1.0), 0.0)
-    leg = (U @ sb.pl_leg).reshape(mb, npj, n_e)
-    leg *= Kl[:, None]
-    tail = np.cumsum(seg[..., ::-1], axis=-1)[..., ::-1][..., blk.qslot]  # (mb, npj, n_e, nc)
+    ry *= ry
+    rz *= rz
+    na += ry
+    na += rz
+    np.sqrt(na, out=na)  # (mb, n_e, L) node distances
+    # chordwise segments; the tail of a node (everything downstream of it) is a cumulative sum
+    seg = (U2 @ sb.pl_chord).reshape(mb, npj, n_e, L - 1)
+    seg *= _segment_kernel(na[:, :, 1:], na[:, :, :-1], sb.len2_chord, sb.thr_chord)[:, None]
+    tail = np.cumsum(seg, axis=-1, out=seg)
     tail += leg[..., None]
-    # bound segments between neighbouring chains
-    nq = na[:, :, blk.qslot]
-    Kb = _segment_kernel(nq[:, :-1], nq[:, 1:], sb.len_bound, sb.thr_bound)
-    H = (U @ sb.pl_bound).reshape(mb, npj, n_e - 1, nc)
-    H *= Kb[:, None]
+    if isinstance(sb.q, slice):
+        nq = na[:, :, 1:]
+    else:
+        tail = tail[..., sb.q - 1]
+        nq = na[:, :, sb.q]
+    # bound segments between neighbouring chains, plus the tails of edge b minus those of edge a
+    H = (U2 @ sb.pl_bound).reshape(mb, npj, n_e - 1, -1)
+    H *= _segment_kernel(nq[:, :-1], nq[:, 1:], sb.len2_bound, sb.thr_bound)[:, None]
     H += tail[:, :, 1:]
     H -= tail[:, :, :-1]
-    return H if blk.contiguous else H[:, :, blk.chain_a]
+    if not blk.contiguous:
+        H = H[:, :, blk.chain_a]
+    return H[..., ::-1] if isinstance(sb.q, slice) else H
 
 
 def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0, weights=None) -> np.ndarray:
     """Projected velocity induced by the unit horseshoes of every panel.
 
-    ``F[i, p, j] = v_j(points_g[i]) . directions_g[i, p]`` with ``v_j`` the velocity per unit
-    circulation of horseshoe j (path as in :func:`induced_velocity`). Evaluated segment by
-    segment over the unique segments of :func:`wake_topology` (Plücker line coordinates give
-    ``(r_a x r_b) . e`` as one small matrix product; the Biot–Savart factor needs only the node
-    distances), with the horseshoes assembled by summing the chain segments from the trailing
-    edge forward. Field points are processed in blocks (temporaries ~ ``_BLOCK_ELEMENTS`` x 8
-    bytes each).
+    ``F[p, i, j] = v_j(points_g[i]) . directions_g[i, p]`` with ``v_j`` the velocity per unit
+    circulation of horseshoe j (path as in :func:`induced_velocity`). Evaluated over the unique
+    segments of :func:`wake_topology`: Plücker line coordinates give ``(r_a x r_b) . e`` of all
+    segments as one small matrix product, the Biot–Savart factor needs only the node distances,
+    and the horseshoes are assembled by summing the chain segments from the trailing edge
+    forward (a cumulative sum). Field points are processed in blocks (temporaries of about
+    ``_BLOCK_ELEMENTS`` doubles each).
 
     Parameters
     ----------
@@ -327,12 +354,12 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     mach : float
         Prandtl–Glauert stretching (module docstring).
     weights : (n, k) array, optional
-        Return ``F @ weights`` (m, n_proj, k) instead, without storing F (velocities of k given
+        Return ``F @ weights`` (n_proj, m, k) instead, without storing F (velocities of k given
         circulation distributions).
 
     Returns
     -------
-    (m, n_proj, n) or (m, n_proj, k) array [1/m]
+    (n_proj, m, n) or (n_proj, m, k) array [1/m]
     """
     beta = prandtl_glauert_beta(mach)
     scale = np.array([1.0 / beta, 1.0, 1.0])
@@ -342,23 +369,28 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     if E.ndim == 2:
         E = np.broadcast_to(E, (m,) + E.shape)
     npj = E.shape[1]
-    Et_all = E * scale  # v . e = v'_x e_x / beta + v'_y e_y + v'_z e_z (v' in stretched space)
+    Et = E * scale  # v . e = v'_x e_x / beta + v'_y e_y + v'_z e_z (v' in stretched space)
     Ps = P * scale
     n = lattice.n_panels
     sbs = _scaled_blocks(lattice, scale)
-    per_point = sum(sb.X[0].size + sb.pl_chord.shape[1] + sb.pl_bound.shape[1] for sb in sbs) * npj
+    pre = []
+    for sb in sbs:  # per surface: point rows of the Plücker products, trailing legs of all points
+        Pb = Ps - sb.origin
+        U = np.concatenate([np.cross(Pb[:, None, :], Et), Et], axis=-1) / (2.0 * np.pi)
+        pre.append((Pb, U, _leg_field(Pb, U, sb)))
+    per_point = max(sb.pl_chord.shape[1] + sb.pl_bound.shape[1] for sb in sbs) * npj
     bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
     W = None if weights is None else np.asarray(weights, dtype=float)
-    out = np.empty((m, npj, n if W is None else W.shape[1]))
-    buf = np.empty((bs, npj, n)) if W is not None else None
+    out = np.empty((npj, m, n if W is None else W.shape[1]))
+    buf = np.empty((npj, bs, n)) if W is not None else None
     for i0 in range(0, m, bs):  # blocks of field points (memory bound), not a loop over panels
         i1 = min(m, i0 + bs)
-        dst = out[i0:i1] if W is None else buf[: i1 - i0]
-        for sb in sbs:
-            H = _field_chunk(Ps[i0:i1] - sb.origin, Et_all[i0:i1], sb)
-            dst[:, :, sb.block.panels] = H.reshape(i1 - i0, npj, -1)
+        dst = out[:, i0:i1] if W is None else buf[:, : i1 - i0]
+        for sb, (Pb, U, leg) in zip(sbs, pre):
+            H = _field_chunk(Pb[i0:i1], U[i0:i1], leg[i0:i1], sb)
+            dst[:, :, sb.block.panels] = H.reshape(i1 - i0, npj, -1).transpose(1, 0, 2)
         if W is not None:
-            out[i0:i1] = dst @ W
+            out[:, i0:i1] = dst @ W
     return out
 
 
@@ -385,12 +417,12 @@ def induced_velocity(points_g, lattice: Lattice, mach: float = 0.0) -> np.ndarra
         ``V[i, j]`` = velocity at point i per unit circulation of horseshoe j [1/m].
     """
     F = horseshoe_field(points_g, np.eye(3), lattice, mach)
-    return np.ascontiguousarray(F.transpose(0, 2, 1))
+    return np.ascontiguousarray(F.transpose(1, 2, 0))
 
 
 def influence_matrix(lattice: Lattice, mach: float = 0.0) -> np.ndarray:
     """Normal-wash influence matrix ``A[i, j] = v_ij . n_i`` (n, n) [1/m] at the control points."""
-    return horseshoe_field(lattice.control_g, lattice.normal_g[:, None, :], lattice, mach)[:, 0, :]
+    return horseshoe_field(lattice.control_g, lattice.normal_g[:, None, :], lattice, mach)[0]
 
 
 def trefftz_matrix(lattice: Lattice) -> np.ndarray:
@@ -407,7 +439,7 @@ def trefftz_matrix(lattice: Lattice) -> np.ndarray:
     mid = ((1.0 - f) * ta + f * tb)[:, 1:]
     l_yz = (tb - ta)[:, 1:]
     blocks = wake_topology(lattice)
-    ends = np.concatenate([b.nodes_g[:, -1, 1:] for b in blocks])  # (n_e, 2) trailing vortices
+    ends = np.concatenate([b.nodes_g[:, 0, 1:] for b in blocks])  # (n_e, 2) trailing vortices
     w2 = np.concatenate([b.width2 for b in blocks])
     n_s = lattice.n_strips
     inc = np.zeros((ends.shape[0], n_s))  # +1: edge b (vortex along +x), -1: edge a
@@ -511,7 +543,7 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
         A = influence_matrix(lattice, m)
     t1 = time.perf_counter()
     basis = _perp_basis(lattice.vortex_b_g - lattice.vortex_a_g)
-    W = np.ascontiguousarray(horseshoe_field(lattice.mid_g, basis, lattice, m).transpose(1, 0, 2))
+    W = horseshoe_field(lattice.mid_g, basis, lattice, m)
     t2 = time.perf_counter()
     M = trefftz_matrix(lattice)
     t3 = time.perf_counter()

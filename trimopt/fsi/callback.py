@@ -156,7 +156,8 @@ class ElasticVLM:
         if key in self._cache:
             self.n_cache_hits += 1
             self._cache.move_to_end(key)
-            return self._cache[key][2]
+            self.last_result = self._cache[key][2]
+            return self.last_result
         try:
             result = self.coupling.solve(np.asarray(state), np.asarray(controls), V, mach,
                                          u0=self._warm_start(key), options=self.options)

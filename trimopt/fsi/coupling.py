@@ -71,7 +71,24 @@ class CouplingOptions:
 
 @dataclass(frozen=True)
 class CouplingIteration:
-    """One coupling iteration: coefficients of its aero solve, structural response, timing."""
+    """One coupling iteration.
+
+    Attributes
+    ----------
+    k : int
+    coefficients : numpy.ndarray (6,)
+        Of this iteration's aerodynamic solve.
+    max_displacement : float
+        Largest structural point displacement of the structural answer [m].
+    residual : float
+        ``||u_structure − u_used||`` [m].
+    relaxation : float
+        ω applied after this iteration.
+    time : float
+        Wall time since the loop started [s].
+    point_displacements_g : numpy.ndarray (2, m, 3)
+        The deformation this iteration's aerodynamic solve used (zeros: undeformed mesh).
+    """
 
     k: int
     coefficients: np.ndarray
@@ -79,6 +96,7 @@ class CouplingIteration:
     residual: float
     relaxation: float
     time: float
+    point_displacements_g: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -221,7 +239,7 @@ class ElasticCoupling:
             res = float(np.linalg.norm(r))
             r0 = res if r0 is None else r0
             dmax = float(max(np.linalg.norm(u_new, axis=-1).max(), 0.0))
-            history.append(CouplingIteration(k, C, dmax, res, omega, time.perf_counter() - t0))
+            history.append(CouplingIteration(k, C, dmax, res, omega, time.perf_counter() - t0, u.copy()))
             if not np.all(np.isfinite(C)) or not np.isfinite(res) or (r0 > 0 and res > opts.divergence_factor * r0):
                 self.vlm.set_deformation(None)
                 raise CouplingError(f"FSI loop diverged at coupling iteration {k} (residual {res:.3e}, first "

@@ -22,6 +22,8 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from trimopt.aero.factory import make_aero_model
 from trimopt.errors import ModelError
 from trimopt.flight.conditions import FlightCondition, preset
@@ -77,11 +79,33 @@ class Case:
     def run(self, solver: str | None = None, callback=None, z0=None) -> TrimResult:
         """Trim with ``solver`` (default: the case's), optionally warm-started from ``z0`` [SI]."""
         name = solver or self.solver
+        aero = self.model.aero
+        before = getattr(aero, "n_loads_evaluations", 0), getattr(aero, "n_coupling_iterations", 0)
         if name == "newton":
-            return solve_newton(self.problem, self.newton, callback=callback, z0=z0)
-        if name == "ipopt":
-            return solve_ipopt(self.problem, self.ipopt, z0=z0)
-        raise ModelError(f"unknown solver {name!r}; expected one of {SOLVERS}", self.path, "solver")
+            result = solve_newton(self.problem, self.newton, callback=callback, z0=z0)
+        elif name == "ipopt":
+            result = solve_ipopt(self.problem, self.ipopt, z0=z0)
+        else:
+            raise ModelError(f"unknown solver {name!r}; expected one of {SOLVERS}", self.path, "solver")
+        if hasattr(aero, "coupling_summary"):
+            result = dataclasses.replace(result, extra={**result.extra, "coupling": coupling_data(aero, before)})
+        return result
+
+
+def coupling_data(aero, before=(0, 0)) -> dict:
+    """FSI counts of one trim and the equilibrium at its returned point (spanwise loads included)."""
+    summary = aero.coupling_summary()
+    out = {"fsi_solves": summary["fsi_solves"] - before[0],
+           "coupling_iterations": summary["coupling_iterations"] - before[1],
+           "cache_hits": summary["cache_hits"]}
+    result = aero.last_result
+    if result is not None:
+        out.update(tip_deflection=result.tip_deflection, tip_twist=result.tip_twist,
+                   last_solve=result.summary())
+        strip = result.loads.strip(aero.coupling.surface)
+        out["spanwise"] = {k: np.asarray(getattr(strip, k)).tolist()
+                           for k in ("y", "eta", "chord", "cl", "cl_c", "force_vertical")}
+    return out
 
 
 def _options(cls, table: dict, file, key):

@@ -1,5 +1,7 @@
 """Continuation: snake order, chunking, normalised distances and the warm-start predictors."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -7,8 +9,6 @@ from hypothesis import strategies as st
 
 from trimopt.study.continuation import nearest_neighbour_order, predict, snake, split
 from trimopt.study.sweep import Parameter, SweepSpec
-
-from pathlib import Path
 
 
 def spec_for(*params, mode="grid", along=None):

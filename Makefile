@@ -18,6 +18,11 @@ demo: $(STAMP)
 	$(VENV)/bin/trimopt trim models/cases/linear_cruise.toml --output out/linear_cruise.json
 	$(VENV)/bin/trimopt trim models/cases/linear_cruise.toml --solver ipopt --quiet --output out/linear_cruise_ipopt.json
 	MPLBACKEND=Agg $(PY) scripts/paper_fig1.py --output out/paper_fig1.png
+	$(VENV)/bin/trimopt trim models/cases/transport_cruise_6dof.toml --derivatives --output out/transport_cruise_6dof.json
+	MPLBACKEND=Agg $(PY) scripts/paper_fig2.py --output out/paper_fig2.png
+	MPLBACKEND=Agg $(PY) scripts/paper_fig4.py --output out/paper_fig4.png
+	MPLBACKEND=Agg $(PY) scripts/paper_fig3.py --summary out/rigid_vs_elastic.json --output out/paper_fig3.png
+	@echo "figures and results in out/ (rigid vs elastic summary: out/rigid_vs_elastic.md)"
 
 test: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"

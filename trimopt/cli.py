@@ -19,6 +19,8 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 EPILOG = """examples:
   trimopt trim models/cases/linear_cruise.toml
+  trimopt sweep models/sweeps/mach_linear.toml -j 2 -o out/mach
+  trimopt plot out/mach.jsonl --x mach --y alpha_deg,eta_deg --by altitude -o out/mach.png
   trimopt trim models/cases/linear_cruise.toml --solver ipopt --output out/cruise.json
   trimopt trim models/cases/linear_cruise_2x2.toml --jacobian ad --quiet
 
@@ -169,6 +171,10 @@ def build_parser() -> argparse.ArgumentParser:
     verbosity.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     verbosity.add_argument("--verbose", "-v", action="store_true", help="print solver details")
     p.set_defaults(func=cmd_trim)
+    from trimopt.cli_study import add_plot_parser, add_sweep_parser
+
+    add_sweep_parser(sub)
+    add_plot_parser(sub)
     return parser
 
 

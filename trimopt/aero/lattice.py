@@ -16,7 +16,11 @@ Per panel (``n`` panels, arrays in geometry axes):
   ``-atan(dz/dx)`` of the camber line at the control point (camber by normals only, as AVL).
 
 Inputs (controls and all-moving surfaces) are stored as a rotation *axis* (unit hinge vector times
-gain, zero for unaffected panels) and a *pivot* point on the hinge line per panel, so
+gain, zero for unaffected panels) and a *pivot* point on the hinge line per panel. The hinge vector
+points in the section-marching direction (positive deflection = trailing edge down on a starboard
+wing or tail), except on an unmirrored surface where the hinge runs mainly along z (a fin): there
+it points down, so a positive deflection moves the trailing edge to *port* (-y_g), the classical
+(Etkin/Stevens) rudder sense: CY > 0, Cn < 0 and, for a fin above the CG, Cl > 0. So
 ``dn/d(delta) = axis x n`` is the small-angle normal derivative and :meth:`Lattice.deflect`
 rotates the panels exactly. The mirrored half of a panel (``mirror_gain``) is folded into its axis.
 
@@ -142,6 +146,12 @@ def _mesh_half(surface: LiftingSurface, input_names: tuple[str, ...]):
         ha = le_a + ctl.hinge_xc * cv_a
         hb = le_b + ctl.hinge_xc * cv_b
         h = _unit(hb - ha)  # (ns, 3)
+        if not surface.mirror:
+            # fin (hinge mainly along z): classical rudder sense, positive = trailing edge to port,
+            # i.e. a right-hand rotation about the hinge pointing *down*, whichever way the
+            # sections march (side force CY > 0, yawing moment Cn < 0 behind the CG)
+            vertical = np.abs(h[:, 2]) > np.abs(h[:, 1])
+            h = np.where((vertical & (h[:, 2] > 0.0))[:, None], -h, h)
         axis[k] += mask[..., None] * ctl.gain * h[:, None, :]
         pivot[k] = np.where(mask[..., None], ha[:, None, :], pivot[k])
         mgain[k] = ctl.mirror_gain

@@ -37,7 +37,7 @@ import numpy as np
 from trimopt.aero.base import AERO_FUNCTION_INPUTS, AERO_FUNCTION_OUTPUTS, STATE_NAMES
 from trimopt.aero.geometry import validate_reference
 from trimopt.aero.lattice import Lattice, build_lattice
-from trimopt.aero.vlm import AeroLoads, build_system, solve_vlm
+from trimopt.aero.vlm import AeroLoads, build_system, horseshoe_field, solve_vlm
 from trimopt.errors import ModelError
 from trimopt.flight import frames
 
@@ -104,7 +104,7 @@ class SymbolicVLM:
         self.mach = float(mach)
         self.name = name
         self.n_loads_evaluations = 0
-        self.system = build_system(lattice, self.mach, keep_cp_velocity=True)
+        self.system = build_system(lattice, self.mach)
         self._precompute()
         self._function = None
 
@@ -120,18 +120,25 @@ class SymbolicVLM:
         r_cp = lat.control_g - r0
         # undeflected problem: rhs = -(v - w x r_cp) . n0 for the six base components of s
         G0 = self.system.solve(np.concatenate([-n0, np.cross(r_cp, n0)], axis=1))  # (n, 6)
-        # total local velocity at the control points per unit base component (free stream + induced)
-        E = np.concatenate([np.broadcast_to(np.eye(3), (n, 3, 3)), _skew(r_cp)], axis=2)  # (n, 3, 6)
-        E = E + np.einsum("ijk,jc->ikc", self.system.W_cp, G0)
-        # deflected normals to first order: (v_loc + w_ind(Gamma_0)) . (n0 + d dn) = 0
-        cols = [-n0, np.cross(r_cp, n0)] + [-np.einsum("ikc,ik->ic", E, dn[k]) for k in range(nc)]
+        # local velocity at the control points per unit base component: free stream (E0) + induced
+        E0 = np.concatenate([np.broadcast_to(np.eye(3), (n, 3, 3)), _skew(r_cp)], axis=2)  # (n, 3, 6)
+        # deflected normals to first order: (v_loc + w_ind(Gamma_0)) . (n0 + d dn) = 0; the induced
+        # part is needed along dn only, i.e. at the control points of deflected panels only
+        cols = [-n0, np.cross(r_cp, n0)]
+        if nc:
+            rows = np.flatnonzero(np.any(dn != 0.0, axis=(0, 2)))
+            ind = horseshoe_field(lat.control_g[rows], dn[:, rows].transpose(1, 0, 2), lat, self.mach, weights=G0)
+            for k in range(nc):
+                col = -np.einsum("ikc,ik->ic", E0, dn[k])
+                col[rows] -= ind[k]
+                cols.append(col)
         Bmat = np.concatenate(cols, axis=1)  # (n, m)
         G = self.system.solve(Bmat)  # (n, m): Gamma / V = G s
-        K = np.einsum("ijk,jm->ikm", self.system.W_mid, G)  # induced part of v_loc / V
-        K[:, :, 0:3] += np.eye(3)[None]
-        K[:, :, 3:6] += _skew(lat.mid_g - r0)  # -w x r = r x w
+        K = np.zeros((n, 3, m))  # free-stream part of v_loc / V at the bound midpoints
+        K[:, :, 0:3] = np.eye(3)[None]
+        K[:, :, 3:6] = _skew(lat.mid_g - r0)  # -w x r = r x w
         l_g = lat.vortex_b_g - lat.vortex_a_g
-        J = -np.einsum("iab,ibm->iam", _skew(l_g), K)  # v_loc x l
+        J = -np.einsum("iab,ibm->iam", _skew(l_g), K) + self.system.mid_cross_l(G)  # v_loc x l
         S = float(ref.S)
         self._QF = (2.0 / S) * np.einsum("im,icn->cmn", G, J)
         JM = np.einsum("iab,ibm->iam", _skew(lat.mid_g - r0), J)

@@ -155,9 +155,10 @@ def test_control_and_rate_derivative_signs():
     * dCm/delevator < 0: trailing edge down -> more tail lift -> nose down;
     * dCl/daileron < 0: the defined (starboard) aileron goes trailing edge down, the mirrored one up
       (mirror_gain -1) -> starboard wing lifts -> roll to port, Cl < 0 (body x forward);
-    * dCn/drudder > 0, dCY/drudder < 0: positive = right-hand rotation about the hinge pointing up
-      (sections march upwards) -> trailing edge to starboard -> fin force to port, aft of the CG -> nose
-      to starboard;
+    * rudder, classical (Etkin/Stevens) convention as in DESIGN.md and models/linear_demo.toml: positive
+      deflection = trailing edge to port (-y) on a fin (unmirrored surface, hinge along z), whichever way its
+      sections march -> fin force to starboard: dCY/drudder > 0; aft of the CG -> nose to port:
+      dCn/drudder < 0; above the CG -> roll to starboard: dCl/drudder > 0;
     * dCl/dp < 0, dCm/dq < 0: roll and pitch damping. Magnitudes are not tested here."""
     surfaces, ref = aircraft()
     lat = build_lattice(surfaces)
@@ -174,7 +175,7 @@ def test_control_and_rate_derivative_signs():
     assert dC("flap")[0] > 0
     assert dC("aileron")[3] < 0
     rud = dC("rudder")
-    assert rud[5] > 0 and rud[2] < 0
+    assert rud[5] < 0 and rud[2] > 0 and rud[3] > 0
     Lp = solve_vlm(lat, ref, 70.0, np.radians(3.0), p=0.1, system=system)
     Lq = solve_vlm(lat, ref, 70.0, np.radians(3.0), q=0.1, system=system)
     assert Lp.Cl < base.Cl and Lq.Cm < base.Cm

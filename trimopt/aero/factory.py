@@ -88,11 +88,11 @@ class WithBodyTerms:
         return self._function
 
 
-ROUTES = ("rigid", "partitioned")
+ROUTES = ("rigid", "partitioned", "partitioned_linear", "rom")
 
 
 def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, provider: str | None = None,
-                    route: str = "rigid", coupling=None):
+                    route: str = "rigid", coupling=None, n_modes=None):
     """The :class:`~trimopt.aero.base.AeroModel` for ``aircraft.aero_model``.
 
     Parameters
@@ -104,16 +104,21 @@ def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, p
         Air density [kg/m^3] (dimensional loads of the callback VLM, for FSI).
     provider : {"symbolic", "callback"}, optional
         VLM route into the trim graph; default the aircraft file's ``aero.vlm.provider``.
-    route : {"rigid", "partitioned"}
+    route : {"rigid", "partitioned", "partitioned_linear", "rom"}
         ``"partitioned"``: the elastic surface of ``[structure]`` coupled to the VLM by the FSI loop
-        behind a ``casadi.Callback`` (:class:`trimopt.fsi.callback.ElasticVLM`).
+        behind a ``casadi.Callback`` (:class:`trimopt.fsi.callback.ElasticVLM`), the lattice really
+        deformed; ``"partitioned_linear"``: the same loop on the linear aerodynamics of
+        :mod:`trimopt.elastic.linear_vlm`; ``"rom"``: the monolithic reduced-order model on that linear
+        aerodynamics (:class:`trimopt.elastic.rom.ReducedOrderAeroelastic`, exact AD Jacobians).
+    n_modes : int, optional
+        Flexibility modes per side of the ROM (default all).
     coupling : CouplingOptions, optional
         Options of the FSI loop.
     """
     if route not in ROUTES:
         raise ModelError(f"unknown route {route!r}; expected one of {ROUTES}", aircraft.source, "model.route")
-    if route == "partitioned":
-        return _partitioned(aircraft, mach, rho, coupling)
+    if route != "rigid":
+        return _elastic(aircraft, mach, rho, coupling, route, n_modes)
     if aircraft.aero_model == "linear":
         return LinearAero(aircraft.aero, aircraft.reference)
     if aircraft.aero_model == "vlm":
@@ -136,8 +141,8 @@ def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, p
     raise ModelError(f"aero model {aircraft.aero_model!r} is not available", aircraft.source, "aero.model")
 
 
-def _partitioned(aircraft: Aircraft, mach: float, rho: float, coupling):
-    """The FSI loads provider for an aircraft with a ``[structure]`` table."""
+def _elastic(aircraft: Aircraft, mach: float, rho: float, coupling, route: str, n_modes=None):
+    """The elastic loads provider of ``route`` for an aircraft with a ``[structure]`` table."""
     from trimopt.aero.vlm_model import CallbackVLM
     from trimopt.fsi.callback import ElasticVLM
     from trimopt.fsi.coupling import ElasticCoupling
@@ -145,12 +150,22 @@ def _partitioned(aircraft: Aircraft, mach: float, rho: float, coupling):
 
     spec = aircraft.extra.get("structure")
     if aircraft.aero_model != "vlm" or spec is None:
-        raise ModelError("the partitioned route needs a vortex-lattice aircraft with a [structure] table",
+        raise ModelError(f"the {route!r} route needs a vortex-lattice aircraft with a [structure] table",
                          aircraft.source, "structure")
     data: VLMAeroData = aircraft.aero
     surface = next(s for s in data.surfaces if s.name == spec.surface)
-    vlm = CallbackVLM(data.lattice, aircraft.reference, control_names=data.control_names, rotate_geometry=True,
-                      rho=rho, name="aero_vlm_elastic")
     beam = build_wing_beam(spec, surface)
-    return ElasticVLM(vlm, ElasticCoupling(vlm, beam, spec.surface), coupling,
-                      body_terms=(data.CD0, data.Cm0_body, data.Cm_alpha_body))
+    body = (data.CD0, data.Cm0_body, data.Cm_alpha_body)
+    if route == "partitioned":
+        loads = CallbackVLM(data.lattice, aircraft.reference, control_names=data.control_names,
+                            rotate_geometry=True, rho=rho, name="aero_vlm_elastic")
+    else:
+        from trimopt.elastic.linear_vlm import LinearVLM
+
+        loads = LinearVLM(data.lattice, aircraft.reference, mach, data.control_names, rho)
+    link = ElasticCoupling(loads, beam, spec.surface)
+    if route == "rom":
+        from trimopt.elastic.rom import ReducedOrderAeroelastic
+
+        return ReducedOrderAeroelastic(loads, link, n_modes=n_modes, body_terms=body)
+    return ElasticVLM(loads, link, coupling, body_terms=body)

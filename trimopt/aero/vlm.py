@@ -37,14 +37,31 @@ Forces
 * ``CD = CDi (Trefftz) + CD0 (profile)``; moments (body axes, about ``reference.point_g``) include
   the near-field and profile forces.
 
-Singular cores: a point closer to a vortex line than 1e-6 of the segment length (bound legs) or of
-the panel span width (trailing legs) receives no velocity from that line.
+Singular cores: a point on a finite segment (to about 1e-6 of its length: ``(|r_a| + |r_b|)^2 - l^2 <=
+4e-12 l^2``) receives no velocity from it; a point within 1e-6 of the strip width of a semi-infinite
+trailing leg's line receives none from the leg. (Points near the *extension* of a segment get its small,
+genuine velocity.)
+
+Evaluation (``O(N)`` unique segments, see :func:`wake_topology`)
+---------------------------------------------------------------
+The horseshoes of a strip share their chordwise pieces, and neighbouring strips share their edges. The
+velocity is therefore evaluated once per unique segment of the lattice: the bound segments, one chain of
+segments per strip edge (its quarter-chord points down to the trailing edge) and one trailing leg per
+chain — about ``2 N + n_strips`` segments for ``N`` panels. For every field point the node distances
+``|r|`` are computed once per node; a segment's Biot–Savart factor needs only these and its length,
+and ``(r_a x r_b) . e`` for all segments is one small matrix product with Plücker line coordinates. A
+horseshoe is its bound segment plus the downstream sum (a cumulative sum along the chain) of edge ``b``
+minus that of edge ``a``. On a mirror-symmetric lattice (:func:`mirror_map`) only the rows of the
+defined halves and fins are evaluated and the system is solved as a symmetric plus an antisymmetric
+half-size problem.
 """
 
 from __future__ import annotations
 
+import os
 import time
 import weakref
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -333,6 +350,23 @@ def _field_chunk(Pb, U, leg, sb: _ScaledBlock):
     return H[..., ::-1] if isinstance(sb.q, slice) else H
 
 
+_POOL = None
+_PARALLEL_MIN = 2_000_000  # point x segment evaluations below which threads do not pay
+
+
+def _pool():
+    """Shared thread pool for :func:`horseshoe_field` (``TRIMOPT_VLM_THREADS``, default: CPUs, max 8)."""
+    global _POOL
+    if _POOL is None:
+        try:
+            k = int(os.environ.get("TRIMOPT_VLM_THREADS", "0"))
+        except ValueError:
+            k = 0
+        k = k if k > 0 else min(8, os.cpu_count() or 1)
+        _POOL = False if k <= 1 else ThreadPoolExecutor(k, thread_name_prefix="trimopt-vlm")
+    return _POOL or None
+
+
 def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0, weights=None) -> np.ndarray:
     """Projected velocity induced by the unit horseshoes of every panel.
 
@@ -382,15 +416,24 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
     W = None if weights is None else np.asarray(weights, dtype=float)
     out = np.empty((npj, m, n if W is None else W.shape[1]))
-    buf = np.empty((npj, bs, n)) if W is not None else None
-    for i0 in range(0, m, bs):  # blocks of field points (memory bound), not a loop over panels
+
+    def run(i0):  # one block of field points (memory bound), not a loop over panels
         i1 = min(m, i0 + bs)
-        dst = out[:, i0:i1] if W is None else buf[:, : i1 - i0]
+        dst = out[:, i0:i1] if W is None else np.empty((npj, i1 - i0, n))
         for sb, (Pb, U, leg) in zip(sbs, pre):
             H = _field_chunk(Pb[i0:i1], U[i0:i1], leg[i0:i1], sb)
             dst[:, :, sb.block.panels] = H.reshape(i1 - i0, npj, -1).transpose(1, 0, 2)
         if W is not None:
             out[:, i0:i1] = dst @ W
+
+    starts = range(0, m, bs)
+    pool = _pool() if len(starts) > 1 and m * per_point >= _PARALLEL_MIN else None
+    if pool is None:
+        for i0 in starts:
+            run(i0)
+    else:  # NumPy releases the GIL inside its loops: blocks of points run in parallel threads
+        for f in [pool.submit(run, i0) for i0 in starts]:
+            f.result()
     return out
 
 
@@ -461,8 +504,89 @@ def trefftz_matrix(lattice: Lattice) -> np.ndarray:
     return 0.5 * (M + M.T)
 
 
+_REFLECT = np.array([1.0, -1.0, 1.0])
+
+
+@dataclass(frozen=True, eq=False)
+class _Mirror:
+    """Mirror symmetry of a lattice about y = 0 (see :func:`mirror_map`).
+
+    ``pair`` (n_p,) panels of the defined halves, ``image`` (n_p,) their mirror images (horseshoe
+    ``image[k]`` is the reflection of ``pair[k]`` run backwards, so it induces ``R v(R x)``),
+    ``self_`` (n_0,) panels in the plane y = 0 (fins; their reflection is themselves, inducing
+    ``-R v(R x)``); ``rows = [pair, self_]`` are the panels whose control points are evaluated.
+    """
+
+    pair: np.ndarray
+    image: np.ndarray
+    self_: np.ndarray
+
+    @property
+    def rows(self) -> np.ndarray:
+        return np.concatenate([self.pair, self.self_])
+
+    def P(self, g):
+        """The mirror operator on panel vectors: ``(P g)_pair = g_image``, ``(P g)_image = g_pair``,
+        ``(P g)_self = -g_self`` (an involution that commutes with the influence matrix)."""
+        out = np.empty_like(g)
+        out[self.pair] = g[self.image]
+        out[self.image] = g[self.pair]
+        out[self.self_] = -g[self.self_]
+        return out
+
+
+_MIRROR: "weakref.WeakKeyDictionary[Lattice, object]" = weakref.WeakKeyDictionary()
+
+
+def mirror_map(lattice: Lattice):
+    """The :class:`_Mirror` of a lattice that is mirror-symmetric about y = 0, else None (cached).
+
+    Symmetric: every mirrored surface's image half is the reflection of its defined half (corners,
+    control points and normals; symmetric controls only), and every unmirrored surface lies in y = 0
+    with normals along y. Then, with the mirror operator P, ``P A P = A``: the influence of the
+    image horseshoes at the image points follows from the defined ones, so only the rows of the
+    defined halves (and of the fins) are evaluated, and the system splits into a symmetric and an
+    antisymmetric one of half the size each (a quarter of the LU work).
+    """
+    if lattice in _MIRROR:
+        return _MIRROR[lattice]
+    c = lattice.corners_g
+    extent = float(np.max(np.ptp(c.reshape(-1, 3), axis=0)))
+    tol = 10.0 * _MERGE_TOL * max(extent, 1.0)
+    bounds = np.searchsorted(lattice.surface_index, np.arange(len(lattice.surfaces) + 1))
+    pair, image, self_ = [], [], []
+    for k, surf in enumerate(lattice.surfaces):
+        i0, i1 = int(bounds[k]), int(bounds[k + 1])
+        if surf.mirror:
+            nc = surf.n_chord
+            half = (i1 - i0) // 2
+            ns = half // nc
+            img = i0 + np.arange(half)
+            s, r = np.divmod(np.arange(half), nc)
+            pair.append(i0 + half + (ns - 1 - s) * nc + r)
+            image.append(img)
+        else:
+            self_.append(np.arange(i0, i1))
+    cat = lambda x: np.concatenate(x) if x else np.zeros(0, dtype=int)  # noqa: E731
+    mir = _Mirror(cat(pair), cat(image), cat(self_))
+    p, q, z = mir.pair, mir.image, mir.self_
+    ok = (
+        np.all(np.abs(c[q] - (c[p] * _REFLECT)[:, [1, 0, 3, 2]]) <= tol)
+        and np.all(np.abs(c[z, :, 1]) <= tol)
+        and np.all(np.abs(lattice.control_g[q] - lattice.control_g[p] * _REFLECT) <= tol)
+        and np.all(np.abs(lattice.normal_g[q] - lattice.normal_g[p] * _REFLECT) <= 1e-9)
+        and np.all(np.abs(lattice.normal_g[z][:, [0, 2]]) <= 1e-9)
+    )
+    out = mir if ok else None
+    _MIRROR[lattice] = out
+    return out
+
+
 def _perp_basis(l_g):
-    """Orthonormal ``(e1, e2)`` (n, 2, 3) perpendicular to ``l`` with ``(l_hat, e1, e2)`` right-handed."""
+    """Orthonormal ``(e1, e2)`` (n, 2, 3) perpendicular to ``l`` with ``(l_hat, e1, e2)`` right-handed.
+
+    For ``l`` in the plane y = 0 (fins), ``e1`` is along y and ``e2`` in the plane.
+    """
     lh = l_g / np.linalg.norm(l_g, axis=1, keepdims=True)
     trial = np.where((np.abs(lh[:, 2]) < 0.9)[:, None], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
     e1 = np.cross(trial, lh)
@@ -475,31 +599,40 @@ def _perp_basis(l_g):
 class VLMSystem:
     """Influence data of one lattice at one Mach number, factored once for repeated solves.
 
+    On a mirror-symmetric lattice (:func:`mirror_map`) only the rows of the defined halves and of
+    the fins are stored, and the LU factors are those of the symmetric and antisymmetric systems
+    (half size each); :attr:`A` rebuilds the full matrix on request.
+
     Attributes
     ----------
     lattice : Lattice
     mach : float
-    A : (n, n) influence matrix [1/m]
-    lu : LU factors from ``scipy.linalg.lu_factor``
+    mirror : _Mirror or None
+    rows : (n_r,) int
+        Panels whose rows are stored (all panels without symmetry).
+    A_rows : (n_r, n)
+        Normal-wash influence ``A[rows]`` at the control points [1/m].
+    lu : LU factors (``scipy.linalg.lu_factor``) of A, or of ``(A_sym, A_anti)`` with symmetry.
     mid_basis_g : (n, 2, 3)
         Unit vectors ``e1, e2`` perpendicular to each bound vortex ``l = B - A`` (``(l_hat, e1, e2)``
-        right-handed).
-    W_mid_perp : (2, n, n)
-        ``W_mid_perp[p, i, j] = w_ij . e_p,i``: velocity at bound-vortex midpoint i per unit
-        circulation of horseshoe j, projected on ``mid_basis_g`` [1/m]. These are the only
-        components the Kutta–Joukowski force ``Gamma w x l = Gamma |l| ((w.e2) e1 - (w.e1) e2)``
-        needs.
+        right-handed; on image panels the reflections of those of the defined panels).
+    W_mid_perp : (2, n_r, n)
+        ``W_mid_perp[p, r, j] = w_ij . e_p,i`` for ``i = rows[r]``: velocity at bound-vortex midpoint
+        i per unit circulation of horseshoe j, projected on ``mid_basis_g`` [1/m]: the only components
+        the Kutta–Joukowski force ``Gamma w x l = Gamma |l| ((w.e2) e1 - (w.e1) e2)`` needs.
     M_trefftz : (n_s, n_s) Trefftz drag matrix (see :func:`trefftz_matrix`)
     W_cp : (n, n, 3) or None
         Velocity at the control points per unit circulation [1/m] (kept on request only).
     timings : dict
-        Wall-clock seconds: ``influence`` (normal-wash matrix), ``midpoint`` (W_mid_perp),
+        Wall-clock seconds: ``influence`` (normal-wash rows), ``midpoint`` (W_mid_perp),
         ``trefftz``, ``factor`` (LU).
     """
 
     lattice: Lattice
     mach: float
-    A: np.ndarray
+    mirror: object
+    rows: np.ndarray
+    A_rows: np.ndarray
     lu: tuple
     mid_basis_g: np.ndarray
     W_mid_perp: np.ndarray
@@ -507,16 +640,53 @@ class VLMSystem:
     W_cp: np.ndarray | None = None
     timings: dict = field(default_factory=dict)
 
+    @property
+    def A(self) -> np.ndarray:
+        """Full influence matrix (n, n) [1/m] (rebuilt from the stored rows with symmetry)."""
+        mir = self.mirror
+        if mir is None:
+            return self.A_rows
+        n = self.lattice.n_panels
+        A = np.empty((n, n))
+        A[self.rows] = self.A_rows
+        sign = np.ones(n)
+        sign[mir.self_] = -1.0
+        perm = np.arange(n)
+        perm[mir.pair], perm[mir.image] = mir.image, mir.pair
+        # A[pi(i), pi(j)] = sigma_i sigma_j A[i, j]; images of the pair rows
+        n_p = mir.pair.size
+        A[mir.image] = self.A_rows[:n_p][:, perm] * sign[None, :]
+        return A
+
     def solve(self, rhs) -> np.ndarray:
         """``A^-1 rhs`` for (n,) or (n, k) right-hand sides."""
-        return sla.lu_solve(self.lu, rhs)
+        mir = self.mirror
+        if mir is None:
+            return sla.lu_solve(self.lu, rhs)
+        b = np.asarray(rhs, dtype=float)
+        p, q, z = mir.pair, mir.image, mir.self_
+        g = np.empty_like(b)
+        ga = sla.lu_solve(self.lu[1], np.concatenate([0.5 * (b[p] - b[q]), b[z]]))
+        gs = sla.lu_solve(self.lu[0], 0.5 * (b[p] + b[q])) if p.size else 0.0 * ga[: p.size]
+        g[p] = gs + ga[: p.size]
+        g[q] = gs - ga[: p.size]
+        g[z] = ga[p.size :]
+        return g
+
+    def mid_velocity_perp(self, G) -> np.ndarray:
+        """``w(G) . e_p`` at all bound midpoints, (2, n) or (2, n, k), for circulations (n,) or (n, k)."""
+        w = np.empty((2,) + np.shape(G))
+        w[:, self.rows] = self.W_mid_perp @ G
+        mir = self.mirror
+        if mir is not None:  # w(G) at image points: s (W_rows P G) with s = +1 on pairs
+            w[:, mir.image] = self.W_mid_perp[:, : mir.pair.size] @ mir.P(np.asarray(G, dtype=float))
+        return w
 
     def mid_cross_l(self, G) -> np.ndarray:
         """``w(G)_i x l_i`` (n, 3) or (n, 3, k) for circulations ``G`` (n,) or (n, k) [1/m · m/s · m]."""
         lat = self.lattice
         l_len = np.linalg.norm(lat.vortex_b_g - lat.vortex_a_g, axis=1)
-        w1 = self.W_mid_perp[0] @ G
-        w2 = self.W_mid_perp[1] @ G
+        w1, w2 = self.mid_velocity_perp(G)
         e1, e2 = self.mid_basis_g[:, 0], self.mid_basis_g[:, 1]
         if np.ndim(G) == 1:
             return l_len[:, None] * (w2[:, None] * e1 - w1[:, None] * e2)
@@ -528,30 +698,44 @@ class VLMSystem:
         return induced_velocity(self.lattice.mid_g, self.lattice, self.mach)
 
 
-def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = False) -> VLMSystem:
+def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = False,
+                 symmetry: bool = True) -> VLMSystem:
     """Build and LU-factor the influence matrix, the midpoint velocities and the Trefftz matrix.
 
     ``keep_cp_velocity=True`` also keeps the (n, n, 3) control-point velocities ``W_cp``.
+    ``symmetry=False`` ignores a mirror symmetry of the lattice (full rows, one LU).
     """
     m = _check_mach(mach)
     t0 = time.perf_counter()
+    n = lattice.n_panels
     W_cp = None
+    mir = mirror_map(lattice) if symmetry and not keep_cp_velocity else None
     if keep_cp_velocity:
         W_cp = induced_velocity(lattice.control_g, lattice, m)
-        A = np.einsum("ijk,ik->ij", W_cp, lattice.normal_g)
+        rows, A = np.arange(n), np.einsum("ijk,ik->ij", W_cp, lattice.normal_g)
     else:
-        A = influence_matrix(lattice, m)
+        rows = np.arange(n) if mir is None else mir.rows
+        A = horseshoe_field(lattice.control_g[rows], lattice.normal_g[rows, None, :], lattice, m)[0]
     t1 = time.perf_counter()
     basis = _perp_basis(lattice.vortex_b_g - lattice.vortex_a_g)
-    W = horseshoe_field(lattice.mid_g, basis, lattice, m)
+    if mir is not None:
+        basis[mir.image] = basis[mir.pair] * _REFLECT
+    W = horseshoe_field(lattice.mid_g[rows], basis[rows], lattice, m)
     t2 = time.perf_counter()
     M = trefftz_matrix(lattice)
     t3 = time.perf_counter()
-    lu = sla.lu_factor(A, check_finite=True)
+    if mir is None:
+        lu = sla.lu_factor(A, check_finite=True)
+    else:
+        n_p = mir.pair.size
+        Ap, Aq = A[:, mir.pair], A[:, mir.image]
+        A_sym = Ap[:n_p] + Aq[:n_p]
+        A_anti = np.concatenate([Ap - Aq, A[:, mir.self_]], axis=1)
+        lu = (sla.lu_factor(A_sym, check_finite=True) if n_p else None, sla.lu_factor(A_anti, check_finite=True))
     t4 = time.perf_counter()
     return VLMSystem(
-        lattice=lattice, mach=m, A=A, lu=lu, mid_basis_g=basis, W_mid_perp=W, M_trefftz=M, W_cp=W_cp,
-        timings=dict(influence=t1 - t0, midpoint=t2 - t1, trefftz=t3 - t2, factor=t4 - t3),
+        lattice=lattice, mach=m, mirror=mir, rows=rows, A_rows=A, lu=lu, mid_basis_g=basis, W_mid_perp=W,
+        M_trefftz=M, W_cp=W_cp, timings=dict(influence=t1 - t0, midpoint=t2 - t1, trefftz=t3 - t2, factor=t4 - t3),
     )
 
 

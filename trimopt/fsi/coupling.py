@@ -196,7 +196,7 @@ class ElasticCoupling:
             F = loads.panel_force_g[self.panels[s]] * mirror
             F_pts = self.force_maps[s].apply(F)
             d = self.beam.solve_point_forces(F_pts, extra_nodal_loads)
-            out.append(d.point_displacements_g * 1.0)
+            out.append(d.point_displacements_g * mirror)  # back to actual (unmirrored) coordinates
             defl.append(d)
             if s == +1:
                 cons = {"force_sum_aero": F.sum(axis=0).tolist(), "force_sum_struct": F_pts.sum(axis=0).tolist()}

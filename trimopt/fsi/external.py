@@ -28,7 +28,8 @@ are replaced in every argument:
 ``{model}``
     The aircraft model file (only for the factories, which know it).
 
-Any other ``{name}`` is an error (a typo would otherwise reach the program). Every call runs in a
+Any other ``{name}`` is an error (a typo would otherwise reach the program). The program runs in its
+per-call directory, so other paths in the arguments must be absolute. Every call runs in a
 fresh directory: a temporary one that is removed afterwards, or, with ``keep_runs=DIR``, a directory
 ``DIR/<name>-00001-xxxx`` kept for debugging (``input.json``, ``output.json``, ``stdout.log``,
 ``stderr.log``).
@@ -105,6 +106,7 @@ __all__ = [
     "StructuralPoints",
     "external_loads",
     "external_partitioned",
+    "external_table",
     "read_points_file",
     "LOADS_FORMAT",
     "STRUCTURE_FORMAT",
@@ -501,7 +503,7 @@ class ExternalLoads:
         Runs of the program (cache hits excluded).
     n_cache_hits : int
     last_error : CouplingError or None
-        The failure of the last call (None after a successful one).
+        The failure of the last run of the program (None after a successful run; cache hits keep it).
     last_loads : ExternalAeroLoads or None
     last_run : RunInfo or None
     """
@@ -601,7 +603,6 @@ class ExternalLoads:
         if not V > 0:
             raise ModelError(f"V must be positive, got {V}", key="V")
         key = (tuple(st.tolist()), tuple(ctl.tolist()), V, mach, self._version)
-        self.last_error = None
         if key in self._cache:
             self.n_cache_hits += 1
             self._cache.move_to_end(key)
@@ -621,6 +622,7 @@ class ExternalLoads:
                              if k not in ("coefficients", "panel_force_g", "force_points_g")}
 
         self.n_loads_evaluations += 1
+        self.last_error = None
         try:
             (C, F, P, rest), run = self._runner.run(self._payload(st, ctl, V, mach), parse)
         except CouplingError as err:
@@ -753,8 +755,10 @@ class ExternalStructure:
     -----
     Without ``tip_deflection`` / ``tip_twist`` in the output they are computed from the point
     displacements: the tip deflection is the z displacement of the tip point, the tip twist the
-    nose-up rotation of the tip rib's LE→TE chord in the x–z plane. For a swept axis this is the
-    streamwise section pitch, not the beam's rotation about its axis (which a program may report).
+    nose-up rotation of the tip rib's LE→TE chord in the x–z plane — the streamwise section pitch
+    (for a rib tied rigidly to a beam node, ``atan`` of the node's rotation about y). On a swept wing
+    that differs from the beam's rotation about its elastic axis (:attr:`BeamDeflection.tip_twist`,
+    which bending washes out streamwise): write ``tip_twist`` from the program to report that one.
     """
 
     def __init__(self, command, spec=None, points_file=None, timeout: float | None = 3600.0, keep_runs=None,
@@ -857,8 +861,77 @@ class ExternalStructure:
 # --------------------------------------------------------------------------------------------------
 # Factories
 # --------------------------------------------------------------------------------------------------
-def _model_placeholders(aircraft) -> dict:
-    return {"model": aircraft.source} if aircraft.source else {}
+EXTERNAL_KEYS = ("loads", "structure", "timeout", "keep_runs", "env", "points")
+
+
+def external_table(table: dict, file=None, key: str = "coupling.external", base_dir=None) -> dict:
+    """Validate a case-file table of external solvers; returns keyword arguments of :func:`external_partitioned`.
+
+    Layout (every key optional)::
+
+        [coupling.external]
+        loads = ["{python}", "-m", "trimopt.fsi.external_worker", "vlm", "{model}", "{input}", "{output}"]
+        structure = ["my_fe_wrapper", "{input}", "{output}"]   # list of arguments, or one string
+        timeout = 600.0                                         # s per run
+        keep_runs = "runs"                                      # keep run directories here
+        env = { OMP_NUM_THREADS = "1" }
+        points = "wing_points.txt"                              # structural points of the FE model
+
+    Relative ``keep_runs`` and ``points`` paths, and a relative program path with a ``/``
+    (``"./wrap.sh"``), are taken relative to ``base_dir`` (default: the directory of ``file``); other
+    arguments are passed as written (the program runs in its per-call directory, so use absolute paths
+    or placeholders). Errors are :class:`ModelError` naming ``file`` and ``key.<name>``.
+    """
+    if not isinstance(table, dict):
+        raise ModelError("expected a table", file, key)
+    unknown = sorted(set(table) - set(EXTERNAL_KEYS))
+    if unknown:
+        raise ModelError(f"unknown key; expected one of {list(EXTERNAL_KEYS)}", file, f"{key}.{unknown[0]}")
+    out = {}
+    base = Path(base_dir) if base_dir is not None else (Path(file).parent if file else Path.cwd())
+    for name, arg in (("loads", "loads_command"), ("structure", "structure_command")):
+        if name in table:
+            ph = _BASE_PLACEHOLDERS + ("model",)
+            try:
+                argv = list(_command_argv(table[name], f"{key}.{name}", ph))
+            except ModelError as err:
+                raise ModelError(err.detail, file, f"{key}.{name}") from err
+            if "/" in argv[0] and not argv[0].startswith("{") and not Path(argv[0]).is_absolute():
+                argv[0] = str((base / argv[0]).resolve())  # a relative program path: from the case file
+            out[arg] = argv
+    if "timeout" in table:
+        t = table["timeout"]
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not t > 0 or not np.isfinite(t):
+            raise ModelError(f"expected a positive number of seconds, got {t!r}", file, f"{key}.timeout")
+        out["timeout"] = float(t)
+    for name, arg in (("keep_runs", "keep_runs"), ("points", "structure_points")):
+        if name in table:
+            v = table[name]
+            if name == "keep_runs" and isinstance(v, bool):
+                out[arg] = v or None
+                continue
+            if not isinstance(v, str) or not v:
+                raise ModelError(f"expected a path, got {v!r}", file, f"{key}.{name}")
+            out[arg] = base / v
+    if "env" in table:
+        env = table["env"]
+        if not isinstance(env, dict) or not all(isinstance(v, (str, int, float)) and not isinstance(v, bool)
+                                                for v in env.values()):
+            raise ModelError("expected a table of strings", file, f"{key}.env")
+        out["env"] = {k: str(v) for k, v in env.items()}
+    if "structure_points" in out and "structure_command" not in out:
+        raise ModelError("points needs a structure command", file, f"{key}.points")
+    return out
+
+
+def _model_placeholders(aircraft, *commands) -> dict:
+    """``{"model": aircraft file}``; a command using ``{model}`` needs an aircraft read from a file."""
+    if aircraft.source:  # absolute: the program runs in its own working directory
+        return {"model": str(Path(aircraft.source).resolve())}
+    for c in commands:
+        if c is not None and "{model}" in (c if isinstance(c, str) else " ".join(map(str, c))):
+            raise ModelError("the command uses {model} but the aircraft was not read from a file", key="command")
+    return {}
 
 
 def _vlm_data(aircraft, what: str):
@@ -881,7 +954,8 @@ def external_loads(aircraft, rho: float = 1.225, command=None, timeout: float | 
         raise ModelError("no loads command given", aircraft.source, "coupling.external.loads")
     data = _vlm_data(aircraft, "an external loads program")
     model = ExternalLoads(command, data.lattice, aircraft.reference, control_names=data.control_names, rho=rho,
-                          timeout=timeout, keep_runs=keep_runs, env=env, placeholders=_model_placeholders(aircraft),
+                          timeout=timeout, keep_runs=keep_runs, env=env,
+                          placeholders=_model_placeholders(aircraft, command),
                           rotate_geometry=data.rotate_geometry if rotate_geometry is None else rotate_geometry,
                           name=name)
     if data.has_body_terms:
@@ -930,7 +1004,7 @@ def external_partitioned(aircraft, mach: float = 0.0, rho: float = 1.225, loads_
     data = _vlm_data(aircraft, "the partitioned route")
     if spec is None:
         raise ModelError("the partitioned route needs a [structure] table", aircraft.source, "structure")
-    ph = _model_placeholders(aircraft)
+    ph = _model_placeholders(aircraft, loads_command, structure_command)
 
     runs = None if keep_runs in (None, False) else (
         Path(tempfile.mkdtemp(prefix="trimopt-runs-")) if keep_runs is True else Path(keep_runs))

@@ -102,9 +102,10 @@ def coupling_data(aero, before=(0, 0)) -> dict:
     if result is not None:
         out.update(tip_deflection=result.tip_deflection, tip_twist=result.tip_twist,
                    last_solve=result.summary())
-        strip = result.loads.strip(aero.coupling.surface)
-        out["spanwise"] = {k: np.asarray(getattr(strip, k)).tolist()
-                           for k in ("y", "eta", "chord", "cl", "cl_c", "force_vertical")}
+        if hasattr(result.loads, "strip"):
+            strip = result.loads.strip(aero.coupling.surface)
+            out["spanwise"] = {k: np.asarray(getattr(strip, k)).tolist()
+                               for k in ("y", "eta", "chord", "cl", "cl_c", "force_vertical")}
     return out
 
 
@@ -193,7 +194,7 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
         raise ModelError(err.detail, path, err.key) from err
 
     model_t = r.table(data, "model", required=False)
-    r.only(model_t, {"dof", "engines_out", "aero_provider", "route"}, "model")
+    r.only(model_t, {"dof", "engines_out", "aero_provider", "route", "n_modes"}, "model")
     route = r.string(data, "model.route", default="rigid")
     coupling = _options(CouplingOptions, dict(r.table(data, "coupling", required=False)), path, "coupling")
     dof = model_t.get("dof", 6)
@@ -204,7 +205,8 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
         raise ModelError(f"expected a list of engine names, got {engines_out!r}", path, "model.engines_out")
     try:
         aero = make_aero_model(aircraft, mach=condition.mach, rho=condition.rho,
-                               provider=model_t.get("aero_provider"), route=route, coupling=coupling)
+                               provider=model_t.get("aero_provider"), route=route, coupling=coupling,
+                               n_modes=model_t.get("n_modes"))
         model = FlightModel(aircraft, aero, dof=dof, engines_out=engines_out)
     except ModelError as err:
         raise ModelError(err.detail, err.file or path, err.key) from err

@@ -187,6 +187,9 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
             callback(it)
         return it
 
+    blocked = problem.precheck()
+    if blocked is not None:
+        return failed_before_start(problem, z, *blocked, "newton", t0)
     try:
         q, y = problem.evaluate(z)
         if not np.all(np.isfinite(q)):
@@ -285,6 +288,18 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
 
     return finish(problem, z, status, message, history, "newton", t0, iterations=k, rcond=opts.rcond,
                   solver_stats={"full_jacobians": n_full_jacobians, "jacobian_update": opts.jacobian_update})
+
+
+def failed_before_start(problem: TrimProblem, z, status: TrimStatus, message: str, solver: str,
+                        t0: float) -> TrimResult:
+    """A failed result without any model evaluation (e.g. above divergence): no numbers pretended."""
+    nan = float("nan")
+    return TrimResult(
+        success=False, status=status, message=message, trim_inputs=problem.trim_inputs,
+        inputs=problem.full_inputs(z), outputs={n: nan for n in problem.model.output_names},
+        targets=dict(problem.targets), residual=np.full(problem.m, nan), quality=nan, iterations=0,
+        evaluations=problem.evaluation_counts(), solver=solver,
+        solver_stats={"wall_time": time.perf_counter() - t0})
 
 
 def finish(problem: TrimProblem, z, status: TrimStatus, message: str, history: list, solver: str,

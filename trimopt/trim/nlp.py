@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 
 from trimopt.errors import CouplingError, ModelError
-from trimopt.trim.newton import finish
+from trimopt.trim.newton import failed_before_start, finish
 from trimopt.trim.problem import TrimProblem
 from trimopt.trim.result import TrimIteration, TrimResult
 from trimopt.trim.status import TrimStatus, ipopt_status
@@ -119,7 +119,8 @@ def build_solver(problem: TrimProblem, options: IpoptOptions):
     else:
         objective = options.objective or problem.objective
         kind, f, g = "optimal", objective_expression(problem, objective, zs, x, y), q
-    hessian = options.hessian or ("limited-memory" if problem.model.expensive else "exact")
+    heavy = problem.model.expensive or getattr(problem.model.aero, "prefer_limited_memory_hessian", False)
+    hessian = options.hessian or ("limited-memory" if heavy else "exact")
     opts = {
         "print_time": False,
         "ipopt.print_level": options.print_level,
@@ -132,7 +133,7 @@ def build_solver(problem: TrimProblem, options: IpoptOptions):
     }
     nlp = {"x": zs, "p": p, "f": f, "g": g}
     solver = None
-    if not problem.model.expensive:
+    if not heavy:  # expanding a graph with large dense blocks to SX costs more than it saves
         try:
             solver = ca.nlpsol("trim_ipopt", "ipopt", nlp, {**opts, "expand": True})
         except RuntimeError:
@@ -161,6 +162,9 @@ def solve_ipopt(problem: TrimProblem, options: IpoptOptions | None = None, z0=No
     """
     opts = options or IpoptOptions()
     t0 = time.perf_counter()
+    blocked = problem.precheck()
+    if blocked is not None:
+        return failed_before_start(problem, problem.start_point(z0), *blocked, "ipopt", t0)
     solver, kind = build_solver(problem, opts)
     s_z = problem.input_scale
     lbx, ubx = problem.lower / s_z, problem.upper / s_z

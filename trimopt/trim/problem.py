@@ -304,6 +304,24 @@ class TrimProblem:
                 active[name] = "upper"
         return active
 
+    def precheck(self):
+        """``(TrimStatus, message)`` when the problem cannot have a trimmed state, else None.
+
+        Checks the aeroelastic divergence pressure of providers that know it (reduced-order model).
+        """
+        from trimopt.trim.status import TrimStatus
+
+        qd_fn = getattr(self.model.aero, "divergence_qbar", None)
+        if qd_fn is None:
+            return None
+        q_D = qd_fn()
+        qbar = self.condition.qbar
+        if qbar >= q_D:
+            return (TrimStatus.DIVERGENCE,
+                    f"dynamic pressure {qbar:.6g} Pa is at or above the divergence pressure {q_D:.6g} Pa of "
+                    f"the elastic model: no static aeroelastic equilibrium exists")
+        return None
+
     def diagnose(self, z, q) -> str:
         """Name the worst-met target and the active bounds at ``z`` (for failure messages)."""
         q = np.asarray(q, float)

@@ -22,6 +22,7 @@ class TrimStatus(Enum):
     INFEASIBLE = "infeasible"
     RESIDUAL_NOT_MET = "residual_not_met"
     LOADS_FAILED = "loads_failed"
+    DIVERGENCE = "divergence"
     NUMERICAL_ERROR = "numerical_error"
     SOLVER_ERROR = "solver_error"
 
@@ -47,6 +48,7 @@ TERMINATION_TABLE: dict[TrimStatus, tuple[bool, str]] = {
     TrimStatus.INFEASIBLE: (False, "the targets cannot be met within the bounds (solver detected infeasibility)"),
     TrimStatus.RESIDUAL_NOT_MET: (False, "the solver stopped but the re-evaluated residual exceeds the tolerance"),
     TrimStatus.LOADS_FAILED: (False, "the loads provider (FSI loop, external program) failed"),
+    TrimStatus.DIVERGENCE: (False, "the dynamic pressure is at or above the aeroelastic divergence pressure"),
     TrimStatus.NUMERICAL_ERROR: (False, "a model evaluation returned NaN or Inf"),
     TrimStatus.SOLVER_ERROR: (False, "the solver failed for another reason (see solver_stats)"),
 }

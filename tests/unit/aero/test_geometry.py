@@ -176,3 +176,26 @@ def test_unknown_deflection_name():
     lat = build_lattice([_wing()])
     with pytest.raises(ModelError):
         lat.deflect({"flap": 0.1})
+
+
+@pytest.mark.parametrize("upwards", [True, False])
+def test_rudder_trailing_edge_to_port(upwards):
+    """Reference: DESIGN.md / Etkin–Stevens rudder convention — a positive rudder moves the trailing edge to
+    port (-y_g) on an unmirrored, z-spanning fin, whether its sections march up (dorsal fin) or down
+    (ventral fin); the small-angle normal derivative agrees in sign with the rotated geometry. Elevators on
+    a mirrored tail keep trailing edge down (-z_g)."""
+    secs = [Section([0.0, 0.0, 0.0], 2.0), Section([0.5, 0.0, 3.0], 1.0)]
+    fin = LiftingSurface("fin", secs if upwards else secs[::-1], mirror=False, n_chord=4, n_span=3,
+                         controls=[ControlSurface("rudder", 0.5)])
+    lat = build_lattice([fin])
+    moved = build_lattice([fin], {"rudder": np.radians(10.0)})
+    te = moved.corners_g[:, 2:, 1] - lat.corners_g[:, 2:, 1]  # trailing-edge corners, y_g
+    aft = lat.chord_index >= 2
+    assert np.all(te[aft] < -1e-3) and np.allclose(te[~aft], 0.0)
+    # the normal derivative turns the normals the way the rotated panels turn
+    dn = lat.input_dnormal_g()[0]
+    assert np.all(np.einsum("ik,ik->i", dn[aft], moved.normal_g[aft] - lat.normal_g[aft]) > 0)
+    tail = LiftingSurface("ht", [Section([0, 0, 0], 1.0), Section([0, 2, 0], 1.0)], n_chord=4, n_span=2,
+                          controls=[ControlSurface("elevator", 0.5)])
+    dz = build_lattice([tail], {"elevator": 0.1}).corners_g[:, 2, 2] - build_lattice([tail]).corners_g[:, 2, 2]
+    assert np.all(dz[build_lattice([tail]).chord_index >= 2] < 0)

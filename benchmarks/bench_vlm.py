@@ -1,0 +1,175 @@
+"""Vortex-lattice benchmark: trimopt vs AeroSandbox on the same flat rectangular wing, and vs one dense LU.
+
+Wing: A = 8 flat plate, span 16 m, chord 2 m, alpha = 5 deg, incompressible, uniform spanwise and cosine
+chordwise spacing in both codes; 20 x 10 and 40 x 20 panels per side (n_span x n_chord: 400 and 1600
+panels in all). Times are the best of N repeats after one warm-up run (the warm-up also touches the
+memory: on a fresh VM first-touch page faults alone cost ~4 ms per MB). Printed side by side from the
+same run; nothing here asserts on time.
+
+* ``trimopt``: :func:`trimopt.aero.vlm.solve_vlm` without a pre-built system, i.e. influence matrix,
+  bound-midpoint velocities, Trefftz matrix, LU factorisation, solve and forces;
+* ``asb``: ``aerosandbox.VortexLatticeMethod(...).run()`` (skipped with a message when AeroSandbox is
+  not installed);
+* ``LU``: one ``scipy.linalg.lu_factor`` of the same-size influence matrix.
+
+A second table splits the 6-DoF transport cruise trim (``models/cases/transport_cruise_6dof.toml``,
+symbolic VLM) into influence build, factorisation, the rest of the model set-up and the trim iterations.
+
+    python benchmarks/bench_vlm.py [--repeat 5] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg as sla
+
+ROOT = Path(__file__).resolve().parents[1]
+SPAN, CHORD, ALPHA_DEG, V = 16.0, 2.0, 5.0, 50.0
+SIZES = ((20, 10), (40, 20))  # (n_span, n_chord) per side
+
+
+def best_of(fn, repeat: int):
+    """``(best wall time [s], last result)`` of ``repeat`` calls after one warm-up call."""
+    out = fn()
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def trimopt_wing(n_span: int, n_chord: int):
+    from trimopt.aero.geometry import LiftingSurface, Reference, Section
+    from trimopt.aero.lattice import build_lattice
+
+    w = LiftingSurface("wing", [Section([0, 0, 0], CHORD), Section([0, SPAN / 2, 0], CHORD)], n_chord=n_chord,
+                       n_span=n_span, span_spacing="uniform", chord_spacing="cosine")
+    ref = Reference(S=SPAN * CHORD, cbar=CHORD, b=SPAN, point_g=(0.25 * CHORD, 0.0, 0.0))
+    return build_lattice([w]), ref
+
+
+def run_trimopt(n_span: int, n_chord: int, repeat: int) -> dict:
+    from trimopt.aero import vlm
+
+    lat, ref = trimopt_wing(n_span, n_chord)
+    alpha = np.radians(ALPHA_DEG)
+    t_total, loads = best_of(lambda: vlm.solve_vlm(lat, ref, V, alpha), repeat)
+    t_A, A = best_of(lambda: vlm.influence_matrix(lat), repeat)
+    basis = vlm._perp_basis(lat.vortex_b_g - lat.vortex_a_g)
+    t_mid, _ = best_of(lambda: vlm.horseshoe_field(lat.mid_g, basis, lat), repeat)
+    t_lu, _ = best_of(lambda: sla.lu_factor(A), repeat)
+    system = vlm.build_system(lat)
+    t_solve, _ = best_of(lambda: vlm.solve_vlm(lat, ref, V, alpha, system=system), repeat)
+    return dict(n=lat.n_panels, total=t_total, influence=t_A, midpoint=t_mid, lu=t_lu, solve=t_solve, CL=loads.CL)
+
+
+def run_asb(n_span: int, n_chord: int, repeat: int) -> dict | None:
+    try:
+        import aerosandbox as asb
+        import aerosandbox.numpy as anp
+    except ImportError:
+        return None
+    af = asb.Airfoil("naca0012")  # symmetric: flat camber line
+    wing = asb.Wing(name="wing", symmetric=True, xsecs=[asb.WingXSec(xyz_le=[0, 0, 0], chord=CHORD, airfoil=af),
+                                                         asb.WingXSec(xyz_le=[0, SPAN / 2, 0], chord=CHORD, airfoil=af)])
+    plane = asb.Airplane(wings=[wing], s_ref=SPAN * CHORD, c_ref=CHORD, b_ref=SPAN, xyz_ref=[0.25 * CHORD, 0, 0])
+    op = asb.OperatingPoint(velocity=V, alpha=ALPHA_DEG)
+
+    def run():
+        return asb.VortexLatticeMethod(plane, op, spanwise_resolution=n_span, chordwise_resolution=n_chord,
+                                       spanwise_spacing_function=anp.linspace,
+                                       chordwise_spacing_function=anp.cosspace).run()
+
+    t, res = best_of(run, repeat)
+    return dict(total=t, CL=float(res["CL"]), version=asb.__version__)
+
+
+def transport_trim_split() -> dict | None:
+    """6-DoF transport cruise trim (symbolic VLM): influence build / factorisation / set-up / trim iterations.
+
+    Returns None (and the caller prints why) when the case or the VLM factory is not available.
+    """
+    case_file = ROOT / "models" / "cases" / "transport_cruise_6dof.toml"
+    if not case_file.exists():
+        return None
+    from trimopt.io.case_file import load_case
+
+    t0 = time.perf_counter()
+    case = load_case(case_file)
+    t_load = time.perf_counter() - t0
+    aero = case.model.aero
+    system = getattr(aero, "system", None)  # SymbolicVLM (possibly behind WithBodyTerms)
+    if system is None:
+        return None
+    t1 = time.perf_counter()
+    result = case.run()
+    t_trim = time.perf_counter() - t1
+    tm = system.timings
+    build = tm.get("influence", 0.0) + tm.get("midpoint", 0.0) + tm.get("trefftz", 0.0)
+    return dict(n=system.lattice.n_panels, load=t_load, build=build, factor=tm.get("factor", 0.0),
+                rest=t_load - build - tm.get("factor", 0.0), trim=t_trim, iterations=result.iterations,
+                success=result.success)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeat", type=int, default=5, help="best of N runs (after one warm-up)")
+    parser.add_argument("--quick", action="store_true", help="skip the transport trim")
+    args = parser.parse_args([] if argv is None and __name__ != "__main__" else argv)
+    print(f"VLM benchmark: A = 8 flat rectangular wing, span {SPAN:g} m, chord {CHORD:g} m, alpha {ALPHA_DEG:g} deg, "
+          f"M = 0; best of {args.repeat} after a warm-up; {os.cpu_count()} CPUs, load average "
+          f"{os.getloadavg()[0]:.2f} (other work on the machine skews the times)")
+    rows = []
+    for ns, nc in SIZES:
+        t = run_trimopt(ns, nc, args.repeat)
+        a = run_asb(ns, nc, max(1, args.repeat if t["n"] <= 400 else min(args.repeat, 2)))
+        rows.append((ns, nc, t, a))
+    if rows[0][3] is None:
+        print("AeroSandbox is not installed (pip install aerosandbox): the asb columns are skipped")
+    head = (f"{'per side':>9} {'panels':>6} {'trimopt [s]':>11} {'asb [s]':>9} {'asb/trimopt':>11} "
+            f"{'CL trimopt':>10} {'CL asb':>8} {'dCL':>7} {'LU [s]':>8} {'trimopt/LU':>10}")
+    print("\n" + head + "\n" + "-" * len(head))
+    for ns, nc, t, a in rows:
+        asb_t = f"{a['total']:9.4f}" if a else f"{'-':>9}"
+        ratio = f"{a['total'] / t['total']:11.1f}" if a else f"{'-':>11}"
+        cl_a = f"{a['CL']:8.4f}" if a else f"{'-':>8}"
+        dcl = f"{(t['CL'] - a['CL']) / a['CL']:+7.2%}" if a else f"{'-':>7}"
+        print(f"{f'{ns}x{nc}':>9} {t['n']:6d} {t['total']:11.4f} {asb_t} {ratio} {t['CL']:10.4f} {cl_a} {dcl} "
+              f"{t['lu']:8.4f} {t['total'] / t['lu']:10.2f}")
+    head = (f"{'per side':>9} {'panels':>6} {'influence':>9} {'midpoint':>9} {'factor':>8} {'solve':>8} "
+            f"{'total':>8}   (trimopt split [s]: normal-wash matrix, bound-midpoint velocities, LU, "
+            "solve + forces with a built system)")
+    print("\n" + head + "\n" + "-" * 60)
+    for ns, nc, t, _ in rows:
+        print(f"{f'{ns}x{nc}':>9} {t['n']:6d} {t['influence']:9.4f} {t['midpoint']:9.4f} {t['lu']:8.4f} "
+              f"{t['solve']:8.4f} {t['total']:8.4f}")
+    if rows[0][3] is not None:
+        print(f"(AeroSandbox {rows[0][3]['version']})")
+
+    if not args.quick:
+        try:
+            s = transport_trim_split()
+        except Exception as err:  # the transport case belongs to other parts; report, do not hide the table
+            s = None
+            print(f"\ntransport trim: failed ({type(err).__name__}: {err})")
+        else:
+            if s is None:
+                print("\ntransport trim: TODO(lead) - models/cases/transport_cruise_6dof.toml with a symbolic VLM "
+                      "(aero.system) is not available; fill transport_trim_split()")
+        if s is not None:
+            print(f"\n6-DoF transport cruise trim (transport_cruise_6dof.toml, symbolic VLM, {s['n']} panels) [s]")
+            print(f"{'influence':>9} {'factor':>8} {'set-up':>8} {'trim':>8} {'iterations':>10} {'ok':>4}   "
+                  "(set-up: lattice, SymbolicVLM precompute, CasADi graphs)")
+            print(f"{s['build']:9.3f} {s['factor']:8.3f} {s['rest']:8.3f} {s['trim']:8.3f} {s['iterations']:10d} "
+                  f"{str(s['success']):>4}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

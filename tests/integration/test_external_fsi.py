@@ -1,0 +1,261 @@
+"""The external-solver route reproduces the in-process one (trimopt.fsi.external + external_worker).
+
+trimopt's own VLM and wing beam run as subprocesses (python -m trimopt.fsi.external_worker, ~0.5 s
+a run) on a small elastic aircraft written here; the JSON round trip of floats is exact, so the
+agreement is to round-off.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import make_problem
+from trimopt.aero.vlm_model import CallbackVLM
+from trimopt.errors import CouplingError
+from trimopt.fsi.coupling import CouplingOptions, ElasticCoupling
+from trimopt.fsi.external import ExternalLoads, ExternalStructure, external_loads, external_partitioned
+from trimopt.structure.wing import build_wing_beam
+
+SMALL_TOML = """
+name = "small elastic test aircraft"
+
+[mass]
+mass = 3000.0
+cg = [1.2, 0.0, 0.0]
+
+[mass.inertia]
+Ixx = 8000.0
+Iyy = 12000.0
+Izz = 19000.0
+
+[reference]
+S = 15.0
+cbar = 1.5
+b = 10.0
+point = [1.2, 0.0, 0.0]
+
+[[engines]]
+name = "centre"
+position = [0.0, 0.0, 0.0]
+direction = [-1.0, 0.0, 0.0]
+max_thrust = 20000.0
+
+[aero]
+model = "vlm"
+controls = ["eta", "aileron"]
+
+[aero.vlm]
+provider = "callback"
+CD0 = 0.01
+Cm_alpha_body = 0.05
+
+[[surfaces]]
+name = "wing"
+mirror = true
+n_chord = 3
+n_span = 6
+cd0 = 0.006
+cd2 = 0.004
+
+  [[surfaces.sections]]
+  le = [0.6, 0.0, 0.0]
+  chord = 1.8
+  twist_deg = 2.0
+  naca = "2412"
+  [[surfaces.sections]]
+  le = [1.4, 5.0, 0.3]
+  chord = 1.0
+  twist_deg = -1.0
+  naca = "2412"
+
+  [[surfaces.controls]]
+  name = "aileron"
+  hinge_xc = 0.75
+  span_start = 0.6
+  span_end = 0.95
+  mirror_gain = -1.0
+
+[[surfaces]]
+name = "htail"
+mirror = true
+n_chord = 2
+n_span = 3
+
+  [[surfaces.sections]]
+  le = [5.0, 0.0, 0.5]
+  chord = 1.0
+  [[surfaces.sections]]
+  le = [5.5, 2.0, 0.6]
+  chord = 0.6
+
+  [surfaces.all_moving]
+  input = "eta"
+  hinge_x = 5.25
+  hinge_z = 0.5
+
+[structure]
+surface = "wing"
+elastic_axis_xc = 0.4
+n_nodes = 6
+EI_flap_root = 4.0e6
+stiffness_exponent = 2.0
+point_xc = [0.0, 0.4, 1.0]
+"""
+
+STATE = np.array([0.07, 0.02, 0.01, 0.02, -0.01])  # alpha, beta, p, q, r
+CONTROLS = np.array([0.03, 0.05])  # eta, aileron
+V, MACH, RHO = 80.0, 0.4, 0.9
+
+
+@pytest.fixture(scope="module")
+def aircraft(tmp_path_factory):
+    from trimopt.io.model_file import load_aircraft
+
+    path = tmp_path_factory.mktemp("external_fsi") / "small.toml"
+    path.write_text(SMALL_TOML)
+    return load_aircraft(path)
+
+
+def worker(kind, *flags):
+    return ["{python}", "-m", "trimopt.fsi.external_worker", kind, "{model}", "{input}", "{output}", *flags]
+
+
+def rel(a, b):
+    return float(np.abs(np.asarray(a) - np.asarray(b)).max() / max(np.abs(b).max(), 1e-300))
+
+
+@pytest.fixture(scope="module")
+def beam(aircraft):
+    return build_wing_beam(aircraft.extra["structure"], aircraft.aero.surfaces[0])
+
+
+def test_external_vlm_reproduces_callback_vlm(aircraft, tmp_path):
+    """Coefficients, panel forces and force points equal the in-process solve, rigid and deformed."""
+    d = aircraft.aero
+    ext = ExternalLoads([sys.executable, "-m", "trimopt.fsi.external_worker", "vlm", aircraft.source, "{input}",
+                         "{output}"], d.lattice, aircraft.reference, d.control_names, rho=RHO)
+    ref = CallbackVLM(d.lattice, aircraft.reference, d.control_names, rho=RHO)
+    dx = np.zeros_like(d.lattice.corners_g)
+    wing = d.lattice.surface_index == 0
+    y = d.lattice.corners_g[wing, :, 1]
+    dx[wing, :, 2] = 0.004 * y**2  # bending
+    dx[wing, :, 0] = 0.002 * y
+    for deformation in (None, dx):
+        ext.set_deformation(deformation)
+        ref.set_deformation(deformation)
+        a = ext.loads(STATE, CONTROLS, V, MACH)
+        b = ref.loads(STATE, CONTROLS, V, MACH)
+        assert rel(a.coefficients, b.coefficients) <= 1e-12
+        assert rel(a.panel_force_g, b.panel_force_g) <= 1e-12
+        assert rel(a.force_points_g, b.force_points_g) <= 1e-12
+        assert a.outputs["CDi"] == pytest.approx(b.CDi, rel=1e-12)
+        sa, sb = a.strip("wing"), b.strip("wing")  # strips from the total panel forces
+        np.testing.assert_allclose(sa.cl_c, sb.cl_c, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(sa.force_vertical, sb.force_vertical, rtol=2e-2)
+    assert ext.n_loads_evaluations == 2 and ext.last_error is None
+    assert a.V == V and a.controls == {"eta": 0.03, "aileron": 0.05}
+    # a program told only the deformed corners (corner_displacements_g null) gives the same loads
+    from trimopt.fsi.external_worker import run_vlm
+
+    payload = ext._payload(STATE, CONTROLS, V, MACH)
+    payload["corner_displacements_g"] = None
+    out = run_vlm(aircraft, payload)
+    assert rel(np.array(out["panel_force_g"]), b.panel_force_g) <= 1e-11
+    assert rel([out["coefficients"][k] for k in ("CL", "CD", "CY", "Cl", "Cm", "Cn")], b.coefficients) <= 1e-11
+
+
+def test_external_beam_reproduces_beam(aircraft, beam):
+    rng = np.random.default_rng(7)
+    F = 300.0 * rng.standard_normal((beam.spec.n_points, 3))
+    extra = np.zeros((beam.spec.n_nodes, 6))
+    extra[-1, 2] = -150.0
+    es = ExternalStructure([sys.executable, "-m", "trimopt.fsi.external_worker", "beam", aircraft.source,
+                            "{input}", "{output}"], spec=beam.spec)
+    a, b = es.solve_point_forces(F, extra), beam.solve_point_forces(F, extra)
+    assert rel(a.point_displacements_g, b.point_displacements_g) <= 1e-12
+    assert a.from_program and a.tip_deflection == pytest.approx(b.tip_deflection, rel=1e-12)
+    assert a.tip_twist == pytest.approx(b.tip_twist, rel=1e-12)
+    # computed from the points: the axis point of the tip rib is the tip node (elastic axis at 40 %)
+    w, t = es.tip_values(b.point_displacements_g)
+    assert w == pytest.approx(b.tip_deflection, rel=1e-12)
+    # the tip twist from the LE/TE points is the streamwise pitch of the tip rib: atan of the tip node's
+    # rotation about y (the beam's own tip_twist is the rotation about the swept elastic axis)
+    assert t == pytest.approx(np.arctan(b.rotations_g[-1, 1]), rel=1e-10)
+
+
+def test_fsi_solve_with_external_structure(aircraft, beam):
+    """One ElasticCoupling.solve with the beam out of process equals the in-process loop (~8 beam runs)."""
+    d = aircraft.aero
+    opts = CouplingOptions(tol_coefficients=1e-10, tol_displacement=1e-9)
+    vlm = CallbackVLM(d.lattice, aircraft.reference, d.control_names, rho=RHO)
+    inproc = ElasticCoupling(vlm, beam, "wing").solve(STATE, CONTROLS, V, MACH, options=opts)
+    vlm2 = CallbackVLM(d.lattice, aircraft.reference, d.control_names, rho=RHO)
+    es = ExternalStructure([sys.executable, "-m", "trimopt.fsi.external_worker", "beam", aircraft.source,
+                            "{input}", "{output}", "--no-tip"], spec=beam.spec)
+    ext = ElasticCoupling(vlm2, es, "wing").solve(STATE, CONTROLS, V, MACH, options=opts)
+    assert ext.converged and ext.iterations == inproc.iterations
+    assert es.n_solves == 2 * ext.iterations  # starboard and port load cases
+    assert np.abs(ext.coefficients - inproc.coefficients).max() <= 1e-10
+    assert np.abs(ext.point_displacements_g - inproc.point_displacements_g).max() <= 1e-10
+    assert ext.tip_deflection == pytest.approx(inproc.tip_deflection, rel=1e-10)  # tip point on the axis
+    assert inproc.tip_deflection > 0.01
+
+
+@pytest.mark.slow
+def test_external_partitioned_both_sides_matches_in_process(aircraft, tmp_path):
+    """external_partitioned with loads and structure out of process = make_aero_model(route='partitioned')."""
+    from trimopt.aero.factory import make_aero_model
+
+    opts = CouplingOptions(tol_coefficients=1e-10, tol_displacement=1e-9)
+    inproc = make_aero_model(aircraft, MACH, RHO, route="partitioned", coupling=opts)
+    ext = external_partitioned(aircraft, MACH, RHO, loads_command=worker("vlm"), structure_command=worker("beam"),
+                               coupling=opts, timeout=60.0, keep_runs=tmp_path)
+    state = np.array([0.06, 0.0, 0.0, 0.0, 0.0])
+    Ci = inproc.evaluate(state, np.zeros(2), V, MACH)
+    Ce = np.array(ext.function()(state, np.zeros(2), V, MACH)).ravel()
+    assert np.abs(Ce - Ci).max() <= 1e-10
+    assert ext.last_result.iterations == inproc.last_result.iterations
+    assert ext.last_result.tip_deflection == pytest.approx(inproc.last_result.tip_deflection, rel=1e-10)
+    n = ext.last_result.iterations
+    assert len(list((tmp_path / "loads").iterdir())) == n
+    assert len(list((tmp_path / "structure").iterdir())) == 2 * n
+
+
+def test_failing_external_structure_stops_an_elastic_trim(aircraft):
+    """The FE program crashes on its first run: the elastic trim ends LOADS_FAILED, history kept."""
+    from trimopt.flight.conditions import FlightCondition
+    from trimopt.flight.eom import FlightModel
+    from trimopt.trim.newton import NewtonOptions, solve_newton
+    from trimopt.trim.status import TrimStatus
+
+    aero = external_partitioned(aircraft, 0.2, 1.1, structure_command=worker("beam", "--fail", "crash"),
+                                timeout=30.0)
+    problem = make_problem(FlightModel(aircraft, aero, dof=3), FlightCondition.from_mach(0.2, 1000.0),
+                           "simplified", CL=0.5)
+    r = solve_newton(problem, NewtonOptions(jacobian="fd"))
+    assert r.status is TrimStatus.LOADS_FAILED and not r.success and len(r.history) >= 1
+    assert "exit code 3" in r.message and "simulated crash of the beam solver" in r.message
+    assert "trimopt.fsi.external_worker beam" in r.message and aircraft.source in r.message
+    assert isinstance(aero.last_error, CouplingError)
+
+
+def test_rigid_trim_with_external_worker_failing_mid_trim(aircraft, tmp_path):
+    """The external VLM crashes on its 4th run: Newton stops with LOADS_FAILED and its first iteration."""
+    from trimopt.flight.conditions import FlightCondition
+    from trimopt.flight.eom import FlightModel
+    from trimopt.trim.newton import NewtonOptions, solve_newton
+    from trimopt.trim.status import TrimStatus
+
+    counter = tmp_path / "calls"
+    aero = external_loads(aircraft, 1.1, worker("vlm", "--fail", "crash", "--fail-after", "3", "--counter",
+                                                str(counter)), timeout=30.0)
+    problem = make_problem(FlightModel(aircraft, aero, dof=3), FlightCondition.from_mach(0.2, 1000.0),
+                           "simplified", CL=0.5)
+    r = solve_newton(problem, NewtonOptions(jacobian="fd"))
+    assert r.status is TrimStatus.LOADS_FAILED and not r.success
+    assert "simulated crash of the vlm solver" in r.message and "exit code 3" in r.message
+    assert len(r.history) >= 1 and r.history[0].z == {"alpha": problem.z0[0], "eta": problem.z0[1]}
+    assert r.evaluations["loads"] >= 4 and int(counter.read_text()) >= 4

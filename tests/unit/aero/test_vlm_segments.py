@@ -1,0 +1,167 @@
+"""Unique-segment influence machinery of the VLM: against a direct per-horseshoe Biot–Savart sum,
+segment counts, mirror symmetry, Trefftz matrix, memory layout of the symbolic model."""
+
+import numpy as np
+import pytest
+
+from trimopt.aero.geometry import AllMoving, ControlSurface, LiftingSurface, Reference, Section
+from trimopt.aero.lattice import build_lattice
+from trimopt.aero.vlm import (
+    build_system,
+    horseshoe_field,
+    induced_velocity,
+    mirror_map,
+    solve_vlm,
+    trefftz_matrix,
+    wake_topology,
+)
+from trimopt.aero.vlm_model import SymbolicVLM
+
+d = np.radians
+
+
+def small_aircraft(controls=True):
+    """Swept tapered twisted wing with dihedral and camber (aileron, flap), all-moving tail, fin (rudder)."""
+    wing = LiftingSurface("wing", [Section([0, 0, 0], 2.0, d(2), "2412"), Section([1.0, 5, 0.4], 1.0, d(-2), "2412")],
+                          n_chord=5, n_span=7, controls=[ControlSurface("aileron", 0.75, 0.6, 1.0, 1.0, -1.0),
+                                                         ControlSurface("flap", 0.7, 0.0, 0.5)] if controls else [])
+    ht = LiftingSurface("htail", [Section([6, 0, 0.8], 1.0), Section([6.5, 2, 0.8], 0.6)], n_chord=3, n_span=4,
+                        all_moving=AllMoving("eta", 6.25))
+    fin = LiftingSurface("fin", [Section([6, 0, 0.2], 1.2), Section([6.6, 0, 2.0], 0.7)], mirror=False, n_chord=3,
+                         n_span=3, controls=[ControlSurface("rudder", 0.7)] if controls else [])
+    return [wing, ht, fin], Reference(S=15.0, cbar=1.5, b=10.0, point_g=(0.8, 0, 0))
+
+
+def _bs(P, a, b, core=1e-6):
+    """Direct Biot–Savart of unit segments a -> b (k, 3) at points P (m, 3): (m, k, 3)."""
+    r1 = P[:, None, :] - a[None]
+    r2 = P[:, None, :] - b[None]
+    c = np.cross(r1, r2)
+    c2 = np.sum(c * c, axis=-1)
+    n1, n2 = np.linalg.norm(r1, axis=-1), np.linalg.norm(r2, axis=-1)
+    l2 = np.sum((b - a) ** 2, axis=-1)[None]
+    ok = c2 > (core * l2) ** 2
+    dot = np.einsum("jk,ijk->ij", b - a, r1 / np.where(ok, n1, 1)[..., None] - r2 / np.where(ok, n2, 1)[..., None])
+    return np.where(ok[..., None], c * (dot / (4 * np.pi * np.where(ok, c2, 1)))[..., None], 0.0)
+
+
+def _leg(P, a):
+    """Semi-infinite unit vortex from a (k, 3) to +infinity along +x at P (m, 3)."""
+    r = P[:, None, :] - a[None]
+    rho2 = r[..., 1] ** 2 + r[..., 2] ** 2
+    nr = np.linalg.norm(r, axis=-1)
+    k = (1 + r[..., 0] / nr) / (4 * np.pi * rho2)
+    return np.stack([0 * k, -k * r[..., 2], k * r[..., 1]], axis=-1)
+
+
+def reference_velocity(P, lat, beta=1.0):
+    """Per-horseshoe sum over its own path (bound leg, strip edges to the TE, legs): (m, n, 3)."""
+    s = np.array([1 / beta, 1, 1])
+    P = P * s
+    c = lat.corners_g * s
+    A, B = lat.vortex_a_g * s, lat.vortex_b_g * s
+    out = np.zeros((P.shape[0], lat.n_panels, 3))
+    for j in range(lat.n_panels):  # reference: explicit loop over horseshoes
+        behind = np.flatnonzero((lat.strip_index == lat.strip_index[j]) & (lat.chord_index > lat.chord_index[j]))
+        v = _bs(P, A[j:j + 1], B[j:j + 1])[:, 0]
+        for q, le, te, sign in ((B, 1, 2, 1.0), (A, 0, 3, -1.0)):
+            v += sign * _bs(P, q[j:j + 1], c[j:j + 1, te])[:, 0]
+            if behind.size:
+                v += sign * _bs(P, c[behind, le], c[behind, te]).sum(axis=1)
+            last = behind[-1] if behind.size else j
+            v += sign * _leg(P, c[last:last + 1, te])[:, 0]
+        out[:, j] = v
+    out[..., 0] /= beta
+    return out
+
+
+@pytest.mark.parametrize("case", ["plain", "deflected", "deformed"])
+def test_field_equals_direct_horseshoe_sum(case):
+    """Reference: the classical Biot–Savart law summed over each horseshoe's own path (loop over panels),
+    at random field points and the control points; also compressible (M = 0.6, Prandtl–Glauert stretch).
+    Tolerance 1e-10 of the largest entry (the unique-segment sums differ by round-off only)."""
+    surfaces, _ = small_aircraft()
+    lat = build_lattice(surfaces)
+    if case == "deflected":
+        lat = build_lattice(surfaces, {"aileron": 0.2, "flap": 0.15, "eta": -0.1, "rudder": 0.1})
+    if case == "deformed":
+        lat = lat.deformed(1e-3 * np.random.default_rng(3).standard_normal(lat.corners_g.shape))
+    rng = np.random.default_rng(0)
+    P = np.concatenate([lat.control_g, lat.control_g[::7] + rng.normal(scale=0.5, size=(lat.n_panels // 7 + 1, 3))])
+    for mach in (0.0, 0.6):
+        ref = reference_velocity(P, lat, np.sqrt(1 - mach**2))
+        V = induced_velocity(P, lat, mach)
+        assert np.max(np.abs(V - ref)) <= 1e-10 * np.max(np.abs(ref))
+
+
+def test_unique_segment_counts():
+    """Reference: topology of a connected rectangular wing, n_s strips per side x n_c rows: 2 n_s + 1 strip
+    edges (shared, the root shared by both halves), chains of n_c + 1 nodes (quarter-chord points + TE):
+    (2 n_s + 1) n_c chordwise + 2 n_s n_c bound segments + 2 n_s + 1 legs = 2 N + n_c + n_strips + 1.
+    A deflected flap adds the kink node at the hinge and splits the edges at the flap's span ends."""
+    w = LiftingSurface("w", [Section([0, 0, 0], 1.0), Section([0, 4, 0], 1.0)], n_chord=6, n_span=10,
+                       controls=[ControlSurface("flap", 0.7, 0.2, 0.6)])
+    lat = build_lattice([w])
+    (blk,) = wake_topology(lat)
+    N, n_strips = lat.n_panels, lat.n_strips
+    assert blk.nodes_g.shape == (2 * 10 + 1, 6 + 1, 3) and blk.straight and blk.contiguous
+    assert blk.n_segments == 2 * N + 6 + n_strips + 1
+    (bd,) = wake_topology(build_lattice([w], {"flap": 0.2}))
+    assert bd.nodes_g.shape[1] == 6 + 2  # the hinge node (trailing edge of the row ahead of it)
+    assert bd.nodes_g.shape[0] == 2 * 10 + 1 + 4  # flap span ends: 2 per side get their own edge
+    assert not bd.contiguous
+
+
+def test_mirror_symmetric_system_equals_full():
+    """Reference: the full system (one LU of all rows); the symmetric/antisymmetric split must give the same
+    A, circulation and loads (1e-12 relative), also at beta, p, r != 0 (antisymmetric part), with the fin;
+    asymmetric controls switch the split off."""
+    surfaces, ref = small_aircraft()
+    lat = build_lattice(surfaces, {"flap": 0.1, "eta": 0.05})
+    assert mirror_map(lat) is not None
+    s1, s0 = build_system(lat, 0.4), build_system(lat, 0.4, symmetry=False)
+    assert s1.mirror is not None and s1.A_rows.shape[0] < lat.n_panels and s0.mirror is None
+    assert np.allclose(s1.A, s0.A, rtol=0, atol=1e-12 * np.abs(s0.A).max())
+    st = (60.0, 0.06, 0.04, 0.1, 0.05, -0.08)
+    L1 = solve_vlm(lat, ref, *st, mach=0.4, system=s1)
+    L0 = solve_vlm(lat, ref, *st, mach=0.4, system=s0)
+    assert np.allclose(L1.gamma, L0.gamma, rtol=1e-12, atol=1e-12 * np.abs(L0.gamma).max())
+    assert np.allclose(L1.coefficients, L0.coefficients, rtol=1e-12, atol=1e-14)
+    assert np.allclose(L1.panel_force_g, L0.panel_force_g, rtol=0, atol=1e-12 * np.abs(L0.panel_force_g).max())
+    assert mirror_map(build_lattice(surfaces, {"aileron": 0.1})) is None
+    assert mirror_map(build_lattice(surfaces, {"rudder": 0.1})) is None
+
+
+def test_weights_and_trefftz():
+    """Reference: definitions — horseshoe_field(weights=G) equals F @ G (1e-13); the Trefftz matrix equals the
+    per-strip trailing-pair formula (2-D point vortices at both trailing-edge ends of each strip, 1e-13)."""
+    surfaces, _ = small_aircraft()
+    lat = build_lattice(surfaces)
+    G = np.random.default_rng(1).standard_normal((lat.n_panels, 4))
+    E = lat.normal_g[:, None, :]
+    F = horseshoe_field(lat.control_g, E, lat, 0.3)
+    FW = horseshoe_field(lat.control_g, E, lat, 0.3, weights=G)
+    assert np.allclose(FW, F @ G, rtol=0, atol=1e-13 * np.abs(F @ G).max())
+    ta, tb = lat.strip_te_a_g, lat.strip_te_b_g
+    f = lat.strip_cp_fraction[:, None]
+    mid = ((1 - f) * ta + f * tb)[:, 1:]
+    l_yz = (tb - ta)[:, 1:]
+
+    def v(ends):
+        dd = mid[:, None, :] - ends[None, :, 1:]
+        k = 1 / (2 * np.pi * np.sum(dd * dd, axis=-1))
+        return np.stack([-k * dd[..., 1], k * dd[..., 0]], axis=-1)
+
+    vT = v(tb) - v(ta)
+    M = vT[..., 0] * l_yz[:, None, 1] - vT[..., 1] * l_yz[:, None, 0]
+    assert np.allclose(trefftz_matrix(lat), 0.5 * (M + M.T), rtol=0, atol=1e-13 * np.abs(M).max())
+
+
+def test_symbolic_model_keeps_no_n_by_n_by_3_arrays():
+    """Reference: memory contract — SymbolicVLM keeps only the projected midpoint velocities (2 x rows x n) and
+    no control-point velocity field (W_cp is None)."""
+    surfaces, ref = small_aircraft()
+    lat = build_lattice(surfaces)
+    sym = SymbolicVLM(lat, ref, mach=0.3)
+    assert sym.system.W_cp is None
+    assert sym.system.W_mid_perp.shape == (2, sym.system.rows.size, lat.n_panels)

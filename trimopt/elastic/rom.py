@@ -1,0 +1,245 @@
+"""Monolithic reduced-order aeroelastic model: aerodynamics and structure in one CasADi graph.
+
+What Nastran SOL 144 does with linear aerodynamics. The linear VLM of
+:mod:`trimopt.elastic.linear_vlm` (fixed influence matrix, deformation entering the boundary
+condition as rotated normals, free-stream Kutta–Joukowski forces), the beam flexibility and the
+transfer operators of the partitioned loop (:class:`~trimopt.fsi.coupling.ElasticCoupling`: rib-split
+nearest-neighbour forces, volume-spline displacements) are assembled into matrices once; the
+structural displacement ``u = Φ ξ`` (``Φ``: the N most flexible eigenvectors of the point flexibility
+per side, or all of them) then solves, inside the graph,
+
+    (I − ρV² Σ_jj' s_j s_j' K_jj') ξ = ρV² Σ_c Q_c ((J6_c s) ⊙ g0(s, δ)),
+
+with ``s = (v_g, ω_g/V)`` the unit free stream: exact AD Jacobians through a small dense solve.
+Divergence: at ``s = e_x`` the system matrix is singular for ``q_D = 1 / (2 λ_max(K_00))``.
+
+The elastic/rigid comparison, restrained derivatives and the divergence dynamic pressure come from
+the same matrices; :func:`strip_theory_wing` is the classical strip-theory check (VALIDATION.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from trimopt.aero.base import aero_function_symbols
+from trimopt.elastic.linear_vlm import C_G2B
+from trimopt.errors import ModelError
+from trimopt.flight import frames
+from trimopt.fsi.coupling import MIRROR
+
+
+def coupling_matrices(coupling):
+    """Dense maps of an :class:`ElasticCoupling`: ``H`` (12 n, n_u) corners ← points and
+    ``R`` (n_u, 3 n) points ← panel forces (flexibility included), ``u`` stacked (side, point, xyz)."""
+    lat = coupling.vlm.lattice
+    sides, m = coupling.sides, coupling.n_points
+    n_u = len(sides) * m * 3
+    H = np.zeros((12 * lat.n_panels, n_u))
+    for k in range(n_u):
+        e = np.zeros(n_u)
+        e[k] = 1.0
+        H[:, k] = coupling.corner_displacements(e.reshape(len(sides), m, 3)).ravel()
+    C = coupling.beam.flexibility_matrix_points()
+    R = np.zeros((n_u, 3 * lat.n_panels))
+    mir_pts = np.tile(MIRROR, m)
+    for i, s in enumerate(sides):
+        T = coupling.force_maps[s].matrix().toarray()  # (3m, 3 na)
+        panels = coupling.panels[s]
+        cols = (3 * panels[:, None] + np.arange(3)[None, :]).ravel()
+        block = C @ T
+        if s == -1:
+            block = mir_pts[:, None] * block * np.tile(MIRROR, panels.size)[None, :]
+        R[i * 3 * m:(i + 1) * 3 * m, cols] = block
+    return H, R, C
+
+
+def flexibility_basis(C, sides, n_modes=None):
+    """Orthonormal basis Φ (n_u, N): the ``n_modes`` most flexible eigenvectors of ``C`` per side."""
+    w, U = np.linalg.eigh(0.5 * (C + C.T))
+    order = np.argsort(w)[::-1]
+    k = C.shape[0] if n_modes is None else int(n_modes)
+    if not 1 <= k <= C.shape[0]:
+        raise ModelError(f"n_modes must lie in [1, {C.shape[0]}], got {n_modes!r}", key="model.n_modes")
+    U = U[:, order[:k]]
+    m3 = C.shape[0]
+    mir = np.tile(MIRROR, m3 // 3)
+    Phi = np.zeros((len(sides) * m3, len(sides) * k))
+    for i, s in enumerate(sides):
+        Phi[i * m3:(i + 1) * m3, i * k:(i + 1) * k] = U if s == 1 else mir[:, None] * U
+    return Phi
+
+
+class ReducedOrderAeroelastic:
+    """Elastic aircraft aerodynamics as one symbolic Function (aero contract of :mod:`trimopt.aero.base`).
+
+    Parameters
+    ----------
+    linear : LinearVLM
+    coupling : ElasticCoupling
+        Built over ``linear`` (its lattice and force points) and the wing beam.
+    n_modes : int, optional
+        Flexibility modes per side (default all: exact).
+    body_terms : (CD0, Cm0_body, Cm_alpha_body)
+    name : str
+    """
+
+    expensive = False
+    #: second derivatives through the modal solve are costly: Ipopt uses a quasi-Newton Hessian
+    prefer_limited_memory_hessian = True
+
+    def __init__(self, linear, coupling, n_modes=None, body_terms=(0.0, 0.0, 0.0), name="aero_rom"):
+        self.linear, self.coupling = linear, coupling
+        self.control_names = linear.control_names
+        self.rho = linear.rho
+        self.body_terms = tuple(float(b) for b in body_terms)
+        self.name = name
+        H, R, C = coupling_matrices(coupling)
+        self.Phi = flexibility_basis(C, coupling.sides, n_modes)
+        self.n_modes = self.Phi.shape[1]
+        Mn = linear.D @ (H @ self.Phi)  # (3n, N): normal change per mode
+        n = linear.lattice.n_panels
+        Mn = Mn.reshape(n, 3, -1)
+        E0, J6 = linear.E0, linear.J6
+        # Γ/V change per mode and per unit s_j: A^-1 (-(E0_j · Δn))
+        self.AB = np.stack([linear.system.solve(-np.einsum("ic,icN->iN", E0[:, :, j], Mn)) for j in range(6)])
+        RPhi = self.Phi.T @ R  # (N, 3n)
+        self.Q = np.stack([RPhi[:, c::3] for c in range(3)])  # (3, N, n)
+        self.K = np.einsum("cNi,ick,jiM->jkNM", self.Q, J6, self.AB, optimize=True)  # (6, 6, N, N)
+        self.n_loads_evaluations = 0
+        self._function = None
+        self._deformation = None
+
+    # ------------------------------------------------------------------ divergence
+    def divergence_qbar(self) -> float:
+        """Divergence dynamic pressure [Pa] at α = β = 0 (smallest positive critical qbar), inf if none."""
+        lam = np.linalg.eigvals(self.K[0, 0])
+        real = lam[(np.abs(lam.imag) <= 1e-9 * max(1.0, np.abs(lam).max())) & (lam.real > 0)].real
+        return float(1.0 / (2.0 * real.max())) if real.size else math.inf
+
+    # ------------------------------------------------------------------ graph
+    def _graph(self, state, controls, V):
+        lin, ref, lat = self.linear, self.linear.reference, self.linear.lattice
+        alpha, beta, p, q, r = (state[i] for i in range(5))
+        v_g = ca.mtimes(ca.DM(C_G2B), -frames.velocity_body(1.0, alpha, beta))
+        w_g = ca.mtimes(ca.DM(C_G2B), ca.vertcat(p, q, r)) / V
+        s = ca.vertcat(v_g, w_g)
+        g0 = ca.mtimes(ca.DM(lin.G0), s)
+        for k in range(len(self.control_names)):
+            g0 += controls[k] * ca.mtimes(ca.DM(lin.Gk[k]), s)
+        rho_V2 = self.rho * V**2
+        W = [ca.mtimes(ca.DM(lin.J6[:, c, :]), s) for c in range(3)]  # (n,) each
+        rhs = rho_V2 * sum(ca.mtimes(ca.DM(self.Q[c]), W[c] * g0) for c in range(3))
+        N = self.n_modes
+        Kflat = ca.DM(self.K.reshape(36, N * N))
+        ss = ca.vec(ca.mtimes(s, s.T))  # s_j s_j' (symmetric, so the vec order does not matter)
+        Kmat = ca.reshape(ca.mtimes(Kflat.T, ss), N, N).T  # row-major (N, N) blocks of K
+        xi = ca.solve(ca.DM.eye(N) - rho_V2 * Kmat, rhs)
+        ABcat = ca.DM(self.AB.transpose(1, 0, 2).reshape(-1, N))  # (6 n, N), row 6 i + j
+        g = g0 + ca.mtimes(ca.reshape(ca.mtimes(ABcat, xi), 6, -1).T, s)
+        f = [g * W[c] for c in range(3)]
+        CF_g = ca.vertcat(*[2.0 / ref.S * ca.sum1(fc) for fc in f])
+        rm = lin.r_mid
+        Mx = ca.dot(ca.DM(rm[:, 1]), f[2]) - ca.dot(ca.DM(rm[:, 2]), f[1])
+        My = ca.dot(ca.DM(rm[:, 2]), f[0]) - ca.dot(ca.DM(rm[:, 0]), f[2])
+        Mz = ca.dot(ca.DM(rm[:, 0]), f[1]) - ca.dot(ca.DM(rm[:, 1]), f[0])
+        CM_g = 2.0 / ref.S * ca.vertcat(Mx, My, Mz)
+        Sstrip = np.zeros((lat.n_strips, lat.n_panels))
+        Sstrip[lat.strip_index, np.arange(lat.n_panels)] = 1.0
+        gs = ca.mtimes(ca.DM(Sstrip), g)
+        CDi = ca.mtimes(gs.T, ca.mtimes(ca.DM(lin.system.M_trefftz), gs)) / ref.S
+        cl = 2.0 * gs / ca.DM(lat.strip_chord)
+        CD0 = ca.sum1(ca.DM(lin.strip_area_S * lat.strip_cd0) + ca.DM(lin.strip_area_S * lat.strip_cd2) * cl**2)
+        CL, _, CY = frames.body_force_to_wind_coefficients(ca.mtimes(ca.DM(C_G2B), CF_g), alpha, beta)
+        CM_b = ca.mtimes(ca.DM(C_G2B), CM_g)
+        CD0_body, Cm0_body, Cma_body = self.body_terms
+        C = ca.vertcat(CL, CDi + CD0 + CD0_body, CY, CM_b[0] / ref.b,
+                       CM_b[1] / ref.cbar + Cm0_body + Cma_body * alpha, CM_b[2] / ref.b)
+        u = ca.mtimes(ca.DM(self.Phi), xi)
+        return C, u
+
+    def function(self) -> ca.Function:
+        """``aero_rom(state, controls, V, mach) -> C`` (the ``mach`` input is fixed at construction)."""
+        if self._function is None:
+            state, controls, V, mach = aero_function_symbols(len(self.control_names))
+            C, u = self._graph(state, controls, V)
+            self._function = ca.Function(self.name, [state, controls, V, mach], [C],
+                                         ["state", "controls", "V", "mach"], ["C"])
+            self._deformation = ca.Function(f"{self.name}_deformation", [state, controls, V, mach], [u],
+                                            ["state", "controls", "V", "mach"], ["u"])
+        return self._function
+
+    def deformation(self, state, controls, V, mach=0.0) -> np.ndarray:
+        """Structural point displacements (sides, m, 3) [m] at a state."""
+        self.function()
+        u = np.asarray(self._deformation(state, controls, V, mach)).ravel()
+        return u.reshape(len(self.coupling.sides), self.coupling.n_points, 3)
+
+    def tip_deflection_twist(self, state, controls, V, mach=0.0):
+        """Starboard tip deflection [m] and twist [rad] from the beam under the ROM's loads."""
+        u = self.deformation(state, controls, V, mach)
+        beam = self.coupling.beam
+        pts = beam.spec.points_g
+        tip = beam.spec.point_nodes == beam.spec.point_nodes.max()
+        i = self.coupling.sides.index(1)
+        d = u[i][tip]
+        x = pts[tip][:, 0]
+        le, te = int(np.argmin(x)), int(np.argmax(x))
+        twist = -(d[te, 2] - d[le, 2]) / (x[te] - x[le])
+        return float(d[:, 2].mean()), float(twist)
+
+
+# ---------------------------------------------------------------------- strip theory (classical check)
+@dataclass(frozen=True)
+class StripTheoryResult:
+    """Strip-theory torsional divergence of a straight wing."""
+
+    divergence_qbar: float
+    lift_ratio: callable
+    twist: callable
+
+
+def strip_theory_wing(beam, chord: float, lift_slope: float, e: float):
+    """Monolithic strip-theory aeroelastic model of a straight wing on a beam (bending ignored).
+
+    Lift per unit span ``q c a (α0 + θ)`` acts at the aerodynamic centre, ``e c`` ahead of the elastic
+    axis, so each strip also twists the beam nose-up by ``L e c``. Strips are lumped at the beam nodes
+    (trapezoidal tributary widths). Returns the divergence pressure and the elastic/rigid lift ratio and
+    twist as functions of ``qbar`` (and ``alpha0``).
+
+    Parameters
+    ----------
+    beam : BeamModel
+        Straight beam along +y (root clamped at node 0).
+    chord, lift_slope, e : float
+        Chord [m], sectional lift slope a [1/rad], elastic-axis offset behind the aerodynamic centre
+        as a fraction of the chord [-].
+    """
+    y = beam.spec.nodes_g[:, 1]
+    n = y.size
+    w = np.zeros(n)
+    dy = np.diff(y)
+    w[:-1] += dy / 2
+    w[1:] += dy / 2
+    A = np.zeros((n, n))  # twist (rad) per unit qbar per unit strip angle
+    for i in range(1, n):
+        loads = np.zeros((n, 6))
+        lift = chord * w[i] * lift_slope
+        loads[i, 2] = lift
+        loads[i, 4] = lift * e * chord  # nose-up moment about +y (starboard wing)
+        A[:, i] = beam.solve(loads).twist
+    lam = np.linalg.eigvals(A)
+    real = lam[(np.abs(lam.imag) < 1e-12 * np.abs(lam).max()) & (lam.real > 0)].real
+    q_D = float(1.0 / real.max())
+
+    def twist(qbar, alpha0=1.0):
+        return np.linalg.solve(np.eye(n) - qbar * A, qbar * A @ np.full(n, alpha0))
+
+    def lift_ratio(qbar, alpha0=1.0):
+        th = twist(qbar, alpha0)
+        return float(np.sum(w * (alpha0 + th)) / np.sum(w * alpha0))
+
+    return StripTheoryResult(divergence_qbar=q_D, lift_ratio=lift_ratio, twist=twist)

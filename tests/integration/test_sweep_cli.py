@@ -28,9 +28,27 @@ def run(argv):
         return 2
 
 
+LABELLED_SWEEP = """
+name = "mach_labelled"
+case = "{case}"
+mode = "grid"
+[[parameters]]
+name = "route"
+values = ["rigid"]
+[[parameters]]
+name = "mach"
+key = "condition.mach"
+values = [0.4, 0.5, 0.6, 0.7, 0.75, 0.8]
+"""
+
+
 def test_sweep_all_points_ok_exit_0_and_plot(tmp_path, capsys):
+    """A label column (a parameter without key) and a Mach grid on the fast linear case (the shipped
+    mach_rigid_elastic sweep runs FSI points and is exercised by scripts/study_rigid_elastic.py)."""
     stem = tmp_path / "rigid_elastic"
-    assert run(["sweep", str(SWEEPS / "mach_rigid_elastic.toml"), "--output", str(stem), "--verbose"]) == 0
+    sweep = tmp_path / "labelled.toml"
+    sweep.write_text(LABELLED_SWEEP.format(case=(CASES / "linear_cruise.toml").as_posix()))
+    assert run(["sweep", str(sweep), "--output", str(stem), "--verbose"]) == 0
     out, err = capsys.readouterr()
     assert "6/6 points trimmed" in out and "point    5" in err
     with open(f"{stem}.csv", newline="") as fh:

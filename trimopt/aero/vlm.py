@@ -74,7 +74,7 @@ from trimopt.flight import frames
 
 _FOUR_PI = 4.0 * np.pi
 _CORE = 1e-6
-_BLOCK_ELEMENTS = 400_000
+_BLOCK_ELEMENTS = 100_000  # doubles per temporary array (cache-sized blocks of field points)
 
 
 def _check_mach(mach) -> float:
@@ -97,7 +97,7 @@ def prandtl_glauert_beta(mach) -> float:
 # Wake topology: the unique vortex segments of the lattice
 # --------------------------------------------------------------------------------------------
 _MERGE_TOL = 1e-11  # nodes closer than this x lattice extent are one node (round-off of the mesher)
-_SEG_CORE = 2e-12  # segment core: (|r_a| + |r_b| - l) / l below this (on the segment to ~1e-6 l)
+_SEG_CORE = 2e-12  # segment core: (|r_a| + |r_b|)^2 - l^2 <= 2 _SEG_CORE l^2 (on the segment to ~1e-6 l)
 
 
 @dataclass(frozen=True, eq=False)

@@ -30,7 +30,7 @@ Failure switches (tests)
 ``keys``     leaves out ``Cm`` (vlm) / ``point_displacements_g`` (beam)
 
 ``--fail-after N`` (``TRIMOPT_WORKER_FAIL_AFTER``) fails only from the (N+1)-th call on, counting calls
-in the file ``--counter`` (``TRIMOPT_WORKER_COUNTER``). ``--no-tip`` (beam) leaves out the tip values.
+in the file ``--counter`` (``TRIMOPT_WORKER_COUNTER``; without a counter every call fails). ``--no-tip`` (beam) leaves out the tip values.
 Exit codes: 0 success, 2 bad input or model, 3 simulated crash.
 """
 

@@ -109,6 +109,22 @@ def coupling_data(aero, before=(0, 0)) -> dict:
     return out
 
 
+def _external_provider(table, path, aircraft, condition, route, coupling):
+    """Loads (and structure) from external programs: ``[coupling.external]`` (see :mod:`trimopt.fsi.external`)."""
+    from trimopt.fsi.external import external_loads, external_partitioned, external_table
+
+    kw = external_table(table, path)
+    if route == "partitioned":
+        return external_partitioned(aircraft, condition.mach, condition.rho, coupling=coupling, **kw)
+    if route == "rigid":
+        if "loads_command" not in kw or kw.get("structure_command") or kw.get("structure_points") is not None:
+            raise ModelError("the rigid route takes only an external 'loads' command", path, "coupling.external")
+        return external_loads(aircraft, condition.rho, kw["loads_command"], timeout=kw.get("timeout", 3600.0),
+                              keep_runs=kw.get("keep_runs"), env=kw.get("env"))
+    raise ModelError(f"external solvers are available on the rigid and partitioned routes, not {route!r}", path,
+                     "model.route")
+
+
 def _options(cls, table: dict, file, key):
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(table) - set(fields))
@@ -196,7 +212,9 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
     model_t = r.table(data, "model", required=False)
     r.only(model_t, {"dof", "engines_out", "aero_provider", "route", "n_modes"}, "model")
     route = r.string(data, "model.route", default="rigid")
-    coupling = _options(CouplingOptions, dict(r.table(data, "coupling", required=False)), path, "coupling")
+    coupling_t = dict(r.table(data, "coupling", required=False))
+    external_t = coupling_t.pop("external", None)
+    coupling = _options(CouplingOptions, coupling_t, path, "coupling")
     dof = model_t.get("dof", 6)
     if dof not in (3, 6) or isinstance(dof, bool):
         raise ModelError(f"dof must be 3 or 6, got {dof!r}", path, "model.dof")
@@ -204,9 +222,12 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
     if not isinstance(engines_out, list) or not all(isinstance(e, str) for e in engines_out):
         raise ModelError(f"expected a list of engine names, got {engines_out!r}", path, "model.engines_out")
     try:
-        aero = make_aero_model(aircraft, mach=condition.mach, rho=condition.rho,
-                               provider=model_t.get("aero_provider"), route=route, coupling=coupling,
-                               n_modes=model_t.get("n_modes"))
+        if external_t is not None:
+            aero = _external_provider(external_t, path, aircraft, condition, route, coupling)
+        else:
+            aero = make_aero_model(aircraft, mach=condition.mach, rho=condition.rho,
+                                   provider=model_t.get("aero_provider"), route=route, coupling=coupling,
+                                   n_modes=model_t.get("n_modes"))
         model = FlightModel(aircraft, aero, dof=dof, engines_out=engines_out)
     except ModelError as err:
         raise ModelError(err.detail, err.file or path, err.key) from err

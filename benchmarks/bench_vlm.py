@@ -60,13 +60,13 @@ def run_trimopt(n_span: int, n_chord: int, repeat: int) -> dict:
     lat, ref = trimopt_wing(n_span, n_chord)
     alpha = np.radians(ALPHA_DEG)
     t_total, loads = best_of(lambda: vlm.solve_vlm(lat, ref, V, alpha), repeat)
-    t_A, A = best_of(lambda: vlm.influence_matrix(lat), repeat)
-    basis = vlm._perp_basis(lat.vortex_b_g - lat.vortex_a_g)
-    t_mid, _ = best_of(lambda: vlm.horseshoe_field(lat.mid_g, basis, lat), repeat)
+    builds = [vlm.build_system(lat) for _ in range(repeat + 1)][1:]
+    split = {k: min(b.timings[k] for b in builds) for k in builds[0].timings}
+    system = builds[-1]
+    A = system.A  # the full n x n influence matrix (rebuilt from the stored rows)
     t_lu, _ = best_of(lambda: sla.lu_factor(A), repeat)
-    system = vlm.build_system(lat)
     t_solve, _ = best_of(lambda: vlm.solve_vlm(lat, ref, V, alpha, system=system), repeat)
-    return dict(n=lat.n_panels, total=t_total, influence=t_A, midpoint=t_mid, lu=t_lu, solve=t_solve, CL=loads.CL)
+    return dict(n=lat.n_panels, rows=system.rows.size, total=t_total, lu=t_lu, solve=t_solve, CL=loads.CL, **split)
 
 
 def run_asb(n_span: int, n_chord: int, repeat: int) -> dict | None:
@@ -142,13 +142,15 @@ def main(argv=None) -> int:
         dcl = f"{(t['CL'] - a['CL']) / a['CL']:+7.2%}" if a else f"{'-':>7}"
         print(f"{f'{ns}x{nc}':>9} {t['n']:6d} {t['total']:11.4f} {asb_t} {ratio} {t['CL']:10.4f} {cl_a} {dcl} "
               f"{t['lu']:8.4f} {t['total'] / t['lu']:10.2f}")
-    head = (f"{'per side':>9} {'panels':>6} {'influence':>9} {'midpoint':>9} {'factor':>8} {'solve':>8} "
-            f"{'total':>8}   (trimopt split [s]: normal-wash matrix, bound-midpoint velocities, LU, "
-            "solve + forces with a built system)")
-    print("\n" + head + "\n" + "-" * 60)
+    head = (f"{'per side':>9} {'panels':>6} {'rows':>5} {'influence':>9} {'midpoint':>9} {'trefftz':>8} "
+            f"{'factor':>8} {'solve':>8} {'total':>8}")
+    print("\ntrimopt split [s] (best of N each): normal-wash rows, bound-midpoint velocity rows, Trefftz matrix, "
+          "LU(s), solve + forces with a built system; with mirror symmetry only 'rows' control points are "
+          "evaluated and the LU is of two half-size systems")
+    print(head + "\n" + "-" * len(head))
     for ns, nc, t, _ in rows:
-        print(f"{f'{ns}x{nc}':>9} {t['n']:6d} {t['influence']:9.4f} {t['midpoint']:9.4f} {t['lu']:8.4f} "
-              f"{t['solve']:8.4f} {t['total']:8.4f}")
+        print(f"{f'{ns}x{nc}':>9} {t['n']:6d} {t['rows']:5d} {t['influence']:9.4f} {t['midpoint']:9.4f} "
+              f"{t['trefftz']:8.4f} {t['factor']:8.4f} {t['solve']:8.4f} {t['total']:8.4f}")
     if rows[0][3] is not None:
         print(f"(AeroSandbox {rows[0][3]['version']})")
 

@@ -167,5 +167,6 @@ def _elastic(aircraft: Aircraft, mach: float, rho: float, coupling, route: str, 
     if route == "rom":
         from trimopt.elastic.rom import ReducedOrderAeroelastic
 
-        return ReducedOrderAeroelastic(loads, link, n_modes=n_modes, body_terms=body)
+        return ReducedOrderAeroelastic(loads, link, n_modes=n_modes, body_terms=body,
+                                       aircraft_mass=aircraft.mass.mass, inertial_relief=spec.inertial_relief)
     return ElasticVLM(loads, link, coupling, body_terms=body)

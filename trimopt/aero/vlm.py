@@ -58,10 +58,8 @@ half-size problem.
 
 from __future__ import annotations
 
-import os
 import time
 import weakref
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -350,23 +348,6 @@ def _field_chunk(Pb, U, leg, sb: _ScaledBlock):
     return H[..., ::-1] if isinstance(sb.q, slice) else H
 
 
-_POOL = None
-_PARALLEL_MIN = 2_000_000  # point x segment evaluations below which threads do not pay
-
-
-def _pool():
-    """Shared thread pool for :func:`horseshoe_field` (``TRIMOPT_VLM_THREADS``, default: CPUs, max 8)."""
-    global _POOL
-    if _POOL is None:
-        try:
-            k = int(os.environ.get("TRIMOPT_VLM_THREADS", "0"))
-        except ValueError:
-            k = 0
-        k = k if k > 0 else min(8, os.cpu_count() or 1)
-        _POOL = False if k <= 1 else ThreadPoolExecutor(k, thread_name_prefix="trimopt-vlm")
-    return _POOL or None
-
-
 def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0, weights=None) -> np.ndarray:
     """Projected velocity induced by the unit horseshoes of every panel.
 
@@ -417,7 +398,7 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     W = None if weights is None else np.asarray(weights, dtype=float)
     out = np.empty((npj, m, n if W is None else W.shape[1]))
 
-    def run(i0):  # one block of field points (memory bound), not a loop over panels
+    for i0 in range(0, m, bs):  # blocks of field points (memory bound), not a loop over panels
         i1 = min(m, i0 + bs)
         dst = out[:, i0:i1] if W is None else np.empty((npj, i1 - i0, n))
         for sb, (Pb, U, leg) in zip(sbs, pre):
@@ -425,15 +406,6 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
             dst[:, :, sb.block.panels] = H.reshape(i1 - i0, npj, -1).transpose(1, 0, 2)
         if W is not None:
             out[:, i0:i1] = dst @ W
-
-    starts = range(0, m, bs)
-    pool = _pool() if len(starts) > 1 and m * per_point >= _PARALLEL_MIN else None
-    if pool is None:
-        for i0 in starts:
-            run(i0)
-    else:  # NumPy releases the GIL inside its loops: blocks of points run in parallel threads
-        for f in [pool.submit(run, i0) for i0 in starts]:
-            f.result()
     return out
 
 
@@ -675,11 +647,14 @@ class VLMSystem:
 
     def mid_velocity_perp(self, G) -> np.ndarray:
         """``w(G) . e_p`` at all bound midpoints, (2, n) or (2, n, k), for circulations (n,) or (n, k)."""
-        w = np.empty((2,) + np.shape(G))
-        w[:, self.rows] = self.W_mid_perp @ G
+        G = np.asarray(G, dtype=float)
+        w = np.empty((2,) + G.shape)
         mir = self.mirror
-        if mir is not None:  # w(G) at image points: s (W_rows P G) with s = +1 on pairs
-            w[:, mir.image] = self.W_mid_perp[:, : mir.pair.size] @ mir.P(np.asarray(G, dtype=float))
+        PG = None if mir is None else mir.P(G)
+        for p in range(2):  # 2-D products (BLAS gemv/gemm)
+            w[p, self.rows] = self.W_mid_perp[p] @ G
+            if mir is not None:  # w(G) at image points: s (W_rows P G) with s = +1 on pairs
+                w[p, mir.image] = self.W_mid_perp[p, : mir.pair.size] @ PG
         return w
 
     def mid_cross_l(self, G) -> np.ndarray:

@@ -85,13 +85,18 @@ class ReducedOrderAeroelastic:
         Flexibility modes per side (default all: exact).
     body_terms : (CD0, Cm0_body, Cm_alpha_body)
     name : str
+    aircraft_mass : float
+        [kg], for the load factor of inertial relief.
+    inertial_relief : bool
+        Load the wing with its own inertia at ``n = L/W`` in the trim (``[structure] inertial_relief``).
     """
 
     expensive = False
     #: second derivatives through the modal solve are costly: Ipopt uses a quasi-Newton Hessian
     prefer_limited_memory_hessian = True
 
-    def __init__(self, linear, coupling, n_modes=None, body_terms=(0.0, 0.0, 0.0), name="aero_rom"):
+    def __init__(self, linear, coupling, n_modes=None, body_terms=(0.0, 0.0, 0.0), name="aero_rom",
+                 aircraft_mass: float = 0.0, inertial_relief: bool = False):
         self.linear, self.coupling = linear, coupling
         self.control_names = linear.control_names
         self.rho = linear.rho
@@ -109,9 +114,20 @@ class ReducedOrderAeroelastic:
         RPhi = self.Phi.T @ R  # (N, 3n)
         self.Q = np.stack([RPhi[:, c::3] for c in range(3)])  # (3, N, n)
         self.K = np.einsum("cNi,ick,jiM->jkNM", self.Q, J6, self.AB, optimize=True)  # (6, 6, N, N)
+        # wing inertia at 1 g (downwards), for inertial relief / unrestrained derivatives
+        beam = coupling.beam
+        self.mass_total = float(aircraft_mass)
+        if beam.spec.mass_per_length is not None and np.any(np.asarray(beam.spec.mass_per_length) > 0):
+            d1g = beam.solve(beam.inertial_loads(1.0)).point_displacements_g
+            u1g = np.stack([d1g * (MIRROR if s_ == -1 else 1.0) for s_ in coupling.sides]).ravel()
+            self.xi_1g = self.Phi.T @ u1g  # modal response to the wing's own weight at n = 1 [m per g]
+        else:
+            self.xi_1g = None
+        self.inertial_relief = bool(inertial_relief)
         self.n_loads_evaluations = 0
         self._function = None
         self._deformation = None
+        self._variants = {}
 
     # ------------------------------------------------------------------ divergence
     def divergence_qbar(self) -> float:
@@ -121,8 +137,13 @@ class ReducedOrderAeroelastic:
         return float(1.0 / (2.0 * real.max())) if real.size else math.inf
 
     # ------------------------------------------------------------------ graph
-    def _graph(self, state, controls, V):
-        lin, ref, lat = self.linear, self.linear.reference, self.linear.lattice
+    def _graph(self, state, controls, V, elastic=True, relief=False):
+        """Coefficients ``C`` (6) and point displacements ``u`` for MX inputs.
+
+        ``elastic=False``: the rigid linear model (ξ = 0). ``relief=True``: the wing's inertia at the load
+        factor ``n = L / W`` loads the structure too (the unrestrained, free-flying aircraft).
+        """
+        lin = self.linear
         alpha, beta, p, q, r = (state[i] for i in range(5))
         v_g = ca.mtimes(ca.DM(C_G2B), -frames.velocity_body(1.0, alpha, beta))
         w_g = ca.mtimes(ca.DM(C_G2B), ca.vertcat(p, q, r)) / V
@@ -130,16 +151,44 @@ class ReducedOrderAeroelastic:
         g0 = ca.mtimes(ca.DM(lin.G0), s)
         for k in range(len(self.control_names)):
             g0 += controls[k] * ca.mtimes(ca.DM(lin.Gk[k]), s)
-        rho_V2 = self.rho * V**2
-        W = [ca.mtimes(ca.DM(lin.J6[:, c, :]), s) for c in range(3)]  # (n,) each
-        rhs = rho_V2 * sum(ca.mtimes(ca.DM(self.Q[c]), W[c] * g0) for c in range(3))
         N = self.n_modes
-        Kflat = ca.DM(self.K.reshape(36, N * N))
-        ss = ca.vec(ca.mtimes(s, s.T))  # s_j s_j' (symmetric, so the vec order does not matter)
-        Kmat = ca.reshape(ca.mtimes(Kflat.T, ss), N, N).T  # row-major (N, N) blocks of K
-        xi = ca.solve(ca.DM.eye(N) - rho_V2 * Kmat, rhs)
         ABcat = ca.DM(self.AB.transpose(1, 0, 2).reshape(-1, N))  # (6 n, N), row 6 i + j
-        g = g0 + ca.mtimes(ca.reshape(ca.mtimes(ABcat, xi), 6, -1).T, s)
+        W = [ca.mtimes(ca.DM(lin.J6[:, c, :]), s) for c in range(3)]  # (n,) each
+
+        def gamma(xi):
+            return g0 + ca.mtimes(ca.reshape(ca.mtimes(ABcat, xi), 6, -1).T, s)
+
+        if not elastic:
+            xi = ca.DM.zeros(N)
+        else:
+            rho_V2 = self.rho * V**2
+            rhs = rho_V2 * sum(ca.mtimes(ca.DM(self.Q[c]), W[c] * g0) for c in range(3))
+            Kflat = ca.DM(self.K.reshape(36, N * N))
+            ss = ca.vec(ca.mtimes(s, s.T))  # s_j s_j' (symmetric, so the vec order does not matter)
+            Kmat = ca.reshape(ca.mtimes(Kflat.T, ss), N, N).T  # row-major (N, N) blocks of K
+            system = ca.DM.eye(N) - rho_V2 * Kmat
+            if relief:
+                if self.xi_1g is None or self.mass_total <= 0:
+                    raise ModelError("inertial relief needs the wing's mass_per_length and the aircraft mass",
+                                     key="structure.mass_per_length_root")
+                # ξ += n ξ_1g with n = L / (m g) = qbar S CL(ξ) / (m g): affine in ξ
+                xi_s = ca.MX.sym("xi", N)
+                CL_xi = self._coefficients(gamma(xi_s), W, alpha, beta)[0]
+                dCL = ca.jacobian(CL_xi, xi_s)
+                CL0 = ca.substitute(CL_xi, xi_s, ca.DM.zeros(N))
+                n_per_CL = 0.5 * self.rho * V**2 * self.linear.reference.S / (self.mass_total * 9.80665)
+                b = ca.DM(self.xi_1g) * n_per_CL
+                system = system - ca.mtimes(b, dCL)
+                rhs = rhs + b * CL0
+            xi = ca.solve(system, rhs)
+        C = self._coefficients(gamma(xi), W, alpha, beta)
+        CD0_body, Cm0_body, Cma_body = self.body_terms
+        C = C + ca.vertcat(0, CD0_body, 0, 0, Cm0_body + Cma_body * alpha, 0)
+        return C, ca.mtimes(ca.DM(self.Phi), xi)
+
+    def _coefficients(self, g, W, alpha, beta):
+        """(CL, CD, CY, Cl, Cm, Cn) of the lattice from Γ/V (no body terms)."""
+        lin, ref, lat = self.linear, self.linear.reference, self.linear.lattice
         f = [g * W[c] for c in range(3)]
         CF_g = ca.vertcat(*[2.0 / ref.S * ca.sum1(fc) for fc in f])
         rm = lin.r_mid
@@ -155,17 +204,20 @@ class ReducedOrderAeroelastic:
         CD0 = ca.sum1(ca.DM(lin.strip_area_S * lat.strip_cd0) + ca.DM(lin.strip_area_S * lat.strip_cd2) * cl**2)
         CL, _, CY = frames.body_force_to_wind_coefficients(ca.mtimes(ca.DM(C_G2B), CF_g), alpha, beta)
         CM_b = ca.mtimes(ca.DM(C_G2B), CM_g)
-        CD0_body, Cm0_body, Cma_body = self.body_terms
-        C = ca.vertcat(CL, CDi + CD0 + CD0_body, CY, CM_b[0] / ref.b,
-                       CM_b[1] / ref.cbar + Cm0_body + Cma_body * alpha, CM_b[2] / ref.b)
-        u = ca.mtimes(ca.DM(self.Phi), xi)
-        return C, u
+        return ca.vertcat(CL, CDi + CD0, CY, CM_b[0] / ref.b, CM_b[1] / ref.cbar, CM_b[2] / ref.b)
+
+    def variant(self, kind: str):
+        """Provider view of one model variant for derivative tables: ``"rigid"``, ``"restrained"``
+        (the elastic model as trimmed) or ``"unrestrained"`` (with the wing's inertial relief)."""
+        if kind not in self._variants:
+            self._variants[kind] = _Variant(self, kind)
+        return self._variants[kind]
 
     def function(self) -> ca.Function:
         """``aero_rom(state, controls, V, mach) -> C`` (the ``mach`` input is fixed at construction)."""
         if self._function is None:
             state, controls, V, mach = aero_function_symbols(len(self.control_names))
-            C, u = self._graph(state, controls, V)
+            C, u = self._graph(state, controls, V, relief=self.inertial_relief)
             self._function = ca.Function(self.name, [state, controls, V, mach], [C],
                                          ["state", "controls", "V", "mach"], ["C"])
             self._deformation = ca.Function(f"{self.name}_deformation", [state, controls, V, mach], [u],
@@ -190,6 +242,25 @@ class ReducedOrderAeroelastic:
         le, te = int(np.argmin(x)), int(np.argmax(x))
         twist = -(d[te, 2] - d[le, 2]) / (x[te] - x[le])
         return float(d[:, 2].mean()), float(twist)
+
+
+class _Variant:
+    """A rigid / restrained / unrestrained view of a ReducedOrderAeroelastic (aero contract)."""
+
+    expensive = False
+
+    def __init__(self, rom, kind):
+        if kind not in ("rigid", "restrained", "unrestrained"):
+            raise ModelError(f"unknown variant {kind!r}", key="variant")
+        self.rom, self.kind = rom, kind
+        self.control_names = rom.control_names
+        state, controls, V, mach = aero_function_symbols(len(self.control_names))
+        C, _ = rom._graph(state, controls, V, elastic=kind != "rigid", relief=kind == "unrestrained")
+        self._function = ca.Function(f"{rom.name}_{kind}", [state, controls, V, mach], [C],
+                                     ["state", "controls", "V", "mach"], ["C"])
+
+    def function(self):
+        return self._function
 
 
 # ---------------------------------------------------------------------- strip theory (classical check)

@@ -1,0 +1,190 @@
+"""AVL commands of the CLI: ``trimopt convert MODEL.avl --to toml`` and ``trimopt trim MODEL.avl``.
+
+``trimopt trim MODEL.avl [--mass FILE.mass] [--run FILE.run] [--case N] [--setup run|C1|C2]`` trims
+an AVL run case with trimopt's vortex lattice (:func:`trim_avl`, called by ``trimopt trim`` for
+``.avl`` files). As AVL does, ``MODEL.mass`` and ``MODEL.run`` beside the geometry are used when no
+file is given. Results are printed in AVL's terms (CLtot, CDind, CLff, CDff, e, controls in degrees,
+stability-axis derivatives with ``--derivatives``).
+
+``trimopt convert MODEL.avl --to toml [--mass FILE.mass] [--output FILE.toml]`` writes a trimopt model
+file (camber tables in ``<output stem>_airfoils/``).
+
+Import warnings (unsupported keywords, approximated spacing) are printed as ``trimopt: warning: …``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import warnings
+from pathlib import Path
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def add_trim_avl_arguments(parser) -> None:
+    """Options of ``trimopt trim`` that only apply to ``.avl`` models (``--case`` is stored as ``run_case``)."""
+    g = parser.add_argument_group("AVL models (CASE is an .avl file)")
+    g.add_argument("--mass", help="AVL mass file (default: MODEL.mass beside the .avl file, if present)")
+    g.add_argument("--run", help="AVL run-case file (default: MODEL.run beside the .avl file)")
+    g.add_argument("--case", dest="run_case", type=int, help="AVL run-case number (default: the first)")
+    g.add_argument("--setup", choices=["run", "C1", "C2"], default="run",
+                   help="run: the run case's constraints as stored; C1: AVL's level/banked-flight set-up; "
+                        "C2: AVL's looping set-up (default run)")
+
+
+def add_avl_commands(subparsers) -> None:
+    """Register ``convert`` on the ``trimopt`` sub-command parser."""
+    p = subparsers.add_parser(
+        "convert", help="convert an AVL model into a trimopt model file",
+        description="Convert an AVL geometry (.avl, optionally with its .mass file) into a trimopt model file.")
+    p.add_argument("model", help="AVL geometry file (.avl)")
+    p.add_argument("--to", choices=["toml"], default="toml", help="output format (default toml)")
+    p.add_argument("--mass", help="AVL mass file (default: MODEL.mass beside the .avl file, if present)")
+    p.add_argument("--output", "-o", help="output file (default: MODEL.toml beside the .avl file)")
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors and warnings")
+    p.set_defaults(func=cmd_convert)
+
+
+def _sibling(model: Path, given, suffix: str):
+    if given:
+        return Path(given)
+    cand = model.with_suffix(suffix)
+    return cand if cand.exists() else None
+
+
+class _WarningPrinter:
+    """Collect warnings and print them as ``trimopt: warning: …`` on stderr."""
+
+    def __enter__(self):
+        self._cm = warnings.catch_warnings(record=True)
+        self.records = self._cm.__enter__()
+        warnings.simplefilter("always")
+        return self
+
+    def __exit__(self, *exc):
+        self._cm.__exit__(*exc)
+        seen = set()
+        for w in self.records:
+            msg = str(w.message)
+            if msg not in seen:
+                seen.add(msg)
+                print(f"trimopt: warning: {msg}", file=sys.stderr)
+        return False
+
+
+def cmd_convert(args) -> int:
+    """``trimopt convert``: write the trimopt model file of an AVL model."""
+    from trimopt.io.avl_convert import load_avl, write_model_toml
+
+    model_path = Path(args.model)
+    with _WarningPrinter():
+        model = load_avl(model_path, _sibling(model_path, getattr(args, "mass", None), ".mass"))
+        out = Path(args.output) if getattr(args, "output", None) else model_path.with_suffix(".toml")
+        write_model_toml(model, out)
+    if not getattr(args, "quiet", False):
+        print(f"wrote {out} ({len(model.data['surfaces'])} surfaces, controls {list(model.control_map.values())})")
+    return EXIT_OK
+
+
+def trim_avl(args) -> int:
+    """``trimopt trim MODEL.avl``: trim an AVL run case (exit code 0 trimmed, 1 failed; ModelError → 2)."""
+    from trimopt.errors import ModelError
+    from trimopt.io.avl_convert import avl_case, avl_report, format_report, load_avl
+
+    model_path = Path(args.case)
+    quiet = getattr(args, "quiet", False)
+    verbose = getattr(args, "verbose", False)
+    out = sys.stdout
+    with _WarningPrinter():
+        model = load_avl(model_path, _sibling(model_path, getattr(args, "mass", None), ".mass"))
+        run = _sibling(model_path, getattr(args, "run", None), ".run")
+        if run is None:
+            raise ModelError("no run-case file: give --run FILE.run (or put MODEL.run beside the .avl file)",
+                             model_path)
+        case = avl_case(model.aircraft, run, getattr(args, "run_case", None), setup=getattr(args, "setup", "run") or "run",
+                        solver=getattr(args, "solver", None) or "newton", jacobian=getattr(args, "jacobian", None))
+    solver = getattr(args, "solver", None) or case.solver
+    if not quiet:
+        print(f"AVL model {model.geometry.title!r} ({model_path.name}), run case {case.index} {case.name!r} "
+              f"from {Path(run).name}, Mach {case.mach:.3f}, V {case.condition.V:.4g} m/s, "
+              f"rho {case.condition.rho:.4g} kg/m^3, solver {solver}", file=out)
+        for note in case.notes:
+            print(f"  note: {note}", file=out)
+    result = None
+    inputs = dict(zip(case.model.input_names, [0.0] * len(case.model.input_names)))
+    if case.problem is None:
+        inputs.update(case.data["fixed"])
+    else:
+        from trimopt.cli import IterationTable, print_summary
+
+        table = None
+        if not quiet and solver == "newton":
+            table = IterationTable(case.problem, out)
+            table.start()
+        result = case.run(solver, callback=table)
+        if table is not None and result.history:
+            table(result.history[-1])
+        if not quiet:
+            if result.solver == "ipopt" and verbose:
+                for it in result.history:
+                    print(f"{it.k:3d} obj {it.extra.get('objective', float('nan')):.6e}", file=out)
+            print_summary(result, case.problem, out)
+        elif not result.success:
+            print(f"trim failed: {result.status.value}: {result.message}", file=sys.stderr)
+        inputs = result.inputs
+    derivatives = bool(getattr(args, "derivatives", False)) and (result is None or result.success)
+    report = avl_report(case, inputs, derivatives=derivatives)
+    if not quiet:
+        print("", file=out)
+        print(format_report(report), file=out)
+    if getattr(args, "output", None):
+        payload = result.to_dict() if result is not None else {"inputs": inputs}
+        payload["avl"] = report
+        payload["case"] = {"file": str(case.path), "name": case.name, "index": case.index,
+                           "aircraft": case.model.aircraft.name, "model_file": str(model_path), "dof": case.model.dof,
+                           "condition": {"mach": case.mach, "V": case.condition.V, "rho": case.condition.rho,
+                                         "g": case.condition.g}}
+        path = Path(args.output)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        tmp.write_text(json.dumps(payload, indent=2, allow_nan=True, default=float))
+        tmp.replace(path)
+    if result is None:
+        return EXIT_OK
+    return EXIT_OK if result.success else EXIT_FAILED
+
+
+def main(argv=None) -> int:
+    """Stand-alone entry for testing before the commands are wired into ``trimopt`` (same exit codes)."""
+    import argparse
+
+    from trimopt.errors import ModelError, TrimoptError
+
+    parser = argparse.ArgumentParser(prog="trimopt")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("trim")
+    p.add_argument("case")
+    p.add_argument("--solver", choices=["newton", "ipopt"])
+    p.add_argument("--jacobian", choices=["fd", "ad"])
+    p.add_argument("--output", "-o")
+    p.add_argument("--derivatives", "-d", action="store_true")
+    v = p.add_mutually_exclusive_group()
+    v.add_argument("--quiet", "-q", action="store_true")
+    v.add_argument("--verbose", "-v", action="store_true")
+    add_trim_avl_arguments(p)
+    p.set_defaults(func=trim_avl)
+    add_avl_commands(sub)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ModelError as err:
+        print(f"trimopt: bad input: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except TrimoptError as err:
+        print(f"trimopt: {type(err).__name__}: {err}", file=sys.stderr)
+        return EXIT_FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -15,7 +15,7 @@ same run; nothing here asserts on time.
 A second table splits the 6-DoF transport cruise trim (``models/cases/transport_cruise_6dof.toml``,
 symbolic VLM) into influence build, factorisation, the rest of the model set-up and the trim iterations.
 
-    python benchmarks/bench_vlm.py [--repeat 5] [--quick]
+    python benchmarks/bench_vlm.py [--repeat 7] [--quick]
 """
 
 from __future__ import annotations
@@ -60,9 +60,11 @@ def run_trimopt(n_span: int, n_chord: int, repeat: int) -> dict:
     lat, ref = trimopt_wing(n_span, n_chord)
     alpha = np.radians(ALPHA_DEG)
     t_total, loads = best_of(lambda: vlm.solve_vlm(lat, ref, V, alpha), repeat)
-    builds = [vlm.build_system(lat) for _ in range(repeat + 1)][1:]
-    split = {k: min(b.timings[k] for b in builds) for k in builds[0].timings}
-    system = builds[-1]
+    system = vlm.build_system(lat)  # warm-up
+    split = {}
+    for _ in range(repeat):
+        system = vlm.build_system(lat)
+        split = {k: min(v, split.get(k, np.inf)) for k, v in system.timings.items()}
     A = system.A  # the full n x n influence matrix (rebuilt from the stored rows)
     t_lu, _ = best_of(lambda: sla.lu_factor(A), repeat)
     t_solve, _ = best_of(lambda: vlm.solve_vlm(lat, ref, V, alpha, system=system), repeat)
@@ -119,7 +121,7 @@ def transport_trim_split() -> dict | None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeat", type=int, default=5, help="best of N runs (after one warm-up)")
+    parser.add_argument("--repeat", type=int, default=7, help="best of N runs (after one warm-up)")
     parser.add_argument("--quick", action="store_true", help="skip the transport trim")
     args = parser.parse_args([] if argv is None and __name__ != "__main__" else argv)
     print(f"VLM benchmark: A = 8 flat rectangular wing, span {SPAN:g} m, chord {CHORD:g} m, alpha {ALPHA_DEG:g} deg, "

@@ -320,7 +320,7 @@ class AVLGeometry:
         return out
 
 
-def naca4_camber_table(code: str, x1: float = 0.0, x2: float = 1.0, n: int = 61) -> np.ndarray:
+def naca4_camber_table(code: str, x1: float = 0.0, x2: float = 1.0, n: int = 121) -> np.ndarray:
     """Mean line of a NACA 4-digit code as an ``(n, 2)`` table, the part ``x1 .. x2`` stretched to 0 .. 1.
 
     As AVL: only the camber digits matter; the slope of the stretched line equals the original slope.
@@ -336,7 +336,7 @@ def naca4_camber_table(code: str, x1: float = 0.0, x2: float = 1.0, n: int = 61)
     return np.column_stack([xs, (z - z[0]) / (x2 - x1)])
 
 
-def camber_from_coordinates(x, z, x1: float = 0.0, x2: float = 1.0, n: int = 61, file=None, line=None) -> np.ndarray:
+def camber_from_coordinates(x, z, x1: float = 0.0, x2: float = 1.0, n: int = 121, file=None, line=None) -> np.ndarray:
     """Camber line ``(n, 2)`` (x/c, z/c) of airfoil coordinates, as AVL's ``GETCAM``.
 
     Parameters
@@ -376,7 +376,9 @@ def camber_from_coordinates(x, z, x1: float = 0.0, x2: float = 1.0, n: int = 61,
     lo_x, lo_z = monotone(lo_x, lo_z)
     xs = 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, n)))
     xx = x1 + xs * (x2 - x1)
-    zc = 0.5 * (np.interp(xx, up_x, up_z) + np.interp(xx, lo_x, lo_z))
+    from scipy.interpolate import PchipInterpolator
+
+    zc = 0.5 * (PchipInterpolator(up_x, up_z)(xx) + PchipInterpolator(lo_x, lo_z)(xx))
     return np.column_stack([xs, (zc - zc[0]) / (x2 - x1)])
 
 

@@ -285,6 +285,15 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
     if jacobian is not None:
         newton_t["jacobian"] = jacobian
     newton = _options(NewtonOptions, newton_t, path, "newton")
+    if newton.jacobian == "surrogate":
+        if aircraft.extra.get("structure") is None or route == "rigid":
+            raise ModelError("jacobian = 'surrogate' is for elastic routes of an aircraft with [structure]", path,
+                             "newton.jacobian")
+        rom = make_aero_model(aircraft, mach=condition.mach, rho=condition.rho, route="rom",
+                              n_modes=model_t.get("n_modes"))
+        problem.surrogate = TrimProblem(
+            FlightModel(aircraft, rom, dof=dof, engines_out=engines_out), condition, inputs, targets, fixed=fixed,
+            initial=initial, bounds=tables["bounds"], source=str(path))
     ipopt = _options(IpoptOptions, dict(r.table(data, "ipopt", required=False)), path, "ipopt")
     return Case(path=path, name=r.string(data, "name", default=path.stem), model=model, condition=condition,
                 problem=problem, solver=solver_name, newton=newton, ipopt=ipopt, data=data)

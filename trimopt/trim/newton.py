@@ -45,8 +45,11 @@ class NewtonOptions:
         Criterion (4): allowed relative increase of Q in one iteration (0: none).
     max_backtracks : int
         Step halvings tried before criterion (4) stops the trim.
-    jacobian : {"ad", "fd"}
-        Exact algorithmic derivatives or finite differences.
+    jacobian : {"ad", "fd", "surrogate"}
+        Exact algorithmic derivatives, finite differences, or the AD Jacobian of a cheap surrogate
+        problem (``problem.surrogate``, e.g. the reduced-order model of an FSI trim): then every Newton
+        iteration costs one expensive evaluation; with ``jacobian_update="broyden"`` the surrogate gives
+        the first Jacobian and Broyden's updates correct it.
     fd_scheme : {"forward", "central"}
     fd_step : float
         Finite-difference step in scaled input units.
@@ -76,8 +79,9 @@ class NewtonOptions:
         if self.jacobian_update not in ("none", "broyden"):
             raise ModelError(f"jacobian_update must be 'none' or 'broyden', got {self.jacobian_update!r}",
                              key="newton.jacobian_update")
-        if self.jacobian not in ("ad", "fd"):
-            raise ModelError(f"jacobian must be 'ad' or 'fd', got {self.jacobian!r}", key="newton.jacobian")
+        if self.jacobian not in ("ad", "fd", "surrogate"):
+            raise ModelError(f"jacobian must be 'ad', 'fd' or 'surrogate', got {self.jacobian!r}",
+                             key="newton.jacobian")
         if self.fd_scheme not in ("forward", "central"):
             raise ModelError(f"fd_scheme must be 'forward' or 'central', got {self.fd_scheme!r}",
                              key="newton.fd_scheme")
@@ -96,8 +100,12 @@ def _bound_tol(bound_s: np.ndarray) -> np.ndarray:
 def scaled_jacobian(problem: TrimProblem, z: np.ndarray, q: np.ndarray, options: NewtonOptions) -> np.ndarray:
     """``dỹ/dz̃`` in scaled units ``(dỹ/s_y)/(dz̃/s_z)`` (m, n), by AD or finite differences."""
     s_z = problem.input_scale
-    if options.jacobian == "ad":
-        J = problem.jacobian(z)
+    if options.jacobian in ("ad", "surrogate"):
+        source = problem if options.jacobian == "ad" else problem.surrogate
+        if source is None:
+            raise ModelError("jacobian = 'surrogate' needs a surrogate problem (an elastic route with a "
+                             "[structure]: the reduced-order model)", problem.source, "newton.jacobian")
+        J = source.jacobian(z)
         return J / problem.output_scale[:, None] * s_z[None, :]
     J = np.empty((problem.m, problem.n))
     for i in range(problem.n):

@@ -163,6 +163,7 @@ class TrimProblem:
                     f"initial value {z0[i]:.6g} of '{name}' lies outside its bounds "
                     f"[{lower[i]:.6g}, {upper[i]:.6g}]", source, f"trim.initial.{name}")
         self.z0 = z0
+        self.surrogate: TrimProblem | None = None  # a cheap problem with the same names (Jacobian source)
         self.n_residual_evaluations = 0
         self.n_jacobian_evaluations = 0
         self._compile()

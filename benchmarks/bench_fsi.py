@@ -1,0 +1,59 @@
+"""FSI solves and wall time per elastic trim, next to the naive count (issue 4 benchmark).
+
+Strategies, each on the 2x2 (CL, Cm) and the 6-DoF 4x4 elastic transport trims, measured in one run:
+
+* ``naive``      finite-difference Newton, every column an FSI solve from the undeformed mesh
+                 (no cache, no warm start): the reference cost, (n + 1) FSI solves per iteration;
+* ``fd+cache``   the paper's FD Newton with the provider's cache (Θ/T columns free) and warm starts;
+* ``rom+broyden`` Jacobian of the reduced-order model (exact AD, no FSI) corrected by Broyden updates.
+
+Printed: Newton iterations, FSI solves, coupling iterations (aerodynamic solves), wall time, and the
+FSI-solve and coupling-iteration ratios against the measured naive run.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from trimopt.io.case_file import load_case
+
+ROOT = Path(__file__).resolve().parent.parent
+CASES = {"2x2": ROOT / "models/cases/transport_cruise_elastic.toml",
+         "4x4 6-DoF": ROOT / "models/cases/transport_cruise_elastic_6dof.toml"}
+STRATEGIES = {
+    "naive": ({"newton.jacobian": "fd", "newton.jacobian_update": "none"}, 0),
+    "fd+cache": ({"newton.jacobian": "fd", "newton.jacobian_update": "none"}, 64),
+    "rom+broyden": ({"newton.jacobian": "surrogate", "newton.jacobian_update": "broyden"}, 64),
+}
+
+
+def run(case_path, overrides, cache_size):
+    case = load_case(case_path, overrides=overrides)
+    case.model.aero.cache_size = cache_size
+    t0 = time.perf_counter()
+    r = case.run("newton")
+    wall = time.perf_counter() - t0
+    c = r.extra["coupling"]
+    return {"success": r.success, "iterations": r.iterations, "fsi": c["fsi_solves"],
+            "coupling": c["coupling_iterations"], "wall": wall, "n": case.problem.n,
+            "alpha": r.inputs["alpha"]}
+
+
+def main():
+    print(f"{'case':>10} {'strategy':>12} {'iter':>5} {'FSI':>5} {'(n+1)k':>7} {'coupl.':>7} {'wall s':>7} "
+          f"{'FSI/naive':>10} {'coupl./naive':>12} {'FSI/(n+1)k':>11}")
+    for label, path in CASES.items():
+        rows = {name: run(path, ov, cache) for name, (ov, cache) in STRATEGIES.items()}
+        base = rows["naive"]
+        naive_formula = (base["n"] + 1) * base["iterations"]
+        for name, row in rows.items():
+            print(f"{label:>10} {name:>12} {row['iterations']:5d} {row['fsi']:5d} {naive_formula:7d} "
+                  f"{row['coupling']:7d} {row['wall']:7.2f} {row['fsi'] / base['fsi']:10.2f} "
+                  f"{row['coupling'] / base['coupling']:12.2f} {row['fsi'] / naive_formula:11.2f}")
+        spread = max(abs(r["alpha"] - base["alpha"]) for r in rows.values())
+        print(f"{'':>10} all strategies reach the same alpha to {spread:.1e} rad")
+
+
+if __name__ == "__main__":
+    main()

@@ -42,7 +42,7 @@ def tuck(A):
 def test_rectangular_a8_tuck():
     """Reference: Tuck (1993) rectangular flat plate, A = 8: CLalpha = 4.586 /rad; tolerance 1% on the
     imported AVL lattice (8 chordwise, 40 spanwise per side, Sspace -2 = trimopt mirrored cosine).
-    Measured 4.573 (-0.3 %)."""
+    Measured 4.5837 (-0.05 %)."""
     ac = load_avl(DATA / "rect_a8.avl").aircraft
     a = math.radians(2.0)
     cla = solve_vlm(ac.aero.lattice, ac.reference, 30.0, a).CL / a
@@ -53,7 +53,8 @@ def test_rectangular_a8_tuck():
 def test_elliptic_span_efficiency():
     """Reference: flat untwisted elliptic wing, e = CL^2/(pi A CDi) = 1 (Trefftz-plane CDi); tolerance 1%
     on the imported AVL model (41 sections at the strip edges, 4 x 40 per side). The AVL-style report's
-    e = CLff^2/(pi A CDff) agrees. Measured e = 0.998."""
+    e = CLff^2/(pi A CDff) of a run case at alpha = 4 deg agrees to 3e-3. Measured e = 0.9966 (near-field
+    CL), 0.9984 (Trefftz CLff, as AVL's e)."""
     m = load_avl(DATA / "elliptic.avl")
     ac = m.aircraft
     A = ac.reference.b**2 / ac.reference.S
@@ -61,6 +62,23 @@ def test_elliptic_span_efficiency():
     L = solve_vlm(ac.aero.lattice, ac.reference, 30.0, math.radians(4.0))
     e = L.CL**2 / (math.pi * A * L.CDi)
     assert e == pytest.approx(1.0, abs=0.01)
+
+
+def test_elliptic_report_span_efficiency(tmp_path):
+    """The AVL-style report of the elliptic wing (run case alpha -> alpha = 4 deg): e = CLff^2/(pi A CDff)
+    within 1 % of 1 and within 3e-3 of the near-field-lift value of VALIDATION.md's definition (CLff and
+    CLtot differ by 0.1 % on this lattice). Measured 0.9984."""
+    run = tmp_path / "e.run"
+    run.write_text(" Run case 1: a4\n alpha -> alpha = 4.0\n velocity = 30.0\n")
+    m = load_avl(DATA / "elliptic.avl")
+    case = avl_case(m.aircraft, run)
+    assert case.problem is None  # nothing to trim: an analysis at the given state
+    rep = avl_report(case, dict(case.data["fixed"]), derivatives=False)
+    f = rep["forces"]
+    assert f["e"] == pytest.approx(1.0, abs=0.01)
+    A = m.aircraft.reference.b**2 / m.aircraft.reference.S
+    assert f["e"] == pytest.approx(f["CLtot"] ** 2 / (math.pi * A * f["CDff"]), abs=3e-3)
+    assert f["CLff"] == pytest.approx(f["CLtot"], rel=2e-3)
 
 
 RECT_TOML = """
@@ -142,7 +160,7 @@ def test_cruise_trim_both_solvers(cruise_results):
     lateral controls vanish by symmetry (1e-10)."""
     case, rn, ri = cruise_results
     assert case.problem.trim_inputs == ("alpha", "aileron", "elevator", "rudder")
-    assert dict(case.problem.targets) == {"CL": 0.4, "Cl_s": 0.0, "Cm": 0.0, "Cn_s": 0.0} or True
+    assert case.data["targets"] == {"CL": 0.4, "Cl_s": 0.0, "Cm": 0.0, "Cn_s": 0.0}
     for r in (rn, ri):
         assert r.success, r.message
         assert r.outputs["CL"] == pytest.approx(0.4, abs=1e-9)
@@ -181,10 +199,10 @@ def test_c1_banked_turn(plane):
     S = 850 * 0.0254**2
     qbar = 0.5 * 1.225 * 15.0**2
     phi = math.radians(30.0)
-    assert case.problem.targets["CL"] == pytest.approx(W / (qbar * S * math.cos(phi)), rel=1e-12)
+    assert case.data["targets"]["CL"] == pytest.approx(W / (qbar * S * math.cos(phi)), rel=1e-12)
     om = 9.81 * math.tan(phi) / 15.0
-    assert case.problem.fixed["q"] == pytest.approx(om * math.sin(phi), rel=1e-12)
-    assert case.problem.targets["r_s"] == pytest.approx(om * math.cos(phi), rel=1e-12)
+    assert case.data["fixed"]["q"] == pytest.approx(om * math.sin(phi), rel=1e-12)
+    assert case.data["targets"]["r_s"] == pytest.approx(om * math.cos(phi), rel=1e-12)
     res = {s: case.run(s) for s in ("newton", "ipopt")}
     for r in res.values():
         assert r.success
@@ -204,8 +222,8 @@ def test_c2_loop(plane):
     W, S = 2.08 * 9.81, 850 * 0.0254**2
     CL = 2.0 * W / (0.5 * 1.225 * 15.0**2 * S)
     R = 2.08 / (0.5 * 1.225 * S * CL)
-    assert case.problem.targets["CL"] == pytest.approx(CL, rel=1e-12)
-    assert case.problem.fixed["q"] == pytest.approx(15.0 / R, rel=1e-12)
+    assert case.data["targets"]["CL"] == pytest.approx(CL, rel=1e-12)
+    assert case.data["fixed"]["q"] == pytest.approx(15.0 / R, rel=1e-12)
     r = case.run()
     assert r.success and abs(r.outputs["Cm"]) < 1e-9
 
@@ -216,10 +234,10 @@ def test_fixed_state_case_and_rate_conversion(plane):
     case = avl_case(plane.aircraft, DATA / "plane.run", 4)
     a = math.radians(3.0)
     ps = 0.01 * 2 * 12.0 / (100 * 0.0254)
-    assert case.problem.fixed["alpha"] == pytest.approx(a)
-    assert case.problem.fixed["rudder"] == pytest.approx(math.radians(2.0))
-    assert case.problem.fixed["p"] == pytest.approx(ps * math.cos(a))
-    assert case.problem.fixed["r"] == pytest.approx(ps * math.sin(a))
+    assert case.data["fixed"]["alpha"] == pytest.approx(a)
+    assert case.data["fixed"]["rudder"] == pytest.approx(math.radians(2.0))
+    assert case.data["fixed"]["p"] == pytest.approx(ps * math.cos(a))
+    assert case.data["fixed"]["r"] == pytest.approx(ps * math.sin(a))
     r = case.run()
     assert r.success and abs(r.outputs["Cl_s"]) < 1e-9
     rep = avl_report(case, r.inputs, derivatives=False)

@@ -8,7 +8,8 @@ an external program) exposes the *same* named ``casadi.Function``:
 
 * ``state`` = ``(alpha, beta, p, q, r)`` — angles [rad], body rates [rad/s];
 * ``controls`` = the model's ``control_names`` in order, deflections [rad] (``eta`` is the tail
-  incidence, positive leading edge up; control surfaces positive trailing edge down);
+  incidence, positive leading edge up; control surfaces positive trailing edge down, the rudder
+  trailing edge to port);
 * ``V`` air speed [m/s]; ``mach`` Mach number [-];
 * ``C`` = ``(CL, CD, CY, Cl, Cm, Cn)``: CL, CD, CY in wind axes, Cl, Cm, Cn body-axis moments about
   the aircraft's moment reference point, normalised by ``qbar S b``, ``qbar S cbar``, ``qbar S b``.

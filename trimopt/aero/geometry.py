@@ -18,7 +18,9 @@ Conventions
   span range ``eta_start .. eta_end`` (fractions of the surface's ``eta``, a strip belongs to the
   control when its mid-span ``eta`` lies inside the range). A positive deflection is a right-hand
   rotation about the hinge line pointing in the section-marching direction: trailing edge *down*
-  on a starboard wing or tail, trailing edge to *starboard* on a fin whose sections march upwards.
+  on a starboard wing or tail; on a fin (an unmirrored surface hinged mainly along z) trailing edge to
+  *port*, the classical rudder convention (CY > 0, Cn < 0). A mirrored twin fin needs
+  ``gain = -1, mirror_gain = -1`` for a classical rudder pair.
   On the mirrored half the deflection is ``mirror_gain * gain * delta`` in the mirror-image sense
   (``mirror_gain = +1``: symmetric, elevator/flap; ``-1``: antisymmetric, aileron).
 * **All-moving surface** (:class:`AllMoving`): the whole surface (both halves) rotates about an axis

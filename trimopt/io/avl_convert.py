@@ -1112,7 +1112,7 @@ def avl_report(case: AVLCase, inputs: dict, derivatives: bool = True) -> dict:
     qS = 0.5 * V * V * ref.S  # per unit density
     Fz = float(np.sum(gam_s * l[:, 1])) * V / qS
     Fy = float(np.sum(gam_s * -l[:, 2])) * V / qS
-    CLff = Fz * math.cos(a)
+    CLff = Fz  # Kutta–Joukowski in the Trefftz plane: lift = rho V sum(Gamma l_y)
     CYff = Fy
     CDff = loads.CDi
     A = ref.b**2 / ref.S

@@ -22,6 +22,9 @@ demo: $(STAMP)
 	MPLBACKEND=Agg $(PY) scripts/paper_fig2.py --output out/paper_fig2.png
 	MPLBACKEND=Agg $(PY) scripts/paper_fig4.py --output out/paper_fig4.png
 	MPLBACKEND=Agg $(PY) scripts/paper_fig3.py --summary out/rigid_vs_elastic.json --output out/paper_fig3.png
+	$(VENV)/bin/trimopt derivatives models/cases/transport_cruise_elastic_rom.toml --output out/derivatives_rom.json
+	MPLBACKEND=Agg $(PY) scripts/elastic_routes.py --output out/elastic_routes.md
+	MPLBACKEND=Agg $(PY) scripts/rom_divergence.py --output out/rom_divergence.png
 	@echo "figures and results in out/ (rigid vs elastic summary: out/rigid_vs_elastic.md)"
 
 test: $(STAMP)

@@ -24,6 +24,8 @@ EPILOG = """examples:
   trimopt sweep models/sweeps/mach_linear.toml -j 2 -o out/mach
   trimopt plot out/mach.jsonl --x mach --y alpha_deg,eta_deg --by altitude -o out/mach.png
   trimopt trim models/cases/linear_cruise.toml --solver ipopt --output out/cruise.json
+  trimopt trim models/avl/uav.avl --run models/avl/uav.run --case 1
+  trimopt convert models/avl/uav.avl --to toml --output out/uav.toml
   trimopt trim models/cases/linear_cruise_2x2.toml --jacobian ad --quiet
 
 exit codes: 0 trimmed, 1 trim failed (result still written), 2 bad input
@@ -88,6 +90,10 @@ def print_summary(result: TrimResult, problem, stream):
 
 
 def cmd_trim(args) -> int:
+    if str(args.case).lower().endswith(".avl"):
+        from trimopt.cli_avl import trim_avl
+
+        return trim_avl(args)
     from trimopt.io.case_file import load_case
 
     case = load_case(args.case, solver=args.solver, jacobian=args.jacobian)
@@ -281,6 +287,10 @@ def build_parser() -> argparse.ArgumentParser:
     verbosity.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     verbosity.add_argument("--verbose", "-v", action="store_true", help="print solver details")
     p.set_defaults(func=cmd_trim)
+    from trimopt.cli_avl import add_avl_commands, add_trim_avl_arguments
+
+    add_trim_avl_arguments(p)
+    add_avl_commands(sub)
     for name, func, helptext in (
             ("derivatives", cmd_derivatives, "trim, then print rigid / restrained / unrestrained derivatives"),
             ("divergence", cmd_divergence, "divergence dynamic pressure of the elastic aircraft")):

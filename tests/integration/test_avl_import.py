@@ -235,7 +235,9 @@ def test_fixed_state_case_and_rate_conversion(plane):
     a = math.radians(3.0)
     ps = 0.01 * 2 * 12.0 / (100 * 0.0254)
     assert case.data["fixed"]["alpha"] == pytest.approx(a)
-    assert case.data["fixed"]["rudder"] == pytest.approx(math.radians(2.0))
+    # plane.avl's rudder (gain +1 about the upward hinge line: trailing edge to starboard) is the negative
+    # of trimopt's classical rudder (trailing edge to port)
+    assert case.data["fixed"]["rudder"] == pytest.approx(-math.radians(2.0))
     assert case.data["fixed"]["p"] == pytest.approx(ps * math.cos(a))
     assert case.data["fixed"]["r"] == pytest.approx(ps * math.sin(a))
     r = case.run()
@@ -249,7 +251,7 @@ def test_report_in_avl_terms(plane, cruise_results):
     """AVL-style results: CLtot = target, CDtot = CDff + CDvis, CLff ≈ CLtot (Trefftz, 1 %), e within
     [0.8, 1.1], control settings in degrees; stability-axis derivatives: Cm_alpha < 0 (CG ahead of the
     neutral point), Cl'_p' < 0 (roll damping), Cn'_beta > 0 (weathercock), CL_alpha within 20 % of the
-    lifting-line estimate 2 pi A/(A + 2)."""
+    lifting-line estimate 2 pi A/(A + 2); control derivatives per AVL control (AVL's sign)."""
     case, rn, _ = cruise_results
     rep = avl_report(case, rn.inputs)
     f = rep["forces"]
@@ -260,6 +262,10 @@ def test_report_in_avl_terms(plane, cruise_results):
     assert rep["controls"]["elevator"] == pytest.approx(math.degrees(rn.inputs["elevator"]))
     d = rep["derivatives"]
     assert d["Cm_alpha"] < 0 and d["Cl'_p'"] < 0 and d["Cn'_beta"] > 0
+    # AVL's rudder here deflects the trailing edge to starboard: CY < 0, Cn > 0 per AVL rudder degree,
+    # the opposite of trimopt's classical rudder input
+    assert d["CY_rudder"] < 0 and d["Cn'_rudder"] > 0
+    assert plane.data["sources"]["avl"]["signs"]["rudder"] == -1.0
     A = (100 * 0.0254) ** 2 / (850 * 0.0254**2)
     assert d["CL_alpha"] == pytest.approx(2 * math.pi * A / (A + 2), rel=0.2)
 

@@ -554,7 +554,7 @@ def read_avl(path) -> AVLGeometry:
             ln, t2 = nxt("dX dY dZ")
             surf.translate = np.array(_floats(t2, path, ln, "TRANSLATE", 3, 3))
             continue
-        if key == "ANGL" or key == "AINC":
+        if key == "ANGL":
             need_surface(n, "ANGLE")
             ln, t2 = nxt("dAinc")
             surf.angle = _floats(t2, path, ln, "ANGLE", 1, 1)[0]

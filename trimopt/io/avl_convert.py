@@ -23,7 +23,11 @@ Conversion rules (AVL → trimopt)
   hinge vector scales the gain by its projection on the hinge line's spanwise direction (sign flip
   when it points the other way). ``Xhinge = 0`` over a whole symmetric surface → ``all_moving``; other
   leading-edge controls are not supported (warning). Names: ``elevator``/``aileron``/``rudder`` (any
-  case) → those trimopt inputs; others sanitised to identifiers.
+  case) → those trimopt inputs; others sanitised to identifiers. Signs: the trimopt inputs keep
+  trimopt's conventions (positive = trailing edge down; on an unmirrored fin trailing edge to port, the
+  classical rudder of trimopt's lattice); where AVL's positive deflection is the opposite,
+  ``delta_trimopt = -delta_AVL`` and ``sources.avl.signs`` records ``-1`` (run-file values and AVL-style
+  reports are converted with it).
 * ``CDCL`` → ``cd0 + cd2 cl²`` (exact when the polar's CL of minimum drag is 0 and both branches have
   the same curvature, else a least-squares fit over CL1..CL3 with a warning); header ``CDp`` →
   ``aero.vlm.CD0``.
@@ -70,7 +74,6 @@ from trimopt.io.avl import (
     AVLWarning,
     avl_chord_spacing,
     avl_span_spacing,
-    avl_spacing,
     naca4_camber_table,
     read_avl,
     read_mass,
@@ -347,14 +350,15 @@ def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file):
             if (cl_.sgn_dup != cr_.sgn_dup) and not (geom.iysym > 0 and surf.ydup is None):
                 raise ModelError(f"CONTROL {name!r}: SgnDup differs between the sections of one surface", file,
                                  f"line {cr_.line}")
+            # hinge line of the interval (AVL's default hinge vector), SI
+            d = le[i + 1] - le[i]
+            hl = np.array([d[0] + abs(chord[i + 1] * cr_.xhinge) - abs(chord[i] * cl_.xhinge), d[1], d[2]])
             # hinge-vector projection factor (AVL rotates about XYZhvec, trimopt about the hinge line)
             factor = 1.0
             hv = cl_.hvec * surf.scale
             if np.any(hv):
                 if reflect:
                     hv = hv * np.array([1.0, -1.0, 1.0])
-                d = le[i + 1] - le[i]
-                hl = np.array([d[0] + abs(chord[i + 1] * cr_.xhinge) - abs(chord[i] * cl_.xhinge), d[1], d[2]])
                 dyz = np.array([0.0, d[1], d[2]])
                 dyz /= np.linalg.norm(dyz)
                 u = hv / np.linalg.norm(hv)
@@ -367,7 +371,12 @@ def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file):
             g = gain * factor
             if reflect:
                 g = -sgn * g
-            rows.append(dict(i=i, xh=xh, gain=g, line=cl_.line))
+            axis = g * hl / np.linalg.norm(hl)  # physical rotation axis per unit AVL control variable
+            if not mirror and abs(hl[2]) > abs(hl[1]) and hl[2] > 0.0:
+                # trimopt's lattice turns a fin's hinge downwards (classical rudder: positive = trailing
+                # edge to port); AVL rotates about the upward hinge line
+                g = -g
+            rows.append(dict(i=i, xh=xh, gain=g, line=cl_.line, axis=axis))
         if any(r["xh"] <= 0.0 for r in rows):
             whole = (all(r["xh"] == 0.0 for r in rows) and len(rows) == k - 1 and len({r["gain"] for r in rows}) == 1
                      and rows[0]["gain"] == 1.0 and (not mirror or sgn == 1.0) and not reflect)
@@ -386,14 +395,15 @@ def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file):
             if merged and merged[-1]["i1"] == r["i"] and merged[-1]["xh"] == r["xh"] and merged[-1]["gain"] == r["gain"]:
                 merged[-1]["i1"] = r["i"] + 1
             else:
-                merged.append(dict(i0=r["i"], i1=r["i"] + 1, xh=r["xh"], gain=r["gain"], line=r["line"]))
+                merged.append(dict(i0=r["i"], i1=r["i"] + 1, xh=r["xh"], gain=r["gain"], line=r["line"],
+                                   axis=r["axis"]))
         for mrow in merged:
             if not 0.0 < mrow["xh"] < 1.0:
                 raise ModelError(f"CONTROL {name!r}: Xhinge must lie in (0, 1) for a trailing-edge control, got "
                                  f"{mrow['xh']:g}", file, f"line {mrow['line']}")
             controls.append(dict(name=tname, hinge_xc=float(mrow["xh"]), span_start=float(eta[mrow["i0"]]),
                                  span_end=float(eta[mrow["i1"]]), gain=float(mrow["gain"]),
-                                 mirror_gain=float(sgn if mirror else 1.0)))
+                                 mirror_gain=float(sgn if mirror else 1.0), _axis=mrow["axis"]))
             lines.append((f"controls[{len(controls) - 1}]", mrow["line"]))
     return controls, all_moving, lines
 
@@ -512,6 +522,23 @@ def model_data(geom: AVLGeometry, mass: AVLMass | None = None, camber_dir: str =
                 components[name] = int(surf.component)
             surfaces.append(tab)
 
+    # trimopt sign convention (positive = trailing edge down / classical rudder): an AVL control whose
+    # dominant gain is negative in trimopt's hinge sense becomes delta_trimopt = -delta_AVL
+    # (judged on the physical rotation axis A of the piece with the largest gain: trailing edge down is
+    # A_y > 0 for a mainly spanwise hinge, trailing edge to port is A_z < 0 for a mainly vertical one)
+    dominant: dict = {}
+    for tab in surfaces:
+        for c in tab.get("controls", []):
+            A = c.pop("_axis")
+            positive = bool(A[1] > 0.0) if abs(A[1]) >= abs(A[2]) else bool(A[2] < 0.0)
+            if c["name"] not in dominant or abs(c["gain"]) > dominant[c["name"]][0] + 1e-12:
+                dominant[c["name"]] = (abs(c["gain"]), positive)
+    signs = {k: (1.0 if pos else -1.0) for k, (_, pos) in dominant.items()}
+    for tab in surfaces:
+        for c in tab.get("controls", []):
+            c["gain"] = float(signs[c["name"]] * c["gain"])
+        if "all_moving" in tab:
+            signs[tab["all_moving"]["input"]] = 1.0
     used_controls = []
     for tab in surfaces:
         for c in tab.get("controls", []):
@@ -528,6 +555,7 @@ def model_data(geom: AVLGeometry, mass: AVLMass | None = None, camber_dir: str =
     ref_point = [float(v) for v in geom.xyzref * L]
     avl_src = dict(file=str(file), title=geom.title, mach=float(geom.mach), cdp=float(geom.cdp),
                    iysym=int(geom.iysym), controls={t: a for a, t in cmap.items()},
+                   signs={t: float(signs.get(t, 1.0)) for t in cmap.values()},
                    units=dict(length=units.length, mass=units.mass, time=units.time, named_length=units.named_length,
                               named_mass=units.named_mass, named_time=units.named_time, names=list(units.names)))
     if mass is not None:
@@ -778,6 +806,7 @@ class AVLCase:
     setup: str
     cdo: float
     avl_controls: dict
+    avl_signs: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     data: dict = field(default_factory=dict)
 
@@ -847,6 +876,7 @@ def avl_case(aircraft, run_file, index: int | None = None, setup: str = "run", s
     src = _avl_source(aircraft, run_file)
     units = _units_of(src)
     t2a = dict(src.get("controls", {}))  # trimopt -> AVL
+    csign = {t: float(v) for t, v in dict(src.get("signs", {})).items()}  # delta_trimopt = sign * delta_AVL
     a2t = {a: t for t, a in t2a.items()}
     all_avl = list(a2t)
     cases = read_run(run_file, all_avl)
@@ -971,8 +1001,10 @@ def avl_case(aircraft, run_file, index: int | None = None, setup: str = "run", s
         return a2t[var]
 
     def direct_si(var, value):
-        if var in ("alpha", "beta") or var in a2t:
+        if var in ("alpha", "beta"):
             return math.radians(value)
+        if var in a2t:
+            return csign.get(a2t[var], 1.0) * math.radians(value)
         length = b if var in ("pb/2V", "rb/2V") else cbar
         return value * 2.0 * V / length
 
@@ -1048,7 +1080,8 @@ def avl_case(aircraft, run_file, index: int | None = None, setup: str = "run", s
     newton_kw = {} if jacobian is None else {"jacobian": jacobian}
     return AVLCase(path=f, name=case.name, index=case.index, model=model, condition=condition, problem=problem,
                    solver=solver, newton=NewtonOptions(**newton_kw), ipopt=IpoptOptions(), mach=mach, setup=setup,
-                   cdo=cdo, avl_controls=t2a, notes=notes, data={"fixed": fixed, "targets": targets})
+                   cdo=cdo, avl_controls=t2a, avl_signs=csign, notes=notes,
+                   data={"fixed": fixed, "targets": targets})
 
 
 # ----------------------------------------------------------------------------------------------
@@ -1130,11 +1163,20 @@ def avl_report(case: AVLCase, inputs: dict, derivatives: bool = True) -> dict:
                    "CDind": loads.CDi_nearfield, "CLff": CLff, "CDff": CDff, "CYff": CYff, "e": e,
                    "Sref": ref.S, "Cref": ref.cbar, "Bref": ref.b, "Xref": float(ref.point_g[0]),
                    "Yref": float(ref.point_g[1]), "Zref": float(ref.point_g[2])},
-        "controls": {case.avl_controls.get(c, c): math.degrees(float(inputs.get(c, 0.0))) for c in model.control_names},
+        "controls": {case.avl_controls.get(c, c): case.avl_signs.get(c, 1.0) * math.degrees(float(inputs.get(c, 0.0)))
+                     for c in model.control_names},
     }
     if derivatives:
         d = stability_derivatives(model, inputs, cond)
-        report["derivatives"] = stability_axis_derivatives(d, a)
+        sd = stability_axis_derivatives(d, a)
+        out = {}
+        for key, v in sd.items():
+            coeff, var = key.split("_", 1)
+            if var in model.control_names:  # per AVL control variable (AVL's sign), per rad
+                out[f"{coeff}_{case.avl_controls.get(var, var)}"] = case.avl_signs.get(var, 1.0) * v
+            else:
+                out[key] = v
+        report["derivatives"] = out
         report["neutral_point"] = {"Xnp": d.neutral_point_x_g, "static_margin": d.static_margin}
     return report
 

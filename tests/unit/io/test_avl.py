@@ -6,7 +6,6 @@ file, RUNGET run files, amake.f control and duplicate rules) as described in the
 
 from __future__ import annotations
 
-import math
 import warnings
 from pathlib import Path
 
@@ -122,8 +121,11 @@ def test_keyword_file_reads_every_keyword_and_warns_about_unsupported_ones():
     assert ctl["flap"]["span_start"] == 0.0 and ctl["flap"]["span_end"] == 0.5
     assert ctl["aileron"]["span_start"] == 0.5 and ctl["aileron"]["span_end"] == 1.0
     assert ctl["aileron"]["mirror_gain"] == -1.0 and ctl["flap"]["mirror_gain"] == 1.0
-    assert ctl["Flap_2"]["gain"] == -0.5  # hinge vector (0, -1, 0) points against the hinge line
-    assert m.data["surfaces"][1]["controls"][0]["gain"] == -1.0
+    # hinge vector (0, -1, 0) points against the hinge line: AVL's positive Flap-2 is trailing edge up,
+    # so the trimopt input (positive trailing edge down) is delta = -delta_AVL
+    assert ctl["Flap_2"]["gain"] == 0.5 and m.data["sources"]["avl"]["signs"]["Flap_2"] == -1.0
+    # fin: AVL gain -1 about the upward hinge line = trailing edge to port = trimopt's classical rudder
+    assert m.data["surfaces"][1]["controls"][0]["gain"] == 1.0 and m.data["sources"]["avl"]["signs"]["rudder"] == 1.0
     assert m.control_map == {"flap": "flap", "Flap-2": "Flap_2", "aileron": "aileron", "rudder": "rudder"}
     assert m.aircraft.aero.control_names == ("flap", "Flap_2", "aileron", "rudder")
 
@@ -273,8 +275,9 @@ def test_left_defined_duplicate_is_the_mirror_image(tmp_path):
     """A wing half defined on the y <= 0 side (sections marching +y, tip to root) with YDUPLICATE 0 is
     reflected onto y >= 0: lift, drag, pitching moment and the flap effect equal those of the same wing
     defined on the right; at beta != 0 the lateral coefficients are mirror images (CY, Cl, Cn change
-    sign with beta), and the aileron's roll effect changes sign (AVL: SgnDup applies to the image,
-    which is now the right half). Tolerance 1e-10 (same lattice)."""
+    sign with beta). AVL's aileron there deflects the left trailing edge down (SgnDup applies to the image,
+    now the right half): the trimopt input keeps trimopt's sense (right trailing edge down) with the AVL
+    sign -1 recorded. Tolerance 1e-10 (same lattice)."""
     right = WING.format(ns=8, ydup=0.0, extra="", y0=0.0, y1=2.0, y2=4.0, t0=2.0, t1=1.0, t2=-1.0, cam=CAMBER)
     # mirror image, listed tip -> root so that the sections march in +y (nose-up Ainc, as AVL)
     left = """SURFACE
@@ -297,8 +300,9 @@ SECTION
 {cam}CONTROL
 flap 1.0 0.7 0 0 0 1
 """.format(cam=CAMBER)
-    a = quiet_load(write(tmp_path, HEADER + right, "r.avl")).aircraft
-    b = quiet_load(write(tmp_path, HEADER + left, "l.avl")).aircraft
+    ma = quiet_load(write(tmp_path, HEADER + right, "r.avl"))
+    mb = quiet_load(write(tmp_path, HEADER + left, "l.avl"))
+    a, b = ma.aircraft, mb.aircraft
     # spanwise uniform spacing, reversed order: identical strips
     ca0, cb0 = coefficients(a, beta=0.0), coefficients(b, beta=0.0)
     assert np.allclose(ca0, cb0, atol=1e-10)
@@ -311,8 +315,12 @@ flap 1.0 0.7 0 0 0 1
     assert fa[0] > 0 and np.allclose(fa, fb, atol=1e-10)
     aa = coefficients(a, beta=0.0, controls={"aileron": d}) - ca0
     ab = coefficients(b, beta=0.0, controls={"aileron": d}) - cb0
-    assert aa[3] < 0  # right TE down: roll left
-    assert ab[3] == pytest.approx(-aa[3], rel=1e-9)
+    assert aa[3] < 0  # trimopt's aileron: right trailing edge down, roll left
+    # in (b) AVL's positive aileron is the left trailing edge down (SgnDup on the right image): the trimopt
+    # input keeps trimopt's sense and the AVL sign is carried in sources.avl.signs
+    assert np.allclose(ab, aa, atol=1e-10)
+    sa, sb = (m.data["sources"]["avl"]["signs"] for m in (ma, mb))
+    assert sa == {"flap": 1.0, "aileron": 1.0} and sb == {"flap": 1.0, "aileron": -1.0}
 
 
 def test_offset_duplicate_is_an_explicit_reflected_surface(tmp_path):
@@ -366,6 +374,7 @@ def test_mass_file_parallel_axis_and_units():
     assert m.units.length == 0.0254 and m.units.mass == 0.001
 
 
+@pytest.mark.filterwarnings("ignore::trimopt.io.avl.AVLWarning")
 @pytest.mark.parametrize("text, line, needle", [
     ("Lunit = 0.0254 furlong\n1 0 0 0\n", 1, "unrecognised unit"),
     ("Lunit = abc m\n1 0 0 0\n", 1, "expected a number"),
@@ -464,3 +473,50 @@ def test_spacing_warning_only_when_inexact():
     assert not [w for w in rec if issubclass(w.category, AVLSpacingWarning)]
     with pytest.warns(AVLSpacingWarning, match="line 8: surface 'Wing'"):
         load_avl(DATA / "plane.avl")
+
+
+def test_iysym_half_model_equals_yduplicate(tmp_path):
+    """IYsym = 1 (AVL's symmetric half model) mirrors every surface with symmetric images: the same
+    coefficients as YDUPLICATE 0 with SgnDup = +1; an antisymmetric SgnDup is warned about. 1e-12."""
+    body = WING.format(ns=8, ydup=0.0, extra="", y0=0.0, y1=2.0, y2=4.0, t0=2.0, t1=1.0, t2=-1.0, cam=CAMBER)
+    sym = HEADER.replace("0 0 0.0", "1 0 0.0") + body.replace("YDUPLICATE\n0.0\n", "")
+    ref = quiet_load(write(tmp_path, HEADER + body.replace("0.75 0 0 0 -1", "0.75 0 0 0 1"), "a.avl")).aircraft
+    with pytest.warns(AVLWarning, match="IYsym = 1"):
+        got = load_avl(write(tmp_path, sym, "b.avl")).aircraft
+    for ctl in (None, {"aileron": 0.02}, {"flap": 0.02}):
+        assert np.allclose(coefficients(ref, beta=0.0, controls=ctl), coefficients(got, beta=0.0, controls=ctl),
+                           atol=1e-12)
+
+
+def test_whole_chord_control_becomes_all_moving_and_le_control_is_warned(tmp_path):
+    """Xhinge = 0 on every section of a symmetric surface (whole-chord deflection about the LE) → trimopt
+    all_moving surface; a leading-edge control (Xhinge < 0) is not supported: warning, no input."""
+    text = HEADER + """SURFACE
+Tail
+4 0.0 6 0.0
+YDUPLICATE
+0.0
+SECTION
+0 0 0 1 0
+CONTROL
+elevator 1.0 0.0 0 0 0 1
+CONTROL
+slat 1.0 -0.2 0 0 0 1
+SECTION
+0 2 0 1 0
+CONTROL
+elevator 1.0 0.0 0 0 0 1
+CONTROL
+slat 1.0 -0.2 0 0 0 1
+"""
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        m = load_avl(write(tmp_path, text))
+    tab = m.data["surfaces"][0]
+    assert tab["all_moving"] == {"input": "elevator", "hinge_x": 0.0, "hinge_z": 0.0}
+    assert "controls" not in tab
+    assert any("slat" in str(w.message) and "line 16" in str(w.message) for w in rec)
+    assert m.aircraft.aero.control_names == ("elevator",)
+    base = coefficients(m.aircraft, beta=0.0)
+    up = coefficients(m.aircraft, beta=0.0, controls={"elevator": 0.02})
+    assert up[0] > base[0]  # trailing edge down = leading edge up: more lift

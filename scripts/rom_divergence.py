@@ -1,0 +1,94 @@
+"""Elastic/rigid lift ratio and tip twist against dynamic pressure, up to divergence (issue 5).
+
+Left: the straight elastic wing of ``models/straight_wing.toml`` — the reduced-order model on the VLM
+and the strip-theory closed form ``tan(λs)/(λs)``, each up to its divergence pressure.
+Right: the CRM-class transport's elastic wing (route "rom") at its cruise angle of attack: lift ratio
+and streamwise tip twist against q̄, with the cruise q̄ and the divergence q̄ marked.
+
+Usage: ``python scripts/rom_divergence.py [--output out/rom_divergence.png]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import casadi as ca  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from trimopt.aero.factory import make_aero_model  # noqa: E402
+from trimopt.flight.conditions import FlightCondition  # noqa: E402
+from trimopt.io.model_file import load_aircraft  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def ratio_curve(rom, alpha, controls, rho, q_max, n=40):
+    """(q, lift ratio, tip twist [rad]) at fixed α over 0 < q < q_max."""
+    rig, ela = rom.variant("rigid").function(), rom.variant("restrained").function()
+    st = [alpha, 0.0, 0.0, 0.0, 0.0]
+    qs, ratios, twists = [], [], []
+    for q in np.linspace(0.01, 0.98, n) * q_max:
+        V = math.sqrt(2 * q / rho)
+        ratios.append(float(ela(st, controls, V, 0)[0]) / float(rig(st, controls, V, 0)[0]))
+        twists.append(rom.tip_deflection_twist(np.array(st), np.asarray(controls, float), V)[1])
+        qs.append(q)
+    return np.array(qs), np.array(ratios), np.array(twists)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", default=str(ROOT / "out/rom_divergence.png"))
+    args = parser.parse_args(argv)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5))
+
+    wing = load_aircraft(ROOT / "models/straight_wing.toml")
+    rom = make_aero_model(wing, mach=0.0, rho=1.225, route="rom")
+    qD = rom.divergence_qbar()
+    q, ratio, _ = ratio_curve(rom, 0.02, ca.DM(0, 1), 1.225, qD)
+    GJ, c, s, a, e = 2.0e6, 2.0, 10.0, 2 * math.pi, 0.15
+    q_strip = math.pi**2 * GJ / (4 * a * e * c**2 * s**2)
+    qq = np.linspace(0.01, 0.98, 200) * q_strip
+    ls = np.sqrt(qq * a * e * c**2 / GJ) * s
+    ax1.plot(q / 1e3, ratio, label=f"VLM reduced-order model (q_D = {qD / 1e3:.1f} kPa)")
+    ax1.plot(qq / 1e3, np.tan(ls) / ls, "--", label=f"strip theory tan(λs)/(λs) (q_D = {q_strip / 1e3:.1f} kPa)")
+    ax1.set_ylim(0.9, 6)
+    ax1.set_xlabel("dynamic pressure q̄ [kPa]")
+    ax1.set_ylabel("elastic / rigid lift at fixed α")
+    ax1.set_title("straight wing, A = 10, e = 0.15 c, GJ = 2 MN m²")
+    ax1.grid(True, alpha=0.3)
+    ax1.legend()
+
+    ac = load_aircraft(ROOT / "models/transport.toml")
+    cond = FlightCondition.from_mach(0.85, 10000.0)
+    rom_t = make_aero_model(ac, mach=cond.mach, rho=cond.rho, route="rom")
+    qD_t = rom_t.divergence_qbar()
+    controls = ca.DM([math.radians(2.0), 0, 0, 0])
+    q_max = min(qD_t, 20 * cond.qbar)
+    q, ratio, twist = ratio_curve(rom_t, math.radians(1.5), controls, cond.rho, q_max, n=30)
+    ax2.plot(q / 1e3, ratio, label="elastic / rigid CL")
+    ax2.axvline(cond.qbar / 1e3, color="k", linestyle=":", label=f"cruise q̄ = {cond.qbar / 1e3:.1f} kPa")
+    ax2.set_xlabel("dynamic pressure q̄ [kPa]")
+    ax2.set_ylabel("elastic / rigid CL at α = 1.5°")
+    ax3 = ax2.twinx()
+    ax3.plot(q / 1e3, np.degrees(twist), color="C1", label="tip washout (streamwise)")
+    ax3.set_ylabel("streamwise tip twist [deg]", color="C1")
+    ax2.set_title(f"CRM-class transport wing (swept): divergence q̄ = {qD_t / 1e3:.0f} kPa "
+                  f"({qD_t / cond.qbar:.0f}× cruise)")
+    ax2.grid(True, alpha=0.3)
+    ax2.legend(loc="lower left")
+    fig.tight_layout()
+    out = Path(args.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -110,7 +110,7 @@ def build_solver(problem: TrimProblem, options: IpoptOptions):
     if ckey in cache:
         return cache[ckey]
     zs = ca.MX.sym("zs", problem.n)
-    p = ca.MX.sym("p", len(problem.model.input_names) + len(problem.model.env_names))
+    p = ca.MX.sym("p", problem.n_parameters)
     x, y, q = problem.expressions(zs * ca.DM(problem.input_scale), p)
     if problem.m == problem.n:
         kind, f, g = "feasibility", ca.MX(0), q

@@ -213,20 +213,25 @@ class TrimProblem:
         """Number of trim outputs."""
         return len(self.trim_outputs)
 
+    @property
+    def n_parameters(self) -> int:
+        """Length of ``p = [x_base, env, ŷ]``."""
+        return len(self.model.input_names) + len(self.model.env_names) + self.m
+
     def expressions(self, z, p):
-        """Symbolic ``(x, y, q)`` for MX symbols ``z`` (n,) in SI and ``p = [x_base, env]``."""
-        nx = len(self.model.input_names)
+        """Symbolic ``(x, y, q)`` for MX symbols ``z`` (n,) in SI and ``p = [x_base, env, ŷ]``."""
+        nx, ne = len(self.model.input_names), len(self.model.env_names)
         x = p[:nx]
         for i, name in enumerate(self.trim_inputs):
             x[self.model.input_index(name)] = z[i]
-        y = self.model.function(x, p[nx:])
+        y = self.model.function(x, p[nx:nx + ne])
         sel = [self.model.output_index(n) for n in self.trim_outputs]
-        q = (ca.DM(self.y_hat) - y[sel]) / ca.DM(self.output_scale)
+        q = (p[nx + ne:] - y[sel]) / ca.DM(self.output_scale)
         return x, y, q
 
     def _compile(self):
         z = ca.MX.sym("z", self.n)
-        p = ca.MX.sym("p", len(self.model.input_names) + len(self.model.env_names))
+        p = ca.MX.sym("p", self.n_parameters)
         x, y, q = self.expressions(z, p)
         self.residual_function = ca.Function("trim_residual", [z, p], [q, y], ["z", "p"], ["q", "y"])
         self.jacobian_function = ca.Function(
@@ -243,8 +248,40 @@ class TrimProblem:
         return np.clip(z0, self.lower, self.upper)
 
     def parameters(self) -> np.ndarray:
-        """The parameter vector ``p = [x_base, env]``."""
-        return np.concatenate([self.x_base, self.condition.env()])
+        """The parameter vector ``p = [x_base, env, ŷ]`` of the compiled functions."""
+        return np.concatenate([self.x_base, self.condition.env(), self.y_hat])
+
+    def retarget(self, condition: FlightCondition | None = None, fixed: Mapping[str, float] | None = None,
+                 targets: Mapping[str, float] | None = None, initial: Mapping[str, float] | None = None):
+        """Change the flight condition, fixed inputs, target values or initial guess in place.
+
+        Nothing is recompiled (they all enter ``p``): this is how sweeps move from point to point.
+        ``V`` follows a new condition unless it is given in ``fixed``; the thrust bound follows the
+        density. Names must be those of the problem (new trim inputs or outputs need a new problem).
+        """
+        if condition is not None:
+            self.condition = condition
+            if "V" not in self.trim_inputs:
+                self.x_base[self.model.input_index("V")] = condition.V
+            if "thrust" in self.trim_inputs and self.model.aircraft.engines:
+                i = self.trim_inputs.index("thrust")
+                self.upper[i] = self.model.max_thrust(condition.rho)
+        for name, value in dict(fixed or {}).items():
+            if name in self.trim_inputs or name not in self.model.input_names:
+                raise ModelError(f"'{name}' is not a fixed input of this problem", self.source, f"trim.fixed.{name}")
+            self.x_base[self.model.input_index(name)] = self._finite(value, f"trim.fixed.{name}")
+        for name, value in dict(targets or {}).items():
+            if name not in self.trim_outputs:
+                raise ModelError(f"'{name}' is not a trim output of this problem", self.source,
+                                 f"trim.targets.{name}")
+            self.targets[name] = self._finite(value, f"trim.targets.{name}")
+        self.y_hat = np.array([self.targets[n] for n in self.trim_outputs])
+        for name, value in dict(initial or {}).items():
+            if name not in self.trim_inputs:
+                raise ModelError(f"'{name}' is not a trim input", self.source, f"trim.initial.{name}")
+            self.z0[self.trim_inputs.index(name)] = self._finite(value, f"trim.initial.{name}")
+        self.z0 = np.clip(self.z0, self.lower, self.upper)
+        return self
 
     # ------------------------------------------------------------------ numeric evaluation
     def _call(self, fn, z):

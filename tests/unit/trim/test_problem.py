@@ -60,3 +60,24 @@ def test_invalid_problem_is_model_error(flight3, cruise_condition, kwargs, key):
     with pytest.raises(ModelError) as info:
         TrimProblem(flight3, cruise_condition, base.pop("inputs"), base.pop("targets"), **base)
     assert info.value.key == key
+
+
+def test_retarget_without_rebuild(flight3, cruise_condition):
+    """Changing condition, targets and fixed values reuses the compiled functions and gives the same
+    trim as a freshly built problem (1e-12)."""
+    from trimopt.flight.conditions import FlightCondition
+    from trimopt.trim.newton import solve_newton
+    from trimopt.trim.nlp import solve_ipopt
+
+    p = make_problem(flight3, cruise_condition, "climb", gamma=0.02)
+    f = p.residual_function
+    new = FlightCondition.from_mach(0.7, 6000.0)
+    p.retarget(condition=new, targets={"gamma": 0.04})
+    assert p.residual_function is f
+    fresh = make_problem(flight3, new, "climb", gamma=0.04)
+    for solve in (solve_newton, solve_ipopt):
+        a, b = solve(p), solve(fresh)
+        assert a.success and np.allclose(a.z, b.z, rtol=1e-12, atol=1e-12)
+    assert p.upper[p.trim_inputs.index("thrust")] == fresh.upper[fresh.trim_inputs.index("thrust")]
+    with pytest.raises(ModelError):
+        p.retarget(targets={"CL": 0.5})

@@ -163,7 +163,8 @@ def _elastic(aircraft: Aircraft, mach: float, rho: float, coupling, route: str, 
         from trimopt.elastic.linear_vlm import LinearVLM
 
         loads = LinearVLM(data.lattice, aircraft.reference, mach, data.control_names, rho)
-    link = ElasticCoupling(loads, beam, spec.surface)
+    inertia = (aircraft.mass.mass, aircraft.reference.S) if spec.inertial_relief else None
+    link = ElasticCoupling(loads, beam, spec.surface, inertia=inertia)
     if route == "rom":
         from trimopt.elastic.rom import ReducedOrderAeroelastic
 

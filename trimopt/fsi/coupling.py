@@ -155,9 +155,13 @@ class ElasticCoupling:
         Starboard beam (``trimopt.structure.wing.build_wing_beam``); root clamped.
     surface : str
         Name of the elastic surface in the lattice.
+    inertia : (float, float), optional
+        ``(aircraft mass [kg], reference area S [m^2])``: inertial relief — each coupling iteration
+        also loads the beam with the wing's own inertia at the load factor ``n = CL q̄ S / (m g)`` of
+        its aerodynamic solve (needs ``mass_per_length`` in the beam).
     """
 
-    def __init__(self, vlm, beam, surface: str):
+    def __init__(self, vlm, beam, surface: str, inertia=None):
         lat = vlm.lattice
         names = [s.name for s in lat.surfaces]
         if surface not in names:
@@ -178,6 +182,9 @@ class ElasticCoupling:
                                                           rib_ids=beam.spec.point_nodes)
             self.displacement_ops[s] = self.spline.operator((lat.corners_g[idx] * mirror).reshape(-1, 3))
         self.n_points = pts.shape[0]
+        self.inertia = inertia
+        if inertia is not None and beam.spec.mass_per_length is None:
+            raise ModelError("inertial relief needs the wing's mass per length", key="structure.mass_per_length_root")
 
     def corner_displacements(self, u_points) -> np.ndarray:
         """Lattice-corner displacements (n_panels, 4, 3) [m] from point displacements (2, m, 3)."""
@@ -233,7 +240,13 @@ class ElasticCoupling:
         for k in range(1, opts.max_iterations + 1):
             self.vlm.set_deformation(self.corner_displacements(u) if np.any(u) else None)
             loads = self.vlm.loads(state, controls, V, mach)
-            u_new, defl, cons = self.structural_response(loads, extra_nodal_loads)
+            nodal = extra_nodal_loads
+            if self.inertia is not None:
+                mass, S = self.inertia
+                n_load = loads.coefficients[0] * 0.5 * self.vlm.rho * V**2 * S / (mass * 9.80665)
+                relief = self.beam.inertial_loads(n_load)
+                nodal = relief if nodal is None else nodal + relief
+            u_new, defl, cons = self.structural_response(loads, nodal)
             C = loads.coefficients
             r = u_new - u
             res = float(np.linalg.norm(r))

@@ -127,3 +127,19 @@ def test_trim_above_divergence_is_a_status_not_numbers():
         assert r.status is TrimStatus.DIVERGENCE and not r.success
         assert "divergence pressure" in r.message
         assert math.isnan(r.outputs["CL"])
+
+
+def test_inertial_relief_same_in_both_routes():
+    """With the wing's inertia at n = L/W (inertial relief) the ROM and the partitioned loop on the same
+    linear aerodynamics still agree (1e-6°), and the relief lowers the elastic α (less bending wash-out)."""
+    ov = {"aircraft.structure.inertial_relief": True}
+    base = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml").run()
+    rom = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml", overrides=ov).run()
+    part = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml",
+                     overrides={**ov, "model.route": "partitioned_linear", "newton.jacobian": "fd",
+                                "newton.fd_step": 1e-5}).run()
+    assert rom.success and part.success
+    for name in ("alpha", "eta"):
+        assert abs(math.degrees(rom.inputs[name] - part.inputs[name])) < 1e-6
+    assert rom.inputs["alpha"] < base.inputs["alpha"]
+    assert part.extra["coupling"]["tip_deflection"] < 0.8 * 1.8

@@ -7,7 +7,8 @@ Measured in one run, printed side by side (nothing here asserts on time):
                    and Cm = 0, Newton with exact AD Jacobians). "build" is ``load_case`` (lattice, influence
                    matrix and LU, beam, transfer operators, flexibility modes, ROM matrices); "trim" is
                    ``case.run("newton")`` (the CasADi graph is built on its first evaluation, so it is inside
-                   "trim", as is the divergence check of the precheck);
+                   "trim", as is the divergence check of the precheck). Once with all flexibility modes (the
+                   case file: exact) and once truncated to 20 modes per side (``model.n_modes``);
 * ``partitioned``  the same trim through the partitioned FSI loop (``transport_cruise_elastic.toml``:
                    FD Newton, every FD column a full VLM <-> beam equilibrium);
 * ``rom 60x8``     the ROM trim of the same aircraft with the wing at 60 spanwise x 8 chordwise panels per
@@ -61,6 +62,7 @@ OAS_NODES = N_SPAN + 1  # tube FEM nodes per side (one per spanwise mesh station
 OAS_ALPHA_DEG = 5.0
 OAS_THICKNESS_SCALE = 1.0 / 8.0  # of the documented example's thickness_cp = [0.1, 0.2, 0.3] m
 TRUNCATED_MODES = 60  # per side, for the 61-node beam
+ROM_MODES = 20  # per side: the truncated basis of the transport as modelled (all: 450 in all)
 
 
 def wing_overrides(n_span: int, n_chord: int, n_nodes: int | None = None, n_modes: int | None = None) -> dict:
@@ -164,8 +166,8 @@ def oas_problem(om, n_span, n_chord, alpha_deg, V, rho, a, mach):
 def run_oas(flight: dict) -> dict | str:
     """Timed OAS analysis, or the reason it was skipped."""
     try:
-        import openmdao.api as om
         import openaerostruct  # noqa: F401
+        import openmdao.api as om
     except Exception as err:  # ImportError, or a broken install
         return f"OpenAeroStruct not importable ({type(err).__name__}: {err}); pip install openaerostruct"
     with warnings.catch_warnings():
@@ -207,6 +209,7 @@ def main(argv=None) -> int:
     args = parser.parse_args([] if argv is None and __name__ != "__main__" else argv)
 
     runs = [("rom", "24x8, beam 25 nodes, all modes", ROM_CASE, None),
+            ("rom", f"24x8, beam 25 nodes, {ROM_MODES} modes/side", ROM_CASE, {"model.n_modes": ROM_MODES}),
             ("partitioned", "24x8, beam 25 nodes, FD Newton", PARTITIONED_CASE, None),
             ("rom 60x8", "beam 25 nodes, all modes", ROM_CASE, wing_overrides(N_SPAN, N_CHORD)),
             ("rom 60x8", f"beam {OAS_NODES} nodes, {TRUNCATED_MODES} modes/side", ROM_CASE,
@@ -229,30 +232,33 @@ def main(argv=None) -> int:
         print(f"{label:>12} {detail:<32} {row['panels']:6d} {modes:>5} {row['iterations']:4d} {row['analyses']:5d} "
               f"{row['build']:8.2f} {row['trim']:7.2f} {row['total']:8.2f} {row['alpha_deg']:9.4f} "
               f"{row.get('tip', math.nan):6.2f}{flag}")
-    print(f"{'':>12} anal. = coupled analyses: Newton iterations (ROM, one graph evaluation each) or FSI solves "
-          f"(partitioned; coupling iterations: {rows[1][2].get('coupling', -1)})")
+    part = next(r for label, _, r in rows if label == "partitioned")
+    print(f"{'':>12} anal. = coupled analyses: Newton iterations (ROM: one graph evaluation each) or FSI solves")
+    print(f"{'':>12} (partitioned: {part.get('coupling', -1)} coupling iterations, i.e. VLM solves, in all)")
     if isinstance(oas, str):
         print(f"\nOpenAeroStruct: {oas}")
         return 0
-    setup = oas["setup"] + oas["final_setup"]
-    print(f"\nOpenAeroStruct {N_SPAN}x{N_CHORD} CRM half wing (symmetry, {oas['panels']} panels), tube FEM "
-          f"{OAS_NODES} nodes, NonlinearBlockGS+Aitken: setup {oas['setup']:.2f} s + final_setup "
-          f"{oas['final_setup']:.2f} s, run_model {oas['run']:.2f} s ({oas['iterations']} NLBGS iterations), "
-          f"re-run at alpha + 0.5 deg {oas['rerun']:.2f} s ({oas['rerun_iterations']} iterations)")
-    print(f"{'':>15}lift {oas['lift'] / 1e6:.2f} MN (trimopt trim: {rows[0][2]['lift'] / 1e6:.2f} MN incl. tail), "
-          f"tip deflection {oas['tip']:.2f} m, wing structural mass {oas['mass'] / 1e3:.1f} t")
-    oas_total = setup + oas["run"]
-    print(f"\n{'OAS time / trimopt time':<45} {'with setup':>10} {'w/o setup':>10} {'vs OAS re-run':>13}")
-    print(f"{'(with: OAS setup+run vs build+trim; w/o: run vs trim; re-run: warm OAS run vs trim)':<45}")
+    print(f"\nOpenAeroStruct {N_SPAN}x{N_CHORD} CRM half wing (symmetry: {oas['panels']} panels), tube FEM "
+          f"{OAS_NODES} nodes, NonlinearBlockGS + Aitken, alpha {OAS_ALPHA_DEG:g} deg:")
+    print(f"{'':>12} setup {oas['setup']:.2f} s + final_setup {oas['final_setup']:.2f} s, run_model "
+          f"{oas['run']:.2f} s ({oas['iterations']} NLBGS iterations); re-run at alpha + 0.5 deg "
+          f"{oas['rerun']:.2f} s ({oas['rerun_iterations']} iterations)")
+    print(f"{'':>12} lift {oas['lift'] / 1e6:.2f} MN (trimopt trim: {rows[0][2]['lift'] / 1e6:.2f} MN incl. "
+          f"tail), tip deflection {oas['tip']:.2f} m, wing structural mass {oas['mass'] / 1e3:.1f} t")
+    oas_total = oas["setup"] + oas["final_setup"] + oas["run"]
+    print(f"\n{'OAS time / trimopt time (> 1: trimopt faster)':<46} {'with setup':>10} {'w/o setup':>10} "
+          f"{'vs re-run':>10}")
+    print(f"{'':>12} with setup: OAS setup + final_setup + run_model vs build + trim; w/o: run_model vs trim;")
+    print(f"{'':>12} vs re-run: the warm OAS re-run vs trim")
     for label, detail, row in rows:
-        name = f"{label} ({detail})"
-        print(f"{name:<45} {oas_total / row['total']:10.2f} {oas['run'] / row['trim']:10.2f} "
-              f"{oas['rerun'] / row['trim']:13.2f}")
-    rom = rows[0][2]
-    verdict = "met" if oas_total / rom["total"] >= 10 else "NOT met"
-    verdict_run = "met" if oas["run"] / rom["trim"] >= 10 else "NOT met"
-    print(f"target 'ROM elastic trim >= 10x faster than one OAS analysis': {verdict} with set-up "
-          f"({oas_total / rom['total']:.1f}x), {verdict_run} without ({oas['run'] / rom['trim']:.1f}x)")
+        print(f"{label + ' (' + detail + ')':<46} {oas_total / row['total']:10.2f} {oas['run'] / row['trim']:10.2f} "
+              f"{oas['rerun'] / row['trim']:10.2f}")
+    print("target 'ROM elastic trim >= 10x faster than one OAS analysis at fixed alpha':")
+    for label, detail, row in rows:
+        if label.startswith("rom"):
+            with_setup, without = oas_total / row["total"], oas["run"] / row["trim"]
+            print(f"{label + ' (' + detail + ')':<46} with setup {'met' if with_setup >= 10 else 'NOT met':>7} "
+                  f"({with_setup:.1f}x), without {'met' if without >= 10 else 'NOT met':>7} ({without:.1f}x)")
     return 0
 
 

@@ -65,7 +65,7 @@ def main(argv=None):
     lines = ["| route | alpha [deg] | eta [deg] | CD | time [s] | notes |", "|---|---|---|---|---|---|"]
     for label, a, e, cd, sec, extra, ok in rows:
         lines.append(f"| {label} | {a:.6f} | {e:.6f} | {cd:.6f} | {sec:.2f} | {extra}{'' if ok else ' FAILED'} |")
-    (la, aa, ea, *_), (lb, ab, eb, *_) = rows[3], rows[2]
+    (_, aa, ea, *_), (_, ab, eb, *_) = rows[3], rows[2]
     lines.append("")
     lines.append(f"ROM vs partitioned on the same linear aerodynamics: Δα = {aa - ab:.2e}°, Δη = {ea - eb:.2e}°")
     lines.append(f"nonlinear partitioned − ROM: Δα = {rows[4][1] - rows[2][1]:+.4f}°, Δη = {rows[4][2] - rows[2][2]:+.4f}°; "

@@ -12,10 +12,9 @@ import math
 import sys
 from pathlib import Path
 
-from trimopt.errors import ModelError, TrimoptError
+from trimopt.cli_common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, dispatch  # noqa: F401
+from trimopt.errors import ModelError
 from trimopt.trim.result import TrimIteration, TrimResult
-
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 EPILOG = """examples:
   trimopt trim models/cases/linear_cruise.toml
@@ -312,14 +311,7 @@ def main(argv=None) -> int:
     """Entry point of the ``trimopt`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except ModelError as err:
-        print(f"trimopt: bad input: {err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except TrimoptError as err:
-        print(f"trimopt: {type(err).__name__}: {err}", file=sys.stderr)
-        return EXIT_FAILED
+    return dispatch(args)
 
 
 if __name__ == "__main__":

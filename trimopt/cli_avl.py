@@ -19,7 +19,7 @@ import sys
 import warnings
 from pathlib import Path
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+from trimopt.cli_common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, dispatch  # noqa: F401
 
 
 def add_trim_avl_arguments(parser) -> None:
@@ -159,7 +159,6 @@ def main(argv=None) -> int:
     """Stand-alone entry for testing before the commands are wired into ``trimopt`` (same exit codes)."""
     import argparse
 
-    from trimopt.errors import ModelError, TrimoptError
 
     parser = argparse.ArgumentParser(prog="trimopt")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -176,14 +175,7 @@ def main(argv=None) -> int:
     p.set_defaults(func=trim_avl)
     add_avl_commands(sub)
     args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except ModelError as err:
-        print(f"trimopt: bad input: {err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except TrimoptError as err:
-        print(f"trimopt: {type(err).__name__}: {err}", file=sys.stderr)
-        return EXIT_FAILED
+    return dispatch(args)
 
 
 if __name__ == "__main__":

@@ -12,9 +12,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from trimopt.errors import ModelError, TrimoptError
-
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2  # the same as trimopt.cli
+from trimopt.cli_common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, dispatch  # noqa: F401
+from trimopt.errors import ModelError
 
 SWEEP_EPILOG = """examples:
   trimopt sweep models/sweeps/mach_linear.toml
@@ -164,14 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Entry point of ``python -m trimopt.cli_study`` (the same error handling as ``trimopt``)."""
     args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except ModelError as err:
-        print(f"trimopt: bad input: {err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except TrimoptError as err:
-        print(f"trimopt: {type(err).__name__}: {err}", file=sys.stderr)
-        return EXIT_FAILED
+    return dispatch(args)
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 import casadi as ca
+import numpy as np
 
 #: Order of the ``state`` input of every aerodynamic Function.
 STATE_NAMES: tuple[str, ...] = ("alpha", "beta", "p", "q", "r")
@@ -53,6 +54,85 @@ class AeroModel(Protocol):
     def function(self) -> ca.Function:
         """The named ``casadi.Function`` described in the module docstring (built once, cached)."""
         ...
+
+
+class AeroCallback(ca.Callback):
+    """A ``casadi.Callback`` with the aero Function signature whose evaluation is numeric Python code.
+
+    ``evaluate(state (5,), controls (n_c,), V, mach) -> C (6,)`` is called for every evaluation;
+    derivatives come from CasADi's finite differences (``opts``, e.g. ``{"enable_fd": True}``) or,
+    when ``jacobian(state, controls, V, mach)`` is given, from it: it returns the four blocks
+    ``dC/dstate (6, 5), dC/dcontrols (6, n_c), dC/dV (6, 1), dC/dmach (6, 1)``. The providers that
+    are not symbolic (callback VLM, FSI loop, external programs) all use this one node.
+    """
+
+    def __init__(self, name: str, n_controls: int, evaluate, jacobian=None, opts: dict | None = None):
+        ca.Callback.__init__(self)
+        self._evaluate, self._jacobian_blocks = evaluate, jacobian
+        self._sizes = (len(STATE_NAMES), int(n_controls), 1, 1)
+        self._jac = None
+        self.construct(name, dict(opts or {}))
+
+    def get_n_in(self):
+        return 4
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return AERO_FUNCTION_INPUTS[i]
+
+    def get_name_out(self, i):
+        return AERO_FUNCTION_OUTPUTS[i]
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._sizes[i], 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(len(COEFFICIENT_NAMES), 1)
+
+    def eval(self, arg):
+        x = [np.asarray(a, dtype=float).ravel() for a in arg]
+        return [ca.DM(self._evaluate(x[0], x[1], float(x[2][0]), float(x[3][0])))]
+
+    def has_jacobian(self):
+        return self._jacobian_blocks is not None
+
+    def get_jacobian(self, name, inames, onames, opts):
+        self._jac = _AeroJacobianCallback(name, self._sizes, self._jacobian_blocks, inames, onames)
+        return self._jac
+
+
+class _AeroJacobianCallback(ca.Callback):
+    """Jacobian node of :class:`AeroCallback` (inputs: the four inputs and the nominal output)."""
+
+    def __init__(self, name, sizes, blocks, inames, onames):
+        ca.Callback.__init__(self)
+        self._sizes, self._blocks = sizes, blocks
+        self._inames, self._onames = list(inames), list(onames)
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 5
+
+    def get_n_out(self):
+        return 4
+
+    def get_name_in(self, i):
+        return self._inames[i]
+
+    def get_name_out(self, i):
+        return self._onames[i]
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense((*self._sizes, len(COEFFICIENT_NAMES))[i], 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(len(COEFFICIENT_NAMES), self._sizes[i])
+
+    def eval(self, arg):
+        x = [np.asarray(a, dtype=float).ravel() for a in arg[:4]]
+        return [ca.DM(b) for b in self._blocks(x[0], x[1], float(x[2][0]), float(x[3][0]))]
 
 
 def aero_function_symbols(n_controls: int):

@@ -292,8 +292,12 @@ def _segment_kernel(na, nb, len2, thr):
     return den
 
 
-def _leg_field(Pb, U, sb: _ScaledBlock):
-    """Projected velocity (m, n_proj, n_e) of the unit trailing legs (TE node to +inf along +x)."""
+def _leg_kernel(Pb, sb: _ScaledBlock):
+    """Scalar factor (mb, n_e) of the unit trailing legs (TE node to +inf along +x; 0 inside the core).
+
+    The leg's velocity is ``(x_hat x r) k / (2 pi)`` with ``k = 1 / (|r| (|r| - r_x))``, i.e. with the
+    Plücker coordinates of the leg, ``v . e = (U . pl_leg) k`` as for the finite segments.
+    """
     rx = Pb[:, 0, None] - sb.X[0][:, 0]
     ry = Pb[:, 1, None] - sb.X[1][:, 0]
     rz = Pb[:, 2, None] - sb.X[2][:, 0]
@@ -304,9 +308,26 @@ def _leg_field(Pb, U, sb: _ScaledBlock):
     nrs = np.where(ok, nr, 1.0)
     # |r| (|r| - r_x), written without cancellation on both sides
     den = np.where(rx > 0.0, nrs * rho2s / (nrs + rx), nrs * (nrs - rx))
-    k = np.where(ok, 0.5 / np.where(ok, den, 1.0), 0.0)
+    return np.where(ok, 0.5 / np.where(ok, den, 1.0), 0.0)
+
+
+def _leg_field(Pb, U, sb: _ScaledBlock):
+    """Projected velocity (m, n_proj, n_e) of the unit trailing legs (TE node to +inf along +x)."""
     m, npj = U.shape[:2]
-    return (U.reshape(-1, 6) @ sb.pl_leg).reshape(m, npj, -1) * k[:, None, :]
+    return (U.reshape(-1, 6) @ sb.pl_leg).reshape(m, npj, -1) * _leg_kernel(Pb, sb)[:, None, :]
+
+
+def _node_distances(Pb, sb: _ScaledBlock):
+    """``|P - X|`` (mb, n_e, L) of the points ``Pb`` to all chain nodes of the block."""
+    rx = Pb[:, 0, None, None] - sb.X[0]
+    ry = Pb[:, 1, None, None] - sb.X[1]
+    rz = Pb[:, 2, None, None] - sb.X[2]
+    na = rx * rx
+    ry *= ry
+    rz *= rz
+    na += ry
+    na += rz
+    return np.sqrt(na, out=na)
 
 
 def _field_chunk(Pb, U, leg, sb: _ScaledBlock):
@@ -319,15 +340,7 @@ def _field_chunk(Pb, U, leg, sb: _ScaledBlock):
     mb, npj = U.shape[:2]
     n_e, L = sb.X[0].shape
     U2 = U.reshape(mb * npj, 6)
-    rx = Pb[:, 0, None, None] - sb.X[0]
-    ry = Pb[:, 1, None, None] - sb.X[1]
-    rz = Pb[:, 2, None, None] - sb.X[2]
-    na = rx * rx
-    ry *= ry
-    rz *= rz
-    na += ry
-    na += rz
-    np.sqrt(na, out=na)  # (mb, n_e, L) node distances
+    na = _node_distances(Pb, sb)  # (mb, n_e, L)
     # chordwise segments; the tail of a node (everything downstream of it) is a cumulative sum
     seg = (U2 @ sb.pl_chord).reshape(mb, npj, n_e, L - 1)
     seg *= _segment_kernel(na[:, :, 1:], na[:, :, :-1], sb.len2_chord, sb.thr_chord)[:, None]
@@ -346,6 +359,69 @@ def _field_chunk(Pb, U, leg, sb: _ScaledBlock):
     if not blk.contiguous:
         H = H[:, :, blk.chain_a]
     return H[..., ::-1] if isinstance(sb.q, slice) else H
+
+
+def _block_strengths(sb: _ScaledBlock, G):
+    """Net circulations of the block's unique segments for horseshoe circulations ``G`` (n_b, k).
+
+    Returns ``(chord (n_e, L-1, k), bound (n_e-1, nq, k), leg (n_e, k))`` in the layout and
+    orientation of ``pl_chord``, ``pl_bound`` and ``pl_leg``: horseshoe ``(s, r)`` runs with ``+G``
+    along the downstream pairs ``p < qslot[r]`` and the leg of its edge ``b``, with ``-G`` along those
+    of its edge ``a``, and with ``+G`` along its bound segment (edge a -> edge b).
+    """
+    blk = sb.block
+    n_e, L = sb.X[0].shape
+    nc = blk.qslot.size
+    k = G.shape[1]
+    Gs = G.reshape(-1, nc, k)  # (n_strips_b, nc, k)
+    C = np.zeros((n_e, nc, k))  # net chain circulation per row: + edge b, - edge a
+    np.add.at(C, blk.chain_a + 1, Gs)
+    np.subtract.at(C, blk.chain_a, Gs)
+    D = np.zeros((n_e, L, k))
+    D[:, blk.qslot] = C
+    # pair p (slot p+1 -> p) carries every row whose quarter-chord slot is > p
+    chord = np.cumsum(D[:, :0:-1], axis=1)[:, ::-1]
+    bound = np.zeros((n_e - 1, nc, k))
+    bound[blk.chain_a] = Gs[:, ::-1] if isinstance(sb.q, slice) else Gs
+    return chord, bound, C.sum(axis=1)
+
+
+def _weighted_field(Ps, Et, lattice: Lattice, sbs, W):
+    """``horseshoe_field(...) @ W`` (n_proj, m, k) without the per-horseshoe field.
+
+    The velocity of a circulation distribution is that of its unique segments with their net
+    circulations (:func:`_block_strengths`): per point block, the segment kernels ``K`` times the
+    strength-weighted Plücker coordinates give the six "moment" components, which the point's
+    Plücker rows ``U`` then project: ``O(m (segments + 6 k))`` storage-free work.
+    """
+    m, npj = Et.shape[:2]
+    k = W.shape[1]
+    out = np.zeros((npj, m, k))
+    acc = np.empty((m, 6, k))
+    per_point = max(sb.pl_chord.shape[1] + sb.pl_bound.shape[1] for sb in sbs)
+    bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
+    for sb in sbs:
+        chord, bound, leg = _block_strengths(sb, W[sb.block.panels])
+        n_e, L = sb.X[0].shape
+        # (segments, 6 k): strength-weighted Plücker coordinates
+        Wc = (sb.pl_chord.reshape(6, -1)[:, :, None] * chord.reshape(1, -1, k)).transpose(1, 0, 2).reshape(-1, 6 * k)
+        Wb = (sb.pl_bound[:, :, None] * bound.reshape(1, -1, k)).transpose(1, 0, 2).reshape(-1, 6 * k)
+        Wl = (sb.pl_leg[:, :, None] * leg[None]).transpose(1, 0, 2).reshape(-1, 6 * k)
+        Pb = Ps - sb.origin
+        a = acc.reshape(m, 6 * k)
+        np.matmul(_leg_kernel(Pb, sb), Wl, out=a)
+        for i0 in range(0, m, bs):  # blocks of field points (memory bound), not a loop over panels
+            i1 = min(m, i0 + bs)
+            na = _node_distances(Pb[i0:i1], sb)
+            nq = na[:, :, 1:] if isinstance(sb.q, slice) else na[:, :, sb.q]
+            Kc = _segment_kernel(na[:, :, 1:], na[:, :, :-1], sb.len2_chord, sb.thr_chord)
+            a[i0:i1] += Kc.reshape(i1 - i0, -1) @ Wc
+            Kb = _segment_kernel(nq[:, :-1], nq[:, 1:], sb.len2_bound, sb.thr_bound)
+            a[i0:i1] += Kb.reshape(i1 - i0, -1) @ Wb
+        U = np.concatenate([np.cross(Pb[:, None, :], Et), Et], axis=-1)  # (m, n_proj, 6)
+        out += np.matmul(U, acc).transpose(1, 0, 2)
+    out /= 2.0 * np.pi
+    return out
 
 
 def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0, weights=None) -> np.ndarray:
@@ -388,6 +464,11 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     Ps = P * scale
     n = lattice.n_panels
     sbs = _scaled_blocks(lattice, scale)
+    if weights is not None:
+        W = np.asarray(weights, dtype=float)
+        W1 = W.reshape(n, -1)
+        out = _weighted_field(Ps, Et, lattice, sbs, W1)
+        return out.reshape((npj, m) + W.shape[1:])
     pre = []
     for sb in sbs:  # per surface: point rows of the Plücker products, trailing legs of all points
         Pb = Ps - sb.origin
@@ -395,17 +476,12 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
         pre.append((Pb, U, _leg_field(Pb, U, sb)))
     per_point = max(sb.pl_chord.shape[1] + sb.pl_bound.shape[1] for sb in sbs) * npj
     bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
-    W = None if weights is None else np.asarray(weights, dtype=float)
-    out = np.empty((npj, m, n if W is None else W.shape[1]))
-
+    out = np.empty((npj, m, n))
     for i0 in range(0, m, bs):  # blocks of field points (memory bound), not a loop over panels
         i1 = min(m, i0 + bs)
-        dst = out[:, i0:i1] if W is None else np.empty((npj, i1 - i0, n))
         for sb, (Pb, U, leg) in zip(sbs, pre):
             H = _field_chunk(Pb[i0:i1], U[i0:i1], leg[i0:i1], sb)
-            dst[:, :, sb.block.panels] = H.reshape(i1 - i0, npj, -1).transpose(1, 0, 2)
-        if W is not None:
-            out[:, i0:i1] = dst @ W
+            out[:, i0:i1, sb.block.panels] = H.reshape(i1 - i0, npj, -1).transpose(1, 0, 2)
     return out
 
 

@@ -34,7 +34,7 @@ from collections import OrderedDict
 import casadi as ca
 import numpy as np
 
-from trimopt.aero.base import AERO_FUNCTION_INPUTS, AERO_FUNCTION_OUTPUTS, STATE_NAMES
+from trimopt.aero.base import AERO_FUNCTION_INPUTS, AERO_FUNCTION_OUTPUTS, STATE_NAMES, AeroCallback
 from trimopt.aero.geometry import validate_reference
 from trimopt.aero.lattice import Lattice, build_lattice
 from trimopt.aero.vlm import AeroLoads, build_system, horseshoe_field, solve_vlm
@@ -192,40 +192,6 @@ class SymbolicVLM:
         return self._function
 
 
-class _VLMCallback(ca.Callback):
-    """The CasADi node of :class:`CallbackVLM` (evaluation delegated to the owner)."""
-
-    def __init__(self, owner: "CallbackVLM", name: str, opts: dict):
-        ca.Callback.__init__(self)
-        self._owner = owner
-        self._sizes = (len(STATE_NAMES), len(owner.control_names), 1, 1)
-        self.construct(name, opts)
-
-    def get_n_in(self):
-        return 4
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return AERO_FUNCTION_INPUTS[i]
-
-    def get_name_out(self, i):
-        return AERO_FUNCTION_OUTPUTS[i]
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(self._sizes[i], 1)
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(6, 1)
-
-    def eval(self, arg):
-        st = np.asarray(arg[0], dtype=float).reshape(-1)
-        ctl = np.asarray(arg[1], dtype=float).reshape(-1)
-        loads = self._owner.loads(st, ctl, float(arg[2]), float(arg[3]))
-        return [ca.DM(loads.coefficients)]
-
-
 class CallbackVLM:
     """Vortex lattice behind a ``casadi.Callback`` (geometry rebuilt per evaluation).
 
@@ -350,7 +316,9 @@ class CallbackVLM:
     def function(self) -> ca.Function:
         """The ``casadi.Callback`` ``aero(state[5], controls[n_c], V, mach) -> C[6]`` (FD Jacobian)."""
         if self._callback is None:
-            self._callback = _VLMCallback(self, self._name, self._opts)
+            self._callback = AeroCallback(
+                self._name, len(self.control_names),
+                lambda st, ctl, V, mach: self.loads(st, ctl, V, mach).coefficients, opts=self._opts)
         return self._callback
 
 

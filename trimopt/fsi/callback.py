@@ -23,80 +23,9 @@ from collections import OrderedDict
 import casadi as ca
 import numpy as np
 
-from trimopt.aero.base import STATE_NAMES
+from trimopt.aero.base import STATE_NAMES, AeroCallback
 from trimopt.errors import CouplingError
 from trimopt.fsi.coupling import CouplingOptions, ElasticCoupling
-
-
-class _FSICallback(ca.Callback):
-    def __init__(self, owner: "ElasticVLM", name: str):
-        ca.Callback.__init__(self)
-        self.owner = owner
-        self._jac = None
-        self.construct(name, {})
-
-    def get_n_in(self):
-        return 4
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return ("state", "controls", "V", "mach")[i]
-
-    def get_name_out(self, i):
-        return "C"
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense((5, len(self.owner.control_names), 1, 1)[i], 1)
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(6, 1)
-
-    def eval(self, arg):
-        x = [np.asarray(a, dtype=float).ravel() for a in arg]
-        return [ca.DM(self.owner.evaluate(x[0], x[1], float(x[2][0]), float(x[3][0])))]
-
-    def has_jacobian(self):
-        return True
-
-    def get_jacobian(self, name, inames, onames, opts):
-        self._jac = _FSIJacobian(self.owner, name, inames, onames)
-        return self._jac
-
-
-class _FSIJacobian(ca.Callback):
-    """Forward-difference Jacobian of the FSI coefficients, active columns only."""
-
-    def __init__(self, owner, name, inames, onames):
-        ca.Callback.__init__(self)
-        self.owner = owner
-        self._inames, self._onames = list(inames), list(onames)
-        self.construct(name, {})
-
-    def get_n_in(self):
-        return 5
-
-    def get_n_out(self):
-        return 4
-
-    def get_name_in(self, i):
-        return self._inames[i]
-
-    def get_name_out(self, i):
-        return self._onames[i]
-
-    def get_sparsity_in(self, i):
-        sizes = (5, len(self.owner.control_names), 1, 1, 6)
-        return ca.Sparsity.dense(sizes[i], 1)
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(6, (5, len(self.owner.control_names), 1, 1)[i])
-
-    def eval(self, arg):
-        x = [np.asarray(a, dtype=float).ravel() for a in arg[:4]]
-        blocks = self.owner.jacobian_blocks(x[0], x[1], float(x[2][0]), float(x[3][0]))
-        return [ca.DM(b) for b in blocks]
 
 
 class ElasticVLM:
@@ -203,7 +132,8 @@ class ElasticVLM:
     def function(self) -> ca.Function:
         """The ``casadi.Callback`` ``aero_fsi(state, controls, V, mach) -> C`` (kept alive here)."""
         if self._callback is None:
-            self._callback = _FSICallback(self, "aero_fsi")
+            self._callback = AeroCallback("aero_fsi", len(self.control_names), self.evaluate,
+                                          jacobian=self.jacobian_blocks)
         return self._callback
 
     def coupling_summary(self) -> dict:

@@ -95,7 +95,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from trimopt.aero.base import AERO_FUNCTION_INPUTS, AERO_FUNCTION_OUTPUTS, COEFFICIENT_NAMES, STATE_NAMES
+from trimopt.aero.base import COEFFICIENT_NAMES, STATE_NAMES, AeroCallback
 from trimopt.errors import CouplingError, ModelError
 
 __all__ = [
@@ -428,39 +428,6 @@ class ExternalAeroLoads:
         raise KeyError(surface)
 
 
-class _ExternalCallback(ca.Callback):
-    """The CasADi node of :class:`ExternalLoads` (evaluation delegated to the owner, FD Jacobian)."""
-
-    def __init__(self, owner: "ExternalLoads", name: str, opts: dict):
-        ca.Callback.__init__(self)
-        self._owner = owner
-        self._sizes = (len(STATE_NAMES), len(owner.control_names), 1, 1)
-        self.construct(name, opts)
-
-    def get_n_in(self):
-        return 4
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return AERO_FUNCTION_INPUTS[i]
-
-    def get_name_out(self, i):
-        return AERO_FUNCTION_OUTPUTS[i]
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(self._sizes[i], 1)
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(6, 1)
-
-    def eval(self, arg):
-        st = np.asarray(arg[0], dtype=float).reshape(-1)
-        ctl = np.asarray(arg[1], dtype=float).reshape(-1)
-        return [ca.DM(self._owner.loads(st, ctl, float(arg[2]), float(arg[3])).coefficients)]
-
-
 class ExternalLoads:
     """Loads from an external program (CFD) — the interface of :class:`~trimopt.aero.vlm_model.CallbackVLM`.
 
@@ -643,7 +610,9 @@ class ExternalLoads:
     def function(self) -> ca.Function:
         """The ``casadi.Callback`` ``aero(state[5], controls[n_c], V, mach) -> C[6]`` (FD Jacobian)."""
         if self._callback is None:
-            self._callback = _ExternalCallback(self, self._name, self._opts)
+            self._callback = AeroCallback(
+                self._name, len(self.control_names),
+                lambda st, ctl, V, mach: self.loads(st, ctl, V, mach).coefficients, opts=self._opts)
         return self._callback
 
 

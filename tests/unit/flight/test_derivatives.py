@@ -1,6 +1,5 @@
-"""Stability and control derivatives: exact for the linear model, signs and neutral point for the VLM."""
+"""Stability and control derivatives: exact for the linear model (VLM signs: tests/integration/test_transport.py)."""
 
-import numpy as np
 import pytest
 
 from trimopt.flight.derivatives import stability_derivatives

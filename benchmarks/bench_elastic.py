@@ -34,7 +34,8 @@ unknowns: 1164 panels) where OAS does one analysis of a half wing (480 panels wi
 wall thickness is the documented example's scaled by 1/8 and alpha = 5 deg, so that OAS carries about the
 trimmed lift (about 2.2 MN against 2.35 MN) with a tip deflection of the same order (about 1.2 m against 1.8 m):
 the example's 0.1-0.3 m walls make a ~250 t wing that deflects 5 cm, which would flatter OAS with few coupling
-iterations. Time ratios are "OAS time / trimopt time" (> 1: trimopt faster).
+iterations. Time ratios are "OAS time / trimopt time" (> 1: trimopt faster). Every time is one run, after one
+untimed warm-up trim (imports, CasADi, BLAS threads, first-touch memory); OAS is imported before its clock starts.
 
     python benchmarks/bench_elastic.py [--full] [--no-oas]
 """
@@ -86,10 +87,10 @@ def run_trimopt(path, overrides=None) -> dict:
     t2 = time.perf_counter()
     aero = case.model.aero
     row = {"build": t1 - t0, "trim": t2 - t1, "total": t2 - t0, "success": r.success, "iterations": r.iterations,
-           "alpha_deg": math.degrees(r.inputs["alpha"]), "panels": aero_panels(aero), "analyses": r.iterations}
+           "alpha_deg": math.degrees(r.inputs["alpha"]), "panels": aero_panels(aero)}
     coupling = r.extra.get("coupling")
     if coupling is not None:  # partitioned: one FSI solve = one coupled analysis
-        row.update(analyses=coupling["fsi_solves"], coupling=coupling["coupling_iterations"],
+        row.update(fsi=coupling["fsi_solves"], coupling=coupling["coupling_iterations"],
                    tip=coupling.get("tip_deflection", math.nan))
     elif hasattr(aero, "tip_deflection_twist"):
         state = np.array([r.inputs[k] for k in ("alpha", "beta", "p", "q", "r")])
@@ -217,6 +218,8 @@ def main(argv=None) -> int:
     if args.full:
         runs.append(("rom 60x8", f"beam {OAS_NODES} nodes, all modes", ROM_CASE,
                      wing_overrides(N_SPAN, N_CHORD, OAS_NODES)))
+    # untimed warm-up (imports, CasADi, BLAS threads, first-touch memory), then one timed run of each
+    load_case(ROM_CASE, overrides={"model.n_modes": ROM_MODES}).run("newton")
     rows = []
     for label, detail, path, overrides in runs:
         rows.append((label, detail, run_trimopt(path, overrides)))
@@ -224,17 +227,17 @@ def main(argv=None) -> int:
 
     print("trimopt elastic trims (Ma 0.85, 10 km, CL 0.46, Cm 0; trim z = [alpha, eta]); OAS one analysis at "
           f"alpha = {OAS_ALPHA_DEG:g} deg")
-    print(f"{'run':>12} {'configuration':<32} {'panels':>6} {'modes':>5} {'iter':>4} {'anal.':>5} {'build s':>8} "
+    print(f"{'run':>12} {'configuration':<32} {'panels':>6} {'modes':>5} {'iter':>4} {'FSI':>4} {'build s':>8} "
           f"{'trim s':>7} {'total s':>8} {'alpha deg':>9} {'tip m':>6}")
     for label, detail, row in rows:
-        modes = str(row.get("modes", "-"))
+        modes, fsi = str(row.get("modes", "-")), str(row.get("fsi", "-"))
         flag = "" if row["success"] else "  (not converged)"
-        print(f"{label:>12} {detail:<32} {row['panels']:6d} {modes:>5} {row['iterations']:4d} {row['analyses']:5d} "
+        print(f"{label:>12} {detail:<32} {row['panels']:6d} {modes:>5} {row['iterations']:4d} {fsi:>4} "
               f"{row['build']:8.2f} {row['trim']:7.2f} {row['total']:8.2f} {row['alpha_deg']:9.4f} "
               f"{row.get('tip', math.nan):6.2f}{flag}")
     part = next(r for label, _, r in rows if label == "partitioned")
-    print(f"{'':>12} anal. = coupled analyses: Newton iterations (ROM: one graph evaluation each) or FSI solves")
-    print(f"{'':>12} (partitioned: {part.get('coupling', -1)} coupling iterations, i.e. VLM solves, in all)")
+    print(f"{'':>12} iter = Newton iterations; FSI = partitioned FSI solves (coupled analyses), "
+          f"{part.get('coupling', -1)} coupling iterations (VLM solves) in all")
     if isinstance(oas, str):
         print(f"\nOpenAeroStruct: {oas}")
         return 0

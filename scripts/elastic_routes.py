@@ -46,15 +46,15 @@ def main(argv=None):
 
     t = time.perf_counter()
     add("rigid, symbolic VLM", load_case(ROOT / "models/cases/transport_cruise.toml").run(), time.perf_counter() - t)
-    rom = load_case(ROM_CASE)
+    rom = load_case(ROM_CASE, overrides={"model.n_modes": None})  # full basis: exact agreement
     t = time.perf_counter()
     add("rigid, linear VLM", rigid_linear(rom), time.perf_counter() - t)
     t = time.perf_counter()
     r = rom.run()
     add("elastic, ROM (linear VLM)", r, time.perf_counter() - t, f"{rom.model.aero.n_modes} modes")
     t = time.perf_counter()
-    pl = load_case(ROM_CASE, overrides={"model.route": "partitioned_linear", "newton.jacobian": "fd",
-                                        "newton.fd_step": 1e-5})
+    pl = load_case(ROM_CASE, overrides={"model.n_modes": None, "model.route": "partitioned_linear",
+                                        "newton.jacobian": "fd", "newton.fd_step": 1e-5})
     r = pl.run()
     add("elastic, partitioned (linear VLM)", r, time.perf_counter() - t, f"{r.extra['coupling']['fsi_solves']} FSI")
     t = time.perf_counter()

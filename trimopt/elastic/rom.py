@@ -38,11 +38,14 @@ def coupling_matrices(coupling):
     lat = coupling.vlm.lattice
     sides, m = coupling.sides, coupling.n_points
     n_u = len(sides) * m * 3
-    H = np.zeros((12 * lat.n_panels, n_u))
-    for k in range(n_u):
-        e = np.zeros(n_u)
-        e[k] = 1.0
-        H[:, k] = coupling.corner_displacements(e.reshape(len(sides), m, 3)).ravel()
+    H = np.zeros((lat.n_panels, 12, n_u))
+    for i, s in enumerate(sides):  # the spline operators as matrices, mirrored for the port side
+        panels = coupling.panels[s]
+        Hs = coupling.displacement_ops[s].matrix()  # (3 * 4 na, 3 m)
+        if s == -1:
+            Hs = np.tile(MIRROR, 4 * panels.size)[:, None] * Hs * np.tile(MIRROR, m)[None, :]
+        H[panels, :, i * 3 * m:(i + 1) * 3 * m] = Hs.reshape(panels.size, 12, 3 * m)
+    H = H.reshape(12 * lat.n_panels, n_u)
     C = coupling.beam.flexibility_matrix_points()
     R = np.zeros((n_u, 3 * lat.n_panels))
     mir_pts = np.tile(MIRROR, m)

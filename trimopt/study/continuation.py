@@ -5,8 +5,19 @@ range, a non-numeric one (strings, booleans, lists) maps the position of the val
 [0, 1]. A grid is walked as a snake (boustrophedon): lines along one dimension, every other line reversed,
 so each point after the first is one grid step from its predecessor. The walk is cut into contiguous
 *chunks* (whole lines when there are enough), solved in parallel; inside a chunk the points run in
-order and each starts from the nearest converged point solved before it in the same chunk (optionally
-extrapolated along a line by the secant predictor). A chunk's first point starts cold.
+order and each starts from the nearest converged point solved before it in the same chunk, extrapolated
+along the grid line through it (:func:`predict_start`). A chunk's first point starts cold.
+
+Predictors (``z_j`` the nearest converged point, ``k, l`` the converged points behind it on the line
+through the target; ``z'`` the sensitivity ``dz/dx = −J⁻¹ ∂q/∂x`` of a converged point, computed by the
+worker from the exact Jacobian and a finite difference of the residual in the swept value):
+
+* ``nearest``   — ``z_j``;
+* ``secant``    — linear through ``z_j, z_k``;
+* ``quadratic`` — the parabola through ``z_j, z_k, z_l``;
+* ``tangent``   — ``z_j + z'_j Δx`` (first-order continuation);
+* ``hermite``   — the Hermite polynomial through values and sensitivities of up to three points on the
+  line (degree ≤ 5); the default. Each falls back to the best lower-order fit the solved points allow.
 
 The plan depends only on the sweep and the number of chunks, never on timing, so a resumed or a
 differently scheduled run (local processes, Dask) warm-starts every point from the same neighbour and
@@ -21,7 +32,14 @@ from trimopt.study.sweep import Point, SweepSpec
 
 #: Largest extrapolation ratio |x − x_j| / |x_j − x_k| the secant predictor accepts.
 MAX_SECANT_RATIO = 1.5
+#: Points of a line fit lie at most this many target distances |x − x_j| behind z_j.
+MAX_FIT_REACH = 4.0
+#: Most points a quadratic / Hermite fit uses.
+FIT_POINTS = 3
+#: Predictors that need the sensitivities of the converged points.
+SLOPE_PREDICTORS = ("tangent", "hermite")
 _COLLINEAR = 1e-9
+_TIE = 1e-9
 
 
 def normalised_coordinates(spec: SweepSpec, points: list[Point]) -> np.ndarray:
@@ -61,6 +79,15 @@ def snake(shape: tuple) -> list[tuple]:
     return out
 
 
+def line_dimension(spec: SweepSpec, along: str | None = None) -> int:
+    """Index of the parameter whose grid lines are walked: ``along`` (default ``continuation.along``),
+    else the longest dimension (ties: the first)."""
+    along = along if along is not None else spec.continuation.along
+    if along is not None:
+        return [p.name for p in spec.parameters].index(along)
+    return int(np.argmax(spec.shape))
+
+
 def grid_order(spec: SweepSpec, points: list[Point], along: str | None = None) -> tuple[list[int], int]:
     """Snake order of a grid sweep with lines along parameter ``along`` (default: the longest).
 
@@ -71,9 +98,8 @@ def grid_order(spec: SweepSpec, points: list[Point], along: str | None = None) -
     line_length : int
         Number of points per line.
     """
-    names = [p.name for p in spec.parameters]
     shape = spec.shape
-    fast = names.index(along) if along is not None else int(np.argmax(shape))
+    fast = line_dimension(spec, along)
     dims = [d for d in range(len(shape)) if d != fast] + [fast]
     by_index = {pt.grid_index: pt.index for pt in points}
     order = []
@@ -131,8 +157,8 @@ def plan(spec: SweepSpec, points: list[Point], n_chunks: int = 1) -> list[list[i
     return split(order, n_chunks, line)
 
 
-def predict(x: np.ndarray, target: int, solved: list[tuple[int, dict]], predictor: str = "secant"
-            ) -> tuple[dict | None, tuple]:
+def predict(x: np.ndarray, target: int, solved: list[tuple[int, dict]], predictor: str = "secant",
+            slopes: dict | None = None) -> tuple[dict | None, tuple]:
     """Warm start for point ``target`` from converged points solved before it in its chunk.
 
     Parameters
@@ -143,29 +169,56 @@ def predict(x: np.ndarray, target: int, solved: list[tuple[int, dict]], predicto
         Point index to start.
     solved : list of (int, dict)
         ``(point index, trim inputs by name [SI])`` of the converged points, in solve order.
-    predictor : {"secant", "nearest"}
+    predictor : {"nearest", "secant", "quadratic", "tangent", "hermite"}
         ``nearest``: the inputs of the nearest converged point j (ties: the latest solved).
         ``secant``: if a converged point k lies on the line through j and the target, behind j, use
         ``z_j + t (z_j − z_k)`` with ``t = |x − x_j| / |x_j − x_k|`` ≤ :data:`MAX_SECANT_RATIO`.
+        The others: see the module docstring.
+    slopes : dict, optional
+        Point index -> ``{input name: dz/dx}`` (arrays over the parameters, NaN where unknown), for
+        ``tangent`` and ``hermite``.
 
     Returns
     -------
     z0 : dict or None
         Predicted trim inputs by name, None for a cold start.
     sources : tuple of int
-        The point indices used (``()``, ``(j,)`` or ``(j, k)``).
+        The point indices used (``()``, ``(j,)``, ``(j, k)`` …, nearest first).
     """
+    z0, sources, _ = predict_start(x, target, solved, predictor, slopes)
+    return z0, sources
+
+
+def predict_start(x: np.ndarray, target: int, solved: list[tuple[int, dict]], predictor: str = "secant",
+                  slopes: dict | None = None) -> tuple[dict | None, tuple, str]:
+    """:func:`predict` and the label of what it did: ``"cold"``, ``"nearest"``, ``"secant"``,
+    ``"quadratic"``, ``"tangent"`` or ``"hermite"`` (a fallback is labelled by the fit it made)."""
     if not solved:
-        return None, ()
+        return None, (), "cold"
     xt = x[target]
     best, best_d = None, np.inf
     for idx, z in solved:
         d = float(np.linalg.norm(x[idx] - xt))
-        if d <= best_d:
-            best, best_d = (idx, z), d
+        if d <= best_d * (1.0 + _TIE):  # ties (to round-off of the coordinates): the latest solved
+            best, best_d = (idx, z), min(d, best_d)
     j, zj = best
-    if predictor != "secant" or best_d == 0.0:
-        return dict(zj), (j,)
+    if predictor == "nearest" or best_d == 0.0:
+        return dict(zj), (j,), "nearest"
+    if predictor == "secant":
+        return _secant(x, xt, j, zj, best_d, solved)
+    line = _line_points(x, xt, j, best_d, solved, 1 if predictor == "tangent" else FIT_POINTS)
+    if predictor == "quadratic":
+        line = line[:FIT_POINTS]
+        use_slopes = False
+    else:
+        use_slopes = True
+    fit = _line_fit(x, xt, line, slopes if use_slopes else None)
+    if fit is None:
+        return _secant(x, xt, j, zj, best_d, solved)
+    return fit
+
+
+def _secant(x, xt, j, zj, best_d, solved):
     ahead = xt - x[j]
     partner, partner_d = None, np.inf
     for idx, z in solved:
@@ -179,10 +232,83 @@ def predict(x: np.ndarray, target: int, solved: list[tuple[int, dict]], predicto
         if cos > 1.0 - _COLLINEAR and nb < partner_d:
             partner, partner_d = (idx, z), nb
     if partner is None or best_d / partner_d > MAX_SECANT_RATIO:
-        return dict(zj), (j,)
+        return dict(zj), (j,), "nearest"
     k, zk = partner
     t = best_d / partner_d
-    return {n: zj[n] + t * (zj[n] - zk[n]) for n in zj if n in zk}, (j, k)
+    return {n: zj[n] + t * (zj[n] - zk[n]) for n in zj if n in zk}, (j, k), "secant"
 
 
-__all__ = ["grid_order", "nearest_neighbour_order", "normalised_coordinates", "plan", "predict", "snake", "split"]
+def _line_points(x, xt, j, best_d, solved, n_max):
+    """``[(s, index, z)]``: j at s = 0 and up to ``n_max − 1`` solved points behind it on the line through
+    the target (target at s = 1), nearest first; the first one behind obeys :data:`MAX_SECANT_RATIO`."""
+    unit = (xt - x[j]) / best_d
+    by_index = dict(solved)
+    behind = []
+    for idx, z in solved:
+        if idx == j:
+            continue
+        back = x[idx] - x[j]
+        nb = float(np.linalg.norm(back))
+        if nb == 0.0 or float(back @ unit) > -(1.0 - _COLLINEAR) * nb:
+            continue
+        s = -nb / best_d
+        if -s <= MAX_FIT_REACH:
+            behind.append((s, idx, z))
+    behind.sort(key=lambda t: -t[0])
+    if behind and -behind[0][0] < 1.0 / MAX_SECANT_RATIO:
+        behind = []
+    return [(0.0, j, by_index[j])] + behind[:max(0, n_max - 1)]
+
+
+def _line_fit(x, xt, line, slopes):
+    """Polynomial in s through the values (and, with ``slopes``, the sensitivities) of ``line``, at s = 1."""
+    j = line[0][1]
+    names = [n for n in line[0][2] if all(n in z for _, _, z in line)]
+    if not names:
+        return None
+    direction = xt - x[j]  # d x / d s
+    rows, rhs = [], []
+    n_slopes = 0
+    for s, idx, z in line:
+        rows.append(("value", s))
+        rhs.append([float(z[n]) for n in names])
+        sl = (slopes or {}).get(idx)
+        if sl is None:
+            continue
+        try:
+            d = [float(np.asarray(sl[n], float) @ direction) if np.all(np.isfinite(np.asarray(sl[n], float)[direction != 0]))
+                 else np.nan for n in names]
+        except (KeyError, ValueError):
+            continue
+        if np.all(np.isfinite(d)):
+            rows.append(("slope", s))
+            rhs.append(d)
+            n_slopes += 1
+    if slopes is not None and n_slopes == 0:
+        return None  # tangent / hermite without any sensitivity: the caller falls back to the secant
+    if slopes is None and len(line) < 2:
+        return None
+    degree = len(rows) - 1
+    A = np.zeros((len(rows), degree + 1))
+    for r, (kind, s) in enumerate(rows):
+        for p in range(degree + 1):
+            if kind == "value":
+                A[r, p] = s ** p
+            elif p > 0:
+                A[r, p] = p * s ** (p - 1)
+    try:
+        coef = np.linalg.solve(A, np.array(rhs))
+    except np.linalg.LinAlgError:
+        return None
+    z1 = coef.sum(axis=0)
+    if not np.all(np.isfinite(z1)):
+        return None
+    if n_slopes:
+        label = "tangent" if len(line) == 1 else "hermite"
+    else:
+        label = {2: "secant", 3: "quadratic"}.get(len(line), "quadratic")
+    return dict(zip(names, z1.tolist())), tuple(idx for _, idx, _ in line), label
+
+
+__all__ = ["SLOPE_PREDICTORS", "grid_order", "line_dimension", "nearest_neighbour_order", "normalised_coordinates", "plan", "predict",
+           "predict_start", "snake", "split"]

@@ -1,7 +1,9 @@
 """Where sweep points run: in this process, on local processes, or on a Dask cluster.
 
 CasADi Functions cannot be pickled, so a task carries only the case file path, the overrides and the
-warm start; the worker loads its case itself (:func:`solve_point`). Every executor has the same two
+warm start; the worker loads its case itself (:func:`solve_point`), and keeps it: a later point that
+differs only in values ``TrimProblem.retarget`` can apply reuses the compiled case
+(:mod:`trimopt.study.reuse`). Every executor has the same two
 methods: ``submit(task)`` and ``next_done() -> (task, outcome)``. The sweep driver keeps at most one
 task per chunk in flight, so the warm start of the next point is known when it is submitted.
 """
@@ -37,11 +39,19 @@ class PointTask:
         Warm start: trim inputs by name [SI]; names the case does not trim are ignored,
         missing ones take the case's initial value. None: cold start.
     start : str
-        ``"cold"``, ``"nearest"`` or ``"secant"`` (how ``z0`` was made).
+        ``"cold"`` or the predictor label of :func:`~trimopt.study.continuation.predict_start`
+        (how ``z0`` was made).
     compare_cold : bool
         Also solve from the case's own initial guess and report its iteration count.
     delay : float
         Seconds to sleep before solving (tests of killed sweeps).
+    sensitivity : tuple of (str, str, float)
+        ``(parameter name, override key, step)``: after a converged square trim, also return
+        ``dz/dvalue = J⁻¹ s_y ∂q/∂value`` per parameter (forward difference of the residual with the
+        key's value moved by ``step``, applied by ``retarget``; skipped where that needs a new case).
+    reuse : bool
+        Reuse a loaded case of this worker when only retargetable values differ (False: always
+        ``load_case``).
     """
 
     point: int
@@ -53,6 +63,8 @@ class PointTask:
     start: str = "cold"
     compare_cold: bool = False
     delay: float = 0.0
+    sensitivity: tuple = ()
+    reuse: bool = True
 
 
 def _failure(status: str, err: BaseException, t0: float) -> dict:
@@ -63,7 +75,36 @@ def _failure(status: str, err: BaseException, t0: float) -> dict:
         info["traceback"] = traceback.format_exc(limit=8)
     return {"success": False, "status": status, "message": str(err), "iterations": 0, "iterations_spent": 0,
             "iterations_cold": None, "start": "cold", "warm_start": False, "result": None, "error": info,
-            "wall_time": time.perf_counter() - t0}
+            "reused": False, "sensitivity": None, "wall_time": time.perf_counter() - t0}
+
+
+def _sensitivity(cache, task: PointTask, case, result) -> dict | None:
+    """``{parameter: {input: dz/dvalue}}`` of a converged square trim (see :class:`PointTask`), or None."""
+    import numpy as np
+
+    problem = case.problem
+    if (not task.sensitivity or not result.success or result.jacobian is None or problem.m != problem.n
+            or result.active_bounds):
+        return None
+    z = np.array([result.inputs[n] for n in problem.trim_inputs])
+    J_s = np.asarray(result.jacobian) / problem.output_scale[:, None] * problem.input_scale[None, :]
+    q0 = problem.residual(z)
+    out = {}
+    for name, key, step in task.sensitivity:
+        if key not in task.overrides or not step:
+            continue
+        moved = dict(task.overrides, **{key: task.overrides[key] + step})
+        try:
+            other, _ = cache.case_for(task.case, task.solver, task.jacobian, moved, load=False)
+        except Exception:  # noqa: BLE001 - no sensitivity for this parameter
+            other = None
+        if other is None:
+            continue
+        dq = (other.problem.residual(z) - q0) / step
+        dz = np.linalg.lstsq(J_s, dq, rcond=1e-10)[0] * problem.input_scale
+        if np.all(np.isfinite(dz)):
+            out[name] = dict(zip(problem.trim_inputs, dz.tolist()))
+    return out or None
 
 
 def solve_point(task: PointTask) -> dict:
@@ -78,15 +119,22 @@ def solve_point(task: PointTask) -> dict:
         ``iterations_spent`` (all attempts), ``iterations_cold`` (cold solve, when asked or when the
         result is cold, else None), ``start``, ``warm_start``, ``result`` (``TrimResult.to_dict()`` or
         None), ``error`` (for a ModelError or another exception: status ``"bad_input"``/``"error"``),
-        ``wall_time`` [s], ``worker`` (pid).
+        ``reused`` (the case was retargeted, not loaded), ``sensitivity`` (see :class:`PointTask`;
+        None when not asked or not available), ``wall_time`` [s], ``worker`` (pid).
     """
     from trimopt.io.case_file import load_case
+    from trimopt.study.reuse import worker_cache
 
     if task.delay > 0:
         time.sleep(task.delay)
     t0 = time.perf_counter()
     try:
-        case = load_case(task.case, solver=task.solver, jacobian=task.jacobian, overrides=task.overrides)
+        cache = worker_cache()
+        if task.reuse:
+            case, reused = cache.case_for(task.case, task.solver, task.jacobian, task.overrides)
+        else:
+            case, reused = load_case(task.case, solver=task.solver, jacobian=task.jacobian,
+                                     overrides=task.overrides), False
         problem = case.problem
         start, z0 = "cold", None
         if task.z0:
@@ -107,8 +155,11 @@ def solve_point(task: PointTask) -> dict:
         out = {"success": bool(result.success), "status": result.status.value, "message": result.message,
                "iterations": int(result.iterations), "iterations_spent": int(spent),
                "iterations_cold": cold_iterations, "start": start,
-               "warm_start": start in ("nearest", "secant"), "result": result.to_dict(), "error": None,
-               "wall_time": time.perf_counter() - t0}
+               "warm_start": start not in ("cold", "cold_retry"), "result": result.to_dict(), "error": None,
+               "reused": reused, "sensitivity": None, "wall_time": None}
+        if task.reuse:  # the sensitivity moves the reused case: never on a case that is not kept
+            out["sensitivity"] = _sensitivity(cache, task, case, result)
+        out["wall_time"] = time.perf_counter() - t0
     except ModelError as err:
         out = _failure("bad_input", err, t0)
     except Exception as err:  # noqa: BLE001 - a broken point must not stop the sweep
@@ -134,7 +185,10 @@ class SerialExecutor:
         return task, solve_point(task)
 
     def close(self) -> None:
+        from trimopt.study.reuse import worker_cache
+
         self._queue.clear()
+        worker_cache().clear()  # the cases of this run: free their graphs
 
 
 def _watch_parent(parent: int, period: float = 0.5) -> None:

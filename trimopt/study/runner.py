@@ -13,9 +13,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from trimopt.errors import ModelError, TrimError
-from trimopt.study.continuation import normalised_coordinates, plan, predict
+from trimopt.study.continuation import (SLOPE_PREDICTORS, line_dimension, normalised_coordinates, plan,
+                                       predict_start)
 from trimopt.study.executors import PointTask, make_executor
 from trimopt.study.progress import Progress
+from trimopt.study.reuse import is_retargetable
 from trimopt.study.store import ResultStore, results_stem, write_atomic
 from trimopt.study.sweep import PREDICTORS, SweepSpec, load_sweep, resolve_overrides
 
@@ -23,6 +25,8 @@ from trimopt.study.sweep import PREDICTORS, SweepSpec, load_sweep, resolve_overr
 DEFAULT_OUTPUTS = ("gamma", "nz", "CL", "CD", "Cm", "L", "D", "qbar", "mach")
 #: Probe at most this many points when no single parameter value gives a valid case.
 _PROBE_POINTS = 5
+#: Finite-difference step of the sensitivities, relative to the parameter's range.
+SENSITIVITY_STEP = 1e-6
 
 
 @dataclass
@@ -188,6 +192,41 @@ def _trim_inputs(record: dict) -> dict | None:
     return {n: result["inputs"][n] for n in result["trim_inputs"]}
 
 
+def sensitivity_steps(spec: SweepSpec, point) -> tuple:
+    """``(name, key, step)`` of the parameters whose sensitivity the worker takes at ``point``: numeric,
+    swept over a range, and retargetable; on a grid only the dimension of the lines (the predictors
+    extrapolate along lines; one residual evaluation and retarget per parameter). The step points into
+    the range."""
+    out = []
+    line = line_dimension(spec) if spec.mode == "grid" else None
+    for d, par in enumerate(spec.parameters):
+        if (line is not None and d != line) or par.key is None or not par.numeric or not is_retargetable(par.key) or par.key not in point.overrides:
+            continue
+        lo, hi = min(par.values), max(par.values)
+        if hi <= lo:
+            continue
+        value = point.overrides[par.key]
+        out.append((par.name, par.key, SENSITIVITY_STEP * (hi - lo) * (1.0 if value < hi else -1.0)))
+    return tuple(out)
+
+
+def _slopes(spec: SweepSpec, record: dict) -> dict | None:
+    """A record's sensitivities in normalised coordinates: input -> array over the parameters (NaN: unknown)."""
+    import numpy as np
+
+    sens = record.get("sensitivity")
+    if not record.get("success") or not sens:
+        return None
+    names = record["result"]["trim_inputs"]
+    out = {n: np.full(len(spec.parameters), np.nan) for n in names}
+    for d, par in enumerate(spec.parameters):
+        if par.name in sens and par.numeric:
+            span = max(par.values) - min(par.values)
+            for n in names:
+                out[n][d] = sens[par.name].get(n, np.nan) * span
+    return out
+
+
 def summarise(spec: SweepSpec, store: ResultStore, n_resumed: int, n_run: int, wall: float, first, last,
               executor, n_chunks: int) -> SweepSummary:
     """Build the :class:`SweepSummary` from every record in the store."""
@@ -301,23 +340,31 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
     chunk_of = {p: c for c, chunk in enumerate(chunks) for p in chunk}
     cursor = [0] * len(chunks)
     solved: list[list] = [[] for _ in chunks]
+    slopes: list[dict] = [{} for _ in chunks]
     n_resumed = len(store.done)
+    want_slopes = warm and pred in SLOPE_PREDICTORS
+
+    def keep(c, i, record):
+        z = _trim_inputs(record)
+        if z is not None:
+            solved[c].append((i, z))
+            sl = _slopes(spec, record)
+            if sl is not None:
+                slopes[c][i] = sl
 
     def advance(c):
         """Skip the chunk's points already done; submit the next one. False when the chunk is finished."""
         chunk = chunks[c]
         while cursor[c] < len(chunk) and chunk[cursor[c]] in store.done:
-            z = _trim_inputs(store.done[chunk[cursor[c]]])
-            if z is not None:
-                solved[c].append((chunk[cursor[c]], z))
+            keep(c, chunk[cursor[c]], store.done[chunk[cursor[c]]])
             cursor[c] += 1
         if cursor[c] == len(chunk):
             return False
         i = chunk[cursor[c]]
-        z0, sources = predict(x, i, solved[c], pred) if warm else (None, ())
-        start = "cold" if z0 is None else ("secant" if len(sources) == 2 else "nearest")
+        z0, sources, start = predict_start(x, i, solved[c], pred, slopes[c]) if warm else (None, (), "cold")
         pool.submit(PointTask(point=i, case=str(spec.case), overrides=points[i].overrides, solver=spec.solver,
-                              jacobian=spec.jacobian, z0=z0, start=start, compare_cold=cold_ref, delay=delay))
+                              jacobian=spec.jacobian, z0=z0, start=start, compare_cold=cold_ref, delay=delay,
+                              sensitivity=sensitivity_steps(spec, points[i]) if want_slopes else ()))
         pending[i] = list(sources)
         return True
 
@@ -347,9 +394,7 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
             if verbose:
                 bar.write(_point_line(record))
             cursor[c] += 1
-            z = _trim_inputs(record)
-            if z is not None:
-                solved[c].append((i, z))
+            keep(c, i, record)
             if not advance(c):
                 active -= 1
     finally:

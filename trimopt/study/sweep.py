@@ -15,7 +15,8 @@ Layout (paths relative to the sweep file)::
 
     [continuation]
     warm_start = true                        # start each point from its nearest converged neighbour
-    predictor = "secant" | "nearest"         # secant: extrapolate along a grid line when possible
+    predictor = "hermite"                    # or "tangent", "quadratic", "secant", "nearest" (see
+                                             #   trimopt.study.continuation): extrapolate along a grid line
     compare_cold = false                     # also solve each warm-started point cold (for the report)
     along = "mach"                           # grid dimension that forms the lines (default: longest)
     chunks = 2                               # contiguous pieces solved in parallel (default: --workers)
@@ -45,7 +46,10 @@ from trimopt.errors import ModelError
 from trimopt.io.model_file import read_toml
 
 MODES = ("grid", "list")
-PREDICTORS = ("secant", "nearest")
+PREDICTORS = ("hermite", "tangent", "quadratic", "secant", "nearest")
+#: The predictor of a sweep file without ``continuation.predictor`` (fewest Newton iterations in
+#: benchmarks/bench_sweep.py).
+DEFAULT_PREDICTOR = "hermite"
 SOLVERS = ("newton", "ipopt")
 JACOBIANS = ("ad", "fd")
 SWEEP_KEYS = {"name", "description", "case", "solver", "jacobian", "mode", "outputs", "overrides",
@@ -91,7 +95,7 @@ class Continuation:
     Attributes
     ----------
     warm_start : bool
-    predictor : {"secant", "nearest"}
+    predictor : {"hermite", "tangent", "quadratic", "secant", "nearest"}
     compare_cold : bool
         Also solve warm-started points from the case's own initial guess, to count iterations saved.
     along : str or None
@@ -101,7 +105,7 @@ class Continuation:
     """
 
     warm_start: bool = True
-    predictor: str = "secant"
+    predictor: str = DEFAULT_PREDICTOR
     compare_cold: bool = False
     along: str | None = None
     chunks: int | None = None
@@ -272,7 +276,7 @@ def _continuation(table, parameters, file) -> Continuation:
     if unknown:
         raise ModelError(f"unknown key; expected one of {sorted(CONTINUATION_KEYS)}", file,
                          f"continuation.{unknown[0]}")
-    predictor = table.get("predictor", "secant")
+    predictor = table.get("predictor", DEFAULT_PREDICTOR)
     if predictor not in PREDICTORS:
         raise ModelError(f"expected one of {list(PREDICTORS)}, got {predictor!r}", file, "continuation.predictor")
     along = table.get("along")

@@ -61,9 +61,12 @@ def test_lift_ratio_grows_towards_divergence(straight_rom):
     assert all(b > a for a, b in zip(ratios, ratios[1:])) and ratios[0] > 1.0 and ratios[-1] > 5.0
 
 
+FULL = {"model.n_modes": None}  # the full flexibility basis: exact agreement with the partitioned loop
+
+
 @pytest.fixture(scope="module")
 def rom_case():
-    return load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml")
+    return load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml", overrides=FULL)
 
 
 def test_rom_ad_jacobian_matches_fd(rom_case):
@@ -91,7 +94,8 @@ def test_rom_and_partitioned_agree_on_linear_aero(rom_case):
     assert r_rom.success and r_ip.success
     assert np.allclose(r_rom.z, r_ip.z, atol=1e-8)
     part = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml",
-                     overrides={"model.route": "partitioned_linear", "newton.jacobian": "fd", "newton.fd_step": 1e-5})
+                     overrides={**FULL, "model.route": "partitioned_linear", "newton.jacobian": "fd",
+                                "newton.fd_step": 1e-5})
     r_p = part.run("newton")
     assert r_p.success
     for name in ("alpha", "eta"):
@@ -105,8 +109,7 @@ def test_modal_truncation_converges():
     errors = []
     ref = None
     for n in (None, 80, 20, 5):
-        case = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml",
-                         overrides={"model.n_modes": n} if n else None)
+        case = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml", overrides={"model.n_modes": n})
         a = case.run("newton").inputs["alpha"]
         if ref is None:
             ref = a
@@ -132,8 +135,8 @@ def test_trim_above_divergence_is_a_status_not_numbers():
 def test_inertial_relief_same_in_both_routes():
     """With the wing's inertia at n = L/W (inertial relief) the ROM and the partitioned loop on the same
     linear aerodynamics still agree (1e-6°), and the relief lowers the elastic α (less bending wash-out)."""
-    ov = {"aircraft.structure.inertial_relief": True}
-    base = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml").run()
+    ov = {"aircraft.structure.inertial_relief": True, **FULL}
+    base = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml", overrides=FULL).run()
     rom = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml", overrides=ov).run()
     part = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml",
                      overrides={**ov, "model.route": "partitioned_linear", "newton.jacobian": "fd",

@@ -1,0 +1,339 @@
+"""Case reuse in a sweep worker: one compiled case per structure, moved between points by ``retarget``.
+
+Building a case (:func:`~trimopt.io.case_file.load_case`) compiles the CasADi graph of the flight model
+and the trim residual; on the linear 3-DoF case that is most of a point's time. Many swept keys only
+change values that enter the parameter vector ``p`` of the compiled functions (the flight condition,
+fixed inputs, targets, the initial guess), and :meth:`TrimProblem.retarget` applies those in place.
+
+A point's overrides are split (:func:`split_overrides`) into
+
+* *retargetable* keys: ``condition.`` mach / V / altitude / gamma(_deg) / rate_of_climb / acceleration /
+  CL / load_factor and ``trim.fixed.*``, ``trim.targets.*``, ``trim.initial.*``;
+* *structural* keys: everything else (``aircraft.*``, ``model.*``, ``condition.type``, ``trim.inputs`` …).
+
+The worker keeps one loaded case per (case file, solver, Jacobian, structural overrides)
+(:class:`CaseCache`). For a point it builds the case *data* with all its overrides applied and derives
+the condition, targets, fixed values and initial guess from it by :func:`point_setup`, which follows
+``load_case`` step by step (same readers, unit conversion and preset call). The derived values are
+applied with ``retarget`` only when that gives the problem a fresh ``load_case`` would build:
+
+* the aerodynamic model does not depend on what changed (linear aerodynamics: nothing; the symbolic
+  VLM: the Mach number it was built at; every other provider, FSI and external: the whole condition),
+  and the model is not an expensive (stateful) loads provider;
+* the trim outputs are the same names in the same order, the fixed names are model inputs;
+* no default that ``retarget`` does not follow would change: ``V`` as a trim input (its scale and
+  start value follow the condition), a ``trim.bounds.thrust`` of the file (``retarget`` resets the
+  thrust bound to the engines' limit), a surrogate Jacobian problem;
+* every explicit initial value lies inside its bounds (``load_case`` raises otherwise).
+
+Otherwise — and whenever anything raises — the point is loaded afresh, so errors are those of
+``load_case``. When a case is loaded, :func:`point_setup` is checked against it (condition, fixed vector,
+targets, start point); a mismatch (a ``case_file`` that changed behind this module) disables reuse for
+that case. Evaluation counters are reset before each point, so results equal fresh runs.
+
+The cache is per thread (Dask workers may run several tasks at once in one process) and keyed by the
+files' modification times, so an edited case or aircraft file is reloaded.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+#: ``condition.`` keys whose change ``retarget`` can apply (through the preset).
+RETARGET_CONDITION_KEYS = frozenset({"mach", "V", "altitude", "gamma", "gamma_deg", "rate_of_climb",
+                                     "acceleration", "CL", "load_factor"})
+#: Tables of ``[trim]`` whose entries ``retarget`` can apply.
+RETARGET_TRIM_TABLES = ("fixed", "targets", "initial")
+#: Loaded cases kept per thread (each holds a compiled CasADi graph).
+CACHE_SIZE = 4
+
+
+def is_retargetable(key: str) -> bool:
+    """True for a dotted override key that :meth:`TrimProblem.retarget` can apply (see the module docstring)."""
+    parts = key.split(".")
+    if len(parts) == 2 and parts[0] == "condition":
+        return parts[1] in RETARGET_CONDITION_KEYS
+    return len(parts) == 3 and parts[0] == "trim" and parts[1] in RETARGET_TRIM_TABLES
+
+
+def split_overrides(overrides: dict) -> tuple[dict, dict]:
+    """``(structural, retargetable)`` parts of a point's overrides."""
+    structural, values = {}, {}
+    for key, value in overrides.items():
+        (values if is_retargetable(key) else structural)[key] = value
+    return structural, values
+
+
+@dataclass(frozen=True)
+class PointSetup:
+    """What a point's case data gives the trim problem, as ``load_case`` derives it (SI, radians).
+
+    Attributes
+    ----------
+    condition : FlightCondition
+    inputs : tuple of str
+        Trim inputs (from the preset or ``[trim] inputs``).
+    targets, fixed, initial : dict
+        Targets (in order), fixed values (trim inputs removed) and explicit initial values.
+    bounds : dict
+        ``[trim.bounds]`` of the file (SI names), to see which defaults the file replaces.
+    """
+
+    condition: object
+    inputs: tuple
+    targets: dict
+    fixed: dict
+    initial: dict
+    bounds: dict
+
+
+def point_setup(data: dict, path, model) -> PointSetup:
+    """Condition, trim inputs, targets, fixed values and initial guess of case ``data`` on ``model``.
+
+    Follows :func:`trimopt.io.case_file.load_case` (condition table, preset, ``[trim]`` tables) with the
+    same helpers, so the values equal those of a fresh load; any error is raised as ``load_case`` would
+    (the caller then loads the case afresh to report it).
+    """
+    from trimopt.io.case_file import ANGULAR_OUTPUTS, CONDITION_KEYS, PRESET_ARGUMENTS
+    from trimopt.errors import ModelError
+    from trimopt.flight.conditions import FlightCondition, preset
+    from trimopt.io.model_file import _Reader
+    from trimopt.io.units import si_table
+    from trimopt.trim.problem import is_angular
+
+    r = _Reader(path)
+    cond_t = r.table(data, "condition")
+    r.only(cond_t, CONDITION_KEYS, "condition")
+    kind = r.string(data, "condition.type", default="") or None
+    cond_t = si_table({k: v for k, v in cond_t.items() if k != "type"}, lambda n: n in ("gamma", "phi", "beta"),
+                      path, "condition")
+    altitude = r.number(data, "condition.altitude", nonnegative=True)
+    if ("mach" in cond_t) == ("V" in cond_t):
+        raise ModelError("give exactly one of 'mach' or 'V'", path, "condition")
+    condition = (FlightCondition.from_mach(cond_t["mach"], altitude) if "mach" in cond_t
+                 else FlightCondition.from_speed(cond_t["V"], altitude))
+    inputs, targets, initial, fixed = None, {}, {}, {"V": condition.V}
+    if kind is not None:
+        spec = preset(kind, model, condition, **{k: cond_t[k] for k in PRESET_ARGUMENTS if k in cond_t})
+        inputs, targets, initial, fixed = list(spec.inputs), dict(spec.targets), dict(spec.initial), dict(spec.fixed)
+    elif any(k in cond_t for k in PRESET_ARGUMENTS):
+        raise ModelError("preset arguments need a condition 'type'", path, "condition.type")
+    trim_t = r.table(data, "trim", required=False)
+    if "inputs" in trim_t:
+        inputs = list(trim_t["inputs"])
+    if inputs is None:
+        raise ModelError("no trim inputs", path, "trim.inputs")
+
+    def angular_input(n):
+        return n in model.input_names and is_angular(n, model)
+
+    tables = {}
+    for key, angular in (("targets", lambda n: n in ANGULAR_OUTPUTS), ("fixed", angular_input),
+                         ("initial", angular_input), ("bounds", angular_input)):
+        tables[key] = si_table(r.table(data, f"trim.{key}", required=False), angular, path, f"trim.{key}")
+    targets.update(tables["targets"])
+    fixed.update(tables["fixed"])
+    for name in inputs:
+        fixed.pop(name, None)
+    initial = {k: v for k, v in initial.items() if k in inputs}
+    initial.update(tables["initial"])
+    return PointSetup(condition=condition, inputs=tuple(inputs), targets=targets, fixed=fixed, initial=initial,
+                      bounds=tables["bounds"])
+
+
+def aero_condition_dependence(aero):
+    """Which condition values an aerodynamic model was built for: ``()`` (none: linear aerodynamics),
+    ``("mach",)`` (symbolic VLM: its influence matrix), or None (anything: every other provider)."""
+    from trimopt.aero.factory import WithBodyTerms
+    from trimopt.aero.linear import LinearAero
+    from trimopt.aero.vlm_model import SymbolicVLM
+
+    inner = aero.inner if isinstance(aero, WithBodyTerms) else aero
+    if type(inner) is LinearAero:
+        return ()
+    if type(inner) is SymbolicVLM:
+        return ("mach",)
+    return None
+
+
+def _vectors(problem, setup: PointSetup):
+    """``(x_base, z0_unclipped, explicit)`` that a fresh problem would get from ``setup``."""
+    model = problem.model
+    x = np.zeros(len(model.input_names))
+    x[model.input_index("V")] = setup.condition.V
+    for name, value in setup.fixed.items():
+        x[model.input_index(name)] = float(value)
+    z0 = np.array([float(setup.initial[n]) if n in setup.initial else x[model.input_index(n)]
+                   for n in problem.trim_inputs])
+    return x, z0
+
+
+class _Entry:
+    """One loaded case and what retarget may change in it."""
+
+    def __init__(self, case, setup: PointSetup | None):
+        self.case = case
+        problem = case.problem
+        aero = case.model.aero
+        self.depends = aero_condition_dependence(aero)
+        self.built_condition = case.condition
+        self.built_mach = getattr(getattr(aero, "inner", aero), "mach", None)
+        self.reusable = (setup is not None and not case.model.expensive and problem.surrogate is None
+                         and not hasattr(aero, "coupling_summary") and _matches(problem, setup))
+        # defaults that follow the condition but not retarget: freeze the condition then
+        self.condition_fixed = self.reusable and (
+            "V" in problem.trim_inputs or ("thrust" in problem.trim_inputs and "thrust" in setup.bounds))
+
+    def accepts(self, setup: PointSetup) -> bool:
+        problem, cond, built = self.case.problem, setup.condition, self.built_condition
+        if not self.reusable or setup.inputs != problem.trim_inputs or tuple(setup.targets) != problem.trim_outputs:
+            return False
+        if any(n not in problem.model.input_names or n in problem.trim_inputs for n in setup.fixed):
+            return False
+        if self.condition_fixed or self.depends is None:
+            if cond != built:
+                return False
+        elif "mach" in self.depends and cond.mach != self.built_mach:
+            return False
+        return True
+
+    def apply(self, setup: PointSetup, data: dict) -> bool:
+        """Retarget the problem to ``setup``; False when the result would differ from a fresh load."""
+        problem = self.case.problem
+        x, z0 = _vectors(problem, setup)
+        model = problem.model
+        fixed = {n: float(x[model.input_index(n)]) for n in model.input_names if n not in problem.trim_inputs}
+        # a frozen condition is the built one: passing it would reset a file's thrust bound
+        problem.retarget(condition=None if self.condition_fixed else setup.condition, fixed=fixed, targets=setup.targets,
+                         initial=dict(zip(problem.trim_inputs, z0.tolist())))
+        for i, name in enumerate(problem.trim_inputs):
+            if name in setup.initial and problem.z0[i] != z0[i]:
+                return False  # an explicit initial value outside its bounds: load_case raises
+        problem.n_residual_evaluations = 0
+        problem.n_jacobian_evaluations = 0
+        self.case = dataclasses.replace(self.case, condition=setup.condition, data=data)
+        return True
+
+
+def _matches(problem, setup: PointSetup) -> bool:
+    """True when ``setup`` reproduces the loaded problem (guards this module against case_file changes)."""
+    if setup.condition != problem.condition or setup.inputs != problem.trim_inputs:
+        return False
+    if tuple(setup.targets) != problem.trim_outputs or any(float(setup.targets[n]) != problem.targets[n]
+                                                           for n in problem.trim_outputs):
+        return False
+    if any(n not in problem.model.input_names for n in setup.fixed):
+        return False
+    x, z0 = _vectors(problem, setup)
+    return bool(np.array_equal(x, problem.x_base)
+                and np.array_equal(np.clip(z0, problem.lower, problem.upper), problem.z0))
+
+
+def _stamp(path: Path):
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return (str(path), st.st_mtime_ns, st.st_size)
+
+
+class CaseCache:
+    """Loaded cases by (case file, solver, Jacobian, structural overrides), least recently used first out.
+
+    Parameters
+    ----------
+    size : int
+        Cases kept (each holds a compiled CasADi graph).
+    """
+
+    def __init__(self, size: int = CACHE_SIZE):
+        self.size = size
+        self._entries: OrderedDict = OrderedDict()
+        self._raw: dict = {}
+        self.n_loaded = 0
+        self.n_reused = 0
+
+    def clear(self) -> None:
+        self._entries.clear()
+        self._raw.clear()
+
+    def _read(self, path: Path):
+        from trimopt.io.model_file import read_toml
+
+        stamp = _stamp(path)
+        hit = self._raw.get(str(path))
+        if hit is None or hit[0] != stamp:
+            hit = (stamp, read_toml(path))
+            self._raw[str(path)] = hit
+        return hit
+
+    def case_for(self, path, solver=None, jacobian=None, overrides=None, load: bool = True):
+        """The case of one sweep point: ``(case, reused)``.
+
+        Equal (bit for bit) to ``load_case(path, solver, jacobian, overrides)``; raises what that raises.
+        With ``load=False`` only a kept case is retargeted, else ``(None, False)`` is returned and the
+        cache is left as it was.
+        """
+        from trimopt.io.case_file import apply_overrides, load_case
+
+        path = Path(path)
+        overrides = dict(overrides or {})
+        structural, values = split_overrides(overrides)
+        try:
+            stamp, raw = self._read(path)
+            case_over = {k: v for k, v in overrides.items() if not k.startswith("aircraft.")}
+            data = apply_overrides(raw, case_over, path)
+            ac = data.get("aircraft")
+            ac_stamp = _stamp((path.parent / ac).resolve()) if isinstance(ac, str) else None
+            key = (stamp, ac_stamp, solver, jacobian, json.dumps(structural, sort_keys=True, default=repr))
+        except Exception:  # noqa: BLE001 - let load_case report it
+            if not load:
+                return None, False
+            return load_case(path, solver=solver, jacobian=jacobian, overrides=overrides), False
+        entry = self._entries.get(key)
+        if entry is not None:
+            self._entries.move_to_end(key)
+            try:
+                setup = point_setup(data, path, entry.case.model)
+                if entry.accepts(setup) and entry.apply(setup, data):
+                    self.n_reused += 1
+                    return entry.case, True
+            except Exception:  # noqa: BLE001 - a fresh load reports the error
+                pass
+            if not load:
+                return None, False
+            del self._entries[key]
+        elif not load:
+            return None, False
+        case = load_case(path, solver=solver, jacobian=jacobian, overrides=overrides)
+        self.n_loaded += 1
+        try:
+            setup = point_setup(data, path, case.model)
+        except Exception:  # noqa: BLE001
+            setup = None
+        self._entries[key] = _Entry(case, setup)
+        while len(self._entries) > self.size:
+            self._entries.popitem(last=False)
+        return case, False
+
+
+_local = threading.local()
+
+
+def worker_cache() -> CaseCache:
+    """This thread's :class:`CaseCache`."""
+    cache = getattr(_local, "cache", None)
+    if cache is None:
+        cache = _local.cache = CaseCache()
+    return cache
+
+
+__all__ = ["CaseCache", "PointSetup", "RETARGET_CONDITION_KEYS", "aero_condition_dependence", "is_retargetable",
+           "point_setup", "split_overrides", "worker_cache"]

@@ -7,7 +7,8 @@ memory: on a fresh VM first-touch page faults alone cost ~4 ms per MB). Printed 
 same run; nothing here asserts on time.
 
 * ``trimopt``: :func:`trimopt.aero.vlm.solve_vlm` without a pre-built system, i.e. influence matrix,
-  bound-midpoint velocities, Trefftz matrix, LU factorisation, solve and forces;
+  Trefftz matrix, LU factorisation, solve, the velocities at the bound midpoints of the solved
+  circulation (one pass over the unique segments, no stored n x n field) and forces;
 * ``asb``: ``aerosandbox.VortexLatticeMethod(...).run()`` (skipped with a message when AeroSandbox is
   not installed);
 * ``LU``: one ``scipy.linalg.lu_factor`` of the same-size influence matrix.
@@ -67,8 +68,17 @@ def run_trimopt(n_span: int, n_chord: int, repeat: int) -> dict:
         split = {k: min(v, split.get(k, np.inf)) for k, v in system.timings.items()}
     A = system.A  # the full n x n influence matrix (rebuilt from the stored rows)
     t_lu, _ = best_of(lambda: sla.lu_factor(A), repeat)
+    # one-off path: midpoint velocities of the solved circulation only
+    t_mid, _ = best_of(lambda: system.mid_velocity_perp(loads.gamma, direct=True), repeat)
+    # repeated solves: the stored midpoint field (built once, lazily) and solve + forces with it
+    t_stored = np.inf
+    for _ in range(max(1, repeat // 2)):
+        s = vlm.build_system(lat)
+        s.W_mid_perp  # built on first access; timed by the system itself
+        t_stored = min(t_stored, s.timings["midpoint"])
     t_solve, _ = best_of(lambda: vlm.solve_vlm(lat, ref, V, alpha, system=system), repeat)
-    return dict(n=lat.n_panels, rows=system.rows.size, total=t_total, lu=t_lu, solve=t_solve, CL=loads.CL, **split)
+    return dict(n=lat.n_panels, rows=system.rows.size, total=t_total, lu=t_lu, solve=t_solve, CL=loads.CL,
+                midpoint=t_mid, stored=t_stored, **split)
 
 
 def run_asb(n_span: int, n_chord: int, repeat: int) -> dict | None:
@@ -144,15 +154,17 @@ def main(argv=None) -> int:
         dcl = f"{(t['CL'] - a['CL']) / a['CL']:+7.2%}" if a else f"{'-':>7}"
         print(f"{f'{ns}x{nc}':>9} {t['n']:6d} {t['total']:11.4f} {asb_t} {ratio} {t['CL']:10.4f} {cl_a} {dcl} "
               f"{t['lu']:8.4f} {t['total'] / t['lu']:10.2f}")
-    head = (f"{'per side':>9} {'panels':>6} {'rows':>5} {'influence':>9} {'midpoint':>9} {'trefftz':>8} "
-            f"{'factor':>8} {'solve':>8} {'total':>8}")
-    print("\ntrimopt split [s] (best of N each): normal-wash rows, bound-midpoint velocity rows, Trefftz matrix, "
-          "LU(s), solve + forces with a built system; with mirror symmetry only 'rows' control points are "
-          "evaluated and the LU is of two half-size systems")
+    head = (f"{'per side':>9} {'panels':>6} {'rows':>5} {'influence':>9} {'trefftz':>8} {'factor':>8} "
+            f"{'midpoint':>9} {'total':>8} | {'stored':>8} {'solve':>8}")
+    print("\ntrimopt split [s] (best of N each), one-off solve_vlm: normal-wash rows, Trefftz matrix, LU(s), "
+          "bound-midpoint velocities of the solved circulation (weighted segment pass), whole solve_vlm; "
+          "repeated solves: building the stored midpoint field once (lazily, on the first solve with a "
+          "system), then solve + forces with it. With mirror symmetry only 'rows' points are evaluated "
+          "and the LU is of two half-size systems")
     print(head + "\n" + "-" * len(head))
     for ns, nc, t, _ in rows:
-        print(f"{f'{ns}x{nc}':>9} {t['n']:6d} {t['rows']:5d} {t['influence']:9.4f} {t['midpoint']:9.4f} "
-              f"{t['trefftz']:8.4f} {t['factor']:8.4f} {t['solve']:8.4f} {t['total']:8.4f}")
+        print(f"{f'{ns}x{nc}':>9} {t['n']:6d} {t['rows']:5d} {t['influence']:9.4f} {t['trefftz']:8.4f} "
+              f"{t['factor']:8.4f} {t['midpoint']:9.4f} {t['total']:8.4f} | {t['stored']:8.4f} {t['solve']:8.4f}")
     if rows[0][3] is not None:
         print(f"(AeroSandbox {rows[0][3]['version']})")
 

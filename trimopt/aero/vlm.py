@@ -58,8 +58,10 @@ half-size problem.
 
 from __future__ import annotations
 
+import os
 import time
 import weakref
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -233,49 +235,73 @@ def _plucker(a, b):
 
 @dataclass(frozen=True, eq=False)
 class _ScaledBlock:
-    """A :class:`_Block` in Prandtl–Glauert-stretched coordinates about the block's centroid."""
+    """A :class:`_Block` in Prandtl–Glauert-stretched coordinates about the block's centroid.
+
+    Nodes are kept from the leading edge aft (slot ``s' = L - 1 - s`` of :class:`_Block`), flat
+    ``(n_e L,)``, so that every per-point temporary is one contiguous run per point:
+
+    * tails layout ``(n_e, L)``: the chordwise pair ``p`` (slot ``p -> p+1``, downstream) in column
+      ``p < L - 1``, the chain's trailing leg in column ``L - 1`` (the flat neighbours ``e, L-1`` and
+      ``e+1, 0`` are no segment: that slot is the leg's). The 0/1 matrix ``tri`` (L, n_chord) sums
+      them into the *tail* of each row's quarter-chord node (everything downstream of it);
+    * bound layout ``(n_e - 1, L)``: the segment from chain ``e`` to ``e + 1`` at every slot (the
+      flat neighbours at distance ``L``), zero-weighted where the slot is no quarter-chord node;
+      ``q`` selects the rows (a slice on straight chains).
+    """
 
     block: _Block
     origin: np.ndarray
-    X: tuple  # (Xx, Xy, Xz), each (n_e, L)
-    pl_chord: np.ndarray  # (6, n_e * (L - 1))
-    len2_chord: np.ndarray  # (n_e, L - 1)
+    X: tuple  # (Xx, Xy, Xz), each (n_e * L,)
+    shape: tuple  # (n_e, L)
+    pl_tail: np.ndarray  # (6, n_e * L)
+    len2_chord: np.ndarray  # (n_e * L - 1,), flat neighbours
     thr_chord: np.ndarray
-    pl_bound: np.ndarray  # (6, (n_e - 1) * nc)
-    len2_bound: np.ndarray  # (n_e - 1, nc)
-    thr_bound: np.ndarray
-    pl_leg: np.ndarray  # (6, n_e)
     core2_leg: np.ndarray  # (n_e,)
-    q: object  # slots of the quarter-chord nodes (slice on straight chains), rows reversed if straight
+    tri: np.ndarray  # (L, n_chord)
+    q: object  # bound-layout slots of the rows
+    pl_bound: np.ndarray  # (6, (n_e - 1) * L), edge a -> edge b
+    len2_bound: np.ndarray  # ((n_e - 1) * L,)
+    thr_bound: np.ndarray
 
 
 def _scaled_blocks(lattice: Lattice, scale: np.ndarray) -> list:
     out = []
     for b in wake_topology(lattice):
-        Xs = b.nodes_g * scale
+        Xs = (b.nodes_g * scale)[:, ::-1]  # leading edge first
         origin = Xs.reshape(-1, 3).mean(axis=0)
         Xs = Xs - origin
-        pc = _plucker(Xs[:, 1:], Xs[:, :-1])  # (6, n_e, L - 1), downstream direction
-        pc[:, :, ~b.pair_on] = 0.0
-        lc = np.sum(pc[:3] ** 2, axis=0)
-        q = slice(1, None) if b.straight else b.qslot
-        Q = Xs[:, q]
-        pb = _plucker(Q[:-1], Q[1:])  # edge a -> edge b
+        n_e, L = Xs.shape[:2]
+        nc = b.qslot.size
+        qs = L - 1 - b.qslot  # slots of the rows (increasing)
+        pt = np.empty((6, n_e, L))
+        pc = _plucker(Xs[:, :-1], Xs[:, 1:])  # (6, n_e, L - 1), downstream direction
+        pc[:, :, ~b.pair_on[::-1]] = 0.0
+        pt[:, :, :-1] = pc
+        te = Xs[:, -1]
+        pt[:, :, -1] = _plucker(te, te + np.array([1.0, 0.0, 0.0]))
+        flat = Xs.reshape(-1, 3)
+        lc = np.sum((flat[1:] - flat[:-1]) ** 2, axis=-1)
+        tc = 2.0 * _SEG_CORE * lc
+        lc[L - 1 :: L], tc[L - 1 :: L] = 0.0, -1.0  # no segments (the legs' slots)
+        pb = _plucker(Xs[:-1], Xs[1:])  # (6, n_e - 1, L), edge a -> edge b
+        is_q = np.zeros(L, dtype=bool)
+        is_q[qs] = True
+        pb[:, :, ~is_q] = 0.0
         lb = np.sum(pb[:3] ** 2, axis=0)
-        te = Xs[:, 0]
-        pl = _plucker(te, te + np.array([1.0, 0.0, 0.0]))
+        tb = np.where(is_q, 2.0 * _SEG_CORE * lb, -1.0)
+        tri = (np.arange(L)[:, None] >= qs[None, :]).astype(float)
         out.append(
             _ScaledBlock(
-                block=b, origin=origin, X=tuple(np.ascontiguousarray(Xs[..., i]) for i in range(3)),
-                pl_chord=pc.reshape(6, -1), len2_chord=lc, thr_chord=2.0 * _SEG_CORE * lc,
-                pl_bound=pb.reshape(6, -1), len2_bound=lb, thr_bound=2.0 * _SEG_CORE * lb,
-                pl_leg=pl, core2_leg=(_CORE**2) * b.width2, q=q,
+                block=b, origin=origin, X=tuple(np.ascontiguousarray(flat[:, i]) for i in range(3)), shape=(n_e, L),
+                pl_tail=pt.reshape(6, -1), len2_chord=lc, thr_chord=tc, core2_leg=(_CORE**2) * b.width2, tri=tri,
+                q=slice(0, nc) if b.straight else qs, pl_bound=pb.reshape(6, -1), len2_bound=lb.reshape(-1),
+                thr_bound=tb.reshape(-1),
             )
         )
     return out
 
 
-def _segment_kernel(na, nb, len2, thr):
+def _segment_kernel(na, nb, len2, thr, out=None):
     """Scalar factor ``2 pi |v| / |r_a x r_b|`` of unit straight vortices (0 inside the core).
 
     With ``S = |r_a| + |r_b|`` the Biot–Savart law reads ``v = (r_a x r_b) S / (2 pi |r_a| |r_b|
@@ -285,22 +311,25 @@ def _segment_kernel(na, nb, len2, thr):
     S = np.add(na, nb)
     q = np.multiply(S, S)
     q -= len2
-    np.copyto(q, np.inf, where=q <= thr)
-    den = np.multiply(na, nb)
+    core = q <= thr
+    if core.any():
+        np.copyto(q, np.inf, where=core)
+    den = np.multiply(na, nb, out=out)
     den *= q
     np.divide(S, den, out=den)
     return den
 
 
-def _leg_kernel(Pb, sb: _ScaledBlock):
+def _leg_kernel(Pb, sb: _ScaledBlock, out=None):
     """Scalar factor (mb, n_e) of the unit trailing legs (TE node to +inf along +x; 0 inside the core).
 
-    The leg's velocity is ``(x_hat x r) k / (2 pi)`` with ``k = 1 / (|r| (|r| - r_x))``, i.e. with the
-    Plücker coordinates of the leg, ``v . e = (U . pl_leg) k`` as for the finite segments.
+    The leg's velocity is ``(x_hat x r) k / (2 pi)`` with ``k = 1 / (2 |r| (|r| - r_x))``: with its
+    Plücker coordinates, ``v . e = (U . pl_leg) k`` as for the finite segments.
     """
-    rx = Pb[:, 0, None] - sb.X[0][:, 0]
-    ry = Pb[:, 1, None] - sb.X[1][:, 0]
-    rz = Pb[:, 2, None] - sb.X[2][:, 0]
+    L = sb.shape[1]
+    rx = Pb[:, 0, None] - sb.X[0][L - 1 :: L]
+    ry = Pb[:, 1, None] - sb.X[1][L - 1 :: L]
+    rz = Pb[:, 2, None] - sb.X[2][L - 1 :: L]
     rho2 = ry * ry + rz * rz
     nr = np.sqrt(rx * rx + rho2)
     ok = rho2 > sb.core2_leg
@@ -308,120 +337,152 @@ def _leg_kernel(Pb, sb: _ScaledBlock):
     nrs = np.where(ok, nr, 1.0)
     # |r| (|r| - r_x), written without cancellation on both sides
     den = np.where(rx > 0.0, nrs * rho2s / (nrs + rx), nrs * (nrs - rx))
-    return np.where(ok, 0.5 / np.where(ok, den, 1.0), 0.0)
-
-
-def _leg_field(Pb, U, sb: _ScaledBlock):
-    """Projected velocity (m, n_proj, n_e) of the unit trailing legs (TE node to +inf along +x)."""
-    m, npj = U.shape[:2]
-    return (U.reshape(-1, 6) @ sb.pl_leg).reshape(m, npj, -1) * _leg_kernel(Pb, sb)[:, None, :]
+    k = np.where(ok, 0.5 / np.where(ok, den, 1.0), 0.0)
+    if out is None:
+        return k
+    out[...] = k
+    return out
 
 
 def _node_distances(Pb, sb: _ScaledBlock):
-    """``|P - X|`` (mb, n_e, L) of the points ``Pb`` to all chain nodes of the block."""
-    rx = Pb[:, 0, None, None] - sb.X[0]
-    ry = Pb[:, 1, None, None] - sb.X[1]
-    rz = Pb[:, 2, None, None] - sb.X[2]
-    na = rx * rx
-    ry *= ry
-    rz *= rz
-    na += ry
-    na += rz
+    """``|P - X|`` (mb, n_e L) of the points ``Pb`` to all chain nodes of the block."""
+    na = np.subtract(Pb[:, 0, None], sb.X[0])
+    np.square(na, out=na)
+    r = np.subtract(Pb[:, 1, None], sb.X[1])
+    np.square(r, out=r)
+    na += r
+    np.subtract(Pb[:, 2, None], sb.X[2], out=r)
+    np.square(r, out=r)
+    na += r
     return np.sqrt(na, out=na)
 
 
-def _field_chunk(Pb, U, leg, sb: _ScaledBlock):
-    """Projected influence ``(mb, n_proj, n_strips_b, n_chord)`` of the block's unit horseshoes.
+def _kernels(Pb, sb: _ScaledBlock):
+    """Segment kernels of a block of points: tails (mb, n_e L) and bound layout (mb, (n_e - 1) L)."""
+    L = sb.shape[1]
+    na = _node_distances(Pb, sb)
+    K = np.empty(na.shape)
+    _segment_kernel(na[:, :-1], na[:, 1:], sb.len2_chord, sb.thr_chord, out=K[:, :-1])
+    _leg_kernel(Pb, sb, out=K[:, L - 1 :: L])
+    return K, _segment_kernel(na[:, :-L], na[:, L:], sb.len2_bound, sb.thr_bound)
+
+
+def _field_chunk(Pb, U, sb: _ScaledBlock, dst):
+    """Projected influence of the block's unit horseshoes into ``dst`` (mb, n_proj, n_strips_b, n_chord).
 
     ``Pb`` (mb, 3) stretched points about the block origin, ``U`` (mb, n_proj, 6) their Plücker
-    projection rows, ``leg`` (mb, n_proj, n_e) the trailing-leg velocities.
+    projection rows (including the 1 / (2 pi)).
     """
     blk = sb.block
     mb, npj = U.shape[:2]
-    n_e, L = sb.X[0].shape
+    n_e, L = sb.shape
+    nc = sb.tri.shape[1]
     U2 = U.reshape(mb * npj, 6)
-    na = _node_distances(Pb, sb)  # (mb, n_e, L)
-    # chordwise segments; the tail of a node (everything downstream of it) is a cumulative sum
-    seg = (U2 @ sb.pl_chord).reshape(mb, npj, n_e, L - 1)
-    seg *= _segment_kernel(na[:, :, 1:], na[:, :, :-1], sb.len2_chord, sb.thr_chord)[:, None]
-    tail = np.cumsum(seg, axis=-1, out=seg)
-    tail += leg[..., None]
-    if isinstance(sb.q, slice):
-        nq = na[:, :, 1:]
-    else:
-        tail = tail[..., sb.q - 1]
-        nq = na[:, :, sb.q]
+    K, Kb = _kernels(Pb, sb)
+    # chordwise segments and legs; the tail of a node (everything downstream of it) is a 0/1 product
+    seg = np.matmul(U2, sb.pl_tail).reshape(mb, npj, n_e * L)
+    seg *= K[:, None]
+    tail = np.matmul(seg.reshape(-1, L), sb.tri).reshape(mb, npj, n_e, nc)
     # bound segments between neighbouring chains, plus the tails of edge b minus those of edge a
-    H = (U2 @ sb.pl_bound).reshape(mb, npj, n_e - 1, -1)
-    H *= _segment_kernel(nq[:, :-1], nq[:, 1:], sb.len2_bound, sb.thr_bound)[:, None]
-    H += tail[:, :, 1:]
-    H -= tail[:, :, :-1]
-    if not blk.contiguous:
-        H = H[:, :, blk.chain_a]
-    return H[..., ::-1] if isinstance(sb.q, slice) else H
+    H = np.matmul(U2, sb.pl_bound).reshape(mb, npj, (n_e - 1) * L)
+    H *= Kb[:, None]
+    Hq = H.reshape(mb, npj, n_e - 1, L)[..., sb.q]
+    if blk.contiguous:
+        np.add(Hq, tail[:, :, 1:], out=dst)
+        dst -= tail[:, :, :-1]
+    else:
+        Hq += tail[:, :, 1:]
+        Hq -= tail[:, :, :-1]
+        dst[...] = Hq[:, :, blk.chain_a]
 
 
 def _block_strengths(sb: _ScaledBlock, G):
     """Net circulations of the block's unique segments for horseshoe circulations ``G`` (n_b, k).
 
-    Returns ``(chord (n_e, L-1, k), bound (n_e-1, nq, k), leg (n_e, k))`` in the layout and
-    orientation of ``pl_chord``, ``pl_bound`` and ``pl_leg``: horseshoe ``(s, r)`` runs with ``+G``
-    along the downstream pairs ``p < qslot[r]`` and the leg of its edge ``b``, with ``-G`` along those
-    of its edge ``a``, and with ``+G`` along its bound segment (edge a -> edge b).
+    Returns ``(tails (n_e L, k), bound ((n_e - 1) L, k))`` in the layouts of ``pl_tail`` and
+    ``pl_bound``: horseshoe ``(s, r)`` runs with ``+G`` along the pairs downstream of its row and the
+    leg of its edge ``b``, with ``-G`` along those of its edge ``a``, and with ``+G`` along its bound
+    segment (edge a -> edge b).
     """
     blk = sb.block
-    n_e, L = sb.X[0].shape
+    n_e, L = sb.shape
     nc = blk.qslot.size
     k = G.shape[1]
     Gs = G.reshape(-1, nc, k)  # (n_strips_b, nc, k)
     C = np.zeros((n_e, nc, k))  # net chain circulation per row: + edge b, - edge a
     np.add.at(C, blk.chain_a + 1, Gs)
     np.subtract.at(C, blk.chain_a, Gs)
-    D = np.zeros((n_e, L, k))
-    D[:, blk.qslot] = C
-    # pair p (slot p+1 -> p) carries every row whose quarter-chord slot is > p
-    chord = np.cumsum(D[:, :0:-1], axis=1)[:, ::-1]
-    bound = np.zeros((n_e - 1, nc, k))
-    bound[blk.chain_a] = Gs[:, ::-1] if isinstance(sb.q, slice) else Gs
-    return chord, bound, C.sum(axis=1)
+    bound = np.zeros((n_e - 1, L, k))
+    bound[blk.chain_a[:, None], (L - 1 - blk.qslot)[None, :]] = Gs
+    return np.matmul(sb.tri, C).reshape(-1, k), bound.reshape(-1, k)
 
 
-def _weighted_field(Ps, Et, lattice: Lattice, sbs, W):
+def _weighted_field(Ps, Et, sbs, W):
     """``horseshoe_field(...) @ W`` (n_proj, m, k) without the per-horseshoe field.
 
-    The velocity of a circulation distribution is that of its unique segments with their net
-    circulations (:func:`_block_strengths`): per point block, the segment kernels ``K`` times the
-    strength-weighted Plücker coordinates give the six "moment" components, which the point's
-    Plücker rows ``U`` then project: ``O(m (segments + 6 k))`` storage-free work.
+    The velocity of circulation distributions is that of the unique segments with their net
+    circulations (:func:`_block_strengths`): per block of points, the segment kernels times the
+    strength-weighted Plücker coordinates (a matrix product) give six line-moment components per
+    distribution, which the points' Plücker rows then project: ``O(m (segments + 6 k))`` work and
+    no ``m x n`` storage.
     """
     m, npj = Et.shape[:2]
     k = W.shape[1]
     out = np.zeros((npj, m, k))
-    acc = np.empty((m, 6, k))
-    per_point = max(sb.pl_chord.shape[1] + sb.pl_bound.shape[1] for sb in sbs)
+    per_point = max(sb.pl_tail.shape[1] + sb.pl_bound.shape[1] for sb in sbs)
     bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
     for sb in sbs:
-        chord, bound, leg = _block_strengths(sb, W[sb.block.panels])
-        n_e, L = sb.X[0].shape
+        tails, bound = _block_strengths(sb, W[sb.block.panels])
         # (segments, 6 k): strength-weighted Plücker coordinates
-        Wc = (sb.pl_chord.reshape(6, -1)[:, :, None] * chord.reshape(1, -1, k)).transpose(1, 0, 2).reshape(-1, 6 * k)
-        Wb = (sb.pl_bound[:, :, None] * bound.reshape(1, -1, k)).transpose(1, 0, 2).reshape(-1, 6 * k)
-        Wl = (sb.pl_leg[:, :, None] * leg[None]).transpose(1, 0, 2).reshape(-1, 6 * k)
+        Wt = (sb.pl_tail.T[:, :, None] * tails[:, None, :]).reshape(-1, 6 * k)
+        Wb = (sb.pl_bound.T[:, :, None] * bound[:, None, :]).reshape(-1, 6 * k)
         Pb = Ps - sb.origin
-        a = acc.reshape(m, 6 * k)
-        np.matmul(_leg_kernel(Pb, sb), Wl, out=a)
-        for i0 in range(0, m, bs):  # blocks of field points (memory bound), not a loop over panels
+        acc = np.empty((m, 6 * k))
+
+        def run(i0, Pb=Pb, Wt=Wt, Wb=Wb, acc=acc, sb=sb):
             i1 = min(m, i0 + bs)
-            na = _node_distances(Pb[i0:i1], sb)
-            nq = na[:, :, 1:] if isinstance(sb.q, slice) else na[:, :, sb.q]
-            Kc = _segment_kernel(na[:, :, 1:], na[:, :, :-1], sb.len2_chord, sb.thr_chord)
-            a[i0:i1] += Kc.reshape(i1 - i0, -1) @ Wc
-            Kb = _segment_kernel(nq[:, :-1], nq[:, 1:], sb.len2_bound, sb.thr_bound)
-            a[i0:i1] += Kb.reshape(i1 - i0, -1) @ Wb
+            K, Kb = _kernels(Pb[i0:i1], sb)
+            np.matmul(K, Wt, out=acc[i0:i1])
+            acc[i0:i1] += Kb @ Wb
+
+        _map_blocks(run, range(0, m, bs))
         U = np.concatenate([np.cross(Pb[:, None, :], Et), Et], axis=-1)  # (m, n_proj, 6)
-        out += np.matmul(U, acc).transpose(1, 0, 2)
+        out += np.matmul(U, acc.reshape(m, 6, k)).transpose(1, 0, 2)
     out /= 2.0 * np.pi
     return out
+
+
+_POOL: list = [None, None]  # [ThreadPoolExecutor, pid that created it]
+
+
+def _n_workers() -> int:
+    """CPUs this process may run on (threads for the blocks of field points), at most 8."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    return max(1, min(n, 8))
+
+
+def _map_blocks(fn, starts):
+    """``fn(i0)`` for every block start (blocks of field points: independent, disjoint outputs).
+
+    The blocks run on a small thread pool (one thread per available CPU): NumPy's element-wise
+    loops and BLAS release the GIL, and the blocks are large enough for the GIL-held overhead to
+    be small. A pool created before a ``fork`` is not reused in the child.
+    """
+    starts = list(starts)
+    nw = min(_n_workers(), len(starts))
+    if nw <= 1:
+        for i0 in starts:
+            fn(i0)
+        return
+    pool, pid = _POOL
+    if pool is None or pid != os.getpid():
+        pool = ThreadPoolExecutor(max_workers=_n_workers(), thread_name_prefix="trimopt-vlm")
+        _POOL[:] = [pool, os.getpid()]
+    for _ in pool.map(fn, starts):  # re-raises the first exception of a block
+        pass
 
 
 def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0, weights=None) -> np.ndarray:
@@ -432,7 +493,7 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     segments of :func:`wake_topology`: Plücker line coordinates give ``(r_a x r_b) . e`` of all
     segments as one small matrix product, the Biot–Savart factor needs only the node distances,
     and the horseshoes are assembled by summing the chain segments from the trailing edge
-    forward (a cumulative sum). Field points are processed in blocks (temporaries of about
+    forward (a 0/1 matrix product). Field points are processed in blocks (temporaries of about
     ``_BLOCK_ELEMENTS`` doubles each).
 
     Parameters
@@ -444,13 +505,14 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     lattice : Lattice
     mach : float
         Prandtl–Glauert stretching (module docstring).
-    weights : (n, k) array, optional
-        Return ``F @ weights`` (n_proj, m, k) instead, without storing F (velocities of k given
-        circulation distributions).
+    weights : (n,) or (n, k) array, optional
+        Return ``F @ weights`` (n_proj, m) or (n_proj, m, k) instead: the velocities of given
+        circulation distributions, evaluated over the unique segments with their net circulations
+        (F is never formed; about a third of the work of F for a few distributions).
 
     Returns
     -------
-    (n_proj, m, n) or (n_proj, m, k) array [1/m]
+    (n_proj, m, n), or (n_proj, m[, k]) with weights [1/m]
     """
     beta = prandtl_glauert_beta(mach)
     scale = np.array([1.0 / beta, 1.0, 1.0])
@@ -466,22 +528,24 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     sbs = _scaled_blocks(lattice, scale)
     if weights is not None:
         W = np.asarray(weights, dtype=float)
-        W1 = W.reshape(n, -1)
-        out = _weighted_field(Ps, Et, lattice, sbs, W1)
+        out = _weighted_field(Ps, Et, sbs, W.reshape(n, -1))
         return out.reshape((npj, m) + W.shape[1:])
     pre = []
-    for sb in sbs:  # per surface: point rows of the Plücker products, trailing legs of all points
+    for sb in sbs:  # per surface: point rows of the Plücker products
         Pb = Ps - sb.origin
-        U = np.concatenate([np.cross(Pb[:, None, :], Et), Et], axis=-1) / (2.0 * np.pi)
-        pre.append((Pb, U, _leg_field(Pb, U, sb)))
-    per_point = max(sb.pl_chord.shape[1] + sb.pl_bound.shape[1] for sb in sbs) * npj
+        pre.append((Pb, np.concatenate([np.cross(Pb[:, None, :], Et), Et], axis=-1) / (2.0 * np.pi)))
+    per_point = max(sb.pl_tail.shape[1] + sb.pl_bound.shape[1] for sb in sbs) * npj
     bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
     out = np.empty((npj, m, n))
-    for i0 in range(0, m, bs):  # blocks of field points (memory bound), not a loop over panels
+
+    def run(i0):
         i1 = min(m, i0 + bs)
-        for sb, (Pb, U, leg) in zip(sbs, pre):
-            H = _field_chunk(Pb[i0:i1], U[i0:i1], leg[i0:i1], sb)
-            out[:, i0:i1, sb.block.panels] = H.reshape(i1 - i0, npj, -1).transpose(1, 0, 2)
+        for sb, (Pb, U) in zip(sbs, pre):
+            ns, nc = sb.block.chain_a.size, sb.tri.shape[1]
+            dst = np.reshape(out[:, i0:i1, sb.block.panels].transpose(1, 0, 2), (i1 - i0, npj, ns, nc), copy=False)
+            _field_chunk(Pb[i0:i1], U[i0:i1], sb, dst)
+
+    _map_blocks(run, range(0, m, bs))  # blocks of field points (memory bound), not a loop over panels
     return out
 
 
@@ -660,20 +724,23 @@ class VLMSystem:
         Panels whose rows are stored (all panels without symmetry).
     A_rows : (n_r, n)
         Normal-wash influence ``A[rows]`` at the control points [1/m].
-    lu : LU factors (``scipy.linalg.lu_factor``) of A, or of ``(A_sym, A_anti)`` with symmetry.
+    lu : LU factors (``scipy.linalg.lu_factor``) of A, or with symmetry of the transposes
+        ``(A_sym^T, A_anti^T)`` (solved with ``lu_solve(..., trans=1)``; no copies to Fortran order).
     mid_basis_g : (n, 2, 3)
         Unit vectors ``e1, e2`` perpendicular to each bound vortex ``l = B - A`` (``(l_hat, e1, e2)``
         right-handed; on image panels the reflections of those of the defined panels).
     W_mid_perp : (2, n_r, n)
         ``W_mid_perp[p, r, j] = w_ij . e_p,i`` for ``i = rows[r]``: velocity at bound-vortex midpoint
         i per unit circulation of horseshoe j, projected on ``mid_basis_g`` [1/m]: the only components
-        the Kutta–Joukowski force ``Gamma w x l = Gamma |l| ((w.e2) e1 - (w.e1) e2)`` needs.
+        the Kutta–Joukowski force ``Gamma w x l = Gamma |l| ((w.e2) e1 - (w.e1) e2)`` needs. Built
+        lazily on first use (property) and then kept: repeated single solves with this system reuse
+        it, one-off and batch evaluations go without it (see :meth:`mid_velocity_perp`).
     M_trefftz : (n_s, n_s) Trefftz drag matrix (see :func:`trefftz_matrix`)
     W_cp : (n, n, 3) or None
         Velocity at the control points per unit circulation [1/m] (kept on request only).
     timings : dict
-        Wall-clock seconds: ``influence`` (normal-wash rows), ``midpoint`` (W_mid_perp),
-        ``trefftz``, ``factor`` (LU).
+        Wall-clock seconds: ``influence`` (normal-wash rows), ``trefftz``, ``factor`` (LU) and, once
+        built, ``midpoint`` (W_mid_perp).
     """
 
     lattice: Lattice
@@ -683,10 +750,21 @@ class VLMSystem:
     A_rows: np.ndarray
     lu: tuple
     mid_basis_g: np.ndarray
-    W_mid_perp: np.ndarray
     M_trefftz: np.ndarray
     W_cp: np.ndarray | None = None
     timings: dict = field(default_factory=dict)
+    _store: dict = field(default_factory=dict, repr=False)  # lazily built W_mid_perp
+
+    @property
+    def W_mid_perp(self) -> np.ndarray:
+        W = self._store.get("W_mid_perp")
+        if W is None:
+            t0 = time.perf_counter()
+            lat, rows = self.lattice, self.rows
+            W = horseshoe_field(lat.mid_g[rows], self.mid_basis_g[rows], lat, self.mach)
+            self._store["W_mid_perp"] = W
+            self.timings["midpoint"] = time.perf_counter() - t0
+        return W
 
     @property
     def A(self) -> np.ndarray:
@@ -714,30 +792,53 @@ class VLMSystem:
         b = np.asarray(rhs, dtype=float)
         p, q, z = mir.pair, mir.image, mir.self_
         g = np.empty_like(b)
-        ga = sla.lu_solve(self.lu[1], np.concatenate([0.5 * (b[p] - b[q]), b[z]]))
-        gs = sla.lu_solve(self.lu[0], 0.5 * (b[p] + b[q])) if p.size else 0.0 * ga[: p.size]
+        ga = sla.lu_solve(self.lu[1], np.concatenate([0.5 * (b[p] - b[q]), b[z]]), trans=1)
+        gs = sla.lu_solve(self.lu[0], 0.5 * (b[p] + b[q]), trans=1) if p.size else 0.0 * ga[: p.size]
         g[p] = gs + ga[: p.size]
         g[q] = gs - ga[: p.size]
         g[z] = ga[p.size :]
         return g
 
-    def mid_velocity_perp(self, G) -> np.ndarray:
-        """``w(G) . e_p`` at all bound midpoints, (2, n) or (2, n, k), for circulations (n,) or (n, k)."""
+    def mid_velocity_perp(self, G, direct: bool | None = None) -> np.ndarray:
+        """``w(G) . e_p`` at all bound midpoints, (2, n) or (2, n, k), for circulations (n,) or (n, k).
+
+        ``direct=True`` evaluates the velocity of the given circulations over the unique segments
+        (:func:`horseshoe_field` with ``weights``; ``O(n (segments + k))`` work, no n x n storage);
+        ``direct=False`` uses the stored :attr:`W_mid_perp` (built on first use, then a matrix
+        product per call). Default: the stored field when it is built or for a single distribution
+        (repeated solves with one system amortise it), else direct (a batch of ``k < n / 6``
+        distributions is cheaper evaluated directly than the field is built).
+        """
         G = np.asarray(G, dtype=float)
+        if direct is None:
+            direct = "W_mid_perp" not in self._store and G.ndim == 2 and 6 * G.shape[1] < G.shape[0]
         w = np.empty((2,) + G.shape)
         mir = self.mirror
         PG = None if mir is None else mir.P(G)
+        if direct:
+            lat, rows = self.lattice, self.rows
+            Gk = G.reshape(G.shape[0], -1)
+            k = Gk.shape[1]
+            Wk = Gk if mir is None else np.concatenate([Gk, PG.reshape(Gk.shape)], axis=1)
+            f = horseshoe_field(lat.mid_g[rows], self.mid_basis_g[rows], lat, self.mach, weights=Wk)
+            w.reshape(2, G.shape[0], k)[:, rows] = f[..., :k]
+            if mir is not None:  # w(G) at image points: s (W_rows P G) with s = +1 on pairs
+                w.reshape(2, G.shape[0], k)[:, mir.image] = f[:, : mir.pair.size, k:]
+            return w
         for p in range(2):  # 2-D products (BLAS gemv/gemm)
             w[p, self.rows] = self.W_mid_perp[p] @ G
             if mir is not None:  # w(G) at image points: s (W_rows P G) with s = +1 on pairs
                 w[p, mir.image] = self.W_mid_perp[p, : mir.pair.size] @ PG
         return w
 
-    def mid_cross_l(self, G) -> np.ndarray:
-        """``w(G)_i x l_i`` (n, 3) or (n, 3, k) for circulations ``G`` (n,) or (n, k) [1/m · m/s · m]."""
+    def mid_cross_l(self, G, direct: bool | None = None) -> np.ndarray:
+        """``w(G)_i x l_i`` (n, 3) or (n, 3, k) for circulations ``G`` (n,) or (n, k) [1/m · m/s · m].
+
+        ``direct``: see :meth:`mid_velocity_perp`.
+        """
         lat = self.lattice
         l_len = np.linalg.norm(lat.vortex_b_g - lat.vortex_a_g, axis=1)
-        w1, w2 = self.mid_velocity_perp(G)
+        w1, w2 = self.mid_velocity_perp(G, direct)
         e1, e2 = self.mid_basis_g[:, 0], self.mid_basis_g[:, 1]
         if np.ndim(G) == 1:
             return l_len[:, None] * (w2[:, None] * e1 - w1[:, None] * e2)
@@ -751,8 +852,9 @@ class VLMSystem:
 
 def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = False,
                  symmetry: bool = True) -> VLMSystem:
-    """Build and LU-factor the influence matrix, the midpoint velocities and the Trefftz matrix.
+    """Build and LU-factor the influence matrix and build the Trefftz matrix.
 
+    The midpoint velocities :attr:`VLMSystem.W_mid_perp` are built on first use.
     ``keep_cp_velocity=True`` also keeps the (n, n, 3) control-point velocities ``W_cp``.
     ``symmetry=False`` ignores a mirror symmetry of the lattice (full rows, one LU).
     """
@@ -771,22 +873,26 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     basis = _perp_basis(lattice.vortex_b_g - lattice.vortex_a_g)
     if mir is not None:
         basis[mir.image] = basis[mir.pair] * _REFLECT
-    W = horseshoe_field(lattice.mid_g[rows], basis[rows], lattice, m)
-    t2 = time.perf_counter()
     M = trefftz_matrix(lattice)
-    t3 = time.perf_counter()
+    t2 = time.perf_counter()
     if mir is None:
         lu = sla.lu_factor(A, check_finite=True)
     else:
+        # the half-size systems are assembled row-major (cheap column gathers) and their transposes
+        # (the same memory in Fortran order) factored in place: VLMSystem.solve uses trans=1
         n_p = mir.pair.size
-        Ap, Aq = A[:, mir.pair], A[:, mir.image]
-        A_sym = Ap[:n_p] + Aq[:n_p]
-        A_anti = np.concatenate([Ap - Aq, A[:, mir.self_]], axis=1)
-        lu = (sla.lu_factor(A_sym, check_finite=True) if n_p else None, sla.lu_factor(A_anti, check_finite=True))
-    t4 = time.perf_counter()
+        Ap, Aq = np.take(A, mir.pair, axis=1), np.take(A, mir.image, axis=1)
+        A_anti = np.concatenate([np.subtract(Ap, Aq, out=Ap), np.take(A, mir.self_, axis=1)], axis=1)
+        lu_sym = None
+        if n_p:
+            A_sym = np.take(A[:n_p], mir.pair, axis=1)
+            A_sym += Aq[:n_p]
+            lu_sym = sla.lu_factor(A_sym.T, overwrite_a=True, check_finite=True)
+        lu = (lu_sym, sla.lu_factor(A_anti.T, overwrite_a=True, check_finite=True))
+    t3 = time.perf_counter()
     return VLMSystem(
-        lattice=lattice, mach=m, mirror=mir, rows=rows, A_rows=A, lu=lu, mid_basis_g=basis, W_mid_perp=W,
-        M_trefftz=M, W_cp=W_cp, timings=dict(influence=t1 - t0, midpoint=t2 - t1, trefftz=t3 - t2, factor=t4 - t3),
+        lattice=lattice, mach=m, mirror=mir, rows=rows, A_rows=A, lu=lu, mid_basis_g=basis,
+        M_trefftz=M, W_cp=W_cp, timings=dict(influence=t1 - t0, trefftz=t2 - t1, factor=t3 - t2),
     )
 
 
@@ -956,7 +1062,8 @@ def solve_vlm(
         raise ModelError("V and rho must be positive", key="V" if V <= 0.0 else "rho")
     mach = _check_mach(mach)
     validate_reference(reference)
-    if system is None:
+    own = system is None  # one-off solve: the midpoint velocities of the solution only (direct)
+    if own:
         system = build_system(lattice, mach)
     elif system.lattice is not lattice or abs(system.mach - mach) > 1e-12:
         raise ModelError("the VLMSystem was built for another lattice or Mach number", key="system")
@@ -970,7 +1077,7 @@ def solve_vlm(
 
     v_mid = v_inf - np.cross(omega, lat.mid_g - ref)
     l_g = lat.vortex_b_g - lat.vortex_a_g
-    F_kj = rho * gamma[:, None] * (np.cross(v_mid, l_g) + system.mid_cross_l(gamma))
+    F_kj = rho * gamma[:, None] * (np.cross(v_mid, l_g) + system.mid_cross_l(gamma, direct=True if own else None))
 
     qbar = 0.5 * rho * V * V
     S = float(reference.S)

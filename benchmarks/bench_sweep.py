@@ -1,13 +1,26 @@
-"""Sweep benchmark: 100 points (10 Mach × 10 altitude), 1 vs 2 workers, warm vs cold starts.
+"""Sweep benchmark: 100 points (10 altitude × 10 Mach), 1 vs 2 workers, warm-start predictors, case reuse.
 
-Three cases: the paper's 3-DoF 4×4 cruise with the Newton solver (``linear_cruise.toml``, ~15 ms a point,
-mostly building the CasADi functions), the 6-DoF climb with Ipopt (``linear_climb.toml``, ~25 ms), and
-the VLM transport (``transport_cruise.toml``, ~0.7 s a point, almost all of it building the lattice;
-1 and 2 workers with warm starts only; skip it with ``--quick``).
+Three cases:
+
+* ``cruise_newton`` — the paper's 3-DoF 4×4 cruise, Newton with FD Jacobian (``linear_cruise.toml``).
+  Every predictor with 1 worker; cold and the default predictor with 2 workers; cold and secant
+  without case reuse (``load_case`` for every point, the old behaviour). With reuse a point takes about
+  2 ms, too little for process parallelism to show (the driver keeps one task per chunk in flight, so
+  each point pays a process round trip) — hence the third case.
+* ``climb6_ipopt`` — the 6-DoF climb with Ipopt (``linear_climb.toml``).
+* ``transport6_vlm`` — the 6-DoF VLM transport (``transport_cruise_6dof.toml``): the symbolic VLM is
+  built at one Mach number, so every new Mach number loads the case (~0.2 s), points along an
+  altitude line reuse it (10 loads).
+* ``transport6_vlm_mach_lines`` — the same sweep walked along Mach lines: nearly every step changes
+  the Mach number, so nearly every point loads its case (~0.25 s of work a point). The
+  parallel-speed-up row. Skip both VLM cases with ``--quick``.
+
 Wall time includes the start of the worker processes; the steady rate is measured between the first
-and the last finished point. Iterations are totals over the 100 points (warm: every attempt counted).
+and the last finished point. Iterations are totals over the 100 points (warm: every attempt counted);
+``evals`` counts residual + Jacobian evaluations, those of the sensitivities included. The load
+average (``os.getloadavg``, 1 min) is printed per row: other work on the machine skews the ratios.
 
-    python benchmarks/bench_sweep.py [--points-per-axis 10] [--repeat 1] [--quick]
+    python benchmarks/bench_sweep.py [--points-per-axis 10] [--repeat 1] [--quick] [--only TAG]
 """
 
 from __future__ import annotations
@@ -23,6 +36,7 @@ CASES = ROOT / "models" / "cases"
 SWEEP = """name = "bench_{tag}"
 case = "{case}"
 solver = "{solver}"
+{continuation}
 
 [[parameters]]
 key = "condition.altitude"
@@ -33,30 +47,54 @@ key = "condition.mach"
 range = [{m0}, {m1}, {n}]
 """
 
-#: tag, case file, solver, (altitude range [m]), (Mach range), full set of configurations
-CASES_RUN = (("cruise_newton", "linear_cruise.toml", "newton", (4000.0, 11000.0), (0.4, 0.8), True),
-             ("climb6_ipopt", "linear_climb.toml", "ipopt", (4000.0, 11000.0), (0.4, 0.8), True),
-             ("transport_vlm", "transport_cruise.toml", "newton", (8000.0, 12000.0), (0.6, 0.85), False))
+PREDICTORS = ("nearest", "secant", "quadratic", "tangent", "hermite")
+#: (workers, warm start, predictor, reuse)
+FULL = ([(1, False, "cold", True)] + [(1, True, p, True) for p in PREDICTORS]
+        + [(1, False, "cold", False), (1, True, "secant", False), (2, False, "cold", True), (2, True, "hermite", True)])
+SHORT = [(1, False, "cold", True), (1, True, "secant", True), (1, True, "hermite", True), (2, False, "cold", True),
+         (2, True, "hermite", True)]
+PARALLEL = [(1, False, "cold", True), (1, True, "hermite", True), (2, False, "cold", True), (2, True, "hermite", True)]
+#: tag, case file, solver, (altitude range [m]), (Mach range), line dimension, configurations, in --quick,
+#: repeat (best of --repeat or once)
+CASES_RUN = (
+    ("cruise_newton", "linear_cruise.toml", "newton", (4000.0, 11000.0), (0.4, 0.8), None, FULL, True, True),
+    ("climb6_ipopt", "linear_climb.toml", "ipopt", (4000.0, 11000.0), (0.4, 0.8), None, SHORT, True, True),
+    ("transport6_vlm", "transport_cruise_6dof.toml", "newton", (8000.0, 12000.0), (0.6, 0.85), None, SHORT, False,
+     True),
+    ("transport6_vlm_mach_lines", "transport_cruise_6dof.toml", "newton", (8000.0, 12000.0), (0.6, 0.85), "mach",
+     PARALLEL, False, False),
+)
 
 
-def run(path: Path, out: Path, workers: int, warm: bool, predictor: str = "secant", repeat: int = 1):
-    """Best-of-``repeat`` summary of one configuration."""
-    from trimopt.study import run_sweep
+def run(path: Path, out: Path, workers: int, warm: bool, predictor: str, reuse: bool, repeat: int = 1):
+    """Best-of-``repeat`` summary of one configuration, its records and the load average during it."""
+    from trimopt.study import load_records, run_sweep
 
     best = None
     for _ in range(repeat):
-        s = run_sweep(path, out / f"w{workers}_{warm}_{predictor}", workers=workers, warm_start=warm,
-                      predictor=predictor, overwrite=True, chunks=2)
-        if best is None or s.wall_time < best.wall_time:
-            best = s
+        stem = out / f"w{workers}_{warm}_{predictor}_{reuse}"
+        s = run_sweep(path, stem, workers=workers, warm_start=warm, predictor=predictor if warm else None,
+                      overwrite=True, chunks=2, reuse=reuse, fsync=False)
+        load = os.getloadavg()[0]
+        if best is None or s.wall_time < best[0].wall_time:
+            best = (s, load_records(stem), load)
     return best
+
+
+def evaluations(records) -> int:
+    total = 0
+    for r in records:
+        ev = (r.get("result") or {}).get("evaluations", {})
+        total += int(ev.get("residual", 0)) + int(ev.get("jacobian", 0)) + int(r.get("sensitivity_evaluations") or 0)
+    return total
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--points-per-axis", type=int, default=10)
     parser.add_argument("--repeat", type=int, default=1, help="best of N runs per configuration")
-    parser.add_argument("--quick", action="store_true", help="skip the VLM transport case (~2 min)")
+    parser.add_argument("--quick", action="store_true", help="skip the VLM transport cases")
+    parser.add_argument("--only", action="append", help="run only this case (tag; may be repeated)")
     args = parser.parse_args(argv)
     n = args.points_per_axis
     print(f"sweep benchmark: {n}×{n} points, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} "
@@ -64,38 +102,40 @@ def main(argv=None) -> int:
           "1 and 2 workers solve the same plan")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        for tag, case, solver, (h0, h1), (m0, m1), full in CASES_RUN:
-            if args.quick and not full:
+        for tag, case, solver, (h0, h1), (m0, m1), along, configs, quick, repeat in CASES_RUN:
+            if (args.quick and not quick) or (args.only and tag not in args.only):
                 continue
             path = tmp / f"{tag}.toml"
+            cont = f'[continuation]\nalong = "{along}"\n' if along else ""
             path.write_text(SWEEP.format(tag=tag, case=(CASES / case).as_posix(), solver=solver, n=n, h0=h0, h1=h1,
-                                         m0=m0, m1=m1))
-            rows = {}
-            configs = ([(1, False, "secant"), (1, True, "nearest"), (1, True, "secant"), (2, False, "secant"),
-                        (2, True, "secant")] if full else [(1, True, "secant"), (2, True, "secant")])
-            for workers, warm, pred in configs:
-                rows[(workers, warm, pred)] = run(path, tmp / tag, workers, warm, pred, args.repeat if full else 1)
-            print(f"\n{tag} ({case}, {solver}), {n * n} points")
-            print(f"{'workers':>7} {'start':>8} {'wall [s]':>9} {'first [s]':>9} {'steady [pt/s]':>13} "
-                  f"{'ms/point':>9} {'iterations':>10} {'ok':>4}")
-            for (workers, warm, pred), s in rows.items():
-                label = pred if warm else "cold"
+                                         m0=m0, m1=m1, continuation=cont))
+            rows = {c: run(path, tmp / tag, *c, repeat=args.repeat if repeat else 1) for c in configs}
+            print(f"\n{tag} ({case}, {solver}), {n * n} points, lines along {along or 'altitude'}")
+            print(f"{'workers':>7} {'start':>9} {'reuse':>5} {'wall [s]':>9} {'first [s]':>9} {'steady [pt/s]':>13} "
+                  f"{'ms/point':>9} {'iterations':>10} {'evals':>6} {'loads':>5} {'ok':>4} {'load avg':>8}")
+            for (workers, warm, pred, reuse), (s, recs, load) in rows.items():
                 steady = s.steady_rate or float("nan")
-                print(f"{workers:>7} {label:>8} {s.wall_time:9.3f} {s.time_to_first or 0:9.3f} {steady:13.1f} "
-                      f"{1e3 * s.wall_time / s.n_points:9.2f} {s.iterations:>10} {s.n_ok:>4}")
-            one, two = rows[(1, True, "secant")], rows[(2, True, "secant")]
-            print(f"speed-up 2 vs 1 workers (warm): wall {one.wall_time / two.wall_time:.2f}x, "
-                  f"steady {(two.steady_rate or 0) / (one.steady_rate or 1):.2f}x"
-                  + (f"; cold: wall {rows[(1, False, 'secant')].wall_time / rows[(2, False, 'secant')].wall_time:.2f}x"
-                     if full else ""))
-            if not full:
-                continue
-            cold1 = rows[(1, False, "secant")]
-            for pred in ("nearest", "secant"):
-                warm = rows[(1, True, pred)]
-                cut = 1.0 - warm.iterations / cold1.iterations
-                print(f"warm start ({pred}) vs cold: iterations {warm.iterations} vs {cold1.iterations} "
-                      f"({100 * cut:.0f}% fewer), wall {cold1.wall_time / warm.wall_time:.2f}x")
+                loads = sum(1 for r in recs if not r.get("reused"))
+                print(f"{workers:>7} {pred:>9} {'yes' if reuse else 'no':>5} {s.wall_time:9.3f} {s.time_to_first or 0:9.3f} "
+                      f"{steady:13.1f} {1e3 * s.wall_time / s.n_points:9.2f} {s.iterations:>10} {evaluations(recs):>6} "
+                      f"{loads:>5} {s.n_ok:>4} {load:8.2f}")
+            warm_best = (1, True, "hermite", True)
+            for label, one, two in (("cold", (1, False, "cold", True), (2, False, "cold", True)),
+                                    ("hermite", warm_best, (2, True, "hermite", True))):
+                a, b = rows[one][0], rows[two][0]
+                print(f"speed-up 2 vs 1 workers ({label}): wall {a.wall_time / b.wall_time:.2f}x, "
+                      f"steady {(b.steady_rate or 0) / (a.steady_rate or 1):.2f}x")
+            cold1 = rows[(1, False, "cold", True)][0]
+            for (workers, warm, pred, reuse), (s, _, _) in rows.items():
+                if warm and workers == 1 and reuse:
+                    cut = 1.0 - s.iterations / cold1.iterations
+                    print(f"warm start ({pred}) vs cold: iterations {s.iterations} vs {cold1.iterations} "
+                          f"({100 * cut:.0f}% fewer), wall {cold1.wall_time / s.wall_time:.2f}x")
+            if (1, False, "cold", False) in rows:
+                for pred, warm in (("cold", False), ("secant", True)):
+                    a, b = rows[(1, warm, pred, False)][0], rows[(1, warm, pred, True)][0]
+                    print(f"case reuse ({pred}, 1 worker): wall {a.wall_time:.3f} s -> {b.wall_time:.3f} s "
+                          f"({a.wall_time / b.wall_time:.1f}x), steady {(b.steady_rate or 0) / (a.steady_rate or 1):.1f}x")
     print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
     return 0
 

@@ -86,7 +86,9 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     again.add_argument("--overwrite", action="store_true", help="replace existing results")
     p.add_argument("--no-warm-start", dest="warm_start", action="store_false", default=None,
                    help="start every point from the case's initial guess")
-    p.add_argument("--predictor", choices=["secant", "nearest"], help="warm-start predictor")
+    from trimopt.study.sweep import PREDICTORS
+
+    p.add_argument("--predictor", choices=list(PREDICTORS), help="warm-start predictor (default hermite)")
     p.add_argument("--compare-cold", action="store_true", default=None,
                    help="also solve warm-started points cold and report the iterations saved")
     p.add_argument("--point-delay", type=_nonnegative_float, default=0.0, help=argparse.SUPPRESS)

@@ -456,7 +456,11 @@ _POOL: list = [None, None]  # [ThreadPoolExecutor, pid that created it]
 
 
 def _n_workers() -> int:
-    """CPUs this process may run on (threads for the blocks of field points), at most 8."""
+    """Threads for the blocks of field points: ``TRIMOPT_NUM_THREADS`` if set (sweep workers set it so
+    that processes × threads matches the CPUs), else the CPUs this process may run on, at most 8."""
+    env = os.environ.get("TRIMOPT_NUM_THREADS", "")
+    if env.isdigit() and int(env) > 0:
+        return min(int(env), 8)
     try:
         n = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):

@@ -275,10 +275,10 @@ def _line_fit(x, xt, line, slopes):
         sl = (slopes or {}).get(idx)
         if sl is None:
             continue
+        moving = direction != 0  # unknown (NaN) sensitivities in dimensions the line does not move are fine
         try:
-            d = [float(np.asarray(sl[n], float) @ direction) if np.all(np.isfinite(np.asarray(sl[n], float)[direction != 0]))
-                 else np.nan for n in names]
-        except (KeyError, ValueError):
+            d = [float(np.asarray(sl[n], float)[moving] @ direction[moving]) for n in names]
+        except (KeyError, ValueError, IndexError):
             continue
         if np.all(np.isfinite(d)):
             rows.append(("slope", s))

@@ -52,6 +52,8 @@ class PointTask:
     reuse : bool
         Reuse a loaded case of this worker when only retargetable values differ (False: always
         ``load_case``).
+    chunk : int
+        The chunk of the point (local processes run a chunk on one worker).
     """
 
     point: int
@@ -65,6 +67,7 @@ class PointTask:
     delay: float = 0.0
     sensitivity: tuple = ()
     reuse: bool = True
+    chunk: int = 0
 
 
 def _failure(status: str, err: BaseException, t0: float) -> dict:
@@ -75,10 +78,10 @@ def _failure(status: str, err: BaseException, t0: float) -> dict:
         info["traceback"] = traceback.format_exc(limit=8)
     return {"success": False, "status": status, "message": str(err), "iterations": 0, "iterations_spent": 0,
             "iterations_cold": None, "start": "cold", "warm_start": False, "result": None, "error": info,
-            "reused": False, "sensitivity": None, "wall_time": time.perf_counter() - t0}
+            "reused": False, "sensitivity": None, "sensitivity_evaluations": 0, "wall_time": time.perf_counter() - t0}
 
 
-def _sensitivity(cache, task: PointTask, case, result) -> dict | None:
+def _sensitivity(cache, task: PointTask, case, result, counter: dict) -> dict | None:
     """``{parameter: {input: dz/dvalue}}`` of a converged square trim (see :class:`PointTask`), or None."""
     import numpy as np
 
@@ -89,6 +92,7 @@ def _sensitivity(cache, task: PointTask, case, result) -> dict | None:
     z = np.array([result.inputs[n] for n in problem.trim_inputs])
     J_s = np.asarray(result.jacobian) / problem.output_scale[:, None] * problem.input_scale[None, :]
     q0 = problem.residual(z)
+    counter["evaluations"] = 1
     out = {}
     for name, key, step in task.sensitivity:
         if key not in task.overrides or not step:
@@ -101,6 +105,7 @@ def _sensitivity(cache, task: PointTask, case, result) -> dict | None:
         if other is None:
             continue
         dq = (other.problem.residual(z) - q0) / step
+        counter["evaluations"] += 1
         dz = np.linalg.lstsq(J_s, dq, rcond=1e-10)[0] * problem.input_scale
         if np.all(np.isfinite(dz)):
             out[name] = dict(zip(problem.trim_inputs, dz.tolist()))
@@ -120,7 +125,8 @@ def solve_point(task: PointTask) -> dict:
         result is cold, else None), ``start``, ``warm_start``, ``result`` (``TrimResult.to_dict()`` or
         None), ``error`` (for a ModelError or another exception: status ``"bad_input"``/``"error"``),
         ``reused`` (the case was retargeted, not loaded), ``sensitivity`` (see :class:`PointTask`;
-        None when not asked or not available), ``wall_time`` [s], ``worker`` (pid).
+        None when not asked or not available) and ``sensitivity_evaluations`` (residual evaluations it
+        took), ``wall_time`` [s], ``worker`` (pid).
     """
     from trimopt.io.case_file import load_case
     from trimopt.study.reuse import worker_cache
@@ -156,9 +162,11 @@ def solve_point(task: PointTask) -> dict:
                "iterations": int(result.iterations), "iterations_spent": int(spent),
                "iterations_cold": cold_iterations, "start": start,
                "warm_start": start not in ("cold", "cold_retry"), "result": result.to_dict(), "error": None,
-               "reused": reused, "sensitivity": None, "wall_time": None}
+               "reused": reused, "sensitivity": None, "sensitivity_evaluations": 0, "wall_time": None}
         if task.reuse:  # the sensitivity moves the reused case: never on a case that is not kept
-            out["sensitivity"] = _sensitivity(cache, task, case, result)
+            counter = {"evaluations": 0}
+            out["sensitivity"] = _sensitivity(cache, task, case, result, counter)
+            out["sensitivity_evaluations"] = counter["evaluations"]
         out["wall_time"] = time.perf_counter() - t0
     except ModelError as err:
         out = _failure("bad_input", err, t0)
@@ -199,15 +207,31 @@ def _watch_parent(parent: int, period: float = 0.5) -> None:
             os._exit(1)
 
 
-def _init_worker(parent: int) -> None:
+def _init_worker(parent: int, threads: int = 1) -> None:
     import threading
+
+    # processes x VLM threads = CPUs: without this two workers oversubscribe the threaded VLM kernels
+    os.environ["TRIMOPT_NUM_THREADS"] = str(max(1, threads))
 
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True, name="trimopt-parent-watch").start()
     import trimopt.io.case_file  # noqa: F401 - import CasADi and the models once per worker
 
 
+def _threads_per_worker(workers: int) -> int:
+    """CPUs per worker process (at least 1)."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count() or 1
+    return max(1, cpus // max(1, workers))
+
+
 class ProcessExecutor:
-    """Local worker processes (:class:`concurrent.futures.ProcessPoolExecutor`).
+    """Local worker processes, each chunk pinned to one of them (``chunk % workers``).
+
+    Each worker is a one-process :class:`concurrent.futures.ProcessPoolExecutor`, so the points of a
+    chunk — neighbours solved in sequence — run where the previous one ran and find its case in the
+    worker's cache (:mod:`trimopt.study.reuse`) instead of loading it again.
 
     Parameters
     ----------
@@ -221,11 +245,14 @@ class ProcessExecutor:
         from concurrent.futures import ProcessPoolExecutor
 
         self.workers = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(os.getpid(),))
+        self._pools = [ProcessPoolExecutor(max_workers=1, initializer=_init_worker,
+                                          initargs=(os.getpid(), _threads_per_worker(workers)))
+                       for _ in range(workers)]
         self._futures: dict = {}
 
     def submit(self, task: PointTask) -> None:
-        self._futures[self._pool.submit(solve_point, task)] = task
+        pool = self._pools[task.chunk % self.workers]
+        self._futures[pool.submit(solve_point, task)] = task
 
     def next_done(self) -> tuple[PointTask, dict]:
         from concurrent.futures import FIRST_COMPLETED, wait
@@ -237,7 +264,8 @@ class ProcessExecutor:
     def close(self) -> None:
         for fut in self._futures:
             fut.cancel()
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        for pool in self._pools:
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _import_distributed():

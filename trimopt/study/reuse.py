@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -53,6 +54,8 @@ RETARGET_CONDITION_KEYS = frozenset({"mach", "V", "altitude", "gamma", "gamma_de
 RETARGET_TRIM_TABLES = ("fixed", "targets", "initial")
 #: Loaded cases kept per thread (each holds a compiled CasADi graph).
 CACHE_SIZE = 4
+#: Relative difference of Mach numbers taken as equal (round-off of ``V / a``).
+MACH_ROUND_OFF = 1e-14
 
 
 def is_retargetable(key: str) -> bool:
@@ -101,9 +104,9 @@ def point_setup(data: dict, path, model) -> PointSetup:
     same helpers, so the values equal those of a fresh load; any error is raised as ``load_case`` would
     (the caller then loads the case afresh to report it).
     """
-    from trimopt.io.case_file import ANGULAR_OUTPUTS, CONDITION_KEYS, PRESET_ARGUMENTS
     from trimopt.errors import ModelError
     from trimopt.flight.conditions import FlightCondition, preset
+    from trimopt.io.case_file import ANGULAR_OUTPUTS, CONDITION_KEYS, PRESET_ARGUMENTS
     from trimopt.io.model_file import _Reader
     from trimopt.io.units import si_table
     from trimopt.trim.problem import is_angular
@@ -200,8 +203,8 @@ class _Entry:
         if self.condition_fixed or self.depends is None:
             if cond != built:
                 return False
-        elif "mach" in self.depends and cond.mach != self.built_mach:
-            return False
+        elif "mach" in self.depends and not math.isclose(cond.mach, self.built_mach, rel_tol=MACH_ROUND_OFF):
+            return False  # (V = M a, then M = V / a: the same Mach number at another altitude may differ in an ulp)
         return True
 
     def apply(self, setup: PointSetup, data: dict) -> bool:
@@ -247,6 +250,9 @@ def _stamp(path: Path):
 class CaseCache:
     """Loaded cases by (case file, solver, Jacobian, structural overrides), least recently used first out.
 
+    A key may hold several cases (one per Mach number of a symbolic VLM, say, when the chunks of a
+    serial run alternate); a point takes the most recent one that :meth:`_Entry.accepts` it.
+
     Parameters
     ----------
     size : int
@@ -255,7 +261,8 @@ class CaseCache:
 
     def __init__(self, size: int = CACHE_SIZE):
         self.size = size
-        self._entries: OrderedDict = OrderedDict()
+        self._entries: OrderedDict = OrderedDict()  # serial -> (key, _Entry), least recently used first
+        self._serial = 0
         self._raw: dict = {}
         self.n_loaded = 0
         self.n_reused = 0
@@ -285,7 +292,7 @@ class CaseCache:
 
         path = Path(path)
         overrides = dict(overrides or {})
-        structural, values = split_overrides(overrides)
+        structural, _ = split_overrides(overrides)
         try:
             stamp, raw = self._read(path)
             case_over = {k: v for k, v in overrides.items() if not k.startswith("aircraft.")}
@@ -297,20 +304,28 @@ class CaseCache:
             if not load:
                 return None, False
             return load_case(path, solver=solver, jacobian=jacobian, overrides=overrides), False
-        entry = self._entries.get(key)
-        if entry is not None:
-            self._entries.move_to_end(key)
+        candidates = [eid for eid, (k, _) in reversed(self._entries.items()) if k == key]
+        setup = None
+        if candidates:
             try:
-                setup = point_setup(data, path, entry.case.model)
-                if entry.accepts(setup) and entry.apply(setup, data):
+                setup = point_setup(data, path, self._entries[candidates[0]][1].case.model)
+            except Exception:  # noqa: BLE001 - a bad value: load_case reports it, the kept cases stay
+                candidates = []
+        for eid in candidates:  # several per key: e.g. a VLM built at the Mach number of each chunk's line
+            entry = self._entries[eid][1]
+            try:
+                if not entry.accepts(setup):
+                    continue
+                if entry.apply(setup, data):
+                    self._entries.move_to_end(eid)
                     self.n_reused += 1
                     return entry.case, True
-            except Exception:  # noqa: BLE001 - a fresh load reports the error
+            except Exception:  # noqa: BLE001, S110 - a fresh load reports the error
                 pass
-            if not load:
-                return None, False
-            del self._entries[key]
-        elif not load:
+            if load:
+                del self._entries[eid]  # retargeted half-way: load afresh
+            break
+        if not load:
             return None, False
         case = load_case(path, solver=solver, jacobian=jacobian, overrides=overrides)
         self.n_loaded += 1
@@ -318,7 +333,8 @@ class CaseCache:
             setup = point_setup(data, path, case.model)
         except Exception:  # noqa: BLE001
             setup = None
-        self._entries[key] = _Entry(case, setup)
+        self._serial += 1
+        self._entries[self._serial] = (key, _Entry(case, setup))
         while len(self._entries) > self.size:
             self._entries.popitem(last=False)
         return case, False
@@ -335,5 +351,13 @@ def worker_cache() -> CaseCache:
     return cache
 
 
-__all__ = ["CaseCache", "PointSetup", "RETARGET_CONDITION_KEYS", "aero_condition_dependence", "is_retargetable",
-           "point_setup", "split_overrides", "worker_cache"]
+__all__ = [
+    "RETARGET_CONDITION_KEYS",
+    "CaseCache",
+    "PointSetup",
+    "aero_condition_dependence",
+    "is_retargetable",
+    "point_setup",
+    "split_overrides",
+    "worker_cache",
+]

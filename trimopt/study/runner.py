@@ -13,8 +13,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from trimopt.errors import ModelError, TrimError
-from trimopt.study.continuation import (SLOPE_PREDICTORS, line_dimension, normalised_coordinates, plan,
-                                       predict_start)
+from trimopt.study.continuation import (
+    SLOPE_PREDICTORS,
+    line_dimension,
+    normalised_coordinates,
+    plan,
+    predict_start,
+)
 from trimopt.study.executors import PointTask, make_executor
 from trimopt.study.progress import Progress
 from trimopt.study.reuse import is_retargetable
@@ -251,7 +256,7 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
               client=None, chunks: int | None = None, resume: bool = False, overwrite: bool = False,
               warm_start: bool | None = None, predictor: str | None = None, compare_cold: bool | None = None,
               progress: bool = False, verbose: bool = False, point_delay: float = 0.0, fsync: bool = True,
-              stream=None) -> SweepSummary:
+              stream=None, reuse: bool = True) -> SweepSummary:
     """Solve every point of a sweep and append each result to the store as it finishes.
 
     Parameters
@@ -285,6 +290,10 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         fsync after every appended line.
     stream : file, optional
         For progress and verbose lines (default ``sys.stderr``).
+    reuse : bool
+        Workers keep their loaded cases and move them to the next point by ``retarget`` when only
+        retargetable values differ (:mod:`trimopt.study.reuse`); False: ``load_case`` for every point
+        (and no sensitivities, so ``tangent``/``hermite`` fall back to the value fits).
 
     Returns
     -------
@@ -325,7 +334,7 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         stored = store.meta.get("continuation", meta["continuation"])  # a resumed sweep keeps its plan
         warm, pred, cold_ref = stored["warm_start"], stored["predictor"], stored["compare_cold"]
         summary = _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, point_delay,
-                         stream, t_start)
+                         stream, t_start, reuse)
     finally:
         pool.close()
         if store is not None:
@@ -334,7 +343,7 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     return summary
 
 
-def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, delay, stream, t_start):
+def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, delay, stream, t_start, reuse=True):
     chunks = store.meta["chunks"]
     x = normalised_coordinates(spec, points)
     chunk_of = {p: c for c, chunk in enumerate(chunks) for p in chunk}
@@ -364,7 +373,8 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
         z0, sources, start = predict_start(x, i, solved[c], pred, slopes[c]) if warm else (None, (), "cold")
         pool.submit(PointTask(point=i, case=str(spec.case), overrides=points[i].overrides, solver=spec.solver,
                               jacobian=spec.jacobian, z0=z0, start=start, compare_cold=cold_ref, delay=delay,
-                              sensitivity=sensitivity_steps(spec, points[i]) if want_slopes else ()))
+                              sensitivity=sensitivity_steps(spec, points[i]) if want_slopes else (), reuse=reuse,
+                              chunk=c))
         pending[i] = list(sources)
         return True
 
@@ -377,7 +387,7 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
         while active:
             try:
                 task, outcome = pool.next_done()
-            except Exception as err:  # noqa: BLE001 - a crashed worker pool or a lost cluster
+            except Exception as err:
                 raise TrimError(f"the {pool.name} executor failed ({type(err).__name__}: {err}); the finished "
                                 f"points are saved, continue with --resume") from err
             i = task.point

@@ -93,3 +93,59 @@ def test_secant_needs_collinear_points():
     x = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
     z0, src = predict(x, 2, [(0, {"a": 0.0}), (1, {"a": 1.0})], "secant")
     assert src == (1,) and z0 == {"a": 1.0}
+
+
+def test_quadratic_and_hermite_are_exact_for_polynomials():
+    from trimopt.study.continuation import predict_start
+
+    x = np.array([[0.0], [0.1], [0.2], [0.3], [0.4]])
+
+    def f(s):
+        return 1.0 + 2.0 * s - 3.0 * s**2 + 0.5 * s**3 - 4.0 * s**4 + 2.0 * s**5
+
+    def df(s):
+        return 2.0 - 6.0 * s + 1.5 * s**2 - 16.0 * s**3 + 10.0 * s**4
+
+    solved = [(i, {"a": f(x[i, 0]), "b": x[i, 0] ** 2}) for i in range(4)]
+    slopes = {i: {"a": np.array([df(x[i, 0])]), "b": np.array([2 * x[i, 0]])} for i in range(4)}
+    z0, src, label = predict_start(x, 4, solved, "quadratic")
+    assert label == "quadratic" and src == (3, 2, 1) and z0["b"] == pytest.approx(0.16)
+    z0, src, label = predict_start(x, 4, solved, "hermite", slopes)
+    assert label == "hermite" and src == (3, 2, 1)  # three points, values and slopes: degree 5
+    assert z0["a"] == pytest.approx(f(0.4), rel=1e-10) and z0["b"] == pytest.approx(0.16)
+    z0, src, label = predict_start(x, 4, solved, "tangent", slopes)
+    assert label == "tangent" and src == (3,)
+    assert z0["a"] == pytest.approx(f(0.3) + 0.1 * df(0.3))
+    # no sensitivities: the value fits (secant here), never worse than before
+    z0, src, label = predict_start(x, 4, solved, "hermite", {})
+    assert label == "secant" and src == (3, 2)
+    assert predict_start(x, 4, [], "hermite", slopes) == (None, (), "cold")
+
+
+def test_hermite_along_a_line_of_a_grid():
+    """Unknown sensitivities across the line do not matter; a point off the line is not used."""
+    from trimopt.study.continuation import predict_start
+
+    x = np.array([[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [1.0, 0.5], [0.5, 0.5], [1.0, 1.0]])
+    solved = [(0, {"a": 0.0}), (1, {"a": 0.25}), (2, {"a": 1.0}), (3, {"a": 1.5})]
+    slopes = {i: {"a": np.array([2 * x[i, 0], np.nan])} for i in range(4)}
+    z0, src, label = predict_start(x, 4, solved, "hermite", slopes)  # tie 1/3: the latest, along dimension 0
+    assert src == (3,) and label == "tangent" and z0["a"] == pytest.approx(1.5 - 0.5 * 2.0)
+    z0, src, label = predict_start(x, 5, solved, "hermite", slopes)  # along dimension 1: no sensitivity there
+    assert src == (3, 2) and label == "secant" and z0["a"] == pytest.approx(2.0)
+    x2 = np.array([[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [1.5, 0.0]])
+    z0, src, label = predict_start(x2, 3, solved[:3], "hermite", slopes)
+    assert label == "hermite" and z0["a"] == pytest.approx(2.25)
+
+
+def test_ties_go_to_the_latest_solved_despite_round_off():
+    from trimopt.study.continuation import predict_start
+
+    x = np.array([[0.0, 0.0], [1 / 9, 0.0], [1 / 9, 1 / 9 + 1e-17], [0.0, 1 / 9 * (1 + 1e-12)]])
+    solved = [(0, {"a": 0.0}), (1, {"a": 1.0}), (2, {"a": 2.0})]
+    _, src, _ = predict_start(x, 3, [(1, {"a": 1.0}), (0, {"a": 0.0}), (2, {"a": 2.0})], "nearest")
+    assert src == (2,)
+    _, src, _ = predict_start(np.array([[0.0], [1.0 + 1e-12], [0.5]]), 2, [(0, {"a": 0.0}), (1, {"a": 1.0})],
+                              "nearest")
+    assert src == (1,)
+    del solved

@@ -1,0 +1,173 @@
+"""Case reuse in the workers: retargeted cases give the results of fresh load_case runs."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trimopt.errors import ModelError
+from trimopt.io.case_file import load_case
+from trimopt.study.executors import PointTask, solve_point
+from trimopt.study.reuse import (
+    CaseCache,
+    aero_condition_dependence,
+    is_retargetable,
+    split_overrides,
+)
+
+CASES = Path(__file__).resolve().parents[3] / "models" / "cases"
+CRUISE = CASES / "linear_cruise.toml"
+CLIMB = CASES / "linear_climb.toml"
+
+
+def _numbers(result: dict) -> dict:
+    """The numeric content of a TrimResult.to_dict() (wall times left out)."""
+    out = {k: result[k] for k in ("inputs", "outputs", "targets", "residual", "quality", "iterations",
+                                  "evaluations", "jacobian", "singular_values", "condition_number",
+                                  "active_bounds", "status", "success")}
+    out["history"] = [{k: h[k] for k in ("z", "q", "Q", "dz", "kappa", "evaluations")} for h in result["history"]]
+    return out
+
+
+def _assert_close(a, b, path=""):
+    if isinstance(a, dict):
+        assert set(a) == set(b), path
+        for k in a:
+            _assert_close(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _assert_close(x, y, f"{path}[{i}]")
+    elif isinstance(a, float) or isinstance(b, float):
+        assert a == pytest.approx(b, rel=1e-12, abs=1e-12), path
+    else:
+        assert a == b, path
+
+
+SEQUENCE = [  # every point differs from the previous one only in retargetable keys
+    {"condition.mach": 0.6, "condition.altitude": 8000.0},
+    {"condition.mach": 0.7, "condition.altitude": 8000.0},
+    {"condition.mach": 0.7, "condition.altitude": 3000.0},
+    {"condition.mach": 0.45, "condition.altitude": 11000.0, "trim.initial.alpha_deg": 4.0},
+    {"condition.mach": 0.5, "condition.altitude": 6000.0, "condition.gamma_deg": 0.0, "trim.targets.gamma": 0.01},
+    {"condition.mach": 0.55, "condition.altitude": 6000.0, "trim.initial.thrust": 40000.0},
+]
+
+
+@pytest.mark.parametrize("case", [CRUISE, CLIMB])
+def test_retargeted_case_equals_fresh_load(case):
+    cache = CaseCache()
+    z_prev = None
+    for k, over in enumerate(SEQUENCE):
+        if case == CLIMB:  # a 6-DoF climb at a rate of climb
+            over = {key: v for key, v in over.items() if not key.startswith("trim.") and "gamma" not in key}
+            over["condition.rate_of_climb"] = 10.0 - k
+        reused_case, reused = cache.case_for(case, overrides=over)
+        assert reused == (k > 0)
+        fresh = load_case(case, overrides=over)
+        assert reused_case.condition == fresh.condition and reused_case.data == fresh.data
+        p, f = reused_case.problem, fresh.problem
+        np.testing.assert_array_equal(p.x_base, f.x_base)
+        np.testing.assert_array_equal(p.z0, f.z0)
+        np.testing.assert_array_equal(p.lower, f.lower)
+        np.testing.assert_array_equal(p.upper, f.upper)
+        np.testing.assert_array_equal(p.input_scale, f.input_scale)
+        assert p.targets == f.targets
+        for z0 in (None, z_prev):  # cold, and warm from the previous point's solution
+            a, b = reused_case.run(z0=z0), fresh.run(z0=z0)
+            _assert_close(_numbers(a.to_dict()), _numbers(b.to_dict()))
+            # the next run of the kept case starts its counters afresh, like a new load
+        assert a.success
+        z_prev = [a.inputs[n] for n in a.trim_inputs]
+        reused_case.problem.n_residual_evaluations = fresh.problem.n_residual_evaluations = 0
+        reused_case.problem.n_jacobian_evaluations = fresh.problem.n_jacobian_evaluations = 0
+    assert cache.n_loaded == 1 and cache.n_reused == len(SEQUENCE) - 1
+
+
+def test_solve_point_reused_equals_fresh():
+    tasks = [PointTask(point=i, case=str(CRUISE), overrides={"condition.mach": m, "condition.altitude": h})
+             for i, (m, h) in enumerate([(0.5, 5000.0), (0.62, 9000.0), (0.8, 4000.0)])]
+    for task in tasks:
+        a = solve_point(task)
+        b = solve_point(PointTask(point=task.point, case=task.case, overrides=task.overrides, reuse=False))
+        assert not b["reused"]
+        _assert_close(_numbers(a["result"]), _numbers(b["result"]))
+    assert a["reused"]
+
+
+def test_structural_keys_load_afresh():
+    assert is_retargetable("condition.mach") and is_retargetable("trim.fixed.eta")
+    assert is_retargetable("trim.initial.alpha_deg") and is_retargetable("condition.gamma_deg")
+    for key in ("condition.type", "aircraft.mass.mass", "model.dof", "trim.inputs", "trim.bounds.alpha_deg",
+                "newton.max_iterations", "condition.phi_deg", "solver"):
+        assert not is_retargetable(key)
+    structural, values = split_overrides({"condition.mach": 0.6, "aircraft.mass.mass": 50000.0})
+    assert structural == {"aircraft.mass.mass": 50000.0} and values == {"condition.mach": 0.6}
+
+    cache = CaseCache()
+    cache.case_for(CRUISE, overrides={"condition.mach": 0.6})
+    _, reused = cache.case_for(CRUISE, overrides={"condition.mach": 0.6, "aircraft.mass.mass": 50000.0})
+    assert not reused
+    _, reused = cache.case_for(CRUISE, overrides={"condition.mach": 0.7, "aircraft.mass.mass": 50000.0})
+    assert reused
+    # a new target name is a new problem
+    case, reused = cache.case_for(CRUISE, overrides={"condition.mach": 0.7, "aircraft.mass.mass": 50000.0,
+                                                     "trim.targets.CL": 0.5})
+    assert not reused and "CL" in case.problem.trim_outputs
+
+
+def test_errors_are_those_of_load_case():
+    cache = CaseCache()
+    cache.case_for(CRUISE, overrides={"condition.mach": 0.6})
+    for over, key in (({"condition.mach": -1.0}, "condition.mach"), ({"condition.mach": "fast"}, "condition.mach"),
+                      ({"condition.mach": 0.6, "trim.initial.alpha_deg": 50.0}, "trim.initial.alpha"),
+                      ({"condition.mach": 0.6, "trim.fixed.nothing": 1.0}, "trim.fixed.nothing")):
+        with pytest.raises(ModelError) as fresh:
+            load_case(CRUISE, overrides=over)
+        with pytest.raises(ModelError) as cached:
+            cache.case_for(CRUISE, overrides=over)
+        assert str(cached.value) == str(fresh.value) and key in str(cached.value)
+    case, _ = cache.case_for(CRUISE, overrides={"condition.mach": 0.65})  # and the cache recovers
+    assert case.condition.mach == pytest.approx(0.65) and case.run().success
+
+
+def test_edited_file_is_reloaded(tmp_path):
+    text = CRUISE.read_text().replace('"../linear_demo.toml"', f'"{(CASES.parent / "linear_demo.toml").as_posix()}"')
+    path = tmp_path / "case.toml"
+    path.write_text(text)
+    cache = CaseCache()
+    cache.case_for(path, overrides={"condition.mach": 0.6})
+    assert cache.case_for(path, overrides={"condition.mach": 0.62})[1]
+    path.write_text(text.replace("max_iterations = 20", "max_iterations = 21"))
+    import os
+
+    os.utime(path, ns=(path.stat().st_atime_ns, path.stat().st_mtime_ns + 10**9))
+    case, reused = cache.case_for(path, overrides={"condition.mach": 0.62})
+    assert not reused and case.newton.max_iterations == 21
+
+
+def test_vlm_is_reused_only_at_its_mach():
+    case = CASES / "transport_cruise_6dof.toml"
+    cache = CaseCache()
+    loaded, _ = cache.case_for(case, overrides={"condition.mach": 0.8, "condition.altitude": 10000.0})
+    assert aero_condition_dependence(loaded.model.aero) == ("mach",)
+    same_mach, reused_here = cache.case_for(case, overrides={"condition.mach": 0.8, "condition.altitude": 9000.0})
+    assert reused_here
+    fresh = load_case(case, overrides={"condition.mach": 0.8, "condition.altitude": 9000.0})
+    _assert_close(_numbers(same_mach.run().to_dict()), _numbers(fresh.run().to_dict()))
+    _, reused = cache.case_for(case, overrides={"condition.mach": 0.82, "condition.altitude": 9000.0})
+    assert not reused
+
+
+def test_sensitivity_matches_finite_difference_of_solutions():
+    over = {"condition.mach": 0.6, "condition.altitude": 8000.0}
+    out = solve_point(PointTask(point=0, case=str(CRUISE), overrides=over,
+                                sensitivity=(("mach", "condition.mach", 1e-6), ("altitude", "condition.altitude", 1e-2))))
+    assert out["sensitivity_evaluations"] == 3
+    z = out["result"]["inputs"]
+    for name, key, h in (("mach", "condition.mach", 1e-4), ("altitude", "condition.altitude", 1.0)):
+        up = solve_point(PointTask(point=1, case=str(CRUISE), overrides=dict(over, **{key: over[key] + h})))
+        dn = solve_point(PointTask(point=2, case=str(CRUISE), overrides=dict(over, **{key: over[key] - h})))
+        for n in out["result"]["trim_inputs"]:
+            fd = (up["result"]["inputs"][n] - dn["result"]["inputs"][n]) / (2 * h)
+            assert out["sensitivity"][name][n] == pytest.approx(fd, rel=1e-4, abs=1e-9 * (1 + abs(z[n])))

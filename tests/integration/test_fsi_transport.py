@@ -97,3 +97,15 @@ def test_callback_jacobian_matches_direct_fd(comparison):
     assert blocks[0][0, 0] == pytest.approx(fd[0], rel=1e-4)  # dCL/dalpha
     assert blocks[0][4, 0] - case.model.aero.body_terms[2] == pytest.approx(fd[4], rel=1e-3, abs=1e-4)
     assert np.all(blocks[0][:, 1:] == 0)  # beta, p, q, r are not trim inputs: not differentiated
+
+
+def test_elastic_trim_with_ipopt_matches_newton(comparison):
+    """Issue 4 'done when': the elastic case trims with Ipopt too (callback Jacobian by forward
+    differences in the active inputs), the same state as Newton to 1e-7 rad."""
+    summary, _ = comparison
+    case = load_case(CASES / "transport_cruise_elastic.toml")
+    r = case.run("ipopt")
+    assert r.success, r.message
+    ref = summary["results"]["elastic"]
+    assert np.allclose(r.z, ref.z, atol=1e-7)
+    assert r.extra["coupling"]["fsi_solves"] > 0

@@ -209,15 +209,17 @@ def main(argv=None) -> int:
     parser.add_argument("--no-oas", action="store_true", help="skip OpenAeroStruct")
     args = parser.parse_args([] if argv is None and __name__ != "__main__" else argv)
 
-    runs = [("rom", "24x8, beam 25 nodes, all modes", ROM_CASE, None),
+    full = {"model.n_modes": None}  # the case file ships 60 modes per side; None: the full basis
+    runs = [("rom", "24x8, beam 25 nodes, all modes", ROM_CASE, full),
+            ("rom", "24x8, beam 25 nodes, as shipped", ROM_CASE, None),
             ("rom", f"24x8, beam 25 nodes, {ROM_MODES} modes/side", ROM_CASE, {"model.n_modes": ROM_MODES}),
             ("partitioned", "24x8, beam 25 nodes, FD Newton", PARTITIONED_CASE, None),
-            ("rom 60x8", "beam 25 nodes, all modes", ROM_CASE, wing_overrides(N_SPAN, N_CHORD)),
+            ("rom 60x8", "beam 25 nodes, all modes", ROM_CASE, {**wing_overrides(N_SPAN, N_CHORD), **full}),
             ("rom 60x8", f"beam {OAS_NODES} nodes, {TRUNCATED_MODES} modes/side", ROM_CASE,
              wing_overrides(N_SPAN, N_CHORD, OAS_NODES, TRUNCATED_MODES))]
     if args.full:
         runs.append(("rom 60x8", f"beam {OAS_NODES} nodes, all modes", ROM_CASE,
-                     wing_overrides(N_SPAN, N_CHORD, OAS_NODES)))
+                     {**wing_overrides(N_SPAN, N_CHORD, OAS_NODES), **full}))
     # untimed warm-up (imports, CasADi, BLAS threads, first-touch memory), then one timed run of each
     load_case(ROM_CASE, overrides={"model.n_modes": ROM_MODES}).run("newton")
     rows = []

@@ -234,8 +234,18 @@ class TrimProblem:
         p = ca.MX.sym("p", self.n_parameters)
         x, y, q = self.expressions(z, p)
         self.residual_function = ca.Function("trim_residual", [z, p], [q, y], ["z", "p"], ["q", "y"])
-        self.jacobian_function = ca.Function(
-            "trim_residual_jacobian", [z, p], [ca.jacobian(q, z)], ["z", "p"], ["dq_dz"])
+        self._jacobian_function = None
+
+    @property
+    def jacobian_function(self) -> ca.Function:
+        """``trim_residual_jacobian(z, p) -> dq/dz`` (AD), built on first use."""
+        if self._jacobian_function is None:
+            z = ca.MX.sym("z", self.n)
+            p = ca.MX.sym("p", self.n_parameters)
+            q = self.residual_function(z, p)[0]
+            self._jacobian_function = ca.Function(
+                "trim_residual_jacobian", [z, p], [ca.jacobian(q, z)], ["z", "p"], ["dq_dz"])
+        return self._jacobian_function
 
     def start_point(self, z0=None) -> np.ndarray:
         """A copy of the initial trim inputs: ``z0`` (clipped to the bounds) or the problem's own."""

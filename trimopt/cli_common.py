@@ -21,3 +21,6 @@ def dispatch(args) -> int:
     except TrimoptError as err:
         print(f"trimopt: {type(err).__name__}: {err}", file=sys.stderr)
         return EXIT_FAILED
+    except OSError as err:  # an output path that cannot be written
+        print(f"trimopt: bad input: cannot write {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        return EXIT_BAD_INPUT

@@ -56,7 +56,7 @@ class ElasticVLM:
         self.body_terms = tuple(float(b) for b in body_terms)
         self.fd_step = float(fd_step)
         self.cache_size = int(cache_size)
-        self.active_inputs = STATE_NAMES + self.control_names  # narrowed by the trim set-up
+        self.active_inputs = STATE_NAMES + self.control_names + ("V",)  # narrowed by the trim set-up
         self.n_loads_evaluations = 0
         self.n_coupling_iterations = 0
         self.n_cache_hits = 0
@@ -87,6 +87,7 @@ class ElasticVLM:
             self._cache.move_to_end(key)
             self.last_result = self._cache[key][2]
             return self.last_result
+        self.last_error = None
         try:
             result = self.coupling.solve(np.asarray(state), np.asarray(controls), V, mach,
                                          u0=self._warm_start(key), options=self.options)
@@ -124,9 +125,11 @@ class ElasticVLM:
                 c = np.array(controls, float)
                 c[j] += self.fd_step
                 blocks[1][:, j] = (self.evaluate(state, c, V, mach) - C0) / self.fd_step
-        if "V" in self.active_inputs:
+        if "V" in self.active_inputs:  # V also moves the Mach number (mach = V / a in the flight model)
             h = self.fd_step * max(1.0, V)
             blocks[2][:, 0] = (self.evaluate(state, controls, V + h, mach) - C0) / h
+            hm = self.fd_step * max(1.0, mach)
+            blocks[3][:, 0] = (self.evaluate(state, controls, V, mach + hm) - C0) / hm
         return blocks
 
     def function(self) -> ca.Function:

@@ -216,8 +216,11 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
     external_t = coupling_t.pop("external", None)
     coupling = _options(CouplingOptions, coupling_t, path, "coupling")
     dof = model_t.get("dof", 6)
-    if dof not in (3, 6) or isinstance(dof, bool):
+    if type(dof) is not int or dof not in (3, 6):
         raise ModelError(f"dof must be 3 or 6, got {dof!r}", path, "model.dof")
+    n_modes = model_t.get("n_modes")
+    if n_modes is not None and (type(n_modes) is not int or n_modes < 1):
+        raise ModelError(f"n_modes must be a positive integer, got {n_modes!r}", path, "model.n_modes")
     engines_out = model_t.get("engines_out", [])
     if not isinstance(engines_out, list) or not all(isinstance(e, str) for e in engines_out):
         raise ModelError(f"expected a list of engine names, got {engines_out!r}", path, "model.engines_out")
@@ -261,7 +264,7 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
                          ("initial", angular_input), ("bounds", angular_input), ("max_step", angular_input),
                          ("output_scale", lambda n: n in ANGULAR_OUTPUTS), ("input_scale", angular_input)):
         t = r.table(data, f"trim.{key}", required=False)
-        tables[key] = si_table(t, angular, path, f"trim.{key}")
+        tables[key] = si_table(t, angular, path, f"trim.{key}", allow_inf=key == "bounds")
     targets.update(tables["targets"])
     if not targets:
         raise ModelError("no trim targets: give [trim.targets] or a condition type", path, "trim.targets")

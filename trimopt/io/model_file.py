@@ -47,6 +47,10 @@ def read_toml(path) -> dict:
         raise ModelError("file not found", path) from err
     except tomllib.TOMLDecodeError as err:
         raise ModelError(f"TOML syntax error: {err}", path) from err
+    except UnicodeDecodeError as err:
+        raise ModelError(f"not a UTF-8 text file: {err}", path) from err
+    except OSError as err:
+        raise ModelError(f"cannot read the file: {err.strerror or err}", path) from err
 
 
 class _Reader:
@@ -193,6 +197,9 @@ def aircraft_from_dict(data: dict, file=None) -> Aircraft:
             lapse_exponent=_keyed(r.number, e, "lapse_exponent", key, nonnegative=True, default=0.0),
         ))
 
+    names = [e.name for e in engines]
+    if len(set(names)) != len(names):
+        raise ModelError(f"engine names must be unique, got {names}", file, "engines")
     aero_t = r.table(data, "aero")
     model = r.string(data, "aero.model", choices=AERO_MODELS)
     controls = aero_t.get("controls", [])

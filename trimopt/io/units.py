@@ -13,21 +13,21 @@ from trimopt.errors import ModelError
 DEG = math.pi / 180.0
 
 
-def _convert(value, factor, file, key):
+def _convert(value, factor, file, key, allow_inf=False):
     if isinstance(value, (list, tuple)):
-        return [None if v is None else _number(v, file, key) * factor for v in value]
+        return [None if v is None else _number(v, file, key, allow_inf) * factor for v in value]
     return _number(value, file, key) * factor
 
 
-def _number(value, file, key):
+def _number(value, file, key, allow_inf=False):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ModelError(f"expected a number, got {value!r}", file, key)
-    if not math.isfinite(value):
+    if math.isnan(value) or (math.isinf(value) and not allow_inf):
         raise ModelError(f"expected a finite number, got {value!r}", file, key)
     return float(value)
 
 
-def si_table(table: dict, is_angular, file=None, prefix: str = "") -> dict:
+def si_table(table: dict, is_angular, file=None, prefix: str = "", allow_inf: bool = False) -> dict:
     """Convert a table of ``name`` / ``name_deg`` entries to SI names and values.
 
     Parameters
@@ -40,6 +40,8 @@ def si_table(table: dict, is_angular, file=None, prefix: str = "") -> dict:
         For error messages.
     prefix : str
         Dotted key of the table (``"trim.bounds"``) for error messages.
+    allow_inf : bool
+        Accept ``inf``/``-inf`` inside pairs (one-sided bounds, ``[-inf, 0.3]``).
 
     Returns
     -------
@@ -58,5 +60,5 @@ def si_table(table: dict, is_angular, file=None, prefix: str = "") -> dict:
             name, factor = key, 1.0
         if name in out:
             raise ModelError(f"'{name}' given twice (with and without '_deg')", file, full)
-        out[name] = _convert(value, factor, file, full)
+        out[name] = _convert(value, factor, file, full, allow_inf)
     return out

@@ -76,6 +76,16 @@ class NewtonOptions:
     broyden_restart: float = 0.5
 
     def __post_init__(self):
+        for name in ("max_iterations", "max_backtracks"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ModelError(f"{name} must be an integer, got {value!r}", key=f"newton.{name}")
+        for name in ("tol_quality", "tol_step", "max_quality_increase", "fd_step", "rcond", "broyden_restart"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value:
+                raise ModelError(f"{name} must be a number, got {value!r}", key=f"newton.{name}")
+        if not 0 < self.broyden_restart < 1:
+            raise ModelError("broyden_restart must lie in (0, 1)", key="newton.broyden_restart")
         if self.jacobian_update not in ("none", "broyden"):
             raise ModelError(f"jacobian_update must be 'none' or 'broyden', got {self.jacobian_update!r}",
                              key="newton.jacobian_update")
@@ -88,8 +98,9 @@ class NewtonOptions:
         for name in ("tol_quality", "tol_step", "fd_step", "rcond"):
             if not getattr(self, name) > 0:
                 raise ModelError(f"{name} must be positive", key=f"newton.{name}")
-        if self.max_iterations < 0 or self.max_backtracks < 0 or self.max_quality_increase < 0:
-            raise ModelError("iteration counts and max_quality_increase must be non-negative", key="newton")
+        for name in ("max_iterations", "max_backtracks", "max_quality_increase"):
+            if getattr(self, name) < 0:
+                raise ModelError(f"{name} must not be negative", key=f"newton.{name}")
 
 
 def _bound_tol(bound_s: np.ndarray) -> np.ndarray:
@@ -259,10 +270,11 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                    extra={"jacobian": "full" if fresh else "broyden"})
             if not accepted:
                 status = TrimStatus.QUALITY_INCREASED
-                message = (f"quality would increase from {Q:.3e} (best {Q_new:.3e} after "
+                message = (f"quality would increase from {Q:.3e} (to {Q_new:.3e} even after "
                            f"{opts.max_backtracks} halvings of the step): " + problem.diagnose(z, q))
                 break
             applied = float(np.linalg.norm(zs_new - zs))
+            newton_step = float(np.linalg.norm(step))  # criterion (3) on the full step, not on κ Δz
             if broyden:
                 ds = zs_new - zs
                 dds = float(ds @ ds)
@@ -274,17 +286,18 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                     J_s = None
             z, q, y, Q = z_new, q_new, y_new, Q_new
             k += 1
-            if applied <= opts.tol_step and Q > opts.tol_quality:
+            if Q > opts.tol_quality and (newton_step <= opts.tol_step or (applied == 0.0 and frozen_names)):
                 if frozen_names and problem.m <= problem.n:
                     status = TrimStatus.BOUND_BLOCKED
                     message = (f"bound blocks progress (inputs {list(frozen_names)} held at their bounds), "
                                f"Q = {Q:.3e}: " + problem.diagnose(z, q))
-                elif kappa == 0.0 and problem.m <= problem.n:
-                    status = TrimStatus.BOUND_BLOCKED
-                    message = "step scaled to zero by a bound: " + problem.diagnose(z, q)
-                else:
+                elif problem.m <= problem.n and rank < problem.m:
+                    status = TrimStatus.STALLED
+                    message = (f"the Newton step vanished (||Δz|| = {newton_step:.3e}, Jacobian rank {rank} of "
+                               f"{problem.n}) with Q = {Q:.3e}: " + problem.diagnose(z, q))
+                else:  # full rank (a root to round-off) or least squares (m > n)
                     status = TrimStatus.STEP_TOLERANCE
-                    message = (f"converged: step {applied:.3e} <= tol_step {opts.tol_step:.1e}, "
+                    message = (f"converged: step {newton_step:.3e} <= tol_step {opts.tol_step:.1e}, "
                                f"Q = {Q:.3e} after {k} iterations")
                 break
     except CouplingError as err:

@@ -62,6 +62,21 @@ class IpoptOptions:
     ipopt: dict = field(default_factory=dict)
 
     def __post_init__(self):
+        for name in ("max_iterations", "print_level"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ModelError(f"{name} must be an integer, got {value!r}", key=f"ipopt.{name}")
+        for name in ("tol", "tol_quality"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ModelError(f"{name} must be a number, got {value!r}", key=f"ipopt.{name}")
+        if self.objective is not None and not isinstance(self.objective, str):
+            raise ModelError(f"objective must be a string, got {self.objective!r}", key="ipopt.objective")
+        if not isinstance(self.ipopt, dict):
+            raise ModelError(f"expected a table of Ipopt options, got {self.ipopt!r}", key="ipopt.ipopt")
+        for k, v in self.ipopt.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float, str)):
+                raise ModelError(f"Ipopt option values are numbers or strings, got {v!r}", key=f"ipopt.ipopt.{k}")
         if self.hessian not in (None, "exact", "limited-memory"):
             raise ModelError(f"hessian must be 'exact' or 'limited-memory', got {self.hessian!r}",
                              key="ipopt.hessian")
@@ -69,8 +84,9 @@ class IpoptOptions:
             raise ModelError("tol, tol_quality and max_iterations must be positive", key="ipopt")
 
 
-def objective_expression(problem: TrimProblem, name: str | None, zs, x, y):
-    """Symbolic objective for the optimal trim (m < n); ``zs`` scaled inputs, ``x``/``y`` full vectors."""
+def objective_expression(problem: TrimProblem, name: str | None, zs, x, y, zs_ref=None):
+    """Symbolic objective for the optimal trim (m < n); ``zs`` scaled inputs, ``x``/``y`` full vectors,
+    ``zs_ref`` the scaled reference point of ``least_change`` (an NLP parameter: the problem's z0)."""
     model = problem.model
     controls = [i for i, n in enumerate(problem.trim_inputs) if n in model.control_names]
     if name is None:
@@ -83,7 +99,8 @@ def objective_expression(problem: TrimProblem, name: str | None, zs, x, y):
         z = zs * ca.DM(problem.input_scale)
         return ca.sumsqr(z[controls])
     if name == "least_change":
-        return ca.sumsqr(zs - ca.DM(problem.z0 / problem.input_scale))
+        ref = ca.DM(problem.z0 / problem.input_scale) if zs_ref is None else zs_ref
+        return ca.sumsqr(zs - ref)
     sign = 1.0
     if name.startswith("-"):
         sign, name = -1.0, name[1:]
@@ -105,12 +122,13 @@ def _typical(problem, name):
 def build_solver(problem: TrimProblem, options: IpoptOptions):
     """Compile (once per problem and options) the Ipopt solver; returns ``(solver, kind)``."""
     cache = problem.__dict__.setdefault("_ipopt_solvers", {})
-    ckey = (options.objective, options.tol, options.max_iterations, options.hessian, options.print_level,
-            tuple(sorted(options.ipopt.items())))
+    ckey = repr((options.objective, options.tol, options.tol_quality, options.max_iterations, options.hessian,
+                 options.print_level, sorted(options.ipopt.items())))
     if ckey in cache:
         return cache[ckey]
     zs = ca.MX.sym("zs", problem.n)
-    p = ca.MX.sym("p", problem.n_parameters)
+    p_all = ca.MX.sym("p", problem.n_parameters + problem.n)  # [p of the problem, scaled z0]
+    p, zs_ref = p_all[:problem.n_parameters], p_all[problem.n_parameters:]
     x, y, q = problem.expressions(zs * ca.DM(problem.input_scale), p)
     if problem.m == problem.n:
         kind, f, g = "feasibility", ca.MX(0), q
@@ -118,7 +136,7 @@ def build_solver(problem: TrimProblem, options: IpoptOptions):
         kind, f, g = "least_squares", 0.5 * ca.sumsqr(q), ca.MX(0, 1)
     else:
         objective = options.objective or problem.objective
-        kind, f, g = "optimal", objective_expression(problem, objective, zs, x, y), q
+        kind, f, g = "optimal", objective_expression(problem, objective, zs, x, y, zs_ref), q
     heavy = problem.model.expensive or getattr(problem.model.aero, "prefer_limited_memory_hessian", False)
     hessian = options.hessian or ("limited-memory" if heavy else "exact")
     opts = {
@@ -131,7 +149,7 @@ def build_solver(problem: TrimProblem, options: IpoptOptions):
         "ipopt.hessian_approximation": hessian,
         **{f"ipopt.{k}": v for k, v in options.ipopt.items()},
     }
-    nlp = {"x": zs, "p": p, "f": f, "g": g}
+    nlp = {"x": zs, "p": p_all, "f": f, "g": g}
     solver = None
     if not heavy:  # expanding a graph with large dense blocks to SX costs more than it saves
         try:
@@ -139,7 +157,11 @@ def build_solver(problem: TrimProblem, options: IpoptOptions):
         except RuntimeError:
             solver = None
     if solver is None:
-        solver = ca.nlpsol("trim_ipopt", "ipopt", nlp, opts)
+        try:
+            solver = ca.nlpsol("trim_ipopt", "ipopt", nlp, opts)
+        except RuntimeError as err:
+            raise ModelError(f"Ipopt rejected the options: {str(err).splitlines()[-1]}", problem.source,
+                             "ipopt.ipopt") from err
     cache[ckey] = (solver, kind)
     return solver, kind
 
@@ -169,7 +191,8 @@ def solve_ipopt(problem: TrimProblem, options: IpoptOptions | None = None, z0=No
     s_z = problem.input_scale
     lbx, ubx = problem.lower / s_z, problem.upper / s_z
     start = problem.start_point(z0)
-    args = {"x0": start / s_z, "p": problem.parameters(), "lbx": lbx, "ubx": ubx}
+    args = {"x0": start / s_z, "p": np.concatenate([problem.parameters(), problem.z0 / s_z]), "lbx": lbx,
+            "ubx": ubx}
     if kind != "least_squares":
         args.update(lbg=0.0, ubg=0.0)
     history: list[TrimIteration] = []
@@ -193,7 +216,12 @@ def solve_ipopt(problem: TrimProblem, options: IpoptOptions | None = None, z0=No
             extra={"objective": float(obj), "inf_pr": float(iters["inf_pr"][k]),
                    "inf_du": float(iters["inf_du"][k])}))
     # the residual is re-evaluated at the returned point, never trusted from the solver
-    q, _ = problem.evaluate(z)
+    try:
+        q, _ = problem.evaluate(z)
+    except CouplingError as err:
+        return finish(problem, z, TrimStatus.LOADS_FAILED, f"re-evaluation at Ipopt's point failed: {err}",
+                      history, "ipopt", t0, iterations=int(stats.get("iter_count", 0)),
+                      solver_stats={"return_status": return_status, "formulation": kind})
     Q = float(np.linalg.norm(q))
     if status.success and problem.m <= problem.n and not Q <= opts.tol_quality:
         status = TrimStatus.RESIDUAL_NOT_MET

@@ -14,12 +14,33 @@ from collections.abc import Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from trimopt.errors import CouplingError, ModelError
+from trimopt.errors import CouplingError, ModelError, TrimError
 from trimopt.flight.conditions import FlightCondition
 from trimopt.flight.eom import FlightModel
 
 #: Trim inputs that are angles or angular rates (their file keys may end in ``_deg``).
 ANGULAR_STATE_INPUTS = ("alpha", "beta", "theta", "phi", "psi", "p", "q", "r")
+
+
+def aero_condition(aero) -> dict:
+    """The flight condition an aero provider was built for: ``{"mach": …, "rho": …}`` where it has one.
+
+    Symbolic VLMs fix the Mach number of their influence matrix; elastic providers (ROM, FSI loop) also
+    fix the density of their dimensional loads. Linear and callback providers depend on neither.
+    """
+    out = {}
+    inner = getattr(aero, "inner", aero)
+    if getattr(inner, "expensive", False) is False and hasattr(inner, "mach") and hasattr(inner, "system"):
+        out["mach"] = float(inner.mach)  # SymbolicVLM
+    linear = getattr(aero, "linear", None)  # ReducedOrderAeroelastic
+    if linear is not None:
+        out.update(mach=float(linear.mach), rho=float(linear.rho))
+    vlm = getattr(aero, "vlm", None)  # ElasticVLM
+    if vlm is not None and hasattr(aero, "coupling"):
+        out["rho"] = float(vlm.rho)
+        if hasattr(vlm, "mach"):
+            out["mach"] = float(vlm.mach)
+    return out
 
 
 def is_angular(name: str, model: FlightModel) -> bool:
@@ -136,6 +157,7 @@ class TrimProblem:
                 lo, hi = self._pair(bounds[name], f"trim.bounds.{name}")
                 lower[i], upper[i] = lo, hi
         self.lower, self.upper = lower, upper
+        self._user_bounds = set(bounds)
 
         self.max_step = np.array(
             [self._positive(max_step[n], f"trim.max_step.{n}") if n in max_step else np.inf
@@ -270,10 +292,16 @@ class TrimProblem:
         density. Names must be those of the problem (new trim inputs or outputs need a new problem).
         """
         if condition is not None:
+            built = aero_condition(self.model.aero)
+            for name, value in (("mach", condition.mach), ("rho", condition.rho)):
+                ref = built.get(name)
+                if ref is not None and abs(value - ref) > 1e-12 * max(1.0, abs(ref)):
+                    raise TrimError(f"the aerodynamic model was built at {name} = {ref:.6g}; the new condition "
+                                    f"has {value:.6g}: load the case again (load_case) instead of retargeting")
             self.condition = condition
-            if "V" not in self.trim_inputs:
+            if "V" not in self.trim_inputs and "V" not in dict(fixed or {}):
                 self.x_base[self.model.input_index("V")] = condition.V
-            if "thrust" in self.trim_inputs and self.model.aircraft.engines:
+            if "thrust" in self.trim_inputs and self.model.aircraft.engines and "thrust" not in self._user_bounds:
                 i = self.trim_inputs.index("thrust")
                 self.upper[i] = self.model.max_thrust(condition.rho)
         for name, value in dict(fixed or {}).items():

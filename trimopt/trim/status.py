@@ -15,6 +15,7 @@ class TrimStatus(Enum):
 
     QUALITY_TOLERANCE = "quality_tolerance"
     STEP_TOLERANCE = "step_tolerance"
+    STALLED = "stalled"
     OPTIMAL = "optimal"
     MAX_ITERATIONS = "max_iterations"
     QUALITY_INCREASED = "quality_increased"
@@ -41,6 +42,8 @@ class TrimStatus(Enum):
 TERMINATION_TABLE: dict[TrimStatus, tuple[bool, str]] = {
     TrimStatus.QUALITY_TOLERANCE: (True, "(2) quality Q = ||q|| reached its tolerance"),
     TrimStatus.STEP_TOLERANCE: (True, "(3) the step norm ||Δz|| reached its tolerance"),
+    TrimStatus.STALLED: (False, "(3) the Newton step vanished with the targets unmet (m <= n): no trim from "
+                                "here — a rank-deficient Jacobian or a local minimum of Q"),
     TrimStatus.OPTIMAL: (True, "the optimisation / least-squares trim converged and the residual was verified"),
     TrimStatus.MAX_ITERATIONS: (False, "(1) the maximum number of iterations was reached"),
     TrimStatus.QUALITY_INCREASED: (False, "(4) the quality function increased more than allowed"),

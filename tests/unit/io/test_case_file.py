@@ -80,3 +80,46 @@ def test_bad_condition_and_aircraft(tmp_path):
     base = GOOD.replace("altitude = 8000.0", "altitude = 30000.0")
     with pytest.raises(ModelError, match="ISA"):
         load_case(write(tmp_path, base=base))
+
+
+@pytest.mark.parametrize(
+    "extra, key",
+    [
+        ("[newton]\nmax_backtracks = 2.5\n", "newton.max_backtracks"),
+        ("[newton]\nmax_iterations = 'x'\n", "newton.max_iterations"),
+        ("[newton]\nrcond = true\n", "newton.rcond"),
+        ("[ipopt]\nprint_level = 'x'\n", "ipopt.print_level"),
+        ("[ipopt]\nipopt = 5\n", "ipopt.ipopt"),
+        ("[ipopt.ipopt]\nmu_init = [1]\n", "ipopt.ipopt.mu_init"),
+    ],
+)
+def test_malformed_solver_options(tmp_path, extra, key):
+    """Review findings H3/H4: wrongly typed solver options are ModelErrors naming the option."""
+    with pytest.raises(ModelError) as info:
+        load_case(write(tmp_path, extra))
+    assert info.value.key == key
+
+
+def test_more_bad_inputs(tmp_path):
+    """dof = 6.0, n_modes = 'x', a directory as aircraft, an unknown Ipopt option: ModelError, not a traceback."""
+    with pytest.raises(ModelError) as info:
+        load_case(write(tmp_path, base=GOOD.replace("dof = 3", "dof = 6.0")))
+    assert info.value.key == "model.dof"
+    with pytest.raises(ModelError) as info:
+        load_case(write(tmp_path, base=GOOD.replace("dof = 3", "dof = 3\nn_modes = 'x'")))
+    assert info.value.key == "model.n_modes"
+    (tmp_path / "c.toml").write_text(GOOD.replace("{aircraft}", tmp_path.as_posix()))
+    with pytest.raises(ModelError, match="cannot read"):
+        load_case(tmp_path / "c.toml")
+    case = load_case(write(tmp_path, "[ipopt.ipopt]\nbogus_option = 1\n"))
+    with pytest.raises(ModelError) as info:
+        case.run("ipopt")
+    assert info.value.key == "ipopt.ipopt"
+
+
+def test_one_sided_bounds(tmp_path):
+    """[trim.bounds] alpha_deg = [-inf, 10] is a one-sided bound."""
+    case = load_case(write(tmp_path, "[trim.bounds]\nalpha_deg = [-inf, 10.0]\n"))
+    i = case.problem.trim_inputs.index("alpha")
+    assert case.problem.lower[i] == -np.inf and case.problem.upper[i] == pytest.approx(np.radians(10))
+    assert case.run().success

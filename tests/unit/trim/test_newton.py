@@ -309,3 +309,20 @@ def test_broyden_updates_cut_jacobians(flight3, cruise_condition):
     assert bro.solver_stats["full_jacobians"] < full.solver_stats["full_jacobians"]
     assert bro.evaluations["residual"] < n_full
     assert any(h.extra.get("jacobian") == "broyden" for h in bro.history)
+
+
+def test_rank_deficient_square_problem_is_stalled_not_success(flight3, cruise_condition):
+    """Review finding: trimming [α, Θ] to [CL, nz] (Θ moves neither) must not end as a success:
+    the step vanishes with Q ≈ 0.5 and a rank-1 Jacobian → STALLED (Ipopt: infeasible)."""
+    problem = TrimProblem(flight3, cruise_condition, ["alpha", "theta"], {"CL": 0.5, "nz": 2.0},
+                          fixed={"V": cruise_condition.V})
+    r = solve_newton(problem)
+    assert r.status is TrimStatus.STALLED and not r.success and "rank 1" in r.message
+    assert not solve_ipopt(problem).success
+
+
+def test_tight_relative_bound_is_not_convergence(flight3, cruise_condition):
+    """A tiny max_step makes κΔz tiny; criterion (3) looks at the full Newton step, so no false success."""
+    problem = make_problem(flight3, cruise_condition, max_step={"thrust": 1e-9})
+    r = solve_newton(problem, NewtonOptions(max_iterations=5))
+    assert not r.success and r.status is TrimStatus.MAX_ITERATIONS

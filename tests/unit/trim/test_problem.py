@@ -81,3 +81,36 @@ def test_retarget_without_rebuild(flight3, cruise_condition):
     assert p.upper[p.trim_inputs.index("thrust")] == fresh.upper[fresh.trim_inputs.index("thrust")]
     with pytest.raises(ModelError):
         p.retarget(targets={"CL": 0.5})
+
+
+def test_retarget_keeps_user_bound_and_refuses_stale_aero(flight3, cruise_condition):
+    """Review M2/M3: a user's thrust bound survives retarget; a symbolic VLM built at another Mach refuses."""
+    from pathlib import Path
+
+    from trimopt.errors import TrimError
+    from trimopt.flight.conditions import FlightCondition
+    from trimopt.io.case_file import load_case
+
+    p = make_problem(flight3, cruise_condition, bounds={"thrust": (0.0, 7.0e4)})
+    p.retarget(condition=FlightCondition.from_mach(0.5, 5000.0))
+    assert p.upper[p.trim_inputs.index("thrust")] == 7.0e4
+    case = load_case(Path(__file__).resolve().parents[3] / "models/cases/transport_cruise.toml")
+    with pytest.raises(TrimError, match="mach"):
+        case.problem.retarget(condition=FlightCondition.from_mach(0.7, 10000.0))
+
+
+def test_least_change_follows_retargeted_initial_point(flight3, cruise_condition):
+    """Review H2: the least-change reference is the problem's current z0 (an NLP parameter), not the
+    z0 the solver was first compiled with."""
+    from trimopt.trim.nlp import IpoptOptions, solve_ipopt
+
+    targets = {"udot": 0.0, "wdot": 0.0, "qdot": 0.0}
+    p = make_problem(flight3, cruise_condition, targets=targets)
+    opts = IpoptOptions(objective="least_change")
+    a = solve_ipopt(p, opts)
+    p.retarget(initial={"theta": 0.1})
+    b = solve_ipopt(p, opts)
+    fresh = make_problem(flight3, cruise_condition, targets=targets, initial={**dict(zip(p.trim_inputs, p.z0))})
+    c = solve_ipopt(fresh, opts)
+    assert a.success and b.success and not np.allclose(a.z, b.z)
+    assert np.allclose(b.z, c.z, atol=1e-9)

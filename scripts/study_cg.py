@@ -6,35 +6,17 @@ drag, tail incidence, α and CL against the CG position with :func:`trimopt.stud
 Usage: ``python scripts/study_cg.py [--workers N] [--output-dir out] [--resume]``
 """
 
-from __future__ import annotations
-
-import argparse
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-from trimopt.study import format_summary, load_records, plot_results, run_sweep  # noqa: E402
+from trimopt.study.script import sweep_and_plot
 
 ROOT = Path(__file__).resolve().parent.parent
-SWEEP = ROOT / "models" / "sweeps" / "cg_linear.toml"
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--output-dir", default=str(ROOT / "out"))
-    parser.add_argument("--resume", action="store_true", help="continue earlier results instead of replacing them")
-    args = parser.parse_args(argv)
-    stem = Path(args.output_dir) / "cg_linear"
-    summary = run_sweep(SWEEP, stem, workers=args.workers, resume=args.resume, overwrite=not args.resume)
-    print(format_summary(summary))
-    figure = stem.with_suffix(".png")
-    plot_results(load_records(stem), x="cg_x", y=['D', 'eta_deg', 'alpha_deg', 'CL'], by=None, output=figure,
-                 title="Trim drag against CG position x (aft positive)")
-    print(f"figure: {figure}")
-    return 0 if summary.success else 1
+    return sweep_and_plot(ROOT / "models" / "sweeps" / "cg_linear.toml", x="cg_x", y=['D', 'eta_deg', 'alpha_deg', 'CL'], by=None,
+                          title="Trim drag against CG position x (aft positive)", description=__doc__.splitlines()[0], argv=argv,
+                          default_output=str(ROOT / "out"))
 
 
 if __name__ == "__main__":

@@ -1,40 +1,22 @@
-"""Rigid against elastic trim over Mach (rigid only until the elastic route exists).
+"""Rigid against elastic (partitioned FSI) trim of the transport over Mach at 10 km.
 
 Runs ``models/sweeps/mach_rigid_elastic.toml`` through the public API (:func:`trimopt.study.run_sweep`) and draws
-α, η, thrust and drag against Mach, one line per route, with :func:`trimopt.study.plot_results`.
+α, η and CD against Mach, one line per route, with :func:`trimopt.study.plot_results`.
 
 Usage: ``python scripts/study_rigid_elastic.py [--workers N] [--output-dir out] [--resume]``
 """
 
-from __future__ import annotations
-
-import argparse
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-from trimopt.study import format_summary, load_records, plot_results, run_sweep  # noqa: E402
+from trimopt.study.script import sweep_and_plot
 
 ROOT = Path(__file__).resolve().parent.parent
-SWEEP = ROOT / "models" / "sweeps" / "mach_rigid_elastic.toml"
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--output-dir", default=str(ROOT / "out"))
-    parser.add_argument("--resume", action="store_true", help="continue earlier results instead of replacing them")
-    args = parser.parse_args(argv)
-    stem = Path(args.output_dir) / "mach_rigid_elastic"
-    summary = run_sweep(SWEEP, stem, workers=args.workers, resume=args.resume, overwrite=not args.resume)
-    print(format_summary(summary))
-    figure = stem.with_suffix(".png")
-    plot_results(load_records(stem), x="mach", y=['alpha_deg', 'eta_deg', 'thrust', 'D'], by='route', output=figure,
-                 title="Rigid vs elastic trim against Mach")
-    print(f"figure: {figure}")
-    return 0 if summary.success else 1
+    return sweep_and_plot(ROOT / "models" / "sweeps" / "mach_rigid_elastic.toml", x="mach", y=['alpha_deg', 'eta_deg', 'CD'], by='route',
+                          title="Rigid vs elastic trim against Mach", description=__doc__.splitlines()[0], argv=argv,
+                          default_output=str(ROOT / "out"))
 
 
 if __name__ == "__main__":

@@ -157,8 +157,19 @@ def write_result_json(result: TrimResult, case, path, derivatives=None) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=2, allow_nan=True))
+    tmp.write_text(json.dumps(_finite_or_null(payload), indent=2, allow_nan=False))
     tmp.replace(path)
+
+
+def _finite_or_null(obj):
+    """NaN/inf → null, so result files are standard JSON (a failed trim may carry NaN outputs)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite_or_null(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite_or_null(v) for v in obj]
+    return obj
 
 
 DERIVATIVE_ROWS = ("CL_alpha", "Cm_alpha", "CL_q", "Cm_q", "CL_eta", "Cm_eta", "CL_elevator", "Cm_elevator",
@@ -265,7 +276,7 @@ def _write_json(payload, path):
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=2, default=float))
+    tmp.write_text(json.dumps(_finite_or_null(payload), indent=2, default=float, allow_nan=False))
     tmp.replace(path)
 
 

@@ -120,6 +120,9 @@ def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, p
     if route != "rigid":
         return _elastic(aircraft, mach, rho, coupling, route, n_modes)
     if aircraft.aero_model == "linear":
+        if provider is not None:
+            raise ModelError(f"aero_provider {provider!r} applies to vortex-lattice aircraft only", None,
+                             "model.aero_provider")
         return LinearAero(aircraft.aero, aircraft.reference)
     if aircraft.aero_model == "vlm":
         from trimopt.aero.vlm_model import CallbackVLM, SymbolicVLM

@@ -98,6 +98,19 @@ PRESETS = ("cruise", "climb", "descent", "acceleration", "simplified", "pullup",
            "engine_out")
 
 
+_PATH = {"gamma", "rate_of_climb"}
+#: The condition arguments each preset uses (others are an error, not silently ignored).
+PRESET_ARGUMENTS = {
+    "cruise": _PATH, "climb": _PATH, "descent": _PATH,
+    "acceleration": _PATH | {"acceleration"},
+    "simplified": _PATH | {"CL"},
+    "pullup": _PATH | {"load_factor"},
+    "turn": _PATH | {"phi"},
+    "sideslip": _PATH | {"beta"},
+    "engine_out": _PATH | {"phi"},
+}
+
+
 def pitch_control(control_names) -> str:
     """The longitudinal trim control: ``eta`` (all-moving tail) if present, else ``elevator``."""
     for name in ("eta", "elevator"):
@@ -188,6 +201,12 @@ def preset(
     """
     if name not in PRESETS:
         raise ModelError(f"unknown condition type {name!r}; expected one of {PRESETS}", key="condition.type")
+    given = {"gamma": gamma, "rate_of_climb": rate_of_climb, "CL": CL, "load_factor": load_factor, "phi": phi,
+             "beta": beta, "acceleration": acceleration if acceleration else None}
+    for arg, value in given.items():
+        if value is not None and arg not in PRESET_ARGUMENTS[name]:
+            raise ModelError(f"'{arg}' does not apply to a '{name}' condition (it takes "
+                             f"{sorted(PRESET_ARGUMENTS[name])})", key=f"condition.{arg}")
     ac = model.aircraft
     eta = pitch_control(model.control_names)
     gam = flight_path_angle(condition, gamma, rate_of_climb)

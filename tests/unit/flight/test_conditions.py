@@ -110,3 +110,13 @@ def test_condition_from_speed():
     c = FlightCondition.from_speed(200.0, 10000.0)
     assert c.mach == pytest.approx(200.0 / 299.46, rel=1e-4)
     assert c.qbar == pytest.approx(0.5 * 0.41271 * 200.0**2, rel=1e-4)
+
+
+def test_preset_rejects_arguments_it_does_not_use(flight6, cruise_condition):
+    """CL with a cruise or a bank angle with a pull-up is a ModelError, not silently ignored."""
+    with pytest.raises(ModelError) as info:
+        preset("cruise", flight6, cruise_condition, CL=0.5)
+    assert info.value.key == "condition.CL"
+    with pytest.raises(ModelError) as info:
+        preset("pullup", flight6, cruise_condition, load_factor=2.0, phi=0.3)
+    assert info.value.key == "condition.phi"

@@ -155,6 +155,95 @@ def apply_overrides(data: dict, overrides: dict, file, prefix: str = "") -> dict
     return data
 
 
+@dataclass(frozen=True)
+class TrimSpecification:
+    """What a case file's condition preset and ``[trim]`` tables say, in SI (see :func:`read_trim`).
+
+    Attributes
+    ----------
+    inputs : list of str
+    targets, fixed, initial : dict
+        Targets in order, fixed values (trim inputs removed), initial values of trim inputs.
+    tables : dict
+        ``bounds``, ``max_step``, ``output_scale``, ``input_scale`` (and the raw ``targets``, ``fixed``,
+        ``initial``) tables converted to SI names.
+    objective : str or None
+    """
+
+    inputs: list
+    targets: dict
+    fixed: dict
+    initial: dict
+    tables: dict
+    objective: str | None
+
+
+def read_condition(data: dict, path):
+    """``(FlightCondition, preset type or None, preset arguments)`` of a parsed case file."""
+    r = _Reader(path)
+    cond_t = r.table(data, "condition")
+    r.only(cond_t, CONDITION_KEYS, "condition")
+    kind = r.string(data, "condition.type", default="") or None
+    cond_t = si_table({k: v for k, v in cond_t.items() if k != "type"}, lambda n: n in ("gamma", "phi", "beta"),
+                      path, "condition")
+    altitude = r.number(data, "condition.altitude", nonnegative=True)
+    if ("mach" in cond_t) == ("V" in cond_t):
+        raise ModelError("give exactly one of 'mach' or 'V'", path, "condition")
+    try:
+        condition = (FlightCondition.from_mach(cond_t["mach"], altitude) if "mach" in cond_t
+                     else FlightCondition.from_speed(cond_t["V"], altitude))
+    except ModelError as err:
+        raise ModelError(err.detail, path, err.key) from err
+    preset_args = {k: cond_t[k] for k in PRESET_ARGUMENTS if k in cond_t}
+    if kind is None and preset_args:
+        raise ModelError(f"{list(preset_args)} need a condition 'type'", path, "condition.type")
+    return condition, kind, preset_args
+
+
+def read_trim(data: dict, path, model, condition, kind, preset_args) -> TrimSpecification:
+    """Trim inputs, targets, fixed and initial values and the other ``[trim]`` tables of a case file:
+    the preset of ``kind`` first, then the file's entries (``inputs`` replaces, tables merge)."""
+    r = _Reader(path)
+    trim_t = r.table(data, "trim", required=False)
+    r.only(trim_t, TRIM_KEYS, "trim")
+    inputs, targets, initial, fixed = None, {}, {}, {"V": condition.V}
+    if kind is not None:
+        try:
+            spec = preset(kind, model, condition, **preset_args)
+        except ModelError as err:
+            raise ModelError(err.detail, path, err.key) from err
+        inputs, targets, initial, fixed = list(spec.inputs), dict(spec.targets), dict(spec.initial), dict(spec.fixed)
+    if "inputs" in trim_t:
+        value = trim_t["inputs"]
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise ModelError(f"expected a list of input names, got {value!r}", path, "trim.inputs")
+        inputs = list(value)
+    if inputs is None:
+        raise ModelError("no trim inputs: give [trim] inputs = [...] or a condition type", path, "trim.inputs")
+
+    def angular_input(n):
+        return n in model.input_names and is_angular(n, model)
+
+    tables = {}
+    for key, angular in (("targets", lambda n: n in ANGULAR_OUTPUTS), ("fixed", angular_input),
+                         ("initial", angular_input), ("bounds", angular_input), ("max_step", angular_input),
+                         ("output_scale", lambda n: n in ANGULAR_OUTPUTS), ("input_scale", angular_input)):
+        t = r.table(data, f"trim.{key}", required=False)
+        tables[key] = si_table(t, angular, path, f"trim.{key}", allow_inf=key == "bounds")
+    targets.update(tables["targets"])
+    if not targets:
+        raise ModelError("no trim targets: give [trim.targets] or a condition type", path, "trim.targets")
+    fixed.update(tables["fixed"])
+    for name in inputs:
+        fixed.pop(name, None)
+    initial = {k: v for k, v in initial.items() if k in inputs}
+    initial.update(tables["initial"])
+    objective = trim_t.get("objective")
+    if objective is not None and not isinstance(objective, str):
+        raise ModelError(f"expected a string, got {objective!r}", path, "trim.objective")
+    return TrimSpecification(inputs, targets, fixed, initial, tables, objective)
+
+
 def load_case(path, solver: str | None = None, jacobian: str | None = None, overrides: dict | None = None) -> Case:
     """Read a case file and build its flight model and trim problem.
 
@@ -195,19 +284,7 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
     if solver_name not in SOLVERS:
         raise ModelError(f"unknown solver {solver_name!r}; expected one of {SOLVERS}", path, "solver")
 
-    cond_t = r.table(data, "condition")
-    r.only(cond_t, CONDITION_KEYS, "condition")
-    kind = r.string(data, "condition.type", default="") or None
-    cond_t = si_table({k: v for k, v in cond_t.items() if k != "type"}, lambda n: n in ("gamma", "phi", "beta"),
-                      path, "condition")
-    altitude = r.number(data, "condition.altitude", nonnegative=True)
-    if ("mach" in cond_t) == ("V" in cond_t):
-        raise ModelError("give exactly one of 'mach' or 'V'", path, "condition")
-    try:
-        condition = (FlightCondition.from_mach(cond_t["mach"], altitude) if "mach" in cond_t
-                     else FlightCondition.from_speed(cond_t["V"], altitude))
-    except ModelError as err:
-        raise ModelError(err.detail, path, err.key) from err
+    condition, kind, preset_args = read_condition(data, path)
 
     model_t = r.table(data, "model", required=False)
     r.only(model_t, {"dof", "engines_out", "aero_provider", "route", "n_modes"}, "model")
@@ -235,52 +312,13 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
     except ModelError as err:
         raise ModelError(err.detail, err.file or path, err.key) from err
 
-    trim_t = r.table(data, "trim", required=False)
-    r.only(trim_t, TRIM_KEYS, "trim")
-    inputs, targets, initial, fixed = None, {}, {}, {"V": condition.V}
-    if kind is not None:
-        try:
-            spec = preset(kind, model, condition, **{k: cond_t[k] for k in PRESET_ARGUMENTS if k in cond_t})
-        except ModelError as err:
-            raise ModelError(err.detail, path, err.key) from err
-        inputs, targets, initial, fixed = list(spec.inputs), dict(spec.targets), dict(spec.initial), dict(spec.fixed)
-    elif any(k in cond_t for k in PRESET_ARGUMENTS):
-        raise ModelError(f"{[k for k in PRESET_ARGUMENTS if k in cond_t]} need a condition 'type'", path,
-                         "condition.type")
-
-    if "inputs" in trim_t:
-        value = trim_t["inputs"]
-        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            raise ModelError(f"expected a list of input names, got {value!r}", path, "trim.inputs")
-        inputs = list(value)
-    if inputs is None:
-        raise ModelError("no trim inputs: give [trim] inputs = [...] or a condition type", path, "trim.inputs")
-
-    def angular_input(n):
-        return n in model.input_names and is_angular(n, model)
-
-    tables = {}
-    for key, angular in (("targets", lambda n: n in ANGULAR_OUTPUTS), ("fixed", angular_input),
-                         ("initial", angular_input), ("bounds", angular_input), ("max_step", angular_input),
-                         ("output_scale", lambda n: n in ANGULAR_OUTPUTS), ("input_scale", angular_input)):
-        t = r.table(data, f"trim.{key}", required=False)
-        tables[key] = si_table(t, angular, path, f"trim.{key}", allow_inf=key == "bounds")
-    targets.update(tables["targets"])
-    if not targets:
-        raise ModelError("no trim targets: give [trim.targets] or a condition type", path, "trim.targets")
-    fixed.update(tables["fixed"])
-    for name in inputs:
-        fixed.pop(name, None)
-    initial = {k: v for k, v in initial.items() if k in inputs}
-    initial.update(tables["initial"])
-    objective = trim_t.get("objective")
-    if objective is not None and not isinstance(objective, str):
-        raise ModelError(f"expected a string, got {objective!r}", path, "trim.objective")
+    spec = read_trim(data, path, model, condition, kind, preset_args)
+    inputs, targets, fixed, initial, tables = spec.inputs, spec.targets, spec.fixed, spec.initial, spec.tables
 
     problem = TrimProblem(
         model, condition, inputs, targets, fixed=fixed, initial=initial, bounds=tables["bounds"],
         max_step=tables["max_step"], output_scale=tables["output_scale"],
-        input_scale=tables["input_scale"], objective=objective, source=str(path))
+        input_scale=tables["input_scale"], objective=spec.objective, source=str(path))
 
     if hasattr(aero, "active_inputs"):  # FSI: differentiate only what the trim varies
         aero.active_inputs = tuple(n for n in problem.trim_inputs if n in aero.active_inputs)
@@ -302,4 +340,4 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
                 problem=problem, solver=solver_name, newton=newton, ipopt=ipopt, data=data)
 
 
-__all__ = ["Case", "load_case"]
+__all__ = ["Case", "TrimSpecification", "load_case", "read_condition", "read_trim"]

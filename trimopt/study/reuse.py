@@ -100,55 +100,16 @@ class PointSetup:
 def point_setup(data: dict, path, model) -> PointSetup:
     """Condition, trim inputs, targets, fixed values and initial guess of case ``data`` on ``model``.
 
-    Follows :func:`trimopt.io.case_file.load_case` (condition table, preset, ``[trim]`` tables) with the
-    same helpers, so the values equal those of a fresh load; any error is raised as ``load_case`` would
-    (the caller then loads the case afresh to report it).
+    The same code as :func:`trimopt.io.case_file.load_case` (:func:`~trimopt.io.case_file.read_condition`
+    and :func:`~trimopt.io.case_file.read_trim`), so the values equal those of a fresh load and any error
+    is the one ``load_case`` raises.
     """
-    from trimopt.errors import ModelError
-    from trimopt.flight.conditions import FlightCondition, preset
-    from trimopt.io.case_file import ANGULAR_OUTPUTS, CONDITION_KEYS, PRESET_ARGUMENTS
-    from trimopt.io.model_file import _Reader
-    from trimopt.io.units import si_table
-    from trimopt.trim.problem import is_angular
+    from trimopt.io.case_file import read_condition, read_trim
 
-    r = _Reader(path)
-    cond_t = r.table(data, "condition")
-    r.only(cond_t, CONDITION_KEYS, "condition")
-    kind = r.string(data, "condition.type", default="") or None
-    cond_t = si_table({k: v for k, v in cond_t.items() if k != "type"}, lambda n: n in ("gamma", "phi", "beta"),
-                      path, "condition")
-    altitude = r.number(data, "condition.altitude", nonnegative=True)
-    if ("mach" in cond_t) == ("V" in cond_t):
-        raise ModelError("give exactly one of 'mach' or 'V'", path, "condition")
-    condition = (FlightCondition.from_mach(cond_t["mach"], altitude) if "mach" in cond_t
-                 else FlightCondition.from_speed(cond_t["V"], altitude))
-    inputs, targets, initial, fixed = None, {}, {}, {"V": condition.V}
-    if kind is not None:
-        spec = preset(kind, model, condition, **{k: cond_t[k] for k in PRESET_ARGUMENTS if k in cond_t})
-        inputs, targets, initial, fixed = list(spec.inputs), dict(spec.targets), dict(spec.initial), dict(spec.fixed)
-    elif any(k in cond_t for k in PRESET_ARGUMENTS):
-        raise ModelError("preset arguments need a condition 'type'", path, "condition.type")
-    trim_t = r.table(data, "trim", required=False)
-    if "inputs" in trim_t:
-        inputs = list(trim_t["inputs"])
-    if inputs is None:
-        raise ModelError("no trim inputs", path, "trim.inputs")
-
-    def angular_input(n):
-        return n in model.input_names and is_angular(n, model)
-
-    tables = {}
-    for key, angular in (("targets", lambda n: n in ANGULAR_OUTPUTS), ("fixed", angular_input),
-                         ("initial", angular_input), ("bounds", angular_input)):
-        tables[key] = si_table(r.table(data, f"trim.{key}", required=False), angular, path, f"trim.{key}")
-    targets.update(tables["targets"])
-    fixed.update(tables["fixed"])
-    for name in inputs:
-        fixed.pop(name, None)
-    initial = {k: v for k, v in initial.items() if k in inputs}
-    initial.update(tables["initial"])
-    return PointSetup(condition=condition, inputs=tuple(inputs), targets=targets, fixed=fixed, initial=initial,
-                      bounds=tables["bounds"])
+    condition, kind, preset_args = read_condition(data, path)
+    spec = read_trim(data, path, model, condition, kind, preset_args)
+    return PointSetup(condition=condition, inputs=tuple(spec.inputs), targets=spec.targets, fixed=spec.fixed,
+                      initial=spec.initial, bounds=spec.tables["bounds"])
 
 
 def aero_condition_dependence(aero):

@@ -192,7 +192,72 @@ class SymbolicVLM:
         return self._function
 
 
-class CallbackVLM:
+class LatticeProvider:
+    """What every loads provider that rebuilds a lattice per evaluation shares (callback VLM, external
+    CFD): the lattice with its controls, a deformation hook, and the ``AeroCallback`` node.
+
+    Subclasses implement ``loads(state, controls, V, mach)`` returning an object with ``coefficients``.
+    """
+
+    expensive = True
+
+    def _init_lattice(self, lattice, reference, control_names, rotate_geometry, rho, fd_method, fd_step,
+                      cache_size, name):
+        self.lattice = lattice
+        self.reference = validate_reference(reference)
+        self.control_names, self._idx = _control_index(lattice, control_names)
+        self.control_names = tuple(self.control_names)
+        self.rotate_geometry = bool(rotate_geometry)
+        self.rho = float(rho)
+        if not (np.isfinite(self.rho) and self.rho > 0):
+            raise ModelError(f"rho must be a positive number, got {rho!r}", key="rho")
+        self.n_loads_evaluations = 0
+        self.last_loads = None
+        self._dx = None
+        self._version = 0
+        self._cache: OrderedDict = OrderedDict()
+        self._cache_size = int(cache_size)
+        self._opts = {"enable_fd": True, "fd_method": fd_method, "fd_options": {"h": float(fd_step)}}
+        self._name = name
+        self._callback = None
+
+    def set_deformation(self, dx_corners_g=None):
+        """Set (or clear with ``None``) panel-corner displacements (n, 4, 3) [m], geometry axes.
+
+        The displacements are added after the control deflections.
+        """
+        if dx_corners_g is not None:
+            self.lattice.deformed(dx_corners_g)  # validates the shape and the values
+            dx_corners_g = np.array(dx_corners_g, dtype=float)
+        self._dx = dx_corners_g
+        self._version += 1
+
+    def current_lattice(self, controls) -> Lattice:
+        """The lattice for control values ``controls`` (n_c,) [rad], with the deformation applied."""
+        ctl = np.asarray(controls, dtype=float).reshape(-1)
+        if ctl.shape != (len(self.control_names),):
+            raise ModelError(f"expected {len(self.control_names)} control values, got {ctl.size}", key="controls")
+        full = np.zeros(len(self.lattice.input_names))
+        full[self._idx] = ctl
+        lat = self.lattice.deflect(full, rotate_geometry=self.rotate_geometry) if np.any(full) else self.lattice
+        return lat.deformed(self._dx) if self._dx is not None else lat
+
+    def _remember(self, key, value):
+        """Put ``value`` in the bounded LRU cache."""
+        self._cache[key] = value
+        while len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+
+    def function(self) -> ca.Function:
+        """The ``casadi.Callback`` ``aero(state[5], controls[n_c], V, mach) -> C[6]`` (FD Jacobian)."""
+        if self._callback is None:
+            self._callback = AeroCallback(
+                self._name, len(self.control_names),
+                lambda st, ctl, V, mach: self.loads(st, ctl, V, mach).coefficients, opts=self._opts)
+        return self._callback
+
+
+class CallbackVLM(LatticeProvider):
     """Vortex lattice behind a ``casadi.Callback`` (geometry rebuilt per evaluation).
 
     Parameters
@@ -245,46 +310,14 @@ class CallbackVLM:
         cache_size: int = 8,
         name: str = "aero",
     ):
-        self.lattice = lattice
-        self.reference = validate_reference(reference)
-        self.control_names, self._idx = _control_index(lattice, control_names)
-        self.rotate_geometry = bool(rotate_geometry)
-        self.rho = float(rho)
-        self.n_loads_evaluations = 0
+        self._init_lattice(lattice, reference, control_names, rotate_geometry, rho, fd_method, fd_step,
+                           cache_size, name)
         self.n_matrix_builds = 0
-        self.last_loads: AeroLoads | None = None
-        self._dx = None
-        self._version = 0
-        self._cache: OrderedDict = OrderedDict()
-        self._cache_size = int(cache_size)
-        self._opts = {"enable_fd": True, "fd_method": fd_method, "fd_options": {"h": float(fd_step)}}
-        self._name = name
-        self._callback = None
 
-    # ------------------------------------------------------------------------------------
     def set_deformation(self, dx_corners_g=None):
-        """Set (or clear with ``None``) panel-corner displacements (n, 4, 3) [m], geometry axes.
-
-        The displacements are added after the control deflections. Clears the system cache.
-        """
-        if dx_corners_g is not None:
-            self.lattice.deformed(dx_corners_g)  # validates the shape
-            dx_corners_g = np.array(dx_corners_g, dtype=float)
-        self._dx = dx_corners_g
-        self._version += 1
+        """As :meth:`LatticeProvider.set_deformation`; also drops the factored systems of the old shape."""
+        super().set_deformation(dx_corners_g)
         self._cache.clear()
-
-    def current_lattice(self, controls) -> Lattice:
-        """The lattice for control values ``controls`` (n_c,) [rad], with the deformation applied."""
-        ctl = np.asarray(controls, dtype=float).reshape(-1)
-        if ctl.shape != (len(self.control_names),):
-            raise ModelError(f"expected {len(self.control_names)} control values, got {ctl.size}", key="controls")
-        full = np.zeros(len(self.lattice.input_names))
-        full[self._idx] = ctl
-        lat = self.lattice.deflect(full, rotate_geometry=self.rotate_geometry) if np.any(full) else self.lattice
-        if self._dx is not None:
-            lat = lat.deformed(self._dx)
-        return lat
 
     def _system(self, controls, mach):
         key = (tuple(np.asarray(controls, dtype=float).reshape(-1).tolist()), float(mach), self._version)
@@ -294,9 +327,7 @@ class CallbackVLM:
         lat = self.current_lattice(controls)
         system = build_system(lat, mach)
         self.n_matrix_builds += 1
-        self._cache[key] = system
-        while len(self._cache) > self._cache_size:
-            self._cache.popitem(last=False)
+        self._remember(key, system)
         return system
 
     def loads(self, state, controls, V, mach) -> AeroLoads:
@@ -312,14 +343,6 @@ class CallbackVLM:
         self.n_loads_evaluations += 1
         self.last_loads = loads
         return loads
-
-    def function(self) -> ca.Function:
-        """The ``casadi.Callback`` ``aero(state[5], controls[n_c], V, mach) -> C[6]`` (FD Jacobian)."""
-        if self._callback is None:
-            self._callback = AeroCallback(
-                self._name, len(self.control_names),
-                lambda st, ctl, V, mach: self.loads(st, ctl, V, mach).coefficients, opts=self._opts)
-        return self._callback
 
 
 def vlm_models(surfaces, reference, mach: float = 0.0, control_names=None):

@@ -87,15 +87,14 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections import OrderedDict
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
-from trimopt.aero.base import COEFFICIENT_NAMES, STATE_NAMES, AeroCallback
+from trimopt.aero.base import COEFFICIENT_NAMES, STATE_NAMES
+from trimopt.aero.vlm_model import LatticeProvider
 from trimopt.errors import CouplingError, ModelError
 
 __all__ = [
@@ -428,7 +427,7 @@ class ExternalAeroLoads:
         raise KeyError(surface)
 
 
-class ExternalLoads:
+class ExternalLoads(LatticeProvider):
     """Loads from an external program (CFD) — the interface of :class:`~trimopt.aero.vlm_model.CallbackVLM`.
 
     Parameters
@@ -481,29 +480,11 @@ class ExternalLoads:
                  timeout: float | None = 3600.0, keep_runs=None, env=None, placeholders=None,
                  rotate_geometry: bool = True, fd_method: str = "central", fd_step: float = 1e-6,
                  cache_size: int = 16, name: str = "aero_external"):
-        from trimopt.aero.geometry import validate_reference
-        from trimopt.aero.vlm_model import _control_index
-
-        self.lattice = lattice
-        self.reference = validate_reference(reference)
-        self.control_names, self._idx = _control_index(lattice, control_names)
-        self.control_names = tuple(self.control_names)
-        self.rho = float(_finite(rho, "rho"))
-        if not self.rho > 0:
-            raise ModelError(f"rho must be positive, got {rho!r}", key="rho")
-        self.rotate_geometry = bool(rotate_geometry)
+        self._init_lattice(lattice, reference, control_names, rotate_geometry, _finite(rho, "rho"), fd_method,
+                           fd_step, cache_size, name)
         self._runner = _Runner(command, "loads", name, timeout, keep_runs, env, placeholders, "loads_command")
-        self.n_loads_evaluations = 0
         self.n_cache_hits = 0
         self.last_error: CouplingError | None = None
-        self.last_loads: ExternalAeroLoads | None = None
-        self._dx = None
-        self._version = 0
-        self._cache: OrderedDict = OrderedDict()
-        self._cache_size = int(cache_size)
-        self._opts = {"enable_fd": True, "fd_method": fd_method, "fd_options": {"h": float(fd_step)}}
-        self._name = name
-        self._callback = None
 
     # ------------------------------------------------------------------------------------
     @property
@@ -520,18 +501,10 @@ class ExternalLoads:
         return self._runner.keep_runs
 
     def set_deformation(self, dx_corners_g=None):
-        """Set (or clear with ``None``) panel-corner displacements (n, 4, 3) [m], geometry axes."""
+        """As :meth:`LatticeProvider.set_deformation`, rejecting non-finite displacements first."""
         if dx_corners_g is not None:
             dx_corners_g = _finite(dx_corners_g, "deformation", self.lattice.corners_g.shape)
-        self._dx = dx_corners_g
-        self._version += 1
-
-    def current_lattice(self, controls):
-        """The lattice for control values ``controls`` (n_c,) [rad] with the deformation applied."""
-        full = np.zeros(len(self.lattice.input_names))
-        full[self._idx] = np.asarray(controls, dtype=float).reshape(-1)
-        lat = self.lattice.deflect(full, rotate_geometry=self.rotate_geometry) if np.any(full) else self.lattice
-        return lat.deformed(self._dx) if self._dx is not None else lat
+        super().set_deformation(dx_corners_g)
 
     def _payload(self, st, ctl, V, mach) -> dict:
         lat, ref = self.lattice, self.reference
@@ -601,19 +574,9 @@ class ExternalLoads:
             V=V, mach=mach, rho=self.rho, qbar=0.5 * self.rho * V * V, alpha=st[0], beta=st[1], p=st[2],
             q=st[3], r=st[4], controls=dict(zip(self.control_names, ctl.tolist())), lattice=lat, run=run,
             outputs=rest)
-        self._cache[key] = out
-        while len(self._cache) > self._cache_size:
-            self._cache.popitem(last=False)
+        self._remember(key, out)
         self.last_loads = out
         return out
-
-    def function(self) -> ca.Function:
-        """The ``casadi.Callback`` ``aero(state[5], controls[n_c], V, mach) -> C[6]`` (FD Jacobian)."""
-        if self._callback is None:
-            self._callback = AeroCallback(
-                self._name, len(self.control_names),
-                lambda st, ctl, V, mach: self.loads(st, ctl, V, mach).coefficients, opts=self._opts)
-        return self._callback
 
 
 # --------------------------------------------------------------------------------------------------

@@ -427,7 +427,24 @@ class ExternalAeroLoads:
         raise KeyError(surface)
 
 
-class ExternalLoads(LatticeProvider):
+class _RunsProgram:
+    """The command, last run and kept-runs directory of a provider that runs a program (``self._runner``)."""
+
+    @property
+    def command(self) -> str:
+        return self._runner.command
+
+    @property
+    def last_run(self) -> RunInfo | None:
+        return self._runner.last_run
+
+    @property
+    def runs_dir(self):
+        """Directory of the kept runs (None without ``keep_runs``)."""
+        return self._runner.keep_runs
+
+
+class ExternalLoads(_RunsProgram, LatticeProvider):
     """Loads from an external program (CFD) — the interface of :class:`~trimopt.aero.vlm_model.CallbackVLM`.
 
     Parameters
@@ -485,20 +502,6 @@ class ExternalLoads(LatticeProvider):
         self._runner = _Runner(command, "loads", name, timeout, keep_runs, env, placeholders, "loads_command")
         self.n_cache_hits = 0
         self.last_error: CouplingError | None = None
-
-    # ------------------------------------------------------------------------------------
-    @property
-    def command(self) -> str:
-        return self._runner.command
-
-    @property
-    def last_run(self) -> RunInfo | None:
-        return self._runner.last_run
-
-    @property
-    def runs_dir(self):
-        """Directory of the kept runs (None without ``keep_runs``)."""
-        return self._runner.keep_runs
 
     def set_deformation(self, dx_corners_g=None):
         """As :meth:`LatticeProvider.set_deformation`, rejecting non-finite displacements first."""
@@ -665,7 +668,7 @@ class ExternalDeflection:
     run: RunInfo | None = None
 
 
-class ExternalStructure:
+class ExternalStructure(_RunsProgram):
     """A structure model run as an external program (FE code) — the interface of :class:`BeamModel`.
 
     Parameters
@@ -724,18 +727,6 @@ class ExternalStructure:
         self.n_solves = 0
         self.last_error: CouplingError | None = None
         self.last_result: ExternalDeflection | None = None
-
-    @property
-    def command(self) -> str:
-        return self._runner.command
-
-    @property
-    def last_run(self) -> RunInfo | None:
-        return self._runner.last_run
-
-    @property
-    def runs_dir(self):
-        return self._runner.keep_runs
 
     def tip_values(self, u_points) -> tuple[float, float]:
         """``(tip_deflection [m], tip_twist [rad])`` from point displacements (m, 3) (see Notes)."""

@@ -19,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from trimopt.io.case_file import load_case  # noqa: E402
+from trimopt.plots import save_figure  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -62,10 +63,7 @@ def main(argv=None):
     ax_out.legend()
     fig.suptitle(f"{case.name}: {result.status.value}, Q = {result.quality:.1e} after {result.iterations} iterations")
     fig.tight_layout()
-    out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    print(f"wrote {out}")
+    save_figure(fig, args.output)
     return 0 if result.success else 1
 
 

@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from trimopt.io.case_file import load_case  # noqa: E402
-from trimopt.plots import plot_lattice, plot_trim_history, trimmed_lattice  # noqa: E402
+from trimopt.plots import plot_lattice, plot_trim_history, save_figure, trimmed_lattice  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -48,10 +48,7 @@ def main(argv=None):
     fig.suptitle(f"{case.name}: {result.status.value}, CL = {result.outputs['CL']:.6f}, "
                  f"Cm = {result.outputs['Cm']:.1e}, {result.iterations} trim iterations")
     fig.tight_layout()
-    out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    print(f"wrote {out}")
+    save_figure(fig, args.output)
     return 0 if result.success else 1
 
 

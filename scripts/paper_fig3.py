@@ -24,6 +24,7 @@ from matplotlib.collections import PolyCollection  # noqa: E402
 
 from trimopt.aero.base import STATE_NAMES  # noqa: E402
 from trimopt.io.case_file import load_case  # noqa: E402
+from trimopt.plots import save_figure  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -76,10 +77,7 @@ def main(argv=None):
     fig.suptitle(f"{case.name}: tip deflection {res.tip_deflection:.3f} m, tip twist "
                  f"{np.degrees(res.tip_twist):.3f}°")
     fig.tight_layout()
-    out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    print(f"wrote {out}")
+    save_figure(fig, args.output)
     return 0 if res.converged else 1
 
 

@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from trimopt.fsi.compare import compare_rigid_elastic, format_summary  # noqa: E402
 from trimopt.io.case_file import load_case  # noqa: E402
-from trimopt.plots import plot_trim_history  # noqa: E402
+from trimopt.plots import plot_trim_history, save_figure  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -57,15 +57,13 @@ def main(argv=None):
                  f"{E['eta_deg']:.3f}°, ΔCD = {summary['delta_CD_counts']:.1f} counts, tip deflection "
                  f"{E['tip_deflection']:.2f} m ({100 * summary['tip_deflection_fraction']:.1f} % semi-span)")
     fig.tight_layout()
-    out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
+    out = save_figure(fig, args.output)
     table = format_summary(summary)
     print(table)
     out.with_name("rigid_vs_elastic.md").write_text(table + "\n")
     payload = {**summary, "elastic_inputs": results["elastic"].inputs, "rigid_inputs": results["rigid"].inputs}
     out.with_name("rigid_vs_elastic.json").write_text(json.dumps(payload, indent=2, default=float))
-    print(f"wrote {out}, {out.with_name('rigid_vs_elastic.md')}")
+    print(f"wrote {out.with_name('rigid_vs_elastic.md')}")
     return 0 if all(r.success for r in results.values()) else 1
 
 

@@ -24,6 +24,7 @@ import numpy as np  # noqa: E402
 from trimopt.aero.factory import make_aero_model  # noqa: E402
 from trimopt.flight.conditions import FlightCondition  # noqa: E402
 from trimopt.io.model_file import load_aircraft  # noqa: E402
+from trimopt.plots import save_figure  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -83,10 +84,7 @@ def main(argv=None):
     ax2.grid(True, alpha=0.3)
     ax2.legend(loc="lower left")
     fig.tight_layout()
-    out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    print(f"wrote {out}")
+    save_figure(fig, args.output)
     return 0
 
 

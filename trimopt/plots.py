@@ -80,3 +80,14 @@ def spanwise(strips, quantity="force_vertical"):
     mask = np.asarray(strips.y) >= 0
     order = np.argsort(eta[mask])
     return eta[mask][order], vals[mask][order]
+
+
+def save_figure(fig, path, dpi: int = 120):
+    """Save ``fig`` as ``path`` (parent folders created) and print where; returns the Path."""
+    from pathlib import Path
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    print(f"wrote {path}")
+    return path

@@ -116,7 +116,10 @@ def transport_trim_split() -> dict | None:
     case = load_case(case_file)
     t_load = time.perf_counter() - t0
     aero = case.model.aero
-    system = getattr(aero, "system", None)  # SymbolicVLM (possibly behind WithBodyTerms)
+    from trimopt.aero.body import WithBodyTerms
+
+    inner = aero.inner if isinstance(aero, WithBodyTerms) else aero
+    system = getattr(inner, "system", None)  # the SymbolicVLM of a vortex-lattice provider
     if system is None:
         return None
     t1 = time.perf_counter()

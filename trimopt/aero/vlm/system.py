@@ -29,6 +29,12 @@ def _perp_basis(l_g):
     return np.stack([e1, e2], axis=1)
 
 
+#: Below this many circulation distributions a first midpoint request takes the direct pass. Both
+#: paths grow as n^2; measured on the 588-panel transport (single thread): direct 8.9 + 0.46 k ms,
+#: stored 16 + 0.06 k ms, equal at k ~ 16 (k = 30: 22.6 vs 18.3 ms; k = 54: 33.6 vs 19.1 ms).
+DIRECT_MID_COLUMNS = 16
+
+
 @dataclass(frozen=True, eq=False)
 class VLMSystem:
     """Influence data of one lattice at one Mach number, factored once for repeated solves.
@@ -136,16 +142,17 @@ class VLMSystem:
         (:func:`horseshoe_field` with ``weights``; ``O(n (segments + k))`` work, no n x n storage);
         ``direct=False`` uses the stored :attr:`W_mid_perp` (built on first use, then a matrix
         product per call). Default: the stored field once it is built; before that, direct for the
-        first request of a few (``k < n / 6``) distributions — a one-off solve (a coupling iteration on
-        a new lattice) never pays for the n x n field — and the stored field from the second request
-        on (repeated solves with one system amortise it).
+        first request of fewer than :data:`DIRECT_MID_COLUMNS` distributions — a one-off solve (a
+        coupling iteration on a new lattice) never pays for the n x n field — and the stored field from
+        the second request on (repeated solves with one system amortise it) or for many distributions
+        at once (the direct pass grows with ``k``, the stored field hardly).
         """
         G = np.asarray(G, dtype=float)
         if direct is None:
             k = 1 if G.ndim == 1 else G.shape[1]
             first = self._store.get("mid_requests", 0) == 0
             self._store["mid_requests"] = self._store.get("mid_requests", 0) + 1
-            direct = "W_mid_perp" not in self._store and first and 6 * k < G.shape[0]
+            direct = "W_mid_perp" not in self._store and first and k < DIRECT_MID_COLUMNS
         w = np.empty((2,) + G.shape)
         mir = self.mirror
         PG = None if mir is None else mir.P(G)

@@ -4,7 +4,9 @@ Strategies, each on the 2x2 (CL, Cm) and the 6-DoF 4x4 elastic transport trims, 
 
 * ``naive``      finite-difference Newton, every column an FSI solve from the undeformed mesh
                  (no cache, no warm start): the reference cost, (n + 1) FSI solves per iteration;
-* ``fd+cache``   the paper's FD Newton with the provider's cache (Θ/T columns free) and warm starts;
+* ``fd+cache``   the paper's FD Newton with the provider's cache (Θ/T columns free) and warm starts
+                 (the nearest solved deformation moved along the slopes of the other solved states);
+* ``fd+iqn``     the same with the IQN-ILS coupling update (the shipped cases' setting);
 * ``rom+broyden`` Jacobian of the reduced-order model (exact AD, no FSI) corrected by Broyden updates.
 
 Printed: Newton iterations, FSI solves, coupling iterations (aerodynamic solves), wall time, and the
@@ -21,10 +23,12 @@ from trimopt.case import load_case
 ROOT = Path(__file__).resolve().parent.parent
 CASES = {"2x2": ROOT / "models/cases/transport_cruise_elastic.toml",
          "4x4 6-DoF": ROOT / "models/cases/transport_cruise_elastic_6dof.toml"}
+AITKEN, IQN = {"coupling.acceleration": "aitken"}, {"coupling.acceleration": "iqn-ils"}
 STRATEGIES = {
-    "naive": ({"newton.jacobian": "fd", "newton.jacobian_update": "none"}, 0),
-    "fd+cache": ({"newton.jacobian": "fd", "newton.jacobian_update": "none"}, 64),
-    "rom+broyden": ({"newton.jacobian": "surrogate", "newton.jacobian_update": "broyden"}, 64),
+    "naive": ({"newton.jacobian": "fd", "newton.jacobian_update": "none", **AITKEN}, 0),
+    "fd+cache": ({"newton.jacobian": "fd", "newton.jacobian_update": "none", **AITKEN}, 64),
+    "fd+iqn": ({"newton.jacobian": "fd", "newton.jacobian_update": "none", **IQN}, 64),
+    "rom+broyden": ({"newton.jacobian": "surrogate", "newton.jacobian_update": "broyden", **IQN}, 64),
 }
 
 

@@ -71,14 +71,38 @@ class ElasticVLM(AeroModelBase):
     def _key(self, state, controls, V, mach):
         return tuple(np.concatenate([state, controls, [V, mach]]).tolist())
 
+    #: Solved states, besides the nearest, that the warm-start predictor fits its slopes to.
+    PREDICTOR_POINTS = 8
+
     def _warm_start(self, key):
+        """The first deformation of a new FSI solve at inputs ``key``: the converged deformation of the
+        nearest solved state, moved along the slopes the other nearby solved states give.
+
+        With ``x_b, u_b`` the nearest solved state and ``dX`` (p, d), ``dU`` (p, N) the differences of up
+        to :attr:`PREDICTOR_POINTS` further solved states from it (scaled inputs), the prediction is
+        ``u_b + (x - x_b) dX^+ dU`` — first-order exact within the span of ``dX`` and the nearest
+        deformation outside it. After the finite-difference columns of a trim Jacobian (one solve per
+        input, each a small step from the base state), that is the linearised equilibrium at the
+        Newton step: the solve starts at the residual of the neglected curvature instead of that of
+        the whole step (on the transport 2x2 trim: 2e-2 instead of 5.5 m).
+        """
         if not self._cache:
             return None
         x = np.array(key)
         keys = np.array(list(self._cache))
+        values = list(self._cache.values())
         scale = np.maximum(np.abs(keys).max(axis=0), 1e-3)
-        best = int(np.argmin(np.abs((keys - x) / scale).sum(axis=1)))
-        return list(self._cache.values())[best][1]
+        dist = np.abs((keys - x) / scale).sum(axis=1)
+        order = np.argsort(dist, kind="stable")
+        best = int(order[0])
+        u_b = values[best][1]
+        others = order[1:1 + self.PREDICTOR_POINTS]
+        if others.size == 0 or dist[best] == 0.0:
+            return u_b
+        dX = (keys[others] - keys[best]) / scale
+        dU = np.stack([values[j][1].ravel() - u_b.ravel() for j in others])
+        c = np.linalg.lstsq(dX.T, (x - keys[best]) / scale, rcond=1e-10)[0]  # (x - x_b) = dX^T c
+        return u_b + (c @ dU).reshape(u_b.shape)
 
     def solve(self, state, controls, V, mach):
         """The coupling result at one state (cached); raises CouplingError on failure."""

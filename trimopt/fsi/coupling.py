@@ -210,6 +210,7 @@ class ElasticCoupling:
         self.n_points = pts.shape[0]
         self.inertia = inertia
         self._secants: list = []  # IQN-ILS secant pairs of earlier solves (newest first)
+        self._omega: float | None = None  # Aitken relaxation of the last converged solve
         if inertia is not None and beam.spec.mass_per_length is None:
             raise ModelError("inertial relief needs the wing's mass per length", key="structure.mass_per_length_root")
 
@@ -278,7 +279,9 @@ class ElasticCoupling:
         history = []
         C_prev, dmax_prev, r_prev = None, None, None
         method = opts.method
-        omega = opts.relaxation
+        # Aitken: the relaxation the last solve converged with (the dominant aeroelastic mode, on which
+        # plain iteration hardly contracts, is the same from solve to solve), else the given one
+        omega = self._omega if method == "aitken" and self._omega is not None else opts.relaxation
         secants: list = []  # IQN-ILS pairs (delta r, delta u_structure) of this solve, newest first
         u_new_prev = None
         r0 = None
@@ -326,6 +329,8 @@ class ElasticCoupling:
         if method == "iqn-ils" and secants:
             self._secants.insert(0, secants)
             del self._secants[opts.reuse:]
+        if method == "aitken" and reason != "max_iterations":
+            self._omega = omega
         converged = reason != "max_iterations"
         if not converged and not opts.accept_unconverged:
             raise CouplingError(f"FSI loop did not converge in {opts.max_iterations} coupling iterations "

@@ -14,7 +14,7 @@ def test_iqn_ils_reaches_the_same_elastic_trim_in_fewer_iterations():
     """Reference: the Aitken loop's elastic trim of the transport. IQN-ILS (secant pairs kept over 4
     solves) gives the same α and η to 1e-9 rad (the loop's tolerance) with fewer coupling iterations."""
     path = MODELS / "cases" / "transport_cruise_elastic.toml"
-    aitken = load_case(path).run()
+    aitken = load_case(path, overrides={"coupling.acceleration": "aitken"}).run()
     iqn = load_case(path, overrides={"coupling.acceleration": "iqn-ils"}).run()
     assert aitken.success and iqn.success
     for name in ("alpha", "eta"):

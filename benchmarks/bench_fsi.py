@@ -67,14 +67,17 @@ def iteration_cost(repeat: int = 5):
         t0 = time.perf_counter()
         case = load_case(path)
         r = case.run("newton")
-        return time.perf_counter() - t0, r
+        return time.perf_counter() - t0, r, getattr(case.model.aero, "results", [])
 
     rigid = float(np.median([load_and_run(rigid_path)[0] for _ in range(repeat)]))
     runs = [load_and_run(elastic_path) for _ in range(max(1, repeat // 2))]
-    elastic = float(np.median([t for t, _ in runs]))
+    elastic = float(np.median([t for t, _, _ in runs]))
     c = runs[-1][1].extra["coupling"]
-    per_iteration = elastic / c["coupling_iterations"]
-    print(f"\ncoupling iteration vs one influence build + LU ({lat.n_panels} panels, fresh lattice):")
+    # inside the loops only (their own clocks): aero solve, transfer, structure, update
+    per_iteration = float(np.median([sum(s.history[-1].time for s in solves) / sum(s.iterations for s in solves)
+                                     for _, _, solves in runs]))
+    print(f"\ncoupling iteration (inside the loop) vs one influence build + LU ({lat.n_panels} panels, fresh "
+          "lattice):")
     print(f"  influence build + LU {1e3 * anchor:7.1f} ms   coupling iteration {1e3 * per_iteration:7.1f} ms"
           f"   ratio {per_iteration / anchor:5.2f} (goal <= 1.3)")
     print(f"partitioned elastic trim vs rigid trim (load + run, in process): elastic {elastic:.3f} s "

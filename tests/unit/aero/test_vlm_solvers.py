@@ -44,3 +44,42 @@ def test_auto_uses_lu_up_to_the_limit_and_gmres_beyond(monkeypatch):
     assert np.allclose(g.solve(np.stack([b, 2 * b], 1)), np.linalg.solve(M, np.stack([b, 2 * b], 1)), rtol=1e-11)
     with pytest.raises(ValueError, match="unknown solver"):
         make_solver(M, "cholesky")
+
+
+def _diagonally_dominant(m, seed=5):
+    rng = np.random.default_rng(seed)
+    return np.eye(m) * 4.0 + rng.normal(scale=0.5 / np.sqrt(m), size=(m, m))
+
+
+def test_gmres_factors_once_its_products_would_pay_for_the_lu(monkeypatch):
+    """Rent or buy: repeated one-column solves switch to the LU once the products, with those of one more
+    solve, reach LU_PRODUCTS_PER_UNKNOWN * n (lowered here so a small system gets there); the answers are
+    those of numpy's solve to 1e-11 before and after the switch."""
+    monkeypatch.setattr(vlm_solvers, "LU_PRODUCTS_PER_UNKNOWN", 0.2)  # 40 products for 200 unknowns
+    M = _diagonally_dominant(200)
+    g = BlockJacobiGMRES(M, block=32)
+    rng = np.random.default_rng(1)
+    solved_by_gmres = []
+    for _ in range(12):
+        b = rng.normal(size=200)
+        solved_by_gmres.append(g._fallback is None)
+        assert np.allclose(g.solve(b), np.linalg.solve(M, b), rtol=1e-11, atol=1e-12)
+    assert solved_by_gmres[0] and not solved_by_gmres[-1]
+    # switched when the products so far and one more solve at the mean rate reach the budget, not before
+    assert g.products < 40 <= g.products + max(g.iterations) + 1
+    assert g.M is None  # the products' matrix is dropped once factored
+
+
+def test_many_right_hand_sides_at_once_are_factored_after_the_first_columns(monkeypatch):
+    """A block of k columns whose predicted products exceed the LU's cost is factored after the first
+    column (whose iterations give the rate); one column alone stays with GMRES."""
+    monkeypatch.setattr(vlm_solvers, "LU_PRODUCTS_PER_UNKNOWN", 0.2)
+    M = _diagonally_dominant(200)
+    B = np.random.default_rng(2).normal(size=(200, 30))
+    g = BlockJacobiGMRES(M.copy(), block=32, in_place=True)
+    X = g.solve(B)
+    assert np.allclose(X, np.linalg.solve(M, B), rtol=1e-11, atol=1e-12)
+    assert len(g.iterations) == 1 and g._fallback is not None
+    one = BlockJacobiGMRES(M, block=32)
+    one.solve(B[:, :1])
+    assert one._fallback is None

@@ -6,6 +6,14 @@ half-size systems of 5 000 unknowns); GMRES with a block-Jacobi preconditioner n
 :data:`DIRECT_LIMIT` unknowns and GMRES above, so growth stays ≈ ``N²`` (the influence build).
 Both solve ``M x = b`` for the row-major matrix ``M``; GMRES runs to ``rtol = 1e-12`` and, should it
 not converge, the system is factored after all (same answers either way).
+
+GMRES pays per right-hand side, the LU once: a system solved for many right-hand sides (the
+symbolic VLM's precomputation: ``6 (1 + n_controls)`` of them; repeated solves of one lattice) is
+factored as soon as its products so far, with those the columns still to come will need at the
+mean rate, reach the LU's cost (:data:`LU_PRODUCTS_PER_UNKNOWN` ``× n`` products) — the rent-or-buy
+rule, never more than about twice the cheaper path. Measured on one core, one-off solves of a wing
+(influence + solver + loads): 1600 panels (800 unknowns per half system) LU 0.117 s, GMRES 0.111 s;
+3600: 0.70 vs 0.45 s; 6400: 2.94 vs 1.43 s.
 """
 
 from __future__ import annotations
@@ -13,8 +21,12 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-#: Unknowns of one (half-)system up to which the dense LU is used.
-DIRECT_LIMIT = 4000
+#: Unknowns of one (half-)system up to which the dense LU is used (measured crossover of a one-off
+#: solve: about 800; see the module docstring).
+DIRECT_LIMIT = 1000
+#: The LU of an ``n``-unknown system costs about as much as this many times ``n`` GMRES products
+#: (one core: a 3200-unknown LU 0.7 s, one product of it 8 ms: ~90 products = 0.028 n).
+LU_PRODUCTS_PER_UNKNOWN = 0.03
 #: Size of the diagonal blocks of the GMRES preconditioner (neighbouring panels: strips and their neighbours).
 BLOCK = 256
 #: Relative residual of the GMRES solves.
@@ -54,12 +66,24 @@ class BlockJacobiGMRES:
         Row-major matrix (kept; products ``M @ x`` are the work of each iteration).
     block : int
     rtol : float
+    in_place : bool
+        When the solver switches to the LU (rent-or-buy, see the module docstring), it may factor ``M``
+        in its own memory.
+
+    Attributes
+    ----------
+    iterations : list of int
+        GMRES iterations of each right-hand side solved by GMRES.
+    products : int
+        Matrix–vector products so far.
     """
 
     kind = "gmres"
 
-    def __init__(self, M: np.ndarray, block: int = BLOCK, rtol: float = RTOL):
+    def __init__(self, M: np.ndarray, block: int = BLOCK, rtol: float = RTOL, in_place: bool = False):
         self.M = M
+        self._in_place = bool(in_place)
+        self.products = 0
         self.rtol = float(rtol)
         m = M.shape[0]
         nb = -(-m // block)
@@ -101,17 +125,41 @@ class BlockJacobiGMRES:
         x, info = gmres(self._op, b, rtol=self.rtol, atol=0.0, restart=60, maxiter=20, M=self._pre,
                         callback=cb, callback_type="pr_norm")
         self.iterations.append(count[0])
+        self.products += count[0] + 1
         if info != 0:  # not converged: factor after all (rare; the answer must not depend on the path)
-            self._fallback = DenseLU(self.M)
+            self._factor()
             return self._fallback.solve(b)
         return x
 
+    def _factor(self):
+        """Switch to the dense LU for every later solve."""
+        self._fallback = DenseLU(self.M, in_place=self._in_place)
+        self.M = None  # its products are no longer needed (and with in_place its memory is the LU's)
+
+    def _rent_or_buy(self, columns_to_come: int):
+        """Factor now if the products so far plus those ``columns_to_come`` more right-hand sides will need
+        (at the mean rate so far) reach the LU's cost."""
+        if self._fallback is not None or not self.iterations:
+            return
+        mean = self.products / len(self.iterations)
+        if self.products + columns_to_come * mean >= LU_PRODUCTS_PER_UNKNOWN * self._m:
+            self._factor()
+
     def solve(self, b: np.ndarray) -> np.ndarray:
-        """``M^-1 b`` for (m,) or (m, k) (one GMRES solve per column)."""
+        """``M^-1 b`` for (m,) or (m, k): one GMRES solve per column, or the LU once it pays."""
         b = np.asarray(b, dtype=float)
         if b.ndim == 1:
-            return self._solve_one(b)
-        return np.stack([self._solve_one(b[:, j]) for j in range(b.shape[1])], axis=1)
+            x = self._solve_one(b)
+            self._rent_or_buy(1)  # a further solve is likely (repeated solves of one lattice)
+            return x
+        out = np.empty_like(b)
+        for j in range(b.shape[1]):
+            self._rent_or_buy(b.shape[1] - j)
+            if self._fallback is not None:
+                out[:, j:] = self._fallback.solve(b[:, j:])
+                break
+            out[:, j] = self._solve_one(b[:, j])
+        return out
 
 
 def make_solver(M: np.ndarray, method: str = "auto", in_place: bool = False):
@@ -121,8 +169,8 @@ def make_solver(M: np.ndarray, method: str = "auto", in_place: bool = False):
     if method == "lu":
         return DenseLU(M, in_place=in_place)
     if method == "gmres":
-        return BlockJacobiGMRES(M)
+        return BlockJacobiGMRES(M, in_place=in_place)
     raise ValueError(f"unknown solver method {method!r}; expected 'auto', 'lu' or 'gmres'")
 
 
-__all__ = ["BLOCK", "DIRECT_LIMIT", "RTOL", "BlockJacobiGMRES", "DenseLU", "make_solver"]
+__all__ = ["BLOCK", "DIRECT_LIMIT", "LU_PRODUCTS_PER_UNKNOWN", "RTOL", "BlockJacobiGMRES", "DenseLU", "make_solver"]

@@ -46,8 +46,8 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	-$(PY) -m pip install --quiet -e '.[bench]'
-	# like for like: one thread everywhere (BLAS and trimopt's VLM pool) unless a benchmark sets its own
-	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 TRIMOPT_NUM_THREADS=1 MPLBACKEND=Agg \
+	# like for like: one thread everywhere (BLAS and trimopt's VLM pool), nothing cached, unless a benchmark sets its own
+	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 TRIMOPT_NUM_THREADS=1 TRIMOPT_CACHE_DIR=off MPLBACKEND=Agg \
 	  $(PY) benchmarks/run_all.py
 
 clean:

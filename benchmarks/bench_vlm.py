@@ -103,21 +103,38 @@ def run_asb(n_span: int, n_chord: int, repeat: int) -> dict | None:
 
 
 def transport_trim_split() -> dict | None:
-    """6-DoF transport cruise trim (symbolic VLM): influence build / factorisation / set-up / trim iterations.
+    """6-DoF transport cruise trim (symbolic VLM): influence build / factorisation / set-up / trim iterations,
+    cold (nothing cached) and warm (the symbolic VLM's precomputed forms from :mod:`trimopt.cache`, as on a
+    second run of the same model).
 
     Returns None (and the caller prints why) when the case or the VLM factory is not available.
     """
+    import tempfile
+
     case_file = ROOT / "models" / "cases" / "transport_cruise_6dof.toml"
     if not case_file.exists():
         return None
+    from trimopt.aero.body import WithBodyTerms
     from trimopt.case import load_case
 
-    t0 = time.perf_counter()
-    case = load_case(case_file)
-    t_load = time.perf_counter() - t0
-    aero = case.model.aero
-    from trimopt.aero.body import WithBodyTerms
+    def load(cache_dir):
+        os.environ["TRIMOPT_CACHE_DIR"] = cache_dir
+        t0 = time.perf_counter()
+        case = load_case(case_file)
+        return case, time.perf_counter() - t0
 
+    before = os.environ.get("TRIMOPT_CACHE_DIR")
+    try:
+        with tempfile.TemporaryDirectory() as folder:
+            case, t_load = load("off")
+            load(folder)  # fills the cache
+            t_warm = min(load(folder)[1] for _ in range(3))
+    finally:
+        if before is None:
+            os.environ.pop("TRIMOPT_CACHE_DIR", None)
+        else:
+            os.environ["TRIMOPT_CACHE_DIR"] = before
+    aero = case.model.aero
     inner = aero.inner if isinstance(aero, WithBodyTerms) else aero
     system = getattr(inner, "system", None)  # the SymbolicVLM of a vortex-lattice provider
     if system is None:
@@ -126,10 +143,10 @@ def transport_trim_split() -> dict | None:
     result = case.run()
     t_trim = time.perf_counter() - t1
     tm = system.timings
-    build = tm.get("influence", 0.0) + tm.get("midpoint", 0.0) + tm.get("trefftz", 0.0)
+    build = tm.get("influence", 0.0) + tm.get("trefftz", 0.0)  # the midpoint field is part of the set-up
     return dict(n=system.lattice.n_panels, load=t_load, build=build, factor=tm.get("factor", 0.0),
                 rest=t_load - build - tm.get("factor", 0.0), trim=t_trim, iterations=result.iterations,
-                success=result.success)
+                success=result.success, warm=t_warm)
 
 
 def main(argv=None) -> int:
@@ -182,11 +199,15 @@ def main(argv=None) -> int:
                 print("\ntransport trim: TODO(lead) - models/cases/transport_cruise_6dof.toml with a symbolic VLM "
                       "(aero.system) is not available; fill transport_trim_split()")
         if s is not None:
+            anchor = s["build"] + s["factor"]
             print(f"\n6-DoF transport cruise trim (transport_cruise_6dof.toml, symbolic VLM, {s['n']} panels) [s]")
-            print(f"{'influence':>9} {'factor':>8} {'set-up':>8} {'trim':>8} {'iterations':>10} {'ok':>4}   "
-                  "(set-up: lattice, SymbolicVLM precompute, CasADi graphs)")
-            print(f"{s['build']:9.3f} {s['factor']:8.3f} {s['rest']:8.3f} {s['trim']:8.3f} {s['iterations']:10d} "
-                  f"{str(s['success']):>4}")
+            print(f"{'influence':>9} {'factor':>8} {'rest':>8} {'set-up':>8} {'cached':>8} {'trim':>8} "
+                  f"{'iterations':>10} {'ok':>4}   (set-up = load_case: files, lattice, influence + LU, "
+                  "SymbolicVLM precompute, CasADi graphs; cached: its precomputed forms from trimopt.cache)")
+            print(f"{s['build']:9.3f} {s['factor']:8.3f} {s['rest']:8.3f} {s['load']:8.3f} {s['warm']:8.3f} "
+                  f"{s['trim']:8.3f} {s['iterations']:10d} {str(s['success']):>4}")
+            print(f"set-up / (influence build + LU): cold {s['load'] / anchor:.2f}, cached {s['warm'] / anchor:.2f} "
+                  "(goal <= 3)")
     if not args.quick:
         large_lattices()
     return 0

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 from helpers import HA144A_DECK, MODELS, ROOT
+
+# Tests start cold and write nothing to the user's cache (trimopt.cache); tests/unit/test_cache.py turns
+# it on in a temporary folder. Subprocesses (the CLI tests) inherit this.
+os.environ["TRIMOPT_CACHE_DIR"] = "off"
 
 
 @pytest.fixture(scope="session")

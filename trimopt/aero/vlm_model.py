@@ -29,12 +29,15 @@ Both expose ``aero(state[5], controls[n_c], V, mach) -> C[6]`` (see :mod:`trimop
 
 from __future__ import annotations
 
+import sys
 from collections import OrderedDict
 
 import casadi as ca
 import numpy as np
 
-from trimopt import frames
+from trimopt import cache, frames
+from trimopt.aero import lattice as _lattice_module
+from trimopt.aero import vlm as _vlm_package
 from trimopt.aero.base import (
     AERO_FUNCTION_INPUTS,
     AERO_FUNCTION_OUTPUTS,
@@ -44,11 +47,21 @@ from trimopt.aero.base import (
 )
 from trimopt.aero.geometry import validate_reference
 from trimopt.aero.lattice import Lattice, build_lattice
-from trimopt.aero.vlm import AeroLoads, build_system, horseshoe_field, solve_vlm
+from trimopt.aero.vlm import AeroLoads, VLMSystem, build_system, horseshoe_field, solve_vlm
+from trimopt.aero.vlm import core as _vlm_core
+from trimopt.aero.vlm import loads as _vlm_loads
+from trimopt.aero.vlm import segments as _vlm_segments
+from trimopt.aero.vlm import solvers as _vlm_solvers
+from trimopt.aero.vlm import symmetry as _vlm_symmetry
+from trimopt.aero.vlm import system as _vlm_system
 from trimopt.aero.vlm.loads import _local_polar, cdcl_polar_cd, local_drag_geometry
 from trimopt.errors import ModelError
 
 _C_G2B = ca.DM(frames.GEOMETRY_TO_BODY)
+#: The code the precomputed forms of :class:`SymbolicVLM` come from: its source text is part of their
+#: cache key (:mod:`trimopt.cache`), so a change to any of it recomputes them.
+_PRECOMPUTE_MODULES = (sys.modules[__name__], _lattice_module, _vlm_package, _vlm_core, _vlm_loads, _vlm_segments,
+                       _vlm_solvers, _vlm_symmetry, _vlm_system)
 
 
 def _skew(v):
@@ -116,11 +129,46 @@ class SymbolicVLM(AeroModelBase):
         self.mach = float(mach)
         self.name = name
         self.n_loads_evaluations = 0
-        self.system = build_system(lattice, self.mach)
-        self._precompute()
+        self._system = None
+        self.from_cache = self._load_precomputed()
+        if not self.from_cache:
+            self._precompute()
+            cache.store(self._cache_key, {name: getattr(self, name) for name in self._precomputed_names()})
         self._function = None
 
+    @property
+    def system(self) -> VLMSystem:
+        """The lattice's influence system at :attr:`mach` (built on first use when the precomputed forms
+        came from the cache)."""
+        if self._system is None:
+            self._system = build_system(self.lattice, self.mach)
+        return self._system
+
     # ------------------------------------------------------------------------------------
+    _PRECOMPUTED = ("_QF", "_QM", "_QT", "_Lcl", "_prof_a", "_r_strip", "_m", "_local")
+    _PRECOMPUTED_LOCAL = ("_QFs", "_span_l", "_r4_l", "_area_l")
+
+    def _precomputed_names(self):
+        return self._PRECOMPUTED + (self._PRECOMPUTED_LOCAL if self._local.size else ())
+
+    def _load_precomputed(self) -> bool:
+        """The forms of :meth:`_precompute` from :mod:`trimopt.cache` (keyed by the lattice, the reference,
+        the Mach number, the controls and this code); False when they are not cached."""
+        code = cache.source_hash(*_PRECOMPUTE_MODULES)
+        self._cache_key = cache.fingerprint("symbolic_vlm", code, self.lattice, self.reference, self.mach,
+                                            self._idx)
+        arrays = cache.load(self._cache_key)
+        if arrays is None or not set(self._PRECOMPUTED) <= set(arrays):
+            return False
+        local = arrays["_local"]
+        names = self._PRECOMPUTED + (self._PRECOMPUTED_LOCAL if local.size else ())
+        if not set(names) <= set(arrays):
+            return False
+        for name in names:
+            setattr(self, name, arrays[name])
+        self._m = int(self._m)
+        return True
+
     def _precompute(self):
         lat, ref = self.lattice, self.reference
         r0 = np.asarray(ref.point_g, dtype=float)

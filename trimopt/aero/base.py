@@ -195,6 +195,13 @@ class AeroModelBase:
     def restrict_inputs(self, names) -> None:
         """Differentiate only with respect to these inputs (FSI models: fewer FSI solves). Default: no-op."""
 
+    def simultaneous_loop(self):
+        """Coupled models whose loop can be iterated together with the trim inputs: an object with
+        ``shape``, ``options``, ``start``, ``coefficients``, ``step`` and ``seed``
+        (:class:`trimopt.fsi.callback.SimultaneousLoop`; used by :mod:`trimopt.trim.simultaneous`).
+        Default None: no such loop (the simultaneous trim is refused)."""
+        return None
+
 
 class AeroCallback(ca.Callback):
     """A ``casadi.Callback`` with the aero Function signature whose evaluation is numeric Python code.

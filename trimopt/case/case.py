@@ -108,6 +108,9 @@ def coupling_data(aero: AeroModelBase, before: dict | None = None) -> dict:
     out = {"fsi_solves": summary["fsi_solves"] - before.get("fsi_solves", 0),
            "coupling_iterations": summary["coupling_iterations"] - before.get("coupling_iterations", 0),
            "cache_hits": summary["cache_hits"]}
+    if "simultaneous_iterations" in summary:  # coupling iterations of a simultaneous trim (newton.fsi)
+        out["simultaneous_iterations"] = (summary["simultaneous_iterations"]
+                                          - before.get("simultaneous_iterations", 0))
     if "structure_runs" in summary:  # runs of a structure program (CalculiX) in this trim
         out["structure_runs"] = summary["structure_runs"] - before.get("structure_runs", 0)
     result = aero.last_result
@@ -230,6 +233,9 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
     if jacobian is not None:
         newton_t["jacobian"] = jacobian
     newton = options(NewtonOptions, newton_t, path, "newton")
+    if newton.fsi == "simultaneous" and aero.simultaneous_loop() is None:
+        raise ModelError(f"fsi = 'simultaneous' iterates a partitioned FSI loop together with the trim; route "
+                         f"{route!r} has no such loop (use route = \"partitioned\")", path, "newton.fsi")
     if newton.jacobian == "surrogate":
         if aircraft.extra.get("structure") is None or route == "rigid":
             raise ModelError("jacobian = 'surrogate' is for elastic routes of an aircraft with [structure]", path,

@@ -92,6 +92,7 @@ class IterationTable:
 
     def __init__(self, problem, stream):
         self.problem, self.stream = problem, stream
+        self._phase: str | None = None
         self.angular = [is_angular(n, problem.model) for n in problem.trim_inputs]
         labels = [display_value(n, 0.0, a)[0] for n, a in zip(problem.trim_inputs, self.angular)]
         self.header = f"{'it':>3} {'Q':>10} {'|dz|':>10} {'kappa':>6} {'rank':>4} " + " ".join(
@@ -99,8 +100,17 @@ class IterationTable:
 
     def start(self):
         print(self.header, file=self.stream)
+        self._phase = None
 
     def __call__(self, it: TrimIteration):
+        phase = it.extra.get("phase", "nested")
+        if phase != self._phase:
+            if phase == "simultaneous":
+                print("    simultaneous (newton.fsi): trim inputs and deformation together, one coupling "
+                      "iteration a row; Q at that row's deformation", file=self.stream)
+            elif self._phase == "simultaneous":
+                print("    nested: Q at the converged FSI equilibrium", file=self.stream)
+            self._phase = phase
         vals = [display_value(n, it.z[n], a)[1] for n, a in zip(self.problem.trim_inputs, self.angular)]
         dz = "" if it.dz is None else f"{np.linalg.norm(it.dz / self.problem.input_scale):10.3e}"
         kappa = "" if it.kappa is None else f"{it.kappa:6.3f}"

@@ -130,6 +130,7 @@ class FlightModel:
         self.output_names = _OUTPUTS_6DOF if dof == 6 else _OUTPUTS_3DOF
         self.env_names = ENV_NAMES
         self.expensive = bool(aero.expensive)
+        self._equations: ca.Function | None = None
         self.function = self._build()
 
     # ------------------------------------------------------------------ helpers
@@ -168,27 +169,56 @@ class FlightModel:
                          for e in self.aircraft.engines if e.name not in self.engines_out))
 
     # ------------------------------------------------------------------ build
+    def aero_inputs(self, x, env):
+        """``(state (5), controls (n_c), V, mach)`` of the aero Function at inputs ``x`` and ``env``: MX
+        symbols or numbers (3-DoF: β, p, r are zero)."""
+        named = {n: x[i] for i, n in enumerate(self.input_names)}
+        if self.dof == 3:
+            zero = 0 * named["alpha"]
+            named.update(beta=zero, p=zero, r=zero)
+        V, mach = named["V"], named["V"] / env[1]
+        if isinstance(x, ca.MX):
+            controls = ca.vertcat(*[named[c] for c in self.control_names]) if self.control_names else ca.MX(0, 1)
+            return ca.vertcat(*[named[s] for s in STATE_NAMES]), controls, V, mach
+        return (np.array([float(named[s]) for s in STATE_NAMES]),
+                np.array([float(named[c]) for c in self.control_names]), float(V), float(mach))
+
     def _build(self) -> ca.Function:
-        ac = self.aircraft
         x = ca.MX.sym("x", len(self.input_names))
         env = ca.MX.sym("env", len(ENV_NAMES))
-        rho, a_sound, g = env[0], env[1], env[2]
+        C = self.aero.function()(*self.aero_inputs(x, env))
+        return ca.Function(f"flight_{self.dof}dof", [x, env], [self._outputs(x, env, C)], ["x", "env"], ["y"])
+
+    @property
+    def equations(self) -> ca.Function:
+        """``flight_{dof}dof_equations(x, env, C) -> y``: the outputs for given aerodynamic coefficients
+        ``C = (CL, CD, CY, Cl, Cm, Cn)`` about the moment reference point (the aero Function left out;
+        used by the simultaneous trim of a coupled loop). Built on first use."""
+        if self._equations is None:
+            x = ca.MX.sym("x", len(self.input_names))
+            env = ca.MX.sym("env", len(ENV_NAMES))
+            C = ca.MX.sym("C", len(COEFFICIENT_NAMES))
+            self._equations = ca.Function(f"flight_{self.dof}dof_equations", [x, env, C],
+                                          [self._outputs(x, env, C)], ["x", "env", "C"], ["y"])
+        return self._equations
+
+    def _outputs(self, x, env, C):
+        """The outputs ``y`` (symbolic) for inputs ``x``, ``env`` and aerodynamic coefficients ``C``."""
+        ac = self.aircraft
+        rho, g = env[0], env[2]
         named = {n: x[i] for i, n in enumerate(self.input_names)}
         zero = 0 * named["alpha"]
         if self.dof == 3:
             named.update(beta=zero, phi=zero, psi=zero, p=zero, r=zero)
         alpha, beta, theta, phi, psi = (named[k] for k in ("alpha", "beta", "theta", "phi", "psi"))
         p, q, r, V, thrust = (named[k] for k in ("p", "q", "r", "V", "thrust"))
-        controls = ca.vertcat(*[named[c] for c in self.control_names]) if self.control_names else ca.MX(0, 1)
 
         m = ac.mass.mass
         S, cbar, b = ac.reference.S, ac.reference.cbar, ac.reference.b
-        mach = V / a_sound
+        mach = V / env[1]
         qbar = 0.5 * rho * V**2
 
         # --- aerodynamics (about the moment reference point) --------------------------------
-        state = ca.vertcat(*[named[s] for s in STATE_NAMES])
-        C = self.aero.function()(state, controls, V, mach)
         CL, CD, CY, Cl, Cm, Cn = (C[i] for i in range(6))
         F_aero_b = qbar * S * frames.wind_coefficients_to_body_force(CL, CD, CY, alpha, beta)
         M_ref_b = qbar * S * ca.vertcat(b * Cl, cbar * Cm, b * Cn)
@@ -250,8 +280,7 @@ class FlightModel:
         }  # fmt: skip
         if self.dof == 6:
             out["chi"] = chi
-        y = ca.vertcat(*[out[name] for name in self.output_names])
-        return ca.Function(f"flight_{self.dof}dof", [x, env], [y], ["x", "env"], ["y"])
+        return ca.vertcat(*[out[name] for name in self.output_names])
 
     def simplified_function(self) -> ca.Function:
         """The paper's simplified equilibrium (eqs. 3-4) as ``flight_simplified(x, env) -> [L − G, M]``.

@@ -64,7 +64,9 @@ class ElasticVLM(AeroModelBase):
         self.last_error = None
         self.last_result = None
         self.results = []  # CouplingResult of every FSI solve, in order
+        self.n_simultaneous_iterations = 0
         self._cache: OrderedDict = OrderedDict()
+        self._hints: dict = {}  # inputs -> a first deformation for the solve there (simultaneous trim)
         self._callback = None
 
     # ------------------------------------------------------------------ evaluation
@@ -113,9 +115,10 @@ class ElasticVLM(AeroModelBase):
             self.last_result = self._cache[key][2]
             return self.last_result
         self.last_error = None
+        u0 = self._hints.pop(key, None)
         try:
             result = self.coupling.solve(np.asarray(state), np.asarray(controls), V, mach,
-                                         u0=self._warm_start(key), options=self.options)
+                                         u0=self._warm_start(key) if u0 is None else u0, options=self.options)
         except CouplingError as err:
             self.last_error = err
             raise
@@ -128,13 +131,22 @@ class ElasticVLM(AeroModelBase):
             self._cache.popitem(last=False)
         return result
 
-    def evaluate(self, state, controls, V, mach) -> np.ndarray:
-        """Coefficients ``(CL, CD, CY, Cl, Cm, Cn)`` at the aeroelastic equilibrium (6,)."""
-        C = np.array(self.solve(state, controls, V, mach).coefficients, dtype=float)
+    def with_body_terms(self, C, state) -> np.ndarray:
+        """The lattice's coefficients (6,) plus the unmodelled body's drag and pitching moment."""
+        C = np.array(C, dtype=float)
         CD0, Cm0, Cma = self.body_terms
         C[1] += CD0
         C[4] += Cm0 + Cma * float(state[0])
         return C
+
+    def evaluate(self, state, controls, V, mach) -> np.ndarray:
+        """Coefficients ``(CL, CD, CY, Cl, Cm, Cn)`` at the aeroelastic equilibrium (6,)."""
+        return self.with_body_terms(self.solve(state, controls, V, mach).coefficients, state)
+
+    def simultaneous_loop(self) -> SimultaneousLoop:
+        """The coupling loop, one iteration at a time, for a trim that iterates its inputs together with the
+        deformation (:mod:`trimopt.trim.simultaneous`)."""
+        return SimultaneousLoop(self)
 
     def jacobian_blocks(self, state, controls, V, mach):
         """dC/d(state, controls, V, mach) by forward differences in the active inputs only."""
@@ -177,10 +189,56 @@ class ElasticVLM(AeroModelBase):
         r = self.last_result
         out = {"loads_evaluations": self.n_loads_evaluations, "fsi_solves": self.n_loads_evaluations,
                "coupling_iterations": self.n_coupling_iterations, "cache_hits": self.n_cache_hits,
-               "surface": self.coupling.surface}
+               "simultaneous_iterations": self.n_simultaneous_iterations, "surface": self.coupling.surface}
         runs = getattr(self.coupling.beam, "n_runs", None)
         if runs is not None:  # a structure program (CalculiX): its runs so far
             out["structure_runs"] = runs
         if r is not None:
             out.update(tip_deflection=r.tip_deflection, tip_twist=r.tip_twist, last_solve=r.summary())
         return out
+
+
+class SimultaneousLoop:
+    """The partitioned loop of an :class:`ElasticVLM`, one iteration at a time, for a simultaneous trim.
+
+    A simultaneous trim (:mod:`trimopt.trim.simultaneous`) iterates the trim inputs and the structural
+    point displacements ``u`` (2, m, 3) [m] together instead of converging the loop at every trim
+    residual: each of its iterations is one coupling iteration here. Every aerodynamic solve counts in
+    the provider's ``n_coupling_iterations``; the converged answer is then confirmed by an ordinary FSI
+    solve started at the deformation given to :meth:`seed`.
+
+    Parameters
+    ----------
+    provider : ElasticVLM
+    """
+
+    def __init__(self, provider: ElasticVLM):
+        self.provider = provider
+        self.coupling = provider.coupling
+        self.options = provider.options
+        self.shape = (len(self.coupling.sides), self.coupling.n_points, 3)
+
+    def start(self, state, controls, V, mach) -> np.ndarray:
+        """The first deformation at these inputs: as an FSI solve's warm start (zeros without solved states)."""
+        u = self.provider._warm_start(self.provider._key(state, controls, V, mach))
+        return np.zeros(self.shape) if u is None else np.array(u, dtype=float).reshape(self.shape)
+
+    def coefficients(self, state, controls, V, mach, u) -> np.ndarray:
+        """Coefficients (6,) of the aerodynamic solve on the lattice deformed by ``u`` (body terms added)."""
+        self.provider.n_coupling_iterations += 1
+        loads = self.coupling.aero_loads(np.asarray(state), np.asarray(controls), V, mach, u)
+        return self.provider.with_body_terms(loads.coefficients, state)
+
+    def step(self, state, controls, V, mach, u) -> tuple[np.ndarray, np.ndarray]:
+        """One coupling iteration at ``u``: ``(C (6,) with body terms, the structure's displacements u_new)``."""
+        self.provider.n_coupling_iterations += 1
+        self.provider.n_simultaneous_iterations += 1
+        loads, u_new, _, _ = self.coupling.iterate(np.asarray(state), np.asarray(controls), V, mach, u)
+        C = np.asarray(loads.coefficients, dtype=float)
+        if not np.all(np.isfinite(C)) or not np.all(np.isfinite(u_new)):
+            raise CouplingError("a coupling iteration of the simultaneous trim returned NaN/Inf")
+        return self.provider.with_body_terms(C, state), u_new
+
+    def seed(self, state, controls, V, mach, u) -> None:
+        """Start the next FSI solve at exactly these inputs from ``u`` (the simultaneous trim's last iterate)."""
+        self.provider._hints[self.provider._key(state, controls, V, mach)] = np.array(u, dtype=float)

@@ -254,6 +254,36 @@ class ElasticCoupling:
                 cons = {"force_sum_aero": F.sum(axis=0).tolist(), "force_sum_struct": F_pts.sum(axis=0).tolist()}
         return np.array(out), defl, cons
 
+    def aero_loads(self, state, controls, V, mach, u):
+        """The aerodynamic solve on the lattice deformed by the point displacements ``u`` (2, m, 3) [m]."""
+        self.vlm.set_deformation(self.corner_displacements(u) if np.any(u) else None)
+        return self.vlm.loads(state, controls, V, mach)
+
+    def iterate(self, state, controls, V, mach, u, extra_nodal_loads=None):
+        """One coupling iteration without the update: the aerodynamic solve on the lattice deformed by the
+        point displacements ``u`` (2, m, 3) and the structure's answer to its loads (with the inertial
+        relief of its load factor when ``inertia`` is given).
+
+        Returns
+        -------
+        loads : AeroLoads
+        u_new : numpy.ndarray (2, m, 3)
+            The structure's point displacements [m].
+        deflections : list
+            The beam deflection of each side.
+        conservation : dict
+            Force sums on both sides of the force map (starboard).
+        """
+        loads = self.aero_loads(state, controls, V, mach, u)
+        nodal = extra_nodal_loads
+        if self.inertia is not None:
+            mass, S = self.inertia
+            n_load = loads.coefficients[0] * 0.5 * self.vlm.rho * V**2 * S / (mass * 9.80665)
+            relief = self.beam.inertial_loads(n_load)
+            nodal = relief if nodal is None else nodal + relief
+        u_new, defl, cons = self.structural_response(loads, nodal)
+        return loads, u_new, defl, cons
+
     def solve(self, state, controls, V, mach, u0=None, options: CouplingOptions | None = None,
               extra_nodal_loads=None) -> CouplingResult:
         """Run the loop for one flight state (see the module docstring).
@@ -288,15 +318,7 @@ class ElasticCoupling:
         t0 = time.perf_counter()
         reason = "max_iterations"
         for k in range(1, opts.max_iterations + 1):
-            self.vlm.set_deformation(self.corner_displacements(u) if np.any(u) else None)
-            loads = self.vlm.loads(state, controls, V, mach)
-            nodal = extra_nodal_loads
-            if self.inertia is not None:
-                mass, S = self.inertia
-                n_load = loads.coefficients[0] * 0.5 * self.vlm.rho * V**2 * S / (mass * 9.80665)
-                relief = self.beam.inertial_loads(n_load)
-                nodal = relief if nodal is None else nodal + relief
-            u_new, defl, cons = self.structural_response(loads, nodal)
+            loads, u_new, defl, cons = self.iterate(state, controls, V, mach, u, extra_nodal_loads)
             C = loads.coefficients
             r = u_new - u
             res = float(np.linalg.norm(r))

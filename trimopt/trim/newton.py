@@ -26,6 +26,7 @@ import numpy as np
 from trimopt.errors import CouplingError, ModelError
 from trimopt.trim.problem import TrimProblem
 from trimopt.trim.result import TrimIteration, TrimResult
+from trimopt.trim.simultaneous import simultaneous_start
 from trimopt.trim.status import TrimStatus
 
 
@@ -61,6 +62,11 @@ class NewtonOptions:
         ``broyden_restart`` in a step or a step is rejected. Cuts expensive (FSI) evaluations.
     broyden_restart : float
         Ratio Q_new/Q above which the next iteration recomputes the Jacobian.
+    fsi : {"nested", "simultaneous"}
+        Coupled (partitioned elastic) models: ``"nested"``, the paper's way, converges the FSI loop at
+        every trim residual; ``"simultaneous"`` first iterates the trim inputs together with the
+        deformation, one coupling iteration each (:mod:`trimopt.trim.simultaneous`), and then confirms
+        (or, failing that, continues from) its answer with the nested Newton method.
     """
 
     max_iterations: int = 25
@@ -74,6 +80,7 @@ class NewtonOptions:
     rcond: float = 1e-10
     jacobian_update: str = "none"
     broyden_restart: float = 0.5
+    fsi: str = "nested"
 
     def __post_init__(self):
         for name in ("max_iterations", "max_backtracks"):
@@ -92,6 +99,8 @@ class NewtonOptions:
         if self.jacobian not in ("ad", "fd", "surrogate"):
             raise ModelError(f"jacobian must be 'ad', 'fd' or 'surrogate', got {self.jacobian!r}",
                              key="newton.jacobian")
+        if self.fsi not in ("nested", "simultaneous"):
+            raise ModelError(f"fsi must be 'nested' or 'simultaneous', got {self.fsi!r}", key="newton.fsi")
         if self.fd_scheme not in ("forward", "central"):
             raise ModelError(f"fd_scheme must be 'forward' or 'central', got {self.fd_scheme!r}",
                              key="newton.fd_scheme")
@@ -194,9 +203,12 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
     fresh = True
     n_full_jacobians = 0
 
+    phase_stats: dict = {}
+    offset = 0  # history rows of the simultaneous phase before the Newton iterations
+
     def record(k, z, q, y, **kw):
         it = TrimIteration(
-            k=k,
+            k=k + offset,
             z=dict(zip(problem.trim_inputs, z.tolist())),
             y={n: float(y[problem.model.output_index(n)]) for n in problem.trim_outputs},
             q=q.copy(), Q=float(np.linalg.norm(q)),
@@ -211,6 +223,17 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
         status, message = blocked
         return failed_before_start(problem, z, status, message, "newton", t0)
     try:
+        if opts.fsi == "simultaneous":
+            phase = simultaneous_start(problem, z, opts.fd_step, opts.rcond, opts.tol_quality)
+            for row in phase.rows:
+                record(0, row["z"], row["q"], row["y"], dz=row["dz"],  # row k = offset
+                       extra={"phase": "simultaneous", "coupling_residual": row["coupling_residual"]})
+                offset += 1
+            z = phase.z
+            phase_stats = {"fsi": "simultaneous", "simultaneous_converged": phase.converged,
+                           "simultaneous_iterations": phase.iterations,
+                           "simultaneous_jacobian_solves": phase.jacobian_solves,
+                           "simultaneous_message": phase.message}
         q, y = problem.evaluate(z)
         if not np.all(np.isfinite(q)):
             raise FloatingPointError
@@ -219,6 +242,9 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
             if Q <= opts.tol_quality:
                 status = TrimStatus.QUALITY_TOLERANCE
                 message = f"trimmed: Q = {Q:.3e} <= tol_quality {opts.tol_quality:.1e} after {k} iterations"
+                if phase_stats:
+                    message += (f" (from the simultaneous start: {phase_stats['simultaneous_iterations']} coupling "
+                                f"iterations{'' if phase_stats['simultaneous_converged'] else ', unconverged'})")
                 break
             if k >= opts.max_iterations:
                 status = TrimStatus.MAX_ITERATIONS
@@ -309,7 +335,8 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
         message = f"a model evaluation returned NaN/Inf at z = {dict(zip(problem.trim_inputs, z.tolist()))}"
 
     return finish(problem, z, status, message, history, "newton", t0, iterations=k, rcond=opts.rcond,
-                  solver_stats={"full_jacobians": n_full_jacobians, "jacobian_update": opts.jacobian_update},
+                  solver_stats={"full_jacobians": n_full_jacobians, "jacobian_update": opts.jacobian_update,
+                                **phase_stats},
                   tol_quality=opts.tol_quality)
 
 
@@ -362,7 +389,8 @@ def finish(problem: TrimProblem, z, status: TrimStatus, message: str, history: l
                    + problem.target_misses(q)
                    + "".join(f"; input '{name}' at its {side} bound" for name, side in problem.active_bounds(z).items())
                    + ". Add trim inputs or remove targets")
-    if not history or not np.array_equal(np.array(list(history[-1].z.values())), z):
+    if (not history or history[-1].extra.get("phase") == "simultaneous"  # the confirmed point is a row of its own
+            or not np.array_equal(np.array(list(history[-1].z.values())), z)):
         history.append(TrimIteration(
             k=len(history), z=dict(zip(problem.trim_inputs, z.tolist())),
             y={n: outputs[n] for n in problem.trim_outputs}, q=np.asarray(q).copy(), Q=Q,

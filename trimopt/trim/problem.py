@@ -234,13 +234,17 @@ class TrimProblem:
         """Length of ``p = [x_base, env, ŷ]``."""
         return len(self.model.input_names) + len(self.model.env_names) + self.m
 
-    def expressions(self, z, p):
-        """Symbolic ``(x, y, q)`` for MX symbols ``z`` (n,) in SI and ``p = [x_base, env, ŷ]``."""
+    def expressions(self, z, p, C=None):
+        """Symbolic ``(x, y, q)`` for MX symbols ``z`` (n,) in SI and ``p = [x_base, env, ŷ]``; with ``C``
+        (6,) the outputs for these aerodynamic coefficients instead of the aero Function's."""
         nx, ne = len(self.model.input_names), len(self.model.env_names)
         x = p[:nx]
         for i, name in enumerate(self.trim_inputs):
             x[self.model.input_index(name)] = z[i]
-        y = self.model.function(x, p[nx:nx + ne])
+        if C is None:
+            y = self.model.function(x, p[nx:nx + ne])
+        else:
+            y = self.model.equations(x, p[nx:nx + ne], C)
         sel = [self.model.output_index(n) for n in self.trim_outputs]
         q = (p[nx + ne:] - y[sel]) / ca.DM(self.output_scale)
         return x, y, q
@@ -251,6 +255,21 @@ class TrimProblem:
         x, y, q = self.expressions(z, p)
         self.residual_function = ca.Function("trim_residual", [z, p], [q, y], ["z", "p"], ["q", "y"])
         self._jacobian_function = None
+        self._given_coefficients_function = None
+
+    def residual_given_coefficients(self, z, C) -> tuple[np.ndarray, np.ndarray]:
+        """Scaled residual q (m,) and outputs y (n_y,) at trim inputs ``z`` (n,) [SI] with the aerodynamic
+        coefficients ``C`` (6,) given instead of evaluated (``trim_residual_given_C``, built on first use:
+        a coupled loop's simultaneous trim supplies the coefficients of its current iterate)."""
+        if self._given_coefficients_function is None:
+            zs = ca.MX.sym("z", self.n)
+            ps = ca.MX.sym("p", self.n_parameters)
+            Cs = ca.MX.sym("C", 6)
+            _, y, q = self.expressions(zs, ps, Cs)
+            self._given_coefficients_function = ca.Function(
+                "trim_residual_given_C", [zs, ps, Cs], [q, y], ["z", "p", "C"], ["q", "y"])
+        q, y = self._given_coefficients_function(np.asarray(z, float), self.parameters(), np.asarray(C, float))
+        return np.asarray(q).ravel(), np.asarray(y).ravel()
 
     @property
     def jacobian_function(self) -> ca.Function:

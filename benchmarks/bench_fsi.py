@@ -7,7 +7,9 @@ Strategies, each on the 2x2 (CL, Cm) and the 6-DoF 4x4 elastic transport trims, 
 * ``fd+cache``   the paper's FD Newton with the provider's cache (Θ/T columns free) and warm starts
                  (the nearest solved deformation moved along the slopes of the other solved states);
 * ``fd+iqn``     the same with the IQN-ILS coupling update (the shipped cases' setting);
-* ``rom+broyden`` Jacobian of the reduced-order model (exact AD, no FSI) corrected by Broyden updates.
+* ``rom+broyden`` Jacobian of the reduced-order model (exact AD, no FSI) corrected by Broyden updates;
+* ``simultaneous`` trim inputs and deformation iterated together (``newton.fsi = "simultaneous"``: one
+                 coupling iteration per step, IQN-ILS on the stacked vector), confirmed by one FSI solve.
 
 Printed: Newton iterations, FSI solves, coupling iterations (aerodynamic solves), wall time, and the
 FSI-solve and coupling-iteration ratios against the measured naive run.
@@ -29,6 +31,7 @@ STRATEGIES = {
     "fd+cache": ({"newton.jacobian": "fd", "newton.jacobian_update": "none", **AITKEN}, 64),
     "fd+iqn": ({"newton.jacobian": "fd", "newton.jacobian_update": "none", **IQN}, 64),
     "rom+broyden": ({"newton.jacobian": "surrogate", "newton.jacobian_update": "broyden", **IQN}, 64),
+    "simultaneous": ({"newton.fsi": "simultaneous", **IQN}, 64),
 }
 
 
@@ -63,9 +66,9 @@ def iteration_cost(repeat: int = 5):
         anchor.append(time.perf_counter() - t0)
     anchor = float(np.median(anchor))
 
-    def load_and_run(path):
+    def load_and_run(path, overrides=None):
         t0 = time.perf_counter()
-        case = load_case(path)
+        case = load_case(path, overrides=overrides)
         r = case.run("newton")
         return time.perf_counter() - t0, r, getattr(case.model.aero, "results", [])
 
@@ -80,9 +83,15 @@ def iteration_cost(repeat: int = 5):
           "lattice):")
     print(f"  influence build + LU {1e3 * anchor:7.1f} ms   coupling iteration {1e3 * per_iteration:7.1f} ms"
           f"   ratio {per_iteration / anchor:5.2f} (goal <= 1.3)")
-    print(f"partitioned elastic trim vs rigid trim (load + run, in process): elastic {elastic:.3f} s "
-          f"({c['fsi_solves']} FSI solves, {c['coupling_iterations']} coupling iterations), rigid {rigid:.3f} s, "
-          f"ratio {elastic / rigid:5.1f} (goal <= 5)")
+    print(f"partitioned elastic trim vs rigid trim (load + run, in process), rigid {rigid:.3f} s:")
+    print(f"  nested (the paper's)   {elastic:.3f} s ({c['fsi_solves']} FSI solves, {c['coupling_iterations']} "
+          f"coupling iterations)   ratio {elastic / rigid:5.1f} (goal <= 5)")
+    sim_runs = [load_and_run(elastic_path, {"newton.fsi": "simultaneous"}) for _ in range(max(1, repeat // 2))]
+    simultaneous = float(np.median([t for t, _, _ in sim_runs]))
+    cs = sim_runs[-1][1].extra["coupling"]
+    da = abs(sim_runs[-1][1].inputs["alpha"] - runs[-1][1].inputs["alpha"])
+    print(f"  simultaneous           {simultaneous:.3f} s ({cs['fsi_solves']} FSI solve, {cs['coupling_iterations']} "
+          f"coupling iterations; alpha to {da:.1e} rad)   ratio {simultaneous / rigid:5.1f} (goal <= 5)")
 
 
 def main():

@@ -359,13 +359,19 @@ class LatticeProvider(AeroModelBase):
     def set_deformation(self, dx_corners_g=None):
         """Set (or clear with ``None``) panel-corner displacements (n, 4, 3) [m], geometry axes.
 
-        The displacements are added after the control deflections.
+        The displacements are added after the control deflections. Returns whether the shape changed
+        (the same displacements again keep everything built for them).
         """
         if dx_corners_g is not None:
-            self.lattice.deformed(dx_corners_g)  # validates the shape and the values
             dx_corners_g = np.array(dx_corners_g, dtype=float)
+            if self._dx is not None and np.array_equal(dx_corners_g, self._dx):
+                return False
+            self.lattice.deformed(dx_corners_g)  # validates the shape and the values
+        elif self._dx is None:
+            return False
         self._dx = dx_corners_g
         self._version += 1
+        return True
 
     def current_lattice(self, controls) -> Lattice:
         """The lattice for control values ``controls`` (n_c,) [rad], with the deformation applied."""
@@ -451,8 +457,10 @@ class CallbackVLM(LatticeProvider):
 
     def set_deformation(self, dx_corners_g=None):
         """As :meth:`LatticeProvider.set_deformation`; also drops the factored systems of the old shape."""
-        super().set_deformation(dx_corners_g)
-        self._cache.clear()
+        changed = super().set_deformation(dx_corners_g)
+        if changed:
+            self._cache.clear()
+        return changed
 
     def _system(self, controls, mach):
         key = (tuple(np.asarray(controls, dtype=float).reshape(-1).tolist()), float(mach), self._version)

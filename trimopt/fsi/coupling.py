@@ -9,8 +9,10 @@ One coupling iteration, as in the paper:
 4. **CSM → CFD** — volume spline (thin-plate, linear polynomial) of the point displacements to every
    lattice corner of the elastic surface;
 5. **stopping criteria** — (A) maximum iterations, (B) the coefficients no longer change, (C) the
-   change of the maximum structural displacement is negligible; otherwise **deform** the lattice
-   (under-relaxed or Aitken-accelerated) and go back to 1.
+   change of the maximum structural displacement is negligible (or, at the first iteration from a
+   given start, the structure returns that start to ``tol_displacement``: a warm start at the
+   equilibrium costs one aerodynamic solve); otherwise **deform** the lattice (under-relaxed,
+   Aitken- or IQN-ILS-accelerated) and go back to 1.
 
 The converged coefficients are those of the last aerodynamic solve. The starboard beam carries both
 halves: port loads are mirrored (x, −y, z), solved as a second load case and mirrored back.
@@ -332,6 +334,8 @@ class ElasticCoupling:
             done_B = C_prev is not None and np.max(np.abs(C - C_prev)) <= opts.tol_coefficients
             done_C = dmax_prev is not None and abs(dmax - dmax_prev) <= opts.tol_displacement \
                 and res <= 10 * opts.tol_displacement
+            # a given start that the structure already returns (to tol_displacement) is the equilibrium
+            done_C = done_C or (k == 1 and u0 is not None and res <= opts.tol_displacement)
             if done_B or done_C:
                 reason = "coefficients" if done_B else "displacement"
                 u = u_new

@@ -20,11 +20,10 @@ import numpy as np
 
 from trimopt.aero.base import AeroModelBase
 from trimopt.aero.vlm import AeroLoads
-from trimopt.case.providers import external_provider, make_aero_model
+from trimopt.case.providers import coupling_options, external_provider, make_aero_model
 from trimopt.errors import ModelError
 from trimopt.flight.conditions import FlightCondition
 from trimopt.flight.eom import FlightModel
-from trimopt.fsi.coupling import CouplingOptions
 from trimopt.io.case_file import CASE_KEYS, TrimSpecification, apply_overrides, read_condition, read_trim
 from trimopt.io.model_file import aircraft_from_dict, load_aircraft
 from trimopt.tables import TableReader, options, read_toml
@@ -192,7 +191,7 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
     route = r.string(data, "model.route", default="rigid")
     coupling_t = dict(r.table(data, "coupling", required=False))
     external_t = coupling_t.pop("external", None)
-    coupling = options(CouplingOptions, coupling_t, path, "coupling")
+    coupling = coupling_options(coupling_t, path, needed=route != "rigid" or external_t is not None)
     dof = model_t.get("dof", 6)
     if type(dof) is not int or dof not in (3, 6):
         raise ModelError(f"dof must be 3 or 6, got {dof!r}", path, "model.dof")

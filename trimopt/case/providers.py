@@ -4,9 +4,16 @@ Rigid routes give the linear model, the symbolic VLM or the callback VLM (plus t
 terms); elastic routes couple the ``[structure]`` wing to the lattice: the partitioned FSI loop behind
 a ``casadi.Callback``, the same loop on linear aerodynamics, or the monolithic reduced-order model.
 External programs (``[coupling.external]``) come through :func:`external_provider`.
+
+The rigid providers are imported with this module; the elastic routes, the external programs and
+the strip polars of converted models are named in tables (``"module:function"``, see
+:mod:`trimopt.deferred`) and imported when a case needs them, so that a rigid trim loads neither the
+FSI loop and the beam nor the external runner nor the AVL converter.
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 from trimopt.aero.base import AeroModelBase
 from trimopt.aero.body import WithBodyTerms
@@ -14,19 +21,30 @@ from trimopt.aero.linear import LinearAero
 from trimopt.aero.vlm_data import VLMAeroData
 from trimopt.aero.vlm_model import CallbackVLM, SymbolicVLM
 from trimopt.aircraft import Aircraft
-from trimopt.avl.convert import cdcl_strip_polars
-from trimopt.elastic.linear_vlm import LinearVLM
-from trimopt.elastic.rom import ReducedOrderAeroelastic
+from trimopt.deferred import resolve
 from trimopt.errors import ModelError
-from trimopt.external import external_provider
-from trimopt.fsi.callback import ElasticVLM
-from trimopt.fsi.coupling import CouplingOptions, ElasticCoupling
-from trimopt.structure.wing import build_wing_beam
+from trimopt.tables import options
+
+if TYPE_CHECKING:
+    from trimopt.fsi.coupling import CouplingOptions
 
 #: VLM routes into the trim graph.
 PROVIDERS = ("symbolic", "callback")
+#: Builder of each elastic route (``"module:function"``, imported when a case takes the route).
+ELASTIC_ROUTES = {
+    "partitioned": "trimopt.case.elastic:elastic_model",
+    "partitioned_linear": "trimopt.case.elastic:elastic_model",
+    "rom": "trimopt.case.elastic:elastic_model",
+}
 #: Rigid and elastic routes of a case (``[model] route``).
-ROUTES = ("rigid", "partitioned", "partitioned_linear", "rom")
+ROUTES = ("rigid", *ELASTIC_ROUTES)
+#: The provider of ``[coupling.external]`` (programs run out of process).
+EXTERNAL_PROVIDER = "trimopt.external.config:external_provider"
+#: The options of the FSI loop (``[coupling]``).
+COUPLING_OPTIONS = "trimopt.fsi.coupling:CouplingOptions"
+#: Strip polars of a model converted from another format, by its ``[sources.FORMAT]`` table
+#: (``(aircraft, lattice) -> (n_strips, 6) array or None``): AVL's CDCL polars.
+STRIP_POLARS = {"avl": "trimopt.avl.convert:cdcl_strip_polars"}
 
 
 def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, provider: str | None = None,
@@ -56,7 +74,7 @@ def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, p
     if route not in ROUTES:
         raise ModelError(f"unknown route {route!r}; expected one of {ROUTES}", aircraft.source, "model.route")
     if route != "rigid":
-        return _elastic(aircraft, mach, rho, coupling, route, n_modes)
+        return resolve(ELASTIC_ROUTES[route])(aircraft, mach, rho, coupling, route, n_modes)
     if aircraft.aero_model == "linear":
         if provider is not None:
             raise ModelError(f"aero_provider {provider!r} applies to vortex-lattice aircraft only", None,
@@ -69,7 +87,7 @@ def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, p
             raise ModelError(f"unknown VLM provider {kind!r}; expected one of {PROVIDERS}", aircraft.source,
                              "aero.vlm.provider")
         model: AeroModelBase
-        polar = cdcl_strip_polars(aircraft, data.lattice)  # AVL's CDCL polars of an imported model, or None
+        polar = strip_polars(aircraft, data.lattice)  # AVL's CDCL polars of an imported model, or None
         vlm: SymbolicVLM | CallbackVLM
         if kind == "symbolic":
             vlm = SymbolicVLM(data.lattice, aircraft.reference, mach=mach, control_names=data.control_names,
@@ -86,27 +104,53 @@ def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, p
     raise ModelError(f"aero model {aircraft.aero_model!r} is not available", aircraft.source, "aero.model")
 
 
-def _elastic(aircraft: Aircraft, mach: float, rho: float, coupling, route: str, n_modes=None) -> AeroModelBase:
-    """The elastic loads provider of ``route`` for an aircraft with a ``[structure]`` table."""
-    spec = aircraft.extra.get("structure")
-    if aircraft.aero_model != "vlm" or spec is None:
-        raise ModelError(f"the {route!r} route needs a vortex-lattice aircraft with a [structure] table",
-                         aircraft.source, "structure")
-    data: VLMAeroData = aircraft.aero
-    surface = next(s for s in data.surfaces if s.name == spec.surface)
-    beam = build_wing_beam(spec, surface)
-    loads: CallbackVLM | LinearVLM
-    if route == "partitioned":
-        loads = CallbackVLM(data.lattice, aircraft.reference, control_names=data.control_names,
-                            rotate_geometry=True, rho=rho, name="aero_vlm_elastic")
-    else:
-        loads = LinearVLM(data.lattice, aircraft.reference, mach, data.control_names, rho)
-    inertia = (aircraft.mass.mass, aircraft.reference.S) if spec.inertial_relief else None
-    link = ElasticCoupling(loads, beam, spec.surface, inertia=inertia)
-    if route == "rom":
-        return ReducedOrderAeroelastic(loads, link, n_modes=n_modes, body_terms=data.body_terms,
-                                       aircraft_mass=aircraft.mass.mass, inertial_relief=spec.inertial_relief)
-    return ElasticVLM(loads, link, coupling, body_terms=data.body_terms)
+def coupling_options(table: dict, file, needed: bool) -> CouplingOptions | None:
+    """The options of the FSI loop from the ``[coupling]`` table (without ``external``).
+
+    Parameters
+    ----------
+    table : dict
+    file : path-like
+        Named in errors (``coupling.<key>``).
+    needed : bool
+        Whether the case couples (an elastic route or external programs).
+
+    Returns
+    -------
+    CouplingOptions or None
+        None for an empty table that nothing needs: a rigid case does not import the FSI loop.
+    """
+    if not table and not needed:
+        return None
+    return options(resolve(COUPLING_OPTIONS), table, file, "coupling")
 
 
-__all__ = ["PROVIDERS", "ROUTES", "external_provider", "make_aero_model"]
+def strip_polars(aircraft: Aircraft, lattice):
+    """The strip polars of a model converted from another format (:data:`STRIP_POLARS`), or None.
+
+    Returns
+    -------
+    (n_strips, 6) array or None
+        ``[CL1, CD1, CL2, CD2, CL3, CD3]`` per strip (NaN rows for strips without a polar); None for a
+        model without such a table (every model written in trimopt's own format).
+    """
+    sources = aircraft.extra.get("sources") or {}
+    for fmt, target in STRIP_POLARS.items():
+        if fmt in sources:
+            polar = resolve(target)(aircraft, lattice)
+            if polar is not None:
+                return polar
+    return None
+
+
+def external_provider(table: dict, path, aircraft: Aircraft, condition, route: str,
+                      coupling: CouplingOptions | None = None, n_modes: int | None = None) -> AeroModelBase:
+    """The loads provider of a case with a ``[coupling.external]`` table on ``route``.
+
+    :func:`trimopt.external.config.external_provider` (same parameters), imported on first use.
+    """
+    return resolve(EXTERNAL_PROVIDER)(table, path, aircraft, condition, route, coupling, n_modes)
+
+
+__all__ = ["COUPLING_OPTIONS", "ELASTIC_ROUTES", "EXTERNAL_PROVIDER", "PROVIDERS", "ROUTES", "STRIP_POLARS", "coupling_options",
+           "external_provider", "make_aero_model", "strip_polars"]

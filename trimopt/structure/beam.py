@@ -43,12 +43,15 @@ the mirrored loads.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from trimopt.errors import ModelError
+
+if TYPE_CHECKING:  # scipy.sparse is imported where a beam is assembled: a rigid model with a
+    import scipy.sparse as sp  # [structure] table reads its BeamSpec without it
+    import scipy.sparse.linalg as spla
 
 __all__ = [
     "BeamSpec",
@@ -354,7 +357,9 @@ class BeamModel:
         self._el_dofs = el_dofs
         self.stiffness_full = self._assemble(self._local_stiffness())
         self.stiffness = self.stiffness_full[6:, 6:].tocsc()
-        self._lu = spla.splu(self.stiffness)
+        from scipy.sparse.linalg import splu  # scipy.sparse takes tens of ms to import: only for a beam
+
+        self._lu = splu(self.stiffness)
         self._mass_full = None
         self._mass = None
         self._load_matrix = None
@@ -408,6 +413,8 @@ class BeamModel:
 
     def _assemble(self, local: np.ndarray) -> sp.csr_matrix:
         """Rotate (n_el, 12, 12) local matrices to geometry axes and scatter them (COO)."""
+        import scipy.sparse as sp
+
         R = self.element_frames
         T = np.zeros((self.n_elements, 12, 12))
         for k in range(4):  # the four 3x3 diagonal blocks, not a loop over elements
@@ -451,6 +458,8 @@ class BeamModel:
         moment ``r x F`` about its node. Equal to ``point_displacement_matrix().T`` (virtual work).
         """
         if self._load_matrix is None:
+            import scipy.sparse as sp
+
             r = self.spec.point_offsets_g
             m = self.n_points
             eye = np.broadcast_to(np.eye(3), (m, 3, 3))
@@ -471,6 +480,8 @@ class BeamModel:
         ``u_points = B @ dofs`` with ``u_P = u_node + theta_node x r``.
         """
         if self._disp_matrix is None:
+            import scipy.sparse as sp
+
             r = self.spec.point_offsets_g
             m = self.n_points
             eye = np.broadcast_to(np.eye(3), (m, 3, 3))
@@ -584,6 +595,8 @@ class BeamModel:
 
     def flexibility_operator_points(self) -> spla.LinearOperator:
         """Matrix-free point flexibility, a symmetric ``LinearOperator`` of shape (3m, 3m)."""
+        from scipy.sparse.linalg import LinearOperator
+
         A = self.point_load_matrix()[6:]
         B = self.point_displacement_matrix()[:, 6:]
 
@@ -591,7 +604,7 @@ class BeamModel:
             return B @ self._lu.solve(np.asarray(A @ np.ravel(x), dtype=float))
 
         m3 = 3 * self.n_points
-        return spla.LinearOperator((m3, m3), matvec=matvec, rmatvec=matvec, dtype=float)
+        return LinearOperator((m3, m3), matvec=matvec, rmatvec=matvec, dtype=float)
 
     # ------------------------------------------------------------------ loads
     def line_loads(self, w_g: np.ndarray, consistent: bool = True) -> np.ndarray:

@@ -10,6 +10,8 @@ stability-axis derivatives with ``--derivatives``).
 file (camber tables in ``<output stem>_airfoils/``).
 
 Import warnings (unsupported keywords, approximated spacing) are printed as ``trimopt: warning: …``.
+The arguments of both commands are defined in :mod:`trimopt.cli.arguments`; ``trimopt`` imports this
+module only when one of them runs (:mod:`trimopt.cli.commands`).
 """
 
 from __future__ import annotations
@@ -21,41 +23,19 @@ from pathlib import Path
 from trimopt.avl.case import avl_case
 from trimopt.avl.convert import load_avl, write_model_toml
 from trimopt.avl.report import avl_report, format_report
+from trimopt.cli.arguments import add_convert_parser, add_trim_avl_arguments
 from trimopt.cli.common import (  # noqa: F401  (EXIT_BAD_INPUT: re-exported for the AVL entry point)
     EXIT_BAD_INPUT,
     EXIT_FAILED,
     EXIT_OK,
     IterationTable,
+    check_format_outputs,
     check_writable,
     dispatch,
     print_summary,
     write_json,
 )
 from trimopt.errors import ModelError
-
-
-def add_trim_avl_arguments(parser) -> None:
-    """Options of ``trimopt trim`` that only apply to ``.avl`` models (``--case`` is stored as ``run_case``)."""
-    g = parser.add_argument_group("AVL models (CASE is an .avl file)")
-    g.add_argument("--mass", help="AVL mass file (default: MODEL.mass beside the .avl file, if present)")
-    g.add_argument("--run", help="AVL run-case file (default: MODEL.run beside the .avl file)")
-    g.add_argument("--case", dest="run_case", type=int, help="AVL run-case number (default: the first)")
-    g.add_argument("--setup", choices=["run", "C1", "C2"], default="run",
-                   help="run: the run case's constraints as stored; C1: AVL's level/banked-flight set-up; "
-                        "C2: AVL's looping set-up (default run)")
-
-
-def add_avl_commands(subparsers) -> None:
-    """Register ``convert`` on the ``trimopt`` sub-command parser."""
-    p = subparsers.add_parser(
-        "convert", help="convert an AVL model into a trimopt model file",
-        description="Convert an AVL geometry (.avl, optionally with its .mass file) into a trimopt model file.")
-    p.add_argument("model", help="AVL geometry file (.avl)")
-    p.add_argument("--to", choices=["toml"], default="toml", help="output format (default toml)")
-    p.add_argument("--mass", help="AVL mass file (default: MODEL.mass beside the .avl file, if present)")
-    p.add_argument("--output", "-o", help="output file (default: MODEL.toml beside the .avl file)")
-    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors and warnings")
-    p.set_defaults(func=cmd_convert)
 
 
 def _sibling(model: Path, given, suffix: str):
@@ -99,6 +79,7 @@ def cmd_convert(args) -> int:
 
 def trim_avl(args) -> int:
     """``trimopt trim MODEL.avl``: trim an AVL run case (exit code 0 trimmed, 1 failed; ModelError → 2)."""
+    check_format_outputs(args, "AVL models")  # its own writer: JSON only, no section loads or ParaView files yet
     model_path = Path(args.case)
     if getattr(args, "set", None):
         raise ModelError("--set applies to case files (TOML), not to AVL models: give the state in the run file "
@@ -165,7 +146,6 @@ def main(argv=None) -> int:
     """Stand-alone entry for testing before the commands are wired into ``trimopt`` (same exit codes)."""
     import argparse
 
-
     parser = argparse.ArgumentParser(prog="trimopt")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("trim")
@@ -179,7 +159,7 @@ def main(argv=None) -> int:
     v.add_argument("--verbose", "-v", action="store_true")
     add_trim_avl_arguments(p)
     p.set_defaults(func=trim_avl)
-    add_avl_commands(sub)
+    add_convert_parser(sub).set_defaults(func=cmd_convert)
     args = parser.parse_args(argv)
     return dispatch(args)
 

@@ -23,54 +23,12 @@ from trimopt.aero.vlm_data import VLMAeroData
 from trimopt.analysis import analyze_state, format_analysis, format_strips
 from trimopt.avl.convert import load_avl
 from trimopt.case import load_case
-from trimopt.cli.common import EXIT_OK, check_writable
+from trimopt.cli.common import EXIT_OK, check_writable, parse_assignments
 from trimopt.errors import ModelError
 from trimopt.post.state import state_from_loads
 from trimopt.post.vtk import write_vtk
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python < 3.11
-    import tomli as tomllib
-
 _STATE_KEYS = ("alpha_deg", "beta_deg", "pb2V", "qc2V", "rb2V", "V", "mach", "rho")
-
-
-def parse_assignments(items, what: str = "--set") -> dict:
-    """``["a.b=1", "c=[1, 2]"]`` → ``{"a.b": 1, "c": [1, 2]}`` (TOML literals, else strings)."""
-    out = {}
-    for item in items or ():
-        if "=" not in item:
-            raise ModelError(f"{what} expects KEY=VALUE, got {item!r}", key=what)
-        key, raw = (s.strip() for s in item.split("=", 1))
-        if not key:
-            raise ModelError(f"{what} expects KEY=VALUE, got {item!r}", key=what)
-        try:
-            value = tomllib.loads(f"v = {raw}")["v"]
-        except tomllib.TOMLDecodeError:
-            value = raw
-        out[key] = value
-    return out
-
-
-def add_set_argument(parser) -> None:
-    """``--set KEY=VALUE`` (repeatable)."""
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="set a value (repeatable): a dotted case-file key, or a state key (analyze)")
-
-
-def add_analyze_arguments(parser) -> None:
-    """Arguments of ``trimopt analyze``."""
-    parser.add_argument("case", help="case file (TOML) or AVL model (.avl)")
-    add_set_argument(parser)
-    parser.add_argument("--mass", help="AVL mass file (default: MODEL.mass beside the .avl file, if present)")
-    parser.add_argument("--output", "-o", help="write totals, derivatives and strip loads as JSON")
-    parser.add_argument("--csv", help="write the strip loads as CSV")
-    parser.add_argument("--no-derivatives", action="store_true", help="totals and strips only")
-    parser.add_argument("--strips", action="store_true", help="also print the strip loads (AVL's FS)")
-    parser.add_argument("--vtk", metavar="DIR", help="write the lattice with ΔCp, circulation and normal force "
-                        "per area as ParaView (VTK) files into DIR (needs meshio: the 'vtk' extra)")
-    parser.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
 
 
 def _number(values, key):

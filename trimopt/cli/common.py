@@ -20,6 +20,11 @@ from trimopt.errors import ModelError, TrimoptError, TrimoptWarning
 from trimopt.flight.eom import ANGULAR_OUTPUTS, degree_unit, is_angular
 from trimopt.trim.result import TrimIteration, TrimResult
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python < 3.11
+    import tomli as tomllib
+
 #: 0 success (trimmed / every point trimmed), 1 a trim failed (results still written), 2 bad input.
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -56,12 +61,6 @@ def dispatch(args) -> int:
             os.environ[NO_EXTERNAL_ENV] = saved
 
 
-def add_no_external(parser) -> None:
-    """The ``--no-external`` flag: refuse case files whose ``[coupling.external]`` runs programs."""
-    parser.add_argument("--no-external", action="store_true",
-                        help="refuse case files with [coupling.external] (they run the programs they name)")
-
-
 def _dispatch(args) -> int:
     try:
         return args.func(args)
@@ -75,6 +74,42 @@ def _dispatch(args) -> int:
         where = err.filename or getattr(args, "output", None) or "the output"
         print(f"trimopt: bad input: cannot write {where}: {err.strerror or err}", file=sys.stderr)
         return EXIT_BAD_INPUT
+
+
+#: Suffixes ``trimopt trim --output`` writes for a case file.
+OUTPUT_SUFFIXES = (".json", ".csv")
+
+
+def check_output(path, key="--output", suffixes=OUTPUT_SUFFIXES):
+    """Refuse an output file whose suffix is not written (before any work is done)."""
+    if path is not None and not str(path).lower().endswith(suffixes):
+        raise ModelError(f"cannot write {path!r}: the suffix must be one of {', '.join(suffixes)}", None, key)
+
+
+def check_format_outputs(args, what: str) -> None:
+    """``trimopt trim`` of a file format with its own writer (``what``: "AVL models", "Nastran decks"):
+    ``--output`` JSON only, no ``--section-loads`` or ``--vtk`` yet (refused before any work)."""
+    check_output(getattr(args, "output", None), suffixes=(".json",))
+    for flag, value in (("--vtk", getattr(args, "vtk", None)), ("--section-loads", getattr(args, "section_loads", None))):
+        if value:
+            raise ModelError(f"{flag} is available for case files (TOML), not yet for {what}", args.case, flag)
+
+
+def parse_assignments(items, what: str = "--set") -> dict:
+    """``["a.b=1", "c=[1, 2]"]`` → ``{"a.b": 1, "c": [1, 2]}`` (TOML literals, else strings)."""
+    out = {}
+    for item in items or ():
+        if "=" not in item:
+            raise ModelError(f"{what} expects KEY=VALUE, got {item!r}", key=what)
+        key, raw = (s.strip() for s in item.split("=", 1))
+        if not key:
+            raise ModelError(f"{what} expects KEY=VALUE, got {item!r}", key=what)
+        try:
+            value = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw
+        out[key] = value
+    return out
 
 
 def display_value(name: str, value: float, angular: bool) -> tuple[str, float]:

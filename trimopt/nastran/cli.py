@@ -1,8 +1,9 @@
 """``trimopt trim|derivatives|divergence MODEL.bdf --subcase N``: SOL 144 decks on the command line.
 
-Exposed to the command-line package: :func:`add_arguments` (the Nastran options on a sub-parser),
-:func:`trim`, :func:`derivatives`, :func:`divergence` (``args -> exit code``: 0 trimmed, 1 trim failed,
-2 bad input — a ModelError, reported by the caller's dispatcher).
+Named in the command table of :mod:`trimopt.cli.commands` (the Nastran options are
+:func:`trimopt.cli.arguments.add_nastran_arguments`) and imported when a command runs on a deck: :func:`trim`,
+:func:`derivatives`, :func:`divergence` (``args -> exit code``: 0 trimmed, 1 trim failed, 2 bad input
+— a ModelError, reported by the caller's dispatcher).
 """
 
 from __future__ import annotations
@@ -14,39 +15,19 @@ from pathlib import Path
 
 import numpy as np
 
-from trimopt.cli.common import check_writable, write_text_atomic
+from trimopt.cli.arguments import FORMAT_SUFFIXES, file_format
+from trimopt.cli.common import check_format_outputs, check_writable, write_text_atomic
 from trimopt.errors import ModelError
 from trimopt.nastran.case import COEFFICIENTS, Sol144, build_case
 from trimopt.nastran.read import read_bdf
 
-NASTRAN_SUFFIXES = (".bdf", ".dat", ".nas", ".blk")
+NASTRAN_SUFFIXES = FORMAT_SUFFIXES["nastran"]
 EXIT_OK, EXIT_FAILED = 0, 1
 
 
 def is_nastran(path) -> bool:
     """True for a Nastran bulk-data file name."""
-    return str(path).lower().endswith(NASTRAN_SUFFIXES)
-
-
-def by_suffix(nastran_command, other_command):
-    """``args -> int`` running ``nastran_command`` for a Nastran deck, else ``other_command``."""
-
-    def run(args) -> int:
-        return nastran_command(args) if is_nastran(args.case) else other_command(args)
-
-    return run
-
-
-def add_arguments(parser, command: str = "trim") -> None:
-    """Add ``--subcase``, ``--rigid``, ``--route``, ``--variant`` to a sub-parser (trim/derivatives/divergence)."""
-    g = parser.add_argument_group("Nastran SOL 144 decks (.bdf)")
-    g.add_argument("--subcase", type=int, help="case-control SUBCASE to run (default: the first)")
-    if command == "trim":
-        g.add_argument("--rigid", action="store_true", help="trim the rigid aircraft")
-        g.add_argument("--route", choices=["rom", "partitioned"], default="rom",
-                       help="elastic route: one CasADi graph (rom) or the FE/lattice coupling loop (partitioned)")
-        g.add_argument("--variant", choices=["unrestrained", "restrained"], default="unrestrained",
-                       help="elastic aircraft: free with inertia relief (SOL 144 with SUPORT) or held at SUPORT")
+    return file_format(path) == "nastran"
 
 
 def _load(args):
@@ -124,6 +105,7 @@ def _write(payload, path):
 
 def trim(args) -> int:
     """Trim a subcase; print the Nastran trim table; write JSON with ``"nastran"`` and ``"monitor"``."""
+    check_format_outputs(args, "Nastran decks")  # its own writer: JSON only, no section loads or ParaView files
     model, sub = _load(args)
     case = build_case(model, sub, rigid=getattr(args, "rigid", False), variant=getattr(args, "variant", None),
                       route=getattr(args, "route", "rom") or "rom")

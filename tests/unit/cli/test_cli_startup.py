@@ -1,0 +1,114 @@
+"""What ``trimopt trim CASE.toml`` imports: only the modules of a rigid trim (issue 15, goal 2b).
+
+The CLI names each command's implementation in a table (``trimopt.cli.commands``) and the case
+assembly names the elastic routes, external programs and AVL strip polars (``trimopt.case.providers``);
+they are imported when used. These tests run in a fresh interpreter and inspect ``sys.modules``: a
+regression guard on what is imported, not a timing.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from helpers import MODELS, ROOT
+
+from trimopt.cli.arguments import FORMAT_SUFFIXES, SWEEP_PREDICTORS, file_format
+from trimopt.cli.commands import COMMANDS, FORMAT_COMMANDS, implementation
+from trimopt.deferred import resolve
+from trimopt.errors import ModelError
+
+CASE = MODELS / "cases" / "transport_cruise.toml"
+
+#: Never imported by ``import trimopt.cli`` plus loading a rigid VLM case (the brief's list).
+NOT_FOR_A_RIGID_CASE = ("trimopt.avl.convert", "trimopt.nastran", "trimopt.study", "trimopt.post", "trimopt.fsi",
+                        "trimopt.elastic", "trimopt.external", "scipy.sparse", "matplotlib")
+#: Nor by running ``trimopt trim CASE.toml --quiet`` (the other commands, plots, optional packages).
+NOT_FOR_A_RIGID_TRIM = NOT_FOR_A_RIGID_CASE + (
+    "trimopt.avl", "trimopt.analysis", "trimopt.plots", "trimopt.case.elastic", "trimopt.cli.analyze",
+    "trimopt.cli.derivatives", "trimopt.cli.outputs", "trimopt.cli.study", "scipy.spatial", "scipy.interpolate",
+    "scipy.optimize", "pandas", "meshio", "pyNastran", "gmsh")
+
+
+def modules_after(code: str) -> set[str]:
+    """``sys.modules`` of a fresh interpreter after running ``code`` (in the repository root)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+           "TRIMOPT_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", code + "\nimport json, sys\nprint(json.dumps(sorted(sys.modules)))"],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return set(json.loads(out.stdout.splitlines()[-1]))
+
+
+def loaded(modules: set[str], names) -> list[str]:
+    return sorted(m for m in modules if any(m == n or m.startswith(n + ".") for n in names))
+
+
+def test_cli_and_rigid_case_import_no_other_route():
+    mods = modules_after(f"import trimopt.cli\nfrom trimopt.case import load_case\nload_case({str(CASE)!r})")
+    assert "trimopt.case.case" in mods and "trimopt.aero.vlm_model" in mods  # the test sees what it loads
+    assert loaded(mods, NOT_FOR_A_RIGID_CASE) == []
+
+
+def test_rigid_trim_command_imports_only_its_modules():
+    mods = modules_after("from trimopt.cli import main\n"
+                         f"assert main(['trim', {str(CASE)!r}, '--quiet']) == 0")
+    assert "trimopt.cli.trim" in mods and "trimopt.trim.newton" in mods
+    assert loaded(mods, NOT_FOR_A_RIGID_TRIM) == []
+
+
+def test_building_the_parser_imports_no_command():
+    mods = modules_after("from trimopt.cli import build_parser\nbuild_parser()")
+    implementations = {t.partition(":")[0] for t in COMMANDS.values()}
+    implementations |= {t.partition(":")[0] for table in FORMAT_COMMANDS.values() for t in table.values()}
+    assert loaded(mods, sorted(implementations)) == []
+
+
+def test_an_elastic_case_still_loads_its_route():
+    mods = modules_after("from trimopt.case import load_case\n"
+                         f"load_case({str(MODELS / 'cases' / 'transport_cruise_elastic_rom.toml')!r})")
+    assert {"trimopt.case.elastic", "trimopt.elastic.rom", "trimopt.fsi.coupling", "scipy.sparse"} <= mods
+
+
+@pytest.mark.parametrize("target", sorted({*COMMANDS.values(), *(t for table in FORMAT_COMMANDS.values()
+                                                                   for t in table.values())}))
+def test_every_command_resolves(target):
+    assert callable(resolve(target))
+
+
+def test_commands_by_file_format():
+    assert implementation("trim", "models/cases/linear_cruise.toml") == "trimopt.cli.trim:cmd_trim"
+    assert implementation("trim", "models/avl/UAV.AVL") == "trimopt.avl.cli:trim_avl"
+    assert implementation("trim", "deck.bdf") == "trimopt.nastran.cli:trim"
+    assert implementation("divergence", "deck.dat") == "trimopt.nastran.cli:divergence"
+    # no AVL derivatives command: a .avl file goes to the case-file command (which refuses it)
+    assert implementation("derivatives", "plane.avl") == "trimopt.cli.derivatives:cmd_derivatives"
+    assert implementation("analyze", "plane.avl") == COMMANDS["analyze"]
+    assert [file_format(f"x{s}") for s in FORMAT_SUFFIXES["nastran"]] == ["nastran"] * 4
+    assert file_format("case.toml") is None
+
+
+def test_sweep_predictors_agree_with_the_study_package():
+    from trimopt.study.sweep import PREDICTORS
+
+    assert SWEEP_PREDICTORS == PREDICTORS
+
+
+def test_resolve_refuses_a_malformed_target():
+    with pytest.raises(ValueError, match="trimopt.module:attribute"):
+        resolve("trimopt.cli.trim.cmd_trim")
+    with pytest.raises(ValueError):
+        resolve("os:getcwd")  # only trimopt's own code is named this way
+
+
+def test_rigid_case_still_validates_its_coupling_table():
+    """[coupling] of a rigid case is read only when present, and then as before (file and key)."""
+    from trimopt.case import load_case
+
+    with pytest.raises(ModelError, match="coupling.bogus"):
+        load_case(MODELS / "cases" / "linear_cruise.toml", overrides={"coupling.bogus": 1})
+    with pytest.raises(ModelError, match="max_iterations >= 1"):
+        load_case(MODELS / "cases" / "linear_cruise.toml", overrides={"coupling.max_iterations": 0})

@@ -1,0 +1,70 @@
+"""The command table of ``trimopt``: where each command is implemented, imported when it runs.
+
+:func:`add_commands` registers every subcommand with its arguments (:mod:`trimopt.cli.arguments`)
+and a :class:`Command` as its ``func``. :data:`COMMANDS` names each implementation as
+``"module:function"`` (:mod:`trimopt.deferred`); for ``trim``, ``derivatives`` and ``divergence`` a
+file format may implement the command itself, chosen by the suffix of CASE (:data:`FORMAT_COMMANDS`:
+AVL models, Nastran decks). So ``trimopt trim CASE.toml`` loads neither the AVL converter nor the
+Nastran reader, the study machinery or the post-processing. ``tests/test_architecture.py`` checks
+the names in these tables like imports (the module exists and defines the function, in this layer
+or below, no cycles).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from trimopt.cli.arguments import (
+    add_analyze_parser,
+    add_convert_parser,
+    add_plot_parser,
+    add_sweep_parser,
+    add_trim_parsers,
+    file_format,
+)
+from trimopt.deferred import resolve
+
+#: The implementation of each command, ``args -> exit code`` (0 trimmed, 1 trim failed, 2 bad input).
+COMMANDS = {
+    "trim": "trimopt.cli.trim:cmd_trim",
+    "derivatives": "trimopt.cli.derivatives:cmd_derivatives",
+    "divergence": "trimopt.cli.derivatives:cmd_divergence",
+    "convert": "trimopt.avl.cli:cmd_convert",
+    "analyze": "trimopt.cli.analyze:analyze",
+    "sweep": "trimopt.cli.study:cmd_sweep",
+    "plot": "trimopt.cli.study:cmd_plot",
+}
+#: Commands a file format implements itself, for a CASE with its suffix (``trimopt trim MODEL.avl``).
+FORMAT_COMMANDS = {
+    "avl": {"trim": "trimopt.avl.cli:trim_avl"},
+    "nastran": {"trim": "trimopt.nastran.cli:trim", "derivatives": "trimopt.nastran.cli:derivatives",
+                "divergence": "trimopt.nastran.cli:divergence"},
+}
+
+
+def implementation(command: str, path=None) -> str:
+    """``"module:function"`` of ``command`` for the CASE file ``path`` (the format's own, if it has one)."""
+    fmt = file_format(path) if path is not None else None
+    return FORMAT_COMMANDS.get(fmt or "", {}).get(command, COMMANDS[command])
+
+
+@dataclass(frozen=True)
+class Command:
+    """``args -> exit code`` of the command ``name``: imports its :func:`implementation` when it runs."""
+
+    name: str
+
+    def __call__(self, args) -> int:
+        return resolve(implementation(self.name, getattr(args, "case", None)))(args)
+
+
+def add_commands(subparsers) -> None:
+    """Register every command on the ``trimopt`` sub-parsers, in the order of ``trimopt --help``."""
+    parsers = {**add_trim_parsers(subparsers), "convert": add_convert_parser(subparsers),
+               "analyze": add_analyze_parser(subparsers), "sweep": add_sweep_parser(subparsers),
+               "plot": add_plot_parser(subparsers)}
+    for name, parser in parsers.items():
+        parser.set_defaults(func=Command(name))
+
+
+__all__ = ["COMMANDS", "FORMAT_COMMANDS", "Command", "add_commands", "implementation"]

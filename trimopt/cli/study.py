@@ -1,11 +1,11 @@
 """Command-line study commands: ``trimopt sweep SWEEP.toml`` and ``trimopt plot RESULTS``.
 
-:func:`add_sweep_parser` and :func:`add_plot_parser` register the subcommands (the arguments of
-:mod:`trimopt.cli.arguments`) running :func:`cmd_sweep` and :func:`cmd_plot` on a parser; ``trimopt``
-itself imports this module only when one of them runs. The functions return the exit codes of every trimopt command:
-0 all points trimmed, 1 some points failed (results still written), 2 bad input. A ``ModelError``
-propagates to ``trimopt.cli.main``, which prints it and returns 2. ``python -m trimopt.cli.study``
-runs the two commands on their own.
+:func:`cmd_sweep` and :func:`cmd_plot` return the exit codes of every trimopt command: 0 all points
+trimmed, 1 some points failed (results still written), 2 bad input. A ``ModelError`` propagates to
+``trimopt.cli.main``, which prints it and returns 2. ``trimopt`` imports this module only when one of
+the two commands runs (their arguments are in :mod:`trimopt.cli.arguments`); :func:`add_sweep_parser`
+and :func:`add_plot_parser` register them, running these functions, on any parser, and
+``python -m trimopt.cli.study`` runs the two commands on their own.
 """
 
 from __future__ import annotations

@@ -357,7 +357,7 @@ class BeamModel:
         self._el_dofs = el_dofs
         self.stiffness_full = self._assemble(self._local_stiffness())
         self.stiffness = self.stiffness_full[6:, 6:].tocsc()
-        from scipy.sparse.linalg import splu  # scipy.sparse takes tens of ms to import: only for a beam
+        from scipy.sparse.linalg import splu  # scipy.sparse(.linalg) takes ~20 ms to import: only for a beam
 
         self._lu = splu(self.stiffness)
         self._mass_full = None

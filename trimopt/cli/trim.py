@@ -2,7 +2,8 @@
 
 The files (``--output``, ``--section-loads``, ``--vtk``) are written by
 :func:`trimopt.cli.outputs.write_trim_outputs`, imported only when one is asked for
-(:data:`WRITE_OUTPUTS`): a trim that writes nothing does not load the post-processing.
+(:data:`WRITE_OUTPUTS`): a trim that writes nothing does not load the post-processing; the same for
+``--derivatives`` (:data:`STABILITY_DERIVATIVES`).
 """
 
 from __future__ import annotations
@@ -22,12 +23,13 @@ from trimopt.cli.common import (
 )
 from trimopt.deferred import resolve
 from trimopt.errors import ModelError
-from trimopt.flight.derivatives import stability_derivatives
 
 #: Suffixes ``--section-loads`` writes: a table or a figure.
 SECTION_SUFFIXES = (".csv", ".png", ".pdf", ".svg")
 #: The writer of ``--output``, ``--section-loads`` and ``--vtk`` (the trimmed state's loads and files).
 WRITE_OUTPUTS = "trimopt.cli.outputs:write_trim_outputs"
+#: The derivatives of ``--derivatives`` (the aero Function's AD Jacobian at the trimmed state).
+STABILITY_DERIVATIVES = "trimopt.flight.derivatives:stability_derivatives"
 
 
 def cmd_trim(args) -> int:
@@ -74,7 +76,7 @@ def cmd_trim(args) -> int:
         print(f"provider error ({type(cause).__name__}): {cause}", file=out)
     derivatives = None
     if args.derivatives and result.success:
-        derivatives = stability_derivatives(case.model, result.inputs, case.condition)
+        derivatives = resolve(STABILITY_DERIVATIVES)(case.model, result.inputs, case.condition)
         if not args.quiet:
             print_derivatives(derivatives, out)
     if args.output or args.section_loads or args.vtk:
@@ -82,4 +84,4 @@ def cmd_trim(args) -> int:
     return EXIT_OK if result.success else EXIT_FAILED
 
 
-__all__ = ["SECTION_SUFFIXES", "WRITE_OUTPUTS", "cmd_trim"]
+__all__ = ["SECTION_SUFFIXES", "STABILITY_DERIVATIVES", "WRITE_OUTPUTS", "cmd_trim"]

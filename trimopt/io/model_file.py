@@ -28,7 +28,7 @@ from trimopt.aircraft import Aircraft, Engine, MassProperties, Reference
 from trimopt.errors import ModelError
 from trimopt.frames import inertia_tensor
 from trimopt.io.surfaces import surfaces_from_toml
-from trimopt.structure.wing import structure_from_toml
+from trimopt.structure.wing_spec import structure_from_toml
 from trimopt.tables import TableReader, read_toml
 from trimopt.units import si_table
 

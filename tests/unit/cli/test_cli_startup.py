@@ -29,7 +29,8 @@ NOT_FOR_A_RIGID_CASE = ("trimopt.avl.convert", "trimopt.nastran", "trimopt.study
 #: Nor by running ``trimopt trim CASE.toml --quiet`` (the other commands, plots, optional packages).
 NOT_FOR_A_RIGID_TRIM = NOT_FOR_A_RIGID_CASE + (
     "trimopt.avl", "trimopt.analysis", "trimopt.plots", "trimopt.case.elastic", "trimopt.cli.analyze",
-    "trimopt.cli.derivatives", "trimopt.cli.outputs", "trimopt.cli.study", "scipy.spatial", "scipy.interpolate",
+    "trimopt.cli.derivatives", "trimopt.cli.outputs", "trimopt.cli.study", "trimopt.flight.derivatives",
+    "trimopt.structure.beam", "trimopt.structure.wing", "scipy.spatial", "scipy.interpolate",
     "scipy.optimize", "pandas", "meshio", "pyNastran", "gmsh")
 
 

@@ -12,6 +12,9 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
+	# bytecode of the package, as pip writes it for installed ones (PYTHONDONTWRITEBYTECODE would
+	# otherwise make every command compile it again)
+	$(PY) -m compileall -q trimopt
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -100,3 +100,24 @@ def test_simultaneous_needs_a_loop():
         load_case(MODELS / "cases" / "transport_cruise.toml", overrides={"newton.fsi": "simultaneous"})
     with pytest.raises(ModelError, match="newton.fsi"):
         NewtonOptions(fsi="both")
+
+
+@pytest.mark.slow
+def test_simultaneous_steady_turn_equals_the_nested_one():
+    """Reference: the nested partitioned trim of the transport's steady turn (10 trim inputs, asymmetric
+    loads and deformation). The simultaneous trim gives every angle and rate to 1e-8 (rad, rad/s) and the
+    thrust to 1e-7 relative, with one nested FSI solve (measured: 26 coupling iterations against 123)."""
+    over = {"model.route": "partitioned", "coupling.acceleration": "iqn-ils", "newton.jacobian": "fd",
+            "newton.fd_step": 1e-4, "newton.tol_quality": 1e-8, "coupling.tol_coefficients": 1e-10,
+            "coupling.tol_displacement": 1e-8, "coupling.max_iterations": 40}
+    path = MODELS / "cases" / "transport_turn.toml"
+    nested = load_case(path, overrides=over).run()
+    result = load_case(path, overrides={**over, "newton.fsi": "simultaneous"}).run()
+    assert nested.success and result.success and result.solver_stats["simultaneous_converged"]
+    for name in result.trim_inputs:
+        if name == "thrust":
+            assert result.inputs[name] == pytest.approx(nested.inputs[name], rel=1e-7)
+        else:
+            assert result.inputs[name] == pytest.approx(nested.inputs[name], abs=1e-8), name
+    assert result.extra["coupling"]["fsi_solves"] == 1
+    assert result.extra["coupling"]["coupling_iterations"] < 0.5 * nested.extra["coupling"]["coupling_iterations"]

@@ -200,12 +200,13 @@ class SymbolicVLM(AeroModelBase):
         K[:, :, 0:3] = np.eye(3)[None]
         K[:, :, 3:6] = _skew(lat.mid_g - r0)  # -w x r = r x w
         l_g = lat.vortex_b_g - lat.vortex_a_g
-        J = -np.einsum("iab,ibm->iam", _skew(l_g), K) + self.system.mid_cross_l(G)  # v_loc x l
+        J = -np.matmul(_skew(l_g), K) + self.system.mid_cross_l(G)  # v_loc x l
         S = float(ref.S)
         Gl = G * lat.carries_load[:, None]  # surfaces whose loads are left out (NOLOAD) add no force
-        self._QF = (2.0 / S) * np.einsum("im,icn->cmn", Gl, J)
-        JM = np.einsum("iab,ibm->iam", _skew(lat.mid_g - r0), J)
-        self._QM = (2.0 / S) * np.einsum("im,icn->cmn", Gl, JM)
+        # the force and moment forms: sum over panels i of Gl[i, m] J[i, c, n] (BLAS, not einsum's loop)
+        self._QF = (2.0 / S) * np.tensordot(Gl, J, axes=(0, 0)).transpose(1, 0, 2)
+        JM = np.matmul(_skew(lat.mid_g - r0), J)
+        self._QM = (2.0 / S) * np.tensordot(Gl, JM, axes=(0, 0)).transpose(1, 0, 2)
         Gs = np.zeros((lat.n_strips, m))
         np.add.at(Gs, lat.strip_index, G)
         self._QT = Gs.T @ self.system.M_trefftz @ Gs / S

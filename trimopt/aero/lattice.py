@@ -447,7 +447,7 @@ class Lattice:
             raise ModelError(f"expected {len(self.input_names)} control values, got {vec.size}", key="controls")
         return vec
 
-    def deflect(self, deflections, rotate_geometry: bool = True) -> Lattice:
+    def deflect(self, deflections, rotate_geometry: bool = True, dx_corners_g=None) -> Lattice:
         """Lattice with the inputs applied (on top of those already applied).
 
         Parameters
@@ -457,6 +457,9 @@ class Lattice:
         rotate_geometry : bool
             True: rotate the affected panels about their hinge lines (exact, large angles; controls
             first, then all-moving surfaces). False: turn the normals only (see Notes).
+        dx_corners_g : (n, 4, 3) array, optional
+            Corner displacements [m] added after the deflections: ``deflect(d).deformed(dx)`` in one
+            construction.
 
         Notes
         -----
@@ -481,13 +484,12 @@ class Lattice:
                 corners[hit] = _rotate_about(corners[hit], ax[hit] * delta[k], self.input_pivot_g[k][hit])
             else:
                 nrot[hit] += ax[hit] * delta[k]
+        if dx_corners_g is not None:
+            corners += self.check_deformation(dx_corners_g)
         return replace(self, corners_g=corners, deflections=self.deflections + delta, normal_rotation_g=nrot)
 
-    def deformed(self, dx_corners_g) -> Lattice:
-        """Lattice with corner displacements ``dx_corners_g`` (n, 4, 3) [m] added (elastic wing).
-
-        Input axes and pivots are kept (valid for small deformations).
-        """
+    def check_deformation(self, dx_corners_g) -> np.ndarray:
+        """``dx_corners_g`` as a float array of the corners' shape (n, 4, 3) and finite, else ModelError."""
         dx = np.asarray(dx_corners_g, dtype=float)
         if dx.shape != self.corners_g.shape:
             raise ModelError(
@@ -495,7 +497,14 @@ class Lattice:
             )
         if not np.all(np.isfinite(dx)):
             raise ModelError("deformation must be finite", key="deformation")
-        return replace(self, corners_g=self.corners_g + dx)
+        return dx
+
+    def deformed(self, dx_corners_g) -> Lattice:
+        """Lattice with corner displacements ``dx_corners_g`` (n, 4, 3) [m] added (elastic wing).
+
+        Input axes and pivots are kept (valid for small deformations).
+        """
+        return replace(self, corners_g=self.corners_g + self.check_deformation(dx_corners_g))
 
 
 def build_lattice(surfaces, deflections=None, rotate_geometry: bool = True, input_names=None) -> Lattice:

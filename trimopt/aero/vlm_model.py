@@ -364,10 +364,9 @@ class LatticeProvider(AeroModelBase):
         (the same displacements again keep everything built for them).
         """
         if dx_corners_g is not None:
-            dx_corners_g = np.array(dx_corners_g, dtype=float)
+            dx_corners_g = np.array(self.lattice.check_deformation(dx_corners_g))  # shape and values checked
             if self._dx is not None and np.array_equal(dx_corners_g, self._dx):
                 return False
-            self.lattice.deformed(dx_corners_g)  # validates the shape and the values
         elif self._dx is None:
             return False
         self._dx = dx_corners_g
@@ -381,8 +380,9 @@ class LatticeProvider(AeroModelBase):
             raise ModelError(f"expected {len(self.control_names)} control values, got {ctl.size}", key="controls")
         full = np.zeros(len(self.lattice.input_names))
         full[self._idx] = ctl
-        lat = self.lattice.deflect(full, rotate_geometry=self.rotate_geometry) if np.any(full) else self.lattice
-        return lat.deformed(self._dx) if self._dx is not None else lat
+        if np.any(full):
+            return self.lattice.deflect(full, rotate_geometry=self.rotate_geometry, dx_corners_g=self._dx)
+        return self.lattice.deformed(self._dx) if self._dx is not None else self.lattice
 
     def _remember(self, key, value):
         """Put ``value`` in the bounded LRU cache."""

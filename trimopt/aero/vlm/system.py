@@ -251,14 +251,16 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     else:
         # the half-size systems are assembled row-major (cheap column gathers); a dense LU factors
         # their transposes (the same memory in Fortran order) in place
+        # (A read once, A_anti written in place: no concatenation; mode="clip" gathers unbuffered)
         n_p = mir.pair.size
-        Ap, Aq = np.take(A, mir.pair, axis=1), np.take(A, mir.image, axis=1)
-        A_anti = np.concatenate([np.subtract(Ap, Aq, out=Ap), np.take(A, mir.self_, axis=1)], axis=1)
-        lu_sym = None
-        if n_p:
-            A_sym = np.take(A[:n_p], mir.pair, axis=1)
-            A_sym += Aq[:n_p]
-            lu_sym = make_solver(A_sym, solver, in_place=True)
+        A_anti = np.empty((A.shape[0], n_p + mir.self_.size))
+        np.take(A, mir.pair, axis=1, out=A_anti[:, :n_p], mode="clip")
+        Aq = np.take(A, mir.image, axis=1, mode="clip")
+        A_sym = A_anti[:n_p, :n_p] + Aq[:n_p] if n_p else None  # rows of the pairs: A_pp + A_pq
+        np.subtract(A_anti[:, :n_p], Aq, out=A_anti[:, :n_p])
+        del Aq
+        np.take(A, mir.self_, axis=1, out=A_anti[:, n_p:], mode="clip")
+        lu_sym = make_solver(A_sym, solver, in_place=True) if A_sym is not None else None
         lu = (lu_sym, make_solver(A_anti, solver, in_place=True))
     t3 = time.perf_counter()
     return VLMSystem(

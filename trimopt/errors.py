@@ -48,7 +48,15 @@ class TrimError(TrimoptError):
 
 
 class CouplingError(TrimoptError):
-    """A loads or structure provider failed (FSI loop diverged, external program crashed …)."""
+    """A loads or structure provider failed (FSI loop diverged, external program crashed …).
+
+    ``history``: the coupling iterations made before the failure (the FSI loop's
+    ``CouplingIteration`` rows; empty when the provider has none).
+    """
+
+    def __init__(self, message: str = "", history=()):
+        super().__init__(message)
+        self.history = tuple(history)
 
 
 class TrimoptWarning(UserWarning):

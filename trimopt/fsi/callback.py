@@ -121,6 +121,7 @@ class ElasticVLM(AeroModelBase):
                                          u0=self._warm_start(key) if u0 is None else u0, options=self.options)
         except CouplingError as err:
             self.last_error = err
+            self.n_coupling_iterations += len(err.history)  # the failed loop's aerodynamic solves count too
             raise
         self.n_loads_evaluations += 1
         self.n_coupling_iterations += result.iterations

@@ -330,7 +330,7 @@ class ElasticCoupling:
             if not np.all(np.isfinite(C)) or not np.isfinite(res) or (r0 > 0 and res > opts.divergence_factor * r0):
                 self.vlm.set_deformation(None)
                 raise CouplingError(f"FSI loop diverged at coupling iteration {k} (residual {res:.3e}, first "
-                                    f"{r0:.3e}); the dynamic pressure may be above divergence")
+                                    f"{r0:.3e}); the dynamic pressure may be above divergence", history)
             done_B = C_prev is not None and np.max(np.abs(C - C_prev)) <= opts.tol_coefficients
             done_C = dmax_prev is not None and abs(dmax - dmax_prev) <= opts.tol_displacement \
                 and res <= 10 * opts.tol_displacement
@@ -361,7 +361,8 @@ class ElasticCoupling:
         if not converged and not opts.accept_unconverged:
             raise CouplingError(f"FSI loop did not converge in {opts.max_iterations} coupling iterations "
                                 f"(last residual {history[-1].residual:.3e} m, coefficient change "
-                                f"{np.max(np.abs(history[-1].coefficients - history[-2].coefficients)) if len(history) > 1 else np.nan:.3e})")
+                                f"{np.max(np.abs(history[-1].coefficients - history[-2].coefficients)) if len(history) > 1 else np.nan:.3e})",
+                                history)
         star = defl[0] if self.sides[0] == +1 else None
         port = defl[self.sides.index(-1)] if -1 in self.sides else None
         return CouplingResult(

@@ -31,6 +31,7 @@ demo: $(STAMP)
 	$(VENV)/bin/trimopt trim models/nastran/ha144a.bdf --subcase 1 --output out/ha144a_subcase1.json
 	$(VENV)/bin/trimopt derivatives models/nastran/ha144a.bdf --subcase 1 --quiet --output out/ha144a_derivatives.json
 	MPLBACKEND=Agg $(VENV)/bin/trimopt trim models/cases/transport_cruise_elastic.toml --quiet --output out/transport_elastic.json --section-loads out/transport_elastic_loads.png --section-loads out/transport_elastic_loads.csv --vtk out/paraview
+	$(VENV)/bin/trimopt trim models/cases/transport_cruise_elastic.toml --set newton.fsi=simultaneous --quiet --output out/transport_elastic_simultaneous.json
 	$(VENV)/bin/trimopt sweep models/sweeps/turn_bank.toml --quiet --overwrite -o out/turn_bank
 	@$(PY) scripts/demo_summary.py --out out
 

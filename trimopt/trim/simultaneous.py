@@ -22,9 +22,15 @@ inputs, which ``B`` does not know.
 It stops when ``Q = ||q||_2 <= tol_quality`` and ``||S − u|| <= 10 tol_displacement`` (the loop's
 criterion C), after the loop's ``max_iterations``, or when the residual diverges. It only proposes a
 start: :func:`~trimopt.trim.newton.solve_newton` then evaluates the trim residual there by an ordinary
-FSI solve started from the final deformation (a converged equilibrium, typically two coupling
+FSI solve started from the final deformation (a converged equilibrium: one to a few coupling
 iterations) and that residual alone decides success; otherwise the paper's Newton goes on from the best
 point of this phase.
+
+Measured (single thread, the transport, same tolerances as the nested trim): the 2x2 cruise trim takes
+13 aerodynamic solves (2 for ``B``, 10 in the phase, 1 to confirm) against 35 nested, 0.30 s against
+0.82 s; a 10-input steady turn 26 against 123; the case with an external aerodynamics program 14 runs
+against 50. On a wing soft enough that the nested loop does not converge in 40 coupling iterations the
+simultaneous phase still converges (39).
 """
 
 from __future__ import annotations

@@ -117,9 +117,12 @@ def load(key: str) -> dict[str, np.ndarray] | None:
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {name: data[name] for name in data.files}
-        os.utime(path)  # least recently *used* is what the clean-up removes first
     except (OSError, ValueError):
         return None
+    try:
+        os.utime(path)  # least recently *used* is what the clean-up removes first
+    except OSError:  # a read-only cache still serves
+        pass
     return arrays
 
 

@@ -111,3 +111,16 @@ def test_symbolic_vlm_from_the_cache_equals_the_computed_one(cache_on, transport
         assert np.array_equal(np.asarray(a), np.asarray(b))
     assert np.array_equal(second.system.A_rows, first.system.A_rows)
     assert not SymbolicVLM(lat, ref, mach=0.6).from_cache
+
+
+def test_a_read_only_cache_still_serves(cache_on, monkeypatch):
+    """An entry that cannot be touched (read-only folder) is still loaded."""
+    import os
+
+    cache.store("entry", {"a": np.arange(3.0)})
+
+    def refuse(*args, **kwargs):
+        raise PermissionError("read-only")
+
+    monkeypatch.setattr(os, "utime", refuse)
+    assert np.array_equal(cache.load("entry")["a"], np.arange(3.0))

@@ -187,13 +187,13 @@ class FlightModel:
         x = ca.MX.sym("x", len(self.input_names))
         env = ca.MX.sym("env", len(ENV_NAMES))
         C = self.aero.function()(*self.aero_inputs(x, env))
-        return ca.Function(f"flight_{self.dof}dof", [x, env], [self._outputs(x, env, C)], ["x", "env"], ["y"])
+        return ca.Function(f"flight_{self.dof}dof", [x, env], [self.equations(x, env, C)], ["x", "env"], ["y"])
 
     @property
     def equations(self) -> ca.Function:
         """``flight_{dof}dof_equations(x, env, C) -> y``: the outputs for given aerodynamic coefficients
         ``C = (CL, CD, CY, Cl, Cm, Cn)`` about the moment reference point (the aero Function left out;
-        used by the simultaneous trim of a coupled loop). Built on first use."""
+        used by the simultaneous trim of a coupled loop; :attr:`function` calls it). Built once."""
         if self._equations is None:
             x = ca.MX.sym("x", len(self.input_names))
             env = ca.MX.sym("env", len(ENV_NAMES))

@@ -86,7 +86,7 @@ class ElasticVLM(AeroModelBase):
         deformation outside it. After the finite-difference columns of a trim Jacobian (one solve per
         input, each a small step from the base state), that is the linearised equilibrium at the
         Newton step: the solve starts at the residual of the neglected curvature instead of that of
-        the whole step (on the transport 2x2 trim: 2e-2 instead of 5.5 m).
+        the whole step (on the transport 2x2 trim: 9e-3 instead of 5.5 m).
         """
         if not self._cache:
             return None

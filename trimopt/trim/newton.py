@@ -295,6 +295,12 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                 continue
             record(k, z, q, y, dz=step * s_z, kappa=kappa, singular_values=s, rank=rank, frozen=frozen_names,
                    extra={"jacobian": "full" if fresh else "broyden"})
+            if not accepted and frozen_names and problem.m <= problem.n:
+                # the inputs that could reduce Q further sit on their bounds: that, not the step, stops it
+                status = TrimStatus.BOUND_BLOCKED
+                message = (f"bound blocks progress (inputs {list(frozen_names)} held at their bounds; no step of "
+                           f"the others lowers Q = {Q:.3e}): " + problem.diagnose(z, q))
+                break
             if not accepted:
                 status = TrimStatus.QUALITY_INCREASED
                 message = (f"quality would increase from {Q:.3e} (to {Q_new:.3e} even after "

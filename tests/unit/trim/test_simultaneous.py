@@ -135,3 +135,21 @@ def test_simultaneous_trims_a_flexible_wing_the_nested_loop_cannot():
     assert nested.status.value == "loads_failed" and nested.extra["coupling"]["coupling_iterations"] >= 40
     result = load_case(ELASTIC, overrides={**over, "newton.fsi": "simultaneous"}).run()
     assert result.success and result.solver_stats["simultaneous_converged"] and result.quality <= 1e-9
+
+
+@pytest.mark.slow
+def test_an_unreachable_target_fails_as_in_the_nested_trim():
+    """A partitioned pull-up with the thrust capped below its need: the simultaneous phase cannot converge,
+    the nested Newton takes over from its best point, and the trim fails as the nested one does —
+    bound_blocked, naming the thrust bound and the missed flight-path angle (before, starting on the bound,
+    it ended as quality_increased)."""
+    over = {"model.route": "partitioned", "coupling.acceleration": "iqn-ils", "newton.jacobian": "fd",
+            "newton.fd_step": 1e-4, "newton.tol_quality": 1e-8, "coupling.tol_coefficients": 1e-10,
+            "coupling.tol_displacement": 1e-8, "coupling.max_iterations": 40, "trim.bounds.thrust": [0.0, 150000.0]}
+    path = MODELS / "cases" / "transport_pullup.toml"
+    nested = load_case(path, overrides=over).run()
+    result = load_case(path, overrides={**over, "newton.fsi": "simultaneous"}).run()
+    assert not result.solver_stats["simultaneous_converged"]
+    for r in (nested, result):
+        assert not r.success and r.status.value == "bound_blocked"
+        assert "thrust" in r.message and "gamma" in r.message

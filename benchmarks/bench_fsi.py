@@ -70,7 +70,8 @@ def iteration_cost(repeat: int = 5):
         t0 = time.perf_counter()
         case = load_case(path, overrides=overrides)
         r = case.run("newton")
-        return time.perf_counter() - t0, r, getattr(case.model.aero, "results", [])
+        aero = case.model.aero
+        return time.perf_counter() - t0, r, aero.results if aero.coupled else []
 
     rigid = float(np.median([load_and_run(rigid_path)[0] for _ in range(repeat)]))
     runs = [load_and_run(elastic_path) for _ in range(max(1, repeat // 2))]

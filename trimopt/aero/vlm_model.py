@@ -158,10 +158,9 @@ class SymbolicVLM(AeroModelBase):
         self._cache_key = cache.fingerprint("symbolic_vlm", code, self.lattice, self.reference, self.mach,
                                             self._idx)
         arrays = cache.load(self._cache_key)
-        if arrays is None or not set(self._PRECOMPUTED) <= set(arrays):
+        if arrays is None or "_local" not in arrays:
             return False
-        local = arrays["_local"]
-        names = self._PRECOMPUTED + (self._PRECOMPUTED_LOCAL if local.size else ())
+        names = self._PRECOMPUTED + (self._PRECOMPUTED_LOCAL if arrays["_local"].size else ())
         if not set(names) <= set(arrays):
             return False
         for name in names:

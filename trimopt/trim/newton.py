@@ -28,6 +28,7 @@ from trimopt.trim.problem import TrimProblem
 from trimopt.trim.result import TrimIteration, TrimResult
 from trimopt.trim.simultaneous import simultaneous_start
 from trimopt.trim.status import TrimStatus
+from trimopt.trim.step import step_scale, svd_step
 
 
 @dataclass(frozen=True)
@@ -144,31 +145,6 @@ def scaled_jacobian(problem: TrimProblem, z: np.ndarray, q: np.ndarray, options:
     return J
 
 
-def svd_step(J_s: np.ndarray, q: np.ndarray, rcond: float, columns=None):
-    """Truncated-SVD solution of ``J_s Δ = q`` restricted to ``columns``.
-
-    Returns
-    -------
-    step : numpy.ndarray (n,)
-        Minimum-norm least-squares step in scaled inputs (zero in excluded columns).
-    s : numpy.ndarray
-        Singular values of the restricted Jacobian.
-    rank : int
-    """
-    n = J_s.shape[1]
-    cols = np.arange(n) if columns is None else np.asarray(columns, int)
-    step = np.zeros(n)
-    if cols.size == 0:
-        return step, np.zeros(0), 0
-    U, s, Vt = np.linalg.svd(J_s[:, cols], full_matrices=False)
-    if s.size == 0 or s[0] == 0:
-        return step, s, 0
-    keep = s > rcond * s[0]
-    rank = int(keep.sum())
-    step[cols] = Vt[keep].T @ ((U[:, keep].T @ q) / s[keep])
-    return step, s, rank
-
-
 def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, callback=None,
                  z0=None) -> TrimResult:
     """Trim by the paper's bounded SVD Newton method.
@@ -271,12 +247,7 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                     break
                 frozen.extend(pushing)
                 free = np.array([i for i in free if i not in pushing], dtype=int)
-            kappa = 1.0
-            with np.errstate(divide="ignore", invalid="ignore"):
-                rel = np.where(np.abs(step) > 0, max_step_s / np.abs(step), np.inf)
-                room = np.where(step > 0, (hi_s - zs) / step, np.where(step < 0, (lo_s - zs) / step, np.inf))
-            kappa = float(min(1.0, rel.min(initial=np.inf), room.min(initial=np.inf)))
-            kappa = max(kappa, 0.0)
+            kappa = step_scale(step, max_step_s, zs, lo_s, hi_s)
             frozen_names = tuple(problem.trim_inputs[i] for i in frozen)
             # criterion (4) with backtracking
             accepted = False

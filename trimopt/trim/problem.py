@@ -364,12 +364,16 @@ class TrimProblem:
         dq = np.asarray(self._call(self.jacobian_function, z))
         return -dq * self.output_scale[:, None]
 
-    def full_inputs(self, z) -> dict[str, float]:
-        """Every model input by name with the trim inputs set to ``z``."""
+    def input_vector(self, z) -> np.ndarray:
+        """The model's input vector ``x`` (n_x,) [SI] with the trim inputs set to ``z`` (n,)."""
         x = self.x_base.copy()
         for i, name in enumerate(self.trim_inputs):
             x[self.model.input_index(name)] = z[i]
-        return dict(zip(self.model.input_names, x.tolist()))
+        return x
+
+    def full_inputs(self, z) -> dict[str, float]:
+        """Every model input by name with the trim inputs set to ``z``."""
+        return dict(zip(self.model.input_names, self.input_vector(z).tolist()))
 
     def outputs_dict(self, y) -> dict[str, float]:
         """Output vector (n_y,) → dict by name."""

@@ -41,6 +41,7 @@ import numpy as np
 
 from trimopt.errors import CouplingError, ModelError
 from trimopt.trim.problem import TrimProblem
+from trimopt.trim.step import step_scale, svd_step
 
 #: Most secant pairs of the stacked IQN-ILS update.
 MAX_SECANTS = 40
@@ -122,10 +123,7 @@ def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
     env = problem.condition.env()
 
     def aero_inputs(z):
-        x = problem.x_base.copy()
-        for i, name in enumerate(problem.trim_inputs):
-            x[model.input_index(name)] = z[i]
-        return model.aero_inputs(x, env)
+        return model.aero_inputs(problem.input_vector(z), env)
 
     z = np.clip(np.asarray(z0, float), problem.lower, problem.upper)
     u = loop.start(*aero_inputs(z))
@@ -142,9 +140,6 @@ def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
         B[:, i] = (qp - q) / (direction * fd_step)
     if not np.all(np.isfinite(B)):
         raise CouplingError("the frozen-deformation Jacobian of the simultaneous trim is not finite")
-    U, sv, Vt = np.linalg.svd(B, full_matrices=False)
-    keep = sv > rcond * sv[0] if sv.size and sv[0] > 0 else np.zeros(sv.size, bool)
-    B_pinv = Vt[keep].T @ np.diag(1.0 / sv[keep]) @ U[:, keep].T
 
     rows: list = []
     secants: list = []
@@ -162,10 +157,8 @@ def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
         res = float(np.linalg.norm(r))
         r0 = res if r0 is None else r0
         zs = z / s_z
-        step = -(B_pinv @ q)  # q = (ŷ − ỹ)/s: dq/dz̃ = B, so q + B Δ = 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rel = np.where(np.abs(step) > 0, max_step_s / np.abs(step), np.inf)
-        step = step * float(min(1.0, rel.min(initial=np.inf)))
+        step = svd_step(B, -q, rcond)[0]  # q = (ŷ − ỹ)/s: dq/dz̃ = B, so q + B Δ = 0
+        step = step * step_scale(step, max_step_s)  # the box: clipped below (the secants need the full map)
         rows.append({"z": z.copy(), "q": q.copy(), "y": y.copy(), "Q": Q, "coupling_residual": res,
                      "dz": step * s_z})
         if not np.isfinite(Q) or not np.isfinite(res):

@@ -8,10 +8,11 @@ from helpers import make_problem
 from trimopt.aero.base import AeroModelBase, aero_function_symbols
 from trimopt.errors import CouplingError
 from trimopt.flight.eom import FlightModel
-from trimopt.trim.newton import NewtonOptions, scaled_jacobian, solve_newton, svd_step
+from trimopt.trim.newton import NewtonOptions, scaled_jacobian, solve_newton
 from trimopt.trim.nlp import solve_ipopt
 from trimopt.trim.problem import TrimProblem
 from trimopt.trim.status import TrimStatus
+from trimopt.trim.step import svd_step
 
 
 def eom_residual(problem, result):

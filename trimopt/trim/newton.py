@@ -180,11 +180,10 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
     n_full_jacobians = 0
 
     phase_stats: dict = {}
-    offset = 0  # history rows of the simultaneous phase before the Newton iterations
 
-    def record(k, z, q, y, **kw):
+    def record(z, q, y, **kw):  # row k: the simultaneous phase's rows first, then one per Newton iteration
         it = TrimIteration(
-            k=k + offset,
+            k=len(history),
             z=dict(zip(problem.trim_inputs, z.tolist())),
             y={n: float(y[problem.model.output_index(n)]) for n in problem.trim_outputs},
             q=q.copy(), Q=float(np.linalg.norm(q)),
@@ -202,9 +201,8 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
         if opts.fsi == "simultaneous":
             phase = simultaneous_start(problem, z, opts.fd_step, opts.rcond, opts.tol_quality)
             for row in phase.rows:
-                record(0, row["z"], row["q"], row["y"], dz=row["dz"],  # row k = offset
+                record(row["z"], row["q"], row["y"], dz=row["dz"],
                        extra={"phase": "simultaneous", "coupling_residual": row["coupling_residual"]})
-                offset += 1
             z = phase.z
             phase_stats = {"fsi": "simultaneous", "simultaneous_converged": phase.converged,
                            "simultaneous_iterations": phase.iterations,
@@ -264,7 +262,7 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
             if not accepted and not fresh:
                 J_s = None  # a stale Broyden Jacobian: retry this iteration with a fresh one
                 continue
-            record(k, z, q, y, dz=step * s_z, kappa=kappa, singular_values=s, rank=rank, frozen=frozen_names,
+            record(z, q, y, dz=step * s_z, kappa=kappa, singular_values=s, rank=rank, frozen=frozen_names,
                    extra={"jacobian": "full" if fresh else "broyden"})
             if not accepted and frozen_names and problem.m <= problem.n:
                 # the inputs that could reduce Q further sit on their bounds: that, not the step, stops it

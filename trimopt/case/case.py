@@ -107,9 +107,9 @@ def coupling_data(aero: AeroModelBase, before: dict | None = None) -> dict:
     out = {"fsi_solves": summary["fsi_solves"] - before.get("fsi_solves", 0),
            "coupling_iterations": summary["coupling_iterations"] - before.get("coupling_iterations", 0),
            "cache_hits": summary["cache_hits"]}
-    if "simultaneous_iterations" in summary:  # coupling iterations of a simultaneous trim (newton.fsi)
-        out["simultaneous_iterations"] = (summary["simultaneous_iterations"]
-                                          - before.get("simultaneous_iterations", 0))
+    for name in ("simultaneous_iterations", "predictor_solves"):  # of a simultaneous trim (newton.fsi)
+        if name in summary:
+            out[name] = summary[name] - before.get(name, 0)
     if "structure_runs" in summary:  # runs of a structure program (CalculiX) in this trim
         out["structure_runs"] = summary["structure_runs"] - before.get("structure_runs", 0)
     result = aero.last_result

@@ -12,7 +12,7 @@ from trimopt.aero.base import AeroModelBase
 from trimopt.aero.vlm_data import VLMAeroData
 from trimopt.aero.vlm_model import CallbackVLM
 from trimopt.aircraft import Aircraft
-from trimopt.elastic.linear_vlm import LinearVLM
+from trimopt.elastic.linear_vlm import LinearStandIn, LinearVLM
 from trimopt.elastic.rom import ReducedOrderAeroelastic
 from trimopt.errors import ModelError
 from trimopt.fsi.callback import ElasticVLM
@@ -62,7 +62,8 @@ def elastic_model(aircraft: Aircraft, mach: float, rho: float, coupling: Couplin
     if route == "rom":
         return ReducedOrderAeroelastic(loads, link, n_modes=n_modes, body_terms=data.body_terms,
                                        aircraft_mass=aircraft.mass.mass, inertial_relief=spec.inertial_relief)
-    return ElasticVLM(loads, link, coupling, body_terms=data.body_terms)
+    stand_in = LinearStandIn(link, aircraft.reference, tuple(data.control_names), rho) if route == "partitioned" else None
+    return ElasticVLM(loads, link, coupling, body_terms=data.body_terms, linear_stand_in=stand_in)
 
 
 __all__ = ["elastic_model"]

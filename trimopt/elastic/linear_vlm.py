@@ -18,6 +18,7 @@ matrices the monolithic reduced-order model (:mod:`trimopt.elastic.rom`) assembl
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -171,3 +172,31 @@ class LinearVLM:
         self.n_loads_evaluations += 1
         return LinearLoads(coefficients=C, panel_force_g=self.rho * V**2 * f, force_points_g=self.lattice.mid_g,
                            gamma=g * V, CDi=CDi)
+
+
+@dataclass(frozen=True)
+class LinearStandIn:
+    """``mach -> ElasticCoupling``: a partitioned coupling with :class:`LinearVLM` in place of its loads solver.
+
+    The predictor of a simultaneous trim (:meth:`trimopt.fsi.callback.SimultaneousLoop.predictor`): the same
+    lattice, transfers and structure, on the fixed undeformed influence matrix at the given Mach number.
+
+    Parameters
+    ----------
+    coupling : ElasticCoupling
+        The real loop's coupling (its loads solver's ``lattice`` must be the undeflected, undeformed one).
+    reference : Reference
+    control_names : tuple of str
+    rho : float
+        Density [kg/m^3].
+    """
+
+    coupling: Any  # trimopt.fsi.coupling.ElasticCoupling
+    reference: Any
+    control_names: tuple
+    rho: float
+
+    def __call__(self, mach: float):
+        linear = LinearVLM(self.coupling.vlm.lattice, self.reference, mach, self.control_names, self.rho)
+        return self.coupling.with_loads_solver(linear)
+

@@ -18,7 +18,7 @@ import numpy as np
 
 from trimopt.aero.body import WithBodyTerms
 from trimopt.aero.vlm_model import CallbackVLM
-from trimopt.elastic.linear_vlm import LinearVLM
+from trimopt.elastic.linear_vlm import LinearStandIn, LinearVLM
 from trimopt.elastic.rom import ReducedOrderAeroelastic
 from trimopt.errors import ModelError
 from trimopt.external.calculix import calculix_structure
@@ -259,8 +259,12 @@ def external_partitioned(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.2
                             rotate_geometry=True, name="loads_external")
     beam = _structure_side(aircraft, spec, data, structure_command, structure_points, calculix, timeout, kept,
                            env, ph)
-    return ElasticVLM(vlm, ElasticCoupling(vlm, beam, spec.surface), coupling,
-                      body_terms=(data.CD0, data.Cm0_body, data.Cm_alpha_body))
+    link = ElasticCoupling(vlm, beam, spec.surface)
+    # a linear predictor for the simultaneous trim where its iterations are cheap: the beam in process
+    stand_in = None if linear or structure_command is not None else \
+        LinearStandIn(link, aircraft.reference, tuple(data.control_names), rho)
+    return ElasticVLM(vlm, link, coupling, body_terms=(data.CD0, data.Cm0_body, data.Cm_alpha_body),
+                      linear_stand_in=stand_in)
 
 
 def external_rom(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, structure_command=None,

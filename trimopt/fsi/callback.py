@@ -18,6 +18,7 @@ Counts: ``n_loads_evaluations`` (FSI solves), ``n_coupling_iterations`` (aero so
 
 from __future__ import annotations
 
+import time
 from collections import OrderedDict
 
 import casadi as ca
@@ -25,7 +26,7 @@ import numpy as np
 
 from trimopt.aero.base import STATE_NAMES, AeroCallback, AeroModelBase
 from trimopt.errors import CouplingError
-from trimopt.fsi.coupling import CouplingOptions, ElasticCoupling
+from trimopt.fsi.coupling import CouplingIteration, CouplingOptions, CouplingResult, ElasticCoupling
 
 
 class ElasticVLM(AeroModelBase):
@@ -43,13 +44,17 @@ class ElasticVLM(AeroModelBase):
         Forward-difference step of the Callback's Jacobian [rad, rad/s, m/s].
     cache_size : int
         Solved states kept (inputs → coefficients and deformation).
+    linear_stand_in : callable, optional
+        ``mach -> ElasticCoupling``: the same coupling on linear aerodynamics (the predictor of a simultaneous
+        trim, ``options.predictor``); None where the loop has none (an external structure program).
     """
 
     expensive = True
     coupled = True
 
     def __init__(self, vlm, coupling: ElasticCoupling, options: CouplingOptions | None = None,
-                 body_terms=(0.0, 0.0, 0.0), fd_step: float = 1e-5, cache_size: int = 64):
+                 body_terms=(0.0, 0.0, 0.0), fd_step: float = 1e-5, cache_size: int = 64,
+                 linear_stand_in=None):
         self.vlm = vlm
         self.coupling = coupling
         self.options = options or CouplingOptions()
@@ -65,6 +70,9 @@ class ElasticVLM(AeroModelBase):
         self.last_result = None
         self.results = []  # CouplingResult of every FSI solve, in order
         self.n_simultaneous_iterations = 0
+        self.n_predictor_solves = 0
+        self.linear_stand_in = linear_stand_in
+        self._stand_ins: OrderedDict = OrderedDict()  # mach -> ElasticCoupling on linear aerodynamics
         self._cache: OrderedDict = OrderedDict()
         self._hints: dict = {}  # inputs -> a first deformation for the solve there (simultaneous trim)
         self._callback = None
@@ -123,14 +131,18 @@ class ElasticVLM(AeroModelBase):
             self.last_error = err
             self.n_coupling_iterations += len(err.history)  # the failed loop's aerodynamic solves count too
             raise
-        self.n_loads_evaluations += 1
         self.n_coupling_iterations += result.iterations
+        self._store(key, result)
+        return result
+
+    def _store(self, key, result: CouplingResult) -> None:
+        """Count and keep an FSI equilibrium at inputs ``key``."""
+        self.n_loads_evaluations += 1
         self.last_result = result
         self.results.append(result)
         self._cache[key] = (result.coefficients, result.point_displacements_g, result)
         while len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)
-        return result
 
     def with_body_terms(self, C, state) -> np.ndarray:
         """The lattice's coefficients (6,) plus the unmodelled body's drag and pitching moment."""
@@ -190,7 +202,8 @@ class ElasticVLM(AeroModelBase):
         r = self.last_result
         out = {"loads_evaluations": self.n_loads_evaluations, "fsi_solves": self.n_loads_evaluations,
                "coupling_iterations": self.n_coupling_iterations, "cache_hits": self.n_cache_hits,
-               "simultaneous_iterations": self.n_simultaneous_iterations, "surface": self.coupling.surface}
+               "simultaneous_iterations": self.n_simultaneous_iterations,
+               "predictor_solves": self.n_predictor_solves, "surface": self.coupling.surface}
         runs = getattr(self.coupling.beam, "n_runs", None)
         if runs is not None:  # a structure program (CalculiX): its runs so far
             out["structure_runs"] = runs
@@ -213,11 +226,38 @@ class SimultaneousLoop:
     provider : ElasticVLM
     """
 
-    def __init__(self, provider: ElasticVLM):
+    #: Linear stand-ins kept per Mach number.
+    STAND_INS = 4
+
+    def __init__(self, provider: ElasticVLM, coupling: ElasticCoupling | None = None):
         self.provider = provider
-        self.coupling = provider.coupling
+        self.coupling = provider.coupling if coupling is None else coupling
+        self.is_predictor = coupling is not None
         self.options = provider.options
+        self._last: tuple | None = None  # the last step: (key, u, loads, u_new, deflections, conservation, wall)
         self.shape = (len(self.coupling.sides), self.coupling.n_points, 3)
+
+    def _count(self) -> None:
+        p = self.provider
+        if self.is_predictor:
+            p.n_predictor_solves += 1
+        else:
+            p.n_coupling_iterations += 1
+
+    def predictor(self, state, controls, V, mach) -> SimultaneousLoop | None:
+        """The same loop on linear aerodynamics at this Mach number (the fixed undeformed influence matrix:
+        a coupling iteration is a back-substitution and a beam solve), or None (``options.predictor =
+        "none"``, or no stand-in for this loop). Its aerodynamic solves count in ``n_predictor_solves``."""
+        p = self.provider
+        if self.is_predictor or p.options.predictor == "none" or p.linear_stand_in is None:
+            return None
+        key = float(mach)
+        link = p._stand_ins.get(key)
+        if link is None:
+            link = p._stand_ins[key] = p.linear_stand_in(key)
+            while len(p._stand_ins) > self.STAND_INS:
+                p._stand_ins.popitem(last=False)
+        return SimultaneousLoop(p, link)
 
     def start(self, state, controls, V, mach) -> np.ndarray:
         """The first deformation at these inputs: as an FSI solve's warm start (zeros without solved states)."""
@@ -226,19 +266,52 @@ class SimultaneousLoop:
 
     def coefficients(self, state, controls, V, mach, u) -> np.ndarray:
         """Coefficients (6,) of the aerodynamic solve on the lattice deformed by ``u`` (body terms added)."""
-        self.provider.n_coupling_iterations += 1
+        self._count()
         loads = self.coupling.aero_loads(np.asarray(state), np.asarray(controls), V, mach, u)
         return self.provider.with_body_terms(loads.coefficients, state)
 
     def step(self, state, controls, V, mach, u) -> tuple[np.ndarray, np.ndarray]:
         """One coupling iteration at ``u``: ``(C (6,) with body terms, the structure's displacements u_new)``."""
-        self.provider.n_coupling_iterations += 1
-        self.provider.n_simultaneous_iterations += 1
-        loads, u_new, _, _ = self.coupling.iterate(np.asarray(state), np.asarray(controls), V, mach, u)
+        self._count()
+        if not self.is_predictor:
+            self.provider.n_simultaneous_iterations += 1
+        t0 = time.perf_counter()
+        loads, u_new, defl, cons = self.coupling.iterate(np.asarray(state), np.asarray(controls), V, mach, u)
         C = np.asarray(loads.coefficients, dtype=float)
         if not np.all(np.isfinite(C)) or not np.all(np.isfinite(u_new)):
             raise CouplingError("a coupling iteration of the simultaneous trim returned NaN/Inf")
+        self._last = (self.provider._key(state, controls, V, mach), np.array(u, dtype=float), loads, u_new, defl,
+                      cons, time.perf_counter() - t0)
         return self.provider.with_body_terms(C, state), u_new
+
+    def accept(self, state, controls, V, mach, u) -> bool:
+        """Keep the last :meth:`step`, taken at exactly these inputs and ``u``, as the FSI equilibrium there.
+
+        For the caller to use when the structure returned ``u`` to within ``tol_displacement``: the loop's
+        own rule for a solve given that start (it would converge after this one aerodynamic solve, with the
+        same coefficients). The equilibrium then counts as one FSI solve of one coupling iteration (already
+        counted) and is served from the provider's cache. Returns False (nothing kept) when the last step
+        was taken elsewhere.
+        """
+        if self.is_predictor or self._last is None:
+            return False
+        key, u_step, loads, u_new, defl, cons, wall = self._last
+        if key != self.provider._key(state, controls, V, mach) or not np.array_equal(u_step, u):
+            return False
+        C = np.asarray(loads.coefficients, dtype=float)
+        res = float(np.linalg.norm(u_new - u_step))
+        dmax = float(np.linalg.norm(u_new, axis=-1).max())
+        sides = self.coupling.sides
+        star = defl[0] if sides[0] == +1 else None
+        port = defl[sides.index(-1)] if -1 in sides else None
+        result = CouplingResult(
+            converged=True, reason="simultaneous", coefficients=C, iterations=1,
+            history=(CouplingIteration(1, C, dmax, res, 1.0, wall, u_step.copy()),), point_displacements_g=u_new,
+            tip_deflection=float(star.tip_deflection) if star is not None else 0.0,
+            tip_twist=float(star.tip_twist) if star is not None else 0.0,
+            loads=loads, deflection=star, deflection_port=port, force_conservation=cons)
+        self.provider._store(key, result)
+        return True
 
     def seed(self, state, controls, V, mach, u) -> None:
         """Start the next FSI solve at exactly these inputs from ``u`` (the simultaneous trim's last iterate)."""

@@ -22,6 +22,7 @@ through :class:`~trimopt.errors.CouplingError`, stop a trim cleanly.
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass, field
 
@@ -63,6 +64,11 @@ class CouplingOptions:
         The loop is declared divergent when the residual exceeds this multiple of its first value.
     accept_unconverged : bool
         Return the last iterate instead of raising when (A) ends the loop.
+    predictor : {"linear", "none"}
+        Simultaneous trim (``newton.fsi = "simultaneous"``): ``"linear"`` first converges the trim and the
+        deformation on the loop's linear stand-in (the fixed undeformed influence matrix, deformation as
+        normal rotations: :class:`~trimopt.elastic.linear_vlm.LinearVLM`, with the same structure) and
+        starts the real loop there; used where the structure is solved in process (the beam).
     """
 
     max_iterations: int = 30
@@ -74,6 +80,7 @@ class CouplingOptions:
     reuse: int = 4
     divergence_factor: float = 1e3
     accept_unconverged: bool = False
+    predictor: str = "linear"
 
     def __post_init__(self):
         if not 0 < self.relaxation <= 1:
@@ -83,6 +90,8 @@ class CouplingOptions:
         if self.acceleration not in (None, "aitken", "iqn-ils", "none"):
             raise ModelError(f"expected one of ['aitken', 'iqn-ils', 'none'], got {self.acceleration!r}",
                              key="coupling.acceleration")
+        if self.predictor not in ("linear", "none"):
+            raise ModelError(f"expected one of ['linear', 'none'], got {self.predictor!r}", key="coupling.predictor")
         if isinstance(self.reuse, bool) or not isinstance(self.reuse, int) or self.reuse < 0:
             raise ModelError(f"expected an integer >= 0, got {self.reuse!r}", key="coupling.reuse")
 
@@ -132,7 +141,9 @@ class CouplingResult:
     ----------
     converged : bool
     reason : str
-        ``"coefficients"`` (B), ``"displacement"`` (C), ``"max_iterations"`` (A) or ``"diverged"``.
+        ``"coefficients"`` (B), ``"displacement"`` (C), ``"max_iterations"`` (A) or ``"diverged"``;
+        ``"simultaneous"``: the last coupling iteration of a simultaneous trim, whose start the structure
+        returned to ``tol_displacement`` (:meth:`trimopt.fsi.callback.SimultaneousLoop.accept`).
     coefficients : numpy.ndarray (6,)
         (CL, CD, CY, Cl, Cm, Cn) of the last aerodynamic solve.
     iterations : int
@@ -215,6 +226,16 @@ class ElasticCoupling:
         self._omega: float | None = None  # Aitken relaxation of the last converged solve
         if inertia is not None and beam.spec.mass_per_length is None:
             raise ModelError("inertial relief needs the wing's mass per length", key="structure.mass_per_length_root")
+
+    def with_loads_solver(self, vlm: LoadsSolver) -> ElasticCoupling:
+        """The same transfers and structure with another aerodynamic solver on the same lattice (its own
+        IQN-ILS memory and Aitken relaxation)."""
+        if vlm.lattice is not self.vlm.lattice:
+            raise ModelError("a coupling's loads solvers must share one lattice", key="structure.surface")
+        other = copy.copy(self)
+        other.vlm = vlm
+        other._secants, other._omega = [], None
+        return other
 
     #: Most secant pairs an IQN-ILS update uses (newest first).
     MAX_SECANTS = 40

@@ -165,3 +165,27 @@ def test_symbolic_model_keeps_no_n_by_n_by_3_arrays():
     sym = SymbolicVLM(lat, ref, mach=0.3)
     assert sym.system.W_cp is None
     assert sym.system.W_mid_perp.shape == (2, sym.system.rows.size, lat.n_panels)
+
+
+def test_surfaces_that_did_not_move_keep_their_blocks():
+    """A lattice deformed on the wing only shares the tail's and fin's segment blocks (and their scaled
+    forms) with the undeformed one, builds the wing's anew, and gives the same influence rows as a build
+    without any kept block (bit for bit: the same arithmetic)."""
+    from trimopt.aero.vlm import segments
+
+    surfaces, _ = small_aircraft(controls=False)
+    lat = build_lattice(surfaces)
+    rng = np.random.default_rng(3)
+    dx = np.zeros_like(lat.corners_g)
+    wing = lat.surface_index == 0
+    dx[wing] = 0.05 * rng.normal(size=dx[wing].shape)
+    moved = lat.deformed(dx)
+    b0, b1 = wake_topology(lat), wake_topology(moved)
+    assert b1[0] is not b0[0] and b1[1] is b0[1] and b1[2] is b0[2]
+    A_kept = build_system(moved, mach=0.5).A
+    assert segments._build_scaled_blocks(moved, np.array([1 / np.sqrt(0.75), 1, 1]))[1] is \
+        segments._build_scaled_blocks(lat, np.array([1 / np.sqrt(0.75), 1, 1]))[1]
+    segments._SURFACE_BLOCKS.clear()
+    fresh = lat.deformed(dx)  # a new lattice object: nothing kept
+    assert wake_topology(fresh)[1] is not b0[1]
+    assert np.array_equal(build_system(fresh, mach=0.5).A, A_kept)

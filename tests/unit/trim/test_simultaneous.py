@@ -56,8 +56,10 @@ def test_equations_with_the_models_own_coefficients_are_the_model():
 
 def test_simultaneous_trim_reaches_the_nested_equilibrium_with_one_fsi_solve():
     """Reference: the paper's nested trim of the transport (2x2, partitioned FSI). The simultaneous trim
-    gives alpha and eta to 1e-9 rad (the problem's tolerance: Q <= 1e-9), confirmed by a single nested FSI
-    solve, with less than half the coupling iterations (measured: 14 against 35)."""
+    gives alpha and eta to 1e-9 rad (the problem's tolerance: Q <= 1e-9) with less than half the coupling
+    iterations (measured: 9 against 35, after 7 iterations of the linear predictor). Its last coupling
+    iteration is the FSI equilibrium (the structure returned its start to tol_displacement): it is the one
+    FSI solve, and no further aerodynamic solve confirms it."""
     nested = load_case(ELASTIC).run()
     case = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"})
     result = case.run()
@@ -67,12 +69,74 @@ def test_simultaneous_trim_reaches_the_nested_equilibrium_with_one_fsi_solve():
     c, stats = result.extra["coupling"], result.solver_stats
     assert stats["fsi"] == "simultaneous" and stats["simultaneous_converged"]
     assert c["fsi_solves"] == 1 and result.iterations == 0  # the start is already trimmed
-    assert c["simultaneous_iterations"] == stats["simultaneous_iterations"]
+    assert c["simultaneous_iterations"] == stats["simultaneous_iterations"] == c["coupling_iterations"]
     assert c["coupling_iterations"] < 0.5 * nested.extra["coupling"]["coupling_iterations"]
+    assert 0 < stats["simultaneous_predictor_iterations"] <= c["predictor_solves"]  # + its B and base solves
+    assert c["last_solve"]["reason"] == "simultaneous" and c["last_solve"]["iterations"] == 1
     phase = [h for h in result.history if h.extra.get("phase") == "simultaneous"]
     assert len(phase) == stats["simultaneous_iterations"] and phase[-1].Q <= 1e-9
     assert [h.k for h in result.history] == list(range(len(result.history)))
-    assert result.quality <= 1e-9  # of the nested FSI solve, not of the phase
+    assert result.quality <= 1e-9
+    assert result.quality == pytest.approx(phase[-1].Q, rel=1e-12)  # the accepted iteration's own residual
+
+
+def test_the_linear_predictor_saves_real_coupling_iterations():
+    """The same trim without the predictor (``coupling.predictor = "none"``): the same alpha and eta to
+    1e-9 rad, with the frozen-deformation Jacobian's n solves on the real loop and more phase iterations
+    (measured: 12 aerodynamic solves against 9)."""
+    with_p = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
+    without = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous", "coupling.predictor": "none"}).run()
+    assert with_p.success and without.success
+    for name in ("alpha", "eta"):
+        assert with_p.inputs[name] == pytest.approx(without.inputs[name], abs=1e-9)
+    c_w, c_o = with_p.extra["coupling"], without.extra["coupling"]
+    assert c_o["predictor_solves"] == 0 and without.solver_stats["simultaneous_jacobian_solves"] == 2
+    assert with_p.solver_stats["simultaneous_jacobian_solves"] == 0
+    assert c_w["coupling_iterations"] < c_o["coupling_iterations"]
+
+
+def test_the_accepted_iteration_is_what_a_nested_solve_from_its_start_returns():
+    """Reference: ElasticCoupling.solve started at the phase's last deformation converges after one coupling
+    iteration (the one-iteration rule) with the very same coefficients and deformation as the accepted
+    equilibrium (to 1e-14)."""
+    case = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"})
+    result = case.run()
+    provider = case.model.aero
+    accepted = provider.last_result
+    assert accepted.reason == "simultaneous"
+    start = accepted.history[0].point_displacements_g
+    st = [result.inputs.get("alpha", 0.0), 0.0, 0.0, 0.0, 0.0]
+    key = next(k for k, v in provider._cache.items() if v[2] is accepted)
+    n_c = len(provider.control_names)
+    state, controls, V, mach = np.array(key[:5]), np.array(key[5:5 + n_c]), key[-2], key[-1]
+    assert state[0] == pytest.approx(st[0], abs=1e-15)
+    again = provider.coupling.solve(state, controls, V, mach, u0=start, options=provider.options)
+    assert again.iterations == 1 and again.converged
+    assert np.allclose(again.coefficients, accepted.coefficients, rtol=0, atol=1e-14)
+    assert np.allclose(again.point_displacements_g, accepted.point_displacements_g, rtol=0, atol=1e-14)
+
+
+def test_predictor_option_and_stand_in_checks():
+    """``coupling.predictor`` takes "linear" or "none" (a ModelError naming the key otherwise); a loop's
+    stand-in must share its lattice; the predictor's iterations do not count as aerodynamic solves."""
+    with pytest.raises(ModelError, match="coupling.predictor"):
+        load_case(ELASTIC, overrides={"coupling.predictor": "quadratic"})
+    case = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"})
+    provider = case.model.aero
+    loop = provider.simultaneous_loop()
+    state, controls, V, mach = np.zeros(5), np.zeros(len(provider.control_names)), 250.0, 0.85
+    pred = loop.predictor(state, controls, V, mach)
+    assert pred is not None and pred.predictor(state, controls, V, mach) is None  # no predictor of a predictor
+    assert loop.predictor(state, controls, V, mach).coupling is pred.coupling  # kept per Mach number
+    before = provider.n_coupling_iterations
+    pred.step(state, controls, V, mach, np.zeros(pred.shape))
+    assert provider.n_coupling_iterations == before and provider.n_predictor_solves == 1
+    assert not pred.accept(state, controls, V, mach, np.zeros(pred.shape))  # a predictor's state is no equilibrium
+    other = load_case(ELASTIC).model.aero.vlm
+    with pytest.raises(ModelError, match="one lattice"):
+        provider.coupling.with_loads_solver(other)
+    none = load_case(ELASTIC, overrides={"coupling.predictor": "none"}).model.aero
+    assert none.simultaneous_loop().predictor(state, controls, V, mach) is None
 
 
 def test_an_unconverged_phase_hands_over_to_the_nested_newton(monkeypatch):
@@ -81,8 +145,8 @@ def test_an_unconverged_phase_hands_over_to_the_nested_newton(monkeypatch):
     monkeypatch.setattr(simultaneous, "MAX_SECANTS", 0)
     init = SimultaneousLoop.__init__
 
-    def six_iterations(self, provider):
-        init(self, provider)
+    def six_iterations(self, provider, coupling=None):
+        init(self, provider, coupling)
         self.options = dataclasses.replace(provider.options, max_iterations=6)
 
     monkeypatch.setattr(SimultaneousLoop, "__init__", six_iterations)

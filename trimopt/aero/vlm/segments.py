@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import os
 import weakref
+from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -41,7 +42,7 @@ def prandtl_glauert_beta(mach) -> float:
 # --------------------------------------------------------------------------------------------
 # Wake topology: the unique vortex segments of the lattice
 # --------------------------------------------------------------------------------------------
-_MERGE_TOL = 1e-11  # nodes closer than this x lattice extent are one node (round-off of the mesher)
+_MERGE_TOL = 1e-11  # nodes closer than this x the surface extent are one node (round-off of the mesher)
 _SEG_CORE = 2e-12  # segment core: (|r_a| + |r_b|)^2 - l^2 <= 2 _SEG_CORE l^2 (on the segment to ~1e-6 l)
 
 
@@ -74,6 +75,8 @@ class _Block:
     qslot: np.ndarray
     chain_a: np.ndarray
     width2: np.ndarray
+    #: its :class:`_ScaledBlock` per Prandtl–Glauert scale (built on first use)
+    scaled: dict = field(default_factory=dict, repr=False)
 
     @property
     def contiguous(self) -> bool:
@@ -105,7 +108,7 @@ def wake_topology(lattice: Lattice) -> tuple:
     surface has ``n_e`` chains (``n_strips + 1`` on a connected surface, one trailing leg each),
     ``(L - 1) n_e`` chordwise segments and ``(n_e - 1) n_chord`` bound segments: about
     ``2 n_panels + n_strips`` unique segments instead of ``O(n_panels n_chord)`` horseshoe pieces.
-    Nodes are merged when they coincide to ``1e-11`` of the lattice extent (mesher round-off);
+    Nodes are merged when they coincide to ``1e-11`` of the surface's extent (mesher round-off);
     collinear nodes are dropped (a straight segment split at a point on it induces the same
     velocity, analytically).
     """
@@ -113,63 +116,84 @@ def wake_topology(lattice: Lattice) -> tuple:
     if cached is not None:
         return cached
     c = lattice.corners_g
-    extent = float(np.max(np.ptp(c.reshape(-1, 3), axis=0)))
-    tol = _MERGE_TOL * max(extent, 1.0)
     bounds = np.searchsorted(lattice.surface_index, np.arange(len(lattice.surfaces) + 1))
     blocks = []
     for k, surf in enumerate(lattice.surfaces):
         i0, i1 = int(bounds[k]), int(bounds[k + 1])
-        nc = surf.n_chord
-        ns = (i1 - i0) // nc
-        cs = c[i0:i1].reshape(ns, nc, 4, 3)
-        qa = lattice.vortex_a_g[i0:i1].reshape(ns, nc, 3)
-        qb = lattice.vortex_b_g[i0:i1].reshape(ns, nc, 3)
-        # candidate chains (2 per strip): rows x (LE, Q, TE) x xyz
-        ea = np.stack([cs[:, :, 0], qa, cs[:, :, 3]], axis=2)
-        eb = np.stack([cs[:, :, 1], qb, cs[:, :, 2]], axis=2)
-        shared = np.zeros(ns, dtype=bool)
-        if ns > 1:
-            gap = np.max(np.abs(ea[1:] - eb[:-1]), axis=(1, 2, 3))
-            shared[1:] = gap <= tol
-        keep = np.stack([~shared, np.ones(ns, dtype=bool)], axis=1).reshape(-1)
-        cand = np.stack([ea, eb], axis=1).reshape(2 * ns, nc, 3, 3)
-        chains = cand[keep]  # (n_e, nc, 3, 3)
-        pos = np.cumsum(keep) - 1
-        chain_a = pos[0::2]
-        # row-to-row continuity of the chains
-        if nc > 1:
-            te, le1 = chains[:, :-1, 2], chains[:, 1:, 0]
-            q0, q1 = chains[:, :-1, 1], chains[:, 1:, 1]
-            need_le = np.any(np.max(np.abs(te - le1), axis=-1) > tol, axis=0)
-            u = q1 - q0
-            u = u / np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), tol)
-            off = np.linalg.norm(np.cross(te - q0, u), axis=-1)
-            need_te = need_le | np.any(off > tol, axis=0)
+        tol = _MERGE_TOL * max(float(np.max(np.ptp(c[i0:i1].reshape(-1, 3), axis=0))), 1.0)
+        w2_strip = lattice.strip_width[lattice.strip_index[i0:i1:surf.n_chord]] ** 2
+        qa, qb = lattice.vortex_a_g[i0:i1], lattice.vortex_b_g[i0:i1]
+        # a surface that did not move (the tail and fin of a deformed wing) keeps its block (+ 0.0: -0.0 and
+        # 0.0, as a zero displacement leaves them, are one key)
+        key = (i0, i1, surf.n_chord, tol, *((a + 0.0).tobytes() for a in (c[i0:i1], qa, qb, w2_strip)))
+        blk = _SURFACE_BLOCKS.get(key)
+        if blk is None:
+            blk = _surface_block(c[i0:i1], qa, qb, surf.n_chord, tol, w2_strip, i0, i1)
+            _SURFACE_BLOCKS[key] = blk
+            while len(_SURFACE_BLOCKS) > _SURFACE_BLOCKS_KEPT:
+                _SURFACE_BLOCKS.popitem(last=False)
         else:
-            need_le = need_te = np.zeros(0, dtype=bool)
-        rows, kinds, qslot = [], [], []
-        for r in range(nc):  # loop over chordwise rows of one surface (not panels)
-            qslot.append(len(rows))
-            rows.append(r), kinds.append(1)
-            if r < nc - 1 and need_te[r]:
-                rows.append(r), kinds.append(2)
-            if r < nc - 1 and need_le[r]:
-                rows.append(r + 1), kinds.append(0)
-        rows.append(nc - 1), kinds.append(2)
-        # stored from the trailing edge forward (slot 0 = TE): tails are then plain cumulative sums
-        rows, kinds = np.array(rows[::-1]), np.array(kinds[::-1])
-        qslot = len(rows) - 1 - np.array(qslot)
-        nodes = chains[:, rows, kinds]  # (n_e, L, 3)
-        pair_on = ~((kinds[1:] == 2) & (kinds[:-1] == 0))  # pair p joins slots p+1 -> p (downstream)
-        # trailing-leg core: the narrowest strip touching the chain
-        w2_strip = lattice.strip_width[lattice.strip_index[i0:i1:nc]] ** 2
-        w2 = np.full(chains.shape[0], np.inf)
-        np.minimum.at(w2, chain_a, w2_strip)
-        np.minimum.at(w2, chain_a + 1, w2_strip)
-        blocks.append(_Block(slice(i0, i1), np.ascontiguousarray(nodes), pair_on, qslot, chain_a, w2))
+            _SURFACE_BLOCKS.move_to_end(key)
+        blocks.append(blk)
     out = tuple(blocks)
     _TOPOLOGY[lattice] = out
     return out
+
+
+#: Surface blocks of recent lattices, by their geometry (:func:`wake_topology`).
+_SURFACE_BLOCKS: OrderedDict = OrderedDict()
+_SURFACE_BLOCKS_KEPT = 64
+
+
+def _surface_block(c, qa, qb, nc: int, tol: float, w2_strip, i0: int, i1: int) -> _Block:
+    """The :class:`_Block` of one surface: corners ``c`` (n_s nc, 4, 3), bound-vortex ends ``qa``, ``qb``
+    (n_s nc, 3), squared strip widths ``w2_strip`` (n_s,), panels ``i0:i1`` (see :func:`wake_topology`)."""
+    ns = (i1 - i0) // nc
+    cs = c.reshape(ns, nc, 4, 3)
+    qa = qa.reshape(ns, nc, 3)
+    qb = qb.reshape(ns, nc, 3)
+    # candidate chains (2 per strip): rows x (LE, Q, TE) x xyz
+    ea = np.stack([cs[:, :, 0], qa, cs[:, :, 3]], axis=2)
+    eb = np.stack([cs[:, :, 1], qb, cs[:, :, 2]], axis=2)
+    shared = np.zeros(ns, dtype=bool)
+    if ns > 1:
+        gap = np.max(np.abs(ea[1:] - eb[:-1]), axis=(1, 2, 3))
+        shared[1:] = gap <= tol
+    keep = np.stack([~shared, np.ones(ns, dtype=bool)], axis=1).reshape(-1)
+    cand = np.stack([ea, eb], axis=1).reshape(2 * ns, nc, 3, 3)
+    chains = cand[keep]  # (n_e, nc, 3, 3)
+    pos = np.cumsum(keep) - 1
+    chain_a = pos[0::2]
+    # row-to-row continuity of the chains
+    if nc > 1:
+        te, le1 = chains[:, :-1, 2], chains[:, 1:, 0]
+        q0, q1 = chains[:, :-1, 1], chains[:, 1:, 1]
+        need_le = np.any(np.max(np.abs(te - le1), axis=-1) > tol, axis=0)
+        u = q1 - q0
+        u = u / np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), tol)
+        off = np.linalg.norm(np.cross(te - q0, u), axis=-1)
+        need_te = need_le | np.any(off > tol, axis=0)
+    else:
+        need_le = need_te = np.zeros(0, dtype=bool)
+    rows, kinds, qslot = [], [], []
+    for r in range(nc):  # loop over chordwise rows of one surface (not panels)
+        qslot.append(len(rows))
+        rows.append(r), kinds.append(1)
+        if r < nc - 1 and need_te[r]:
+            rows.append(r), kinds.append(2)
+        if r < nc - 1 and need_le[r]:
+            rows.append(r + 1), kinds.append(0)
+    rows.append(nc - 1), kinds.append(2)
+    # stored from the trailing edge forward (slot 0 = TE): tails are then plain cumulative sums
+    rows_a, kinds_a = np.array(rows[::-1]), np.array(kinds[::-1])
+    qslot_a = len(rows_a) - 1 - np.array(qslot)
+    nodes = chains[:, rows_a, kinds_a]  # (n_e, L, 3)
+    pair_on = ~((kinds_a[1:] == 2) & (kinds_a[:-1] == 0))  # pair p joins slots p+1 -> p (downstream)
+    # trailing-leg core: the narrowest strip touching the chain
+    w2 = np.full(chains.shape[0], np.inf)
+    np.minimum.at(w2, chain_a, w2_strip)
+    np.minimum.at(w2, chain_a + 1, w2_strip)
+    return _Block(slice(i0, i1), np.ascontiguousarray(nodes), pair_on, qslot_a, chain_a, w2)
 
 
 def _plucker(a, b):
@@ -224,40 +248,49 @@ def _scaled_blocks(lattice: Lattice, scale: np.ndarray) -> list:
 
 
 def _build_scaled_blocks(lattice: Lattice, scale: np.ndarray) -> list:
+    """The scaled blocks of the lattice's surfaces, each built once per block (blocks are shared by the
+    lattices whose surface did not move: :func:`wake_topology`)."""
+    key = tuple(float(v) for v in scale)
     out = []
     for b in wake_topology(lattice):
-        Xs = (b.nodes_g * scale)[:, ::-1]  # leading edge first
-        origin = Xs.reshape(-1, 3).mean(axis=0)
-        Xs = Xs - origin
-        n_e, L = Xs.shape[:2]
-        nc = b.qslot.size
-        qs = L - 1 - b.qslot  # slots of the rows (increasing)
-        pt = np.empty((6, n_e, L))
-        pc = _plucker(Xs[:, :-1], Xs[:, 1:])  # (6, n_e, L - 1), downstream direction
-        pc[:, :, ~b.pair_on[::-1]] = 0.0
-        pt[:, :, :-1] = pc
-        te = Xs[:, -1]
-        pt[:, :, -1] = _plucker(te, te + np.array([1.0, 0.0, 0.0]))
-        flat = Xs.reshape(-1, 3)
-        lc = np.sum((flat[1:] - flat[:-1]) ** 2, axis=-1)
-        tc = 2.0 * _SEG_CORE * lc
-        lc[L - 1 :: L], tc[L - 1 :: L] = 0.0, -1.0  # no segments (the legs' slots)
-        pb = _plucker(Xs[:-1], Xs[1:])  # (6, n_e - 1, L), edge a -> edge b
-        is_q = np.zeros(L, dtype=bool)
-        is_q[qs] = True
-        pb[:, :, ~is_q] = 0.0
-        lb = np.sum(pb[:3] ** 2, axis=0)
-        tb = np.where(is_q, 2.0 * _SEG_CORE * lb, -1.0)
-        tri = (np.arange(L)[:, None] >= qs[None, :]).astype(float)
-        out.append(
-            _ScaledBlock(
-                block=b, origin=origin, X=tuple(np.ascontiguousarray(flat[:, i]) for i in range(3)), shape=(n_e, L),
-                pl_tail=pt.reshape(6, -1), len2_chord=lc, thr_chord=tc, core2_leg=(_CORE**2) * b.width2, tri=tri,
-                q=slice(0, nc) if b.straight else qs, pl_bound=pb.reshape(6, -1), len2_bound=lb.reshape(-1),
-                thr_bound=tb.reshape(-1),
-            )
-        )
+        sb = b.scaled.get(key)
+        if sb is None:
+            sb = b.scaled[key] = _scaled_block(b, scale)
+        out.append(sb)
     return out
+
+
+def _scaled_block(b: _Block, scale: np.ndarray) -> _ScaledBlock:
+    """One block in coordinates stretched by ``scale`` (3,) about its centroid (:class:`_ScaledBlock`)."""
+    Xs = (b.nodes_g * scale)[:, ::-1]  # leading edge first
+    origin = Xs.reshape(-1, 3).mean(axis=0)
+    Xs = Xs - origin
+    n_e, L = Xs.shape[:2]
+    nc = b.qslot.size
+    qs = L - 1 - b.qslot  # slots of the rows (increasing)
+    pt = np.empty((6, n_e, L))
+    pc = _plucker(Xs[:, :-1], Xs[:, 1:])  # (6, n_e, L - 1), downstream direction
+    pc[:, :, ~b.pair_on[::-1]] = 0.0
+    pt[:, :, :-1] = pc
+    te = Xs[:, -1]
+    pt[:, :, -1] = _plucker(te, te + np.array([1.0, 0.0, 0.0]))
+    flat = Xs.reshape(-1, 3)
+    lc = np.sum((flat[1:] - flat[:-1]) ** 2, axis=-1)
+    tc = 2.0 * _SEG_CORE * lc
+    lc[L - 1 :: L], tc[L - 1 :: L] = 0.0, -1.0  # no segments (the legs' slots)
+    pb = _plucker(Xs[:-1], Xs[1:])  # (6, n_e - 1, L), edge a -> edge b
+    is_q = np.zeros(L, dtype=bool)
+    is_q[qs] = True
+    pb[:, :, ~is_q] = 0.0
+    lb = np.sum(pb[:3] ** 2, axis=0)
+    tb = np.where(is_q, 2.0 * _SEG_CORE * lb, -1.0)
+    tri = (np.arange(L)[:, None] >= qs[None, :]).astype(float)
+    return _ScaledBlock(
+        block=b, origin=origin, X=tuple(np.ascontiguousarray(flat[:, i]) for i in range(3)), shape=(n_e, L),
+        pl_tail=pt.reshape(6, -1), len2_chord=lc, thr_chord=tc, core2_leg=(_CORE**2) * b.width2, tri=tri,
+        q=slice(0, nc) if b.straight else qs, pl_bound=pb.reshape(6, -1), len2_bound=lb.reshape(-1),
+        thr_bound=tb.reshape(-1),
+    )
 
 
 def _segment_kernel(na, nb, len2, thr, out=None):

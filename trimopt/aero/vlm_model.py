@@ -454,6 +454,7 @@ class CallbackVLM(LatticeProvider):
         self._init_lattice(lattice, reference, control_names, rotate_geometry, rho, fd_method, fd_step,
                            cache_size, name)
         self.n_matrix_builds = 0
+        self._last_system = None
 
     def set_deformation(self, dx_corners_g=None):
         """As :meth:`LatticeProvider.set_deformation`; also drops the factored systems of the old shape."""
@@ -468,7 +469,9 @@ class CallbackVLM(LatticeProvider):
             self._cache.move_to_end(key)
             return self._cache[key]
         lat = self.current_lattice(controls)
-        system = build_system(lat, mach)
+        # the last system built keeps what did not move (a coupling loop: the tail and fin)
+        system = build_system(lat, mach, previous=self._last_system)
+        self._last_system = system
         self.n_matrix_builds += 1
         self._remember(key, system)
         return system

@@ -189,3 +189,34 @@ def test_surfaces_that_did_not_move_keep_their_blocks():
     fresh = lat.deformed(dx)  # a new lattice object: nothing kept
     assert wake_topology(fresh)[1] is not b0[1]
     assert np.array_equal(build_system(fresh, mach=0.5).A, A_kept)
+
+
+def test_a_system_keeps_the_influence_of_what_did_not_move():
+    """build_system(..., previous=...) on a wing deformed symmetrically (a coupling loop's next lattice)
+    copies the tail and fin part of the influence rows (on this aircraft 14 %: those rows times those
+    columns), and gives the rows of a build from scratch bit for bit; the midpoint velocities of a
+    circulation, with the unmoved part through its small stored field, agree to 1e-12 (summation order),
+    also one lattice further on (the stored part carried along). When then only the tail rotates, the wing
+    and the fin are kept instead; at another Mach number nothing."""
+    surfaces, _ = small_aircraft(controls=False)
+    lat = build_lattice(surfaces)
+    wing = lat.surface_index == 0
+    dx = np.zeros_like(lat.corners_g)
+    dx[wing, :, 2] = 0.01 * lat.corners_g[wing, :, 1] ** 2  # bending, mirror-symmetric
+    s0 = build_system(lat, mach=0.5)
+    s1 = build_system(lat.deformed(dx), mach=0.5, previous=s0)
+    fresh = build_system(lat.deformed(dx), mach=0.5)
+    assert s1.kept_fraction > 0.05 and fresh.kept_fraction == 0.0
+    assert np.array_equal(s1.A_rows, fresh.A_rows)
+    G = np.random.default_rng(2).normal(size=lat.n_panels)
+    ref = fresh.mid_velocity_perp(G, direct=True)
+    assert np.allclose(s1.mid_velocity_perp(G, direct=True), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    s2 = build_system(lat.deformed(2 * dx), mach=0.5, previous=s1)
+    ref2 = build_system(lat.deformed(2 * dx), mach=0.5).mid_velocity_perp(G, direct=True)
+    assert s2._store["kept_mid"]["field"] is s1._store["kept_mid"]["field"]
+    assert np.allclose(s2.mid_velocity_perp(G, direct=True), ref2, rtol=0, atol=1e-12 * np.abs(ref2).max())
+    tail_too = lat.deformed(dx).deflect({"eta": 0.02})
+    s3 = build_system(tail_too, mach=0.5, previous=s1)
+    assert np.array_equal(s3.A_rows, build_system(tail_too, mach=0.5).A_rows)
+    assert s3.kept_fraction > s1.kept_fraction  # the wing (most of it) did not move this time
+    assert build_system(lat.deformed(dx), mach=0.6, previous=s0).kept_fraction == 0.0  # another Mach number

@@ -421,7 +421,7 @@ def _weighted_field(Ps, Et, sbs, W):
     m, npj = Et.shape[:2]
     k = W.shape[1]
     out = np.zeros((npj, m, k))
-    per_point = max(sb.pl_tail.shape[1] + sb.pl_bound.shape[1] for sb in sbs)
+    per_point = max((sb.pl_tail.shape[1] + sb.pl_bound.shape[1] for sb in sbs), default=1)
     bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
     for sb in sbs:
         tails, bound = _block_strengths(sb, W[sb.block.panels])
@@ -475,7 +475,8 @@ def _map_blocks(fn, starts):
             pass
 
 
-def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0, weights=None) -> np.ndarray:
+def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0, weights=None,
+                    blocks=None, known=None) -> np.ndarray:
     """Projected velocity induced by the unit horseshoes of every panel.
 
     ``F[p, i, j] = v_j(points_g[i]) . directions_g[i, p]`` with ``v_j`` the velocity per unit
@@ -499,6 +500,13 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
         Return ``F @ weights`` (n_proj, m) or (n_proj, m, k) instead: the velocities of given
         circulation distributions, evaluated over the unique segments with their net circulations
         (F is never formed; about a third of the work of F for a few distributions).
+    blocks : sequence of int, optional
+        Only the horseshoes of these surface blocks (indices into :func:`wake_topology`); the columns of
+        the others are zero (their weights are ignored).
+    known : (out, rows, blocks), optional
+        Without ``weights``: ``out`` (n_proj, m, n) already holds the field of the surface blocks ``blocks``
+        at the points ``rows`` ((m,) bool), which is then not evaluated again (where a block of points holds
+        only such rows); ``out`` is filled and returned.
 
     Returns
     -------
@@ -516,6 +524,8 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     Ps = P * scale
     n = lattice.n_panels
     sbs = _scaled_blocks(lattice, scale)
+    if blocks is not None:
+        sbs = [sbs[k] for k in blocks]
     if weights is not None:
         W = np.asarray(weights, dtype=float)
         out = _weighted_field(Ps, Et, sbs, W.reshape(n, -1))
@@ -524,20 +534,35 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     for sb in sbs:  # per surface: point rows of the Plücker products
         Pb = Ps - sb.origin
         pre.append((Pb, np.concatenate([np.cross(Pb[:, None, :], Et), Et], axis=-1) / (2.0 * np.pi)))
-    per_point = max(sb.pl_tail.shape[1] + sb.pl_bound.shape[1] for sb in sbs) * npj
+    per_point = max((sb.pl_tail.shape[1] + sb.pl_bound.shape[1] for sb in sbs), default=1) * npj
     bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
-    out = np.empty((npj, m, n))
+    if known is not None:
+        out, known_rows, known_blocks = known
+        known_ids = {id(sbs[k].block) for k in known_blocks}
+    else:
+        out = np.empty((npj, m, n)) if blocks is None else np.zeros((npj, m, n))
+        known_rows, known_ids = None, set()
 
-    def run(i0):
-        i1 = min(m, i0 + bs)
+    if known_rows is None:
+        spans = [(i0, min(m, i0 + bs)) for i0 in range(0, m, bs)]
+    else:  # blocks of points within runs of known / unknown rows
+        edges = np.flatnonzero(np.diff(known_rows.astype(np.int8))) + 1
+        cuts = np.concatenate([[0], edges, [m]])
+        spans = [(i0, min(b, i0 + bs)) for a, b in zip(cuts[:-1], cuts[1:]) for i0 in range(int(a), int(b), bs)]
+
+    def run(span):
+        i0, i1 = span
+        all_known = known_rows is not None and bool(known_rows[i0:i1].all())
         for sb, (Pb, U) in zip(sbs, pre):
+            if all_known and id(sb.block) in known_ids:
+                continue
             ns, nc = sb.block.chain_a.size, sb.tri.shape[1]
             dst = out[:, i0:i1, sb.block.panels].transpose(1, 0, 2).reshape(i1 - i0, npj, ns, nc)
             if not np.shares_memory(dst, out):  # must write into ``out`` (a view, as on every numpy >= 1.24)
                 raise RuntimeError("field block is not a view of the output array")
             _field_chunk(Pb[i0:i1], U[i0:i1], sb, dst)
 
-    _map_blocks(run, range(0, m, bs))  # blocks of field points (memory bound), not a loop over panels
+    _map_blocks(run, spans)  # blocks of field points (memory bound), not a loop over panels
     return out
 
 

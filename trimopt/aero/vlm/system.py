@@ -11,7 +11,7 @@ import numpy as np
 from trimopt.aero.lattice import Lattice
 from trimopt.aero.vlm.budget import check_budget
 from trimopt.aero.vlm.core import core_correction, core_trefftz_correction, has_core_pairs
-from trimopt.aero.vlm.segments import _check_mach, horseshoe_field, induced_velocity, trefftz_matrix
+from trimopt.aero.vlm.segments import _check_mach, horseshoe_field, induced_velocity, trefftz_matrix, wake_topology
 from trimopt.aero.vlm.solvers import make_solver
 from trimopt.aero.vlm.symmetry import _REFLECT, _Mirror, mirror_map
 
@@ -85,6 +85,8 @@ class VLMSystem:
     _store: dict = field(default_factory=dict, repr=False)  # lazily built W_mid_perp
     #: panels whose equation is a zero net strip circulation (no-wake strips' trailing-edge panels)
     constrained: np.ndarray | None = None
+    #: share of ``A_rows`` copied from the ``previous`` system of :func:`build_system` (not evaluated)
+    kept_fraction: float = 0.0
 
     @property
     def W_mid_perp(self) -> np.ndarray:
@@ -161,7 +163,7 @@ class VLMSystem:
             Gk = G.reshape(G.shape[0], -1)
             k = Gk.shape[1]
             Wk = Gk if mir is None else np.concatenate([Gk, PG.reshape(Gk.shape)], axis=1)
-            f = horseshoe_field(lat.mid_g[rows], self.mid_basis_g[rows], lat, self.mach, weights=Wk)
+            f = self._mid_direct(Wk)
             if "core_mid_perp" in self._store:
                 f = f + np.einsum("prj,jk->prk", self._store["core_mid_perp"], Wk)
             w.reshape(2, G.shape[0], k)[:, rows] = f[..., :k]
@@ -173,6 +175,27 @@ class VLMSystem:
             if mir is not None:  # w(G) at image points: s (W_rows P G) with s = +1 on pairs
                 w[p, mir.image] = self.W_mid_perp[p, : mir.pair.size] @ PG
         return w
+
+    def _mid_direct(self, Wk) -> np.ndarray:
+        """``W_mid_perp @ Wk`` (2, n_r, k) by the direct pass; with a kept part (:func:`build_system`'s
+        ``previous``), the surfaces that did not move act on the midpoints that did not move through their
+        small stored field, carried from system to system."""
+        lat, rows, m = self.lattice, self.rows, self.mach
+        kept = self._store.get("kept_mid")
+        if kept is None:
+            return horseshoe_field(lat.mid_g[rows], self.mid_basis_g[rows], lat, m, weights=Wk)
+        fixed_r, fixed_b, moved_b, cols = kept["rows"], kept["fixed"], kept["moved"], kept["columns"]
+        if kept.get("field") is None:
+            still = rows[fixed_r]
+            kept["field"] = horseshoe_field(lat.mid_g[still], self.mid_basis_g[still], lat, m,
+                                            blocks=fixed_b)[:, :, cols]
+        f = horseshoe_field(lat.mid_g[rows], self.mid_basis_g[rows], lat, m, weights=Wk, blocks=moved_b)
+        moved = rows[~fixed_r]
+        if moved.size:
+            f[:, ~fixed_r] += horseshoe_field(lat.mid_g[moved], self.mid_basis_g[moved], lat, m, weights=Wk,
+                                              blocks=fixed_b)
+        f[:, fixed_r] += kept["field"] @ Wk[cols]
+        return f
 
     def mid_cross_l(self, G, direct: bool | None = None) -> np.ndarray:
         """``w(G)_i x l_i`` (n, 3) or (n, 3, k) for circulations ``G`` (n,) or (n, k) [1/m · m/s · m].
@@ -193,8 +216,37 @@ class VLMSystem:
         return induced_velocity(self.lattice.mid_g, self.lattice, self.mach)
 
 
+def _kept_influence(previous: VLMSystem | None, lattice: Lattice, mach: float, rows: np.ndarray):
+    """What of ``previous.A_rows`` a new lattice can keep: ``(fixed_rows (n_r,) bool, fixed_blocks, moved_blocks,
+    fixed_columns)``, or None.
+
+    A row is kept where its control point and normal are bit for bit those of ``previous``, a block of
+    columns where its surface's segment block is the very same (:func:`~trimopt.aero.vlm.segments.wake_topology`
+    keeps the block of a surface that did not move): the tail and fin of a deforming wing. Not with AVL's
+    vortex cores between components or no-wake strips (their rows are not plain influence).
+    """
+    if previous is None or previous.mach != mach or previous.W_cp is not None:
+        return None
+    old = previous.lattice
+    if old.n_panels != lattice.n_panels or not np.array_equal(previous.rows, rows) \
+            or previous.constrained is not None or not np.all(lattice.sheds_wake) \
+            or has_core_pairs(lattice) or has_core_pairs(old):
+        return None
+    new_b, old_b = wake_topology(lattice), wake_topology(old)
+    if len(new_b) != len(old_b):
+        return None
+    fixed_b = [k for k, (a, b) in enumerate(zip(new_b, old_b)) if a is b]
+    fixed_r = np.all(lattice.control_g[rows] == old.control_g[rows], axis=1) \
+        & np.all(lattice.normal_g[rows] == old.normal_g[rows], axis=1)
+    if not fixed_b or not fixed_r.any():
+        return None
+    idx = np.arange(lattice.n_panels)
+    cols = np.concatenate([idx[new_b[k].panels] for k in fixed_b])
+    return fixed_r, fixed_b, [k for k in range(len(new_b)) if k not in fixed_b], cols
+
+
 def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = False,
-                 symmetry: bool = True, solver: str = "auto") -> VLMSystem:
+                 symmetry: bool = True, solver: str = "auto", previous: VLMSystem | None = None) -> VLMSystem:
     """Build and factor (or precondition) the influence matrix and build the Trefftz matrix.
 
     The midpoint velocities :attr:`VLMSystem.W_mid_perp` are built on first use.
@@ -202,11 +254,16 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     ``symmetry=False`` ignores a mirror symmetry of the lattice (full rows, one system).
     ``solver``: ``"auto"`` (dense LU up to :data:`~trimopt.aero.vlm.solvers.DIRECT_LIMIT` unknowns per
     system, block-Jacobi GMRES beyond), ``"lu"`` or ``"gmres"``.
+    ``previous``: the system of an earlier state of this lattice (a coupling loop's last iterate); the
+    influence of its surfaces that did not move on its rows that did not move is copied from it instead of
+    evaluated (:func:`_kept_influence`; the same numbers): :attr:`VLMSystem.kept_fraction` says how much.
     """
     m = _check_mach(mach)
     t0 = time.perf_counter()
     n = lattice.n_panels
     W_cp = None
+    kept_fraction = 0.0
+    kept = None
     mir = mirror_map(lattice) if symmetry and not keep_cp_velocity else None
     check_budget(lattice, n if mir is None else len(mir.rows), keep_cp_velocity, solver)  # before allocating
     core = has_core_pairs(lattice)
@@ -217,7 +274,17 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
         rows, A = np.arange(n), np.einsum("ijk,ik->ij", W_cp, lattice.normal_g)
     else:
         rows = np.arange(n) if mir is None else mir.rows
-        A = horseshoe_field(lattice.control_g[rows], lattice.normal_g[rows, None, :], lattice, m)[0]
+        kept = _kept_influence(previous, lattice, m, rows)
+        if kept is None:
+            A = horseshoe_field(lattice.control_g[rows], lattice.normal_g[rows, None, :], lattice, m)[0]
+        else:
+            fixed_r, fixed_b, _, cols = kept
+            A = np.empty((1, rows.size, n))
+            still = np.flatnonzero(fixed_r)
+            A[0, still[:, None], cols] = previous.A_rows[still[:, None], cols]
+            A = horseshoe_field(lattice.control_g[rows], lattice.normal_g[rows, None, :], lattice, m,
+                                known=(A, fixed_r, fixed_b))[0]
+            kept_fraction = fixed_r.sum() * cols.size / (rows.size * n)
         if core:  # AVL's finite vortex core between COMPONENTs
             A += core_correction(lattice.control_g[rows], lattice.component[rows], lattice, m,
                                  directions_g=lattice.normal_g[rows, None, :])[0]
@@ -238,6 +305,15 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     if mir is not None:
         basis[mir.image] = basis[mir.pair] * _REFLECT
     store = {}
+    if kept is not None:  # the midpoints that did not move (their stored field comes along when it is the same)
+        _, fixed_b, moved_b, cols = kept
+        old, old_basis = previous.lattice, previous.mid_basis_g
+        mid_r = np.all(lattice.mid_g[rows] == old.mid_g[rows], axis=1) \
+            & np.all((basis[rows] == old_basis[rows]).reshape(rows.size, -1), axis=1)
+        before = previous._store.get("kept_mid")
+        same = before is not None and np.array_equal(before["rows"], mid_r) and before["fixed"] == fixed_b
+        store["kept_mid"] = {"rows": mid_r, "fixed": fixed_b, "moved": moved_b, "columns": cols,
+                             "field": before.get("field") if same else None}
     if core:
         store["core_mid_perp"] = core_correction(lattice.mid_g[rows], lattice.component[rows], lattice, m,
                                                  directions_g=basis[rows])
@@ -266,5 +342,6 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     return VLMSystem(
         lattice=lattice, mach=m, mirror=mir, rows=rows, A_rows=A, lu=lu, mid_basis_g=basis,
         M_trefftz=M, W_cp=W_cp, timings=dict(influence=t1 - t0, trefftz=t2 - t1, factor=t3 - t2),
+        kept_fraction=float(kept_fraction),
         _store=store, constrained=constrained,
     )

@@ -159,7 +159,7 @@ class VLMSystem:
         mir = self.mirror
         PG = None if mir is None else mir.P(G)
         if direct:
-            lat, rows = self.lattice, self.rows
+            rows = self.rows
             Gk = G.reshape(G.shape[0], -1)
             k = Gk.shape[1]
             Wk = Gk if mir is None else np.concatenate([Gk, PG.reshape(Gk.shape)], axis=1)

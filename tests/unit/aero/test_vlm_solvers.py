@@ -83,3 +83,44 @@ def test_many_right_hand_sides_at_once_are_factored_after_the_first_columns(monk
     one = BlockJacobiGMRES(M, block=32)
     one.solve(B[:, :1])
     assert one._fallback is None
+
+
+def test_refinement_with_a_nearby_lu_gives_the_lus_answers():
+    """Reference: the LU of M itself. Refined with the LU of a matrix 1e-3 away, the solution of one and of
+    several right-hand sides agrees to 1e-12 relative in a few steps (no factorisation); with the LU of a
+    matrix that does not contract (M - M0 as large as M) M is factored after all, with the same answers."""
+    rng = np.random.default_rng(5)
+    n = 120
+    M0 = rng.normal(size=(n, n)) + 12.0 * np.eye(n)
+    M = M0 + 1e-3 * rng.normal(size=(n, n))
+    b = rng.normal(size=(n, 3))
+    exact = np.linalg.solve(M, b)
+    near = vlm_solvers.RefinedLU(M, DenseLU(M0))
+    x = near.solve(b)
+    assert near.own is None and 1 <= near.steps[-1] <= vlm_solvers.REFINE_STEPS
+    assert np.allclose(x, exact, rtol=0, atol=1e-12 * np.abs(exact).max())
+    assert np.allclose(near.solve(b[:, 0]), exact[:, 0], rtol=0, atol=1e-12 * np.abs(exact).max())
+    far = vlm_solvers.RefinedLU(M, DenseLU(rng.normal(size=(n, n)) + 12.0 * np.eye(n)))
+    y = far.solve(b)
+    assert far.own is not None and far.lu is far.own and far.M is None
+    assert np.allclose(y, exact, rtol=0, atol=1e-12 * np.abs(exact).max())
+    assert isinstance(make_solver(M, near=DenseLU(M0)), vlm_solvers.RefinedLU)
+    assert isinstance(make_solver(M, near=DenseLU(M0[:-1, :-1])), DenseLU)  # another shape: its own LU
+
+
+def test_a_systems_next_state_refines_with_its_lu():
+    """build_system(previous=...) on the next state of a lattice (the wing bent a little more) refines with
+    the previous LUs: the circulation and coefficients equal those of a fresh factorisation to 1e-12."""
+    lat, ref = _wing(dihedral=1.0)
+    wing = lat.surface_index == 0
+    dx = np.zeros_like(lat.corners_g)
+    dx[wing, :, 2] = 2e-3 * lat.corners_g[wing, :, 1] ** 2
+    s0 = build_system(lat.deformed(dx), mach=0.5)
+    s1 = build_system(lat.deformed(1.01 * dx), mach=0.5, previous=s0)
+    fresh = build_system(lat.deformed(1.01 * dx), mach=0.5)
+    assert all(isinstance(s, vlm_solvers.RefinedLU) for s in s1.lu) and all(isinstance(s, DenseLU) for s in fresh.lu)
+    for state in ((0.08, 0.0, 0.0, 0.0, 0.0), (0.05, 0.1, 0.2, 0.05, -0.1)):
+        a = solve_vlm(s1.lattice, ref, 60.0, *state, mach=0.5, system=s1)
+        b = solve_vlm(fresh.lattice, ref, 60.0, *state, mach=0.5, system=fresh)
+        assert np.allclose(a.gamma, b.gamma, rtol=0, atol=1e-12 * np.abs(b.gamma).max())
+        assert np.allclose(a.coefficients, b.coefficients, rtol=0, atol=1e-12)

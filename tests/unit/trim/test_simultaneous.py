@@ -97,8 +97,8 @@ def test_the_linear_predictor_saves_real_coupling_iterations():
 
 def test_the_accepted_iteration_is_what_a_nested_solve_from_its_start_returns():
     """Reference: ElasticCoupling.solve started at the phase's last deformation converges after one coupling
-    iteration (the one-iteration rule) with the very same coefficients and deformation as the accepted
-    equilibrium (to 1e-14)."""
+    iteration (the one-iteration rule) with the same coefficients and deformation as the accepted
+    equilibrium (to 1e-12: the influence solves refine with nearby LUs, ~1e-14)."""
     case = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"})
     result = case.run()
     provider = case.model.aero
@@ -112,8 +112,9 @@ def test_the_accepted_iteration_is_what_a_nested_solve_from_its_start_returns():
     assert state[0] == pytest.approx(st[0], abs=1e-15)
     again = provider.coupling.solve(state, controls, V, mach, u0=start, options=provider.options)
     assert again.iterations == 1 and again.converged
-    assert np.allclose(again.coefficients, accepted.coefficients, rtol=0, atol=1e-14)
-    assert np.allclose(again.point_displacements_g, accepted.point_displacements_g, rtol=0, atol=1e-14)
+    assert np.allclose(again.coefficients, accepted.coefficients, rtol=0, atol=1e-12)
+    u = accepted.point_displacements_g
+    assert np.allclose(again.point_displacements_g, u, rtol=0, atol=1e-12 * np.abs(u).max())
 
 
 def test_predictor_option_and_stand_in_checks():

@@ -14,6 +14,11 @@ mean rate, reach the LU's cost (:data:`LU_PRODUCTS_PER_UNKNOWN` ``× n`` product
 rule, never more than about twice the cheaper path. Measured on one core, one-off solves of a wing
 (influence + solver + loads): 1600 panels (800 unknowns per half system) LU 0.117 s, GMRES 0.111 s;
 3600: 0.70 vs 0.45 s; 6400: 2.94 vs 1.43 s.
+
+The next state of a lattice (a coupling loop's next iterate) need not be factored: iterative refinement
+with the LU of the last one (:class:`RefinedLU`, ``make_solver(..., near=...)``) takes 3–5 steps of a
+product and a back-substitution (a 324-unknown half system of the transport: 0.34 against 1.09 ms). On
+the transport's nested elastic trim 8 of its 70 half systems are factored, on the simultaneous one 4 of 20.
 """
 
 from __future__ import annotations
@@ -31,6 +36,10 @@ LU_PRODUCTS_PER_UNKNOWN = 0.03
 BLOCK = 256
 #: Relative residual of the GMRES solves.
 RTOL = 1e-12
+#: Relative residual of the refined solves (:class:`RefinedLU`), and the steps before a system is
+#: factored after all.
+REFINE_RTOL = 1e-14
+REFINE_STEPS = 6
 
 
 class DenseLU:
@@ -162,15 +171,78 @@ class BlockJacobiGMRES:
         return out
 
 
-def make_solver(M: np.ndarray, method: str = "auto", in_place: bool = False):
-    """The solver of ``M x = b``: ``"lu"``, ``"gmres"`` or ``"auto"`` (LU up to :data:`DIRECT_LIMIT` unknowns)."""
+class RefinedLU:
+    """``M x = b`` by iterative refinement with the LU of a nearby matrix (an earlier coupling iterate's).
+
+    ``x ← x + M₀⁻¹ (b − M x)`` contracts by about ``‖M₀⁻¹ (M₀ − M)‖`` per step: a few steps when the lattice
+    has hardly changed. If a right-hand side is not solved to :data:`REFINE_RTOL` within :data:`REFINE_STEPS`
+    steps, ``M`` is factored after all (one step costs a product and a back-substitution, about
+    ``1/(2 n)`` of the LU: rent or buy); that LU is then the one the next system refines with.
+
+    Parameters
+    ----------
+    M : numpy.ndarray (m, m)
+        Row-major matrix (kept for the residuals).
+    base : DenseLU
+        The LU of a matrix of the same shape.
+    in_place : bool
+        When it factors ``M`` after all, it may do so in ``M``'s memory.
+
+    Attributes
+    ----------
+    steps : list of int
+        Refinement steps of each right-hand side solved by refinement.
+    """
+
+    kind = "refined"
+
+    def __init__(self, M: np.ndarray, base: DenseLU, in_place: bool = False):
+        self.M: np.ndarray | None = M
+        self.base, self._in_place = base, bool(in_place)
+        self.own: DenseLU | None = None
+        self.steps: list[int] = []
+
+    @property
+    def lu(self) -> DenseLU:
+        """The LU this solver uses (the base, or its own once it factored)."""
+        return self.base if self.own is None else self.own
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """``M^-1 b`` for (m,) or (m, k)."""
+        if self.own is not None:
+            return self.own.solve(b)
+        b = np.asarray(b, dtype=float)
+        scale = np.linalg.norm(b, axis=0)
+        M = self.M
+        assert M is not None  # kept until the solver factors its own
+        x = self.base.solve(b)
+        for step in range(1, REFINE_STEPS + 1):
+            r = b - M @ x
+            if np.all(np.linalg.norm(r, axis=0) <= REFINE_RTOL * scale):
+                self.steps.append(step)
+                return x
+            x = x + self.base.solve(r)
+        self.own = DenseLU(M, in_place=self._in_place)  # not contracting fast enough: buy
+        self.M = None
+        return self.own.solve(b)
+
+
+def make_solver(M: np.ndarray, method: str = "auto", in_place: bool = False, near: DenseLU | None = None):
+    """The solver of ``M x = b``: ``"lu"``, ``"gmres"`` or ``"auto"`` (LU up to :data:`DIRECT_LIMIT` unknowns).
+
+    ``near``: the LU of a nearby matrix of the same shape (an earlier iterate's); an ``"auto"`` or ``"lu"``
+    solver then refines with it (:class:`RefinedLU`) instead of factoring ``M``.
+    """
     if method == "auto":
         method = "lu" if M.shape[0] <= DIRECT_LIMIT else "gmres"
     if method == "lu":
+        if near is not None and near._lu[0].shape == M.shape:
+            return RefinedLU(M, near, in_place=in_place)
         return DenseLU(M, in_place=in_place)
     if method == "gmres":
         return BlockJacobiGMRES(M, in_place=in_place)
     raise ValueError(f"unknown solver method {method!r}; expected 'auto', 'lu' or 'gmres'")
 
 
-__all__ = ["BLOCK", "DIRECT_LIMIT", "LU_PRODUCTS_PER_UNKNOWN", "RTOL", "BlockJacobiGMRES", "DenseLU", "make_solver"]
+__all__ = ["BLOCK", "DIRECT_LIMIT", "LU_PRODUCTS_PER_UNKNOWN", "REFINE_RTOL", "REFINE_STEPS", "RTOL", "BlockJacobiGMRES", "DenseLU",
+           "RefinedLU", "make_solver"]

@@ -12,7 +12,7 @@ from trimopt.aero.lattice import Lattice
 from trimopt.aero.vlm.budget import check_budget
 from trimopt.aero.vlm.core import core_correction, core_trefftz_correction, has_core_pairs
 from trimopt.aero.vlm.segments import _check_mach, horseshoe_field, induced_velocity, trefftz_matrix, wake_topology
-from trimopt.aero.vlm.solvers import make_solver
+from trimopt.aero.vlm.solvers import DenseLU, RefinedLU, make_solver
 from trimopt.aero.vlm.symmetry import _REFLECT, _Mirror, mirror_map
 
 
@@ -245,6 +245,19 @@ def _kept_influence(previous: VLMSystem | None, lattice: Lattice, mach: float, r
     return fixed_r, fixed_b, [k for k in range(len(new_b)) if k not in fixed_b], cols
 
 
+def _nearby_lu(previous: VLMSystem | None, mach: float, rows: np.ndarray, mirror) -> tuple:
+    """The dense LUs of ``previous`` (per system: ``(sym, anti)`` with symmetry) for a new state of its lattice
+    to refine with (:class:`~trimopt.aero.vlm.solvers.RefinedLU`); Nones where there is none."""
+    if previous is None or previous.mach != mach or not np.array_equal(previous.rows, rows) \
+            or (previous.mirror is None) != (mirror is None):
+        return (None, None)
+    if mirror is not None and not (np.array_equal(previous.mirror.pair, mirror.pair)
+                                   and np.array_equal(previous.mirror.self_, mirror.self_)):
+        return (None, None)
+    solvers = (previous.lu, None) if mirror is None else tuple(previous.lu)
+    return tuple(s if isinstance(s, DenseLU) else s.lu if isinstance(s, RefinedLU) else None for s in solvers)
+
+
 def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = False,
                  symmetry: bool = True, solver: str = "auto", previous: VLMSystem | None = None) -> VLMSystem:
     """Build and factor (or precondition) the influence matrix and build the Trefftz matrix.
@@ -256,7 +269,9 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     system, block-Jacobi GMRES beyond), ``"lu"`` or ``"gmres"``.
     ``previous``: the system of an earlier state of this lattice (a coupling loop's last iterate); the
     influence of its surfaces that did not move on its rows that did not move is copied from it instead of
-    evaluated (:func:`_kept_influence`; the same numbers): :attr:`VLMSystem.kept_fraction` says how much.
+    evaluated (:func:`_kept_influence`; the same numbers): :attr:`VLMSystem.kept_fraction` says how much;
+    and its dense LUs serve as the starting point of iterative refinement instead of a new factorisation
+    (:class:`~trimopt.aero.vlm.solvers.RefinedLU`: the same solutions to ~1e-14).
     """
     m = _check_mach(mach)
     t0 = time.perf_counter()
@@ -322,8 +337,9 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
         M = M + core_trefftz_correction(lattice)
     t2 = time.perf_counter()
     lu: Any
+    near = _nearby_lu(previous, m, rows, mir)
     if mir is None:
-        lu = make_solver(A, solver)
+        lu = make_solver(A, solver, near=near[0])
     else:
         # the half-size systems are assembled row-major (cheap column gathers); a dense LU factors
         # their transposes (the same memory in Fortran order) in place
@@ -336,8 +352,8 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
         np.subtract(A_anti[:, :n_p], Aq, out=A_anti[:, :n_p])
         del Aq
         np.take(A, mir.self_, axis=1, out=A_anti[:, n_p:], mode="clip")
-        lu_sym = make_solver(A_sym, solver, in_place=True) if A_sym is not None else None
-        lu = (lu_sym, make_solver(A_anti, solver, in_place=True))
+        lu_sym = make_solver(A_sym, solver, in_place=True, near=near[0]) if A_sym is not None else None
+        lu = (lu_sym, make_solver(A_anti, solver, in_place=True, near=near[1]))
     t3 = time.perf_counter()
     return VLMSystem(
         lattice=lattice, mach=m, mirror=mir, rows=rows, A_rows=A, lu=lu, mid_basis_g=basis,

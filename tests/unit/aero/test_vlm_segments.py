@@ -220,3 +220,24 @@ def test_a_system_keeps_the_influence_of_what_did_not_move():
     assert np.array_equal(s3.A_rows, build_system(tail_too, mach=0.5).A_rows)
     assert s3.kept_fraction > s1.kept_fraction  # the wing (most of it) did not move this time
     assert build_system(lat.deformed(dx), mach=0.6, previous=s0).kept_fraction == 0.0  # another Mach number
+
+
+def test_large_mirrored_lattices_fold_their_rows_as_computed(monkeypatch):
+    """Above FOLD_DIRECT_ROWS rows (patched down to 10 here) the influence rows are folded into the half
+    systems block by block and not kept: the half systems, hence the circulations, are bit for bit those
+    of the kept rows, and the full matrix is evaluated again on request (the same to 1e-15)."""
+    from trimopt.aero.vlm import system as vlm_system
+
+    surfaces, ref = small_aircraft(controls=False)
+    lat = build_lattice(surfaces)
+    kept = build_system(lat, mach=0.3)
+    monkeypatch.setattr(vlm_system, "FOLD_DIRECT_ROWS", 10)
+    monkeypatch.setattr(vlm_system, "FOLD_ROWS", 7)  # blocks that do not divide the rows
+    folded = build_system(lat, mach=0.3)
+    assert kept.A_rows is not None and folded.A_rows is None
+    for state in ((0.07, 0.0, 0.0, 0.0, 0.0), (0.05, 0.08, 0.1, 0.02, -0.05)):
+        a = solve_vlm(lat, ref, 50.0, *state, mach=0.3, system=kept)
+        b = solve_vlm(lat, ref, 50.0, *state, mach=0.3, system=folded)
+        assert np.array_equal(a.gamma, b.gamma)
+    assert np.allclose(folded.A, kept.A, rtol=0, atol=1e-15 * np.abs(kept.A).max())
+    assert build_system(lat.deformed(np.zeros_like(lat.corners_g)), mach=0.3, previous=folded).kept_fraction == 0.0

@@ -10,8 +10,10 @@ the LU factorisation (``c_lu n_r³``) for systems up to
 :data:`~trimopt.aero.vlm.solvers.DIRECT_LIMIT` unknowns, else about :data:`GMRES_PRODUCTS`
 matrix–vector products (``c_mv n_r²`` each). The constants were measured on one core (the transport
 model at 588, 2352 and 5292 panels: 7 × 10⁻⁸ s per influence entry, 0.7–1.2 × 10⁻¹⁰ s per
-``n_r³``; a 9804-panel transport, 4932 rows, GMRES: 5.8 s estimated, 6.4 s measured), so the
-estimate is an order of magnitude, not a promise.
+``n_r³``; a 9804-panel transport, 4932 rows, GMRES: 5.8 s estimated, 6.4 s measured) and again after
+the influence rows of large lattices were folded as computed (a 10 000-panel wing: 3.7–4.5 × 10⁻⁸ s
+per entry; LU of 5000 unknowns 1.4 s, 1.1 × 10⁻¹¹ s per cube, two half systems), so the estimate is an
+order of magnitude, not a promise.
 
 :func:`check_budget` raises a :class:`~trimopt.errors.ModelError` naming the surface with the most
 panels and the panel counts when the estimate exceeds the machine's available memory, and prints a
@@ -28,12 +30,16 @@ from dataclasses import dataclass
 from trimopt.aero.vlm.solvers import DIRECT_LIMIT
 from trimopt.errors import ModelError
 
-#: Blocks of ``8 n_r n`` bytes held by a built system (rows, factors, midpoint rows).
+#: Blocks of ``8 n_r n`` bytes held by a built system (rows, factors, midpoint rows); one fewer where the
+#: rows are folded into the half systems as they are computed and not kept (:data:`FOLD_DIRECT_ROWS`).
 MATRICES_PER_ROW_BLOCK = 4
+#: Above this many influence rows of a mirror-symmetric lattice (fewer rows than panels) the rows are
+#: folded into the half systems block by block and not kept (:func:`trimopt.aero.vlm.system.build_system`).
+FOLD_DIRECT_ROWS = 1000
 #: Seconds per influence entry (one core, measured; see the module docstring).
-SECONDS_PER_INFLUENCE_ENTRY = 7e-8
-#: Seconds per ``n_r³`` of the LU factorisation (one core, measured, rounded up).
-SECONDS_PER_LU_CUBE = 1.2e-10
+SECONDS_PER_INFLUENCE_ENTRY = 5e-8
+#: Seconds per ``n_r³`` of the LU factorisations (one core, measured, rounded up).
+SECONDS_PER_LU_CUBE = 3e-11
 #: Matrix–vector products of the GMRES solves of one system (right-hand sides × iterations, typical).
 GMRES_PRODUCTS = 100
 #: Seconds per ``n_r²`` of one matrix–vector product.
@@ -71,7 +77,8 @@ def estimate(n_panels: int, n_rows: int | None = None, keep_cp_velocity: bool = 
     all) with the linear ``solver`` of :func:`~trimopt.aero.vlm.solvers.make_solver`."""
     n = int(n_panels)
     r = n if n_rows is None else int(n_rows)
-    nbytes = 8.0 * MATRICES_PER_ROW_BLOCK * r * n + (24.0 * n * n if keep_cp_velocity else 0.0)
+    blocks = MATRICES_PER_ROW_BLOCK - (1 if FOLD_DIRECT_ROWS < r < n and not keep_cp_velocity else 0)
+    nbytes = 8.0 * blocks * r * n + (24.0 * n * n if keep_cp_velocity else 0.0)
     direct = solver == "lu" or (solver == "auto" and r <= DIRECT_LIMIT)
     setup = (SECONDS_PER_LU_CUBE * float(r) ** 3 if direct
              else GMRES_PRODUCTS * SECONDS_PER_PRODUCT_SQUARE * float(r) ** 2)

@@ -476,7 +476,7 @@ def _map_blocks(fn, starts):
 
 
 def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0, weights=None,
-                    blocks=None, known=None) -> np.ndarray:
+                    blocks=None, known=None, out=None) -> np.ndarray:
     """Projected velocity induced by the unit horseshoes of every panel.
 
     ``F[p, i, j] = v_j(points_g[i]) . directions_g[i, p]`` with ``v_j`` the velocity per unit
@@ -507,6 +507,8 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
         Without ``weights``: ``out`` (n_proj, m, n) already holds the field of the surface blocks ``blocks``
         at the points ``rows`` ((m,) bool), which is then not evaluated again (where a block of points holds
         only such rows); ``out`` is filled and returned.
+    out : (n_proj, m, n) C-contiguous array, optional
+        Without ``weights``: the field is written into it (a reused buffer) and it is returned.
 
     Returns
     -------
@@ -540,7 +542,12 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
         out, known_rows, known_blocks = known
         known_ids = {id(sbs[k].block) for k in known_blocks}
     else:
-        out = np.empty((npj, m, n)) if blocks is None else np.zeros((npj, m, n))
+        if out is None:
+            out = np.empty((npj, m, n)) if blocks is None else np.zeros((npj, m, n))
+        elif out.shape != (npj, m, n) or not out.flags["C_CONTIGUOUS"]:
+            raise ValueError(f"out must be a C-contiguous array of shape {(npj, m, n)}")
+        elif blocks is not None:
+            out.fill(0.0)
         known_rows, known_ids = None, set()
 
     if known_rows is None:

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from trimopt.aero.lattice import Lattice
-from trimopt.aero.vlm.budget import check_budget
+from trimopt.aero.vlm.budget import FOLD_DIRECT_ROWS, check_budget
 from trimopt.aero.vlm.core import core_correction, core_trefftz_correction, has_core_pairs
 from trimopt.aero.vlm.segments import _check_mach, horseshoe_field, induced_velocity, trefftz_matrix, wake_topology
 from trimopt.aero.vlm.solvers import DenseLU, RefinedLU, make_solver
@@ -50,8 +50,9 @@ class VLMSystem:
     mirror : _Mirror or None
     rows : (n_r,) int
         Panels whose rows are stored (all panels without symmetry).
-    A_rows : (n_r, n)
-        Normal-wash influence ``A[rows]`` at the control points [1/m].
+    A_rows : (n_r, n) or None
+        Normal-wash influence ``A[rows]`` at the control points [1/m]; None on a mirror-symmetric lattice of
+        more than :data:`FOLD_DIRECT_ROWS` rows (folded into the half systems as computed, not kept).
     lu : solver or (solver, solver)
         Of A, or with symmetry of ``(A_sym, A_anti)`` (:mod:`trimopt.aero.vlm.solvers`: dense LU up to
         ``DIRECT_LIMIT`` unknowns, block-Jacobi GMRES beyond).
@@ -76,7 +77,7 @@ class VLMSystem:
     mach: float
     mirror: _Mirror | None
     rows: np.ndarray
-    A_rows: np.ndarray
+    A_rows: np.ndarray | None
     lu: Any  # DenseLU | BlockJacobiGMRES, or a pair of them
     mid_basis_g: np.ndarray
     M_trefftz: np.ndarray
@@ -103,20 +104,24 @@ class VLMSystem:
 
     @property
     def A(self) -> np.ndarray:
-        """Full influence matrix (n, n) [1/m] (rebuilt from the stored rows with symmetry)."""
+        """Full influence matrix (n, n) [1/m] (rebuilt from the stored rows with symmetry; a large lattice's
+        rows, not kept, are evaluated again)."""
         mir = self.mirror
         if mir is None:
             return self.A_rows
+        lat = self.lattice
+        A_rows = self.A_rows if self.A_rows is not None else \
+            horseshoe_field(lat.control_g[self.rows], lat.normal_g[self.rows, None, :], lat, self.mach)[0]
         n = self.lattice.n_panels
         A = np.empty((n, n))
-        A[self.rows] = self.A_rows
+        A[self.rows] = A_rows
         sign = np.ones(n)
         sign[mir.self_] = -1.0
         perm = np.arange(n)
         perm[mir.pair], perm[mir.image] = mir.image, mir.pair
         # A[pi(i), pi(j)] = sigma_i sigma_j A[i, j]; images of the pair rows
         n_p = mir.pair.size
-        A[mir.image] = self.A_rows[:n_p][:, perm] * sign[None, :]
+        A[mir.image] = A_rows[:n_p][:, perm] * sign[None, :]
         return A
 
     def solve(self, rhs) -> np.ndarray:
@@ -225,7 +230,7 @@ def _kept_influence(previous: VLMSystem | None, lattice: Lattice, mach: float, r
     keeps the block of a surface that did not move): the tail and fin of a deforming wing. Not with AVL's
     vortex cores between components or no-wake strips (their rows are not plain influence).
     """
-    if previous is None or previous.mach != mach or previous.W_cp is not None:
+    if previous is None or previous.mach != mach or previous.W_cp is not None or previous.A_rows is None:
         return None
     old = previous.lattice
     if old.n_panels != lattice.n_panels or not np.array_equal(previous.rows, rows) \
@@ -243,6 +248,59 @@ def _kept_influence(previous: VLMSystem | None, lattice: Lattice, mach: float, r
     idx = np.arange(lattice.n_panels)
     cols = np.concatenate([idx[new_b[k].panels] for k in fixed_b])
     return fixed_r, fixed_b, [k for k in range(len(new_b)) if k not in fixed_b], cols
+
+
+#: Rows of the influence matrix folded at a time into the half systems (:func:`_half_systems`).
+FOLD_ROWS = 64
+
+
+def _empty_halves(n_r: int, mir) -> tuple:
+    n_p = mir.pair.size
+    return (np.empty((n_p, n_p)) if n_p else None), np.empty((n_r, n_p + mir.self_.size))
+
+
+def _fold_rows(F: np.ndarray, i0: int, mir, A_sym, A_anti, buf) -> None:
+    """Fold the stored rows ``i0 : i0 + len(F)`` (``F`` (k, n)) into the half systems (:func:`_half_systems`)."""
+    n_p = mir.pair.size
+    i1 = i0 + F.shape[0]
+    q = buf[: F.shape[0]]
+    np.take(F, mir.pair, axis=1, out=A_anti[i0:i1, :n_p], mode="clip")
+    np.take(F, mir.image, axis=1, out=q, mode="clip")
+    if A_sym is not None and i0 < n_p:  # rows of the pairs: A_pp + A_pq
+        j1 = min(i1, n_p)
+        np.add(A_anti[i0:j1, :n_p], q[: j1 - i0], out=A_sym[i0:j1])
+    np.subtract(A_anti[i0:i1, :n_p], q, out=A_anti[i0:i1, :n_p])
+    np.take(F, mir.self_, axis=1, out=A_anti[i0:i1, n_p:], mode="clip")
+
+
+def _half_systems(A: np.ndarray, mir) -> tuple:
+    """The symmetric ``A_pp + A_pq`` (n_p, n_p) and antisymmetric ``[A_pp − A_pq, A_ps]`` (n_r, n_p + n_s)
+    systems of the stored rows ``A`` (n_r, n) of a mirror-symmetric lattice (None for the first without pairs).
+
+    Row-major (cheap column gathers; a dense LU factors their transposes, the same memory in Fortran order,
+    in place), folded :data:`FOLD_ROWS` rows at a time through one small buffer: no ``n_r x n_p`` temporary.
+    """
+    A_sym, A_anti = _empty_halves(A.shape[0], mir)
+    buf = np.empty((min(FOLD_ROWS, A.shape[0]), mir.pair.size))
+    for i0 in range(0, A.shape[0], FOLD_ROWS):  # blocks of rows (not a loop over panels)
+        _fold_rows(A[i0:i0 + FOLD_ROWS], i0, mir, A_sym, A_anti, buf)
+    return A_sym, A_anti
+
+
+def _folded_influence(lattice: Lattice, mach: float, mir) -> tuple:
+    """The half systems of a large mirror-symmetric lattice without its ``(n_r, n)`` influence rows: the rows
+    are computed :data:`FOLD_ROWS` at a time into one reused buffer and folded at once (at 10 000 panels
+    this saves a 400 MB array, written and read once)."""
+    rows, n = mir.rows, lattice.n_panels
+    A_sym, A_anti = _empty_halves(rows.size, mir)
+    F = np.empty((1, min(FOLD_ROWS, rows.size), n))
+    buf = np.empty((F.shape[1], mir.pair.size))
+    for i0 in range(0, rows.size, FOLD_ROWS):  # blocks of rows (not a loop over panels)
+        r = rows[i0:i0 + FOLD_ROWS]
+        block = horseshoe_field(lattice.control_g[r], lattice.normal_g[r, None, :], lattice, mach,
+                                out=F[:, : r.size])[0]
+        _fold_rows(block, i0, mir, A_sym, A_anti, buf)
+    return A_sym, A_anti
 
 
 def _nearby_lu(previous: VLMSystem | None, mach: float, rows: np.ndarray, mirror) -> tuple:
@@ -290,7 +348,12 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     else:
         rows = np.arange(n) if mir is None else mir.rows
         kept = _kept_influence(previous, lattice, m, rows)
-        if kept is None:
+        folded = (mir is not None and kept is None and not core and rows.size > FOLD_DIRECT_ROWS
+                  and bool(np.all(lattice.sheds_wake)))
+        if folded:
+            A = None
+            halves = _folded_influence(lattice, m, mir)
+        elif kept is None:
             A = horseshoe_field(lattice.control_g[rows], lattice.normal_g[rows, None, :], lattice, m)[0]
         else:
             fixed_r, fixed_b, _, cols = kept
@@ -341,17 +404,7 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     if mir is None:
         lu = make_solver(A, solver, near=near[0])
     else:
-        # the half-size systems are assembled row-major (cheap column gathers); a dense LU factors
-        # their transposes (the same memory in Fortran order) in place
-        # (A read once, A_anti written in place: no concatenation; mode="clip" gathers unbuffered)
-        n_p = mir.pair.size
-        A_anti = np.empty((A.shape[0], n_p + mir.self_.size))
-        np.take(A, mir.pair, axis=1, out=A_anti[:, :n_p], mode="clip")
-        Aq = np.take(A, mir.image, axis=1, mode="clip")
-        A_sym = A_anti[:n_p, :n_p] + Aq[:n_p] if n_p else None  # rows of the pairs: A_pp + A_pq
-        np.subtract(A_anti[:, :n_p], Aq, out=A_anti[:, :n_p])
-        del Aq
-        np.take(A, mir.self_, axis=1, out=A_anti[:, n_p:], mode="clip")
+        A_sym, A_anti = halves if A is None else _half_systems(A, mir)
         lu_sym = make_solver(A_sym, solver, in_place=True, near=near[0]) if A_sym is not None else None
         lu = (lu_sym, make_solver(A_anti, solver, in_place=True, near=near[1]))
     t3 = time.perf_counter()

@@ -47,10 +47,15 @@ def run(case_path, overrides, cache_size):
             "alpha": r.inputs["alpha"]}
 
 
-def iteration_cost(repeat: int = 5):
+def iteration_cost(repeat: int = 7):
     """Issue 15 goals, measured side by side: one coupling iteration against one influence build + LU of
     the same lattice (a fresh, deformed copy each time, as in the loop), and the partitioned elastic
-    trim (load + run, in process) against the rigid trim of the same aircraft."""
+    trim (load + run, in process) against the rigid trim of the same aircraft.
+
+    The runs are interleaved in ``repeat`` rounds (anchor, rigid, nested, simultaneous in each), and every
+    ratio is the median of its per-round ratios: a slower or faster phase of this shared machine then
+    moves both sides of a ratio together.
+    """
     import numpy as np
 
     from trimopt.aero.vlm import build_system
@@ -58,13 +63,6 @@ def iteration_cost(repeat: int = 5):
     rigid_path = ROOT / "models/cases/transport_cruise.toml"
     elastic_path = CASES["2x2"]
     lat = load_case(rigid_path).model.aircraft.aero.lattice
-    anchor = []
-    for k in range(repeat):
-        fresh = lat.deformed(np.full_like(lat.corners_g, 1e-9 * (k + 1)))
-        t0 = time.perf_counter()
-        build_system(fresh, 0.85)
-        anchor.append(time.perf_counter() - t0)
-    anchor = float(np.median(anchor))
 
     def load_and_run(path, overrides=None):
         t0 = time.perf_counter()
@@ -73,26 +71,32 @@ def iteration_cost(repeat: int = 5):
         aero = case.model.aero
         return time.perf_counter() - t0, r, aero.results if aero.coupled else []
 
-    rigid = float(np.median([load_and_run(rigid_path)[0] for _ in range(repeat)]))
-    runs = [load_and_run(elastic_path) for _ in range(max(1, repeat // 2))]
-    elastic = float(np.median([t for t, _, _ in runs]))
-    c = runs[-1][1].extra["coupling"]
-    # inside the loops only (their own clocks): aero solve, transfer, structure, update
-    per_iteration = float(np.median([sum(s.history[-1].time for s in solves) / sum(s.iterations for s in solves)
-                                     for _, _, solves in runs]))
+    rounds = []
+    for k in range(repeat):
+        fresh = lat.deformed(np.full_like(lat.corners_g, 1e-9 * (k + 1)))
+        t0 = time.perf_counter()
+        build_system(fresh, 0.85)
+        anchor = time.perf_counter() - t0
+        rigid = load_and_run(rigid_path)[0]
+        t_nested, r_nested, solves = load_and_run(elastic_path)
+        t_sim, r_sim, _ = load_and_run(elastic_path, {"newton.fsi": "simultaneous"})
+        # inside the loops only (their own clocks): aero solve, transfer, structure, update
+        per_iteration = sum(s.history[-1].time for s in solves) / sum(s.iterations for s in solves)
+        rounds.append((anchor, rigid, t_nested, t_sim, per_iteration, r_nested, r_sim))
+    med = lambda col: float(np.median([r[col] for r in rounds]))  # noqa: E731
+    ratio = lambda a, b: float(np.median([r[a] / r[b] for r in rounds]))  # noqa: E731
+    c, cs = rounds[-1][5].extra["coupling"], rounds[-1][6].extra["coupling"]
+    da = abs(rounds[-1][6].inputs["alpha"] - rounds[-1][5].inputs["alpha"])
     print(f"\ncoupling iteration (inside the loop) vs one influence build + LU ({lat.n_panels} panels, fresh "
-          "lattice):")
-    print(f"  influence build + LU {1e3 * anchor:7.1f} ms   coupling iteration {1e3 * per_iteration:7.1f} ms"
-          f"   ratio {per_iteration / anchor:5.2f} (goal <= 1.3)")
-    print(f"partitioned elastic trim vs rigid trim (load + run, in process), rigid {rigid:.3f} s:")
-    print(f"  nested (the paper's)   {elastic:.3f} s ({c['fsi_solves']} FSI solves, {c['coupling_iterations']} "
-          f"coupling iterations)   ratio {elastic / rigid:5.1f} (goal <= 5)")
-    sim_runs = [load_and_run(elastic_path, {"newton.fsi": "simultaneous"}) for _ in range(max(1, repeat // 2))]
-    simultaneous = float(np.median([t for t, _, _ in sim_runs]))
-    cs = sim_runs[-1][1].extra["coupling"]
-    da = abs(sim_runs[-1][1].inputs["alpha"] - runs[-1][1].inputs["alpha"])
-    print(f"  simultaneous           {simultaneous:.3f} s ({cs['fsi_solves']} FSI solve, {cs['coupling_iterations']} "
-          f"coupling iterations; alpha to {da:.1e} rad)   ratio {simultaneous / rigid:5.1f} (goal <= 5)")
+          f"lattice); medians of {repeat} interleaved rounds:")
+    print(f"  influence build + LU {1e3 * med(0):7.1f} ms   coupling iteration {1e3 * med(4):7.1f} ms"
+          f"   ratio {ratio(4, 0):5.2f} (goal <= 1.3)")
+    print(f"partitioned elastic trim vs rigid trim (load + run, in process), rigid {med(1):.3f} s:")
+    print(f"  nested (the paper's)   {med(2):.3f} s ({c['fsi_solves']} FSI solves, {c['coupling_iterations']} "
+          f"coupling iterations)   ratio {ratio(2, 1):5.1f} (goal <= 5)")
+    print(f"  simultaneous           {med(3):.3f} s ({cs['fsi_solves']} FSI solve, {cs['coupling_iterations']} "
+          f"coupling iterations after {cs.get('predictor_solves', 0)} linear-predictor solves; alpha to {da:.1e} "
+          f"rad)   ratio {ratio(3, 1):5.2f} (goal <= 5)")
 
 
 def main():

@@ -264,13 +264,20 @@ class ElasticCoupling:
         return dx
 
     def structural_response(self, loads, extra_nodal_loads=None):
-        """Point forces from the panel forces of ``loads`` and the beam's answer, per side."""
+        """Point forces from the panel forces of ``loads`` and the beam's answer, per side (the port side's
+        answer is the starboard one where its mirrored point forces are the same to 1e-12: symmetric flight)."""
         out, defl, cons = [], [], {}
+        last = None
         for s in self.sides:
             mirror = MIRROR if s == -1 else np.ones(3)
             F = loads.panel_force_g[self.panels[s]] * mirror
             F_pts = self.force_maps[s].apply(F)
-            d = self.beam.solve_point_forces(F_pts, extra_nodal_loads)
+            # (to round-off: the two sides' panels are summed in different orders)
+            if last is not None and np.max(np.abs(F_pts - last[0])) <= 1e-12 * np.max(np.abs(last[0])):
+                d = last[1]
+            else:
+                d = self.beam.solve_point_forces(F_pts, extra_nodal_loads)
+                last = (F_pts, d)
             out.append(d.point_displacements_g * mirror)  # back to actual (unmirrored) coordinates
             defl.append(d)
             if s == +1:

@@ -239,11 +239,15 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
         if aircraft.extra.get("structure") is None or route == "rigid":
             raise ModelError("jacobian = 'surrogate' is for elastic routes of an aircraft with [structure]", path,
                              "newton.jacobian")
-        rom = make_aero_model(aircraft, mach=condition.mach, rho=condition.rho, route="rom",
-                              n_modes=model_t.get("n_modes"))
-        problem.surrogate = TrimProblem(
-            FlightModel(aircraft, rom, dof=dof, engines_out=engines_out), condition, inputs, targets, fixed=fixed,
-            initial=initial, bounds=trim_tables["bounds"], source=str(path))
+
+        def surrogate() -> TrimProblem:  # the reduced-order model (~0.6 s on the transport), on first use
+            rom = make_aero_model(aircraft, mach=condition.mach, rho=condition.rho, route="rom",
+                                  n_modes=model_t.get("n_modes"))
+            return TrimProblem(
+                FlightModel(aircraft, rom, dof=dof, engines_out=engines_out), condition, inputs, targets,
+                fixed=fixed, initial=initial, bounds=trim_tables["bounds"], source=str(path))
+
+        problem.set_surrogate(factory=surrogate)
     ipopt = options(IpoptOptions, dict(r.table(data, "ipopt", required=False)), path, "ipopt")
     return Case(path=path, name=r.string(data, "name", default=path.stem), model=model, condition=condition,
                 problem=problem, solver=solver_name, newton=newton, ipopt=ipopt, data=data, specification=spec)

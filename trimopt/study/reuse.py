@@ -152,7 +152,7 @@ class _Entry:
         self.depends = aero_condition_dependence(aero)
         self.built_condition = case.condition
         self.built_mach = aero.design_condition().get("mach")
-        self.reusable = (setup is not None and not case.model.expensive and problem.surrogate is None
+        self.reusable = (setup is not None and not case.model.expensive and not problem.has_surrogate
                          and not aero.coupled and _matches(problem, setup))
         # defaults that follow the condition but not retarget: freeze the condition then
         self.condition_fixed = self.reusable and (

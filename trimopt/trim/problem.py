@@ -160,10 +160,32 @@ class TrimProblem:
                     f"[{self.show(name, lower[i])}, {self.show(name, upper[i])}]", source, f"trim.initial.{name}")
         self.z0 = z0
         self._warn_outside_range()
-        self.surrogate: TrimProblem | None = None  # a cheap problem with the same names (Jacobian source)
+        self._surrogate: TrimProblem | None = None
+        self._surrogate_factory = None
         self.n_residual_evaluations = 0
         self.n_jacobian_evaluations = 0
         self._compile()
+
+    # ------------------------------------------------------------------ surrogate (Jacobian source)
+    @property
+    def surrogate(self) -> TrimProblem | None:
+        """A cheap problem with the same names whose AD Jacobian a Newton trim may use (``jacobian =
+        "surrogate"``: the reduced-order model of an FSI trim), or None; built on first use when it was
+        given as a factory (:meth:`set_surrogate`)."""
+        if self._surrogate is None and self._surrogate_factory is not None:
+            factory, self._surrogate_factory = self._surrogate_factory, None
+            self._surrogate = factory()
+        return self._surrogate
+
+    @property
+    def has_surrogate(self) -> bool:
+        """A surrogate is set (built or not yet)."""
+        return self._surrogate is not None or self._surrogate_factory is not None
+
+    def set_surrogate(self, surrogate=None, factory=None) -> None:
+        """Set the surrogate problem, or a zero-argument ``factory`` that builds it on first use (a trim
+        that never asks for it, e.g. a converged simultaneous start, then does not pay for it)."""
+        self._surrogate, self._surrogate_factory = surrogate, factory
 
     # ------------------------------------------------------------------ validation helpers
     def _warn_outside_range(self) -> None:

@@ -44,6 +44,8 @@ SECONDS_PER_LU_CUBE = 3e-11
 GMRES_PRODUCTS = 100
 #: Seconds per ``n_r²`` of one matrix–vector product.
 SECONDS_PER_PRODUCT_SQUARE = 1e-9
+#: Systems estimated below this size [B] are not checked against the available memory.
+SMALL_BYTES = 64 * 2**20
 #: Builds estimated to take longer than this print a note with the estimate on stderr.
 LONG_BUILD_SECONDS = 10.0
 
@@ -150,7 +152,8 @@ def check_budget(lattice, n_rows: int, keep_cp_velocity: bool = False, solver: s
         counts, and what to do.
     """
     b = estimate(lattice.n_panels, n_rows, keep_cp_velocity, solver)
-    free = available_memory()
+    # reading /proc/meminfo costs ~0.2 ms, a tenth of a small build: only sizes that could matter ask
+    free = available_memory() if b.bytes > SMALL_BYTES else None
     if free is not None and b.bytes > free:
         what, key = describe_surfaces(lattice)
         raise ModelError(

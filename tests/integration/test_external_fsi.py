@@ -201,7 +201,9 @@ def test_external_partitioned_both_sides_matches_in_process(aircraft, tmp_path):
     assert ext.last_result.tip_deflection == pytest.approx(inproc.last_result.tip_deflection, rel=1e-10)
     n = ext.last_result.iterations
     assert len(list((tmp_path / "loads").iterdir())) == n
-    assert len(list((tmp_path / "structure").iterdir())) == 2 * n
+    # symmetric flight: the port side's mirrored point forces equal the starboard ones (to 1e-12), so its
+    # answer is the starboard one and the program runs once per coupling iteration
+    assert len(list((tmp_path / "structure").iterdir())) == n
 
 
 def test_failing_external_structure_stops_an_elastic_trim(aircraft):

@@ -24,8 +24,11 @@ It stops when ``Q = ||q||_2 <= tol_quality`` and ``||S − u|| <= tol_displaceme
 equilibrium at ``z``: by the loop's own rule a solve started at ``u`` would converge after this one
 aerodynamic solve, with the same coefficients. The loop keeps it as that solve
 (:meth:`~trimopt.fsi.callback.SimultaneousLoop.accept`), and :func:`~trimopt.trim.newton.solve_newton`
-evaluates the trim residual there, which alone decides success. Otherwise the paper's Newton goes on from
-the best point of this phase.
+evaluates the trim residual there, which alone decides success. It also stops, with ``Q <= tol_quality``,
+at ``||S − u|| <= 10 tol_displacement`` (the loop's criterion C) once the residual no longer falls tenfold
+per iteration (the noise floor of a structure program that prints 7 digits): an ordinary FSI solve
+started from the structure's last answer then confirms the point. Otherwise the paper's Newton goes on
+from the best point of this phase.
 
 **Linear predictor.** Where the loop offers one (``coupling.predictor = "linear"``, the default with the
 beam in process), the same iteration first runs on the loop's linear stand-in: the same structure and
@@ -118,6 +121,7 @@ class _Phase:
     u_structure: np.ndarray  # the structure's answer of the last coupling iteration [m]
     B: np.ndarray  # the frozen-deformation Jacobian used (scaled)
     converged: bool
+    exact: bool  # converged to tol_displacement: the last coupling iteration is an FSI equilibrium
     diverged: bool
     best: tuple  # (Q, z) of the best iterate with a converged coupling residual
     message: str
@@ -160,7 +164,8 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
     r0 = None
     best = (np.inf, z.copy())
     message = f"the loop's max_iterations ({opts.max_iterations}) reached"
-    converged = diverged = False
+    converged = diverged = exact = False
+    res_prev = None
     for k in range(opts.max_iterations):
         if k > 0:
             C, u_new = loop.step(*aero_inputs(z), u)
@@ -185,10 +190,15 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
             best = (Q, z.copy())
         tol_res = opts.tol_displacement if relative_residual is None else \
             relative_residual * float(np.linalg.norm(u_new))
-        if Q <= tol_quality and res <= tol_res:
-            converged = True
+        # converged to tol_displacement (the last iteration is an FSI equilibrium), or to the loop's criterion
+        # C level (10 tol_displacement) with the residual no longer falling tenfold per iteration (a noisy
+        # structure's floor: an FSI solve from here confirms it sooner than more simultaneous iterations)
+        stalled = relative_residual is None and res <= 10 * tol_res and res_prev is not None and res > 0.1 * res_prev
+        if Q <= tol_quality and (res <= tol_res or stalled):
+            converged, exact = True, res <= tol_res
             message = f"Q = {Q:.3e} and coupling residual {res:.3e} m after {k + 1} coupling iterations"
             break
+        res_prev = res
         x = np.concatenate([zs, u.ravel()])
         g = np.concatenate([np.clip(zs + step, lo_s, hi_s), u_new.ravel()])
         f = g - x
@@ -198,7 +208,7 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
         x_next = _iqn_ils(x, g, f, secants)
         z = np.clip(x_next[:problem.n], lo_s, hi_s) * s_z
         u = x_next[problem.n:].reshape(u.shape)
-    return _Phase(z=z, u=u, u_structure=u_new, B=B, converged=converged, diverged=diverged, best=best, message=message, rows=rows)
+    return _Phase(exact=exact, z=z, u=u, u_structure=u_new, B=B, converged=converged, diverged=diverged, best=best, message=message, rows=rows)
 
 
 def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
@@ -264,9 +274,9 @@ def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
     accepted = False
     if ph.diverged:  # back to the start: nothing learnt here is to be trusted
         z_out = z0
-    elif ph.converged:  # the last coupling iteration is the FSI equilibrium at z (the loop's own rule)
-        z_out = ph.z
-        accepted = loop.accept(*aero_inputs(z_out), ph.u)
+    elif ph.converged:  # the last coupling iteration is the FSI equilibrium at z (the loop's own rule), or
+        z_out = ph.z    # an FSI solve from the structure's last answer confirms it
+        accepted = ph.exact and loop.accept(*aero_inputs(z_out), ph.u)
         if not accepted:
             loop.seed(*aero_inputs(z_out), ph.u_structure)
     else:  # the best converged-coupling iterate, or (out of iterations) the last one

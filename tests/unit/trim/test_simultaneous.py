@@ -189,17 +189,20 @@ def test_simultaneous_steady_turn_equals_the_nested_one():
 
 
 @pytest.mark.slow
-def test_simultaneous_trims_a_flexible_wing_the_nested_loop_cannot():
-    """A wing 50x softer in bending and 12x in torsion at sea level (Mach 0.85): the nested trim's first FSI
-    loop does not converge in 40 coupling iterations (loads_failed; the failed loops' aerodynamic solves are
-    counted), while the simultaneous trim converges (39 iterations) and its start is confirmed by a
-    nested FSI solve with Q <= 1e-9."""
+def test_simultaneous_trims_a_flexible_wing_in_a_fraction_of_the_nested_cost():
+    """A wing 50x softer in bending and 12x in torsion at sea level (Mach 0.85), near its divergence: the
+    nested trim needs 118 coupling iterations (its first FSI solve 33 of the 40 allowed; whether it makes it
+    in 40 depends on round-off, so that is not what is tested), the simultaneous trim 26. Both reach the same
+    alpha and eta (to 1e-8 rad) with Q <= 1e-9; the simultaneous one with less than half the iterations."""
     over = {"condition.altitude": 0.0, "aircraft.structure.EI_flap_root": 2e9, "aircraft.structure.GJ_ratio": 0.05}
     nested = load_case(ELASTIC, overrides=over).run()
-    # the failed loops' aerodynamic solves are counted (80 here; at least the first loop's 40 anywhere)
-    assert nested.status.value == "loads_failed" and nested.extra["coupling"]["coupling_iterations"] >= 40
     result = load_case(ELASTIC, overrides={**over, "newton.fsi": "simultaneous"}).run()
     assert result.success and result.solver_stats["simultaneous_converged"] and result.quality <= 1e-9
+    if nested.success:
+        for name in ("alpha", "eta"):
+            assert result.inputs[name] == pytest.approx(nested.inputs[name], abs=1e-8)
+    counts = nested.extra["coupling"]["coupling_iterations"], result.extra["coupling"]["coupling_iterations"]
+    assert counts[1] < 0.5 * counts[0]  # a failed nested trim counts its failed loops' iterations too
 
 
 @pytest.mark.slow

@@ -3,6 +3,10 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+# the benchmarks' references (AeroSandbox needs numpy >= 2.2.6, pyNastran of the tests numpy < 2): own venv
+BENCH_VENV  := .venv-bench
+BENCH_PY    := $(BENCH_VENV)/bin/python
+BENCH_STAMP := $(BENCH_VENV)/.installed
 
 .PHONY: demo test test-slow test-all lint bench venv clean
 
@@ -48,11 +52,17 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check trimopt tests scripts benchmarks
 	$(VENV)/bin/mypy
 
-bench: $(STAMP)
-	-$(PY) -m pip install --quiet -e '.[bench]'
+$(BENCH_STAMP): pyproject.toml
+	test -x $(BENCH_PY) || $(PYTHON) -m venv $(BENCH_VENV)
+	$(BENCH_PY) -m pip install --quiet --upgrade pip
+	$(BENCH_PY) -m pip install --quiet -e '.[bench]'
+	$(BENCH_PY) -m compileall -q trimopt
+	touch $(BENCH_STAMP)
+
+bench: $(BENCH_STAMP)
 	# like for like: one thread everywhere (BLAS and trimopt's VLM pool), nothing cached, unless a benchmark sets its own
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 TRIMOPT_NUM_THREADS=1 TRIMOPT_CACHE_DIR=off MPLBACKEND=Agg \
-	  $(PY) benchmarks/run_all.py
+	  $(BENCH_PY) benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) out build *.egg-info
+	rm -rf $(VENV) $(BENCH_VENV) out build *.egg-info

@@ -95,16 +95,19 @@ def test_refinement_with_a_nearby_lu_gives_the_lus_answers():
     M = M0 + 1e-3 * rng.normal(size=(n, n))
     b = rng.normal(size=(n, 3))
     exact = np.linalg.solve(M, b)
-    near = vlm_solvers.RefinedLU(M, DenseLU(M0))
+    near = vlm_solvers.RefinedLU(M, DenseLU(M0).factor())
     x = near.solve(b)
     assert near.own is None and 1 <= near.steps[-1] <= vlm_solvers.REFINE_STEPS
     assert np.allclose(x, exact, rtol=0, atol=1e-12 * np.abs(exact).max())
     assert np.allclose(near.solve(b[:, 0]), exact[:, 0], rtol=0, atol=1e-12 * np.abs(exact).max())
-    far = vlm_solvers.RefinedLU(M, DenseLU(rng.normal(size=(n, n)) + 12.0 * np.eye(n)))
+    far = vlm_solvers.RefinedLU(M, DenseLU(rng.normal(size=(n, n)) + 12.0 * np.eye(n)).factor())
     y = far.solve(b)
     assert far.own is not None and far.lu is far.own and far.M is None
     assert np.allclose(y, exact, rtol=0, atol=1e-12 * np.abs(exact).max())
     assert isinstance(make_solver(M, near=DenseLU(M0)), vlm_solvers.RefinedLU)
+    unfactored = vlm_solvers.RefinedLU(M, DenseLU(M0))  # a base never factored: M is factored instead
+    assert np.allclose(unfactored.solve(b), exact, rtol=0, atol=1e-12 * np.abs(exact).max())
+    assert unfactored.own is not None and not unfactored.base.factored
     assert isinstance(make_solver(M, near=DenseLU(M0[:-1, :-1])), DenseLU)  # another shape: its own LU
 
 
@@ -124,3 +127,38 @@ def test_a_systems_next_state_refines_with_its_lu():
         b = solve_vlm(fresh.lattice, ref, 60.0, *state, mach=0.5, system=fresh)
         assert np.allclose(a.gamma, b.gamma, rtol=0, atol=1e-12 * np.abs(b.gamma).max())
         assert np.allclose(a.coefficients, b.coefficients, rtol=0, atol=1e-12)
+
+
+def test_a_half_system_solved_only_with_zeros_is_never_factored():
+    """Symmetric flight on a mirrored lattice: the antisymmetric right-hand side is zero, its system is not
+    factored (DenseLU factors on the first non-zero right-hand side), and the answer is the same as with
+    both systems factored; a sideslip state then factors it."""
+    lat, ref = _wing(dihedral=1.0)
+    s = build_system(lat, mach=0.3)
+    a = solve_vlm(lat, ref, 60.0, 0.08, 0.0, 0.0, 0.0, 0.0, mach=0.3, system=s)
+    assert s.lu[0].factored and not s.lu[1].factored
+    both = build_system(lat, mach=0.3)
+    both.lu[1].factor()
+    b = solve_vlm(lat, ref, 60.0, 0.08, 0.0, 0.0, 0.0, 0.0, mach=0.3, system=both)
+    assert np.array_equal(a.gamma, b.gamma)
+    solve_vlm(lat, ref, 60.0, 0.05, 0.1, 0.0, 0.0, 0.0, mach=0.3, system=s)
+    assert s.lu[1].factored
+    assert np.array_equal(DenseLU(np.eye(3)).solve(np.zeros((3, 2))), np.zeros((3, 2)))
+
+
+
+def test_a_right_hand_side_part_at_round_off_is_not_solved():
+    """A symmetric right-hand side with an antisymmetric part of 1e-13 of it (what a mirrored deformation's
+    last bits leave) solves as the exactly symmetric one to 1e-12 without factoring the antisymmetric system;
+    a part of 1e-6 (a sideslip FD step) is solved."""
+    lat, ref = _wing(dihedral=1.0)
+    s = build_system(lat, mach=0.3)
+    mir = s.mirror
+    b = -lat.normal_g @ np.array([1.0, 0.0, 0.08])
+    noise = np.zeros_like(b)
+    noise[mir.pair] = 1e-13 * np.abs(b).max()
+    g0 = s.solve(b)
+    g1 = s.solve(b + noise)
+    assert not s.lu[1].factored and np.allclose(g1, g0, rtol=0, atol=1e-12 * np.abs(g0).max())
+    g2 = s.solve(b + 1e7 * noise)
+    assert s.lu[1].factored and np.abs(g2 - g0).max() > 1e-9 * np.abs(g0).max()

@@ -43,26 +43,46 @@ REFINE_STEPS = 6
 
 
 class DenseLU:
-    """``M x = b`` by the LU of ``M`` (factored once).
+    """``M x = b`` by the LU of ``M``, factored once, on the first right-hand side that is not zero.
+
+    A mirror-symmetric lattice in symmetric flight never solves its antisymmetric half system with
+    anything but zeros: that system is then never factored.
 
     Parameters
     ----------
     M : numpy.ndarray (m, m)
-        Row-major matrix; with ``in_place`` its memory is overwritten (the transpose, in Fortran order,
-        is factored: no copy) and must not be used afterwards.
+        Row-major matrix; with ``in_place`` its memory is overwritten when factored (the transpose, in
+        Fortran order, is factored: no copy) and must not be used afterwards.
     in_place : bool
     """
 
     kind = "lu"
 
     def __init__(self, M: np.ndarray, in_place: bool = False):
-        if in_place:
-            self._lu, self._trans = sla.lu_factor(M.T, overwrite_a=True, check_finite=True), 1
-        else:
-            self._lu, self._trans = sla.lu_factor(M, check_finite=True), 0
+        self.shape = M.shape
+        self._M: np.ndarray | None = M
+        self._in_place = bool(in_place)
+        self._lu = None
+        self._trans = 1 if in_place else 0
+
+    @property
+    def factored(self) -> bool:
+        return self._lu is not None
+
+    def factor(self) -> DenseLU:
+        """Factor now (if not done yet); returns self."""
+        if self._lu is None:
+            M, self._M = self._M, None
+            self._lu = sla.lu_factor(M.T, overwrite_a=True, check_finite=True) if self._in_place else \
+                sla.lu_factor(M, check_finite=True)
+        return self
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """``M^-1 b`` for (m,) or (m, k)."""
+        if self._lu is None:
+            if not np.any(b):
+                return np.zeros(np.shape(b))
+            self.factor()
         return sla.lu_solve(self._lu, b, trans=self._trans)
 
 
@@ -212,6 +232,12 @@ class RefinedLU:
         if self.own is not None:
             return self.own.solve(b)
         b = np.asarray(b, dtype=float)
+        if not np.any(b):
+            return np.zeros(b.shape)
+        if not self.base.factored:  # the nearby matrix was never factored: factor this one instead
+            self.own = DenseLU(self.M, in_place=self._in_place)
+            self.M = None
+            return self.own.solve(b)
         scale = np.linalg.norm(b, axis=0)
         M = self.M
         assert M is not None  # kept until the solver factors its own
@@ -236,7 +262,7 @@ def make_solver(M: np.ndarray, method: str = "auto", in_place: bool = False, nea
     if method == "auto":
         method = "lu" if M.shape[0] <= DIRECT_LIMIT else "gmres"
     if method == "lu":
-        if near is not None and near._lu[0].shape == M.shape:
+        if near is not None and near.shape == M.shape:
             return RefinedLU(M, near, in_place=in_place)
         return DenseLU(M, in_place=in_place)
     if method == "gmres":

@@ -29,6 +29,12 @@ def _perp_basis(l_g):
     return np.stack([e1, e2], axis=1)
 
 
+#: The symmetric or antisymmetric part of a right-hand side at most this fraction of the whole (its
+#: largest entries) is zero (:meth:`VLMSystem.solve`): round-off, not a load case. A mirrored deformation
+#: leaves 8e-13..3e-12 (the two sides' splines sum in different orders); a sideslip FD step of 1e-6 rad
+#: gives ~1e-6.
+ROUND_OFF_PART = 1e-11
+
 #: Below this many circulation distributions a first midpoint request takes the direct pass. Both
 #: paths grow as n^2; measured on the 588-panel transport (single thread): direct 8.9 + 0.46 k ms,
 #: stored 16 + 0.06 k ms, equal at k ~ 16 (k = 30: 22.6 vs 18.3 ms; k = 54: 33.6 vs 19.1 ms).
@@ -135,8 +141,13 @@ class VLMSystem:
         b = np.asarray(rhs, dtype=float)
         p, q, z = mir.pair, mir.image, mir.self_
         g = np.empty_like(b)
-        ga = self.lu[1].solve(np.concatenate([0.5 * (b[p] - b[q]), b[z]]))
-        gs = self.lu[0].solve(0.5 * (b[p] + b[q])) if p.size else 0.0 * ga[: p.size]
+        ra, rs = np.concatenate([0.5 * (b[p] - b[q]), b[z]]), 0.5 * (b[p] + b[q])
+        # a part at round-off of the whole (a mirrored deformation's last bits) is zero: not solved
+        floor = ROUND_OFF_PART * np.max(np.abs(b), axis=0, initial=0.0)
+        ra = np.where(np.max(np.abs(ra), axis=0, initial=0.0) <= floor, 0.0, ra)
+        rs = np.where(np.max(np.abs(rs), axis=0, initial=0.0) <= floor, 0.0, rs)
+        ga = self.lu[1].solve(ra)
+        gs = self.lu[0].solve(rs) if p.size else 0.0 * ga[: p.size]
         g[p] = gs + ga[: p.size]
         g[q] = gs - ga[: p.size]
         g[z] = ga[p.size :]

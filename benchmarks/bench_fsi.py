@@ -75,7 +75,9 @@ def iteration_cost(repeat: int = 7):
     for k in range(repeat):
         fresh = lat.deformed(np.full_like(lat.corners_g, 1e-9 * (k + 1)))
         t0 = time.perf_counter()
-        build_system(fresh, 0.85)
+        system = build_system(fresh, 0.85)
+        for half in system.lu:  # both half systems factored (the antisymmetric one is factored on demand)
+            half.factor()
         anchor = time.perf_counter() - t0
         rigid = load_and_run(rigid_path)[0]
         t_nested, r_nested, solves = load_and_run(elastic_path)
@@ -87,8 +89,8 @@ def iteration_cost(repeat: int = 7):
     ratio = lambda a, b: float(np.median([r[a] / r[b] for r in rounds]))  # noqa: E731
     c, cs = rounds[-1][5].extra["coupling"], rounds[-1][6].extra["coupling"]
     da = abs(rounds[-1][6].inputs["alpha"] - rounds[-1][5].inputs["alpha"])
-    print(f"\ncoupling iteration (inside the loop) vs one influence build + LU ({lat.n_panels} panels, fresh "
-          f"lattice); medians of {repeat} interleaved rounds:")
+    print(f"\ncoupling iteration (inside the loop) vs one influence build + LU of both half systems ({lat.n_panels} "
+          f"panels, fresh lattice); medians of {repeat} interleaved rounds:")
     print(f"  influence build + LU {1e3 * med(0):7.1f} ms   coupling iteration {1e3 * med(4):7.1f} ms"
           f"   ratio {ratio(4, 0):5.2f} (goal <= 1.3)")
     print(f"partitioned elastic trim vs rigid trim (load + run, in process), rigid {med(1):.3f} s:")

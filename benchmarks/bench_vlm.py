@@ -144,8 +144,9 @@ def transport_trim_split() -> dict | None:
     t_trim = time.perf_counter() - t1
     tm = system.timings
     build = tm.get("influence", 0.0) + tm.get("trefftz", 0.0)  # the midpoint field is part of the set-up
-    return dict(n=system.lattice.n_panels, load=t_load, build=build, factor=tm.get("factor", 0.0),
-                rest=t_load - build - tm.get("factor", 0.0), trim=t_trim, iterations=result.iterations,
+    factor = system.factor_seconds  # both half systems (the antisymmetric one factored by the precompute)
+    return dict(n=system.lattice.n_panels, load=t_load, build=build, factor=factor,
+                rest=t_load - build - factor, trim=t_trim, iterations=result.iterations,
                 success=result.success, warm=t_warm)
 
 
@@ -180,7 +181,8 @@ def main(argv=None) -> int:
           "bound-midpoint velocities of the solved circulation (weighted segment pass), whole solve_vlm; "
           "repeated solves: building the stored midpoint field once (lazily, on the first solve with a "
           "system), then solve + forces with it. With mirror symmetry only 'rows' points are evaluated "
-          "and the LU is of two half-size systems")
+          "and the LU is of the symmetric half-size system (the antisymmetric one is factored when a load "
+          "case needs it, not in this symmetric one)")
     print(head + "\n" + "-" * len(head))
     for ns, nc, t, _ in rows:
         print(f"{f'{ns}x{nc}':>9} {t['n']:6d} {t['rows']:5d} {t['influence']:9.4f} {t['trefftz']:8.4f} "

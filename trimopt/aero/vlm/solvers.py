@@ -23,6 +23,8 @@ the transport's nested elastic trim 8 of its 70 half systems are factored, on th
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import scipy.linalg as sla
 
@@ -64,6 +66,7 @@ class DenseLU:
         self._in_place = bool(in_place)
         self._lu = None
         self._trans = 1 if in_place else 0
+        self.seconds = 0.0  # of the factorisation, once done
 
     @property
     def factored(self) -> bool:
@@ -73,8 +76,12 @@ class DenseLU:
         """Factor now (if not done yet); returns self."""
         if self._lu is None:
             M, self._M = self._M, None
+            if M is None:
+                raise RuntimeError("DenseLU: neither a matrix nor its factors")
+            t0 = time.perf_counter()
             self._lu = sla.lu_factor(M.T, overwrite_a=True, check_finite=True) if self._in_place else \
                 sla.lu_factor(M, check_finite=True)
+            self.seconds = time.perf_counter() - t0
         return self
 
     def solve(self, b: np.ndarray) -> np.ndarray:
@@ -234,12 +241,14 @@ class RefinedLU:
         b = np.asarray(b, dtype=float)
         if not np.any(b):
             return np.zeros(b.shape)
+        M = self.M
+        if M is None:
+            raise RuntimeError("RefinedLU: neither a matrix nor its factors")
         if not self.base.factored:  # the nearby matrix was never factored: factor this one instead
-            self.own = DenseLU(self.M, in_place=self._in_place)
+            self.own = DenseLU(M, in_place=self._in_place)
             self.M = None
             return self.own.solve(b)
         scale = np.linalg.norm(b, axis=0)
-        M = self.M
         assert M is not None  # kept until the solver factors its own
         x = self.base.solve(b)
         for step in range(1, REFINE_STEPS + 1):

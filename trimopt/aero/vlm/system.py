@@ -130,6 +130,16 @@ class VLMSystem:
         A[mir.image] = A_rows[:n_p][:, perm] * sign[None, :]
         return A
 
+    @property
+    def factor_seconds(self) -> float:
+        """Wall time of the dense LU factorisations so far [s] (the antisymmetric one only once a load case
+        needed it; ``timings["factor"]`` is the set-up of the solvers at build time)."""
+        total = 0.0
+        for s in self.lu if isinstance(self.lu, tuple) else (self.lu,):
+            own = s.own if isinstance(s, RefinedLU) else s  # a refined solver's base is an earlier system's
+            total += own.seconds if isinstance(own, DenseLU) else 0.0
+        return total
+
     def solve(self, rhs) -> np.ndarray:
         """``A^-1 rhs`` for (n,) or (n, k) right-hand sides (rows of :attr:`constrained` are set to 0)."""
         if self.constrained is not None:
@@ -314,6 +324,11 @@ def _folded_influence(lattice: Lattice, mach: float, mir) -> tuple:
     return A_sym, A_anti
 
 
+def _factored(solver):
+    """A dense LU factored now (other solvers as they are)."""
+    return solver.factor() if isinstance(solver, DenseLU) else solver
+
+
 def _nearby_lu(previous: VLMSystem | None, mach: float, rows: np.ndarray, mirror) -> tuple:
     """The dense LUs of ``previous`` (per system: ``(sym, anti)`` with symmetry) for a new state of its lattice
     to refine with (:class:`~trimopt.aero.vlm.solvers.RefinedLU`); Nones where there is none."""
@@ -413,10 +428,12 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     lu: Any
     near = _nearby_lu(previous, m, rows, mir)
     if mir is None:
-        lu = make_solver(A, solver, near=near[0])
+        lu = _factored(make_solver(A, solver, near=near[0]))
     else:
         A_sym, A_anti = halves if A is None else _half_systems(A, mir)
-        lu_sym = make_solver(A_sym, solver, in_place=True, near=near[0]) if A_sym is not None else None
+        # the symmetric system now (every load case has a symmetric part), the antisymmetric one on its first
+        # right-hand side that is not zero (symmetric flight has none: it is then never factored)
+        lu_sym = _factored(make_solver(A_sym, solver, in_place=True, near=near[0])) if A_sym is not None else None
         lu = (lu_sym, make_solver(A_anti, solver, in_place=True, near=near[1]))
     t3 = time.perf_counter()
     return VLMSystem(

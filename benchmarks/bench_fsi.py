@@ -73,12 +73,17 @@ def iteration_cost(repeat: int = 7):
 
     rounds = []
     for k in range(repeat):
-        fresh = lat.deformed(np.full_like(lat.corners_g, 1e-9 * (k + 1)))
+        # a fresh lattice as the loop's: a new (mirror-symmetric) deformation, so nothing is kept or cached
+        dz = np.zeros_like(lat.corners_g)
+        dz[..., 2] = 1e-9 * (k + 1)
+        fresh = lat.deformed(dz)
         t0 = time.perf_counter()
         system = build_system(fresh, 0.85)
         for half in system.lu:  # both half systems factored (the antisymmetric one is factored on demand)
             half.factor()
         anchor = time.perf_counter() - t0
+        if system.mirror is None:
+            raise RuntimeError("the anchor lattice lost its mirror symmetry")
         rigid = load_and_run(rigid_path)[0]
         t_nested, r_nested, solves = load_and_run(elastic_path)
         t_sim, r_sim, _ = load_and_run(elastic_path, {"newton.fsi": "simultaneous"})

@@ -12,14 +12,19 @@ BENCH_STAMP := $(BENCH_VENV)/.installed
 
 venv: $(STAMP)
 
+# $(call make_venv,DIR,EXTRA): a venv with trimopt (editable) and its extra; then the bytecode of the
+# package, as pip writes it for installed ones (PYTHONDONTWRITEBYTECODE would otherwise make every command
+# compile it again)
+define make_venv
+	test -x $(1)/bin/python || $(PYTHON) -m venv $(1)
+	$(1)/bin/python -m pip install --quiet --upgrade pip
+	$(1)/bin/python -m pip install --quiet -e '.[$(2)]'
+	$(1)/bin/python -m compileall -q trimopt
+	touch $(1)/.installed
+endef
+
 $(STAMP): pyproject.toml
-	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
-	# bytecode of the package, as pip writes it for installed ones (PYTHONDONTWRITEBYTECODE would
-	# otherwise make every command compile it again)
-	$(PY) -m compileall -q trimopt
-	touch $(STAMP)
+	$(call make_venv,$(VENV),test)
 
 demo: $(STAMP)
 	$(VENV)/bin/trimopt trim models/cases/linear_cruise.toml --output out/linear_cruise.json
@@ -53,11 +58,7 @@ lint: $(STAMP)
 	$(VENV)/bin/mypy
 
 $(BENCH_STAMP): pyproject.toml
-	test -x $(BENCH_PY) || $(PYTHON) -m venv $(BENCH_VENV)
-	$(BENCH_PY) -m pip install --quiet --upgrade pip
-	$(BENCH_PY) -m pip install --quiet -e '.[bench]'
-	$(BENCH_PY) -m compileall -q trimopt
-	touch $(BENCH_STAMP)
+	$(call make_venv,$(BENCH_VENV),bench)
 
 bench: $(BENCH_STAMP)
 	# like for like: one thread everywhere (BLAS and trimopt's VLM pool), nothing cached, unless a benchmark sets its own

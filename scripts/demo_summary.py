@@ -22,8 +22,8 @@ FILES = (
     ("transport_elastic_loads.png", "shear, bending moment and torsion along the span of every surface"),
     ("transport_elastic_loads.csv", "the same section loads as a table (one row per cut)"),
     ("transport_elastic_simultaneous.json", "the same elastic trim with trim inputs and deformation iterated together "
-                                            "(newton.fsi = simultaneous): the same state, about a third of the "
-                                            "aerodynamic solves (extra.coupling)"),
+                                            "(newton.fsi = simultaneous): the same state, about a quarter of the "
+                                            "aerodynamic solves after a linear predictor (extra.coupling)"),
     ("paraview/transport_cruise_elastic_fsi.pvd", "ParaView: the FSI iterations as a series (press play); "
                                                   "*_lattice_deformed.vtu coloured by delta_cp"),
     ("derivatives_rom.json", "rigid / restrained / unrestrained derivatives of the elastic ROM"),

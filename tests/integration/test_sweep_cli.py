@@ -109,3 +109,25 @@ def test_help_has_examples_and_exit_codes(command, capsys):
     out = capsys.readouterr().out
     assert "examples:" in out and f"trimopt {command} " in out and "exit codes" in out
     assert "--point-delay" not in out
+
+
+def test_sweep_set_fixes_a_key_for_every_point_and_guards_resume(tmp_path):
+    """``--set KEY=VALUE`` as on trim: every point gets it (the linear cruise at 3000 m needs less α than at
+    its file's 8000 m, at every Mach number), a swept key cannot be set (exit 2), and a resume with other
+    --set values is refused as results of a different sweep (exit 2), the same ones continue (exit 0)."""
+    sweep = tmp_path / "labelled.toml"
+    sweep.write_text(LABELLED_SWEEP.format(case=(CASES / "linear_cruise.toml").as_posix()))
+
+    def alphas(stem):
+        with open(f"{stem}.csv", newline="") as fh:
+            return [float(r["alpha_deg"]) for r in csv.DictReader(fh)]
+
+    assert run(["sweep", str(sweep), "-q", "-o", str(tmp_path / "base")]) == 0
+    assert run(["sweep", str(sweep), "-q", "-o", str(tmp_path / "low"), "--set", "condition.altitude=3000"]) == 0
+    base, low = alphas(tmp_path / "base"), alphas(tmp_path / "low")
+    assert len(low) == 6 and all(a < b - 1e-3 for a, b in zip(low, base))
+    assert run(["sweep", str(sweep), "-q", "-o", str(tmp_path / "x"), "--set", "condition.mach=0.5"]) == 2
+    assert run(["sweep", str(sweep), "-q", "-o", str(tmp_path / "low"), "--resume",
+                "--set", "condition.altitude=4000"]) == 2
+    assert run(["sweep", str(sweep), "-q", "-o", str(tmp_path / "low"), "--resume",
+                "--set", "condition.altitude=3000"]) == 0

@@ -75,6 +75,7 @@ SWEEP_EPILOG = """examples:
   trimopt sweep models/sweeps/mach_linear.toml --workers 2 --output out/mach_linear
   trimopt sweep models/sweeps/mach_linear.toml --output out/mach_linear --resume
   trimopt sweep models/sweeps/cg_linear.toml --compare-cold --verbose
+  trimopt sweep models/sweeps/mach_linear.toml --set condition.altitude=3000 -o out/mach_3km
   trimopt sweep models/sweeps/mach_linear.toml --executor dask --scheduler tcp://127.0.0.1:8786
 
 results: STEM.csv (one row per point), STEM.jsonl (full results), STEM.sweep.json (the plan),
@@ -265,6 +266,7 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--point-delay", type=nonnegative_float, default=0.0, help=argparse.SUPPRESS)
     p.add_argument("--vtk", metavar="DIR", help="after the sweep: ParaView files of every trimmed point and a "
                                                ".pvd series over the points (needs meshio)")
+    add_set_argument(p)
     _verbosity(p)
     add_no_external(p)
     return p

@@ -21,6 +21,7 @@ from trimopt.cli.common import (  # noqa: F401
     EXIT_OK,
     check_writable,
     dispatch,
+    parse_assignments,
 )
 from trimopt.errors import ModelError
 from trimopt.post.output import add_sweep_context
@@ -28,14 +29,17 @@ from trimopt.post.sweep_vtk import write_sweep_vtk
 from trimopt.study.plots import load_results, plot_results
 from trimopt.study.runner import format_summary, run_sweep
 from trimopt.study.store import results_stem
+from trimopt.study.sweep import load_sweep
 
 
 def cmd_sweep(args) -> int:
     """Run ``trimopt sweep``; returns 0 (all trimmed) or 1 (some failed). ModelError propagates."""
     if args.scheduler and args.executor != "dask":
         raise ModelError("--scheduler needs --executor dask", key="--scheduler")
+    # --set: dotted case keys fixed for every point (as the sweep file's [overrides]; not a swept key)
+    sweep = load_sweep(args.sweep).with_overrides(parse_assignments(args.set)) if args.set else args.sweep
     try:
-        summary = run_sweep(args.sweep, args.output, workers=args.workers, executor=args.executor,
+        summary = run_sweep(sweep, args.output, workers=args.workers, executor=args.executor,
                             scheduler=args.scheduler, chunks=args.chunks, resume=args.resume,
                             overwrite=args.overwrite, warm_start=args.warm_start, predictor=args.predictor,
                             compare_cold=args.compare_cold, progress=not args.quiet, verbose=args.verbose,
@@ -47,7 +51,7 @@ def cmd_sweep(args) -> int:
     if Path(summary.paths["summary"]).exists():
         add_sweep_context(summary.paths["summary"], args.sweep)
     if args.vtk:
-        files = write_sweep_vtk(args.sweep, summary.paths["jsonl"], args.vtk)
+        files = write_sweep_vtk(sweep, summary.paths["jsonl"], args.vtk)
         if not args.quiet:
             print(f"wrote {len(files)} ParaView files to {args.vtk}/")
     if not args.quiet:

@@ -14,7 +14,7 @@ from trimopt.case import load_case
 from trimopt.post.state import trimmed_state
 from trimopt.post.vtk import write_pvd, write_vtk
 from trimopt.study.store import load_records
-from trimopt.study.sweep import load_sweep, resolve_overrides
+from trimopt.study.sweep import SweepSpec, load_sweep, resolve_overrides
 
 
 def write_sweep_vtk(sweep, results, directory) -> list[Path]:
@@ -23,7 +23,7 @@ def write_sweep_vtk(sweep, results, directory) -> list[Path]:
     Parameters
     ----------
     sweep : path-like
-        The sweep file (for the base case and each point's overrides).
+        The sweep file, or a parsed one (for the base case and each point's overrides).
     results : path-like
         Results stem or ``.jsonl`` of that sweep.
     directory : path-like
@@ -33,7 +33,7 @@ def write_sweep_vtk(sweep, results, directory) -> list[Path]:
     list of Path
         Every file written, the ``.pvd`` series last.
     """
-    spec = load_sweep(sweep)
+    spec = sweep if isinstance(sweep, SweepSpec) else load_sweep(sweep)
     points = {p.index: p for p in spec.points()}
     written, series, steps = [], [], []
     for rec in load_records(results):

@@ -269,7 +269,9 @@ class ResultStore:
             raise ModelError(f"cannot read the sweep plan: {err}", path) from err
         if stored.get("format") != FORMAT:
             raise ModelError(f"unknown results format {stored.get('format')!r}", path, "format")
-        for key in ("parameters", "points", "case"):
+        for key in ("parameters", "points", "case", "overrides"):
+            if key == "overrides" and key not in stored:  # a plan of an older trimopt: not recorded
+                continue
             if json.loads(json.dumps(meta.get(key))) != stored.get(key):
                 raise ModelError("these results come from a different sweep; use another --output or "
                                  "--overwrite", path, key)

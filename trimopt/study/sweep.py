@@ -37,7 +37,7 @@ from __future__ import annotations
 import itertools
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -184,6 +184,21 @@ class SweepSpec:
     def points(self) -> list[Point]:
         """Expand the sweep into its points (:func:`expand`)."""
         return expand(self)
+
+    def with_overrides(self, extra: dict, what: str = "--set") -> SweepSpec:
+        """The sweep with ``extra`` dotted keys set for every point (on top of its ``[overrides]``).
+
+        Raises
+        ------
+        ModelError
+            A key that the sweep varies (naming it and ``what``), or a value that is not finite or a table.
+        """
+        swept = {p.key for p in self.parameters if p.key is not None}
+        for key, value in extra.items():
+            if key in swept:
+                raise ModelError(f"{key!r} is a parameter of this sweep; {what} cannot fix it", self.path, what)
+            _check_value(value, self.path, f"{what} {key}")
+        return replace(self, overrides={**self.overrides, **extra})
 
 
 def _flatten(table: dict, prefix: str = "") -> dict:

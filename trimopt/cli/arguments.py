@@ -75,7 +75,7 @@ SWEEP_EPILOG = """examples:
   trimopt sweep models/sweeps/mach_linear.toml --workers 2 --output out/mach_linear
   trimopt sweep models/sweeps/mach_linear.toml --output out/mach_linear --resume
   trimopt sweep models/sweeps/cg_linear.toml --compare-cold --verbose
-  trimopt sweep models/sweeps/mach_linear.toml --set condition.altitude=3000 -o out/mach_3km
+  trimopt sweep models/sweeps/mach_linear.toml --set aircraft.mass.mass=50000 -o out/mach_light
   trimopt sweep models/sweeps/mach_linear.toml --executor dask --scheduler tcp://127.0.0.1:8786
 
 results: STEM.csv (one row per point), STEM.jsonl (full results), STEM.sweep.json (the plan),

@@ -142,7 +142,7 @@ def wake_topology(lattice: Lattice) -> tuple:
 
 #: Surface blocks of recent lattices, by their geometry (:func:`wake_topology`).
 _SURFACE_BLOCKS: OrderedDict = OrderedDict()
-_SURFACE_BLOCKS_KEPT = 64
+_SURFACE_BLOCKS_KEPT = 16  # a few surfaces of the few lattices alive at once; a 10 000-panel wing block is ~3 MB
 
 
 def _surface_block(c, qa, qb, nc: int, tol: float, w2_strip, i0: int, i1: int) -> _Block:

@@ -62,7 +62,9 @@ def elastic_model(aircraft: Aircraft, mach: float, rho: float, coupling: Couplin
     if route == "rom":
         return ReducedOrderAeroelastic(loads, link, n_modes=n_modes, body_terms=data.body_terms,
                                        aircraft_mass=aircraft.mass.mass, inertial_relief=spec.inertial_relief)
-    stand_in = LinearStandIn(link, aircraft.reference, tuple(data.control_names), rho) if route == "partitioned" else None
+    # the simultaneous trim's linear predictor (the same beam and transfers on the fixed influence matrix)
+    stand_in = LinearStandIn(link, aircraft.reference, tuple(data.control_names), rho) \
+        if route == "partitioned" else None
     return ElasticVLM(loads, link, coupling, body_terms=data.body_terms, linear_stand_in=stand_in)
 
 

@@ -208,7 +208,8 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
         x_next = _iqn_ils(x, g, f, secants)
         z = np.clip(x_next[:problem.n], lo_s, hi_s) * s_z
         u = x_next[problem.n:].reshape(u.shape)
-    return _Phase(exact=exact, z=z, u=u, u_structure=u_new, B=B, converged=converged, diverged=diverged, best=best, message=message, rows=rows)
+    return _Phase(z=z, u=u, u_structure=u_new, B=B, converged=converged, exact=exact, diverged=diverged, best=best,
+                  message=message, rows=rows)
 
 
 def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
@@ -271,7 +272,6 @@ def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
     message = pre_message + ph.message
     if ph.converged:
         message += f" (+ {jacobian_solves} for the frozen-deformation Jacobian)"
-    accepted = False
     if ph.diverged:  # back to the start: nothing learnt here is to be trusted
         z_out = z0
     elif ph.converged:  # the last coupling iteration is the FSI equilibrium at z (the loop's own rule), or

@@ -279,5 +279,5 @@ def make_solver(M: np.ndarray, method: str = "auto", in_place: bool = False, nea
     raise ValueError(f"unknown solver method {method!r}; expected 'auto', 'lu' or 'gmres'")
 
 
-__all__ = ["BLOCK", "DIRECT_LIMIT", "LU_PRODUCTS_PER_UNKNOWN", "REFINE_RTOL", "REFINE_STEPS", "RTOL", "BlockJacobiGMRES", "DenseLU",
-           "RefinedLU", "make_solver"]
+__all__ = ["BLOCK", "DIRECT_LIMIT", "LU_PRODUCTS_PER_UNKNOWN", "REFINE_RTOL", "REFINE_STEPS", "RTOL",
+           "BlockJacobiGMRES", "DenseLU", "RefinedLU", "make_solver"]

@@ -36,8 +36,9 @@ transfers, with the fixed influence matrix of the undeformed lattice and the def
 rotations (:class:`~trimopt.elastic.linear_vlm.LinearVLM`), where a coupling iteration costs a
 back-substitution. Its trim, deformation and frozen-deformation Jacobian (to
 :data:`PREDICTOR_TOL_QUALITY`) start the real loop, which then needs no solves for ``B``. The linear model
-misses the wake and the force points moving with the wing (on the transport its pitching moment is off by
-0.015 at the elastic equilibrium), so the real loop still converges the rest.
+keeps the undeformed geometry in its influence matrix: the wake and the wing–tail geometry do not move
+with the wing (on the transport its pitching moment is off by 0.015 at the elastic equilibrium, of which
+the moved force points explain 0.0004), so the real loop still converges the rest.
 
 Measured (single thread, the transport, same tolerances as the nested trim): the 2x2 cruise trim takes
 9 aerodynamic solves after 7 linear-predictor iterations (12 without the predictor: 2 for ``B``, 10 in

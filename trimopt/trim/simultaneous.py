@@ -40,11 +40,12 @@ keeps the undeformed geometry in its influence matrix: the wake and the wing–t
 with the wing (on the transport its pitching moment is off by 0.015 at the elastic equilibrium, of which
 the moved force points explain 0.0004), so the real loop still converges the rest.
 
-Measured (single thread, the transport, same tolerances as the nested trim): the 2x2 cruise trim takes
-9 aerodynamic solves after 7 linear-predictor iterations (12 without the predictor: 2 for ``B``, 10 in
-the phase) against 35 nested; a 10-input steady turn 26 against 123 (before the predictor); the case with
-an external aerodynamics program 14 runs against 50. On a wing soft enough that the nested loop does not
-converge in 40 coupling iterations the simultaneous phase still converges.
+Measured (single thread, the transport, same tolerances as the nested trim, load + run): the 2x2 cruise
+trim takes 9 aerodynamic solves after 7 linear-predictor iterations (12 without the predictor: 2 for ``B``,
+10 in the phase) against 35 nested, 0.25 against 0.79 s; a 10-input steady turn 14 against 123 (0.67
+against 4.7 s), a sideslip 12 against 78, a pull-up 9 against 35; the case with an external aerodynamics
+program 14 runs against 50. On a wing soft enough to need 118 coupling iterations nested, the
+simultaneous trim takes 26.
 """
 
 from __future__ import annotations

@@ -171,7 +171,8 @@ def test_simultaneous_needs_a_loop():
 def test_simultaneous_steady_turn_equals_the_nested_one():
     """Reference: the nested partitioned trim of the transport's steady turn (10 trim inputs, asymmetric
     loads and deformation). The simultaneous trim gives every angle and rate to 1e-8 (rad, rad/s) and the
-    thrust to 1e-7 relative, with one nested FSI solve (measured: 26 coupling iterations against 123)."""
+    thrust to 1e-7 relative, as one FSI equilibrium (measured: 14 coupling iterations after 31
+    linear-predictor solves, against 123)."""
     over = {"model.route": "partitioned", "coupling.acceleration": "iqn-ils", "newton.jacobian": "fd",
             "newton.fd_step": 1e-4, "newton.tol_quality": 1e-8, "coupling.tol_coefficients": 1e-10,
             "coupling.tol_displacement": 1e-8, "coupling.max_iterations": 40}

@@ -156,6 +156,22 @@ class ElasticVLM(AeroModelBase):
         """Coefficients ``(CL, CD, CY, Cl, Cm, Cn)`` at the aeroelastic equilibrium (6,)."""
         return self.with_body_terms(self.solve(state, controls, V, mach).coefficients, state)
 
+    #: Linear stand-ins kept, one per Mach number.
+    STAND_INS = 4
+
+    def stand_in(self, mach) -> ElasticCoupling | None:
+        """The coupling on linear aerodynamics at this Mach number (built once, kept for the last
+        :attr:`STAND_INS` Mach numbers), or None (``options.predictor = "none"``, or no stand-in given)."""
+        if self.options.predictor == "none" or self.linear_stand_in is None:
+            return None
+        key = float(mach)
+        link = self._stand_ins.get(key)
+        if link is None:
+            link = self._stand_ins[key] = self.linear_stand_in(key)
+            while len(self._stand_ins) > self.STAND_INS:
+                self._stand_ins.popitem(last=False)
+        return link
+
     def simultaneous_loop(self) -> SimultaneousLoop:
         """The coupling loop, one iteration at a time, for a trim that iterates its inputs together with the
         deformation (:mod:`trimopt.trim.simultaneous`)."""
@@ -226,9 +242,6 @@ class SimultaneousLoop:
     provider : ElasticVLM
     """
 
-    #: Linear stand-ins kept per Mach number.
-    STAND_INS = 4
-
     def __init__(self, provider: ElasticVLM, coupling: ElasticCoupling | None = None):
         self.provider = provider
         self.coupling = provider.coupling if coupling is None else coupling
@@ -248,16 +261,10 @@ class SimultaneousLoop:
         """The same loop on linear aerodynamics at this Mach number (the fixed undeformed influence matrix:
         a coupling iteration is a back-substitution and a beam solve), or None (``options.predictor =
         "none"``, or no stand-in for this loop). Its aerodynamic solves count in ``n_predictor_solves``."""
-        p = self.provider
-        if self.is_predictor or p.options.predictor == "none" or p.linear_stand_in is None:
+        if self.is_predictor:
             return None
-        key = float(mach)
-        link = p._stand_ins.get(key)
-        if link is None:
-            link = p._stand_ins[key] = p.linear_stand_in(key)
-            while len(p._stand_ins) > self.STAND_INS:
-                p._stand_ins.popitem(last=False)
-        return SimultaneousLoop(p, link)
+        link = self.provider.stand_in(mach)
+        return None if link is None else SimultaneousLoop(self.provider, link)
 
     def start(self, state, controls, V, mach) -> np.ndarray:
         """The first deformation at these inputs: as an FSI solve's warm start (zeros without solved states)."""

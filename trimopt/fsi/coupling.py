@@ -34,6 +34,9 @@ from trimopt.fsi.interfaces import AeroLoadsLike, DeflectionLike, LoadsSolver, S
 from trimopt.fsi.transfer import NearestNeighbourForceMap, VolumeSpline
 
 MIRROR = np.array([1.0, -1.0, 1.0])
+#: Mirrored port point forces within this fraction of the starboard ones (their largest entry) are the same
+#: load case: the port beam answer is the starboard one (the two sides' panels sum in different orders).
+MIRROR_LOADS_RTOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -265,15 +268,15 @@ class ElasticCoupling:
 
     def structural_response(self, loads, extra_nodal_loads=None):
         """Point forces from the panel forces of ``loads`` and the beam's answer, per side (the port side's
-        answer is the starboard one where its mirrored point forces are the same to 1e-12: symmetric flight)."""
+        answer is the starboard one where its mirrored point forces agree to :data:`MIRROR_LOADS_RTOL`:
+        symmetric flight)."""
         out, defl, cons = [], [], {}
         last = None
         for s in self.sides:
             mirror = MIRROR if s == -1 else np.ones(3)
             F = loads.panel_force_g[self.panels[s]] * mirror
             F_pts = self.force_maps[s].apply(F)
-            # (to round-off: the two sides' panels are summed in different orders)
-            if last is not None and np.max(np.abs(F_pts - last[0])) <= 1e-12 * np.max(np.abs(last[0])):
+            if last is not None and np.max(np.abs(F_pts - last[0])) <= MIRROR_LOADS_RTOL * np.max(np.abs(last[0])):
                 d = last[1]
             else:
                 d = self.beam.solve_point_forces(F_pts, extra_nodal_loads)

@@ -121,7 +121,6 @@ class _Phase:
     z: np.ndarray  # last iterate [SI]
     u: np.ndarray  # the deformation of its last coupling iteration (the next one's when unconverged) [m]
     u_structure: np.ndarray  # the structure's answer of the last coupling iteration [m]
-    B: np.ndarray  # the frozen-deformation Jacobian used (scaled)
     converged: bool
     exact: bool  # converged to tol_displacement: the last coupling iteration is an FSI equilibrium
     diverged: bool
@@ -210,7 +209,7 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
         x_next = _iqn_ils(x, g, f, secants)
         z = np.clip(x_next[:problem.n], lo_s, hi_s) * s_z
         u = x_next[problem.n:].reshape(u.shape)
-    return _Phase(z=z, u=u, u_structure=u_new, B=B, converged=converged, exact=exact, diverged=diverged, best=best,
+    return _Phase(z=z, u=u, u_structure=u_new, converged=converged, exact=exact, diverged=diverged, best=best,
                   message=message, rows=rows)
 
 

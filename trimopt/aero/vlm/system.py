@@ -116,8 +116,7 @@ class VLMSystem:
         if mir is None:
             return self.A_rows
         lat = self.lattice
-        A_rows = self.A_rows if self.A_rows is not None else \
-            horseshoe_field(lat.control_g[self.rows], lat.normal_g[self.rows, None, :], lat, self.mach)[0]
+        A_rows = self.A_rows if self.A_rows is not None else _normalwash_rows(lat, self.rows, self.mach)
         n = self.lattice.n_panels
         A = np.empty((n, n))
         A[self.rows] = A_rows
@@ -242,6 +241,12 @@ class VLMSystem:
         return induced_velocity(self.lattice.mid_g, self.lattice, self.mach)
 
 
+def _normalwash_rows(lattice: Lattice, rows: np.ndarray, mach: float, **field) -> np.ndarray:
+    """Influence rows ``A[rows]`` (n_r, n) [1/m]: the normal wash at the control points of ``rows`` per unit
+    circulation of every horseshoe (:func:`horseshoe_field`; ``field``: its ``out`` / ``known``)."""
+    return horseshoe_field(lattice.control_g[rows], lattice.normal_g[rows, None, :], lattice, mach, **field)[0]
+
+
 def _kept_influence(previous: VLMSystem | None, lattice: Lattice, mach: float, rows: np.ndarray):
     """What of ``previous.A_rows`` a new lattice can keep: ``(fixed_rows (n_r,) bool, fixed_blocks, moved_blocks,
     fixed_columns)``, or None.
@@ -318,8 +323,7 @@ def _folded_influence(lattice: Lattice, mach: float, mir) -> tuple:
     buf = np.empty((F.shape[1], mir.pair.size))
     for i0 in range(0, rows.size, FOLD_ROWS):  # blocks of rows (not a loop over panels)
         r = rows[i0:i0 + FOLD_ROWS]
-        block = horseshoe_field(lattice.control_g[r], lattice.normal_g[r, None, :], lattice, mach,
-                                out=F[:, : r.size])[0]
+        block = _normalwash_rows(lattice, r, mach, out=F[:, : r.size])
         _fold_rows(block, i0, mir, A_sym, A_anti, buf)
     return A_sym, A_anti
 
@@ -380,14 +384,13 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
             A = None
             halves = _folded_influence(lattice, m, mir)
         elif kept is None:
-            A = horseshoe_field(lattice.control_g[rows], lattice.normal_g[rows, None, :], lattice, m)[0]
+            A = _normalwash_rows(lattice, rows, m)
         else:
             fixed_r, fixed_b, _, cols = kept
             A = np.empty((1, rows.size, n))
             still = np.flatnonzero(fixed_r)
             A[0, still[:, None], cols] = previous.A_rows[still[:, None], cols]
-            A = horseshoe_field(lattice.control_g[rows], lattice.normal_g[rows, None, :], lattice, m,
-                                known=(A, fixed_r, fixed_b))[0]
+            A = _normalwash_rows(lattice, rows, m, known=(A, fixed_r, fixed_b))
             kept_fraction = fixed_r.sum() * cols.size / (rows.size * n)
         if core:  # AVL's finite vortex core between COMPONENTs
             A += core_correction(lattice.control_g[rows], lattice.component[rows], lattice, m,

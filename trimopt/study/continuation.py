@@ -196,12 +196,12 @@ def predict_start(x: np.ndarray, target: int, solved: list[tuple[int, dict]], pr
     if not solved:
         return None, (), "cold"
     xt = x[target]
-    best, best_d = None, np.inf
-    for idx, z in solved:
-        d = float(np.linalg.norm(x[idx] - xt))
-        if d <= best_d * (1.0 + _TIE):  # ties (to round-off of the coordinates): the latest solved
-            best, best_d = (idx, z), min(d, best_d)
-    j, zj = best
+    order = np.array([idx for idx, _ in solved])
+    dist = np.linalg.norm(x[order] - xt, axis=1)
+    # ties (to round-off of the coordinates): the latest solved
+    near = int(np.flatnonzero(dist <= dist.min() * (1.0 + _TIE))[-1])
+    best_d = float(dist.min())
+    j, zj = solved[near]
     if predictor == "nearest" or best_d == 0.0:
         return dict(zj), (j,), "nearest"
     if predictor == "secant":
@@ -220,20 +220,19 @@ def predict_start(x: np.ndarray, target: int, solved: list[tuple[int, dict]], pr
 
 def _secant(x, xt, j, zj, best_d, solved):
     ahead = xt - x[j]
-    partner, partner_d = None, np.inf
-    for idx, z in solved:
-        if idx == j:
-            continue
-        back = x[j] - x[idx]
-        nb = float(np.linalg.norm(back))
-        if nb == 0.0:
-            continue
-        cos = float(back @ ahead) / (nb * best_d)
-        if cos > 1.0 - _COLLINEAR and nb < partner_d:
-            partner, partner_d = (idx, z), nb
-    if partner is None or best_d / partner_d > MAX_SECANT_RATIO:
+    order = np.array([idx for idx, _ in solved])
+    back = x[j] - x[order]
+    nb = np.linalg.norm(back, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cos = (back * ahead).sum(axis=1) / (nb * best_d)
+    ok = np.flatnonzero((order != j) & (nb > 0.0) & (cos > 1.0 - _COLLINEAR))
+    if ok.size == 0:
         return dict(zj), (j,), "nearest"
-    k, zk = partner
+    pick = int(ok[np.argmin(nb[ok])])  # the nearest one behind (the first of equals)
+    partner_d = float(nb[pick])
+    if best_d / partner_d > MAX_SECANT_RATIO:
+        return dict(zj), (j,), "nearest"
+    k, zk = solved[pick]
     t = best_d / partner_d
     return {n: zj[n] + t * (zj[n] - zk[n]) for n in zj if n in zk}, (j, k), "secant"
 
@@ -243,21 +242,44 @@ def _line_points(x, xt, j, best_d, solved, n_max):
     the target (target at s = 1), nearest first; the first one behind obeys :data:`MAX_SECANT_RATIO`."""
     unit = (xt - x[j]) / best_d
     by_index = dict(solved)
-    behind = []
-    for idx, z in solved:
-        if idx == j:
-            continue
-        back = x[idx] - x[j]
-        nb = float(np.linalg.norm(back))
-        if nb == 0.0 or float(back @ unit) > -(1.0 - _COLLINEAR) * nb:
-            continue
-        s = -nb / best_d
-        if -s <= MAX_FIT_REACH:
-            behind.append((s, idx, z))
-    behind.sort(key=lambda t: -t[0])
+    order = np.array([idx for idx, _ in solved])
+    back = x[order] - x[j]
+    nb = np.linalg.norm(back, axis=1)
+    keep = np.flatnonzero((order != j) & (nb > 0.0) & ((back * unit).sum(axis=1) <= -(1.0 - _COLLINEAR) * nb)
+                          & (nb / best_d <= MAX_FIT_REACH))
+    keep = keep[np.argsort(nb[keep], kind="stable")]  # nearest behind first
+    behind = [(-float(nb[r]) / best_d, solved[r][0], solved[r][1]) for r in keep]
     if behind and -behind[0][0] < 1.0 / MAX_SECANT_RATIO:
         behind = []
     return [(0.0, j, by_index[j])] + behind[:max(0, n_max - 1)]
+
+
+def _solve_small(A: np.ndarray, B: np.ndarray) -> np.ndarray | None:
+    """``A⁻¹ B`` of a small square system (≤ 6 rows here) by Gaussian elimination with partial pivoting,
+    None when singular.
+
+    No BLAS or LAPACK here (nor in the distances above): OpenBLAS's ``dgesv`` rounds differently with one and with two threads (4e-16 on a
+    6 × 6), and a degree-5 Hermite extrapolation magnifies that to 1e-10 of the predicted start, so a
+    sweep driven with other BLAS threads would warm-start its points from other values.
+    """
+    A = np.array(A, float)
+    B = np.array(B, float)
+    n = A.shape[0]
+    scale = np.abs(A).max() if A.size else 0.0
+    for k in range(n):
+        piv = k + int(np.argmax(np.abs(A[k:, k])))
+        if not abs(A[piv, k]) > 1e-14 * scale:
+            return None
+        if piv != k:
+            A[[k, piv]] = A[[piv, k]]
+            B[[k, piv]] = B[[piv, k]]
+        f = A[k + 1:, k] / A[k, k]
+        A[k + 1:, k:] -= f[:, None] * A[k, k:]
+        B[k + 1:] -= f[:, None] * B[k]
+    X = np.zeros_like(B)
+    for k in range(n - 1, -1, -1):
+        X[k] = (B[k] - (A[k, k + 1:, None] * X[k + 1:]).sum(axis=0)) / A[k, k]
+    return X
 
 
 def _line_fit(x, xt, line, slopes):
@@ -296,9 +318,8 @@ def _line_fit(x, xt, line, slopes):
                 A[r, p] = s ** p
             elif p > 0:
                 A[r, p] = p * s ** (p - 1)
-    try:
-        coef = np.linalg.solve(A, np.array(rhs))
-    except np.linalg.LinAlgError:
+    coef = _solve_small(A, np.array(rhs))
+    if coef is None:
         return None
     z1 = coef.sum(axis=0)
     if not np.all(np.isfinite(z1)):

@@ -231,12 +231,36 @@ def _threads_per_worker(workers: int) -> int:
     return max(1, available_cpus() // max(1, workers))
 
 
+def _worker_loop(conn, parent: int, threads: int) -> None:
+    """Body of a :class:`ProcessExecutor` worker: solve the tasks read from ``conn`` in order and send
+    back ``(point, outcome)``; end on ``None`` or when the parent's end of the pipe closes."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the driver's: it stops the workers on close
+    _init_worker(parent, threads)
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            break
+        if task is None:
+            break
+        conn.send((task.point, solve_point(task)))
+    conn.close()
+
+
+class WorkerLost(RuntimeError):
+    """A :class:`ProcessExecutor` worker ended with tasks still owed (killed, out of memory, crashed)."""
+
+
 class ProcessExecutor:
     """Local worker processes, each chunk pinned to one of them (``chunk % workers``).
 
-    Each worker is a one-process :class:`concurrent.futures.ProcessPoolExecutor`, so the points of a
-    chunk — neighbours solved in sequence — run where the previous one ran and find its case in the
-    worker's cache (:mod:`trimopt.study.reuse`) instead of loading it again.
+    Each worker is one process with a pipe to the driver: ``submit`` writes the task to the pipe from
+    the calling thread and ``next_done`` waits on the pipes, so no executor threads in the driver compete
+    for the GIL with the driver's own work between two points. The points of a chunk — neighbours
+    solved in sequence — run where the previous one ran and find its case in the worker's cache
+    (:mod:`trimopt.study.reuse`) instead of loading it again.
 
     Parameters
     ----------
@@ -247,30 +271,73 @@ class ProcessExecutor:
     name = "local"
 
     def __init__(self, workers: int):
-        from concurrent.futures import ProcessPoolExecutor
+        import multiprocessing
 
+        ctx = multiprocessing.get_context()
         self.workers = workers
-        self._pools = [ProcessPoolExecutor(max_workers=1, initializer=_init_worker,
-                                          initargs=(os.getpid(), _threads_per_worker(workers)))
-                       for _ in range(workers)]
-        self._futures: dict = {}
+        threads = _threads_per_worker(workers)
+        self._conns: list = []
+        self._procs: list = []
+        self._owed: list[deque] = []
+        for _ in range(workers):
+            mine, theirs = ctx.Pipe(duplex=True)
+            proc = ctx.Process(target=_worker_loop, args=(theirs, os.getpid(), threads), daemon=True,
+                               name="trimopt-sweep-worker")
+            proc.start()
+            theirs.close()
+            self._conns.append(mine)
+            self._procs.append(proc)
+            self._owed.append(deque())
 
     def submit(self, task: PointTask) -> None:
-        pool = self._pools[task.chunk % self.workers]
-        self._futures[pool.submit(solve_point, task)] = task
+        w = task.chunk % self.workers
+        try:
+            self._conns[w].send(task)
+        except (BrokenPipeError, OSError) as err:
+            raise WorkerLost(f"worker {self._procs[w].pid} is gone ({self._exit(w)})") from err
+        self._owed[w].append(task)
+
+    def _exit(self, w: int) -> str:
+        proc = self._procs[w]
+        proc.join(timeout=1.0)
+        code = proc.exitcode
+        if code is None:
+            return "still running"
+        return f"killed by signal {-code}" if code < 0 else f"exit code {code}"
 
     def next_done(self) -> tuple[PointTask, dict]:
-        from concurrent.futures import FIRST_COMPLETED, wait
+        from multiprocessing.connection import wait
 
-        done, _ = wait(list(self._futures), return_when=FIRST_COMPLETED)
-        fut = min(done, key=lambda f: self._futures[f].point)
-        return self._futures.pop(fut), fut.result()
+        busy = [w for w in range(self.workers) if self._owed[w]]
+        if not busy:
+            raise WorkerLost("no task is running")
+        ready = wait([self._conns[w] for w in busy])
+        # the lowest point of those done first (a deterministic order when several finish together)
+        w = min((w for w in busy if self._conns[w] in ready), key=lambda w: self._owed[w][0].point)
+        try:
+            point, outcome = self._conns[w].recv()
+        except (EOFError, OSError) as err:
+            raise WorkerLost(f"worker {self._procs[w].pid} ended before point {self._owed[w][0].point} was "
+                             f"done ({self._exit(w)})") from err
+        task = self._owed[w].popleft()
+        if point != task.point:  # the pipe is ordered: anything else is a bug
+            raise WorkerLost(f"worker {self._procs[w].pid} answered point {point} for point {task.point}")
+        return task, outcome
 
     def close(self) -> None:
-        for fut in self._futures:
-            fut.cancel()
-        for pool in self._pools:
-            pool.shutdown(wait=True, cancel_futures=True)
+        for conn in self._conns:
+            try:
+                conn.send(None)
+            except OSError:
+                pass
+        for conn, proc in zip(self._conns, self._procs):
+            proc.join(timeout=0.0 if any(self._owed) else 5.0)
+            if proc.is_alive():  # a task still running (an interrupted sweep): do not wait for it
+                proc.terminate()
+                proc.join(timeout=5.0)
+            conn.close()
+        for owed in self._owed:
+            owed.clear()
 
 
 def _import_distributed():
@@ -343,4 +410,5 @@ def make_executor(name: str = "local", workers: int = 1, scheduler: str | None =
     return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
 
 
-__all__ = ["DaskExecutor", "PointTask", "ProcessExecutor", "SerialExecutor", "make_executor", "solve_point"]
+__all__ = ["DaskExecutor", "PointTask", "ProcessExecutor", "SerialExecutor", "WorkerLost", "make_executor",
+           "solve_point"]

@@ -10,6 +10,7 @@ import json
 import sys
 import time
 import warnings
+from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -31,6 +32,7 @@ from trimopt.study.reuse import is_retargetable
 from trimopt.study.store import ResultStore, file_hashes, results_stem, write_atomic
 from trimopt.study.sweep import PREDICTORS, SweepSpec, load_sweep, resolve_overrides
 from trimopt.tables import read_toml
+from trimopt.threads import single_threaded_blas
 
 #: Trim outputs written as CSV columns unless the sweep file lists its own ``outputs``.
 DEFAULT_OUTPUTS = ("gamma", "nz", "CL", "CD", "Cm", "L", "D", "qbar", "mach")
@@ -373,8 +375,12 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         store = ResultStore(results_stem(output, spec.name), meta, resume=resume, overwrite=overwrite, fsync=fsync)
         stored = store.meta.get("continuation", meta["continuation"])  # a resumed sweep keeps its plan
         warm, pred, cold_ref = stored["warm_start"], stored["predictor"], stored["compare_cold"]
-        summary = _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, point_delay,
-                         stream, t_start, reuse)
+        # the driver's own numpy work between two points (predictions, records) must not wake idle BLAS
+        # threads that spin on the workers' CPUs (1.9 against 0.3 ms a prediction with two workers)
+        quiet = single_threaded_blas() if pool.workers > 1 or executor == "dask" else nullcontext()
+        with quiet:
+            summary = _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, point_delay,
+                             stream, t_start, reuse)
     finally:
         pool.close()
         if store is not None:
@@ -411,7 +417,7 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
             return False
         i = chunk[cursor[c]]
         z0, sources, start = predict_start(x, i, solved[c], pred, slopes[c]) if warm else (None, (), "cold")
-        pool.submit(PointTask(point=i, case=str(spec.case), overrides=points[i].overrides, solver=spec.solver,
+        _submit(pool, PointTask(point=i, case=str(spec.case), overrides=points[i].overrides, solver=spec.solver,
                               jacobian=spec.jacobian, z0=z0, start=start, compare_cold=cold_ref, delay=delay,
                               sensitivity=sensitivity_steps(spec, points[i]) if want_slopes else (), reuse=reuse,
                               chunk=c))
@@ -428,32 +434,44 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
             try:
                 task, outcome = pool.next_done()
             except Exception as err:
-                raise TrimError(f"the {pool.name} executor failed ({type(err).__name__}: {err}); the finished "
-                                f"points are saved, continue with --resume") from err
+                raise _executor_failed(pool, err) from err
             i = task.point
             c = chunk_of[i]
             result = outcome.get("result") or {}
             record = {"point": i, "chunk": c, "parameters": points[i].values, "overrides": points[i].overrides,
                       "warm_from": pending.pop(i), **outcome, "quality": result.get("quality"),
                       "solver": result.get("solver")}
+            last = time.perf_counter() - t_start
+            first = last if first is None else first
+            cursor[c] += 1
+            keep(c, i, record)
+            more = advance(c)  # the chunk's worker starts its next point before this one is written
             for text in outcome.get("warnings") or ():  # once per distinct message (the warnings filter)
                 warnings.warn(TrimoptWarning(text), stacklevel=2)
             store.append(record)
             n_run += 1
-            last = time.perf_counter() - t_start
-            first = last if first is None else first
             bar.update(record)
             if verbose:
                 bar.write(_point_line(record))
-            cursor[c] += 1
-            keep(c, i, record)
-            if not advance(c):
+            if not more:
                 active -= 1
     finally:
         if bar is not None:
             bar.close()
     return summarise(spec, store, n_resumed, n_run, time.perf_counter() - t_start, first, last or 0.0, pool,
                      len(chunks))
+
+
+def _executor_failed(pool, err: BaseException) -> TrimError:
+    return TrimError(f"the {pool.name} executor failed ({type(err).__name__}: {err}); the finished points are "
+                     "saved, continue with --resume")
+
+
+def _submit(pool, task) -> None:
+    try:
+        pool.submit(task)
+    except Exception as err:
+        raise _executor_failed(pool, err) from err
 
 
 def _point_line(rec: dict) -> str:

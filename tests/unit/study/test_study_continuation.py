@@ -149,3 +149,32 @@ def test_ties_go_to_the_latest_solved_despite_round_off():
                               "nearest")
     assert src == (1,)
     del solved
+
+
+def test_small_solve_matches_lapack_and_refuses_singular():
+    from trimopt.study.continuation import _solve_small
+
+    rng = np.random.default_rng(3)
+    for n in range(1, 7):
+        A, B = rng.normal(size=(n, n)), rng.normal(size=(n, 3))
+        np.testing.assert_allclose(_solve_small(A, B), np.linalg.solve(A, B), rtol=1e-10, atol=1e-12)
+    assert _solve_small(np.array([[1.0, 2.0], [2.0, 4.0]]), np.ones((2, 1))) is None
+
+
+def test_prediction_does_not_depend_on_blas_threads():
+    """The Hermite start is bit-identical with one BLAS thread and with the default (the sweep driver
+    limits its BLAS with several workers; the serial driver does not)."""
+    from threadpoolctl import threadpool_limits
+
+    from trimopt.study.continuation import predict_start
+
+    rng = np.random.default_rng(7)
+    x = np.column_stack([np.linspace(0.0, 1.0, 40), np.zeros(40)])
+    solved = [(i, {"a": float(np.sin(3 * x[i, 0])), "b": float(rng.normal())}) for i in range(39)]
+    slopes = {i: {"a": np.array([3 * np.cos(3 * x[i, 0]), np.nan]), "b": np.array([rng.normal(), 0.0])}
+              for i in range(39)}
+    free = predict_start(x, 39, solved, "hermite", slopes)
+    with threadpool_limits(limits=1, user_api="blas"):
+        one = predict_start(x, 39, solved, "hermite", slopes)
+    assert free == one and free[2] == "hermite" and free[1] == (38, 37, 36)
+    assert free[0]["a"] == pytest.approx(np.sin(3.0), rel=1e-6)

@@ -37,3 +37,44 @@ def test_make_executor_choices():
         make_executor("slurm", 1)
     with pytest.raises(ModelError):
         make_executor("local", 0)
+
+
+def test_process_executor_equals_serial_and_keeps_chunks_on_their_worker():
+    from trimopt.study.executors import ProcessExecutor
+
+    tasks = [PointTask(point=i, case=CASE, overrides={"condition.mach": 0.5 + 0.05 * i}, chunk=i % 2)
+             for i in range(4)]
+    serial = [solve_point(t) for t in tasks]
+    pool = ProcessExecutor(2)
+    try:
+        for t in tasks:
+            pool.submit(t)  # two tasks queued per worker
+        done = [pool.next_done() for _ in tasks]
+    finally:
+        pool.close()
+    by_point = {t.point: out for t, out in done}
+    for t, ref in zip(tasks, serial):
+        assert by_point[t.point]["result"]["inputs"] == ref["result"]["inputs"]
+    workers = {t.chunk: set() for t in tasks}
+    for t, out in done:
+        workers[t.chunk].add(out["worker"])
+    assert all(len(w) == 1 for w in workers.values()) and workers[0] != workers[1]
+
+
+def test_a_killed_worker_is_an_error_naming_the_point_and_the_signal():
+    import os
+    import signal
+
+    from trimopt.study.executors import ProcessExecutor, WorkerLost
+
+    pool = ProcessExecutor(2)
+    try:
+        pool.submit(PointTask(point=5, case=CASE, overrides={}, delay=30.0, chunk=1))
+        os.kill(pool._procs[1].pid, signal.SIGKILL)
+        with pytest.raises(WorkerLost, match=r"ended before point 5 was done \(killed by signal 9\)"):
+            pool.next_done()
+        with pytest.raises(WorkerLost, match="is gone"):
+            pool.submit(PointTask(point=6, case=CASE, overrides={}, chunk=1))
+    finally:
+        pool.close()
+    assert not any(p.is_alive() for p in pool._procs)

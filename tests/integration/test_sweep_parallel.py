@@ -115,6 +115,30 @@ def test_bad_parameter_key_is_a_model_error_naming_the_sweep(tmp_path):
     assert not (tmp_path / "bad.jsonl").exists()
 
 
+def test_retargetable_keys_are_checked_without_loading_the_case_again(tmp_path, monkeypatch):
+    """One load for the check of a grid over retargetable keys; a retargetable key none of whose values
+    reads is still refused before any work, naming the parameter."""
+    import trimopt.study.runner as runner
+    from trimopt.errors import ModelError
+
+    loads = []
+    real = runner.load_case
+
+    def counting(*args, **kwargs):
+        loads.append(kwargs.get("overrides"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(runner, "load_case", counting)
+    spec = runner.load_sweep(sweep_file(tmp_path, GRID))
+    case = runner.check_sweep(spec)
+    assert len(loads) == 1 and case.problem.trim_inputs
+    path = sweep_file(tmp_path, '[[parameters]]\nkey = "condition.mach"\nvalues = ["fast", "slow"]\n', name="b.toml")
+    with pytest.raises(ModelError) as info:
+        run_sweep(path, tmp_path / "bad")
+    assert info.value.key == "parameters[0].key" and "no value of 'mach'" in str(info.value)
+    assert not (tmp_path / "bad.jsonl").exists()
+
+
 def test_bad_output_name_is_a_model_error(tmp_path):
     from trimopt.errors import ModelError
 

@@ -18,7 +18,7 @@ from trimopt import __version__
 from trimopt.case import load_case
 from trimopt.errors import ModelError, TrimError, TrimoptWarning
 from trimopt.flight.eom import is_angular
-from trimopt.io.case_file import ANGULAR_OUTPUTS
+from trimopt.io.case_file import ANGULAR_OUTPUTS, apply_overrides
 from trimopt.study.continuation import (
     SLOPE_PREDICTORS,
     line_dimension,
@@ -28,7 +28,7 @@ from trimopt.study.continuation import (
 )
 from trimopt.study.executors import PointTask, make_executor
 from trimopt.study.progress import Progress
-from trimopt.study.reuse import is_retargetable
+from trimopt.study.reuse import is_retargetable, point_setup
 from trimopt.study.store import ResultStore, file_hashes, results_stem, write_atomic
 from trimopt.study.sweep import PREDICTORS, SweepSpec, load_sweep, resolve_overrides
 from trimopt.tables import read_toml
@@ -136,11 +136,15 @@ def columns_for(spec: SweepSpec, case) -> tuple[list[str], list[str]]:
 
 
 def check_sweep(spec: SweepSpec, points=None):
-    """Load the base case once per parameter to catch bad keys before any work.
+    """Load the base case, and check every parameter's key before any work.
 
     A parameter is accepted when at least one of its values (alone, with the fixed overrides) gives a
     valid case, or when one of the first points does; a value that is invalid only at some points is
-    recorded as a failed point later, not raised here.
+    recorded as a failed point later, not raised here. A retargetable key (the condition, trim targets,
+    fixed and initial values: :func:`~trimopt.study.reuse.is_retargetable`) is checked by reading the
+    point's condition and trim tables against the loaded base model (``point_setup``, the readers of
+    ``load_case``) instead of loading the case again (~35 ms a load on the transport); any other key
+    loads the case with that value.
 
     Returns
     -------
@@ -155,6 +159,16 @@ def check_sweep(spec: SweepSpec, points=None):
     def load(over):
         return load_case(spec.case, solver=spec.solver, jacobian=spec.jacobian,
                          overrides=resolve_overrides(spec, over))
+
+    raw: list = []
+
+    def read(over):
+        """Check ``over`` (the fixed overrides and one retargetable key) against the base model."""
+        if not raw:
+            raw.append(read_toml(spec.case))
+        data = apply_overrides(raw[0], {k: v for k, v in resolve_overrides(spec, over).items()
+                                        if not k.startswith("aircraft.")}, spec.case)
+        point_setup(data, spec.case, case.model)
 
     points = points if points is not None else spec.points()
 
@@ -180,7 +194,11 @@ def check_sweep(spec: SweepSpec, points=None):
         first_err = None
         for value in par.values:
             try:
-                load({**spec.overrides, par.key: value})
+                over = {**spec.overrides, par.key: value}
+                if is_retargetable(par.key):
+                    read(over)
+                else:
+                    load(over)
                 break
             except ModelError as err:
                 first_err = first_err or err

@@ -374,11 +374,12 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         raise ModelError(f"unknown predictor {pred!r}; expected one of {PREDICTORS}", key="--predictor")
     cold_ref = cont.compare_cold if compare_cold is None else bool(compare_cold)
     points = spec.points()
-    base = check_sweep(spec, points)
-    columns, angular = columns_for(spec, base)
+    # the workers start (fork, thread limits) while this process checks the sweep on its base case
     pool = make_executor(executor, workers, scheduler, client)
     store = None
     try:
+        base = check_sweep(spec, points)
+        columns, angular = columns_for(spec, base)
         n_chunks = chunks or cont.chunks or pool.workers
         meta = {
             "sweep": str(spec.path), "case": str(spec.case), "name": spec.name, "mode": spec.mode,

@@ -187,13 +187,17 @@ class VLMSystem:
             rows = self.rows
             Gk = G.reshape(G.shape[0], -1)
             k = Gk.shape[1]
-            Wk = Gk if mir is None else np.concatenate([Gk, PG.reshape(Gk.shape)], axis=1)
+            # symmetric flight: P G = G bit for bit (the antisymmetric part is zeroed in solve), so the
+            # image points need no second set of weights
+            mirrored = mir is not None and not np.array_equal(PG, G)
+            Wk = np.concatenate([Gk, PG.reshape(Gk.shape)], axis=1) if mirrored else Gk
             f = self._mid_direct(Wk)
             if "core_mid_perp" in self._store:
                 f = f + np.einsum("prj,jk->prk", self._store["core_mid_perp"], Wk)
             w.reshape(2, G.shape[0], k)[:, rows] = f[..., :k]
             if mir is not None:  # w(G) at image points: s (W_rows P G) with s = +1 on pairs
-                w.reshape(2, G.shape[0], k)[:, mir.image] = f[:, : mir.pair.size, k:]
+                w.reshape(2, G.shape[0], k)[:, mir.image] = f[:, : mir.pair.size, k:] if mirrored else \
+                    f[:, : mir.pair.size, :k]
             return w
         for p in range(2):  # 2-D products (BLAS gemv/gemm)
             w[p, self.rows] = self.W_mid_perp[p] @ G

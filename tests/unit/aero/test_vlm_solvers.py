@@ -162,3 +162,51 @@ def test_a_right_hand_side_part_at_round_off_is_not_solved():
     assert not s.lu[1].factored and np.allclose(g1, g0, rtol=0, atol=1e-12 * np.abs(g0).max())
     g2 = s.solve(b + 1e7 * noise)
     assert s.lu[1].factored and np.abs(g2 - g0).max() > 1e-9 * np.abs(g0).max()
+
+
+def test_preconditioner_blocks_keep_strips_whole_and_aggregates_cover_them():
+    """Blocks are whole strips packed up to BLOCK unknowns (a longer strip is cut into near-equal pieces);
+    aggregates are at most AGGREGATE consecutive unknowns of one strip; both cover every unknown once."""
+    from trimopt.aero.vlm.solvers import _block_starts, _pieces, _runs
+
+    layout = np.repeat([0, 1, 2, 3, 4, 5], [7, 7, 30, 3, 12, 1])
+    m = layout.size
+    starts = _runs(layout, m)
+    assert starts.tolist() == [0, 7, 14, 44, 47, 59]
+    lo, ln = _pieces(starts, m, 10)
+    assert ln.sum() == m and ln.max() <= 10 and np.all(np.diff(lo) == ln[:-1])
+    assert all(np.unique(layout[s0:s0 + n]).size == 1 for s0, n in zip(lo, ln))  # one strip each
+    assert ln[2:5].tolist() == [10, 10, 10]  # the 30-panel strip: three pieces of 10
+    blocks = _block_starts(starts, m, 16)
+    assert blocks.tolist() == [0, 14, 29, 44]  # 7+7 | 15 | 15 (the 30 cut in two) | 3+12+1
+    sizes = np.diff(np.append(blocks, m))
+    assert sizes.max() <= 16 and sizes.sum() == m
+    for b0 in blocks[1:]:  # a block starts where a strip starts unless that strip is longer than a block
+        assert layout[b0] != layout[b0 - 1] or (layout == layout[b0]).sum() > 16
+    with pytest.raises(ValueError, match="one entry per unknown"):
+        _runs(layout[:-1], m)
+
+
+def _plain_wing(n_span, n_chord):
+    w = LiftingSurface("wing", [Section([0, 0, 0], 1.0), Section([0, 4.0, 0], 1.0)], n_chord=n_chord,
+                       n_span=n_span, span_spacing="uniform", chord_spacing="cosine")
+    return build_lattice([w]), Reference(S=8.0, cbar=1.0, b=8.0, point_g=(0.25, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("n_span, n_chord", [(40, 20), (60, 30)])
+def test_two_level_preconditioner_keeps_gmres_iterations_low(n_span, n_chord):
+    """The wing of the large-lattice benchmark (AR 8, cosine chord) at 800 and 1800 unknowns per half
+    system: with strip blocks and the coarse correction GMRES needs at most 16 iterations (measured 13
+    and 15; uniform 256-blocks without the coarse level 23 and 33, on another right-hand side), and the
+    circulation is the LU's to 1e-10."""
+    lat, ref = _plain_wing(n_span, n_chord)
+    lu = build_system(lat, solver="lu")
+    it = build_system(lat, solver="gmres")
+    uniform = BlockJacobiGMRES(it.lu[0].M.copy())  # no layout: uniform blocks, no coarse level
+    a = solve_vlm(lat, ref, 60.0, 0.05, system=lu)
+    b = solve_vlm(lat, ref, 60.0, 0.05, system=it)
+    assert np.allclose(b.gamma, a.gamma, rtol=1e-10, atol=1e-10 * np.abs(a.gamma).max())
+    two_level = it.lu[0].iterations[0]
+    rhs = np.random.default_rng(1).normal(size=uniform.M.shape[0])
+    uniform.solve(rhs)
+    assert two_level <= 16 and uniform.iterations[0] >= 1.5 * two_level

@@ -34,8 +34,10 @@ DIRECT_LIMIT = 1000
 #: The LU of an ``n``-unknown system costs about as much as this many times ``n`` GMRES products
 #: (one core: a 3200-unknown LU 0.7 s, one product of it 8 ms: ~90 products = 0.028 n).
 LU_PRODUCTS_PER_UNKNOWN = 0.03
-#: Size of the diagonal blocks of the GMRES preconditioner (neighbouring panels: strips and their neighbours).
+#: Most unknowns of a diagonal block of the GMRES preconditioner (whole strips and their neighbours).
 BLOCK = 256
+#: Most chordwise neighbours of one strip in an aggregate of the preconditioner's coarse level.
+AGGREGATE = 10
 #: Relative residual of the GMRES solves.
 RTOL = 1e-12
 #: Relative residual of the refined solves (:class:`RefinedLU`), and the steps before a system is
@@ -93,18 +95,64 @@ class DenseLU:
         return sla.lu_solve(self._lu, b, trans=self._trans)
 
 
+def _runs(layout, m: int) -> np.ndarray:
+    """Start indices of the runs of equal values of ``layout`` (m,) (one run of all m without a layout)."""
+    if layout is None:
+        return np.zeros(1, dtype=int)
+    layout = np.asarray(layout)
+    if layout.shape != (m,):
+        raise ValueError(f"layout must have one entry per unknown ({m}), got shape {layout.shape}")
+    return np.concatenate([[0], np.flatnonzero(layout[1:] != layout[:-1]) + 1])
+
+
+def _pieces(starts: np.ndarray, m: int, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every run (``starts``) cut into near-equal consecutive pieces of at most ``size``: (start, length)."""
+    lengths = np.diff(np.append(starts, m))
+    parts = -(-lengths // size)  # pieces per run
+    run = np.repeat(np.arange(starts.size), parts)
+    k = np.arange(run.size) - np.repeat(np.cumsum(parts) - parts, parts)  # piece number inside its run
+    lo = starts[run] + (k * lengths[run]) // parts[run]
+    hi = starts[run] + ((k + 1) * lengths[run]) // parts[run]
+    return lo, hi - lo
+
+
+def _block_starts(starts: np.ndarray, m: int, block: int) -> np.ndarray:
+    """Diagonal blocks of whole runs (strips), packed up to ``block`` unknowns; a longer run is cut."""
+    lo, ln = _pieces(starts, m, block)
+    out, filled = [0], 0
+    for s0, n in zip(lo.tolist(), ln.tolist()):  # over strips (tens to hundreds), not panels
+        if filled and filled + n > block:
+            out.append(s0)
+            filled = 0
+        filled += n
+    return np.array(out)
+
+
 class BlockJacobiGMRES:
-    """``M x = b`` by restarted GMRES, preconditioned with the inverses of ``BLOCK``-sized diagonal blocks.
+    """``M x = b`` by restarted GMRES with a two-level preconditioner: the inverses of diagonal blocks of
+    whole strips, after a coarse correction on aggregates of a few chordwise neighbours.
+
+    Panels are numbered strip by strip, chordwise inside a strip. Blocks of whole strips (up to ``block``
+    unknowns) capture the chordwise coupling exactly; a coarse system on aggregates of at most
+    :data:`AGGREGATE` chordwise neighbours (``R^T M R``, one unknown per aggregate) captures the spanwise
+    coupling over the whole span, which no block sees. One application: ``y_c = (R^T M R)^-1 R^T r``,
+    then ``y = R y_c + D^-1 (r - (M R) y_c)``; ``M R`` is kept (m x aggregates), so it costs no product
+    with ``M``. On the 10 000-panel wing (5000 unknowns per half system): 14 GMRES iterations against 50
+    of uniform 256-blocks, 0.26 against 0.86 s. Without a ``layout`` the blocks are uniform and there is no
+    coarse level.
 
     Parameters
     ----------
     M : numpy.ndarray (m, m)
         Row-major matrix (kept; products ``M @ x`` are the work of each iteration).
     block : int
+        Most unknowns of a diagonal block.
     rtol : float
     in_place : bool
         When the solver switches to the LU (rent-or-buy, see the module docstring), it may factor ``M``
         in its own memory.
+    layout : array (m,), optional
+        The strip of each unknown (unknowns of a strip consecutive, as the lattice numbers them).
 
     Attributes
     ----------
@@ -116,23 +164,38 @@ class BlockJacobiGMRES:
 
     kind = "gmres"
 
-    def __init__(self, M: np.ndarray, block: int = BLOCK, rtol: float = RTOL, in_place: bool = False):
+    def __init__(self, M: np.ndarray, block: int = BLOCK, rtol: float = RTOL, in_place: bool = False,
+                 layout=None):
         self.M = M
         self._in_place = bool(in_place)
         self.products = 0
         self.rtol = float(rtol)
         m = M.shape[0]
-        nb = -(-m // block)
-        pad = nb * block - m
-        idx = np.minimum(np.arange(nb * block), m - 1).reshape(nb, block)
-        D = M[idx[:, :, None], idx[:, None, :]]  # (nb, block, block) diagonal blocks
-        if pad:  # the last block: identity where it runs past the matrix
-            last = D[-1]
-            last[block - pad:, :] = 0.0
-            last[:, block - pad:] = 0.0
-            last[block - pad:, block - pad:] = np.eye(pad)
+        if layout is None:
+            starts = np.arange(0, m, block)
+        else:
+            starts = _block_starts(_runs(layout, m), m, block)
+        sizes = np.diff(np.append(starts, m))
+        width = int(sizes.max())
+        # (nb, width) indices of each block; the padding (past a block's end) points at a dummy unknown m
+        col = np.arange(width)
+        idx = np.where(col[None, :] < sizes[:, None], starts[:, None] + col[None, :], m)
+        valid = idx < m
+        safe = np.minimum(idx, m - 1)
+        D = M[safe[:, :, None], safe[:, None, :]]
+        D *= valid[:, :, None] & valid[:, None, :]
+        D[~valid] = 0.0
+        nb_, w_ = np.nonzero(~valid)
+        D[nb_, w_, w_] = 1.0  # identity on the padding
         self._Dinv = np.linalg.inv(D)
-        self._block, self._pad, self._m = block, pad, m
+        self._idx, self._valid, self._m = idx, valid, m
+        self._coarse = None
+        if layout is not None:
+            lo, _ = _pieces(_runs(layout, m), m, AGGREGATE)
+            MR = np.add.reduceat(M, lo, axis=1)  # (m, n_c): M R, R the 0/1 aggregation
+            Ac = np.add.reduceat(MR, lo, axis=0)  # R^T M R
+            self._coarse = (lo, np.repeat(np.arange(lo.size), np.diff(np.append(lo, m))), MR,
+                            sla.lu_factor(Ac, check_finite=False))
         self.iterations: list[int] = []
         self._fallback: DenseLU | None = None
         from scipy.sparse.linalg import LinearOperator  # only for large lattices (scipy.sparse import cost)
@@ -140,11 +203,21 @@ class BlockJacobiGMRES:
         self._op = LinearOperator((m, m), matvec=lambda x: self.M @ x, dtype=float)
         self._pre = LinearOperator((m, m), matvec=self._precondition, dtype=float)
 
+    def _block_inverse(self, r):
+        x = np.zeros(self._m + 1)
+        x[: self._m] = r
+        y = np.einsum("bij,bj->bi", self._Dinv, x[self._idx])
+        out = np.empty(self._m)
+        out[self._idx[self._valid]] = y[self._valid]
+        return out
+
     def _precondition(self, r):
-        x = np.zeros(self._m + self._pad)
-        x[: self._m] = np.ravel(r)
-        y = np.einsum("bij,bj->bi", self._Dinv, x.reshape(-1, self._block)).ravel()
-        return y[: self._m]
+        r = np.ravel(r)
+        if self._coarse is None:
+            return self._block_inverse(r)
+        lo, member, MR, lu = self._coarse
+        yc = sla.lu_solve(lu, np.add.reduceat(r, lo), check_finite=False)
+        return yc[member] + self._block_inverse(r - MR @ yc)
 
     def _solve_one(self, b):
         if self._fallback is not None:
@@ -170,7 +243,8 @@ class BlockJacobiGMRES:
     def _factor(self):
         """Switch to the dense LU for every later solve."""
         self._fallback = DenseLU(self.M, in_place=self._in_place)
-        self.M = None  # its products are no longer needed (and with in_place its memory is the LU's)
+        self.M = None
+        self._coarse = None  # its products are no longer needed (and with in_place its memory is the LU's)
 
     def _rent_or_buy(self, columns_to_come: int):
         """Factor now if the products so far plus those ``columns_to_come`` more right-hand sides will need
@@ -262,11 +336,13 @@ class RefinedLU:
         return self.own.solve(b)
 
 
-def make_solver(M: np.ndarray, method: str = "auto", in_place: bool = False, near: DenseLU | None = None):
+def make_solver(M: np.ndarray, method: str = "auto", in_place: bool = False, near: DenseLU | None = None,
+                layout=None):
     """The solver of ``M x = b``: ``"lu"``, ``"gmres"`` or ``"auto"`` (LU up to :data:`DIRECT_LIMIT` unknowns).
 
     ``near``: the LU of a nearby matrix of the same shape (an earlier iterate's); an ``"auto"`` or ``"lu"``
-    solver then refines with it (:class:`RefinedLU`) instead of factoring ``M``.
+    solver then refines with it (:class:`RefinedLU`) instead of factoring ``M``. ``layout``: the strip of
+    each unknown, for the GMRES preconditioner (:class:`BlockJacobiGMRES`).
     """
     if method == "auto":
         method = "lu" if M.shape[0] <= DIRECT_LIMIT else "gmres"
@@ -275,9 +351,9 @@ def make_solver(M: np.ndarray, method: str = "auto", in_place: bool = False, nea
             return RefinedLU(M, near, in_place=in_place)
         return DenseLU(M, in_place=in_place)
     if method == "gmres":
-        return BlockJacobiGMRES(M, in_place=in_place)
+        return BlockJacobiGMRES(M, in_place=in_place, layout=layout)
     raise ValueError(f"unknown solver method {method!r}; expected 'auto', 'lu' or 'gmres'")
 
 
-__all__ = ["BLOCK", "DIRECT_LIMIT", "LU_PRODUCTS_PER_UNKNOWN", "REFINE_RTOL", "REFINE_STEPS", "RTOL",
+__all__ = ["AGGREGATE", "BLOCK", "DIRECT_LIMIT", "LU_PRODUCTS_PER_UNKNOWN", "REFINE_RTOL", "REFINE_STEPS", "RTOL",
            "BlockJacobiGMRES", "DenseLU", "RefinedLU", "make_solver"]

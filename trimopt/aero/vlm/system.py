@@ -434,14 +434,16 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     t2 = time.perf_counter()
     lu: Any
     near = _nearby_lu(previous, m, rows, mir)
+    strip = lattice.strip_index  # the GMRES preconditioner's blocks and aggregates follow the strips
     if mir is None:
-        lu = _factored(make_solver(A, solver, near=near[0]))
+        lu = _factored(make_solver(A, solver, near=near[0], layout=strip[rows]))
     else:
         A_sym, A_anti = halves if A is None else _half_systems(A, mir)
         # the symmetric system now (every load case has a symmetric part), the antisymmetric one on its first
         # right-hand side that is not zero (symmetric flight has none: it is then never factored)
-        lu_sym = _factored(make_solver(A_sym, solver, in_place=True, near=near[0])) if A_sym is not None else None
-        lu = (lu_sym, make_solver(A_anti, solver, in_place=True, near=near[1]))
+        lu_sym = _factored(make_solver(A_sym, solver, in_place=True, near=near[0], layout=strip[mir.pair])) \
+            if A_sym is not None else None
+        lu = (lu_sym, make_solver(A_anti, solver, in_place=True, near=near[1], layout=strip[mir.rows]))
     t3 = time.perf_counter()
     return VLMSystem(
         lattice=lattice, mach=m, mirror=mir, rows=rows, A_rows=A, lu=lu, mid_basis_g=basis,

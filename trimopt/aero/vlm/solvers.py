@@ -170,34 +170,39 @@ class BlockJacobiGMRES:
         self._in_place = bool(in_place)
         self.products = 0
         self.rtol = float(rtol)
-        m = M.shape[0]
+        self._m = M.shape[0]
+        self._block, self._layout = int(block), layout
+        self._Dinv: np.ndarray | None = None  # the preconditioner, set up on the first right-hand side
+        self._coarse = None
+        self.iterations: list[int] = []
+        self._fallback: DenseLU | None = None
+
+    def _set_up(self):
+        """The block inverses and the coarse system (on the first solve: the antisymmetric half system of a
+        symmetric flight is never solved, and never pays for them)."""
+        M, m, layout = self.M, self._m, self._layout
         if layout is None:
-            starts = np.arange(0, m, block)
+            starts = np.arange(0, m, self._block)
         else:
-            starts = _block_starts(_runs(layout, m), m, block)
+            starts = _block_starts(_runs(layout, m), m, self._block)
         sizes = np.diff(np.append(starts, m))
-        width = int(sizes.max())
+        col = np.arange(int(sizes.max()))
         # (nb, width) indices of each block; the padding (past a block's end) points at a dummy unknown m
-        col = np.arange(width)
         idx = np.where(col[None, :] < sizes[:, None], starts[:, None] + col[None, :], m)
         valid = idx < m
         safe = np.minimum(idx, m - 1)
         D = M[safe[:, :, None], safe[:, None, :]]
         D *= valid[:, :, None] & valid[:, None, :]
-        D[~valid] = 0.0
         nb_, w_ = np.nonzero(~valid)
         D[nb_, w_, w_] = 1.0  # identity on the padding
         self._Dinv = np.linalg.inv(D)
-        self._idx, self._valid, self._m = idx, valid, m
-        self._coarse = None
+        self._idx, self._valid = idx, valid
         if layout is not None:
             lo, _ = _pieces(_runs(layout, m), m, AGGREGATE)
             MR = np.add.reduceat(M, lo, axis=1)  # (m, n_c): M R, R the 0/1 aggregation
             Ac = np.add.reduceat(MR, lo, axis=0)  # R^T M R
             self._coarse = (lo, np.repeat(np.arange(lo.size), np.diff(np.append(lo, m))), MR,
                             sla.lu_factor(Ac, check_finite=False))
-        self.iterations: list[int] = []
-        self._fallback: DenseLU | None = None
         from scipy.sparse.linalg import LinearOperator  # only for large lattices (scipy.sparse import cost)
 
         self._op = LinearOperator((m, m), matvec=lambda x: self.M @ x, dtype=float)
@@ -224,6 +229,8 @@ class BlockJacobiGMRES:
             return self._fallback.solve(b)
         if not np.any(b):
             return np.zeros_like(b)
+        if self._Dinv is None:
+            self._set_up()
         count = [0]
 
         def cb(_):

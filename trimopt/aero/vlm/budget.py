@@ -40,8 +40,9 @@ FOLD_DIRECT_ROWS = 1000
 SECONDS_PER_INFLUENCE_ENTRY = 5e-8
 #: Seconds per ``n_r³`` of the LU factorisations (one core, measured, rounded up).
 SECONDS_PER_LU_CUBE = 3e-11
-#: Matrix–vector products of the GMRES solves of one system (right-hand sides × iterations, typical).
-GMRES_PRODUCTS = 100
+#: Matrix–vector products of the GMRES solves of one system (right-hand sides × iterations, typical: 13–15
+#: iterations per right-hand side with the two-level preconditioner, a symmetric and an antisymmetric one).
+GMRES_PRODUCTS = 40
 #: Seconds per ``n_r²`` of one matrix–vector product.
 SECONDS_PER_PRODUCT_SQUARE = 1e-9
 #: Systems estimated below this size [B] are not checked against the available memory.

@@ -1,8 +1,10 @@
 """Linear solvers of the influence systems: dense LU up to a size, preconditioned GMRES beyond.
 
-A dense LU costs ``(2/3) n³`` and dominates a large lattice (≈ 8 s of 10 s for a 10 000-panel wing,
-half-size systems of 5 000 unknowns); GMRES with a block-Jacobi preconditioner needs a few tens of
-``O(n²)`` products per right-hand side. :func:`make_solver` picks LU for systems of up to
+A dense LU costs ``(2/3) n³`` and dominates a large lattice (2.2 s for one half system of the 10 000-panel
+wing, 5 000 unknowns, one core); GMRES with a two-level preconditioner (diagonal blocks of whole strips
+after a coarse correction on chordwise aggregates, :class:`BlockJacobiGMRES`) needs 13–15 ``O(n²)``
+products per right-hand side at every size from 800 to 5 000 unknowns (uniform 256-blocks alone: 23
+to 50, growing with the size). :func:`make_solver` picks LU for systems of up to
 :data:`DIRECT_LIMIT` unknowns and GMRES above, so growth stays ≈ ``N²`` (the influence build).
 Both solve ``M x = b`` for the row-major matrix ``M``; GMRES runs to ``rtol = 1e-12`` and, should it
 not converge, the system is factored after all (same answers either way).
@@ -12,8 +14,9 @@ symbolic VLM's precomputation: ``6 (1 + n_controls)`` of them; repeated solves o
 factored as soon as its products so far, with those the columns still to come will need at the
 mean rate, reach the LU's cost (:data:`LU_PRODUCTS_PER_UNKNOWN` ``× n`` products) — the rent-or-buy
 rule, never more than about twice the cheaper path. Measured on one core, one-off solves of a wing
-(influence + solver + loads): 1600 panels (800 unknowns per half system) LU 0.117 s, GMRES 0.111 s;
-3600: 0.70 vs 0.45 s; 6400: 2.94 vs 1.43 s.
+(influence + solver + loads, ``benchmarks/bench_vlm.py``): 3600 panels (1800 unknowns per half system)
+LU 0.42 s, automatic (GMRES) 0.37–0.42 s; 6400: 1.39–1.80 vs 1.15–1.44 s; 10 000: 3.67–4.83 vs
+3.18–3.40 s.
 
 The next state of a lattice (a coupling loop's next iterate) need not be factored: iterative refinement
 with the LU of the last one (:class:`RefinedLU`, ``make_solver(..., near=...)``) takes 3–5 steps of a

@@ -69,6 +69,31 @@ def test_direct_midpoint_velocity_equals_stored(case, symmetry):
     assert np.max(np.abs(c_auto - c_ref)) <= 1e-12 * np.max(np.abs(c_ref))
 
 
+def test_direct_midpoint_pass_needs_no_image_weight_for_symmetric_or_antisymmetric_distributions(monkeypatch):
+    """With a mirror image, a symmetric or antisymmetric circulation (``P G = ±G`` bit for bit, as solve
+    returns them) takes one weight, a mixed one two; the velocities equal the stored field's (1e-12)."""
+    lat, _ = lattices()["plain"]
+    s = build_system(lat, 0.3)
+    assert s.mirror is not None
+    n0 = lat.normal_g
+    sym = s.solve(-n0 @ np.array([0.99, 0.0, 0.1]))
+    anti = s.solve(-n0 @ np.array([0.0, 1.0, 0.0]))
+    assert np.array_equal(s.mirror.P(sym), sym) and np.array_equal(s.mirror.P(anti), -anti)
+    G = np.column_stack([sym, anti, 0.3 * sym + anti, -2.0 * anti])
+    seen = []
+    real = type(s)._mid_direct
+
+    def counting(self, Wk):
+        seen.append(Wk.shape[1])
+        return real(self, Wk)
+
+    monkeypatch.setattr(type(s), "_mid_direct", counting)
+    direct = s.mid_velocity_perp(G, direct=True)
+    stored = s.mid_velocity_perp(G, direct=False)
+    assert seen == [5]  # four distributions, one of them mixed
+    assert np.max(np.abs(direct - stored)) <= 1e-12 * np.max(np.abs(stored))
+
+
 @pytest.mark.parametrize("case", CASES)
 def test_one_off_solve_equals_solve_with_system(case):
     """Reference: solve_vlm with a pre-built system (stored midpoint field); the one-off solve (direct

@@ -35,10 +35,12 @@ def _perp_basis(l_g):
 #: gives ~1e-6.
 ROUND_OFF_PART = 1e-11
 
-#: Below this many circulation distributions a first midpoint request takes the direct pass. Both
-#: paths grow as n^2; measured on the 588-panel transport (single thread): direct 8.9 + 0.46 k ms,
-#: stored 16 + 0.06 k ms, equal at k ~ 16 (k = 30: 22.6 vs 18.3 ms; k = 54: 33.6 vs 19.1 ms).
-DIRECT_MID_COLUMNS = 16
+#: Below this many weights a first midpoint request takes the direct pass (a weight per circulation
+#: distribution, and with a mirror image one more for each distribution that is neither symmetric nor
+#: antisymmetric). Both paths grow as n^2; measured on the 588-panel transport (single thread, half
+#: rows): direct 5.9 + 0.22 per weight ms (2 weights 6.7, 12: 9.3, 48: 17.2 ms), stored 10.1–13.1 ms
+#: for 1–36 distributions: equal at about 30 weights.
+DIRECT_MID_WEIGHTS = 40
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,35 +171,43 @@ class VLMSystem:
         (:func:`horseshoe_field` with ``weights``; ``O(n (segments + k))`` work, no n x n storage);
         ``direct=False`` uses the stored :attr:`W_mid_perp` (built on first use, then a matrix
         product per call). Default: the stored field once it is built; before that, direct for the
-        first request of fewer than :data:`DIRECT_MID_COLUMNS` distributions — a one-off solve (a
+        first request of fewer than :data:`DIRECT_MID_WEIGHTS` weights (a distribution, and with a mirror
+        image a second one for each that is neither symmetric nor antisymmetric) — a one-off solve (a
         coupling iteration on a new lattice) never pays for the n x n field — and the stored field from
         the second request on (repeated solves with one system amortise it) or for many distributions
         at once (the direct pass grows with ``k``, the stored field hardly).
         """
         G = np.asarray(G, dtype=float)
-        if direct is None:
-            k = 1 if G.ndim == 1 else G.shape[1]
-            first = self._store.get("mid_requests", 0) == 0
-            self._store["mid_requests"] = self._store.get("mid_requests", 0) + 1
-            direct = "W_mid_perp" not in self._store and first and k < DIRECT_MID_COLUMNS
-        w = np.empty((2,) + G.shape)
         mir = self.mirror
         PG = None if mir is None else mir.P(G)
+        Gk = G.reshape(G.shape[0], -1)
+        k = Gk.shape[1]
+        # parity of each distribution: P G = ±G bit for bit for a symmetric or antisymmetric one (the other
+        # part is zeroed in solve), whose image-point velocities are then ± those of the rows: no second weight
+        if mir is None:
+            sign = np.zeros(k)
+        else:
+            PGk = PG.reshape(Gk.shape)
+            sign = np.where(np.all(PGk == Gk, axis=0), 1.0, np.where(np.all(PGk == -Gk, axis=0), -1.0, 0.0))
+        mixed = np.flatnonzero(sign == 0.0) if mir is not None else np.zeros(0, dtype=int)
+        if direct is None:
+            first = self._store.get("mid_requests", 0) == 0
+            self._store["mid_requests"] = self._store.get("mid_requests", 0) + 1
+            weights = k + mixed.size  # the direct pass grows with its weights
+            direct = "W_mid_perp" not in self._store and first and weights < DIRECT_MID_WEIGHTS
+        w = np.empty((2,) + G.shape)
         if direct:
             rows = self.rows
-            Gk = G.reshape(G.shape[0], -1)
-            k = Gk.shape[1]
-            # symmetric flight: P G = G bit for bit (the antisymmetric part is zeroed in solve), so the
-            # image points need no second set of weights
-            mirrored = mir is not None and not np.array_equal(PG, G)
-            Wk = np.concatenate([Gk, PG.reshape(Gk.shape)], axis=1) if mirrored else Gk
+            Wk = Gk if mir is None else np.concatenate([Gk, PGk[:, mixed]], axis=1)
             f = self._mid_direct(Wk)
             if "core_mid_perp" in self._store:
                 f = f + np.einsum("prj,jk->prk", self._store["core_mid_perp"], Wk)
-            w.reshape(2, G.shape[0], k)[:, rows] = f[..., :k]
+            wk = w.reshape(2, G.shape[0], k)
+            wk[:, rows] = f[..., :k]
             if mir is not None:  # w(G) at image points: s (W_rows P G) with s = +1 on pairs
-                w.reshape(2, G.shape[0], k)[:, mir.image] = f[:, : mir.pair.size, k:] if mirrored else \
-                    f[:, : mir.pair.size, :k]
+                img = f[:, : mir.pair.size, :k] * sign
+                img[..., mixed] = f[:, : mir.pair.size, k:]
+                wk[:, mir.image] = img
             return w
         for p in range(2):  # 2-D products (BLAS gemv/gemm)
             w[p, self.rows] = self.W_mid_perp[p] @ G

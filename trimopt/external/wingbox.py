@@ -40,12 +40,31 @@ is clamped (all six DOFs of its nodes).
 
 from __future__ import annotations
 
+import signal
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from trimopt.errors import ModelError
+
+def _gmsh_initialize(gmsh) -> None:
+    """``gmsh.initialize`` without its side effects on this process's signals.
+
+    gmsh's C initialiser sets SIGPIPE and SIGINT to their defaults behind Python's back (Python ignores
+    SIGPIPE, so that a write to a closed pipe raises ``BrokenPipeError``, and turns SIGINT into
+    ``KeyboardInterrupt``). Left so, a later write to the pipe of a lost sweep worker kills the process,
+    and Ctrl-C kills it instead of stopping a trim cleanly. Python's own handlers are put back.
+    """
+    main = threading.current_thread() is threading.main_thread()  # handlers can be set there only
+    names = [n for n in ("SIGPIPE", "SIGINT") if hasattr(signal, n)]
+    saved = {n: signal.getsignal(getattr(signal, n)) for n in names} if main else {}
+    gmsh.initialize(["-noenv"], readConfigFiles=False)
+    for name, handler in saved.items():
+        if handler is not None:
+            signal.signal(getattr(signal, name), handler)
+
 
 __all__ = ["WingBoxDesign", "WingBoxMesh", "box_stiffness", "box_thicknesses", "wing_box_mesh"]
 
@@ -325,7 +344,7 @@ def wing_box_mesh(beam, surface, design: WingBoxDesign | None = None, axis_xc: f
                                   (d.front_spar_xc, -1))):
         corners[:, j] = le + (xc * c)[:, None] * dvec + (zs * half)[:, None] * nvec
 
-    gmsh.initialize(["-noenv"], readConfigFiles=False)
+    _gmsh_initialize(gmsh)
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("wingbox")

@@ -291,6 +291,8 @@ class ProcessExecutor:
 
     def submit(self, task: PointTask) -> None:
         w = task.chunk % self.workers
+        if not self._procs[w].is_alive():  # not a write to its pipe: SIGPIPE may kill where it is not ignored
+            raise WorkerLost(f"worker {self._procs[w].pid} is gone ({self._exit(w)})")
         try:
             self._conns[w].send(task)
         except (BrokenPipeError, OSError) as err:

@@ -86,3 +86,36 @@ def test_design_checks():
         WingBoxDesign(element="S4R")
     with pytest.raises(ModelError, match="front_spar_xc"):
         WingBoxDesign(front_spar_xc=0.7, rear_spar_xc=0.6)
+
+
+def test_meshing_leaves_the_signals_of_this_process_as_python_set_them(root):
+    """gmsh's initialiser resets SIGPIPE and SIGINT behind Python's back: after a mesh, a write to a closed
+    pipe must still raise BrokenPipeError (not kill the process: a lost sweep worker's pipe) and Ctrl-C
+    must still raise KeyboardInterrupt. Checked in a child process, which either behaviour would kill."""
+    import subprocess
+    import sys
+
+    script = f"""
+import os, signal
+from trimopt.external.wingbox import WingBoxDesign, wing_box_mesh
+from trimopt.io.model_file import load_aircraft
+from trimopt.structure.wing import build_wing_beam
+ac = load_aircraft({str(root / "models" / "transport.toml")!r})
+spec = ac.extra["structure"]
+surface = next(s for s in ac.aero.surfaces if s.name == spec.surface)
+wing_box_mesh(build_wing_beam(spec, surface), surface, WingBoxDesign(), axis_xc=0.38)
+r, w = os.pipe()
+os.close(r)
+try:
+    os.write(w, b"x")
+except BrokenPipeError:
+    print("pipe ok")
+try:
+    os.kill(os.getpid(), signal.SIGINT)
+    import time; time.sleep(0.5)
+except KeyboardInterrupt:
+    print("interrupt ok")
+"""
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, (out.returncode, out.stderr[-2000:])
+    assert out.stdout.split() == ["pipe", "ok", "interrupt", "ok"]

@@ -49,6 +49,7 @@ import numpy as np
 
 from trimopt.errors import ModelError
 
+
 def _gmsh_initialize(gmsh) -> None:
     """``gmsh.initialize`` without its side effects on this process's signals.
 

@@ -133,10 +133,14 @@ def test_retargetable_keys_are_checked_without_loading_the_case_again(tmp_path, 
     case = runner.check_sweep(spec)
     assert len(loads) == 1 and case.problem.trim_inputs
     path = sweep_file(tmp_path, '[[parameters]]\nkey = "condition.mach"\nvalues = ["fast", "slow"]\n', name="b.toml")
-    with pytest.raises(ModelError) as info:
-        run_sweep(path, tmp_path / "bad")
-    assert info.value.key == "parameters[0].key" and "no value of 'mach'" in str(info.value)
-    assert not (tmp_path / "bad.jsonl").exists()
+    for workers in (1, 2):  # the first point of each chunk is already running when the check fails
+        with pytest.raises(ModelError) as info:
+            run_sweep(path, tmp_path / "bad", workers=workers)
+        assert info.value.key == "parameters[0].key" and "no value of 'mach'" in str(info.value)
+        assert not (tmp_path / "bad.jsonl").exists()
+    import multiprocessing
+
+    assert not [p for p in multiprocessing.active_children() if p.name == "trimopt-sweep-worker"]
 
 
 def test_bad_output_name_is_a_model_error(tmp_path):

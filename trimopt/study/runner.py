@@ -377,17 +377,26 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     # the workers start (fork, thread limits) while this process checks the sweep on its base case
     pool = make_executor(executor, workers, scheduler, client)
     store = None
+    early: set = set()
     try:
+        n_chunks = chunks or cont.chunks or pool.workers
+        chunk_plan = plan(spec, points, n_chunks)
+        if not resume:  # a chunk's first point starts cold in any plan: it runs while the sweep is checked
+            want_slopes = warm and pred in SLOPE_PREDICTORS
+            for c, chunk in enumerate(chunk_plan):
+                if chunk:
+                    _submit(pool, _point_task(spec, points, chunk[0], c, None, "cold", cold_ref, point_delay,
+                                              want_slopes, reuse))
+                    early.add(chunk[0])
         base = check_sweep(spec, points)
         columns, angular = columns_for(spec, base)
-        n_chunks = chunks or cont.chunks or pool.workers
         meta = {
             "sweep": str(spec.path), "case": str(spec.case), "name": spec.name, "mode": spec.mode,
             "solver": spec.solver or base.solver, "trim_inputs": list(base.problem.trim_inputs),
             "parameters": [{"name": p.name, "key": p.key, "values": list(p.values)} for p in spec.parameters],
             "overrides": dict(spec.overrides),
             "points": [{"point": pt.index, "parameters": pt.values} for pt in points],
-            "chunks": plan(spec, points, n_chunks), "columns": columns, "angular": angular,
+            "chunks": chunk_plan, "columns": columns, "angular": angular,
             "continuation": {"warm_start": warm, "predictor": pred, "compare_cold": cold_ref},
             "trimopt_version": __version__, "input_files": file_hashes(input_files(spec, base, points)),
         }
@@ -399,7 +408,7 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         quiet = single_threaded_blas() if pool.workers > 1 or executor == "dask" else nullcontext()
         with quiet:
             summary = _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, point_delay,
-                             stream, t_start, reuse)
+                             stream, t_start, reuse, early)
     finally:
         pool.close()
         if store is not None:
@@ -408,7 +417,16 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     return summary
 
 
-def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, delay, stream, t_start, reuse=True):
+def _point_task(spec, points, i, c, z0, start, cold_ref, delay, want_slopes, reuse) -> PointTask:
+    return PointTask(point=i, case=str(spec.case), overrides=points[i].overrides, solver=spec.solver,
+                     jacobian=spec.jacobian, z0=z0, start=start, compare_cold=cold_ref, delay=delay,
+                     sensitivity=sensitivity_steps(spec, points[i]) if want_slopes else (), reuse=reuse, chunk=c)
+
+
+def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, delay, stream, t_start, reuse=True,
+           early=frozenset()):
+    """Walk the chunks; ``early``: points already submitted (the first of each chunk, cold, by
+    :func:`run_sweep` before the sweep was checked)."""
     chunks = store.meta["chunks"]
     x = normalised_coordinates(spec, points)
     chunk_of = {p: c for c, chunk in enumerate(chunks) for p in chunk}
@@ -435,11 +453,11 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
         if cursor[c] == len(chunk):
             return False
         i = chunk[cursor[c]]
+        if i in early:  # submitted cold before the check; nothing solved before it in its chunk
+            pending[i] = []
+            return True
         z0, sources, start = predict_start(x, i, solved[c], pred, slopes[c]) if warm else (None, (), "cold")
-        _submit(pool, PointTask(point=i, case=str(spec.case), overrides=points[i].overrides, solver=spec.solver,
-                              jacobian=spec.jacobian, z0=z0, start=start, compare_cold=cold_ref, delay=delay,
-                              sensitivity=sensitivity_steps(spec, points[i]) if want_slopes else (), reuse=reuse,
-                              chunk=c))
+        _submit(pool, _point_task(spec, points, i, c, z0, start, cold_ref, delay, want_slopes, reuse))
         pending[i] = list(sources)
         return True
 

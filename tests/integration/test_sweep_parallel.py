@@ -70,6 +70,39 @@ def test_dask_local_cluster_equals_the_local_run(grid, tmp_path):
     assert_same(serial, by_point(tmp_path / "dask"))
 
 
+def test_cold_sweep_keeps_two_points_in_flight_per_chunk_and_equals_the_serial_run(grid, tmp_path, monkeypatch):
+    """Without warm starts a chunk's next point is queued on its worker before the last one returns
+    (COLD_IN_FLIGHT); the records equal the serial cold run's, every point once."""
+    import trimopt.study.runner as runner
+
+    path, _, _ = grid
+    serial = run_sweep(path, tmp_path / "serial_cold", chunks=2, warm_start=False)
+    most = [0]
+    real = runner._submit
+    in_flight: set = set()
+
+    def submit(pool, task):
+        in_flight.add(task.point)
+        most[0] = max(most[0], len(in_flight))
+        return real(pool, task)
+
+    from trimopt.study.executors import ProcessExecutor
+
+    real_done = ProcessExecutor.next_done
+
+    def next_done(self):
+        task, outcome = real_done(self)
+        in_flight.discard(task.point)
+        return task, outcome
+
+    monkeypatch.setattr(runner, "_submit", submit)
+    monkeypatch.setattr(ProcessExecutor, "next_done", next_done)
+    local = run_sweep(path, tmp_path / "local_cold", workers=2, warm_start=False)
+    assert local.success and local.n_ok == serial.n_ok == 12
+    assert most[0] == 2 * runner.COLD_IN_FLIGHT  # two chunks, two points each
+    assert_same(by_point(tmp_path / "serial_cold"), by_point(tmp_path / "local_cold"))
+
+
 def test_warm_starts_reduce_newton_iterations(grid, tmp_path):
     path, summary, serial = grid
     assert summary.n_warm == 10  # every point but the first of each chunk

@@ -38,6 +38,8 @@ from trimopt.threads import single_threaded_blas
 DEFAULT_OUTPUTS = ("gamma", "nz", "CL", "CD", "Cm", "L", "D", "qbar", "mach")
 #: Probe at most this many points when no single parameter value gives a valid case.
 _PROBE_POINTS = 5
+#: Points of a chunk in flight at once in a sweep without warm starts (1 with them).
+COLD_IN_FLIGHT = 2
 #: Finite-difference step of the sensitivities, relative to the parameter's range.
 SENSITIVITY_STEP = 1e-6
 
@@ -430,11 +432,15 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
     chunks = store.meta["chunks"]
     x = normalised_coordinates(spec, points)
     chunk_of = {p: c for c, chunk in enumerate(chunks) for p in chunk}
-    cursor = [0] * len(chunks)
+    nxt = [0] * len(chunks)  # position in its chunk of the next point to submit
+    inflight = [0] * len(chunks)
     solved: list[list] = [[] for _ in chunks]
     slopes: list[dict] = [{} for _ in chunks]
     n_resumed = len(store.done)
     want_slopes = warm and pred in SLOPE_PREDICTORS
+    # a warm start needs the point before it solved; a cold point does not, so a worker gets its next one
+    # queued and never waits for the driver between two points
+    depth = 1 if warm else COLD_IN_FLIGHT
 
     def keep(c, i, record):
         z = _trim_inputs(record)
@@ -445,21 +451,25 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
                 slopes[c][i] = sl
 
     def advance(c):
-        """Skip the chunk's points already done; submit the next one. False when the chunk is finished."""
+        """Skip the chunk's points already done and submit up to ``depth`` in flight; False when the chunk
+        has none left in flight."""
         chunk = chunks[c]
-        while cursor[c] < len(chunk) and chunk[cursor[c]] in store.done:
-            keep(c, chunk[cursor[c]], store.done[chunk[cursor[c]]])
-            cursor[c] += 1
-        if cursor[c] == len(chunk):
-            return False
-        i = chunk[cursor[c]]
-        if i in early:  # submitted cold before the check; nothing solved before it in its chunk
-            pending[i] = []
-            return True
-        z0, sources, start = predict_start(x, i, solved[c], pred, slopes[c]) if warm else (None, (), "cold")
-        _submit(pool, _point_task(spec, points, i, c, z0, start, cold_ref, delay, want_slopes, reuse))
-        pending[i] = list(sources)
-        return True
+        while inflight[c] < depth:
+            while nxt[c] < len(chunk) and chunk[nxt[c]] in store.done:
+                keep(c, chunk[nxt[c]], store.done[chunk[nxt[c]]])
+                nxt[c] += 1
+            if nxt[c] == len(chunk):
+                break
+            i = chunk[nxt[c]]
+            nxt[c] += 1
+            inflight[c] += 1
+            if i in early:  # submitted cold before the check; nothing solved before it in its chunk
+                pending[i] = []
+                continue
+            z0, sources, start = predict_start(x, i, solved[c], pred, slopes[c]) if warm else (None, (), "cold")
+            _submit(pool, _point_task(spec, points, i, c, z0, start, cold_ref, delay, want_slopes, reuse))
+            pending[i] = list(sources)
+        return inflight[c] > 0
 
     pending: dict = {}
     n_run, first, last = 0, None, None
@@ -480,7 +490,7 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
                       "solver": result.get("solver")}
             last = time.perf_counter() - t_start
             first = last if first is None else first
-            cursor[c] += 1
+            inflight[c] -= 1
             keep(c, i, record)
             more = advance(c)  # the chunk's worker starts its next point before this one is written
             for text in outcome.get("warnings") or ():  # once per distinct message (the warnings filter)

@@ -4,8 +4,9 @@ CasADi Functions cannot be pickled, so a task carries only the case file path, t
 warm start; the worker loads its case itself (:func:`solve_point`), and keeps it: a later point that
 differs only in values ``TrimProblem.retarget`` can apply reuses the compiled case
 (:mod:`trimopt.study.reuse`). Every executor has the same two
-methods: ``submit(task)`` and ``next_done() -> (task, outcome)``. The sweep driver keeps at most one
-task per chunk in flight, so the warm start of the next point is known when it is submitted.
+methods: ``submit(task)`` and ``next_done() -> (task, outcome)``. With warm starts the sweep driver keeps
+one task per chunk in flight, so the warm start of the next point is known when it is submitted
+(without them two, and the first point of every chunk is submitted before the sweep is checked).
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ from trimopt.study.reuse import worker_cache
 from trimopt.threads import available_cpus, limit_threads
 
 EXECUTORS = ("local", "dask")
+#: Most tasks of one local worker written to its pipe at a time (the next one is queued while a point runs).
+PIPE_TASKS = 2
 
 
 @dataclass(frozen=True)
@@ -231,22 +234,37 @@ def _threads_per_worker(workers: int) -> int:
     return max(1, available_cpus() // max(1, workers))
 
 
-def _worker_loop(conn, parent: int, threads: int) -> None:
+def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
     """Body of a :class:`ProcessExecutor` worker: solve the tasks read from ``conn`` in order and send
-    back ``(point, outcome)``; end on ``None`` or when the parent's end of the pipe closes."""
+    back ``(point, outcome)``; end on ``None``, when the driver's end of the pipe closes, or on SIGTERM.
+
+    ``others``: the driver's ends of the pipes, inherited by a forked child, closed here so that the
+    driver closing its end is seen as the end of the pipe. Ctrl-C is the driver's (it stops the workers
+    when the sweep ends); SIGTERM, by which it stops a worker with a point still running, raises
+    ``SystemExit``, so an external program the point runs is killed by its runner's own clean-up.
+    """
     import signal
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the driver's: it stops the workers on close
+    for other in others:
+        other.close()
+
+    def _stop(signum, frame):
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _stop)
     _init_worker(parent, threads)
-    while True:
-        try:
-            task = conn.recv()
-        except (EOFError, OSError):
-            break
-        if task is None:
-            break
-        conn.send((task.point, solve_point(task)))
-    conn.close()
+    try:
+        while True:
+            try:
+                task = conn.recv()
+            except (EOFError, OSError):
+                break
+            if task is None:
+                break
+            conn.send((task.point, solve_point(task)))
+    finally:
+        conn.close()
 
 
 class WorkerLost(RuntimeError):
@@ -258,8 +276,10 @@ class ProcessExecutor:
 
     Each worker is one process with a pipe to the driver: ``submit`` writes the task to the pipe from
     the calling thread and ``next_done`` waits on the pipes, so no executor threads in the driver compete
-    for the GIL with the driver's own work between two points. The points of a chunk — neighbours
-    solved in sequence — run where the previous one ran and find its case in the worker's cache
+    for the GIL with the driver's own work between two points. At most :data:`PIPE_TASKS` tasks of a
+    worker are in its pipe; the others wait in the driver (a full pipe would block the driver's write
+    while the worker blocks on writing its results). The points of a chunk — neighbours solved in
+    sequence — run where the previous one ran and find its case in the worker's cache
     (:mod:`trimopt.study.reuse`) instead of loading it again.
 
     Parameters
@@ -278,26 +298,42 @@ class ProcessExecutor:
         threads = _threads_per_worker(workers)
         self._conns: list = []
         self._procs: list = []
-        self._owed: list[deque] = []
-        for _ in range(workers):
-            mine, theirs = ctx.Pipe(duplex=True)
-            proc = ctx.Process(target=_worker_loop, args=(theirs, os.getpid(), threads), daemon=True,
-                               name="trimopt-sweep-worker")
-            proc.start()
-            theirs.close()
-            self._conns.append(mine)
-            self._procs.append(proc)
-            self._owed.append(deque())
+        self._owed: list[deque] = []  # tasks written to the pipe, in order
+        self._backlog: list[deque] = []  # tasks not yet written
+        try:
+            for _ in range(workers):
+                mine, theirs = ctx.Pipe(duplex=True)
+                proc = ctx.Process(target=_worker_loop, args=(theirs, os.getpid(), threads, [*self._conns, mine]),
+                                   daemon=True, name="trimopt-sweep-worker")
+                proc.start()
+                theirs.close()
+                self._conns.append(mine)
+                self._procs.append(proc)
+                self._owed.append(deque())
+                self._backlog.append(deque())
+        except BaseException:
+            self.close()
+            raise
+
+    def _lost(self, w: int, what: str) -> WorkerLost:
+        return WorkerLost(f"worker {self._procs[w].pid} {what} ({self._exit(w)})")
+
+    def _feed(self, w: int) -> None:
+        """Write backlog tasks of worker ``w`` to its pipe while fewer than :data:`PIPE_TASKS` are in it."""
+        while self._backlog[w] and len(self._owed[w]) < PIPE_TASKS:
+            if not self._procs[w].is_alive():  # not a write to its pipe: SIGPIPE kills where it is not ignored
+                raise self._lost(w, "is gone")
+            task = self._backlog[w][0]
+            try:
+                self._conns[w].send(task)
+            except (BrokenPipeError, OSError) as err:
+                raise self._lost(w, "is gone") from err
+            self._owed[w].append(self._backlog[w].popleft())
 
     def submit(self, task: PointTask) -> None:
         w = task.chunk % self.workers
-        if not self._procs[w].is_alive():  # not a write to its pipe: SIGPIPE may kill where it is not ignored
-            raise WorkerLost(f"worker {self._procs[w].pid} is gone ({self._exit(w)})")
-        try:
-            self._conns[w].send(task)
-        except (BrokenPipeError, OSError) as err:
-            raise WorkerLost(f"worker {self._procs[w].pid} is gone ({self._exit(w)})") from err
-        self._owed[w].append(task)
+        self._backlog[w].append(task)
+        self._feed(w)
 
     def _exit(self, w: int) -> str:
         proc = self._procs[w]
@@ -319,27 +355,35 @@ class ProcessExecutor:
         try:
             point, outcome = self._conns[w].recv()
         except (EOFError, OSError) as err:
-            raise WorkerLost(f"worker {self._procs[w].pid} ended before point {self._owed[w][0].point} was "
-                             f"done ({self._exit(w)})") from err
+            raise self._lost(w, f"ended before point {self._owed[w][0].point} was done") from err
         task = self._owed[w].popleft()
         if point != task.point:  # the pipe is ordered: anything else is a bug
             raise WorkerLost(f"worker {self._procs[w].pid} answered point {point} for point {task.point}")
+        self._feed(w)
         return task, outcome
 
     def close(self) -> None:
-        for conn in self._conns:
-            try:
-                conn.send(None)
-            except OSError:
-                pass
-        for conn, proc in zip(self._conns, self._procs):
-            proc.join(timeout=0.0 if any(self._owed) else 5.0)
-            if proc.is_alive():  # a task still running (an interrupted sweep): do not wait for it
+        """Stop the workers: an idle one reads ``None`` and ends, one with a point still running (an
+        interrupted or failed sweep) is terminated (SIGTERM, then SIGKILL after 5 s)."""
+        for conn, proc, owed in zip(self._conns, self._procs, self._owed):
+            if not owed and proc.is_alive():  # its pipe is empty: this write cannot block
+                try:
+                    conn.send(None)
+                except OSError:
+                    pass
+        for proc, owed in zip(self._procs, self._owed):
+            if not owed:
+                proc.join(timeout=5.0)
+            if proc.is_alive():
                 proc.terminate()
                 proc.join(timeout=5.0)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(timeout=5.0)
+        for conn in self._conns:
             conn.close()
-        for owed in self._owed:
-            owed.clear()
+        for queue in (*self._owed, *self._backlog):
+            queue.clear()
 
 
 def _import_distributed():

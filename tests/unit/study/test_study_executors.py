@@ -78,3 +78,52 @@ def test_a_killed_worker_is_an_error_naming_the_point_and_the_signal():
     finally:
         pool.close()
     assert not any(p.is_alive() for p in pool._procs)
+
+
+def _big_outcome(task):
+    """A stand-in for solve_point with an outcome of a real record's size (kB)."""
+    return {"point": task.point, "payload": "x" * 3000}
+
+
+def test_many_tasks_for_one_worker_do_not_fill_its_pipe(monkeypatch):
+    """400 tasks queued for one worker (more than its pipe holds, with kB outcomes coming back): the
+    driver writes at most PIPE_TASKS at a time and gets every outcome back, in order (a blocking write
+    on a full pipe would hang here; the alarm turns a hang into a failure)."""
+    import signal
+
+    import trimopt.study.executors as executors
+
+    monkeypatch.setattr(executors, "solve_point", _big_outcome)  # forked workers inherit it
+    pool = executors.ProcessExecutor(2)
+    def hang(*_):
+        raise TimeoutError("pipe deadlock")
+
+    old = signal.signal(signal.SIGALRM, hang)
+    signal.alarm(60)
+    try:
+        for i in range(400):
+            pool.submit(PointTask(point=i, case=CASE, overrides={}, chunk=0))
+            assert len(pool._owed[0]) <= executors.PIPE_TASKS
+        got = [pool.next_done()[0].point for _ in range(400)]
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+        pool.close()
+    assert got == list(range(400))
+    assert not any(p.is_alive() for p in pool._procs)
+
+
+def test_closing_with_points_running_terminates_the_workers_at_once(monkeypatch):
+    """close() with tasks still owed (an interrupted sweep) does not wait for them and leaves no process."""
+    import time
+
+    import trimopt.study.executors as executors
+
+    pool = executors.ProcessExecutor(2)
+    for i in range(6):
+        pool.submit(PointTask(point=i, case=CASE, overrides={}, delay=30.0, chunk=i % 2))
+    t0 = time.perf_counter()
+    pool.close()
+    assert time.perf_counter() - t0 < 10.0
+    assert not any(p.is_alive() for p in pool._procs)
+    assert all(p.exitcode is not None for p in pool._procs)

@@ -151,6 +151,7 @@ def test_bad_parameter_key_is_a_model_error_naming_the_sweep(tmp_path):
 def test_retargetable_keys_are_checked_without_loading_the_case_again(tmp_path, monkeypatch):
     """One load for the check of a grid over retargetable keys; a retargetable key none of whose values
     reads is still refused before any work, naming the parameter."""
+    import trimopt.study.reuse as reuse
     import trimopt.study.runner as runner
     from trimopt.errors import ModelError
 
@@ -162,9 +163,18 @@ def test_retargetable_keys_are_checked_without_loading_the_case_again(tmp_path, 
         return real(*args, **kwargs)
 
     monkeypatch.setattr(runner, "load_case", counting)
+    monkeypatch.setattr(reuse, "load_case", counting)
     spec = runner.load_sweep(sweep_file(tmp_path, GRID))
     case = runner.check_sweep(spec)
     assert len(loads) == 1 and case.problem.trim_inputs
+    assert case.condition.mach == pytest.approx(case.problem.condition.mach)  # moved back to the base values
+    # values that read but that load_case refuses (unknown target, initial value out of its bounds)
+    for body, key in (('key = "trim.targets.bogus"\nvalues = [0.0, 1.0]', "parameters[0].key"),
+                      ('key = "trim.initial.alpha_deg"\nvalues = [50.0, 60.0]', "parameters[0].key")):
+        bad = sweep_file(tmp_path, f"[[parameters]]\n{body}\n", name="t.toml")
+        with pytest.raises(ModelError) as info:
+            runner.check_sweep(runner.load_sweep(bad))
+        assert info.value.key == key
     path = sweep_file(tmp_path, '[[parameters]]\nkey = "condition.mach"\nvalues = ["fast", "slow"]\n', name="b.toml")
     for workers in (1, 2):  # the first point of each chunk is already running when the check fails
         with pytest.raises(ModelError) as info:

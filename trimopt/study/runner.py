@@ -18,7 +18,7 @@ from trimopt import __version__
 from trimopt.case import load_case
 from trimopt.errors import ModelError, TrimError, TrimoptWarning
 from trimopt.flight.eom import is_angular
-from trimopt.io.case_file import ANGULAR_OUTPUTS, apply_overrides
+from trimopt.io.case_file import ANGULAR_OUTPUTS
 from trimopt.study.continuation import (
     SLOPE_PREDICTORS,
     line_dimension,
@@ -26,9 +26,9 @@ from trimopt.study.continuation import (
     plan,
     predict_start,
 )
-from trimopt.study.executors import PointTask, make_executor
+from trimopt.study.executors import PointTask, SerialExecutor, make_executor
 from trimopt.study.progress import Progress
-from trimopt.study.reuse import is_retargetable, point_setup
+from trimopt.study.reuse import CaseCache, is_retargetable
 from trimopt.study.store import ResultStore, file_hashes, results_stem, write_atomic
 from trimopt.study.sweep import PREDICTORS, SweepSpec, load_sweep, resolve_overrides
 from trimopt.tables import read_toml
@@ -142,11 +142,12 @@ def check_sweep(spec: SweepSpec, points=None):
 
     A parameter is accepted when at least one of its values (alone, with the fixed overrides) gives a
     valid case, or when one of the first points does; a value that is invalid only at some points is
-    recorded as a failed point later, not raised here. A retargetable key (the condition, trim targets,
-    fixed and initial values: :func:`~trimopt.study.reuse.is_retargetable`) is checked by reading the
-    point's condition and trim tables against the loaded base model (``point_setup``, the readers of
-    ``load_case``) instead of loading the case again (~35 ms a load on the transport); any other key
-    loads the case with that value.
+    recorded as a failed point later, not raised here. A value of a retargetable key (the condition, trim
+    targets, fixed and initial values: :func:`~trimopt.study.reuse.is_retargetable`) is checked by moving
+    the loaded base case to it, as a sweep worker does (:class:`~trimopt.study.reuse.CaseCache`, the same
+    checks as ``load_case``), and the case is loaded with it only where that cannot be done (a symbolic
+    VLM at another Mach number: ~35 ms a load on the transport); any other key loads the case with that
+    value.
 
     Returns
     -------
@@ -158,35 +159,35 @@ def check_sweep(spec: SweepSpec, points=None):
     ModelError
         Naming the sweep file and the key (``overrides``, ``parameters[i].key``) at fault.
     """
-    def load(over):
+    cache = CaseCache(size=1)
+
+    def load(over, keep=False):
+        if keep:  # kept, so that retargetable values can be checked on it
+            return cache.case_for(spec.case, spec.solver, spec.jacobian, resolve_overrides(spec, over))[0]
         return load_case(spec.case, solver=spec.solver, jacobian=spec.jacobian,
                          overrides=resolve_overrides(spec, over))
 
-    raw: list = []
-
-    def read(over):
-        """Check ``over`` (the fixed overrides and one retargetable key) against the base model."""
-        if not raw:
-            raw.append(read_toml(spec.case))
-        data = apply_overrides(raw[0], {k: v for k, v in resolve_overrides(spec, over).items()
-                                        if not k.startswith("aircraft.")}, spec.case)
-        point_setup(data, spec.case, case.model)
+    def moved(over) -> bool:
+        """The kept case moved to ``over`` (its checks passed), or False when that cannot be done."""
+        got, _ = cache.case_for(spec.case, spec.solver, spec.jacobian, resolve_overrides(spec, over), load=False)
+        return got is not None
 
     points = points if points is not None else spec.points()
 
-    def any_point():
+    def any_point(keep=False):
         err = None
         for pt in points[:_PROBE_POINTS]:
             try:
-                return load(pt.overrides), None
+                return load(pt.overrides, keep), pt.overrides
             except ModelError as e:
                 err = err or e
         return None, err
 
+    base = spec.overrides
     try:
-        case = load(spec.overrides)
+        case = load(base, keep=True)
     except ModelError as err:
-        case, _ = any_point()
+        case, base = any_point(keep=True)
         if case is None:
             raise ModelError(f"the base case with the sweep's fixed overrides is invalid: {err}", spec.path,
                              "overrides" if spec.overrides else "case") from err
@@ -197,9 +198,7 @@ def check_sweep(spec: SweepSpec, points=None):
         for value in par.values:
             try:
                 over = {**spec.overrides, par.key: value}
-                if is_retargetable(par.key):
-                    read(over)
-                else:
+                if not (is_retargetable(par.key) and moved(over)):
                     load(over)
                 break
             except ModelError as err:
@@ -209,6 +208,8 @@ def check_sweep(spec: SweepSpec, points=None):
             if ok is None:
                 raise ModelError(f"no value of {par.name!r} gives a valid case: {first_err}", spec.path,
                                  f"parameters[{i}].key") from first_err
+    if not moved(base):  # back to the base values
+        case = load(base)
     return case
 
 
@@ -407,7 +408,7 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         warm, pred, cold_ref = stored["warm_start"], stored["predictor"], stored["compare_cold"]
         # the driver's own numpy work between two points (predictions, records) must not wake idle BLAS
         # threads that spin on the workers' CPUs (1.9 against 0.3 ms a prediction with two workers)
-        quiet = single_threaded_blas() if pool.workers > 1 or executor == "dask" else nullcontext()
+        quiet = nullcontext() if isinstance(pool, SerialExecutor) else single_threaded_blas()
         with quiet:
             summary = _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, point_delay,
                              stream, t_start, reuse, early)
@@ -492,11 +493,13 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
             first = last if first is None else first
             inflight[c] -= 1
             keep(c, i, record)
-            more = advance(c)  # the chunk's worker starts its next point before this one is written
+            try:
+                more = advance(c)  # the chunk's worker starts its next point before this one is written
+            finally:  # written even when the executor failed on the next one
+                store.append(record)
+                n_run += 1
             for text in outcome.get("warnings") or ():  # once per distinct message (the warnings filter)
                 warnings.warn(TrimoptWarning(text), stacklevel=2)
-            store.append(record)
-            n_run += 1
             bar.update(record)
             if verbose:
                 bar.write(_point_line(record))

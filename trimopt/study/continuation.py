@@ -299,7 +299,7 @@ def _line_fit(x, xt, line, slopes):
             continue
         moving = direction != 0  # unknown (NaN) sensitivities in dimensions the line does not move are fine
         try:
-            d = [float(np.asarray(sl[n], float)[moving] @ direction[moving]) for n in names]
+            d = [float((np.asarray(sl[n], float)[moving] * direction[moving]).sum()) for n in names]
         except (KeyError, ValueError, IndexError):
             continue
         if np.all(np.isfinite(d)):

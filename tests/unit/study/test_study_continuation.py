@@ -161,20 +161,25 @@ def test_small_solve_matches_lapack_and_refuses_singular():
     assert _solve_small(np.array([[1.0, 2.0], [2.0, 4.0]]), np.ones((2, 1))) is None
 
 
-def test_prediction_does_not_depend_on_blas_threads():
-    """The Hermite start is bit-identical with one BLAS thread and with the default (the sweep driver
-    limits its BLAS with several workers; the serial driver does not)."""
-    from threadpoolctl import threadpool_limits
-
-    from trimopt.study.continuation import predict_start
+def test_prediction_uses_no_lapack_and_no_matrix_products(monkeypatch):
+    """The Hermite start is computed without LAPACK or BLAS matrix products (whose rounding depends on the
+    number of OpenBLAS threads: dgesv differs by ~4e-16 on a 6 x 6 between one and two, and a degree-5
+    extrapolation magnifies that), so the sweep driver predicts the same starts under any thread limit."""
+    import trimopt.study.continuation as continuation
 
     rng = np.random.default_rng(7)
     x = np.column_stack([np.linspace(0.0, 1.0, 40), np.zeros(40)])
     solved = [(i, {"a": float(np.sin(3 * x[i, 0])), "b": float(rng.normal())}) for i in range(39)]
     slopes = {i: {"a": np.array([3 * np.cos(3 * x[i, 0]), np.nan]), "b": np.array([rng.normal(), 0.0])}
               for i in range(39)}
-    free = predict_start(x, 39, solved, "hermite", slopes)
-    with threadpool_limits(limits=1, user_api="blas"):
-        one = predict_start(x, 39, solved, "hermite", slopes)
-    assert free == one and free[2] == "hermite" and free[1] == (38, 37, 36)
-    assert free[0]["a"] == pytest.approx(np.sin(3.0), rel=1e-6)
+
+    def refused(*args, **kwargs):
+        raise AssertionError("LAPACK / BLAS products are not to be used by the predictions")
+
+    for name in ("solve", "lstsq", "inv"):
+        monkeypatch.setattr(continuation.np.linalg, name, refused)
+    monkeypatch.setattr(continuation.np, "matmul", refused)
+    monkeypatch.setattr(continuation.np, "dot", refused)
+    z0, src, label = continuation.predict_start(x, 39, solved, "hermite", slopes)
+    assert label == "hermite" and src == (38, 37, 36)
+    assert z0["a"] == pytest.approx(np.sin(3.0), rel=1e-6)

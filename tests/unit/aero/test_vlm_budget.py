@@ -23,11 +23,12 @@ def transport_surfaces():
 
 def test_estimate_of_the_issue_lattice():
     """100 × 2000 mirrored: n = 400 000 panels, 200 000 rows; the rows alone are 8 n_r n = 596 GiB
-    (the issue's 597 GiB allocation), the whole system 3 × that (the rows of so large a mirrored lattice are
-    folded into the half systems as computed and not kept; 4 × for a small one, whose rows are kept)."""
+    (the issue's 597 GiB allocation), the whole system 3.25 × that (the rows of so large a mirrored lattice
+    are folded into the half systems as computed and not kept; GMRES's coarse level keeps at most a quarter
+    more; 4 × for a small one, whose rows are kept and whose systems are factored)."""
     b = budget.estimate(400_000, 200_000)
     assert 8.0 * 200_000 * 400_000 / 2**30 == pytest.approx(596.0, abs=1.0)
-    assert b.bytes == pytest.approx(3 * 8.0 * 200_000 * 400_000)
+    assert b.bytes == pytest.approx((3 + budget.COARSE_FRACTION) * 8.0 * 200_000 * 400_000)
     assert budget.estimate(1000, 500).bytes == pytest.approx(4 * 8.0 * 500 * 1000)
     assert b.seconds > 3600
 

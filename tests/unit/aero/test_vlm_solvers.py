@@ -202,11 +202,28 @@ def test_two_level_preconditioner_keeps_gmres_iterations_low(n_span, n_chord):
     lat, ref = _plain_wing(n_span, n_chord)
     lu = build_system(lat, solver="lu")
     it = build_system(lat, solver="gmres")
-    uniform = BlockJacobiGMRES(it.lu[0].M.copy())  # no layout: uniform blocks, no coarse level
+    M = it.lu[0].M.copy()
     a = solve_vlm(lat, ref, 60.0, 0.05, system=lu)
     b = solve_vlm(lat, ref, 60.0, 0.05, system=it)
     assert np.allclose(b.gamma, a.gamma, rtol=1e-10, atol=1e-10 * np.abs(a.gamma).max())
-    two_level = it.lu[0].iterations[0]
-    rhs = np.random.default_rng(1).normal(size=uniform.M.shape[0])
-    uniform.solve(rhs)
-    assert two_level <= 16 and uniform.iterations[0] >= 1.5 * two_level
+    assert it.lu[0].iterations[0] <= 16
+    # the same right-hand side (the symmetric half of the free stream's) with and without the layout
+    rhs = -(lat.normal_g[it.mirror.pair] @ np.array([np.cos(0.05), 0.0, np.sin(0.05)]))
+    two_level = BlockJacobiGMRES(M, layout=lat.strip_index[it.mirror.pair])
+    uniform = BlockJacobiGMRES(M)  # no layout: uniform blocks, no coarse level
+    x2, x1 = two_level.solve(rhs), uniform.solve(rhs)
+    assert np.allclose(x2, x1, rtol=1e-9, atol=1e-10 * np.abs(x1).max())
+    assert two_level.iterations[0] <= 16 and uniform.iterations[0] >= 1.5 * two_level.iterations[0]
+
+
+def test_coarse_level_is_left_out_for_few_chordwise_panels():
+    """Strips of 2 chordwise panels give aggregates of two unknowns: no coarse level (its M R would be half
+    of M); the answer is still numpy's solve."""
+    lat, _ = _plain_wing(120, 2)
+    M = build_system(lat, solver="gmres").lu[0].M.copy()  # 240 unknowns per half system
+    pair = build_system(lat).mirror.pair
+    g = BlockJacobiGMRES(M, layout=lat.strip_index[pair])
+    rhs = np.random.default_rng(4).normal(size=M.shape[0])
+    x = g.solve(rhs)
+    assert g._coarse is None and g.iterations
+    assert np.allclose(x, np.linalg.solve(M, rhs), rtol=1e-9, atol=1e-12)

@@ -27,7 +27,7 @@ import os
 import sys
 from dataclasses import dataclass
 
-from trimopt.aero.vlm.solvers import DIRECT_LIMIT
+from trimopt.aero.vlm.solvers import COARSE_FRACTION, DIRECT_LIMIT
 from trimopt.errors import ModelError
 
 #: Blocks of ``8 n_r n`` bytes held by a built system (rows, factors, midpoint rows); one fewer where the
@@ -83,6 +83,8 @@ def estimate(n_panels: int, n_rows: int | None = None, keep_cp_velocity: bool = 
     blocks = MATRICES_PER_ROW_BLOCK - (1 if FOLD_DIRECT_ROWS < r < n and not keep_cp_velocity else 0)
     nbytes = 8.0 * blocks * r * n + (24.0 * n * n if keep_cp_velocity else 0.0)
     direct = solver == "lu" or (solver == "auto" and r <= DIRECT_LIMIT)
+    if not direct:  # the preconditioner's coarse level keeps M R: at most COARSE_FRACTION of the half systems
+        nbytes += 8.0 * COARSE_FRACTION * r * n
     setup = (SECONDS_PER_LU_CUBE * float(r) ** 3 if direct
              else GMRES_PRODUCTS * SECONDS_PER_PRODUCT_SQUARE * float(r) ** 2)
     seconds = SECONDS_PER_INFLUENCE_ENTRY * r * n + setup

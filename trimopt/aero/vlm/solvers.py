@@ -41,6 +41,9 @@ LU_PRODUCTS_PER_UNKNOWN = 0.03
 BLOCK = 256
 #: Most chordwise neighbours of one strip in an aggregate of the preconditioner's coarse level.
 AGGREGATE = 10
+#: The coarse level is used when it has at most this fraction of the unknowns (strips of 4 or more chordwise
+#: panels); its ``M R`` holds ``8 m n_c`` bytes, at most this fraction of the matrix.
+COARSE_FRACTION = 0.25
 #: Relative residual of the GMRES solves.
 RTOL = 1e-12
 #: Relative residual of the refined solves (:class:`RefinedLU`), and the steps before a system is
@@ -198,18 +201,20 @@ class BlockJacobiGMRES:
         D *= valid[:, :, None] & valid[:, None, :]
         nb_, w_ = np.nonzero(~valid)
         D[nb_, w_, w_] = 1.0  # identity on the padding
-        self._Dinv = np.linalg.inv(D)
+        Dinv = np.linalg.inv(D)
         self._idx, self._valid = idx, valid
         if layout is not None:
             lo, _ = _pieces(_runs(layout, m), m, AGGREGATE)
-            MR = np.add.reduceat(M, lo, axis=1)  # (m, n_c): M R, R the 0/1 aggregation
-            Ac = np.add.reduceat(MR, lo, axis=0)  # R^T M R
-            self._coarse = (lo, np.repeat(np.arange(lo.size), np.diff(np.append(lo, m))), MR,
-                            sla.lu_factor(Ac, check_finite=False))
+            if lo.size <= COARSE_FRACTION * m:  # few chordwise panels: aggregates of one or two, not worth it
+                MR = np.add.reduceat(M, lo, axis=1)  # (m, n_c): M R, R the 0/1 aggregation
+                Ac = np.add.reduceat(MR, lo, axis=0)  # R^T M R
+                self._coarse = (lo, np.repeat(np.arange(lo.size), np.diff(np.append(lo, m))), MR,
+                                sla.lu_factor(Ac, check_finite=False))
         from scipy.sparse.linalg import LinearOperator  # only for large lattices (scipy.sparse import cost)
 
         self._op = LinearOperator((m, m), matvec=lambda x: self.M @ x, dtype=float)
         self._pre = LinearOperator((m, m), matvec=self._precondition, dtype=float)
+        self._Dinv = Dinv  # last: it marks the set-up done
 
     def _block_inverse(self, r):
         x = np.zeros(self._m + 1)
@@ -253,8 +258,8 @@ class BlockJacobiGMRES:
     def _factor(self):
         """Switch to the dense LU for every later solve."""
         self._fallback = DenseLU(self.M, in_place=self._in_place)
-        self.M = None
-        self._coarse = None  # its products are no longer needed (and with in_place its memory is the LU's)
+        self.M = None  # its products are no longer needed (and with in_place its memory is the LU's)
+        self._coarse = self._Dinv = self._idx = self._valid = None  # nor the preconditioner
 
     def _rent_or_buy(self, columns_to_come: int):
         """Factor now if the products so far plus those ``columns_to_come`` more right-hand sides will need
@@ -365,5 +370,5 @@ def make_solver(M: np.ndarray, method: str = "auto", in_place: bool = False, nea
     raise ValueError(f"unknown solver method {method!r}; expected 'auto', 'lu' or 'gmres'")
 
 
-__all__ = ["AGGREGATE", "BLOCK", "DIRECT_LIMIT", "LU_PRODUCTS_PER_UNKNOWN", "REFINE_RTOL", "REFINE_STEPS", "RTOL",
+__all__ = ["AGGREGATE", "BLOCK", "COARSE_FRACTION", "DIRECT_LIMIT", "LU_PRODUCTS_PER_UNKNOWN", "REFINE_RTOL", "REFINE_STEPS", "RTOL",
            "BlockJacobiGMRES", "DenseLU", "RefinedLU", "make_solver"]

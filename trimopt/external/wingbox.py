@@ -53,18 +53,20 @@ from trimopt.errors import ModelError
 def _gmsh_initialize(gmsh) -> None:
     """``gmsh.initialize`` without its side effects on this process's signals.
 
-    gmsh's C initialiser sets SIGPIPE and SIGINT to their defaults behind Python's back (Python ignores
-    SIGPIPE, so that a write to a closed pipe raises ``BrokenPipeError``, and turns SIGINT into
-    ``KeyboardInterrupt``). Left so, a later write to the pipe of a lost sweep worker kills the process,
-    and Ctrl-C kills it instead of stopping a trim cleanly. Python's own handlers are put back.
+    gmsh's Python wrapper sets SIGINT to the default action unless ``interruptible=False`` (Ctrl-C would
+    then kill the process instead of raising ``KeyboardInterrupt``), and its C initialiser resets SIGPIPE,
+    which Python ignores so that a write to a closed pipe raises ``BrokenPipeError`` (a later write to the
+    pipe of a lost sweep worker would kill the process). SIGPIPE is put back where that can be done: in
+    the main thread only (Python sets handlers there only); elsewhere it stays as gmsh leaves it.
     """
-    main = threading.current_thread() is threading.main_thread()  # handlers can be set there only
-    names = [n for n in ("SIGPIPE", "SIGINT") if hasattr(signal, n)]
-    saved = {n: signal.getsignal(getattr(signal, n)) for n in names} if main else {}
-    gmsh.initialize(["-noenv"], readConfigFiles=False)
-    for name, handler in saved.items():
-        if handler is not None:
-            signal.signal(getattr(signal, name), handler)
+    main = threading.current_thread() is threading.main_thread()
+    pipe = getattr(signal, "SIGPIPE", None)
+    saved = signal.getsignal(pipe) if main and pipe is not None else None
+    try:
+        gmsh.initialize(["-noenv"], readConfigFiles=False, interruptible=False)
+    finally:
+        if pipe is not None and saved is not None:
+            signal.signal(pipe, saved)
 
 
 __all__ = ["WingBoxDesign", "WingBoxMesh", "box_stiffness", "box_thicknesses", "wing_box_mesh"]

@@ -37,9 +37,10 @@ ROUND_OFF_PART = 1e-11
 
 #: Below this many weights a first midpoint request takes the direct pass (a weight per circulation
 #: distribution, and with a mirror image one more for each distribution that is neither symmetric nor
-#: antisymmetric). Both paths grow as n^2; measured on the 588-panel transport (single thread, half
-#: rows): direct 5.9 + 0.22 per weight ms (2 weights 6.7, 12: 9.3, 48: 17.2 ms), stored 10.1–13.1 ms
-#: for 1–36 distributions: equal at about 30 weights.
+#: antisymmetric). Both paths grow as n^2; measured on the 588-panel transport (one thread, half rows, a
+#: loaded machine): direct 7.9 ms for 2 weights, 10.7 for 12, 13.7 for 30 and 13.3 for 48, stored 13.3–17.0
+#: ms for 2–30 distributions: equal at about 48 weights. Without a mirror image both paths evaluate all rows
+#: and the same count applies (the old limit, 16 distributions mirrored, was 32 weights).
 DIRECT_MID_WEIGHTS = 40
 
 

@@ -7,8 +7,12 @@ STAMP  := $(VENV)/.installed
 BENCH_VENV  := .venv-bench
 BENCH_PY    := $(BENCH_VENV)/bin/python
 BENCH_STAMP := $(BENCH_VENV)/.installed
+# the tests on numpy 2 (what pip gives a user today): without pyNastran, whose releases need numpy < 2
+NP2_VENV    := .venv-numpy2
+NP2_PY      := $(NP2_VENV)/bin/python
+NP2_STAMP   := $(NP2_VENV)/.installed
 
-.PHONY: demo test test-slow test-all lint bench venv clean
+.PHONY: demo test test-slow test-all test-numpy2 lint bench venv clean
 
 venv: $(STAMP)
 
@@ -53,6 +57,13 @@ test-slow: $(STAMP)
 test-all: $(STAMP)
 	$(PY) -m pytest -q
 
+$(NP2_STAMP): pyproject.toml
+	$(call make_venv,$(NP2_VENV),test-core)
+
+test-numpy2: $(NP2_STAMP)
+	@$(NP2_PY) -c "import numpy, sys; print('numpy', numpy.__version__); sys.exit(int(numpy.__version__.split('.')[0]) < 2)"
+	$(NP2_PY) -m pytest -q -m "not slow" -p no:cacheprovider
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check trimopt tests scripts benchmarks
 	$(VENV)/bin/mypy
@@ -66,4 +77,4 @@ bench: $(BENCH_STAMP)
 	  $(BENCH_PY) benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) $(BENCH_VENV) out build *.egg-info
+	rm -rf $(VENV) $(BENCH_VENV) $(NP2_VENV) out build *.egg-info

@@ -15,18 +15,21 @@ Three cases:
   the Mach number, so nearly every point loads its case (~0.25 s of work a point). The
   parallel-speed-up row. Skip both VLM cases with ``--quick``.
 
-Wall time includes the start of the worker processes; the steady rate is measured between the first
+The 2-vs-1-worker speed-ups are medians of the per-round ratios of ``--rounds`` interleaved runs
+(cold and hermite), as this shared machine's speed drifts by ±20 % within a minute. Wall time includes the
+start of the worker processes; the steady rate is measured between the first
 and the last finished point. Iterations are totals over the 100 points (warm: every attempt counted);
 ``evals`` counts residual + Jacobian evaluations, those of the sensitivities included. The load
 average (``os.getloadavg``, 1 min) is printed per row: other work on the machine skews the ratios.
 
-    python benchmarks/bench_sweep.py [--points-per-axis 10] [--repeat 1] [--quick] [--only TAG]
+    python benchmarks/bench_sweep.py [--points-per-axis 10] [--repeat 1] [--rounds 3] [--quick] [--only TAG]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import tempfile
 from pathlib import Path
 
@@ -93,6 +96,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--points-per-axis", type=int, default=10)
     parser.add_argument("--repeat", type=int, default=1, help="best of N runs per configuration")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="interleaved 1- and 2-worker rounds for the speed-up lines (median of the ratios)")
     parser.add_argument("--quick", action="store_true", help="skip the VLM transport cases")
     parser.add_argument("--only", action="append", help="run only this case (tag; may be repeated)")
     args = parser.parse_args([] if argv is None and __name__ != "__main__" else argv)  # run_all: defaults
@@ -110,6 +115,16 @@ def main(argv=None) -> int:
             path.write_text(SWEEP.format(tag=tag, case=(CASES / case).as_posix(), solver=solver, n=n, h0=h0, h1=h1,
                                          m0=m0, m1=m1, continuation=cont))
             rows = {c: run(path, tmp / tag, *c, repeat=args.repeat if repeat else 1) for c in configs}
+            # the parallel ratios: the 1- and 2-worker runs interleaved in rounds, the median of the per-round
+            # ratios (this shared machine's speed drifts by +-20 % from one minute to the next)
+            pairs = (("cold", (1, False, "cold", True), (2, False, "cold", True)),
+                     ("hermite", (1, True, "hermite", True), (2, True, "hermite", True)))
+            per_round: dict = {label: [] for label, _, _ in pairs}
+            for _ in range(args.rounds):
+                for label, one, two in pairs:
+                    a, b = run(path, tmp / tag, *one)[0], run(path, tmp / tag, *two)[0]
+                    per_round[label].append((a.wall_time / b.wall_time,
+                                             (b.steady_rate or 0) / (a.steady_rate or 1)))
             print(f"\n{tag} ({case}, {solver}), {n * n} points, lines along {along or 'altitude'}")
             print(f"{'workers':>7} {'start':>9} {'reuse':>5} {'wall [s]':>9} {'first [s]':>9} {'steady [pt/s]':>13} "
                   f"{'ms/point':>9} {'iterations':>10} {'evals':>6} {'loads':>5} {'ok':>4} {'load avg':>8}")
@@ -119,12 +134,12 @@ def main(argv=None) -> int:
                 print(f"{workers:>7} {pred:>9} {'yes' if reuse else 'no':>5} {s.wall_time:9.3f} {s.time_to_first or 0:9.3f} "
                       f"{steady:13.1f} {1e3 * s.wall_time / s.n_points:9.2f} {s.iterations:>10} {evaluations(recs):>6} "
                       f"{loads:>5} {s.n_ok:>4} {load:8.2f}")
-            warm_best = (1, True, "hermite", True)
-            for label, one, two in (("cold", (1, False, "cold", True), (2, False, "cold", True)),
-                                    ("hermite", warm_best, (2, True, "hermite", True))):
-                a, b = rows[one][0], rows[two][0]
-                print(f"speed-up 2 vs 1 workers ({label}): wall {a.wall_time / b.wall_time:.2f}x, "
-                      f"steady {(b.steady_rate or 0) / (a.steady_rate or 1):.2f}x")
+            for label, _, _ in pairs:
+                wall = [r[0] for r in per_round[label]]
+                steady = [r[1] for r in per_round[label]]
+                print(f"speed-up 2 vs 1 workers ({label}): wall {statistics.median(wall):.2f}x, steady "
+                      f"{statistics.median(steady):.2f}x (medians of {args.rounds} interleaved rounds; wall "
+                      f"{min(wall):.2f}-{max(wall):.2f}x)")
             cold1 = rows[(1, False, "cold", True)][0]
             for (workers, warm, pred, reuse), (s, _, _) in rows.items():
                 if warm and workers == 1 and reuse:

@@ -421,6 +421,8 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
 
 
 def _point_task(spec, points, i, c, z0, start, cold_ref, delay, want_slopes, reuse) -> PointTask:
+    """The :class:`~trimopt.study.executors.PointTask` of point ``i`` of chunk ``c`` (warm start ``z0`` by
+    name, None: cold; ``start`` the predictor's label)."""
     return PointTask(point=i, case=str(spec.case), overrides=points[i].overrides, solver=spec.solver,
                      jacobian=spec.jacobian, z0=z0, start=start, compare_cold=cold_ref, delay=delay,
                      sensitivity=sensitivity_steps(spec, points[i]) if want_slopes else (), reuse=reuse, chunk=c)

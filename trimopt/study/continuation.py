@@ -205,8 +205,8 @@ def predict_start(x: np.ndarray, target: int, solved: list[tuple[int, dict]], pr
     if predictor == "nearest" or best_d == 0.0:
         return dict(zj), (j,), "nearest"
     if predictor == "secant":
-        return _secant(x, xt, j, zj, best_d, solved)
-    line = _line_points(x, xt, j, best_d, solved, 1 if predictor == "tangent" else FIT_POINTS)
+        return _secant(x, xt, j, zj, best_d, solved, order)
+    line = _line_points(x, xt, j, zj, best_d, solved, order, 1 if predictor == "tangent" else FIT_POINTS)
     if predictor == "quadratic":
         line = line[:FIT_POINTS]
         use_slopes = False
@@ -214,13 +214,14 @@ def predict_start(x: np.ndarray, target: int, solved: list[tuple[int, dict]], pr
         use_slopes = True
     fit = _line_fit(x, xt, line, slopes if use_slopes else None)
     if fit is None:
-        return _secant(x, xt, j, zj, best_d, solved)
+        return _secant(x, xt, j, zj, best_d, solved, order)
     return fit
 
 
-def _secant(x, xt, j, zj, best_d, solved):
+def _secant(x, xt, j, zj, best_d, solved, order):
+    """Linear through ``z_j`` and the nearest solved point behind it on the line (``order``: the solved
+    points' indices)."""
     ahead = xt - x[j]
-    order = np.array([idx for idx, _ in solved])
     back = x[j] - x[order]
     nb = np.linalg.norm(back, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -237,12 +238,10 @@ def _secant(x, xt, j, zj, best_d, solved):
     return {n: zj[n] + t * (zj[n] - zk[n]) for n in zj if n in zk}, (j, k), "secant"
 
 
-def _line_points(x, xt, j, best_d, solved, n_max):
+def _line_points(x, xt, j, zj, best_d, solved, order, n_max):
     """``[(s, index, z)]``: j at s = 0 and up to ``n_max − 1`` solved points behind it on the line through
     the target (target at s = 1), nearest first; the first one behind obeys :data:`MAX_SECANT_RATIO`."""
     unit = (xt - x[j]) / best_d
-    by_index = dict(solved)
-    order = np.array([idx for idx, _ in solved])
     back = x[order] - x[j]
     nb = np.linalg.norm(back, axis=1)
     keep = np.flatnonzero((order != j) & (nb > 0.0) & ((back * unit).sum(axis=1) <= -(1.0 - _COLLINEAR) * nb)
@@ -251,7 +250,7 @@ def _line_points(x, xt, j, best_d, solved, n_max):
     behind = [(-float(nb[r]) / best_d, solved[r][0], solved[r][1]) for r in keep]
     if behind and -behind[0][0] < 1.0 / MAX_SECANT_RATIO:
         behind = []
-    return [(0.0, j, by_index[j])] + behind[:max(0, n_max - 1)]
+    return [(0.0, j, zj)] + behind[:max(0, n_max - 1)]
 
 
 def _solve_small(A: np.ndarray, B: np.ndarray) -> np.ndarray | None:

@@ -102,9 +102,7 @@ class DenseLU:
 
 
 def _runs(layout, m: int) -> np.ndarray:
-    """Start indices of the runs of equal values of ``layout`` (m,) (one run of all m without a layout)."""
-    if layout is None:
-        return np.zeros(1, dtype=int)
+    """Start indices of the runs of equal values of ``layout`` (m,)."""
     layout = np.asarray(layout)
     if layout.shape != (m,):
         raise ValueError(f"layout must have one entry per unknown ({m}), got shape {layout.shape}")

@@ -39,7 +39,8 @@ from trimopt.aero.vlm_model import CallbackVLM
 from trimopt.aircraft import Reference
 from trimopt.elastic.linear_vlm import LinearVLM
 from trimopt.elastic.rom import ReducedOrderAeroelastic
-from trimopt.fsi.coupling import CouplingOptions, ElasticCoupling
+from trimopt.fsi.coupling import ElasticCoupling
+from trimopt.fsi.iteration import CouplingOptions
 from trimopt.structure.beam import BeamModel, BeamSpec
 
 _REFLECT_Y = np.array([1.0, -1.0, 1.0])

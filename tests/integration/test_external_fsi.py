@@ -16,7 +16,8 @@ from helpers import SMALL_AIRCRAFT_HEADER, make_problem
 from trimopt.aero.vlm_model import CallbackVLM
 from trimopt.errors import CouplingError
 from trimopt.external import ExternalLoads, ExternalStructure, external_loads, external_partitioned
-from trimopt.fsi.coupling import CouplingOptions, ElasticCoupling
+from trimopt.fsi.coupling import ElasticCoupling
+from trimopt.fsi.iteration import CouplingOptions
 from trimopt.structure.wing import build_wing_beam
 
 SMALL_TOML = """

@@ -162,6 +162,27 @@ def test_partitioned_equals_rom(model, sub, variant):
     assert case.flight._fn.loop.n_loops > 0
 
 
+def test_partitioned_loop_is_the_aircraft_loop(model):
+    """The SOL 144 loop runs through trimopt.fsi.iteration.fixed_point: its history is returned; the default
+    IQN-ILS and Aitken reach the same equilibrium (urdd to 1e-9 relative, measured 3e-14), IQN-ILS in fewer
+    iterations (measured 7 against 17 from undeformed); above the divergence pressure plain iteration stops
+    with a CouplingError that keeps its iterations."""
+    from trimopt.errors import CouplingError
+    from trimopt.nastran.partitioned import CouplingLoop, PartitionedOptions
+
+    sol = build_case(model, 2).sol
+    x = np.array([0.01, 0.0, 0.02])
+    iqn = CouplingLoop(sol, 1200.0, "unrestrained").solve(x)
+    aitken = CouplingLoop(sol, 1200.0, "unrestrained", PartitionedOptions(acceleration="aitken")).solve(x)
+    assert len(iqn["history"]) == iqn["iterations"] < aitken["iterations"]
+    assert np.allclose(iqn["urdd"], aitken["urdd"], rtol=1e-9, atol=0.0)
+    u_last = iqn["history"][-1].point_displacements_g
+    assert np.linalg.norm(iqn["u_a"] - u_last) <= 1e-12 * np.linalg.norm(iqn["u_a"])
+    with pytest.raises(CouplingError, match="SOL 144 coupling loop diverged") as err:
+        CouplingLoop(sol, 5000.0, "restrained", PartitionedOptions(acceleration="none")).solve(x)
+    assert len(err.value.history) >= 2
+
+
 def test_partitioned_partners_are_fsi_protocols(model):
     """The loop's partners implement trimopt's LoadsSolver / StructureSolver Protocols, and one exchange
     through them (corner displacements in, panel forces out) is the monolithic operator."""

@@ -16,7 +16,8 @@ from trimopt.elastic.linear_vlm import LinearStandIn, LinearVLM
 from trimopt.elastic.rom import ReducedOrderAeroelastic
 from trimopt.errors import ModelError
 from trimopt.fsi.callback import ElasticVLM
-from trimopt.fsi.coupling import CouplingOptions, ElasticCoupling
+from trimopt.fsi.coupling import ElasticCoupling
+from trimopt.fsi.iteration import CouplingOptions
 from trimopt.structure.wing import build_wing_beam
 
 

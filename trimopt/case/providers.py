@@ -26,7 +26,7 @@ from trimopt.errors import ModelError
 from trimopt.tables import options
 
 if TYPE_CHECKING:
-    from trimopt.fsi.coupling import CouplingOptions
+    from trimopt.fsi.iteration import CouplingOptions
 
 #: VLM routes into the trim graph.
 PROVIDERS = ("symbolic", "callback")
@@ -41,7 +41,7 @@ ROUTES = ("rigid", *ELASTIC_ROUTES)
 #: The provider of ``[coupling.external]`` (programs run out of process).
 EXTERNAL_PROVIDER = "trimopt.external.config:external_provider"
 #: The options of the FSI loop (``[coupling]``).
-COUPLING_OPTIONS = "trimopt.fsi.coupling:CouplingOptions"
+COUPLING_OPTIONS = "trimopt.fsi.iteration:CouplingOptions"
 #: Strip polars of a model converted from another format, by its ``[sources.FORMAT]`` table
 #: (``(aircraft, lattice) -> (n_strips, 6) array or None``): AVL's CDCL polars.
 STRIP_POLARS = {"avl": "trimopt.avl.convert:cdcl_strip_polars"}

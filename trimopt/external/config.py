@@ -31,7 +31,7 @@ from trimopt.structure.wing import build_wing_beam
 
 if TYPE_CHECKING:  # types only
     from trimopt.aircraft import Aircraft
-    from trimopt.fsi.coupling import CouplingOptions
+    from trimopt.fsi.iteration import CouplingOptions
 
 __all__ = [
     "EXTERNAL_KEYS",

@@ -26,7 +26,8 @@ import numpy as np
 
 from trimopt.aero.base import STATE_NAMES, AeroCallback, AeroModelBase
 from trimopt.errors import CouplingError
-from trimopt.fsi.coupling import CouplingIteration, CouplingOptions, CouplingResult, ElasticCoupling
+from trimopt.fsi.coupling import CouplingResult, ElasticCoupling
+from trimopt.fsi.iteration import CouplingIteration, CouplingOptions
 
 
 class ElasticVLM(AeroModelBase):

@@ -10,7 +10,8 @@ disciplines only exchange geometry and forces, as the partitioned FSI loop of th
   deck; forces at the box force points move to the structure through the deck's splines (``G_kaᵀ``),
   the SUPORT rigid-body accelerations follow from the resultant (inertia relief, unrestrained) and the
   elastic displacements from ``K_ll``; displacements return to the box corners through the splines.
-* :class:`CouplingLoop` — fixed-point iteration with Aitken relaxation to ``‖Δu‖ ≤ tol ‖u‖``.
+* :class:`CouplingLoop` — the partitioned loop of the aircraft routes (:func:`trimopt.fsi.iteration.fixed_point`:
+  Aitken relaxation or IQN-ILS, divergence check, history) to ``‖Δu‖ ≤ tol ‖u‖``.
 
 :func:`partitioned_function` puts the loop behind a ``casadi.Callback`` node with the outputs of the
 monolithic Function (``urdd[6], C[6]``); its Jacobian is by forward differences of converged loops
@@ -26,19 +27,45 @@ import casadi as ca
 import numpy as np
 
 from trimopt.aero.base import callback_error_pending, keep_callback_error
-from trimopt.errors import CouplingError, TrimoptError
+from trimopt.errors import ModelError, TrimoptError
+from trimopt.fsi.iteration import CouplingOptions, LoopMemory, fixed_point
 from trimopt.nastran.aero import ACCEL_LABELS
 
 
 @dataclass
 class PartitionedOptions:
-    """Coupling loop settings: relative tolerance on the displacement update, iteration cap, initial
-    relaxation, FD step of the callback Jacobian [rad]."""
+    """Coupling loop settings.
+
+    Attributes
+    ----------
+    tol : float
+        Criterion (C) in relative form (the deck's length unit is its own): the coupling residual at most
+        ``tol`` times the structure's answer, ``||u_structure - u|| <= tol ||u_structure||``.
+    tol_coefficients : float
+        Criterion (B): largest change of the coefficients ``CX … CMZ`` between iterations.
+    max_iterations : int
+        Criterion (A).
+    relaxation : float
+        Initial under-relaxation factor ω ∈ (0, 1].
+    acceleration : {"aitken", "iqn-ils", "none"}
+        Update between coupling iterations (:class:`~trimopt.fsi.iteration.CouplingOptions`).
+    fd_step : float
+        Forward-difference step of the callback Jacobian [rad].
+    """
 
     tol: float = 1e-12
+    tol_coefficients: float = 1e-14
     max_iterations: int = 200
     relaxation: float = 1.0
+    acceleration: str = "iqn-ils"
     fd_step: float = 1e-6
+
+    def coupling(self) -> CouplingOptions:
+        """The loop's options (:func:`~trimopt.fsi.iteration.fixed_point`); ``tol`` is passed beside them."""
+        if not self.tol > 0:
+            raise ModelError(f"expected a positive tolerance, got {self.tol!r}", key="partitioned.tol")
+        return CouplingOptions(max_iterations=self.max_iterations, tol_coefficients=self.tol_coefficients,
+                               relaxation=self.relaxation, acceleration=self.acceleration)
 
 
 @dataclass(frozen=True)
@@ -172,11 +199,13 @@ class StickStructure:
 
 
 class CouplingLoop:
-    """Fixed-point coupling of :class:`NastranLoads` and :class:`StickStructure` (Aitken relaxation)."""
+    """Fixed-point coupling of :class:`NastranLoads` and :class:`StickStructure` (:func:`~trimopt.fsi.iteration.fixed_point`)."""
 
     def __init__(self, sol, q: float, variant: str, options: PartitionedOptions | None = None):
         self.sol, self.q, self.variant = sol, float(q), variant
         self.options = options or PartitionedOptions()
+        self._coupling = self.options.coupling()
+        self.memory = LoopMemory()  # Aitken's factor (IQN-ILS pairs) from solve to solve
         self.loads = NastranLoads(sol, q)
         self.structure = StickStructure(sol, variant)
         self.n_loops = 0
@@ -184,29 +213,25 @@ class CouplingLoop:
         self.last: dict | None = None
 
     def solve(self, x, u0=None) -> dict:
-        opt = self.options
+        """The static aeroelastic equilibrium at trim variables ``x`` (the Sol144 labels), from the a-set
+        displacements ``u0`` (default undeformed): the a-set displacements ``u_a``, the SUPORT accelerations
+        ``a_r`` and ``urdd``, the coefficients ``C``, the coupling ``iterations`` and their ``history``.
+
+        Raises
+        ------
+        CouplingError
+            The loop diverged or did not converge (with its history).
+        """
         u = np.zeros(self.sol.fem.n_a) if u0 is None else np.array(u0, float)
-        omega = opt.relaxation
-        r_old = None
-        iterations = 0
-        for _ in range(opt.max_iterations):
-            iterations += 1
+
+        def exchange(u):
             self.loads.set_deformation(self.structure.corner_displacements(u))
             L = self.loads.loads_x(x)
-            d = self.structure.solve_point_forces(L.panel_force_g)
-            r = d.u_a - u
-            if r_old is not None:
-                dr = r - r_old
-                den = float(dr @ dr)
-                if den > 0.0:
-                    omega = -omega * float(r_old @ dr) / den
-            u = u + omega * r
-            r_old = r
-            if float(np.linalg.norm(r)) <= opt.tol * max(float(np.linalg.norm(u)), 1e-300):
-                break
-        else:
-            raise CouplingError(f"the SOL 144 coupling loop did not converge in {opt.max_iterations} iterations "
-                                f"(last update {np.linalg.norm(r):.3g})")
+            return L.coefficients, self.structure.solve_point_forces(L.panel_force_g).u_a, None
+
+        loop = fixed_point(exchange, u, self._coupling, self.memory, given_start=u0 is not None,
+                           tol_relative=self.options.tol, name="the SOL 144 coupling loop")
+        u, iterations = loop.u, len(loop.history)
         self.loads.set_deformation(self.structure.corner_displacements(u))
         L = self.loads.loads_x(x)
         F_a = self.structure.loads_a(L.box_force)
@@ -214,7 +239,8 @@ class CouplingLoop:
         urdd = self.sol.g_scale * (self.sol.accel_map @ a_r)
         self.n_loops += 1
         self.n_iterations += iterations
-        last = dict(u_a=u, a_r=a_r, urdd=urdd, C=L.coefficients, iterations=iterations, f_box=L.box_force / self.q)
+        last = dict(u_a=u, a_r=a_r, urdd=urdd, C=L.coefficients, iterations=iterations, f_box=L.box_force / self.q,
+                    history=loop.history)
         self.last = last
         return last
 

@@ -59,7 +59,7 @@ from trimopt.trim.problem import TrimProblem
 from trimopt.trim.step import step_scale, svd_step
 
 #: Most secant pairs of the stacked IQN-ILS update.
-MAX_SECANTS = 40
+MAX_SECANTS = 40  # as the loop's own (trimopt.fsi.coupling.MAX_SECANTS), patched alone in tests
 
 #: The linear predictor stops at ``Q <=`` this (or the trim's tolerance, if looser) and a coupling
 #: residual of at most :data:`PREDICTOR_TOL_RESIDUAL` times its deformation: its answer is only as good
@@ -102,18 +102,6 @@ class SimultaneousOutcome:
     predictor_iterations: int = 0
 
 
-def _iqn_ils(x, g, f, secants):
-    """``x_next = g + W c``, ``c = argmin ||V c + f||`` over the secant pairs ``(V, W) = (Δf, Δg)`` (newest
-    first); ``g`` (plain fixed-point iteration) before any pair exists."""
-    pairs = secants[:MAX_SECANTS]
-    if not pairs:
-        return g
-    V = np.stack([p[0] for p in pairs], axis=1)
-    W = np.stack([p[1] for p in pairs], axis=1)
-    c = np.linalg.lstsq(V, -f, rcond=1e-10)[0]
-    return g + W @ c
-
-
 @dataclass
 class _Phase:
     """One run of the stacked iteration on one loop (:func:`_iterate`)."""
@@ -151,6 +139,7 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
     taken by forward differences at the start when None. It converges when ``Q <= tol_quality`` and the
     coupling residual is at most the loop's ``tol_displacement`` [m], or ``relative_residual`` times the
     structure's answer when given."""
+    from trimopt.fsi.iteration import iqn_ils  # an elastic trim's; a rigid one does not import fsi
     opts = loop.options
     s_z = problem.input_scale
     lo_s, hi_s = problem.lower / s_z, problem.upper / s_z
@@ -206,7 +195,7 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
         if f_prev is not None:
             secants.insert(0, (f - f_prev, g - g_prev))
         f_prev, g_prev = f, g
-        x_next = _iqn_ils(x, g, f, secants)
+        x_next = iqn_ils(g, f, secants[:MAX_SECANTS], rcond=1e-10)
         z = np.clip(x_next[:problem.n], lo_s, hi_s) * s_z
         u = x_next[problem.n:].reshape(u.shape)
     return _Phase(z=z, u=u, u_structure=u_new, converged=converged, exact=exact, diverged=diverged, best=best,

@@ -11,29 +11,8 @@ from trimopt.errors import ModelError
 from trimopt.fsi.callback import SimultaneousLoop
 from trimopt.trim import simultaneous
 from trimopt.trim.newton import NewtonOptions
-from trimopt.trim.simultaneous import _iqn_ils
 
 ELASTIC = MODELS / "cases" / "transport_cruise_elastic.toml"
-
-
-def test_iqn_ils_solves_an_affine_fixed_point_problem_in_n_plus_one_steps():
-    """Reference: x* = (I - A)^-1 b of G(x) = A x + b (n = 6, contraction 0.9). With n secant pairs
-    the least-squares update is exact: |x - x*| < 1e-9 |x*| after n + 2 evaluations of G."""
-    rng = np.random.default_rng(4)
-    n = 6
-    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
-    A = Q @ np.diag(np.linspace(-0.9, 0.9, n)) @ Q.T
-    b = rng.normal(size=n)
-    x_star = np.linalg.solve(np.eye(n) - A, b)
-    x, secants, f_prev, g_prev = np.zeros(n), [], None, None
-    for _ in range(n + 2):
-        g = A @ x + b
-        f = g - x
-        if f_prev is not None:
-            secants.insert(0, (f - f_prev, g - g_prev))
-        f_prev, g_prev = f, g
-        x = _iqn_ils(x, g, f, secants)
-    assert np.linalg.norm(x - x_star) < 1e-9 * np.linalg.norm(x_star)
 
 
 def test_equations_with_the_models_own_coefficients_are_the_model():

@@ -1,0 +1,319 @@
+"""The iteration of a partitioned loop: its options, its record, the update rules and the driver.
+
+Every partitioned loop in trimopt (the lattice and the wing beam of an aircraft, :mod:`trimopt.fsi.coupling`;
+the lattice and the stick model of a Nastran deck, :mod:`trimopt.nastran.partitioned`) runs through
+:func:`fixed_point`, each with its own exchange (aerodynamic solve on a deformation, then the structure's
+answer to its loads). The driver holds the paper's stopping criteria — (A) the iteration cap, (B) the
+coefficients no longer change, (C) the change of the maximum structural displacement is negligible — the
+divergence check, the history, and the update between two iterations: fixed under-relaxation, Aitken's
+dynamic relaxation, or the interface quasi-Newton method IQN-ILS (:func:`iqn_ils`, also used by the
+simultaneous trim, :mod:`trimopt.trim.simultaneous`).
+
+Light on purpose (numpy only): the simultaneous trim imports it without the transfer operators.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from trimopt.errors import CouplingError, ModelError
+
+
+@dataclass(frozen=True)
+class CouplingOptions:
+    """Options of the partitioned loop.
+
+    Attributes
+    ----------
+    max_iterations : int
+        Criterion (A).
+    tol_coefficients : float
+        Criterion (B): largest change of (CL, CD, CY, Cl, Cm, Cn) between iterations.
+    tol_displacement : float
+        Criterion (C): change of the maximum structural displacement between iterations [m].
+    relaxation : float
+        Initial (or fixed) under-relaxation factor ω ∈ (0, 1].
+    aitken : bool
+        Aitken's dynamic relaxation of ω (``acceleration = "aitken"``).
+    acceleration : {"aitken", "iqn-ils", "none"}
+        Update of the structural displacements between coupling iterations: Aitken's relaxation, or the
+        interface quasi-Newton method with least-squares inverse Jacobian (IQN-ILS, Degroote, Bathe &
+        Vierendeels, *Computers & Structures* 87, 2009), which keeps the secant pairs of the last
+        ``reuse`` solves (the FD columns of a trim are tiny perturbations of each other, so their
+        curvature information carries over). ``None``: Aitken if ``aitken`` else fixed relaxation.
+    reuse : int
+        IQN-ILS: earlier FSI solves whose secant pairs are kept.
+    divergence_factor : float
+        The loop is declared divergent when the residual exceeds this multiple of its first value.
+    accept_unconverged : bool
+        Return the last iterate instead of raising when (A) ends the loop.
+    predictor : {"linear", "none"}
+        Simultaneous trim (``newton.fsi = "simultaneous"``): ``"linear"`` first converges the trim and the
+        deformation on the loop's linear stand-in (the fixed undeformed influence matrix, deformation as
+        normal rotations: :class:`~trimopt.elastic.linear_vlm.LinearVLM`, with the same structure) and
+        starts the real loop there; used where the structure is solved in process (the beam).
+    """
+
+    max_iterations: int = 30
+    tol_coefficients: float = 1e-9
+    tol_displacement: float = 1e-7
+    relaxation: float = 1.0
+    aitken: bool = True
+    acceleration: str | None = None
+    reuse: int = 4
+    divergence_factor: float = 1e3
+    accept_unconverged: bool = False
+    predictor: str = "linear"
+
+    def __post_init__(self):
+        if not 0 < self.relaxation <= 1:
+            raise ModelError("relaxation must lie in (0, 1]", key="coupling.relaxation")
+        if self.max_iterations < 1 or self.tol_coefficients <= 0 or self.tol_displacement <= 0:
+            raise ModelError("max_iterations >= 1 and positive tolerances required", key="coupling")
+        if self.acceleration not in (None, "aitken", "iqn-ils", "none"):
+            raise ModelError(f"expected one of ['aitken', 'iqn-ils', 'none'], got {self.acceleration!r}",
+                             key="coupling.acceleration")
+        if self.predictor not in ("linear", "none"):
+            raise ModelError(f"expected one of ['linear', 'none'], got {self.predictor!r}", key="coupling.predictor")
+        if isinstance(self.reuse, bool) or not isinstance(self.reuse, int) or self.reuse < 0:
+            raise ModelError(f"expected an integer >= 0, got {self.reuse!r}", key="coupling.reuse")
+
+    @property
+    def method(self) -> str:
+        """The update in use: ``acceleration``, or from ``aitken`` when it is not given."""
+        if self.acceleration is not None:
+            return self.acceleration
+        return "aitken" if self.aitken else "none"
+
+
+@dataclass(frozen=True)
+class CouplingIteration:
+    """One coupling iteration.
+
+    Attributes
+    ----------
+    k : int
+    coefficients : numpy.ndarray (6,)
+        Of this iteration's aerodynamic solve.
+    max_displacement : float
+        Largest structural point displacement of the structural answer [m].
+    residual : float
+        ``||u_structure − u_used||`` [m].
+    relaxation : float
+        ω applied after this iteration.
+    time : float
+        Wall time since the loop started [s].
+    point_displacements_g : numpy.ndarray (2, m, 3)
+        The deformation this iteration's aerodynamic solve used (zeros: undeformed mesh).
+    """
+
+    k: int
+    coefficients: np.ndarray
+    max_displacement: float
+    residual: float
+    relaxation: float
+    time: float
+    point_displacements_g: np.ndarray | None = None
+
+
+#: Most secant pairs an IQN-ILS update uses (newest first).
+MAX_SECANTS = 40
+
+#: Bounds of Aitken's dynamic relaxation factor.
+AITKEN_BOUNDS = (0.05, 1.5)
+
+
+def iqn_ils(g, f, pairs, rcond: float = 1e-8) -> np.ndarray:
+    """The interface quasi-Newton update with least-squares inverse Jacobian (IQN-ILS; Degroote, Bathe &
+    Vierendeels, *Computers & Structures* 87, 2009).
+
+    Parameters
+    ----------
+    g : (n,) array
+        The plain fixed-point iterate (the structure's answer).
+    f : (n,) array
+        Its residual ``g - x``.
+    pairs : sequence of ((n,) array, (n,) array)
+        Secant pairs ``(Δf, Δg)``, newest first.
+    rcond : float
+        Cut-off of the least-squares solve.
+
+    Returns
+    -------
+    (n,) array
+        ``g + W c`` with ``c = argmin ||V c + f||`` over the pairs ``(V, W)``; ``g`` when there are none.
+    """
+    if not pairs:
+        return g
+    V = np.stack([p[0] for p in pairs], axis=1)
+    W = np.stack([p[1] for p in pairs], axis=1)
+    c = np.linalg.lstsq(V, -f, rcond=rcond)[0]
+    return g + W @ c
+
+
+def aitken_relaxation(omega: float, r_prev, r) -> float:
+    """Aitken's dynamic relaxation: ``-ω (r_prev · Δr) / (Δr · Δr)`` within :data:`AITKEN_BOUNDS` (ω unchanged
+    when the residual did not change)."""
+    dr = (r - r_prev).ravel()
+    denom = float(dr @ dr)
+    if denom <= 0:
+        return omega
+    return float(np.clip(-omega * (r_prev.ravel() @ dr) / denom, *AITKEN_BOUNDS))
+
+
+@dataclass
+class LoopMemory:
+    """What a partitioned loop carries from one solve to the next.
+
+    Attributes
+    ----------
+    secants : list
+        IQN-ILS secant pairs of earlier solves, a list of pairs per solve, newest first (at most
+        ``CouplingOptions.reuse`` solves).
+    omega : float or None
+        Aitken's relaxation factor the last converged solve ended with.
+    """
+
+    secants: list = field(default_factory=list)
+    omega: float | None = None
+
+
+@dataclass(frozen=True)
+class LoopOutcome:
+    """What :func:`fixed_point` returns.
+
+    Attributes
+    ----------
+    converged : bool
+    reason : str
+        ``"coefficients"`` (B), ``"displacement"`` (C) or ``"max_iterations"`` (A, with ``accept_unconverged``).
+    u : numpy.ndarray
+        The coupling state at the end: the structure's last answer when converged, else the next iterate.
+    history : tuple of CouplingIteration
+    last : object
+        What the last exchange returned besides its coefficients and the structure's answer.
+    """
+
+    converged: bool
+    reason: str
+    u: np.ndarray
+    history: tuple
+    last: object
+
+
+def fixed_point(exchange, u0, options: CouplingOptions, memory: LoopMemory | None = None, *,
+                given_start: bool = False, measure=None, tol_relative: float | None = None, name: str = "FSI loop",
+                on_failure=None) -> LoopOutcome:
+    """The partitioned loop's iteration: exchange, the stopping criteria, the update (see the module docstring).
+
+    Every partitioned loop of trimopt runs through this function (the beam and lattice of an aircraft, the
+    stick model and lattice of a Nastran deck); each brings its own exchange.
+
+    Parameters
+    ----------
+    exchange : callable
+        ``exchange(u) -> (C, u_structure, last)``: the aerodynamic solve on the deformation ``u``, then the
+        structure's answer ``u_structure`` (same shape as ``u``); ``C`` the coefficients of that solve (any
+        fixed length, criterion B), ``last`` anything the caller wants back from the last exchange.
+    u0 : numpy.ndarray
+        First deformation (any shape).
+    options : CouplingOptions
+    memory : LoopMemory, optional
+        Aitken's factor and IQN-ILS pairs of earlier solves (read, and updated when this one ends).
+    given_start : bool
+        ``u0`` is a deformation given by the caller (a warm start): when the structure returns it at the first
+        iteration (criterion C's tolerances), it is the equilibrium.
+    measure : callable, optional
+        ``measure(u_structure) -> float``, the "maximum displacement" of criterion (C) in the units of
+        ``tol_displacement`` (also recorded in the history); default the largest absolute entry.
+    tol_relative : float, optional
+        Criterion (C) without a length unit, for models in any units (a Nastran deck): the coupling residual
+        ``||u_structure - u||`` at most this fraction of ``||u_structure||``, from any start. It replaces the
+        absolute form (``options.tol_displacement`` is then not used).
+    name : str
+        Named in errors.
+    on_failure : callable, optional
+        Called before a :class:`~trimopt.errors.CouplingError` is raised (to undo a deformation).
+
+    Returns
+    -------
+    LoopOutcome
+
+    Raises
+    ------
+    CouplingError
+        With the history: non-finite coefficients or residual, a residual above ``divergence_factor`` times
+        the first one, or (A) without ``accept_unconverged``.
+    """
+    opts = options
+    measure = measure or (lambda u_s: float(np.max(np.abs(u_s), initial=0.0)))
+    u = np.asarray(u0, dtype=float)
+    history: list = []
+    C_prev, dmax_prev, r_prev, u_new_prev, r0 = None, None, None, None, None
+    method = opts.method
+    # Aitken: the relaxation the last solve converged with (the dominant aeroelastic mode, on which plain
+    # iteration hardly contracts, is the same from solve to solve), else the given one
+    omega = memory.omega if method == "aitken" and memory is not None and memory.omega is not None \
+        else opts.relaxation
+    secants: list = []  # IQN-ILS pairs (delta r, delta u_structure) of this solve, newest first
+    kept = [] if memory is None else memory.secants
+    t0 = time.perf_counter()
+    reason, last = "max_iterations", None
+
+    def fail(message):
+        if on_failure is not None:
+            on_failure()
+        raise CouplingError(message, tuple(history))
+
+    for k in range(1, opts.max_iterations + 1):
+        C, u_new, last = exchange(u)
+        C = np.asarray(C, dtype=float)
+        r = u_new - u
+        res = float(np.linalg.norm(r))
+        r0 = res if r0 is None else r0
+        dmax = measure(u_new)
+        history.append(CouplingIteration(k, C, dmax, res, omega, time.perf_counter() - t0, u.copy()))
+        if not np.all(np.isfinite(C)) or not np.isfinite(res) or (r0 > 0 and res > opts.divergence_factor * r0):
+            fail(f"{name} diverged at coupling iteration {k} (residual {res:.3e}, first {r0:.3e}); the dynamic "
+                 "pressure may be above divergence")
+        done_B = C_prev is not None and np.max(np.abs(C - C_prev)) <= opts.tol_coefficients
+        if tol_relative is None:
+            done_C = dmax_prev is not None and abs(dmax - dmax_prev) <= opts.tol_displacement \
+                and res <= 10 * opts.tol_displacement
+            # a given start that the structure already returns (to tol_displacement) is the equilibrium
+            done_C = done_C or (k == 1 and given_start and res <= opts.tol_displacement)
+        else:  # the relative form, from any start
+            done_C = res <= tol_relative * float(np.linalg.norm(u_new))
+        if done_B or done_C:
+            reason = "coefficients" if done_B else "displacement"
+            u = u_new
+            break
+        if method == "iqn-ils":
+            if r_prev is not None:
+                secants.insert(0, ((r - r_prev).ravel(), (u_new - u_new_prev).ravel()))
+            pairs = (secants + [p for solve in kept for p in solve])[:MAX_SECANTS]
+            u = iqn_ils(u_new.ravel(), r.ravel(), pairs).reshape(u.shape)
+        else:
+            if method == "aitken" and r_prev is not None:
+                omega = aitken_relaxation(omega, r_prev, r)
+            u = u + omega * r
+        C_prev, dmax_prev, r_prev, u_new_prev = C, dmax, r, u_new
+    if memory is not None:
+        if method == "iqn-ils" and secants:
+            memory.secants.insert(0, secants)
+            del memory.secants[opts.reuse:]
+        if method == "aitken" and reason != "max_iterations":
+            memory.omega = omega
+    converged = reason != "max_iterations"
+    if not converged and not opts.accept_unconverged:
+        change = np.max(np.abs(history[-1].coefficients - history[-2].coefficients)) if len(history) > 1 else np.nan
+        fail(f"{name} did not converge in {opts.max_iterations} coupling iterations (last residual "
+             f"{history[-1].residual:.3e}, coefficient change {change:.3e})")
+    return LoopOutcome(converged, reason, u, tuple(history), last)
+
+
+__all__ = ["AITKEN_BOUNDS", "MAX_SECANTS", "CouplingIteration", "CouplingOptions", "LoopMemory", "LoopOutcome",
+           "aitken_relaxation", "fixed_point", "iqn_ils"]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -201,7 +202,7 @@ class LoopOutcome:
     reason: str
     u: np.ndarray
     history: tuple
-    last: object
+    last: Any
 
 
 def fixed_point(exchange, u0, options: CouplingOptions, memory: LoopMemory | None = None, *,

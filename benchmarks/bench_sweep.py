@@ -84,6 +84,72 @@ def run(path: Path, out: Path, workers: int, warm: bool, predictor: str, reuse: 
     return best
 
 
+#: A child of :func:`independent_ceiling`: a warm-up sweep (loads and caches its cases, as the workers of the
+#: in-process runs have theirs), "ready", then the timed sweep when the parent says "go".
+CHILD = """
+import sys, time
+from trimopt.study import run_sweep
+path, stem, warm, pred = sys.argv[1], sys.argv[2], sys.argv[3] == "1", sys.argv[4]
+kw = dict(workers=1, warm_start=warm, predictor=pred if warm else None, overwrite=True, fsync=False)
+run_sweep(path, stem, **kw)
+print("ready", flush=True)
+sys.stdin.readline()
+s = run_sweep(path, stem, **kw)
+print(s.wall_time, s.iterations, flush=True)
+"""
+
+
+def _children(jobs):
+    """Start one child per ``(sweep file, stem, warm, predictor)``, release them together once all are warm;
+    their timed walls [s] and iterations."""
+    import subprocess
+    import sys
+
+    procs = [subprocess.Popen([sys.executable, "-c", CHILD, str(f), str(stem), "1" if warm else "0", pred],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+             for f, stem, warm, pred in jobs]
+    for p in procs:
+        if p.stdout.readline().strip() != "ready":
+            raise RuntimeError("a ceiling child failed before its timed sweep")
+    for p in procs:
+        p.stdin.write("go\n")
+        p.stdin.flush()
+    out = [p.communicate()[0].split() for p in procs]
+    return [(float(o[0]), int(o[1])) for o in out]
+
+
+def independent_ceiling(path: Path, tmp: Path, rounds: int, n: int, case: str, solver: str, h, m):
+    """What two CPUs of this machine give two sweeps that share nothing: the chunks of the 2-chunk plan as two
+    sweep files, run at once by two independent processes (no driver, no pipes), against one process
+    sweeping both serially; warm-started processes, medians of ``rounds`` interleaved rounds. The ceiling
+    of any executor here (the in-process 2-vs-1 ratio above is measured the same way)."""
+    from trimopt.study.continuation import plan
+    from trimopt.study.sweep import load_sweep
+
+    spec = load_sweep(path)
+    points = spec.points()
+    halves = []
+    for c, chunk in enumerate(plan(spec, points, 2)):
+        machs = sorted({points[i].overrides["condition.mach"] for i in chunk})
+        half = tmp / f"ceiling_{c}.toml"
+        half.write_text(SWEEP.replace('range = [{m0}, {m1}, {n}]', 'values = {machs}').format(
+            tag=f"ceiling_{c}", case=(CASES / case).as_posix(), solver=solver, n=n, h0=h[0], h1=h[1],
+            machs=machs, continuation=""))
+        halves.append(half)
+    ratios: dict = {"cold": [], "hermite": []}
+    its = {}
+    for _ in range(rounds):
+        for label, warm in (("cold", False), ("hermite", True)):
+            (serial, it_s), = _children([(path, tmp / "ceiling_serial", warm, label)])
+            pair = _children([(f, tmp / f"ceiling_half{c}", warm, label) for c, f in enumerate(halves)])
+            ratios[label].append(serial / max(w for w, _ in pair))
+            its[label] = (it_s, sum(i for _, i in pair))
+    for label, r in ratios.items():
+        print(f"ceiling ({label}): two independent processes, one chunk each, against one serial process: "
+              f"{statistics.median(r):.2f}x (median of {rounds}; {min(r):.2f}-{max(r):.2f}x; iterations "
+              f"{its[label][0]} serial, {its[label][1]} in the two halves)")
+
+
 def evaluations(records) -> int:
     total = 0
     for r in records:
@@ -140,6 +206,8 @@ def main(argv=None) -> int:
                 print(f"speed-up 2 vs 1 workers ({label}): wall {statistics.median(wall):.2f}x, steady "
                       f"{statistics.median(steady):.2f}x (medians of {args.rounds} interleaved rounds; wall "
                       f"{min(wall):.2f}-{max(wall):.2f}x)")
+            if tag == "transport6_vlm":
+                independent_ceiling(path, tmp, args.rounds, n, case, solver, (h0, h1), (m0, m1))
             cold1 = rows[(1, False, "cold", True)][0]
             for (workers, warm, pred, reuse), (s, _, _) in rows.items():
                 if warm and workers == 1 and reuse:

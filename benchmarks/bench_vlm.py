@@ -123,10 +123,32 @@ def transport_trim_split() -> dict | None:
         case = load_case(case_file)
         return case, time.perf_counter() - t0
 
+    import trimopt.aero.vlm_model as vlm_model
+    from trimopt.aero.vlm.system import VLMSystem
+
+    # the kernel work of the cold set-up besides the influence build: the SymbolicVLM's midpoint pass of its
+    # distributions and its control-point field (timed by wrapping the two calls, for the floor line)
+    kernels = {"midpoint": 0.0, "control_field": 0.0}
+
+    def timed(fn, label):
+        def run(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                kernels[label] += time.perf_counter() - t0
+        return run
+
     before = os.environ.get("TRIMOPT_CACHE_DIR")
+    mid, field = VLMSystem.mid_cross_l, vlm_model.horseshoe_field
     try:
         with tempfile.TemporaryDirectory() as folder:
-            case, t_load = load("off")
+            VLMSystem.mid_cross_l = timed(mid, "midpoint")
+            vlm_model.horseshoe_field = timed(field, "control_field")
+            try:
+                case, t_load = load("off")
+            finally:
+                VLMSystem.mid_cross_l, vlm_model.horseshoe_field = mid, field
             load(folder)  # fills the cache
             t_warm = min(load(folder)[1] for _ in range(3))
     finally:
@@ -145,9 +167,9 @@ def transport_trim_split() -> dict | None:
     tm = system.timings
     build = tm.get("influence", 0.0) + tm.get("trefftz", 0.0)  # the midpoint field is part of the set-up
     factor = system.factor_seconds  # both half systems (the antisymmetric one factored by the precompute)
-    return dict(n=system.lattice.n_panels, load=t_load, build=build, factor=factor,
+    return dict(n=system.lattice.n_panels, distributions=int(inner._m), load=t_load, build=build, factor=factor,
                 rest=t_load - build - factor, trim=t_trim, iterations=result.iterations,
-                success=result.success, warm=t_warm)
+                success=result.success, warm=t_warm, **kernels)
 
 
 def main(argv=None) -> int:
@@ -210,6 +232,12 @@ def main(argv=None) -> int:
                   f"{s['trim']:8.3f} {s['iterations']:10d} {str(s['success']):>4}")
             print(f"set-up / (influence build + LU): cold {s['load'] / anchor:.2f}, cached {s['warm'] / anchor:.2f} "
                   "(goal <= 3)")
+            kern = anchor + s["midpoint"] + s["control_field"]
+            print(f"floor of the cold set-up, its Biot-Savart work alone: influence + LU {1e3 * anchor:.1f} ms, midpoint "
+                  f"pass of the {s['distributions']} force distributions {1e3 * s['midpoint']:.1f} ms, control-point "
+                  f"field {1e3 * s['control_field']:.1f} ms: ratio {kern / anchor:.2f}, leaving "
+                  f"{1e3 * (s['load'] - kern):.1f} ms ({(s['load'] - kern) / anchor:.2f}x) of files, lattice, numpy and "
+                  "CasADi graphs")
     if not args.quick:
         large_lattices()
     return 0

@@ -27,7 +27,7 @@ import numpy as np
 from trimopt.aero.base import STATE_NAMES, AeroCallback, AeroModelBase
 from trimopt.errors import CouplingError
 from trimopt.fsi.coupling import CouplingResult, ElasticCoupling
-from trimopt.fsi.iteration import CouplingIteration, CouplingOptions
+from trimopt.fsi.iteration import CouplingIteration, CouplingOptions, SolvedStates
 
 
 class ElasticVLM(AeroModelBase):
@@ -74,7 +74,7 @@ class ElasticVLM(AeroModelBase):
         self.n_predictor_solves = 0
         self.linear_stand_in = linear_stand_in
         self._stand_ins: OrderedDict = OrderedDict()  # mach -> ElasticCoupling on linear aerodynamics
-        self._cache: OrderedDict = OrderedDict()
+        self._cache = SolvedStates(self.cache_size)  # solved states -> CouplingResult
         self._hints: dict = {}  # inputs -> a first deformation for the solve there (simultaneous trim)
         self._callback = None
 
@@ -82,46 +82,16 @@ class ElasticVLM(AeroModelBase):
     def _key(self, state, controls, V, mach):
         return tuple(np.concatenate([state, controls, [V, mach]]).tolist())
 
-    #: Solved states, besides the nearest, that the warm-start predictor fits its slopes to.
-    PREDICTOR_POINTS = 8
-
     def _warm_start(self, key):
-        """The first deformation of a new FSI solve at inputs ``key``: the converged deformation of the
-        nearest solved state, moved along the slopes the other nearby solved states give.
-
-        With ``x_b, u_b`` the nearest solved state and ``dX`` (p, d), ``dU`` (p, N) the differences of up
-        to :attr:`PREDICTOR_POINTS` further solved states from it (scaled inputs), the prediction is
-        ``u_b + (x - x_b) dX^+ dU`` — first-order exact within the span of ``dX`` and the nearest
-        deformation outside it. After the finite-difference columns of a trim Jacobian (one solve per
-        input, each a small step from the base state), that is the linearised equilibrium at the
-        Newton step: the solve starts at the residual of the neglected curvature instead of that of
-        the whole step (on the transport 2x2 trim: 9e-3 instead of 5.5 m).
-        """
-        if not self._cache:
-            return None
-        x = np.array(key)
-        keys = np.array(list(self._cache))
-        values = list(self._cache.values())
-        scale = np.maximum(np.abs(keys).max(axis=0), 1e-3)
-        dist = np.abs((keys - x) / scale).sum(axis=1)
-        order = np.argsort(dist, kind="stable")
-        best = int(order[0])
-        u_b = values[best][1]
-        others = order[1:1 + self.PREDICTOR_POINTS]
-        if others.size == 0 or dist[best] == 0.0:
-            return u_b
-        dX = (keys[others] - keys[best]) / scale
-        dU = np.stack([values[j][1].ravel() - u_b.ravel() for j in others])
-        c = np.linalg.lstsq(dX.T, (x - keys[best]) / scale, rcond=1e-10)[0]  # (x - x_b) = dX^T c
-        return u_b + (c @ dU).reshape(u_b.shape)
+        """The first deformation of a new FSI solve at inputs ``key`` (:meth:`SolvedStates.warm_start`)."""
+        return self._cache.warm_start(key)
 
     def solve(self, state, controls, V, mach):
         """The coupling result at one state (cached); raises CouplingError on failure."""
         key = self._key(state, controls, V, mach)
         if key in self._cache:
             self.n_cache_hits += 1
-            self._cache.move_to_end(key)
-            self.last_result = self._cache[key][2]
+            self.last_result = self._cache.get(key)
             return self.last_result
         self.last_error = None
         u0 = self._hints.pop(key, None)
@@ -141,9 +111,7 @@ class ElasticVLM(AeroModelBase):
         self.n_loads_evaluations += 1
         self.last_result = result
         self.results.append(result)
-        self._cache[key] = (result.coefficients, result.point_displacements_g, result)
-        while len(self._cache) > self.cache_size:
-            self._cache.popitem(last=False)
+        self._cache.put(key, result.point_displacements_g, result)
 
     def with_body_terms(self, C, state) -> np.ndarray:
         """The lattice's coefficients (6,) plus the unmodelled body's drag and pitching moment."""

@@ -15,6 +15,7 @@ Light on purpose (numpy only): the simultaneous trim imports it without the tran
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -205,6 +206,82 @@ class LoopOutcome:
     last: Any
 
 
+class SolvedStates:
+    """Equilibria of a partitioned loop by their inputs, least recently used out first, and the warm starts
+    of new solves from them.
+
+    Parameters
+    ----------
+    size : int
+        Equilibria kept.
+
+    Notes
+    -----
+    A key is a tuple of floats (the loop's inputs: flight state, controls, …); a value anything the caller
+    keeps with the deformation ``u`` of that equilibrium.
+    """
+
+    #: Solved states, besides the nearest, that :meth:`warm_start` fits its slopes to.
+    PREDICTOR_POINTS = 8
+
+    def __init__(self, size: int):
+        self.size = int(size)
+        self._items: OrderedDict = OrderedDict()  # key -> (u, value)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __contains__(self, key) -> bool:
+        return key in self._items
+
+    def get(self, key):
+        """The value kept at ``key`` (now the most recently used), or None."""
+        if key not in self._items:
+            return None
+        self._items.move_to_end(key)
+        return self._items[key][1]
+
+    def put(self, key, u, value) -> None:
+        """Keep the equilibrium ``(u, value)`` at ``key``; the least recently used beyond ``size`` go."""
+        self._items[key] = (u, value)
+        while len(self._items) > self.size:
+            self._items.popitem(last=False)
+
+    def items(self):
+        """``(key, value)`` pairs, least recently used first."""
+        return [(k, v) for k, (_, v) in self._items.items()]
+
+    def warm_start(self, key):
+        """The first deformation of a new solve at inputs ``key``: the deformation of the nearest solved state,
+        moved along the slopes the other nearby solved states give (None before any).
+
+        With ``x_b, u_b`` the nearest solved state and ``dX`` (p, d), ``dU`` (p, N) the differences of up
+        to :attr:`PREDICTOR_POINTS` further solved states from it (scaled inputs), the prediction is
+        ``u_b + (x - x_b) dX^+ dU`` — first-order exact within the span of ``dX`` and the nearest
+        deformation outside it. After the finite-difference columns of a trim Jacobian (one solve per
+        input, each a small step from the base state), that is the linearised equilibrium at the
+        Newton step: the solve starts at the residual of the neglected curvature instead of that of
+        the whole step (on the transport 2x2 trim: 9e-3 instead of 5.5 m).
+        """
+        if not self._items:
+            return None
+        x = np.array(key)
+        keys = np.array(list(self._items))
+        values = list(self._items.values())
+        scale = np.maximum(np.abs(keys).max(axis=0), 1e-3)
+        dist = np.abs((keys - x) / scale).sum(axis=1)
+        order = np.argsort(dist, kind="stable")
+        best = int(order[0])
+        u_b = values[best][0]
+        others = order[1:1 + self.PREDICTOR_POINTS]
+        if others.size == 0 or dist[best] == 0.0:
+            return u_b
+        dX = (keys[others] - keys[best]) / scale
+        dU = np.stack([values[j][0].ravel() - u_b.ravel() for j in others])
+        c = np.linalg.lstsq(dX.T, (x - keys[best]) / scale, rcond=1e-10)[0]  # (x - x_b) = dX^T c
+        return u_b + (c @ dU).reshape(u_b.shape)
+
+
 def fixed_point(exchange, u0, options: CouplingOptions, memory: LoopMemory | None = None, *,
                 given_start: bool = False, measure=None, tol_relative: float | None = None, name: str = "FSI loop",
                 on_failure=None) -> LoopOutcome:
@@ -317,4 +394,4 @@ def fixed_point(exchange, u0, options: CouplingOptions, memory: LoopMemory | Non
 
 
 __all__ = ["AITKEN_BOUNDS", "MAX_SECANTS", "CouplingIteration", "CouplingOptions", "LoopMemory", "LoopOutcome",
-           "aitken_relaxation", "fixed_point", "iqn_ils"]
+           "SolvedStates", "aitken_relaxation", "fixed_point", "iqn_ils"]

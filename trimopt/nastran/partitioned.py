@@ -28,7 +28,7 @@ import numpy as np
 
 from trimopt.aero.base import callback_error_pending, keep_callback_error
 from trimopt.errors import ModelError, TrimoptError
-from trimopt.fsi.iteration import CouplingOptions, LoopMemory, fixed_point
+from trimopt.fsi.iteration import CouplingOptions, LoopMemory, SolvedStates, fixed_point
 from trimopt.nastran.aero import ACCEL_LABELS
 
 
@@ -245,11 +245,15 @@ class CouplingLoop:
         return last
 
 
+#: Equilibria the callback keeps (a trim evaluates tens; each holds one a-set displacement vector).
+CACHE_SIZE = 64
+
+
 class _LoopCallback(ca.Callback):
     def __init__(self, name, loop: CouplingLoop, n_x: int, jac=False):
         ca.Callback.__init__(self)
         self.loop, self.n_x, self.is_jac = loop, n_x, jac
-        self._cache: dict[tuple, dict] = {}
+        self._cache = SolvedStates(CACHE_SIZE) if not jac else None  # the Jacobian node uses its parent's
         self._jac = None
         self.n_loads_evaluations = 0
         self.construct(name, {})
@@ -267,14 +271,14 @@ class _LoopCallback(ca.Callback):
         return ca.Sparsity.dense(6, self.n_x) if self.is_jac else ca.Sparsity.dense(6, 1)
 
     def _solve(self, x):
+        """The loop's equilibrium at ``x`` (kept; a new solve starts from the solved states' prediction)."""
         key = tuple(np.round(x, 15).tolist())
-        if key not in self._cache:
-            u0 = None
-            if self._cache:
-                u0 = min(self._cache.items(), key=lambda kv: np.abs(np.array(kv[0]) - x).sum())[1]["u_a"]
-            self._cache[key] = self.loop.solve(x, u0)
+        found = self._cache.get(key)
+        if found is None:
+            found = self.loop.solve(x, self._cache.warm_start(key))
+            self._cache.put(key, found["u_a"], found)
             self.n_loads_evaluations += 1
-        return self._cache[key]
+        return found
 
     def eval(self, arg):
         shapes = [(6, self.n_x), (6, self.n_x)] if self.is_jac else [(6, 1), (6, 1)]

@@ -7,7 +7,15 @@ from helpers import MODELS
 
 from trimopt.case import load_case
 from trimopt.errors import CouplingError, ModelError
-from trimopt.fsi.iteration import AITKEN_BOUNDS, CouplingOptions, LoopMemory, aitken_relaxation, fixed_point, iqn_ils
+from trimopt.fsi.iteration import (
+    AITKEN_BOUNDS,
+    CouplingOptions,
+    LoopMemory,
+    SolvedStates,
+    aitken_relaxation,
+    fixed_point,
+    iqn_ils,
+)
 
 
 def affine(n=6, radius=0.9, seed=4, scale=1.0):
@@ -148,3 +156,26 @@ def test_acceleration_option_is_validated():
         CouplingOptions(reuse=-1)
     assert CouplingOptions().method == "aitken" and CouplingOptions(aitken=False).method == "none"
     assert np.isfinite(CouplingOptions(acceleration="iqn-ils").reuse)
+
+
+def test_solved_states_predict_an_affine_deformation_and_forget_the_oldest():
+    """Reference: u(x) = M x + u0, affine in the inputs. From the base state and one step along each input
+    (the FD columns of a trim Jacobian) the warm start at a new state is u(x) to 1e-12; with one state it is
+    that state's u; beyond ``size`` the least recently used state goes (get counts as use)."""
+    rng = np.random.default_rng(1)
+    M, u0 = rng.normal(size=(12, 3)), rng.normal(size=12)
+    states = SolvedStates(size=4)
+    assert states.warm_start((0.0, 0.0, 0.0)) is None
+    base = np.array([0.05, 0.01, 0.2])
+    states.put(tuple(base), M @ base + u0, "base")
+    assert np.array_equal(states.warm_start((0.3, 0.0, 0.0)), M @ base + u0)
+    for j in range(3):
+        x = base.copy()
+        x[j] += 1e-4
+        states.put(tuple(x), M @ x + u0, f"column {j}")
+    target = base + np.array([0.02, -0.01, 0.05])
+    assert np.allclose(states.warm_start(tuple(target)), M @ target + u0, rtol=0, atol=1e-12)
+    assert states.get(tuple(base)) == "base" and len(states) == 4
+    states.put((1.0, 1.0, 1.0), M @ np.ones(3) + u0, "new")
+    assert len(states) == 4 and (tuple(base) in states)
+    assert [v for _, v in states.items()] == ["column 1", "column 2", "base", "new"]

@@ -85,7 +85,7 @@ def test_the_accepted_iteration_is_what_a_nested_solve_from_its_start_returns():
     assert accepted.reason == "simultaneous"
     start = accepted.history[0].point_displacements_g
     st = [result.inputs.get("alpha", 0.0), 0.0, 0.0, 0.0, 0.0]
-    key = next(k for k, v in provider._cache.items() if v[2] is accepted)
+    key = next(k for k, v in provider._cache.items() if v is accepted)
     n_c = len(provider.control_names)
     state, controls, V, mach = np.array(key[:5]), np.array(key[5:5 + n_c]), key[-2], key[-1]
     assert state[0] == pytest.approx(st[0], abs=1e-15)

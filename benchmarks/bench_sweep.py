@@ -89,8 +89,8 @@ def run(path: Path, out: Path, workers: int, warm: bool, predictor: str, reuse: 
 CHILD = """
 import sys, time
 from trimopt.study import run_sweep
-path, stem, warm, pred = sys.argv[1], sys.argv[2], sys.argv[3] == "1", sys.argv[4]
-kw = dict(workers=1, warm_start=warm, predictor=pred if warm else None, overwrite=True, fsync=False)
+path, stem, warm, pred, chunks = sys.argv[1], sys.argv[2], sys.argv[3] == "1", sys.argv[4], int(sys.argv[5])
+kw = dict(workers=1, warm_start=warm, predictor=pred if warm else None, overwrite=True, fsync=False, chunks=chunks)
 run_sweep(path, stem, **kw)
 print("ready", flush=True)
 sys.stdin.readline()
@@ -99,49 +99,83 @@ print(s.wall_time, s.iterations, flush=True)
 """
 
 
-def _children(jobs):
-    """Start one child per ``(sweep file, stem, warm, predictor)``, release them together once all are warm;
-    their timed walls [s] and iterations."""
+def _children(jobs, tmp: Path):
+    """Start one child per ``(sweep file, stem, warm, predictor, chunks)``, release them together once all are
+    warm; their timed walls [s] and iterations. A failing child stops them all, with its error output."""
     import subprocess
     import sys
 
-    procs = [subprocess.Popen([sys.executable, "-c", CHILD, str(f), str(stem), "1" if warm else "0", pred],
-                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-             for f, stem, warm, pred in jobs]
-    for p in procs:
-        if p.stdout.readline().strip() != "ready":
-            raise RuntimeError("a ceiling child failed before its timed sweep")
-    for p in procs:
-        p.stdin.write("go\n")
-        p.stdin.flush()
-    out = [p.communicate()[0].split() for p in procs]
-    return [(float(o[0]), int(o[1])) for o in out]
+    procs, logs = [], []
+    try:
+        for k, (f, stem, warm, pred, chunks) in enumerate(jobs):
+            log = open(tmp / f"ceiling_child{k}.err", "w+")  # noqa: SIM115 - closed in finally
+            logs.append(log)
+            procs.append(subprocess.Popen([sys.executable, "-c", CHILD, str(f), str(stem), "1" if warm else "0",
+                                           pred, str(chunks)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                          stderr=log, text=True))
+        for p in procs:
+            if p.stdout.readline().strip() != "ready":
+                raise RuntimeError("a ceiling child failed before its timed sweep")
+        for p in procs:
+            p.stdin.write("go\n")
+            p.stdin.flush()
+        out = [p.communicate()[0].split() for p in procs]
+        if any(p.returncode for p in procs) or any(len(o) != 2 for o in out):
+            raise RuntimeError("a ceiling child failed in its timed sweep")
+        return [(float(o[0]), int(o[1])) for o in out]
+    except RuntimeError as err:
+        tails = []
+        for log in logs:
+            log.seek(0)
+            tails.append(log.read()[-2000:])
+        raise RuntimeError(f"{err}: {' | '.join(t for t in tails if t)}") from None
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+        for log in logs:
+            log.close()
 
 
-def independent_ceiling(path: Path, tmp: Path, rounds: int, n: int, case: str, solver: str, h, m):
+def _chunk_file(tmp: Path, c: int, chunk, points, case: str, solver: str, n: int, h):
+    """A sweep file of the points of one chunk of the 2-chunk plan (lines along altitude: its Mach numbers),
+    walked as that chunk is (its altitude range reversed when the chunk walks downwards); checked."""
+    from trimopt.study.continuation import plan
+    from trimopt.study.sweep import load_sweep
+
+    machs = sorted({points[i].overrides["condition.mach"] for i in chunk})
+    want = [tuple(sorted(points[i].overrides.items())) for i in chunk]
+    for h0, h1 in (h, h[::-1]):
+        half = tmp / f"ceiling_{c}.toml"
+        half.write_text(SWEEP.replace("range = [{m0}, {m1}, {n}]", "values = {machs}").format(
+            tag=f"ceiling_{c}", case=(CASES / case).as_posix(), solver=solver, n=n, h0=h0, h1=h1, machs=machs,
+            continuation=""))
+        spec = load_sweep(half)
+        own = spec.points()
+        (order,) = plan(spec, own, 1)
+        if [tuple(sorted(own[i].overrides.items())) for i in order] == want:
+            return half
+    raise RuntimeError(f"chunk {c} of the plan is not a sweep file's own walk")
+
+
+def independent_ceiling(path: Path, tmp: Path, rounds: int, n: int, case: str, solver: str, h):
     """What two CPUs of this machine give two sweeps that share nothing: the chunks of the 2-chunk plan as two
-    sweep files, run at once by two independent processes (no driver, no pipes), against one process
-    sweeping both serially; warm-started processes, medians of ``rounds`` interleaved rounds. The ceiling
-    of any executor here (the in-process 2-vs-1 ratio above is measured the same way)."""
+    sweep files walked as in the plan, run at once by two independent processes (no driver, no pipes),
+    against one process sweeping the same 2-chunk plan serially; every process warm (one untimed sweep
+    first), medians of ``rounds`` interleaved rounds. The ceiling of any executor on this machine."""
     from trimopt.study.continuation import plan
     from trimopt.study.sweep import load_sweep
 
     spec = load_sweep(path)
     points = spec.points()
-    halves = []
-    for c, chunk in enumerate(plan(spec, points, 2)):
-        machs = sorted({points[i].overrides["condition.mach"] for i in chunk})
-        half = tmp / f"ceiling_{c}.toml"
-        half.write_text(SWEEP.replace('range = [{m0}, {m1}, {n}]', 'values = {machs}').format(
-            tag=f"ceiling_{c}", case=(CASES / case).as_posix(), solver=solver, n=n, h0=h[0], h1=h[1],
-            machs=machs, continuation=""))
-        halves.append(half)
+    halves = [_chunk_file(tmp, c, chunk, points, case, solver, n, h) for c, chunk in enumerate(plan(spec, points, 2))]
     ratios: dict = {"cold": [], "hermite": []}
     its = {}
     for _ in range(rounds):
         for label, warm in (("cold", False), ("hermite", True)):
-            (serial, it_s), = _children([(path, tmp / "ceiling_serial", warm, label)])
-            pair = _children([(f, tmp / f"ceiling_half{c}", warm, label) for c, f in enumerate(halves)])
+            ((serial, it_s),) = _children([(path, tmp / "ceiling_serial", warm, label, 2)], tmp)
+            pair = _children([(f, tmp / f"ceiling_half{c}", warm, label, 1) for c, f in enumerate(halves)], tmp)
             ratios[label].append(serial / max(w for w, _ in pair))
             its[label] = (it_s, sum(i for _, i in pair))
     for label, r in ratios.items():
@@ -207,7 +241,7 @@ def main(argv=None) -> int:
                       f"{statistics.median(steady):.2f}x (medians of {args.rounds} interleaved rounds; wall "
                       f"{min(wall):.2f}-{max(wall):.2f}x)")
             if tag == "transport6_vlm":
-                independent_ceiling(path, tmp, args.rounds, n, case, solver, (h0, h1), (m0, m1))
+                independent_ceiling(path, tmp, args.rounds, n, case, solver, (h0, h1))
             cold1 = rows[(1, False, "cold", True)][0]
             for (workers, warm, pred, reuse), (s, _, _) in rows.items():
                 if warm and workers == 1 and reuse:

@@ -7,6 +7,7 @@ import pytest
 
 from trimopt.aero.base import STATE_NAMES
 from trimopt.case import load_case
+from trimopt.fsi.iteration import CouplingOptions
 from trimopt.study.compare import compare_rigid_elastic
 
 CASES = Path(__file__).resolve().parents[2] / "models" / "cases"
@@ -110,3 +111,46 @@ def test_elastic_trim_with_ipopt_matches_newton(comparison):
     ref = summary["results"]["elastic"]
     assert np.allclose(r.z, ref.z, atol=1e-7)
     assert r.extra["coupling"]["fsi_solves"] > 0
+
+
+@pytest.mark.parametrize("method, relaxation, first, second", [
+    ("iqn-ils", 1.0, 8, 6), ("aitken", 1.0, 11, 10), ("none", 0.5, 25, 16), ("iqn-ils", 0.5, 8, 5)])
+def test_loop_updates_reach_one_equilibrium(comparison, method, relaxation, first, second):
+    """The loop (trimopt.fsi.iteration.fixed_point) on the transport at alpha = 0.03, V = 230 m/s, M 0.78, from
+    the undeformed mesh and then warm-started from that equilibrium at alpha + 1e-4: every update reaches the
+    same equilibrium (CL to 1e-9, tip deflection to 1e-8 m; reference: IQN-ILS). Regression values: the
+    iteration counts of both solves (measured on this change); Aitken keeps its factor and IQN-ILS its secant
+    pairs for the next solve (both solves here), and IQN-ILS under-relaxes its first update."""
+    _, case = comparison
+    aero = case.model.aero
+    loop = aero.coupling.with_loads_solver(aero.coupling.vlm)  # its own memory
+    opts = CouplingOptions(acceleration=method, relaxation=relaxation, tol_coefficients=1e-10, tol_displacement=1e-8,
+                           max_iterations=60)
+    state, controls = np.array([0.03, 0.0, 0.0, 0.0, 0.0]), np.zeros(len(aero.control_names))
+    a = loop.solve(state, controls, 230.0, 0.78, options=opts)
+    omega = loop.memory.omega
+    b = loop.solve(state + np.array([1e-4, 0, 0, 0, 0]), controls, 230.0, 0.78, u0=a.point_displacements_g,
+                   options=opts)
+    assert (a.iterations, b.iterations) == (first, second)
+    assert a.coefficients[0] == pytest.approx(0.48075921364265684, abs=1e-9)
+    assert a.tip_deflection == pytest.approx(2.0934021956830247, abs=1e-8)
+    if method == "aitken":
+        assert omega is not None and b.history[0].relaxation == omega
+    if method == "iqn-ils":
+        assert len(loop.memory.secants) == 2
+        u1, u2 = (h.point_displacements_g for h in a.history[:2])
+        r1 = a.history[0].residual
+        assert np.linalg.norm(u2 - u1) == pytest.approx(relaxation * r1, rel=1e-12)
+
+
+def test_loop_at_its_iteration_cap_raises_with_its_history_and_undoes_the_deformation(comparison):
+    """(A) without accept_unconverged: a CouplingError with both iterations; the lattice is undeformed after."""
+    from trimopt.errors import CouplingError
+
+    _, case = comparison
+    aero = case.model.aero
+    loop = aero.coupling.with_loads_solver(aero.coupling.vlm)
+    with pytest.raises(CouplingError, match=r"did not converge in 2 coupling iterations \(last residual .* m,") as err:
+        loop.solve(np.array([0.03, 0, 0, 0, 0]), np.zeros(len(aero.control_names)), 230.0, 0.78,
+                   options=CouplingOptions(max_iterations=2))
+    assert len(err.value.history) == 2 and loop.vlm._dx is None

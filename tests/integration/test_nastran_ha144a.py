@@ -166,7 +166,7 @@ def test_partitioned_loop_is_the_aircraft_loop(model):
     """The SOL 144 loop runs through trimopt.fsi.iteration.fixed_point: its history is returned; the default
     IQN-ILS and Aitken reach the same equilibrium (urdd to 1e-9 relative, measured 3e-14), IQN-ILS in fewer
     iterations (measured 7 against 17 from undeformed); above the divergence pressure plain iteration stops
-    with a CouplingError that keeps its iterations."""
+    with a CouplingError that keeps its iterations, IQN-ILS finds the monolithic solution (to 1e-10)."""
     from trimopt.errors import CouplingError
     from trimopt.nastran.partitioned import CouplingLoop, PartitionedOptions
 
@@ -181,6 +181,17 @@ def test_partitioned_loop_is_the_aircraft_loop(model):
     with pytest.raises(CouplingError, match="SOL 144 coupling loop diverged") as err:
         CouplingLoop(sol, 5000.0, "restrained", PartitionedOptions(acceleration="none")).solve(x)
     assert len(err.value.history) >= 2
+    # IQN-ILS solves the linear coupled problem whatever its stability: above q_D it finds the (unstable)
+    # monolithic solution; static divergence is the trim's precheck (test_trim_above_divergence_is_refused)
+    above = CouplingLoop(sol, 5000.0, "restrained").solve(x)
+    assert np.allclose(above["u_a"], sol.solve(x, 5000.0, "restrained")["u_a"], rtol=0,
+                       atol=1e-10 * np.abs(above["u_a"]).max())
+    # regression: the partitioned trims of subcase 2 (IQN-ILS, kept equilibria and their predicted starts)
+    for variant, n_iterations in (("restrained", 20), ("unrestrained", 18)):
+        case = build_case(model, 2, variant=variant, route="partitioned")
+        assert solve_newton(case.problem).success
+        loop = case.flight._fn.loop
+        assert (loop.n_loops, loop.n_iterations) == (5, n_iterations)
 
 
 def test_partitioned_partners_are_fsi_protocols(model):
@@ -257,6 +268,9 @@ def test_trim_above_divergence_is_refused(model, tmp_path):
     p.write_text(text)
     r = solve_newton(build_case(read_bdf(p), 2).problem)
     assert not r.success and r.status == TrimStatus.DIVERGENCE
+    partitioned = build_case(read_bdf(p), 2, route="partitioned")
+    assert solve_newton(partitioned.problem).status == TrimStatus.DIVERGENCE
+    assert partitioned.flight._fn.loop.n_loops == 0  # refused before any coupling loop
     assert main(["trim", str(p), "--subcase", "2", "-q"]) == 1
     # the rigid aircraft has no divergence
     assert solve_newton(build_case(read_bdf(p), 2, rigid=True).problem).success

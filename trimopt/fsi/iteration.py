@@ -103,13 +103,15 @@ class CouplingIteration:
     max_displacement : float
         Largest structural point displacement of the structural answer [m].
     residual : float
-        ``||u_structure − u_used||`` [m].
+        ``||u_structure − u_used||`` [m, or the loop's own units].
     relaxation : float
         ω applied after this iteration.
     time : float
         Wall time since the loop started [s].
-    point_displacements_g : numpy.ndarray (2, m, 3)
-        The deformation this iteration's aerodynamic solve used (zeros: undeformed mesh).
+    point_displacements_g : numpy.ndarray
+        The deformation this iteration's aerodynamic solve used (zeros: undeformed mesh), in the loop's own
+        shape and units: (2, m, 3) [m] structural point displacements for the aircraft loop, the a-set vector
+        for a Nastran deck.
     """
 
     k: int
@@ -284,7 +286,7 @@ class SolvedStates:
 
 def fixed_point(exchange, u0, options: CouplingOptions, memory: LoopMemory | None = None, *,
                 given_start: bool = False, measure=None, tol_relative: float | None = None, name: str = "FSI loop",
-                on_failure=None) -> LoopOutcome:
+                unit: str = "m", on_failure=None) -> LoopOutcome:
     """The partitioned loop's iteration: exchange, the stopping criteria, the update (see the module docstring).
 
     Every partitioned loop of trimopt runs through this function (the beam and lattice of an aircraft, the
@@ -313,8 +315,11 @@ def fixed_point(exchange, u0, options: CouplingOptions, memory: LoopMemory | Non
         absolute form (``options.tol_displacement`` is then not used).
     name : str
         Named in errors.
+    unit : str
+        Of the displacements, in errors.
     on_failure : callable, optional
-        Called before a :class:`~trimopt.errors.CouplingError` is raised (to undo a deformation).
+        Called before a :class:`~trimopt.errors.CouplingError` is raised (divergence or the iteration cap), to
+        undo a deformation.
 
     Returns
     -------
@@ -373,7 +378,8 @@ def fixed_point(exchange, u0, options: CouplingOptions, memory: LoopMemory | Non
             if r_prev is not None:
                 secants.insert(0, ((r - r_prev).ravel(), (u_new - u_new_prev).ravel()))
             pairs = (secants + [p for solve in kept for p in solve])[:MAX_SECANTS]
-            u = iqn_ils(u_new.ravel(), r.ravel(), pairs).reshape(u.shape)
+            # under-relaxed until the first secant pair exists
+            u = iqn_ils(u_new.ravel(), r.ravel(), pairs).reshape(u.shape) if pairs else u + omega * r
         else:
             if method == "aitken" and r_prev is not None:
                 omega = aitken_relaxation(omega, r_prev, r)
@@ -389,7 +395,7 @@ def fixed_point(exchange, u0, options: CouplingOptions, memory: LoopMemory | Non
     if not converged and not opts.accept_unconverged:
         change = np.max(np.abs(history[-1].coefficients - history[-2].coefficients)) if len(history) > 1 else np.nan
         fail(f"{name} did not converge in {opts.max_iterations} coupling iterations (last residual "
-             f"{history[-1].residual:.3e}, coefficient change {change:.3e})")
+             f"{history[-1].residual:.3e}{' ' + unit if unit else ''}, coefficient change {change:.3e})")
     return LoopOutcome(converged, reason, u, tuple(history), last)
 
 

@@ -20,7 +20,7 @@ monolithic Function (``urdd[6], C[6]``); its Jacobian is by forward differences 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from types import SimpleNamespace
 
 import casadi as ca
@@ -41,31 +41,52 @@ class PartitionedOptions:
     tol : float
         Criterion (C) in relative form (the deck's length unit is its own): the coupling residual at most
         ``tol`` times the structure's answer, ``||u_structure - u|| <= tol ||u_structure||``.
-    tol_coefficients : float
-        Criterion (B): largest change of the coefficients ``CX … CMZ`` between iterations.
     max_iterations : int
         Criterion (A).
     relaxation : float
-        Initial under-relaxation factor ω ∈ (0, 1].
-    acceleration : {"aitken", "iqn-ils", "none"}
-        Update between coupling iterations (:class:`~trimopt.fsi.iteration.CouplingOptions`).
+        Under-relaxation factor ω ∈ (0, 1]: Aitken's first one, the fixed one, or IQN-ILS's until its first
+        secant pair.
     fd_step : float
         Forward-difference step of the callback Jacobian [rad].
+    tol_coefficients : float
+        Criterion (B): largest change of the coefficients ``CX … CMZ`` between iterations. With small
+        relaxation factors (Aitken) it may end a solve before ``tol`` is reached (measured on HA144A: once,
+        at a relative residual of 2.4e-10, the equilibrium's coefficients then within 5e-14).
+    acceleration : {"aitken", "iqn-ils", "none"}
+        Update between coupling iterations (:class:`~trimopt.fsi.iteration.CouplingOptions`).
+
+    Notes
+    -----
+    The loop's divergence check catches a growing residual (plain or Aitken-relaxed iteration above the
+    divergence pressure). IQN-ILS solves the linear problem whatever its stability: above the divergence
+    pressure of the restrained aircraft it converges to the (statically unstable) equilibrium. Static
+    divergence is the trim's precheck (``Sol144Model.divergence_qbar``, status ``divergence``).
     """
 
     tol: float = 1e-12
-    tol_coefficients: float = 1e-14
     max_iterations: int = 200
     relaxation: float = 1.0
-    acceleration: str = "iqn-ils"
     fd_step: float = 1e-6
+    tol_coefficients: float = 1e-14
+    acceleration: str = "iqn-ils"
 
     def coupling(self) -> CouplingOptions:
-        """The loop's options (:func:`~trimopt.fsi.iteration.fixed_point`); ``tol`` is passed beside them."""
+        """The loop's options (:func:`~trimopt.fsi.iteration.fixed_point`); ``tol`` is passed beside them.
+
+        Raises
+        ------
+        ModelError
+            Naming ``partitioned.<field>``.
+        """
         if not self.tol > 0:
             raise ModelError(f"expected a positive tolerance, got {self.tol!r}", key="partitioned.tol")
-        return CouplingOptions(max_iterations=self.max_iterations, tol_coefficients=self.tol_coefficients,
-                               relaxation=self.relaxation, acceleration=self.acceleration)
+        try:
+            return CouplingOptions(max_iterations=self.max_iterations, tol_coefficients=self.tol_coefficients,
+                                   relaxation=self.relaxation, acceleration=self.acceleration)
+        except ModelError as err:
+            field = (err.key or "").rpartition(".")[2]
+            key = f"partitioned.{field}" if field in {f.name for f in fields(self)} else "partitioned"
+            raise ModelError(err.detail, key=key) from err
 
 
 @dataclass(frozen=True)
@@ -230,7 +251,7 @@ class CouplingLoop:
             return L.coefficients, self.structure.solve_point_forces(L.panel_force_g).u_a, None
 
         loop = fixed_point(exchange, u, self._coupling, self.memory, given_start=u0 is not None,
-                           tol_relative=self.options.tol, name="the SOL 144 coupling loop")
+                           tol_relative=self.options.tol, name="the SOL 144 coupling loop", unit="")
         u, iterations = loop.u, len(loop.history)
         self.loads.set_deformation(self.structure.corner_displacements(u))
         L = self.loads.loads_x(x)

@@ -54,12 +54,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from trimopt.deferred import resolve
 from trimopt.errors import CouplingError, ModelError
 from trimopt.trim.problem import TrimProblem
 from trimopt.trim.step import step_scale, svd_step
 
-#: Most secant pairs of the stacked IQN-ILS update.
-MAX_SECANTS = 40  # as the loop's own (trimopt.fsi.coupling.MAX_SECANTS), patched alone in tests
+#: Most secant pairs of the stacked IQN-ILS update (as the loop's own ``trimopt.fsi.iteration.MAX_SECANTS``).
+MAX_SECANTS = 40
+#: The update rule (the partitioned loop's), resolved when the phase runs: a rigid trim does not load ``fsi``.
+IQN_ILS = "trimopt.fsi.iteration:iqn_ils"
 
 #: The linear predictor stops at ``Q <=`` this (or the trim's tolerance, if looser) and a coupling
 #: residual of at most :data:`PREDICTOR_TOL_RESIDUAL` times its deformation: its answer is only as good
@@ -139,7 +142,7 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
     taken by forward differences at the start when None. It converges when ``Q <= tol_quality`` and the
     coupling residual is at most the loop's ``tol_displacement`` [m], or ``relative_residual`` times the
     structure's answer when given."""
-    from trimopt.fsi.iteration import iqn_ils  # an elastic trim's; a rigid one does not import fsi
+    iqn_ils = resolve(IQN_ILS)
     opts = loop.options
     s_z = problem.input_scale
     lo_s, hi_s = problem.lower / s_z, problem.upper / s_z

@@ -179,3 +179,26 @@ def test_solved_states_predict_an_affine_deformation_and_forget_the_oldest():
     states.put((1.0, 1.0, 1.0), M @ np.ones(3) + u0, "new")
     assert len(states) == 4 and (tuple(base) in states)
     assert [v for _, v in states.items()] == ["column 1", "column 2", "base", "new"]
+
+
+def test_criteria_b_and_c_and_the_state_returned():
+    """(B) ends the loop when the coefficients stop changing although the deformation still moves; (C) needs
+    the residual itself small, not only the largest displacement steady (a rotation keeps |u| and never
+    converges); the state returned at convergence is the structure's last answer, bit for bit."""
+    A, b, _ = affine()
+
+    def steady_coefficients(u):
+        return np.ones(2), A @ u + b, None
+
+    out = fixed_point(steady_coefficients, np.zeros(b.size), CouplingOptions(acceleration="none"))
+    assert out.reason == "coefficients" and len(out.history) == 2
+    R = np.array([[0.0, -1.0], [1.0, 0.0]])  # a quarter turn: |R u| = |u|, fixed point 0 never reached
+
+    def rotation(u):
+        g = R @ u
+        return g, g, None
+
+    with pytest.raises(CouplingError, match="did not converge in 20"):
+        fixed_point(rotation, np.array([1.0, 0.0]), CouplingOptions(acceleration="none", max_iterations=20))
+    out = fixed_point(exchange_of(A, b), np.zeros(b.size), CouplingOptions(tol_displacement=1e-10, max_iterations=400))
+    assert np.array_equal(out.u, A @ out.history[-1].point_displacements_g + b)

@@ -237,7 +237,9 @@ def test_cli_partitioned_rigid_ipopt(tmp_path):
     out = tmp_path / "r.json"
     assert main(["trim", str(DECK), "--subcase", "1", "--route", "partitioned", "--solver", "ipopt", "-q",
                  "-o", str(out)]) == 0
-    assert json.loads(out.read_text())["nastran"]["ELEV"] == pytest.approx(REF["trim"]["subcase1"]["ELEV"], rel=0.01)
+    d = json.loads(out.read_text())
+    assert d["nastran"]["ELEV"] == pytest.approx(REF["trim"]["subcase1"]["ELEV"], rel=0.01)
+    assert d["coupling"]["acceleration"] == "iqn-ils" and d["coupling"]["coupling_iterations"] >= d["coupling"]["fsi_solves"] > 0
     assert main(["trim", str(DECK), "--subcase", "1", "--rigid", "-q", "-o", str(out)]) == 0
     assert json.loads(out.read_text())["variant"] == "rigid"
 

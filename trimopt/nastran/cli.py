@@ -87,6 +87,17 @@ def monitor(case, x) -> dict:
     return out
 
 
+def coupling_counts(case) -> dict | None:
+    """The partitioned route's loop counts (``fsi_solves``, ``coupling_iterations``, ``acceleration``, as the
+    aircraft routes report theirs); None on the ROM route."""
+    fn = getattr(case.flight, "_fn", None)
+    loop = getattr(fn, "loop", None)
+    if loop is None:
+        return None
+    return {"fsi_solves": loop.n_loops, "coupling_iterations": loop.n_iterations,
+            "acceleration": loop.options.acceleration}
+
+
 def _write(payload, path):
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
@@ -112,12 +123,16 @@ def trim(args) -> int:
     solver = getattr(args, "solver", None) or case.solver
     result = case.run(solver)
     values = nastran_values(case, result)
+    coupling = coupling_counts(case)
     quiet = getattr(args, "quiet", False)
     if not quiet:
         out = sys.stdout
         print(f"{model.source}: subcase {sub} ({model.subcases[sub].label}), TRIM {case.trim.tid}: Mach "
               f"{case.trim.mach:g}, q {case.trim.q:g}; {case.variant}, route {case.route}, solver {solver}", file=out)
         print(f"status : {result.status.value} ({'trimmed' if result.success else 'FAILED'})", file=out)
+        if coupling is not None:
+            print(f"coupling: {coupling['fsi_solves']} loop solves, {coupling['coupling_iterations']} coupling "
+                  f"iterations ({coupling['acceleration']})", file=out)
         print("        AEROELASTIC TRIM VARIABLES", file=out)
         print(f"  {'LABEL':<10} {'KIND':<6} {'VALUE':>14}", file=out)
         for lab, v in values.items():
@@ -130,7 +145,7 @@ def trim(args) -> int:
         payload = result.to_dict()
         payload.update(model=model.source, subcase=sub, trim=case.trim.tid, variant=case.variant, route=case.route,
                        mach=case.trim.mach, dynamic_pressure=case.trim.q, units="as in the deck",
-                       nastran=values, monitor=monitor(case, z) if result.success else None)
+                       nastran=values, monitor=monitor(case, z) if result.success else None, coupling=coupling)
         _write(payload, args.output)
     return EXIT_OK if result.success else EXIT_FAILED
 

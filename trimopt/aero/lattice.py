@@ -169,18 +169,17 @@ def _mesh_half(surface: LiftingSurface, input_names: tuple[str, ...]):
 
     def chord_vectors(interval):
         """Chord vectors of both sections of each interval about that interval's axis, (m, 2, 3)."""
-        k = k_int[interval]
-        ends = []
-        for j in (interval, interval + 1):
-            t = twist[j] if geometric else np.zeros(len(interval))
-            ends.append(frames.rotate_rotvec(k * t[:, None], x_hat) * chord[j][:, None])
-        return np.stack(ends, axis=1)
+        ends = np.stack([interval, interval + 1], axis=1)  # (m, 2) sections
+        t = twist[ends] if geometric else np.zeros(ends.shape)
+        return frames.rotate_rotvec(k_int[interval][:, None, :] * t[..., None], x_hat) * chord[ends][..., None]
+
+    cv_k = chord_vectors(np.arange(len(secs) - 1))  # (k-1, 2, 3): once per section interval, not per strip
 
     def edge(eta, side):
         i = _interval(eta_k, eta, side)
         w = ((eta - eta_k[i]) / (eta_k[i + 1] - eta_k[i]))[:, None]
         p = (1.0 - w) * le[i] + w * le[i + 1]
-        cv = chord_vectors(i)
+        cv = cv_k[i]
         return p, (1.0 - w) * cv[:, 0] + w * cv[:, 1]
 
     le_a, cv_a = edge(eta_a, "right")

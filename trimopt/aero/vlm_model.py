@@ -133,7 +133,8 @@ class SymbolicVLM(AeroModelBase):
         self.from_cache = self._load_precomputed()
         if not self.from_cache:
             self._precompute()
-            cache.store(self._cache_key, {name: getattr(self, name) for name in self._precomputed_names()})
+            if self._cache_key is not None:
+                cache.store(self._cache_key, {name: getattr(self, name) for name in self._precomputed_names()})
         self._function = None
 
     @property
@@ -153,7 +154,11 @@ class SymbolicVLM(AeroModelBase):
 
     def _load_precomputed(self) -> bool:
         """The forms of :meth:`_precompute` from :mod:`trimopt.cache` (keyed by the lattice, the reference,
-        the Mach number, the controls and this code); False when they are not cached."""
+        the Mach number, the controls and this code); False when they are not cached. With the cache switched
+        off no key is computed (hashing the lattice costs about a millisecond on the transport)."""
+        self._cache_key: str | None = None
+        if cache.cache_dir() is None:
+            return False
         code = cache.source_hash(*_PRECOMPUTE_MODULES)
         self._cache_key = cache.fingerprint("symbolic_vlm", code, self.lattice, self.reference, self.mach,
                                             self._idx)

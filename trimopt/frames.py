@@ -40,8 +40,22 @@ def _matrix(rows, symbolic: bool):
     return np.array(rows, dtype=float)
 
 
+def _mx_unary(op: int, generic):
+    """``generic`` (``ca.sin`` …) that sends an MX argument straight to ``MX.unary(op, x)``: the node ``generic``
+    makes, without the SWIG wrapper's overload resolution (1.4 instead of 23 us a call; an EOM graph takes ~40)."""
+
+    def unary(x):
+        return ca.MX.unary(op, x) if isinstance(x, ca.MX) else generic(x)
+
+    return unary
+
+
+_SYMBOLIC_SIN, _SYMBOLIC_COS, _SYMBOLIC_TAN = (_mx_unary(ca.OP_SIN, ca.sin), _mx_unary(ca.OP_COS, ca.cos),
+                                               _mx_unary(ca.OP_TAN, ca.tan))
+
+
 def _trig(symbolic: bool):
-    return (ca.sin, ca.cos) if symbolic else (np.sin, np.cos)
+    return (_SYMBOLIC_SIN, _SYMBOLIC_COS) if symbolic else (np.sin, np.cos)
 
 
 def geometry_to_body(v_g):
@@ -176,7 +190,7 @@ def euler_rates(phi, theta, p, q, r):
     """Euler angle rates ``(phidot, thetadot, psidot)`` [rad/s] from body rates [rad/s]."""
     sym = is_symbolic(phi, theta, p, q, r)
     sin, cos = _trig(sym)
-    tan = ca.tan if sym else np.tan
+    tan = _SYMBOLIC_TAN if sym else np.tan
     phidot = p + (q * sin(phi) + r * cos(phi)) * tan(theta)
     thetadot = q * cos(phi) - r * sin(phi)
     psidot = (q * sin(phi) + r * cos(phi)) / cos(theta)

@@ -97,11 +97,14 @@ class AtmosphereState:
 
 
 def isa(h: float) -> AtmosphereState:
-    """All ISA quantities at one numeric altitude ``h`` [m]."""
+    """All ISA quantities at one numeric altitude ``h`` [m] (temperature and pressure evaluated, and the
+    altitude checked, once; density and speed of sound from them as :func:`density` and
+    :func:`speed_of_sound` compute them)."""
+    T, p = temperature(h), pressure(h)
     return AtmosphereState(
         altitude=float(h),
-        temperature=float(temperature(h)),
-        pressure=float(pressure(h)),
-        density=float(density(h)),
-        speed_of_sound=float(speed_of_sound(h)),
+        temperature=float(T),
+        pressure=float(p),
+        density=float(p / (R_AIR * T)),
+        speed_of_sound=float(np.sqrt(GAMMA_AIR * R_AIR * T)),
     )

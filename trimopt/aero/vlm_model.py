@@ -202,14 +202,15 @@ class SymbolicVLM(AeroModelBase):
         G = self.system.solve(Bmat)  # (n, m): Gamma / V = G s
         K = np.zeros((n, 3, m))  # free-stream part of v_loc / V at the bound midpoints
         K[:, :, 0:3] = np.eye(3)[None]
-        K[:, :, 3:6] = _skew(lat.mid_g - r0)  # -w x r = r x w
+        R_mid = _skew(lat.mid_g - r0)  # [r]x of the bound midpoints about the reference point
+        K[:, :, 3:6] = R_mid  # -w x r = r x w
         l_g = lat.vortex_b_g - lat.vortex_a_g
         J = -np.matmul(_skew(l_g), K) + self.system.mid_cross_l(G)  # v_loc x l
         S = float(ref.S)
         Gl = G * lat.carries_load[:, None]  # surfaces whose loads are left out (NOLOAD) add no force
         # the force and moment forms: sum over panels i of Gl[i, m] J[i, c, n] (BLAS, not einsum's loop)
         self._QF = (2.0 / S) * np.tensordot(Gl, J, axes=(0, 0)).transpose(1, 0, 2)
-        JM = np.matmul(_skew(lat.mid_g - r0), J)
+        JM = np.matmul(R_mid, J)
         self._QM = (2.0 / S) * np.tensordot(Gl, JM, axes=(0, 0)).transpose(1, 0, 2)
         Gs = np.zeros((lat.n_strips, m))
         np.add.at(Gs, lat.strip_index, G)

@@ -35,8 +35,8 @@ def is_symbolic(*values) -> bool:
 
 
 def _matrix(rows, symbolic: bool):
-    if symbolic:
-        return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+    if symbolic:  # blockcat: the vertcat of the rows' horzcats, in one wrapper call instead of four
+        return ca.blockcat(rows)
     return np.array(rows, dtype=float)
 
 

@@ -207,8 +207,8 @@ class FlightModel:
         ac = self.aircraft
         rho, g = env[0], env[2]
         named = {n: x[i] for i, n in enumerate(self.input_names)}
-        zero = 0 * named["alpha"]
         if self.dof == 3:
+            zero = 0 * named["alpha"]
             named.update(beta=zero, phi=zero, psi=zero, p=zero, r=zero)
         alpha, beta, theta, phi, psi = (named[k] for k in ("alpha", "beta", "theta", "phi", "psi"))
         p, q, r, V, thrust = (named[k] for k in ("p", "q", "r", "V", "thrust"))

@@ -336,15 +336,15 @@ class Lattice:
 
     def __post_init__(self):
         n = self.corners_g.shape[0]
-        defaults = dict(deflections=np.zeros(len(self.input_names)), normal_rotation_g=np.zeros((n, 3)),
-                        vortex_fraction=np.full(n, 0.25), cp_fraction=np.full(n, 0.75), incidence=np.zeros(n),
-                        incidence_axis_g=np.tile([0.0, 1.0, 0.0], (n, 1)),
-                        streamwise_normals=np.zeros(n, dtype=bool), force_span_fraction=np.full(n, 0.5),
-                        component=np.full(n, -1, dtype=int), carries_load=np.ones(n, dtype=bool),
-                        sees_freestream=np.ones(n, dtype=bool), sheds_wake=np.ones(n, dtype=bool))
-        for name, value in defaults.items():
+        defaults = dict(deflections=lambda: np.zeros(len(self.input_names)), normal_rotation_g=lambda: np.zeros((n, 3)),
+                        vortex_fraction=lambda: np.full(n, 0.25), cp_fraction=lambda: np.full(n, 0.75),
+                        incidence=lambda: np.zeros(n), incidence_axis_g=lambda: np.tile([0.0, 1.0, 0.0], (n, 1)),
+                        streamwise_normals=lambda: np.zeros(n, dtype=bool), force_span_fraction=lambda: np.full(n, 0.5),
+                        component=lambda: np.full(n, -1, dtype=int), carries_load=lambda: np.ones(n, dtype=bool),
+                        sees_freestream=lambda: np.ones(n, dtype=bool), sheds_wake=lambda: np.ones(n, dtype=bool))
+        for name, default in defaults.items():  # made only for the fields not given
             if getattr(self, name) is None:
-                object.__setattr__(self, name, value)
+                object.__setattr__(self, name, default())
         c = self.corners_g
         if not np.all(np.isfinite(c)):
             raise ModelError("lattice corners are not finite (bad deformation or deflection?)", key="lattice")

@@ -182,16 +182,17 @@ class SymbolicVLM(AeroModelBase):
         n0 = lat.normal_g
         dn = lat.input_dnormal_g()[self._idx] if nc else np.zeros((0, n, 3))
         r_cp = lat.control_g - r0
-        # undeflected problem: rhs = -(v - w x r_cp) . n0 for the six base components of s
-        G0 = self.system.solve(np.concatenate([-n0, np.cross(r_cp, n0)], axis=1)
-                               * lat.sees_freestream[:, None])  # (n, 6)
-        # local velocity at the control points per unit base component: free stream (E0) + induced
-        E0 = np.concatenate([np.broadcast_to(np.eye(3), (n, 3, 3)), _skew(r_cp)], axis=2)  # (n, 3, 6)
-        # deflected normals to first order: (v_loc + w_ind(Gamma_0)) . (n0 + d dn) = 0; the induced
-        # part is needed along dn only, i.e. at the control points of deflected panels only
         sees = lat.sees_freestream[:, None]  # AVL's NOALBE: no free stream or rotation at those points
-        cols = [-n0 * sees, np.cross(r_cp, n0) * sees]
+        # undeflected problem: rhs = -(v - w x r_cp) . n0 for the six base components of s (the first six
+        # columns of the right-hand sides below too)
+        B0 = np.concatenate([-n0, np.cross(r_cp, n0)], axis=1) * sees  # (n, 6)
+        G0 = self.system.solve(B0)
+        cols = [B0]
         if nc:
+            # local velocity at the control points per unit base component: free stream (E0) + induced
+            E0 = np.concatenate([np.broadcast_to(np.eye(3), (n, 3, 3)), _skew(r_cp)], axis=2)  # (n, 3, 6)
+            # deflected normals to first order: (v_loc + w_ind(Gamma_0)) . (n0 + d dn) = 0; the induced
+            # part is needed along dn only, i.e. at the control points of deflected panels only
             rows = np.flatnonzero(np.any(dn != 0.0, axis=(0, 2)))
             ind = horseshoe_field(lat.control_g[rows], dn[:, rows].transpose(1, 0, 2), lat, self.mach, weights=G0)
             for k in range(nc):

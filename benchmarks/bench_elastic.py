@@ -74,6 +74,7 @@ from trimopt.case import load_case
 from trimopt.tables import read_toml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # run_all.py loads this file by path
+from goals import record
 from oas_crm import OASWing, analyse, build_model, wind_frame
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -338,6 +339,7 @@ def like_for_like(flight: dict, repeats: int = 3, diagnose: bool = False) -> int
     for label, (with_setup, _) in ratios.items():
         print(f"{'':>8} goal 'OAS / trimopt >= 20x with set-up', {label}: {'met' if with_setup >= 20 else 'NOT met'} "
               f"({with_setup:.1f}x)")
+        record(f"OpenAeroStruct / trimopt with set-up, {label}", with_setup, 20.0, at_most=False)
     if diagnose:
         lfl_diagnose(om, flight, wing, oas, first)
     return 0

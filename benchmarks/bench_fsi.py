@@ -20,6 +20,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from goals import record
+
 from trimopt.case import load_case
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -114,6 +116,11 @@ def iteration_cost(repeat: int = 7):
     print(f"  simultaneous           {med(3):.3f} s ({cs['fsi_solves']} FSI solve, {cs['coupling_iterations']} "
           f"coupling iterations after {cs.get('predictor_solves', 0)} linear-predictor solves; alpha to {da:.1e} "
           f"rad)   ratio {ratio(3, 1):5.2f} (goal <= 5)")
+    floor = float(np.median([(r[0] + r[7]) / r[0] for r in rounds]))
+    record("coupling iteration / (influence build + LU)", ratio(4, 0), 1.3, bound=floor,
+           bound_kind="floor with exact forces")
+    record("partitioned elastic trim / rigid trim, nested", ratio(2, 1), 5.0)
+    record("partitioned elastic trim / rigid trim, simultaneous", ratio(3, 1), 5.0)
 
 
 def main():

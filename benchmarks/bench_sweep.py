@@ -33,6 +33,8 @@ import statistics
 import tempfile
 from pathlib import Path
 
+from goals import record
+
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "models" / "cases"
 
@@ -182,6 +184,7 @@ def independent_ceiling(path: Path, tmp: Path, rounds: int, n: int, case: str, s
         print(f"ceiling ({label}): two independent processes, one chunk each, against one serial process: "
               f"{statistics.median(r):.2f}x (median of {rounds}; {min(r):.2f}-{max(r):.2f}x; iterations "
               f"{its[label][0]} serial, {its[label][1]} in the two halves)")
+    return {label: statistics.median(r) for label, r in ratios.items()}
 
 
 def evaluations(records) -> int:
@@ -240,8 +243,14 @@ def main(argv=None) -> int:
                 print(f"speed-up 2 vs 1 workers ({label}): wall {statistics.median(wall):.2f}x, steady "
                       f"{statistics.median(steady):.2f}x (medians of {args.rounds} interleaved rounds; wall "
                       f"{min(wall):.2f}-{max(wall):.2f}x)")
+            ceiling = {}
             if tag == "transport6_vlm":
-                independent_ceiling(path, tmp, args.rounds, n, case, solver, (h0, h1))
+                ceiling = independent_ceiling(path, tmp, args.rounds, n, case, solver, (h0, h1))
+            if tag.startswith("transport6_vlm"):
+                for label, _, _ in pairs:
+                    record(f"2 vs 1 sweep workers, VLM points, lines along {along or 'altitude'}, {label} (wall)",
+                           statistics.median(r[0] for r in per_round[label]), 1.7, at_most=False,
+                           bound=ceiling.get(label), bound_kind="two independent processes")
             cold1 = rows[(1, False, "cold", True)][0]
             for (workers, warm, pred, reuse), (s, _, _) in rows.items():
                 if warm and workers == 1 and reuse:

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy.linalg as sla
+from goals import record
 
 ROOT = Path(__file__).resolve().parents[1]
 SPAN, CHORD, ALPHA_DEG, V = 16.0, 2.0, 5.0, 50.0
@@ -238,6 +239,9 @@ def main(argv=None) -> int:
                   f"field {1e3 * s['control_field']:.1f} ms: ratio {kern / anchor:.2f}, leaving "
                   f"{1e3 * (s['load'] - kern):.1f} ms ({(s['load'] - kern) / anchor:.2f}x) of files, lattice, numpy and "
                   "CasADi graphs")
+            record("rigid set-up / (influence build + LU), cold", s["load"] / anchor, 3.0, bound=kern / anchor,
+                   bound_kind="its Biot-Savart work")
+            record("rigid set-up / (influence build + LU), cached", s["warm"] / anchor, 3.0)
     if not args.quick:
         large_lattices()
     return 0
@@ -268,6 +272,9 @@ def large_lattices(sizes=((40, 20), (60, 30), (80, 40), (100, 50))):
     (n0, t0), (n1, t1) = out[0], out[-1]
     print(f"growth of the automatic path: t ~ N^{np.log(t1 / t0) / np.log(n1 / n0):.2f} "
           f"({n0} -> {n1} panels; goal <= 2, and < 10 s at 10 000 panels)")
+    record(f"one-off VLM solve of {n1} panels [s]", t1, 10.0, unit="s")
+    record(f"growth exponent of the one-off solve, {n0} -> {n1} panels", np.log(t1 / t0) / np.log(n1 / n0), 2.0,
+           unit="")
 
 
 if __name__ == "__main__":

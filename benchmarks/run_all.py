@@ -32,6 +32,11 @@ def main(argv=None) -> int:
             failed += 1
             traceback.print_exc()
         print(f"--- {path.stem}: {time.perf_counter() - t0:.1f} s", flush=True)
+    from goals import table
+
+    summary = table()
+    if summary:
+        print("\n=== goals of issue 15, as this run measured them ===\n" + summary, flush=True)
     return 1 if failed else 0
 
 

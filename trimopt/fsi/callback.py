@@ -69,14 +69,14 @@ class ElasticVLM(AeroModelBase):
         self.n_cache_hits = 0
         self.last_error = None
         self.last_result = None
-        self.results = []  # CouplingResult of every FSI solve, in order
+        self.results: list[CouplingResult] = []  # of every FSI solve, in order
         self.n_simultaneous_iterations = 0
         self.n_predictor_solves = 0
         self.linear_stand_in = linear_stand_in
         self._stand_ins: OrderedDict = OrderedDict()  # mach -> ElasticCoupling on linear aerodynamics
         self._cache = SolvedStates(self.cache_size)  # solved states -> CouplingResult
         self._hints: dict = {}  # inputs -> a first deformation for the solve there (simultaneous trim)
-        self._callback = None
+        self._callback: AeroCallback | None = None
 
     # ------------------------------------------------------------------ evaluation
     def _key(self, state, controls, V, mach):

@@ -19,6 +19,9 @@ displacements ``(n, 3)`` [m]. Stacked 3n vectors and 3n × 3m matrices are *node
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
@@ -338,7 +341,9 @@ def _wendland_grad(r2: np.ndarray, support: float) -> np.ndarray:
     return -20.0 * np.clip(1.0 - q, 0.0, None) ** 3 / support**2
 
 
-_KERNELS = {
+#: Kernel and its radial derivative by name, called as ``(r2, support)`` (the support radius of ``wendland_c2``,
+#: None for the thin-plate spline).
+_KERNELS: dict[str, tuple[Callable[[np.ndarray, Any], np.ndarray], Callable[[np.ndarray, Any], np.ndarray]]] = {
     "thin_plate_spline": (_tps, _tps_grad),
     "wendland_c2": (_wendland, _wendland_grad),
 }
@@ -409,17 +414,17 @@ class VolumeSpline:
             raise ModelError(f"kernel must be one of {sorted(_KERNELS)}, got {kernel!r}", key="kernel")
         self.kernel = kernel
         self._phi, self._grad = _KERNELS[kernel]
+        self.support_radius: float | None = None
+        self._radius: float | None = None
         if kernel == "wendland_c2":
             try:
-                radius = float(support_radius)
+                radius = float(support_radius)  # type: ignore[arg-type]  # None and strings are refused below
             except (TypeError, ValueError):
                 radius = float("nan")
             if not np.isfinite(radius) or radius <= 0.0:
                 raise ModelError(f"kernel 'wendland_c2' needs a positive finite support_radius [m], "
                                  f"got {support_radius!r}", key="support_radius")
             self.support_radius = radius
-        else:
-            self.support_radius = None
         if not isinstance(smoothing, (int, float, np.floating, np.integer)) or not np.isfinite(smoothing) \
                 or smoothing < 0.0:
             raise ModelError(f"smoothing must be finite and >= 0, got {smoothing!r}", key="smoothing")
@@ -441,7 +446,7 @@ class VolumeSpline:
         # kernel φ(r/L) = (φ(r) − r² log L) / L², and the r² part is annihilated by the polynomial
         # side conditions, so with smoothing / L² the interpolant is exactly the unscaled one.
         self._xi = xi / self._scale
-        if kernel == "wendland_c2":
+        if self.support_radius is not None:  # wendland_c2
             self._radius, self._smooth = self.support_radius / self._scale, self.smoothing
         else:
             self._radius, self._smooth = None, self.smoothing / self._scale**2
@@ -563,7 +568,7 @@ class VolumeSpline:
         nt, ns = xi_t.shape[0], self.struct_points.shape[0]
         off_span = bool(np.any(zeta != 0.0))
         h = np.empty((nt, ns))
-        grad = np.empty((self.dim, nt, ns)) if off_span else None
+        grad = np.empty((self.dim, nt, ns) if off_span else (0, 0, 0))
         for rows in self._chunks(nt):
             h[rows], g = self._rows(xi_t[rows], off_span)
             if off_span:

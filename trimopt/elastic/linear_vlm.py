@@ -166,7 +166,7 @@ class LinearVLM:
     def loads(self, state, controls, V, mach) -> LinearLoads:
         """Solve for one state (the partitioned loop's loads call); the deformation set before applies."""
         st = np.asarray(state, float)
-        s6 = unit_freestream(*st, V)
+        s6 = unit_freestream(st[0], st[1], st[2], st[3], st[4], V)
         g = self.gamma_per_V(s6, controls, self._dx)
         C, f, CDi = self.coefficients_from_gamma(g, s6, st)
         self.n_loads_evaluations += 1

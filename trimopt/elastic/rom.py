@@ -20,7 +20,9 @@ the same matrices; :func:`strip_theory_wing` is the classical strip-theory check
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import casadi as ca
 import numpy as np
@@ -135,9 +137,9 @@ class ReducedOrderAeroelastic(AeroModelBase):
             self.xi_1g = None
         self.inertial_relief = bool(inertial_relief)
         self.n_loads_evaluations = 0
-        self._function = None
-        self._deformation = None
-        self._variants = {}
+        self._function: ca.Function | None = None
+        self._deformation: ca.Function | None = None
+        self._variants: dict = {}
 
     def design_condition(self) -> dict:
         """Mach number of the linear aerodynamics and density of the dimensional loads."""
@@ -241,7 +243,8 @@ class ReducedOrderAeroelastic(AeroModelBase):
     def deformation(self, state, controls, V, mach=0.0) -> np.ndarray:
         """Structural point displacements (sides, m, 3) [m] at a state."""
         self.function()
-        u = np.asarray(self._deformation(state, controls, V, mach)).ravel()
+        deformation = cast(ca.Function, self._deformation)  # built with the Function
+        u = np.asarray(deformation(state, controls, V, mach)).ravel()
         return u.reshape(len(self.coupling.sides), self.coupling.n_points, 3)
 
     def tip_deflection_twist(self, state, controls, V, mach=0.0):
@@ -283,8 +286,8 @@ class StripTheoryResult:
     """Strip-theory torsional divergence of a straight wing."""
 
     divergence_qbar: float
-    lift_ratio: callable
-    twist: callable
+    lift_ratio: Callable
+    twist: Callable
 
 
 def strip_theory_wing(beam, chord: float, lift_slope: float, e: float):

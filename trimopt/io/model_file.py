@@ -150,7 +150,7 @@ def aircraft_from_dict(data: dict, file=None) -> Aircraft:
 
     extra = {k: data[k] for k in ("sources",) if k in data}
     if "structure" in data:
-        if model != "vlm":
+        if model != "vlm" or not isinstance(aero, VLMAeroData):
             raise ModelError("an elastic [structure] needs the vortex-lattice aero model", file, "structure")
         extra["structure"] = structure_from_toml(data["structure"], [srf.name for srf in aero.surfaces], file)
     return Aircraft(name=name, mass=mass, reference=reference, engines=tuple(engines), aero_model=model,

@@ -123,7 +123,7 @@ def _section(tab, file, key) -> Section:
         return Section(le=le, chord=chord, twist=twist, camber=camber, claf=claf)
     except ModelError as err:
         new = _rekey(err, "section", key, file)
-        if new.key.endswith((".camber", ".naca")):
+        if (new.key or "").endswith((".camber", ".naca")):
             new = ModelError(err.detail, file=file, key=camber_key)
         raise new from err
 

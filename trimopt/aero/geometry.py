@@ -392,7 +392,7 @@ class LiftingSurface:
     all_moving: AllMoving | None = None
     cd0: float = 0.0
     cd2: float = 0.0
-    span_nodes: object = None
+    span_nodes: tuple[np.ndarray, np.ndarray] | None = None
     twist: str = "geometric"
     incidence_axis: str = "y"
     component: int | None = None

@@ -41,6 +41,7 @@ Rotations about arbitrary axes use :func:`trimopt.frames.rotate_rotvec` (axis-an
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -249,6 +250,10 @@ def _mesh_half(surface: LiftingSurface, input_names: tuple[str, ...]):
                 streamwise=surface.incidence_axis == "strip")
 
 
+#: The default of the optional array fields of :class:`Lattice`: filled by ``__post_init__``.
+_FILLED: Any = None
+
+
 @dataclass(frozen=True, eq=False)
 class Lattice:
     """Vortex lattice of a set of lifting surfaces (``n`` panels, ``n_s`` strips, ``n_in`` inputs).
@@ -321,18 +326,41 @@ class Lattice:
     input_pivot_g: np.ndarray
     input_all_moving: np.ndarray
     cp_span_fraction: np.ndarray
-    deflections: np.ndarray = field(default=None)
-    normal_rotation_g: np.ndarray = field(default=None)
-    vortex_fraction: np.ndarray = field(default=None)
-    cp_fraction: np.ndarray = field(default=None)
-    incidence: np.ndarray = field(default=None)
-    incidence_axis_g: np.ndarray = field(default=None)
-    streamwise_normals: np.ndarray = field(default=None)
-    force_span_fraction: np.ndarray = field(default=None)
-    component: np.ndarray = field(default=None)
-    carries_load: np.ndarray = field(default=None)
-    sees_freestream: np.ndarray = field(default=None)
-    sheds_wake: np.ndarray = field(default=None)
+    deflections: np.ndarray = field(default=_FILLED)
+    normal_rotation_g: np.ndarray = field(default=_FILLED)
+    vortex_fraction: np.ndarray = field(default=_FILLED)
+    cp_fraction: np.ndarray = field(default=_FILLED)
+    incidence: np.ndarray = field(default=_FILLED)
+    incidence_axis_g: np.ndarray = field(default=_FILLED)
+    streamwise_normals: np.ndarray = field(default=_FILLED)
+    force_span_fraction: np.ndarray = field(default=_FILLED)
+    component: np.ndarray = field(default=_FILLED)
+    carries_load: np.ndarray = field(default=_FILLED)
+    sees_freestream: np.ndarray = field(default=_FILLED)
+    sheds_wake: np.ndarray = field(default=_FILLED)
+    # derived on construction (__post_init__; not arguments, not compared or hashed: see the docstring)
+    vortex_a_g: np.ndarray = field(init=False, repr=False)
+    vortex_b_g: np.ndarray = field(init=False, repr=False)
+    mid_g: np.ndarray = field(init=False, repr=False)
+    control_g: np.ndarray = field(init=False, repr=False)
+    normal_g: np.ndarray = field(init=False, repr=False)
+    area: np.ndarray = field(init=False, repr=False)
+    span_width: np.ndarray = field(init=False, repr=False)
+    strip_surface: np.ndarray = field(init=False, repr=False)
+    strip_area: np.ndarray = field(init=False, repr=False)
+    strip_width: np.ndarray = field(init=False, repr=False)
+    strip_chord: np.ndarray = field(init=False, repr=False)
+    strip_center_g: np.ndarray = field(init=False, repr=False)
+    strip_normal_g: np.ndarray = field(init=False, repr=False)
+    strip_te_a_g: np.ndarray = field(init=False, repr=False)
+    strip_te_b_g: np.ndarray = field(init=False, repr=False)
+    strip_cd0: np.ndarray = field(init=False, repr=False)
+    strip_cd2: np.ndarray = field(init=False, repr=False)
+    strip_side: np.ndarray = field(init=False, repr=False)
+    strip_load: np.ndarray = field(init=False, repr=False)
+    strip_local_drag: np.ndarray = field(init=False, repr=False)
+    strip_quarter_g: np.ndarray = field(init=False, repr=False)
+    strip_cp_fraction: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         n = self.corners_g.shape[0]

@@ -129,13 +129,13 @@ class SymbolicVLM(AeroModelBase):
         self.mach = float(mach)
         self.name = name
         self.n_loads_evaluations = 0
-        self._system = None
+        self._system: VLMSystem | None = None
         self.from_cache = self._load_precomputed()
         if not self.from_cache:
             self._precompute()
             if self._cache_key is not None:
                 cache.store(self._cache_key, {name: getattr(self, name) for name in self._precomputed_names()})
-        self._function = None
+        self._function: ca.Function | None = None
 
     @property
     def system(self) -> VLMSystem:
@@ -146,6 +146,15 @@ class SymbolicVLM(AeroModelBase):
         return self._system
 
     # ------------------------------------------------------------------------------------
+    #: The precomputed forms (set by :meth:`_precompute` or from the cache; see there).
+    _QF: np.ndarray
+    _QM: np.ndarray
+    _QT: np.ndarray
+    _Lcl: np.ndarray
+    _prof_a: np.ndarray
+    _r_strip: np.ndarray
+    _m: int
+    _local: np.ndarray
     _PRECOMPUTED = ("_QF", "_QM", "_QT", "_Lcl", "_prof_a", "_r_strip", "_m", "_local")
     _PRECOMPUTED_LOCAL = ("_QFs", "_span_l", "_r4_l", "_area_l")
 
@@ -333,6 +342,10 @@ class LatticeProvider(AeroModelBase):
     """
 
     expensive = True
+
+    def loads(self, state, controls, V, mach):
+        """The loads at one state (an object with ``coefficients`` (6,)); each provider its own."""
+        raise NotImplementedError(f"{type(self).__name__} implements no loads()")
 
     def _init_lattice(self, lattice, reference, control_names, rotate_geometry, rho, fd_method, fd_step,
                       cache_size, name):

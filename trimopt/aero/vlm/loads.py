@@ -267,15 +267,15 @@ def solve_vlm(
     AeroLoads
     """
     vals = dict(V=V, alpha=alpha, beta=beta, p=p, q=q, r=r, rho=rho)
-    for k, v in vals.items():
+    for name, v in vals.items():
         if not np.isfinite(float(v)):
-            raise ModelError(f"{k} must be finite, got {v!r}", key=k)
+            raise ModelError(f"{name} must be finite, got {v!r}", key=name)
     if V <= 0.0 or rho <= 0.0:
         raise ModelError("V and rho must be positive", key="V" if V <= 0.0 else "rho")
     mach = _check_mach(mach)
     validate_reference(reference)
     own = system is None  # one-off solve: the midpoint velocities of the solution only (direct)
-    if own:
+    if system is None:
         system = build_system(lattice, mach)
     elif system.lattice is not lattice or abs(system.mach - mach) > 1e-12:
         raise ModelError("the VLMSystem was built for another lattice or Mach number", key="system")

@@ -175,15 +175,21 @@ def _surface_block(c, qa, qb, nc: int, tol: float, w2_strip, i0: int, i1: int) -
         need_te = need_le | np.any(off > tol, axis=0)
     else:
         need_le = need_te = np.zeros(0, dtype=bool)
-    rows, kinds, qslot = [], [], []
+    rows: list[int] = []
+    kinds: list[int] = []
+    qslot: list[int] = []
     for r in range(nc):  # loop over chordwise rows of one surface (not panels)
         qslot.append(len(rows))
-        rows.append(r), kinds.append(1)
+        rows.append(r)
+        kinds.append(1)
         if r < nc - 1 and need_te[r]:
-            rows.append(r), kinds.append(2)
+            rows.append(r)
+            kinds.append(2)
         if r < nc - 1 and need_le[r]:
-            rows.append(r + 1), kinds.append(0)
-    rows.append(nc - 1), kinds.append(2)
+            rows.append(r + 1)
+            kinds.append(0)
+    rows.append(nc - 1)
+    kinds.append(2)
     # stored from the trailing edge forward (slot 0 = TE): tails are then plain cumulative sums
     rows_a, kinds_a = np.array(rows[::-1]), np.array(kinds[::-1])
     qslot_a = len(rows_a) - 1 - np.array(qslot)

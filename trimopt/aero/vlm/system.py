@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -116,10 +116,10 @@ class VLMSystem:
         """Full influence matrix (n, n) [1/m] (rebuilt from the stored rows with symmetry; a large lattice's
         rows, not kept, are evaluated again)."""
         mir = self.mirror
-        if mir is None:
-            return self.A_rows
         lat = self.lattice
         A_rows = self.A_rows if self.A_rows is not None else _normalwash_rows(lat, self.rows, self.mach)
+        if mir is None:
+            return A_rows
         n = self.lattice.n_panels
         A = np.empty((n, n))
         A[self.rows] = A_rows
@@ -180,14 +180,15 @@ class VLMSystem:
         """
         G = np.asarray(G, dtype=float)
         mir = self.mirror
-        PG = None if mir is None else mir.P(G)
         Gk = G.reshape(G.shape[0], -1)
         k = Gk.shape[1]
         # parity of each distribution: P G = ±G bit for bit for a symmetric or antisymmetric one (the other
         # part is zeroed in solve), whose image-point velocities are then ± those of the rows: no second weight
         if mir is None:
+            PG = PGk = None
             sign = np.zeros(k)
         else:
+            PG = mir.P(G)
             PGk = PG.reshape(Gk.shape)
             sign = np.where(np.all(PGk == Gk, axis=0), 1.0, np.where(np.all(PGk == -Gk, axis=0), -1.0, 0.0))
         mixed = np.flatnonzero(sign == 0.0) if mir is not None else np.zeros(0, dtype=int)
@@ -199,7 +200,7 @@ class VLMSystem:
         w = np.empty((2,) + G.shape)
         if direct:
             rows = self.rows
-            Wk = Gk if mir is None else np.concatenate([Gk, PGk[:, mixed]], axis=1)
+            Wk = Gk if PGk is None else np.concatenate([Gk, PGk[:, mixed]], axis=1)  # PGk: with a mirror
             f = self._mid_direct(Wk)
             if "core_mid_perp" in self._store:
                 f = f + np.einsum("prj,jk->prk", self._store["core_mid_perp"], Wk)
@@ -354,8 +355,9 @@ def _nearby_lu(previous: VLMSystem | None, mach: float, rows: np.ndarray, mirror
     if previous is None or previous.mach != mach or not np.array_equal(previous.rows, rows) \
             or (previous.mirror is None) != (mirror is None):
         return (None, None)
-    if mirror is not None and not (np.array_equal(previous.mirror.pair, mirror.pair)
-                                   and np.array_equal(previous.mirror.self_, mirror.self_)):
+    pm = previous.mirror  # not None with a mirror (checked above)
+    if mirror is not None and pm is not None and not (np.array_equal(pm.pair, mirror.pair)
+                                                      and np.array_equal(pm.self_, mirror.self_)):
         return (None, None)
     solvers = (previous.lu, None) if mirror is None else tuple(previous.lu)
     return tuple(s if isinstance(s, DenseLU) else s.lu if isinstance(s, RefinedLU) else None for s in solvers)
@@ -404,7 +406,8 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
             fixed_r, fixed_b, _, cols = kept
             A = np.empty((1, rows.size, n))
             still = np.flatnonzero(fixed_r)
-            A[0, still[:, None], cols] = previous.A_rows[still[:, None], cols]
+            old_rows = cast(np.ndarray, cast(VLMSystem, previous).A_rows)  # kept: previous and its rows exist
+            A[0, still[:, None], cols] = old_rows[still[:, None], cols]
             A = _normalwash_rows(lattice, rows, m, known=(A, fixed_r, fixed_b))
             kept_fraction = fixed_r.sum() * cols.size / (rows.size * n)
         if core:  # AVL's finite vortex core between COMPONENTs
@@ -426,16 +429,17 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     basis = _perp_basis(lattice.vortex_b_g - lattice.vortex_a_g)
     if mir is not None:
         basis[mir.image] = basis[mir.pair] * _REFLECT
-    store = {}
+    store: dict[str, Any] = {}
     if kept is not None:  # the midpoints that did not move (their stored field comes along when it is the same)
         _, fixed_b, moved_b, cols = kept
-        old, old_basis = previous.lattice, previous.mid_basis_g
+        prev = cast(VLMSystem, previous)  # kept: there is a previous system
+        old, old_basis = prev.lattice, prev.mid_basis_g
         mid_r = np.all(lattice.mid_g[rows] == old.mid_g[rows], axis=1) \
             & np.all((basis[rows] == old_basis[rows]).reshape(rows.size, -1), axis=1)
-        before = previous._store.get("kept_mid")
+        before = prev._store.get("kept_mid")
         same = before is not None and np.array_equal(before["rows"], mid_r) and before["fixed"] == fixed_b
         store["kept_mid"] = {"rows": mid_r, "fixed": fixed_b, "moved": moved_b, "columns": cols,
-                             "field": before.get("field") if same else None}
+                             "field": before.get("field") if before is not None and same else None}
     if core:
         store["core_mid_perp"] = core_correction(lattice.mid_g[rows], lattice.component[rows], lattice, m,
                                                  directions_g=basis[rows])

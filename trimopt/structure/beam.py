@@ -43,7 +43,7 @@ the mirrored loads.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -123,6 +123,12 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------------------------------
 # Specification
 # --------------------------------------------------------------------------------------------------
+#: Defaults of :class:`BeamSpec` that ``__post_init__`` turns into arrays: the up direction, and no off-axis
+#: structural points (None: empty arrays).
+_UP_G: Any = (0.0, 0.0, 1.0)
+_NO_POINTS: Any = None
+
+
 @dataclass(frozen=True, eq=False)
 class BeamSpec:
     """Validated description of a clamped beam along an elastic axis.
@@ -174,9 +180,9 @@ class BeamSpec:
     EA: np.ndarray
     mass_per_length: np.ndarray | None = None
     torsional_inertia: np.ndarray | None = None
-    up_g: np.ndarray = (0.0, 0.0, 1.0)
-    point_nodes: np.ndarray | None = None
-    point_offsets_g: np.ndarray | None = None
+    up_g: np.ndarray = _UP_G
+    point_nodes: np.ndarray = _NO_POINTS
+    point_offsets_g: np.ndarray = _NO_POINTS
     source: str | None = None
 
     def __post_init__(self):

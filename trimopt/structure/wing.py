@@ -183,7 +183,7 @@ def wing_beam_spec(
         point_nodes = np.repeat(np.arange(n), pxc.size)
         point_offsets = offsets.reshape(-1, 3)
     else:
-        point_nodes, point_offsets = None, None
+        point_nodes, point_offsets = np.zeros(0, dtype=int), np.zeros((0, 3))  # no off-axis points
     return BeamSpec(nodes_g=nodes, up_g=up_g, point_nodes=point_nodes, point_offsets_g=point_offsets,
                     source=source, **props)
 

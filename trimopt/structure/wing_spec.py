@@ -8,6 +8,7 @@ so that reading an aircraft with a ``[structure]`` table for a rigid trim does n
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from trimopt import tables
 from trimopt.errors import ModelError
@@ -40,7 +41,7 @@ def structure_from_toml(table: dict, surface_names, file=None) -> ElasticWingSpe
     surface = tables.string(table.get("surface", "wing"), file, "structure.surface")
     if surface not in surface_names:
         raise ModelError(f"no lifting surface {surface!r} (have {list(surface_names)})", file, "structure.surface")
-    kw = {}
+    kw: dict[str, Any] = {}
     for key, positive in (("elastic_axis_xc", True), ("EI_flap_root", True), ("stiffness_exponent", False),
                           ("EI_lag_ratio", True), ("GJ_ratio", True), ("EA_ratio", True),
                           ("mass_per_length_root", False)):

@@ -80,7 +80,7 @@ def provenance(case=None, files=()) -> dict:
     paths += [Path(f).resolve() for f in files if Path(f).resolve() not in paths]
     return {"trimopt_version": __version__,
             "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-            "python": platform.python_version(), "casadi": ca.__version__,
+            "python": platform.python_version(), "casadi": getattr(ca, "__version__", "unknown"),
             "input_files": [{"path": str(p), "sha256": file_hash(p)} for p in paths if p.is_file()]}
 
 

@@ -295,10 +295,9 @@ def trimmed_state(case, result, replay_coupling: bool = False) -> TrimmedState:
                                         delta_cp=dcp))
         if replay_coupling:
             coupling.vlm.set_deformation(coupling.corner_displacements(used) if np.any(used) else None)
-        frames = tuple(frames)
         beam = _beam_states(coupling, [res.deflection if s == 1 else res.deflection_port for s in coupling.sides])
         route = "partitioned_linear" if isinstance(coupling.vlm, LinearVLM) else "partitioned"
-        return state_from_loads(route, lattice, deformed, res.loads, qbar, frames, beam,
+        return state_from_loads(route, lattice, deformed, res.loads, qbar, tuple(frames), beam,
                          axis={coupling.surface: np.asarray(coupling.beam.spec.nodes_g)})
     if isinstance(inner, ReducedOrderAeroelastic):
         coupling = inner.coupling

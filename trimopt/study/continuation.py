@@ -73,7 +73,7 @@ def snake(shape: tuple) -> list[tuple]:
     if len(shape) == 1:
         return [(i,) for i in range(shape[0])]
     sub = snake(shape[1:])
-    out = []
+    out: list[tuple] = []
     for i in range(shape[0]):
         out.extend((i,) + s for s in (sub if i % 2 == 0 else sub[::-1]))
     return out

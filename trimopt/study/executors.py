@@ -78,7 +78,7 @@ class PointTask:
 
 
 def _failure(status: str, err: BaseException, t0: float) -> dict:
-    info = {"type": type(err).__name__, "message": str(err)}
+    info: dict[str, str | None] = {"type": type(err).__name__, "message": str(err)}
     if isinstance(err, ModelError):
         info.update(file=err.file, key=err.key)
     elif not isinstance(err, TrimoptError):

@@ -37,7 +37,8 @@ def load_results(paths) -> tuple[list[dict], dict]:
     """
     if isinstance(paths, (str, Path)):
         paths = [paths]
-    records, meta = [], {}
+    records: list[dict] = []
+    meta: dict = {}
     for p in paths:
         stem = results_stem(p, "")
         for rec in load_records(stem):
@@ -172,13 +173,14 @@ def plot_results(records, x: str | None = None, y=None, by: str | None = None, o
     n_failed = 0
     for k, name in enumerate(y):
         ax = axes[k // ncols][k % ncols]
-        failed_label = "failed"
+        failed_label: str | None = "failed"
         for gi, (gkey, recs) in enumerate(groups.items()):
             color = f"C{gi % 10}"
-            ok, bad = [], []
+            ok: list[tuple] = []
+            bad: list[tuple] = []
             for r in recs:
                 xv = record_value(r, x, angular)
-                xv = xticks.index(str(xv)) if categorical_x else _number(xv)
+                xv = xticks.index(str(xv)) if xticks is not None else _number(xv)
                 yv = _number(record_value(r, name, angular))
                 if xv is None:
                     continue
@@ -199,7 +201,7 @@ def plot_results(records, x: str | None = None, y=None, by: str | None = None, o
         ax.set_xlabel(_label(x))
         ax.set_ylabel(_label(name))
         ax.grid(True, alpha=0.3)
-        if categorical_x:
+        if xticks is not None:
             ax.set_xticks(range(len(xticks)), xticks)
         if k == 0 and (by is not None or n_failed):
             ax.legend(fontsize="small")

@@ -76,7 +76,8 @@ def is_retargetable(key: str) -> bool:
 
 def split_overrides(overrides: dict) -> tuple[dict, dict]:
     """``(structural, retargetable)`` parts of a point's overrides."""
-    structural, values = {}, {}
+    structural: dict = {}
+    values: dict = {}
     for key, value in overrides.items():
         (values if is_retargetable(key) else structural)[key] = value
     return structural, values
@@ -155,7 +156,7 @@ class _Entry:
         self.reusable = (setup is not None and not case.model.expensive and not problem.has_surrogate
                          and not aero.coupled and _matches(problem, setup))
         # defaults that follow the condition but not retarget: freeze the condition then
-        self.condition_fixed = self.reusable and (
+        self.condition_fixed = self.reusable and setup is not None and (
             "V" in problem.trim_inputs or ("thrust" in problem.trim_inputs and "thrust" in setup.bounds))
 
     def accepts(self, setup: PointSetup) -> bool:

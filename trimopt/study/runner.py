@@ -102,7 +102,7 @@ class SweepSummary:
     @property
     def iterations_saved(self) -> int | None:
         """Cold minus warm iterations over the compared points (None without a cold reference)."""
-        if self.iterations_cold is None:
+        if self.iterations_cold is None or self.iterations_warm_compared is None:
             return None
         return self.iterations_cold - self.iterations_warm_compared
 
@@ -539,8 +539,8 @@ def format_summary(summary: SweepSummary) -> str:
     s = summary
     lines = [f"sweep {s.name!r}: {s.n_ok}/{s.n_points} points trimmed, {s.n_failed} failed "
              f"({s.n_run} solved now, {s.n_resumed} resumed; {s.executor}, {s.workers} worker(s), {s.chunks} chunk(s))"]
-    if s.iterations_cold is not None:
-        saved = s.iterations_saved
+    saved = s.iterations_saved
+    if s.iterations_cold is not None and saved is not None:
         pct = 100.0 * saved / s.iterations_cold if s.iterations_cold else 0.0
         lines.append(f"iterations: {s.iterations_warm_compared} with warm starts vs {s.iterations_cold} cold "
                      f"(saved {saved}, {pct:.0f}%; {s.n_warm} warm-started points)")

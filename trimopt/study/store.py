@@ -198,7 +198,9 @@ class ResultStore:
     def __init__(self, stem, meta: dict, resume: bool = False, overwrite: bool = False, fsync: bool = True):
         self.paths = result_paths(stem)
         self.fsync = fsync
-        self._fd_jsonl = self._fd_csv = self._fd_lock = None
+        self._fd_jsonl: int | None = None
+        self._fd_csv: int | None = None
+        self._fd_lock: int | None = None
         folder = self.paths["jsonl"].parent
         try:
             folder.mkdir(parents=True, exist_ok=True)
@@ -302,6 +304,8 @@ class ResultStore:
         point = int(record["point"])
         if point in self.done:
             return
+        if self._fd_jsonl is None or self._fd_csv is None:
+            raise ModelError("the results are closed: nothing more can be appended", self.paths["jsonl"])
         for fd, name, line in ((self._fd_jsonl, "jsonl", json.dumps(record, allow_nan=True) + "\n"),
                                (self._fd_csv, "csv", _csv_line(csv_row(record, self.columns, self.angular)))):
             try:
@@ -351,7 +355,7 @@ def load_records(path) -> list[dict]:
     records, _ = read_jsonl(paths["jsonl"])
     if not records and not paths["jsonl"].exists():
         raise ModelError("results file not found", paths["jsonl"])
-    unique = {}
+    unique: dict[int, dict] = {}
     for rec in records:
         unique.setdefault(int(rec["point"]), rec)
     return [unique[k] for k in sorted(unique)]

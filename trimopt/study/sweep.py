@@ -372,7 +372,8 @@ def expand(spec: SweepSpec) -> list[Point]:
         indices = [(i,) * len(spec.parameters) for i in range(spec.n_points)]
     else:
         indices = list(itertools.product(*(range(len(p.values)) for p in spec.parameters)))
-    points, cache = [], {}
+    points: list[Point] = []
+    cache: dict = {}
     for k, idx in enumerate(indices):
         values = {p.name: p.values[i] for p, i in zip(spec.parameters, idx)}
         over = dict(spec.overrides)

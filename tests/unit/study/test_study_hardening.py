@@ -147,3 +147,16 @@ def test_input_files_include_files_named_in_the_model(tmp_path):
     found = set()
     _referenced_files(data, tmp_path, found)
     assert found == {(tmp_path / "root.dat").resolve(), (tmp_path / "tip.dat").resolve()}
+
+
+def test_append_after_close_names_the_results(tmp_path):
+    """A record appended to closed results is a ModelError naming the JSON-lines file (was a TypeError on the
+    closed descriptor); the results written before stay as they were."""
+    stem = tmp_path / "run"
+    store = ResultStore(stem, meta())
+    store.append({"point": 0, "parameters": {"mach": 0.5}, "success": True, "status": "ok", "message": ""})
+    store.close()
+    with pytest.raises(ModelError, match="results are closed") as info:
+        store.append({"point": 1, "parameters": {"mach": 0.6}, "success": True, "status": "ok", "message": ""})
+    assert str(result_paths(stem)["jsonl"]) in str(info.value)
+    assert len(result_paths(stem)["jsonl"].read_text().splitlines()) == 1

@@ -115,7 +115,7 @@ def read_airfoil_file(path: Path, file=None, line=None):
         text = Path(path).read_text(errors="replace").splitlines()
     except OSError as err:
         raise ModelError(f"cannot read airfoil file {str(path)!r}: {err}", file, where) from err
-    rows = []
+    rows: list[list[float]] = []
     for k, raw in enumerate(text):
         s = raw.split("!")[0].split("#")[0].strip()
         if not s:

@@ -19,6 +19,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -125,11 +126,11 @@ class AVLCase:
     name: str
     index: int
     model: AVLFlightModel
-    condition: object
-    problem: object
+    condition: FlightCondition
+    problem: TrimProblem | None
     solver: str
-    newton: object
-    ipopt: object
+    newton: NewtonOptions
+    ipopt: IpoptOptions
     mach: float
     setup: str
     cdo: float
@@ -474,7 +475,7 @@ def avl_case(aircraft, run_file, index: int | None = None, setup: str = "run", s
     condition = FlightCondition(altitude=float("nan"), V=float(V), rho=float(P.rho), a=float(a_sound), g=float(P.g))
     problem = (TrimProblem(model, condition, inputs, targets, fixed=fixed, initial=initial, source=str(f))
                if inputs else None)
-    newton_kw = {} if jacobian is None else {"jacobian": jacobian}
+    newton_kw: dict[str, Any] = {} if jacobian is None else {"jacobian": jacobian}
     return AVLCase(path=f, name=case.name, index=case.index, model=model, condition=condition, problem=problem,
                    solver=solver, newton=NewtonOptions(**newton_kw), ipopt=IpoptOptions(), mach=P.mach, setup=setup,
                    cdo=P.cdo, avl_controls=t2a, avl_signs=csign, notes=notes,

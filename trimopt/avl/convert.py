@@ -385,7 +385,9 @@ def model_data(geom: AVLGeometry, mass: AVLMass | None = None, camber_dir: str =
     units = mass.units if mass is not None else AVLUnits()
     L = units.length
     cmap = control_name_map(geom.control_names(), file)
-    surfaces, tables, line_of = [], {}, {}
+    surfaces: list = []
+    tables: dict = {}
+    line_of: dict = {}
     used_names: set = set()
     components = {}
     cdcl_of: dict = {}

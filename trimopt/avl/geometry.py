@@ -25,6 +25,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -184,6 +185,11 @@ class _Cursor:
         self.sec: AVLSection | None = None
         self.body: AVLBody | None = None
 
+    @property
+    def geometry(self) -> AVLGeometry:
+        """The geometry being read (made with the header, before any keyword is read)."""
+        return cast(AVLGeometry, self.geom)
+
     def next(self, what: str):
         """(line number, text) of the next line; ModelError naming ``what`` at the end of the file."""
         if self.pos >= len(self.lines):
@@ -258,7 +264,7 @@ def _surface(c: _Cursor, n, t):
         raise ModelError(f"Cspace must lie in [-3, 3], got {vals[1]}", c.path, f"line {ln}")
     nspan, sspace = _spacing_pair(vals, c.path, ln, "SURFACE")
     c.surf = AVLSurface(name=name.strip(), nchord=nchord, cspace=vals[1], nspan=nspan, sspace=sspace, line=n)
-    c.geom.surfaces.append(c.surf)
+    c.geometry.surfaces.append(c.surf)
     c.sec = c.body = None
 
 
@@ -266,7 +272,7 @@ def _body(c: _Cursor, n, t):
     _, name = c.next("body name")
     _, vals = c.numbers("Nbody Bspace", 1, 2)
     c.body = AVLBody(name=name.strip(), line=n, nbody=int(vals[0] + 0.001), bspace=vals[1] if len(vals) > 1 else 0.0)
-    c.geom.bodies.append(c.body)
+    c.geometry.bodies.append(c.body)
     c.surf = c.sec = None
 
 
@@ -283,7 +289,7 @@ def _yduplicate(c: _Cursor, n, t):
     surf = c.surface(n, "YDUPLICATE")
     _, (surf.ydup,) = c.numbers("YDUPLICATE Ydupl", 1, 1)
     surf.ydup_line = n
-    if c.geom.iysym != 0 and surf.ydup == 0.0:
+    if c.geometry.iysym != 0 and surf.ydup == 0.0:
         raise ModelError("YDUPLICATE 0.0 together with IYsym != 0: use one or the other (as AVL)", c.path,
                          f"line {n}")
 
@@ -414,7 +420,7 @@ def _control(c: _Cursor, n, t):
 
 def _design(c: _Cursor, n, t):
     _, t2 = c.next("design variable data")
-    c.geom.ignored.append(f"line {n}: DESIGN {t2.split()[0]}")
+    c.geometry.ignored.append(f"line {n}: DESIGN {t2.split()[0]}")
     warn_line(f"DESIGN variable {t2.split()[0]!r} is not supported (ignored)", c.path, n)
 
 
@@ -455,7 +461,7 @@ def read_avl(path) -> AVLGeometry:
         handler = _HANDLERS.get(key) or (_BODY_ONLY.get(key) if c.body is not None else None)
         if handler is None or (c.body is not None and key not in ("SURF", "BODY", "YDUP", "SCAL", "TRAN", "BFIL",
                                                                  "AFIL", "BSEC")):
-            c.geom.ignored.append(f"line {n}: {t}")
+            c.geometry.ignored.append(f"line {n}: {t}")
             warn_line(f"unrecognised line ignored: {t!r}", path, n)
             continue
         handler(c, n, t)

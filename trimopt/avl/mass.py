@@ -171,10 +171,10 @@ def read_mass(path) -> AVLMass:
                 raise ModelError(f"unknown parameter {key!r}; expected Lunit, Munit, Tunit, g or rho", path,
                                  f"line {n}")
             continue
-        v = np.zeros(10)
+        item = np.zeros(10)
         vals = floats(t, path, n, "mass item 'mass x y z [Ixx Iyy Izz [Ixy Ixz Iyz]]'", 4, 10)
-        v[: len(vals)] = vals
-        items.append((fac * v + add, n))
+        item[: len(vals)] = vals
+        items.append((fac * item + add, n))
     if lunit[0] == "Lunit" or munit[0] == "Munit" or tunit[0] == "Tunit":
         missing = [k for k, u in (("Lunit", lunit), ("Munit", munit), ("Tunit", tunit)) if u[0] == k[0] + "unit"]
         warn_line(f"{', '.join(missing)} not given: taken as 1 m / 1 kg / 1 s", path, None, AVLWarning)
@@ -208,7 +208,7 @@ def read_mass(path) -> AVLMass:
     gee = None if g_raw is None else g_raw[0] * units.named_length / units.named_time**2
     rho = None if rho_raw is None else rho_raw[0] * units.named_mass / units.named_length**3
     for val, raw in ((gee, g_raw), (rho, rho_raw)):
-        if val is not None and val <= 0.0:
+        if val is not None and raw is not None and val <= 0.0:
             raise ModelError("g and rho must be positive", path, f"line {raw[1]}")
     return AVLMass(mass=total * units.mass, cg_g=cg * units.length, inertia_g=I_g,
                    inertia_b=inertia_geometry_to_body(I_g), g=gee, rho=rho, units=units, n_items=len(items),

@@ -32,7 +32,8 @@ def avl_span_distribution(surf, eta_sec: np.ndarray, file=None):
     if surf.nspan:
         ypt, ycp = avl_span_spacing(surf.nspan, surf.sspace)
         return snap_to_sections(ypt, ycp, eta_sec, what=f"surface {surf.name!r}", file=file, key=f"line {surf.line}")
-    nodes, cps = [np.array([0.0])], []
+    nodes: list[np.ndarray] = [np.array([0.0])]
+    cps: list[np.ndarray] = []
     for i in range(k - 1):
         sec = surf.sections[i]
         lo, hi = eta_sec[i], eta_sec[i + 1]

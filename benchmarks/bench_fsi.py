@@ -117,6 +117,10 @@ def iteration_cost(repeat: int = 7):
           f"coupling iterations after {cs.get('predictor_solves', 0)} linear-predictor solves; alpha to {da:.1e} "
           f"rad)   ratio {ratio(3, 1):5.2f} (goal <= 5)")
     floor = float(np.median([(r[0] + r[7]) / r[0] for r in rounds]))
+    ok = all(r[5].success and r[6].success for r in rounds)
+    if not ok:  # a failed trim's time is no figure of the goal
+        print("  (a nested or simultaneous trim failed in some round: the goals are not recorded)")
+        return
     record("coupling iteration / (influence build + LU)", ratio(4, 0), 1.3, bound=floor,
            bound_kind="floor with exact forces")
     record("partitioned elastic trim / rigid trim, nested", ratio(2, 1), 5.0)

@@ -48,8 +48,8 @@ def table(records=None) -> str:
     for r in rows:
         met = r["measured"] <= r["limit"] if r["at_most"] else r["measured"] >= r["limit"]
         sign = "<=" if r["at_most"] else ">="
-        bound = "" if r["bound"] is None else f"{r['bound']:.2f}{r['unit']} ({r['bound_kind']})"
-        lines.append(f"{r['goal']:<{width}}  {r['measured']:8.2f}{r['unit']:<1}  {sign}{r['limit']:5.2f}{r['unit']:<1}  "
+        bound = "" if r["bound"] is None else f"{r['bound']:.3f}{r['unit']} ({r['bound_kind']})"
+        lines.append(f"{r['goal']:<{width}}  {r['measured']:8.3f}{r['unit']:<1}  {sign}{r['limit']:5.2f}{r['unit']:<1}  "
                      f"{'yes' if met else 'no':>3}  {bound}")
     return "\n".join(lines)
 

@@ -17,7 +17,7 @@ HERE = Path(__file__).resolve().parent
 
 def main(argv=None) -> int:
     names = (argv if argv is not None else sys.argv[1:]) or None
-    failed = 0
+    failed: list[str] = []
     for path in sorted(HERE.glob("bench_*.py")):
         if names and path.stem not in names and path.stem.removeprefix("bench_") not in names:
             continue
@@ -29,14 +29,16 @@ def main(argv=None) -> int:
             spec.loader.exec_module(module)
             module.main()
         except Exception:  # noqa: BLE001 - a broken benchmark must not hide the others
-            failed += 1
+            failed.append(path.stem)
             traceback.print_exc()
         print(f"--- {path.stem}: {time.perf_counter() - t0:.1f} s", flush=True)
     from goals import table
 
     summary = table()
-    if summary:
+    if summary or failed:
         print("\n=== goals of issue 15, as this run measured them ===\n" + summary, flush=True)
+    if failed:
+        print(f"not measured (the benchmark failed, see above): the goals of {', '.join(failed)}", flush=True)
     return 1 if failed else 0
 
 

@@ -68,7 +68,7 @@ def _feed(h, obj) -> None:
     elif dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         h.update(f"dataclass:{type(obj).__module__}.{type(obj).__qualname__}(".encode())
         for f in dataclasses.fields(obj):
-            if not f.init:  # derived from the others on construction
+            if f.metadata.get("derived"):  # computed from the other fields on construction
                 continue
             h.update(f"{f.name}=".encode())
             _feed(h, getattr(obj, f.name))

@@ -47,12 +47,15 @@ def idle_cpus() -> int:
     return _IDLE[0]
 
 
+def requested_threads() -> int | None:
+    """``TRIMOPT_NUM_THREADS`` when it is set to a positive integer, else None."""
+    env = os.environ.get("TRIMOPT_NUM_THREADS", "")
+    return int(env) if env.isdigit() and int(env) > 0 else None
+
+
 def vlm_threads() -> int:
     """Threads of the VLM block pool: ``TRIMOPT_NUM_THREADS`` if set, else :func:`idle_cpus`, ≤ 8."""
-    env = os.environ.get("TRIMOPT_NUM_THREADS", "")
-    if env.isdigit() and int(env) > 0:
-        return min(int(env), MAX_VLM_THREADS)
-    return min(idle_cpus(), MAX_VLM_THREADS)
+    return min(requested_threads() or idle_cpus(), MAX_VLM_THREADS)
 
 
 @contextmanager
@@ -72,4 +75,5 @@ def limit_threads(n: int) -> None:
     _PROCESS_LIMIT[:] = [threadpool_limits(limits=n, user_api="blas")]
 
 
-__all__ = ["MAX_VLM_THREADS", "available_cpus", "idle_cpus", "limit_threads", "single_threaded_blas", "vlm_threads"]
+__all__ = ["MAX_VLM_THREADS", "available_cpus", "idle_cpus", "limit_threads", "requested_threads", "single_threaded_blas",
+           "vlm_threads"]

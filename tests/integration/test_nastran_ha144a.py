@@ -181,6 +181,10 @@ def test_partitioned_loop_is_the_aircraft_loop(model):
     with pytest.raises(CouplingError, match="SOL 144 coupling loop diverged") as err:
         CouplingLoop(sol, 5000.0, "restrained", PartitionedOptions(acceleration="none")).solve(x)
     assert len(err.value.history) >= 2
+    capped = CouplingLoop(sol, 1200.0, "unrestrained", PartitionedOptions(max_iterations=2))
+    with pytest.raises(CouplingError, match="did not converge in 2 coupling iterations"):
+        capped.solve(x)
+    assert (capped.n_loops, capped.n_iterations) == (0, 2)  # a failed loop's solves count, as the aircraft's
     # IQN-ILS solves the linear coupled problem whatever its stability: above q_D it finds the (unstable)
     # monolithic solution; static divergence is the trim's precheck (test_trim_above_divergence_is_refused)
     above = CouplingLoop(sol, 5000.0, "restrained").solve(x)

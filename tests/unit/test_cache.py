@@ -50,6 +50,25 @@ def test_key_follows_every_input(transport):
     assert len({key, *others}) == 6
 
 
+def test_key_of_a_lattice_is_its_arguments(transport):
+    """A lattice's key hashes the fields it was built from, not the arrays derived from them on construction
+    (fields marked ``derived``: 22, among them mid_g and normal_g): a changed derived array keeps the key, a
+    changed argument (a camber slope) does not; and every field that is not derived is an argument."""
+    import copy
+    import dataclasses
+
+    lat, _ = transport
+    derived = [f.name for f in dataclasses.fields(lat) if f.metadata.get("derived")]
+    assert len(derived) == 22 and {"mid_g", "normal_g", "strip_area"} <= set(derived)
+    assert all(f.init for f in dataclasses.fields(lat) if not f.metadata.get("derived"))
+    key = cache.fingerprint("k", "code", lat)
+    other = copy.copy(lat)
+    object.__setattr__(other, "mid_g", lat.mid_g + 1.0)
+    assert cache.fingerprint("k", "code", other) == key
+    object.__setattr__(other, "camber_slope", lat.camber_slope + 1e-9)
+    assert cache.fingerprint("k", "code", other) != key
+
+
 def test_source_hash_changes_with_the_text(tmp_path):
     a, b = tmp_path / "a.py", tmp_path / "b.py"
     a.write_text("x = 1\n")

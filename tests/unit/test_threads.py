@@ -60,3 +60,19 @@ def test_threads_option_limits_the_process(monkeypatch, root):
             limit.restore_original_limits()
         threads._PROCESS_LIMIT.clear()
         os.environ.pop("TRIMOPT_NUM_THREADS", None)
+
+
+def test_environment_thread_limit_holds_for_commands(monkeypatch, root):
+    """Without --threads, ``TRIMOPT_NUM_THREADS=1`` set by the user holds for a command (was overridden by the
+    idle CPUs): the VLM pool and BLAS stay at one thread."""
+    import trimopt.cli
+
+    monkeypatch.setenv("TRIMOPT_NUM_THREADS", "1")
+    monkeypatch.setattr(trimopt.cli, "idle_cpus", lambda: 2)  # an idle machine: the CPUs would be 2
+    try:
+        assert main(["trim", str(root / "models/cases/linear_cruise.toml"), "--quiet"]) == 0
+        assert os.environ["TRIMOPT_NUM_THREADS"] == "1" and all(n == 1 for n in _blas_threads())
+    finally:
+        for limit in threads._PROCESS_LIMIT:
+            limit.restore_original_limits()
+        threads._PROCESS_LIMIT.clear()

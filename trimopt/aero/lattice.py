@@ -252,6 +252,8 @@ def _mesh_half(surface: LiftingSurface, input_names: tuple[str, ...]):
 
 #: The default of the optional array fields of :class:`Lattice`: filled by ``__post_init__``.
 _FILLED: Any = None
+#: Field metadata of what ``__post_init__`` derives from the arguments (the cache fingerprint leaves it out).
+_DERIVED = {"derived": True}
 
 
 @dataclass(frozen=True, eq=False)
@@ -339,28 +341,28 @@ class Lattice:
     sees_freestream: np.ndarray = field(default=_FILLED)
     sheds_wake: np.ndarray = field(default=_FILLED)
     # derived on construction (__post_init__; not arguments, not compared or hashed: see the docstring)
-    vortex_a_g: np.ndarray = field(init=False, repr=False)
-    vortex_b_g: np.ndarray = field(init=False, repr=False)
-    mid_g: np.ndarray = field(init=False, repr=False)
-    control_g: np.ndarray = field(init=False, repr=False)
-    normal_g: np.ndarray = field(init=False, repr=False)
-    area: np.ndarray = field(init=False, repr=False)
-    span_width: np.ndarray = field(init=False, repr=False)
-    strip_surface: np.ndarray = field(init=False, repr=False)
-    strip_area: np.ndarray = field(init=False, repr=False)
-    strip_width: np.ndarray = field(init=False, repr=False)
-    strip_chord: np.ndarray = field(init=False, repr=False)
-    strip_center_g: np.ndarray = field(init=False, repr=False)
-    strip_normal_g: np.ndarray = field(init=False, repr=False)
-    strip_te_a_g: np.ndarray = field(init=False, repr=False)
-    strip_te_b_g: np.ndarray = field(init=False, repr=False)
-    strip_cd0: np.ndarray = field(init=False, repr=False)
-    strip_cd2: np.ndarray = field(init=False, repr=False)
-    strip_side: np.ndarray = field(init=False, repr=False)
-    strip_load: np.ndarray = field(init=False, repr=False)
-    strip_local_drag: np.ndarray = field(init=False, repr=False)
-    strip_quarter_g: np.ndarray = field(init=False, repr=False)
-    strip_cp_fraction: np.ndarray = field(init=False, repr=False)
+    vortex_a_g: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    vortex_b_g: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    mid_g: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    control_g: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    normal_g: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    area: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    span_width: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_surface: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_area: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_width: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_chord: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_center_g: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_normal_g: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_te_a_g: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_te_b_g: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_cd0: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_cd2: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_side: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_load: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_local_drag: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_quarter_g: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
+    strip_cp_fraction: np.ndarray = field(init=False, repr=False, metadata=_DERIVED)
 
     def __post_init__(self):
         n = self.corners_g.shape[0]

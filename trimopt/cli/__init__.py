@@ -17,7 +17,7 @@ import trimopt
 from trimopt.cli.arguments import EPILOG, positive_int
 from trimopt.cli.commands import add_commands
 from trimopt.cli.common import dispatch
-from trimopt.threads import idle_cpus, limit_threads
+from trimopt.threads import idle_cpus, limit_threads, requested_threads
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -27,7 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"trimopt {trimopt.__version__}")
     parser.add_argument("--threads", type=positive_int, metavar="N",
-                        help="threads of this command: VLM kernel pool and BLAS (default: the CPUs available)")
+                        help="threads of this command: VLM kernel pool and BLAS (default: TRIMOPT_NUM_THREADS "
+                             "if set, else the CPUs other work leaves idle)")
     sub = parser.add_subparsers(dest="command", required=True)
     add_commands(sub)
     return parser
@@ -37,9 +38,10 @@ def main(argv=None) -> int:
     """Entry point of the ``trimopt`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    # the VLM pool and BLAS: --threads N, else the CPUs that other work leaves idle (on a busy core a
-    # second BLAS or pool thread only slows both: 1.24x the single-threaded time with one core busy)
-    limit_threads(args.threads or idle_cpus())
+    # the VLM pool and BLAS: --threads N, else TRIMOPT_NUM_THREADS when set, else the CPUs that other work
+    # leaves idle (on a busy core a second BLAS or pool thread only slows both: 1.24x the single-threaded
+    # time with one core busy)
+    limit_threads(args.threads or requested_threads() or idle_cpus())
     return dispatch(args)
 
 

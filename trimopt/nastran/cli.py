@@ -88,8 +88,9 @@ def monitor(case, x) -> dict:
 
 
 def coupling_counts(case) -> dict | None:
-    """The partitioned route's loop counts (``fsi_solves``, ``coupling_iterations``, ``acceleration``, as the
-    aircraft routes report theirs); None on the ROM route."""
+    """The partitioned route's loop counts (``fsi_solves``: converged loop solves, ``coupling_iterations``: the
+    aerodynamic solves of all loops, failed ones included, as the aircraft routes count them;
+    ``acceleration``); None on the ROM route and for the rigid aircraft (no loop)."""
     fn = getattr(case.flight, "_fn", None)
     loop = getattr(fn, "loop", None)
     if loop is None:

@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from trimopt.aero.base import callback_error_pending, keep_callback_error
-from trimopt.errors import ModelError, TrimoptError
+from trimopt.errors import CouplingError, ModelError, TrimoptError
 from trimopt.fsi.iteration import CouplingOptions, LoopMemory, SolvedStates, fixed_point
 from trimopt.nastran.aero import ACCEL_LABELS
 
@@ -250,8 +250,12 @@ class CouplingLoop:
             L = self.loads.loads_x(x)
             return L.coefficients, self.structure.solve_point_forces(L.panel_force_g).u_a, None
 
-        loop = fixed_point(exchange, u, self._coupling, self.memory, given_start=u0 is not None,
-                           tol_relative=self.options.tol, name="the SOL 144 coupling loop", unit="")
+        try:
+            loop = fixed_point(exchange, u, self._coupling, self.memory, given_start=u0 is not None,
+                               tol_relative=self.options.tol, name="the SOL 144 coupling loop", unit="")
+        except CouplingError as err:  # the failed loop's aerodynamic solves count too (as the aircraft loop's)
+            self.n_iterations += len(err.history)
+            raise
         u, iterations = loop.u, len(loop.history)
         self.loads.set_deformation(self.structure.corner_displacements(u))
         L = self.loads.loads_x(x)

@@ -235,6 +235,16 @@ def test_cli_trim_json(tmp_path):
     assert "120" in d["monitor"]["tip_displacement"]
 
 
+def test_cli_refuses_set_for_a_deck(tmp_path, capsys):
+    """``--set`` does not apply to a deck: exit 2 naming the file and the flag (it was ignored silently)."""
+    from trimopt.cli import main
+
+    for command in ("trim", "derivatives"):
+        assert main([command, str(DECK), "--subcase", "1", "--set", "partitioned.max_iterations=2", "-q"]) == 2
+        err = capsys.readouterr().err
+        assert "--set applies to case files" in err and str(DECK.name) in err
+
+
 def test_cli_partitioned_rigid_ipopt(tmp_path):
     from trimopt.cli import main
 

@@ -31,6 +31,9 @@ def is_nastran(path) -> bool:
 
 
 def _load(args):
+    if getattr(args, "set", None):  # would otherwise be ignored silently
+        raise ModelError("--set applies to case files (TOML), not to Nastran decks: edit the deck (its TRIM card) "
+                         "or choose the model with --variant / --route / --rigid", args.case, "--set")
     if getattr(args, "output", None):
         check_writable(args.output)  # before the solve (issue 13)
     model = read_bdf(args.case)

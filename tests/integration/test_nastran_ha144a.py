@@ -253,7 +253,8 @@ def test_cli_partitioned_rigid_ipopt(tmp_path):
                  "-o", str(out)]) == 0
     d = json.loads(out.read_text())
     assert d["nastran"]["ELEV"] == pytest.approx(REF["trim"]["subcase1"]["ELEV"], rel=0.01)
-    assert d["coupling"]["acceleration"] == "iqn-ils" and d["coupling"]["coupling_iterations"] >= d["coupling"]["fsi_solves"] > 0
+    c = d["extra"]["coupling"]  # where the aircraft routes write theirs
+    assert c["acceleration"] == "iqn-ils" and c["coupling_iterations"] >= c["fsi_solves"] > 0
     assert main(["trim", str(DECK), "--subcase", "1", "--rigid", "-q", "-o", str(out)]) == 0
     assert json.loads(out.read_text())["variant"] == "rigid"
 

@@ -27,7 +27,7 @@ the aerodynamic coefficients ``CX CY CZ CMX CMY CMZ`` in RCSID axes about its or
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
@@ -250,10 +250,14 @@ class Sol144Aero(AeroModelBase):
         return float(self._qd)
 
     def stats(self) -> dict:
-        out = {"loads_evaluations": self.n_loads_evaluations}
+        """Counts so far: loads evaluations; on the partitioned route also ``fsi_solves`` (converged loop solves),
+        ``coupling_iterations`` (aerodynamic solves of every loop, failed ones included) and the loop's
+        ``acceleration``, under the aircraft routes' names."""
+        out: dict = {"loads_evaluations": self.n_loads_evaluations}
         loop = getattr(self._fn, "loop", None)
         if loop is not None:
-            out.update(coupling_loops=int(loop.n_loops), coupling_iterations=int(loop.n_iterations))
+            out.update(fsi_solves=int(loop.n_loops), coupling_iterations=int(loop.n_iterations),
+                       acceleration=loop.options.acceleration)
         return out
 
 
@@ -320,8 +324,18 @@ class Sol144Case:
         return f"{self.model.source} subcase {self.subcase}"
 
     def run(self, solver: str | None = None, callback=None, z0=None) -> TrimResult:
-        """Trim with ``solver`` (default the case's: bounded SVD Newton)."""
-        return solve_trim(self.problem, solver or self.solver, callback=callback, z0=z0)
+        """Trim with ``solver`` (default the case's: bounded SVD Newton); on the partitioned route the loop's
+        counts of this trim are ``extra["coupling"]`` (``fsi_solves``, ``coupling_iterations``, ``acceleration``),
+        as on the aircraft routes."""
+        aero = self.flight.aero
+        before = aero.stats()
+        result = solve_trim(self.problem, solver or self.solver, callback=callback, z0=z0)
+        if aero.coupled:
+            after = aero.stats()
+            coupling = {k: after[k] - before.get(k, 0) for k in ("fsi_solves", "coupling_iterations")}
+            result = replace(result, extra={**result.extra,
+                                                        "coupling": {**coupling, "acceleration": after["acceleration"]}})
+        return result
 
 
 def condition_for(trim, aunits: float) -> FlightCondition:

@@ -90,18 +90,6 @@ def monitor(case, x) -> dict:
     return out
 
 
-def coupling_counts(case) -> dict | None:
-    """The partitioned route's loop counts (``fsi_solves``: converged loop solves, ``coupling_iterations``: the
-    aerodynamic solves of all loops, failed ones included, as the aircraft routes count them;
-    ``acceleration``); None on the ROM route and for the rigid aircraft (no loop)."""
-    fn = getattr(case.flight, "_fn", None)
-    loop = getattr(fn, "loop", None)
-    if loop is None:
-        return None
-    return {"fsi_solves": loop.n_loops, "coupling_iterations": loop.n_iterations,
-            "acceleration": loop.options.acceleration}
-
-
 def _write(payload, path):
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
@@ -127,7 +115,7 @@ def trim(args) -> int:
     solver = getattr(args, "solver", None) or case.solver
     result = case.run(solver)
     values = nastran_values(case, result)
-    coupling = coupling_counts(case)
+    coupling = result.extra.get("coupling")  # the partitioned route's loop counts (Sol144Case.run)
     quiet = getattr(args, "quiet", False)
     if not quiet:
         out = sys.stdout
@@ -149,7 +137,7 @@ def trim(args) -> int:
         payload = result.to_dict()
         payload.update(model=model.source, subcase=sub, trim=case.trim.tid, variant=case.variant, route=case.route,
                        mach=case.trim.mach, dynamic_pressure=case.trim.q, units="as in the deck",
-                       nastran=values, monitor=monitor(case, z) if result.success else None, coupling=coupling)
+                       nastran=values, monitor=monitor(case, z) if result.success else None)
         _write(payload, args.output)
     return EXIT_OK if result.success else EXIT_FAILED
 

@@ -217,7 +217,7 @@ class AeroCallback(ca.Callback):
         ca.Callback.__init__(self)
         self._evaluate, self._jacobian_blocks = evaluate, jacobian
         self._sizes = (len(STATE_NAMES), int(n_controls), 1, 1)
-        self._jac = None
+        self._jac: _AeroJacobianCallback | None = None
         self.construct(name, dict(opts or {}))
 
     def get_n_in(self):

@@ -416,7 +416,7 @@ class Lattice:
         n_s = int(s.max()) + 1
         strip_area = np.bincount(s, area, minlength=n_s)
         center = np.stack([np.bincount(s, area * (0.5 * (A + B))[:, i], n_s) for i in range(3)], -1)
-        center /= strip_area[:, None]
+        center = center / strip_area[:, None]
         nrm = _unit(np.stack([np.bincount(s, area * normal[:, i], n_s) for i in range(3)], -1))
         last = np.zeros(len(s), dtype=bool)
         last[:-1] = s[1:] != s[:-1]

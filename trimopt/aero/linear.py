@@ -17,6 +17,7 @@ subsonic and below the drag rise); a case outside it is warned about (:meth:`Lin
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 
@@ -105,7 +106,7 @@ class LinearAero(AeroModelBase):
         delta = {name: controls[i] for i, name in enumerate(self.control_names)}
 
         def linear(coeff):
-            expr = 0
+            expr: Any = 0  # a number or a CasADi expression
             for t in _STATE_TERMS[coeff]:
                 expr += d.get(coeff + "0") if t == "0" else d.get(f"{coeff}_{t}") * variables[t]
             for name, value in delta.items():

@@ -474,7 +474,7 @@ class CallbackVLM(LatticeProvider):
         self._init_lattice(lattice, reference, control_names, rotate_geometry, rho, fd_method, fd_step,
                            cache_size, name)
         self.n_matrix_builds = 0
-        self._last_system = None
+        self._last_system: VLMSystem | None = None
 
     def set_deformation(self, dx_corners_g=None):
         """As :meth:`LatticeProvider.set_deformation`; also drops the factored systems of the old shape."""

@@ -305,7 +305,7 @@ def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file):
             g = -sgn * gain if reflect else gain
             rows.append(dict(i=i, xh=xh, gain=g, line=cl_.line, h=h, axis=g * h))
         # merge adjacent intervals with equal hinge, gain and axis
-        merged = []
+        merged: list[dict] = []
         for r in rows:
             last = merged[-1] if merged else None
             if (last and last["i1"] == r["i"] and last["xh"] == r["xh"] and last["gain"] == r["gain"]

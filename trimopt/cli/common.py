@@ -182,7 +182,7 @@ def print_summary(result: TrimResult, problem, stream):
 def print_derivatives(d, stream):
     """Stability and control derivatives as a table (per rad; rates non-dimensional)."""
     print("\nstability and control derivatives (per rad, rates non-dimensional):", file=stream)
-    rows = {}
+    rows: dict[str, dict] = {}
     for key, value in d.values.items():
         coeff, var = key.split("_", 1)
         rows.setdefault(var, {})[coeff] = value

@@ -20,8 +20,19 @@ from trimopt.cli.common import write_json, write_result_json
 from trimopt.errors import ModelError, TrimoptError
 from trimopt.plots import plot_section_loads, save_figure
 from trimopt.post.output import UNITS, provenance, write_result_csv, write_section_loads_csv
-from trimopt.post.state import trimmed_state
+from trimopt.post.state import TrimmedState, trimmed_state
 from trimopt.post.vtk import write_vtk
+
+
+def _write_section_loads(target, case, state: TrimmedState, result, quiet: bool) -> None:
+    """One ``--section-loads`` file: CSV, or a figure by its suffix."""
+    if str(target).lower().endswith(".csv"):
+        write_section_loads_csv(target, state.sections, {"case": case.path, "route": state.route,
+                                                         "trimopt": provenance()["trimopt_version"]})
+        if not quiet:
+            print(f"wrote {target}")
+    else:
+        _plot_sections(target, case, state, result, quiet=quiet)
 
 
 def write_trim_outputs(result, case, args, derivatives=None):
@@ -49,17 +60,12 @@ def write_trim_outputs(result, case, args, derivatives=None):
                 result = dataclasses.replace(result, extra={**result.extra, "loads": state.summary()})
             write_result_json(result, case, args.output, derivatives=derivatives)
             add_context(args.output, case)
-    for target in (args.section_loads or ()) if state is not None else ():
-        if str(target).lower().endswith(".csv"):
-            write_section_loads_csv(target, state.sections, {"case": case.path, "route": state.route,
-                                                             "trimopt": provenance()["trimopt_version"]})
-            if not args.quiet:
-                print(f"wrote {target}")
-        else:
-            _plot_sections(target, case, state, result, quiet=args.quiet)
+    if state is not None:
+        for target in args.section_loads or ():
+            _write_section_loads(target, case, state, result, quiet=args.quiet)
     if requested and state is None:
         raise failure if failure is not None else TrimoptError("no loads at the returned point")
-    if args.vtk:
+    if args.vtk and state is not None:  # (a state: requested above)
         files = write_vtk(args.vtk, state, name=case.path.stem)
         if not args.quiet:
             print(f"wrote {len(files)} ParaView files to {args.vtk}/ ({case.path.stem}_lattice.vtu"

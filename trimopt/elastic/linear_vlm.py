@@ -120,7 +120,7 @@ class LinearVLM:
             if nc else np.zeros((0, n, 6))
         self.r_mid = lat.mid_g - r0
         self.strip_area_S = lat.strip_area / ref.S
-        self._dx = None
+        self._dx: np.ndarray | None = None
 
     # ------------------------------------------------------------------ partitioned-loop interface
     def set_deformation(self, dx_corners_g=None):

@@ -278,8 +278,9 @@ class _LoopCallback(ca.Callback):
     def __init__(self, name, loop: CouplingLoop, n_x: int, jac=False):
         ca.Callback.__init__(self)
         self.loop, self.n_x, self.is_jac = loop, n_x, jac
-        self._cache = SolvedStates(CACHE_SIZE) if not jac else None  # the Jacobian node uses its parent's
-        self._jac = None
+        self._cache = SolvedStates(CACHE_SIZE)  # the Jacobian node uses its parent's
+        self._jac: _LoopCallback | None = None
+        self.parent: _LoopCallback = self  # the Jacobian node's: the function node it differentiates
         self.n_loads_evaluations = 0
         self.construct(name, {})
 
@@ -336,9 +337,10 @@ class _LoopCallback(ca.Callback):
         return not self.is_jac
 
     def get_jacobian(self, name, inames, onames, opts):
-        self._jac = _LoopCallback(name, self.loop, self.n_x, jac=True)
-        self._jac.parent = self
-        return self._jac
+        jac = _LoopCallback(name, self.loop, self.n_x, jac=True)
+        jac.parent = self
+        self._jac = jac
+        return jac
 
 
 def partitioned_function(sol, q: float, variant: str, options: PartitionedOptions | None = None):

@@ -202,7 +202,7 @@ class BeamSpec:
                 file=src,
                 key="nodes_g",
             )
-        values = {"nodes_g": _readonly(nodes)}
+        values: dict[str, np.ndarray | None] = {"nodes_g": _readonly(nodes)}
         for key in ("EI_flap", "EI_lag", "GJ", "EA"):
             values[key] = _readonly(_per_element(getattr(self, key), key, n, src, positive=True))
         for key in ("mass_per_length", "torsional_inertia"):

@@ -31,6 +31,7 @@ MSC Nastran Quick Reference Guide (CBAR, PBAR, CONM2, RBAR, RBE2, SPC1, SUPORT, 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -196,7 +197,7 @@ class FrameModel:
             r.append(pos[int(d)])
         self.r = np.array(r, dtype=int)
         self.l = np.setdiff1d(np.arange(len(self.a_dofs)), self.r)
-        self._lu_ll = None
+        self._lu_ll: Any = None  # scipy's SuperLU, on first use
 
     # ------------------------------------------------------------------ assembly
     def _stiffness(self) -> sp.csr_matrix:

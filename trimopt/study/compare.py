@@ -19,8 +19,8 @@ from trimopt.aero.vlm import solve_vlm
 def rigid_loads(case, result):
     """Distributed VLM loads of a rigid trimmed state (tail and controls really rotated)."""
     lattice = case.model.aircraft.aero.trimmed_lattice(result.inputs)
-    st = [result.inputs.get(n, 0.0) for n in STATE_NAMES]
-    return solve_vlm(lattice, case.model.aircraft.reference, result.inputs["V"], *st,
+    alpha, beta, p, q, r = (result.inputs.get(n, 0.0) for n in STATE_NAMES)
+    return solve_vlm(lattice, case.model.aircraft.reference, result.inputs["V"], alpha, beta, p, q, r,
                      mach=case.condition.mach, rho=case.condition.rho)
 
 

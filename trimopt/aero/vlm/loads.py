@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -61,8 +63,15 @@ def cdcl_polar_cd(polar, cl, xp=np):
         ``numpy`` (default) or ``casadi`` (symbolic ``cl``; ``polar`` a NumPy array, one row per entry).
     """
     P = np.asarray(polar, dtype=float)
-    c1, d1, c0, d0, c3, d3 = (P[..., k] for k in range(6))
+    c1: Any
+    d1: Any
+    c0: Any
+    d0: Any
+    c3: Any
+    d3: Any
+    c1, d1, c0, d0, c3, d3 = (P[..., k] for k in range(6))  # NumPy here, CasADi DMs below for xp = casadi
     k = CDCL_CDINC / CDCL_CLINC**2
+    where: Callable
     if xp is np:
         where = np.where
     else:

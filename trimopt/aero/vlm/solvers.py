@@ -27,6 +27,7 @@ the transport's nested elastic trim 8 of its 70 half systems are factored, on th
 from __future__ import annotations
 
 import time
+from typing import Any, cast
 
 import numpy as np
 import scipy.linalg as sla
@@ -170,14 +171,16 @@ class BlockJacobiGMRES:
 
     def __init__(self, M: np.ndarray, block: int = BLOCK, rtol: float = RTOL, in_place: bool = False,
                  layout=None):
-        self.M = M
+        self.M: Any = M  # the matrix (n, n); None once factored (_factor)
         self._in_place = bool(in_place)
         self.products = 0
         self.rtol = float(rtol)
         self._m = M.shape[0]
         self._block, self._layout = int(block), layout
         self._Dinv: np.ndarray | None = None  # the preconditioner, set up on the first right-hand side
-        self._coarse = None
+        self._idx: np.ndarray | None = None  # its padded block layout and which slots are real unknowns
+        self._valid: np.ndarray | None = None
+        self._coarse: tuple | None = None
         self.iterations: list[int] = []
         self._fallback: DenseLU | None = None
 
@@ -217,9 +220,10 @@ class BlockJacobiGMRES:
     def _block_inverse(self, r):
         x = np.zeros(self._m + 1)
         x[: self._m] = r
-        y = np.einsum("bij,bj->bi", self._Dinv, x[self._idx])
+        Dinv, idx, valid = cast(np.ndarray, self._Dinv), cast(np.ndarray, self._idx), cast(np.ndarray, self._valid)
+        y = np.einsum("bij,bj->bi", Dinv, x[idx])  # after _set_up
         out = np.empty(self._m)
-        out[self._idx[self._valid]] = y[self._valid]
+        out[idx[valid]] = y[valid]
         return out
 
     def _precondition(self, r):
@@ -249,15 +253,15 @@ class BlockJacobiGMRES:
         self.iterations.append(count[0])
         self.products += count[0] + 1
         if info != 0:  # not converged: factor after all (rare; the answer must not depend on the path)
-            self._factor()
-            return self._fallback.solve(b)
+            return self._factor().solve(b)
         return x
 
-    def _factor(self):
-        """Switch to the dense LU for every later solve."""
-        self._fallback = DenseLU(self.M, in_place=self._in_place)
+    def _factor(self) -> DenseLU:
+        """Switch to the dense LU for every later solve (returned)."""
+        fallback = self._fallback = DenseLU(self.M, in_place=self._in_place)
         self.M = None  # its products are no longer needed (and with in_place its memory is the LU's)
         self._coarse = self._Dinv = self._idx = self._valid = None  # nor the preconditioner
+        return fallback
 
     def _rent_or_buy(self, columns_to_come: int):
         """Factor now if the products so far plus those ``columns_to_come`` more right-hand sides will need

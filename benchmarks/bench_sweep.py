@@ -22,7 +22,7 @@ and the last finished point. Iterations are totals over the 100 points (warm: ev
 ``evals`` counts residual + Jacobian evaluations, those of the sensitivities included. The load
 average (``os.getloadavg``, 1 min) is printed per row: other work on the machine skews the ratios.
 
-    python benchmarks/bench_sweep.py [--points-per-axis 10] [--repeat 1] [--rounds 3] [--quick] [--only TAG]
+    python benchmarks/bench_sweep.py [--points-per-axis 10] [--repeat 1] [--rounds 5] [--quick] [--only TAG]
 """
 
 from __future__ import annotations
@@ -199,7 +199,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--points-per-axis", type=int, default=10)
     parser.add_argument("--repeat", type=int, default=1, help="best of N runs per configuration")
-    parser.add_argument("--rounds", type=int, default=3,
+    parser.add_argument("--rounds", type=int, default=5,
                         help="interleaved 1- and 2-worker rounds for the speed-up lines (median of the ratios)")
     parser.add_argument("--quick", action="store_true", help="skip the VLM transport cases")
     parser.add_argument("--only", action="append", help="run only this case (tag; may be repeated)")

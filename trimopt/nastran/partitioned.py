@@ -275,12 +275,15 @@ CACHE_SIZE = 64
 
 
 class _LoopCallback(ca.Callback):
-    def __init__(self, name, loop: CouplingLoop, n_x: int, jac=False):
+    """``x -> (urdd, C)`` by the coupling loop; with ``parent``, the Jacobian node of that function node (forward
+    differences of its kept, warm-started equilibria)."""
+
+    def __init__(self, name, loop: CouplingLoop, n_x: int, parent: _LoopCallback | None = None):
         ca.Callback.__init__(self)
-        self.loop, self.n_x, self.is_jac = loop, n_x, jac
-        self._cache = SolvedStates(CACHE_SIZE)  # the Jacobian node uses its parent's
+        self.loop, self.n_x, self.is_jac = loop, n_x, parent is not None
+        self.parent: _LoopCallback = self if parent is None else parent
+        self._cache: SolvedStates = SolvedStates(CACHE_SIZE) if parent is None else parent._cache  # one store
         self._jac: _LoopCallback | None = None
-        self.parent: _LoopCallback = self  # the Jacobian node's: the function node it differentiates
         self.n_loads_evaluations = 0
         self.construct(name, {})
 
@@ -337,10 +340,8 @@ class _LoopCallback(ca.Callback):
         return not self.is_jac
 
     def get_jacobian(self, name, inames, onames, opts):
-        jac = _LoopCallback(name, self.loop, self.n_x, jac=True)
-        jac.parent = self
-        self._jac = jac
-        return jac
+        self._jac = _LoopCallback(name, self.loop, self.n_x, parent=self)
+        return self._jac
 
 
 def partitioned_function(sol, q: float, variant: str, options: PartitionedOptions | None = None):

@@ -89,10 +89,11 @@ class ElasticVLM(AeroModelBase):
     def solve(self, state, controls, V, mach):
         """The coupling result at one state (cached); raises CouplingError on failure."""
         key = self._key(state, controls, V, mach)
-        if key in self._cache:
+        kept = self._cache.get(key)
+        if kept is not None:
             self.n_cache_hits += 1
-            self.last_result = self._cache.get(key)
-            return self.last_result
+            self.last_result = kept
+            return kept
         self.last_error = None
         u0 = self._hints.pop(key, None)
         try:

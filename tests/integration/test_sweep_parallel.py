@@ -167,7 +167,9 @@ def test_retargetable_keys_are_checked_without_loading_the_case_again(tmp_path, 
     spec = runner.load_sweep(sweep_file(tmp_path, GRID))
     case = runner.check_sweep(spec)
     assert len(loads) == 1 and case.problem.trim_inputs
-    assert case.condition.mach == pytest.approx(case.problem.condition.mach)  # moved back to the base values
+    # moved back to the base values: the condition of a fresh load of the base case, bit for bit
+    fresh = real(spec.case, overrides=runner.resolve_overrides(spec, spec.overrides))
+    assert case.condition == fresh.condition and case.problem.condition == fresh.problem.condition
     # values that read but that load_case refuses (unknown target, initial value out of its bounds)
     for body, key in (('key = "trim.targets.bogus"\nvalues = [0.0, 1.0]', "parameters[0].key"),
                       ('key = "trim.initial.alpha_deg"\nvalues = [50.0, 60.0]', "parameters[0].key")):

@@ -321,12 +321,10 @@ class ProcessExecutor:
     def _feed(self, w: int) -> None:
         """Write backlog tasks of worker ``w`` to its pipe while fewer than :data:`PIPE_TASKS` are in it."""
         while self._backlog[w] and len(self._owed[w]) < PIPE_TASKS:
-            if not self._procs[w].is_alive():  # not a write to its pipe: SIGPIPE kills where it is not ignored
-                raise self._lost(w, "is gone")
             task = self._backlog[w][0]
             try:
                 self._conns[w].send(task)
-            except (BrokenPipeError, OSError) as err:
+            except (BrokenPipeError, OSError) as err:  # Python ignores SIGPIPE (gmsh's reset is undone at its source)
                 raise self._lost(w, "is gone") from err
             self._owed[w].append(self._backlog[w].popleft())
 

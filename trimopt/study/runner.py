@@ -208,9 +208,7 @@ def check_sweep(spec: SweepSpec, points=None):
             if ok is None:
                 raise ModelError(f"no value of {par.name!r} gives a valid case: {first_err}", spec.path,
                                  f"parameters[{i}].key") from first_err
-    if not moved(base):  # back to the base values
-        case = load(base)
-    return case
+    return load(base, keep=True)  # the kept case back at the base values (moved, else loaded)
 
 
 def _referenced_files(data, folder: Path, found: set) -> None:

@@ -188,10 +188,11 @@ class BlockJacobiGMRES:
         """The block inverses and the coarse system (on the first solve: the antisymmetric half system of a
         symmetric flight is never solved, and never pays for them)."""
         M, m, layout = self.M, self._m, self._layout
-        if layout is None:
+        runs = None if layout is None else _runs(layout, m)  # the strips, for the blocks and the aggregates
+        if runs is None:
             starts = np.arange(0, m, self._block)
         else:
-            starts = _block_starts(_runs(layout, m), m, self._block)
+            starts = _block_starts(runs, m, self._block)
         sizes = np.diff(np.append(starts, m))
         col = np.arange(int(sizes.max()))
         # (nb, width) indices of each block; the padding (past a block's end) points at a dummy unknown m
@@ -204,8 +205,8 @@ class BlockJacobiGMRES:
         D[nb_, w_, w_] = 1.0  # identity on the padding
         Dinv = np.linalg.inv(D)
         self._idx, self._valid = idx, valid
-        if layout is not None:
-            lo, _ = _pieces(_runs(layout, m), m, AGGREGATE)
+        if runs is not None:
+            lo, _ = _pieces(runs, m, AGGREGATE)
             if lo.size <= COARSE_FRACTION * m:  # few chordwise panels: aggregates of one or two, not worth it
                 MR = np.add.reduceat(M, lo, axis=1)  # (m, n_c): M R, R the 0/1 aggregation
                 Ac = np.add.reduceat(MR, lo, axis=0)  # R^T M R

@@ -186,12 +186,12 @@ class VLMSystem:
         # part is zeroed in solve), whose image-point velocities are then ± those of the rows: no second weight
         if mir is None:
             PG = PGk = None
-            sign = np.zeros(k)
+            mixed = np.zeros(0, dtype=int)  # (no image points, no parity)
         else:
             PG = mir.P(G)
             PGk = PG.reshape(Gk.shape)
             sign = np.where(np.all(PGk == Gk, axis=0), 1.0, np.where(np.all(PGk == -Gk, axis=0), -1.0, 0.0))
-        mixed = np.flatnonzero(sign == 0.0) if mir is not None else np.zeros(0, dtype=int)
+            mixed = np.flatnonzero(sign == 0.0)
         if direct is None:
             first = self._store.get("mid_requests", 0) == 0
             self._store["mid_requests"] = self._store.get("mid_requests", 0) + 1

@@ -81,24 +81,29 @@ def iteration_cost(repeat: int = 7):
         fresh = lat.deformed(dz)
         t0 = time.perf_counter()
         system = build_system(fresh, 0.85)
-        for half in system.lu:  # both half systems factored (the antisymmetric one is factored on demand)
+        # what symmetric flight evaluates: the defined halves' rows against the mirrored surfaces (the fin's
+        # rows and columns wait for the antisymmetric system)
+        symmetric_rows = system.timings["influence"]
+        for half in system.lu:  # both half systems built and factored (the antisymmetric one is on demand)
             half.factor()
         anchor = time.perf_counter() - t0
         if system.mirror is None:
             raise RuntimeError("the anchor lattice lost its mirror symmetry")
-        # what every coupling iteration adds to that: the Kutta-Joukowski forces need the induced velocity
-        # at the bound midpoints of the solved circulation (the direct weighted pass, as in the loop)
+        influence = system.timings["influence"]  # all rows
+        # what every coupling iteration adds to its rows: the Kutta-Joukowski forces need the induced velocity
+        # at the bound midpoints of the solved circulation (the direct weighted pass at the loaded midpoints,
+        # as in the loop)
         gamma = system.solve(-fresh.normal_g @ np.array([np.cos(0.03), 0.0, np.sin(0.03)]))
         t0 = time.perf_counter()
-        system.mid_velocity_perp(gamma, direct=True)
+        system.mid_velocity_perp(gamma, direct=True, loaded_only=True)
         midpoint = time.perf_counter() - t0
-        influence = system.timings["influence"]
         rigid = load_and_run(rigid_path)[0]
         t_nested, r_nested, solves = load_and_run(elastic_path)
         t_sim, r_sim, _ = load_and_run(elastic_path, {"newton.fsi": "simultaneous"})
         # inside the loops only (their own clocks): aero solve, transfer, structure, update
         per_iteration = sum(s.history[-1].time for s in solves) / sum(s.iterations for s in solves)
-        rounds.append((anchor, rigid, t_nested, t_sim, per_iteration, r_nested, r_sim, midpoint, influence))
+        rounds.append((anchor, rigid, t_nested, t_sim, per_iteration, r_nested, r_sim, midpoint, influence,
+                       symmetric_rows))
     med = lambda col: float(np.median([r[col] for r in rounds]))  # noqa: E731
     ratio = lambda a, b: float(np.median([r[a] / r[b] for r in rounds]))  # noqa: E731
     c, cs = rounds[-1][5].extra["coupling"], rounds[-1][6].extra["coupling"]
@@ -107,16 +112,17 @@ def iteration_cost(repeat: int = 7):
           f"panels, fresh lattice); medians of {repeat} interleaved rounds:")
     print(f"  influence build + LU {1e3 * med(0):7.1f} ms   coupling iteration {1e3 * med(4):7.1f} ms"
           f"   ratio {ratio(4, 0):5.2f} (goal <= 1.3)")
-    print(f"  floor of an iteration with exact forces: the anchor plus the midpoint pass {1e3 * med(7):.1f} ms "
-          f"(influence rows alone {1e3 * med(8):.1f} ms), ratio {float(np.median([(r[0] + r[7]) / r[0] for r in rounds])):.2f}"
-          " before any lattice, force, structure or transfer work")
+    floor = float(np.median([(r[9] + r[7]) / r[0] for r in rounds]))
+    print(f"  floor of an iteration with exact forces in symmetric flight: its rows {1e3 * med(9):.1f} ms (all rows "
+          f"{1e3 * med(8):.1f} ms) plus the midpoint pass {1e3 * med(7):.1f} ms on the fresh lattice (no kept part, "
+          f"no LU: the loop refines with the last one), ratio {floor:.2f} before any lattice, force, structure or "
+          "transfer work")
     print(f"partitioned elastic trim vs rigid trim (load + run, in process), rigid {med(1):.3f} s:")
     print(f"  nested (the paper's)   {med(2):.3f} s ({c['fsi_solves']} FSI solves, {c['coupling_iterations']} "
           f"coupling iterations)   ratio {ratio(2, 1):5.1f} (goal <= 5)")
     print(f"  simultaneous           {med(3):.3f} s ({cs['fsi_solves']} FSI solve, {cs['coupling_iterations']} "
           f"coupling iterations after {cs.get('predictor_solves', 0)} linear-predictor solves; alpha to {da:.1e} "
           f"rad)   ratio {ratio(3, 1):5.2f} (goal <= 5)")
-    floor = float(np.median([(r[0] + r[7]) / r[0] for r in rounds]))
     ok = all(r[5].success and r[6].success for r in rounds)
     if not ok:  # a failed trim's time is no figure of the goal
         print("  (a nested or simultaneous trim failed in some round: the goals are not recorded)")

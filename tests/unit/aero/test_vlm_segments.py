@@ -132,6 +132,44 @@ def test_mirror_symmetric_system_equals_full():
     assert mirror_map(build_lattice(surfaces, {"rudder": 0.1})) is None
 
 
+def test_fin_rows_wait_for_the_antisymmetric_system():
+    """With a fin in the plane of symmetry, symmetric flight evaluates only the rows of the defined halves
+    against the mirrored surfaces: the fin carries no circulation (exactly 0), its rows and columns are not
+    evaluated, and the loads equal those of the full system (1e-12). The first sideslip case then completes
+    the rows, which are those of an evaluation of all rows at once, bit for bit; its loads again equal the
+    full system's. The direct midpoint pass leaves out the fin's zero-circulation midpoints only on request
+    (the other midpoints' velocities to round-off: fewer points per block)."""
+    from trimopt.aero.vlm.system import _normalwash_rows
+
+    surfaces, ref = small_aircraft(controls=False)
+    lat = build_lattice(surfaces)
+    full = build_system(lat, 0.4, symmetry=False)
+    s = build_system(lat, 0.4)
+    fin = s.mirror.self_
+    assert fin.size and s.deferred_pending and s.lu[1].solver is None
+    sym = solve_vlm(lat, ref, 60.0, 0.06, mach=0.4, system=s)
+    ref_sym = solve_vlm(lat, ref, 60.0, 0.06, mach=0.4, system=full)
+    assert s.deferred_pending and s.lu[1].solver is None and not np.any(sym.gamma[fin])
+    assert np.allclose(sym.gamma, ref_sym.gamma, rtol=0, atol=1e-12 * np.abs(ref_sym.gamma).max())
+    assert np.allclose(sym.panel_force_g, ref_sym.panel_force_g, rtol=0,
+                       atol=1e-12 * np.abs(ref_sym.panel_force_g).max())
+    assert np.allclose(sym.coefficients, ref_sym.coefficients, rtol=1e-12, atol=1e-14)
+    w_all = s.mid_velocity_perp(sym.gamma, direct=True)
+    w_loaded = s.mid_velocity_perp(sym.gamma, direct=True, loaded_only=True)
+    assert np.any(w_all[:, fin]) and not np.any(w_loaded[:, fin])
+    others = np.setdiff1d(np.arange(lat.n_panels), fin)
+    assert np.allclose(w_loaded[:, others], w_all[:, others], rtol=0, atol=1e-14 * np.abs(w_all).max())
+    side = solve_vlm(lat, ref, 60.0, 0.06, 0.05, 0.1, 0.0, -0.08, mach=0.4, system=s)
+    ref_side = solve_vlm(lat, ref, 60.0, 0.06, 0.05, 0.1, 0.0, -0.08, mach=0.4, system=full)
+    assert not s.deferred_pending and np.any(side.gamma[fin])
+    assert np.array_equal(s.rows_A, _normalwash_rows(lat, s.rows, 0.4))
+    assert np.allclose(side.gamma, ref_side.gamma, rtol=0, atol=1e-12 * np.abs(ref_side.gamma).max())
+    assert np.allclose(side.coefficients, ref_side.coefficients, rtol=1e-12, atol=1e-14)
+    # reading the rows completes them too, and a wing alone defers nothing
+    assert np.array_equal(build_system(lat, 0.4).A_rows, s.rows_A)
+    assert not build_system(build_lattice(surfaces[:2]), 0.4).deferred_pending
+
+
 def test_weights_and_trefftz():
     """Reference: definitions — horseshoe_field(weights=G) equals F @ G (1e-13); the Trefftz matrix equals the
     per-strip trailing-pair formula (2-D point vortices at both trailing-edge ends of each strip, 1e-13)."""
@@ -193,8 +231,9 @@ def test_surfaces_that_did_not_move_keep_their_blocks():
 
 def test_a_system_keeps_the_influence_of_what_did_not_move():
     """build_system(..., previous=...) on a wing deformed symmetrically (a coupling loop's next lattice)
-    copies the tail and fin part of the influence rows (on this aircraft 14 %: those rows times those
-    columns), and gives the rows of a build from scratch bit for bit; the midpoint velocities of a
+    copies the tail part of the influence rows (on this aircraft 5 %: those rows times those columns; the
+    fin's rows and columns wait for the antisymmetric system), and gives the rows of a build from scratch
+    bit for bit; the midpoint velocities of a
     circulation, with the unmoved part through its small stored field, agree to 1e-12 (summation order),
     also one lattice further on (the stored part carried along). When then only the tail rotates, the wing
     and the fin are kept instead; at another Mach number nothing."""
@@ -206,7 +245,7 @@ def test_a_system_keeps_the_influence_of_what_did_not_move():
     s0 = build_system(lat, mach=0.5)
     s1 = build_system(lat.deformed(dx), mach=0.5, previous=s0)
     fresh = build_system(lat.deformed(dx), mach=0.5)
-    assert s1.kept_fraction > 0.05 and fresh.kept_fraction == 0.0
+    assert s1.kept_fraction > 0.04 and fresh.kept_fraction == 0.0
     assert np.array_equal(s1.A_rows, fresh.A_rows)
     G = np.random.default_rng(2).normal(size=lat.n_panels)
     ref = fresh.mid_velocity_perp(G, direct=True)

@@ -119,14 +119,17 @@ def test_a_systems_next_state_refines_with_its_lu():
     dx = np.zeros_like(lat.corners_g)
     dx[wing, :, 2] = 2e-3 * lat.corners_g[wing, :, 1] ** 2
     s0 = build_system(lat.deformed(dx), mach=0.5)
+    solve_vlm(s0.lattice, ref, 60.0, 0.05, 0.1, mach=0.5, system=s0)  # its antisymmetric system built too
     s1 = build_system(lat.deformed(1.01 * dx), mach=0.5, previous=s0)
     fresh = build_system(lat.deformed(1.01 * dx), mach=0.5)
-    assert all(isinstance(s, vlm_solvers.RefinedLU) for s in s1.lu) and all(isinstance(s, DenseLU) for s in fresh.lu)
+    assert isinstance(s1.lu[0], vlm_solvers.RefinedLU) and isinstance(fresh.lu[0], DenseLU)
+    assert s1.lu[1].solver is None  # (the fin's rows wait for the first antisymmetric right-hand side)
     for state in ((0.08, 0.0, 0.0, 0.0, 0.0), (0.05, 0.1, 0.2, 0.05, -0.1)):
         a = solve_vlm(s1.lattice, ref, 60.0, *state, mach=0.5, system=s1)
         b = solve_vlm(fresh.lattice, ref, 60.0, *state, mach=0.5, system=fresh)
         assert np.allclose(a.gamma, b.gamma, rtol=0, atol=1e-12 * np.abs(b.gamma).max())
         assert np.allclose(a.coefficients, b.coefficients, rtol=0, atol=1e-12)
+    assert isinstance(s1.lu[1].solver, vlm_solvers.RefinedLU) and isinstance(fresh.lu[1].solver, DenseLU)
 
 
 def test_a_half_system_solved_only_with_zeros_is_never_factored():

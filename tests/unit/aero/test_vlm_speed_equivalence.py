@@ -83,9 +83,9 @@ def test_direct_midpoint_pass_needs_no_image_weight_for_symmetric_or_antisymmetr
     seen = []
     real = type(s)._mid_direct
 
-    def counting(self, Wk):
+    def counting(self, Wk, keep=None):
         seen.append(Wk.shape[1])
-        return real(self, Wk)
+        return real(self, Wk, keep)
 
     monkeypatch.setattr(type(s), "_mid_direct", counting)
     direct = s.mid_velocity_perp(G, direct=True)

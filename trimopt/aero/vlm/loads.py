@@ -303,7 +303,9 @@ def solve_vlm(
 
     v_mid = v_inf - np.cross(omega, lat.mid_g - ref)
     l_g = lat.vortex_b_g - lat.vortex_a_g
-    F_kj = rho * gamma[:, None] * (np.cross(v_mid, l_g) + system.mid_cross_l(gamma, direct=True if own else None))
+    # (the force needs no velocity where gamma is zero: a fin in symmetric flight)
+    F_kj = rho * gamma[:, None] * (np.cross(v_mid, l_g)
+                                   + system.mid_cross_l(gamma, direct=True if own else None, loaded_only=True))
 
     qbar = 0.5 * rho * V * V
     S = float(reference.S)

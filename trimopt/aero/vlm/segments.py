@@ -430,7 +430,10 @@ def _weighted_field(Ps, Et, sbs, W):
     per_point = max((sb.pl_tail.shape[1] + sb.pl_bound.shape[1] for sb in sbs), default=1)
     bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
     for sb in sbs:
-        tails, bound = _block_strengths(sb, W[sb.block.panels])
+        Wb_panels = W[sb.block.panels]
+        if not Wb_panels.any():  # no circulation on this surface (a fin in symmetric flight): exactly zero
+            continue
+        tails, bound = _block_strengths(sb, Wb_panels)
         # (segments, 6 k): strength-weighted Plücker coordinates
         Wt = (sb.pl_tail.T[:, :, None] * tails[:, None, :]).reshape(-1, 6 * k)
         Wb = (sb.pl_bound.T[:, :, None] * bound[:, None, :]).reshape(-1, 6 * k)
@@ -508,7 +511,7 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
         (F is never formed; about a third of the work of F for a few distributions).
     blocks : sequence of int, optional
         Only the horseshoes of these surface blocks (indices into :func:`wake_topology`); the columns of
-        the others are zero (their weights are ignored).
+        the others are zero (their weights are ignored; with ``known``, left as they are in ``out``).
     known : (out, rows, blocks), optional
         Without ``weights``: ``out`` (n_proj, m, n) already holds the field of the surface blocks ``blocks``
         at the points ``rows`` ((m,) bool), which is then not evaluated again (where a block of points holds
@@ -531,9 +534,8 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     Et = E * scale  # v . e = v'_x e_x / beta + v'_y e_y + v'_z e_z (v' in stretched space)
     Ps = P * scale
     n = lattice.n_panels
-    sbs = _scaled_blocks(lattice, scale)
-    if blocks is not None:
-        sbs = [sbs[k] for k in blocks]
+    every = _scaled_blocks(lattice, scale)
+    sbs = every if blocks is None else [every[k] for k in blocks]
     if weights is not None:
         W = np.asarray(weights, dtype=float)
         out = _weighted_field(Ps, Et, sbs, W.reshape(n, -1))
@@ -546,7 +548,7 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
     if known is not None:
         out, known_rows, known_blocks = known
-        known_ids = {id(sbs[k].block) for k in known_blocks}
+        known_ids = {id(every[k].block) for k in known_blocks}
     else:
         if out is None:
             out = np.empty((npj, m, n)) if blocks is None else np.zeros((npj, m, n))

@@ -50,7 +50,10 @@ class VLMSystem:
 
     On a mirror-symmetric lattice (:func:`mirror_map`) only the rows of the defined halves and of
     the fins are stored, and the LU factors are those of the symmetric and antisymmetric systems
-    (half size each); :attr:`A` rebuilds the full matrix on request.
+    (half size each); :attr:`A` rebuilds the full matrix on request. Panels in the plane of symmetry (fins)
+    carry no circulation in symmetric flight: their rows and columns enter the antisymmetric system only,
+    and are evaluated when it is first needed (:class:`_DeferredHalf`; a load case with an antisymmetric
+    part, :attr:`A_rows` or :attr:`A`).
 
     Attributes
     ----------
@@ -60,11 +63,13 @@ class VLMSystem:
     rows : (n_r,) int
         Panels whose rows are stored (all panels without symmetry).
     A_rows : (n_r, n) or None
-        Normal-wash influence ``A[rows]`` at the control points [1/m]; None on a mirror-symmetric lattice of
-        more than :data:`FOLD_DIRECT_ROWS` rows (folded into the half systems as computed, not kept).
+        Normal-wash influence ``A[rows]`` at the control points [1/m] (property: completes a deferred
+        antisymmetric part first); None on a mirror-symmetric lattice of more than :data:`FOLD_DIRECT_ROWS`
+        rows (folded into the half systems as computed, not kept).
     lu : solver or (solver, solver)
         Of A, or with symmetry of ``(A_sym, A_anti)`` (:mod:`trimopt.aero.vlm.solvers`: dense LU up to
-        ``DIRECT_LIMIT`` unknowns, block-Jacobi GMRES beyond).
+        ``DIRECT_LIMIT`` unknowns, block-Jacobi GMRES beyond); the antisymmetric one of a lattice with panels
+        in its plane of symmetry is a :class:`_DeferredHalf` until first needed.
     mid_basis_g : (n, 2, 3)
         Unit vectors ``e1, e2`` perpendicular to each bound vortex ``l = B - A`` (``(l_hat, e1, e2)``
         right-handed; on image panels the reflections of those of the defined panels).
@@ -86,8 +91,8 @@ class VLMSystem:
     mach: float
     mirror: _Mirror | None
     rows: np.ndarray
-    A_rows: np.ndarray | None
-    lu: Any  # DenseLU | BlockJacobiGMRES, or a pair of them
+    rows_A: np.ndarray | None  # the buffer of A_rows (its deferred part not yet evaluated: see A_rows)
+    lu: Any  # DenseLU | BlockJacobiGMRES, or a pair of them (the second possibly a _DeferredHalf)
     mid_basis_g: np.ndarray
     M_trefftz: np.ndarray
     W_cp: np.ndarray | None = None
@@ -112,12 +117,29 @@ class VLMSystem:
         return W
 
     @property
+    def A_rows(self) -> np.ndarray | None:
+        """Influence rows ``A[rows]`` (n_r, n) [1/m], a deferred antisymmetric part evaluated first (see the
+        class docstring); None where they are folded as computed."""
+        deferred = self._store.get("deferred")
+        if deferred is not None:
+            deferred.complete()
+        return self.rows_A
+
+    @property
+    def deferred_pending(self) -> bool:
+        """Whether the plane-of-symmetry rows and columns of :attr:`rows_A` are not evaluated yet."""
+        deferred = self._store.get("deferred")
+        return deferred is not None and not deferred.done
+
+    @property
     def A(self) -> np.ndarray:
         """Full influence matrix (n, n) [1/m] (rebuilt from the stored rows with symmetry; a large lattice's
         rows, not kept, are evaluated again)."""
         mir = self.mirror
         lat = self.lattice
-        A_rows = self.A_rows if self.A_rows is not None else _normalwash_rows(lat, self.rows, self.mach)
+        A_rows = self.A_rows
+        if A_rows is None:
+            A_rows = _normalwash_rows(lat, self.rows, self.mach)
         if mir is None:
             return A_rows
         n = self.lattice.n_panels
@@ -138,6 +160,7 @@ class VLMSystem:
         needed it; ``timings["factor"]`` is the set-up of the solvers at build time)."""
         total = 0.0
         for s in self.lu if isinstance(self.lu, tuple) else (self.lu,):
+            s = _built(s)
             own = s.own if isinstance(s, RefinedLU) else s  # a refined solver's base is an earlier system's
             total += own.seconds if isinstance(own, DenseLU) else 0.0
         return total
@@ -165,8 +188,12 @@ class VLMSystem:
         g[z] = ga[p.size :]
         return g
 
-    def mid_velocity_perp(self, G, direct: bool | None = None) -> np.ndarray:
+    def mid_velocity_perp(self, G, direct: bool | None = None, loaded_only: bool = False) -> np.ndarray:
         """``w(G) . e_p`` at all bound midpoints, (2, n) or (2, n, k), for circulations (n,) or (n, k).
+
+        ``loaded_only=True`` (direct pass only): the panels in the plane of symmetry whose circulation is zero
+        in every distribution (a fin in symmetric flight) carry no Kutta–Joukowski force; their velocity is
+        not evaluated and returned as zero.
 
         ``direct=True`` evaluates the velocity of the given circulations over the unique segments
         (:func:`horseshoe_field` with ``weights``; ``O(n (segments + k))`` work, no n x n storage);
@@ -201,7 +228,13 @@ class VLMSystem:
         if direct:
             rows = self.rows
             Wk = Gk if PGk is None else np.concatenate([Gk, PGk[:, mixed]], axis=1)  # PGk: with a mirror
-            f = self._mid_direct(Wk)
+            keep = None
+            if loaded_only and mir is not None and mir.self_.size:
+                keep = np.ones(rows.size, dtype=bool)  # rows = [pair, self_]
+                keep[mir.pair.size:] = np.any(Gk[mir.self_] != 0.0, axis=1)
+                if keep.all():
+                    keep = None
+            f = self._mid_direct(Wk, keep)
             if "core_mid_perp" in self._store:
                 f = f + np.einsum("prj,jk->prk", self._store["core_mid_perp"], Wk)
             wk = w.reshape(2, G.shape[0], k)
@@ -217,35 +250,44 @@ class VLMSystem:
                 w[p, mir.image] = self.W_mid_perp[p, : mir.pair.size] @ PG
         return w
 
-    def _mid_direct(self, Wk) -> np.ndarray:
-        """``W_mid_perp @ Wk`` (2, n_r, k) by the direct pass; with a kept part (:func:`build_system`'s
-        ``previous``), the surfaces that did not move act on the midpoints that did not move through their
-        small stored field, carried from system to system."""
-        lat, rows, m = self.lattice, self.rows, self.mach
+    def _mid_direct(self, Wk, keep=None) -> np.ndarray:
+        """``W_mid_perp @ Wk`` (2, n_r, k) by the direct pass, at the rows ``keep`` ((n_r,) bool; None: all;
+        the others zero); with a kept part (:func:`build_system`'s ``previous``), the surfaces that did not
+        move act on the midpoints that did not move through their small stored field, carried from system to
+        system."""
+        lat, m = self.lattice, self.mach
+        rows = self.rows if keep is None else self.rows[keep]
         kept = self._store.get("kept_mid")
         if kept is None:
-            return horseshoe_field(lat.mid_g[rows], self.mid_basis_g[rows], lat, m, weights=Wk)
-        fixed_r, fixed_b, moved_b, cols = kept["rows"], kept["fixed"], kept["moved"], kept["columns"]
-        if kept.get("field") is None:
-            still = rows[fixed_r]
-            kept["field"] = horseshoe_field(lat.mid_g[still], self.mid_basis_g[still], lat, m,
-                                            blocks=fixed_b)[:, :, cols]
-        f = horseshoe_field(lat.mid_g[rows], self.mid_basis_g[rows], lat, m, weights=Wk, blocks=moved_b)
-        moved = rows[~fixed_r]
-        if moved.size:
-            f[:, ~fixed_r] += horseshoe_field(lat.mid_g[moved], self.mid_basis_g[moved], lat, m, weights=Wk,
-                                              blocks=fixed_b)
-        f[:, fixed_r] += kept["field"] @ Wk[cols]
-        return f
+            f = horseshoe_field(lat.mid_g[rows], self.mid_basis_g[rows], lat, m, weights=Wk)
+        else:
+            fixed_all, fixed_b, moved_b, cols = kept["rows"], kept["fixed"], kept["moved"], kept["columns"]
+            if kept.get("field") is None:
+                still = self.rows[fixed_all]
+                kept["field"] = horseshoe_field(lat.mid_g[still], self.mid_basis_g[still], lat, m,
+                                                blocks=fixed_b)[:, :, cols]
+            fixed_r = fixed_all if keep is None else fixed_all[keep]
+            field_rows = kept["field"] if keep is None else kept["field"][:, keep[fixed_all]]
+            f = horseshoe_field(lat.mid_g[rows], self.mid_basis_g[rows], lat, m, weights=Wk, blocks=moved_b)
+            moved = rows[~fixed_r]
+            if moved.size:
+                f[:, ~fixed_r] += horseshoe_field(lat.mid_g[moved], self.mid_basis_g[moved], lat, m, weights=Wk,
+                                                  blocks=fixed_b)
+            f[:, fixed_r] += field_rows @ Wk[cols]
+        if keep is None:
+            return f
+        full = np.zeros((2, self.rows.size, Wk.shape[1]))
+        full[:, keep] = f
+        return full
 
-    def mid_cross_l(self, G, direct: bool | None = None) -> np.ndarray:
+    def mid_cross_l(self, G, direct: bool | None = None, loaded_only: bool = False) -> np.ndarray:
         """``w(G)_i x l_i`` (n, 3) or (n, 3, k) for circulations ``G`` (n,) or (n, k) [1/m · m/s · m].
 
-        ``direct``: see :meth:`mid_velocity_perp`.
+        ``direct``, ``loaded_only``: see :meth:`mid_velocity_perp`.
         """
         lat = self.lattice
         l_len = np.linalg.norm(lat.vortex_b_g - lat.vortex_a_g, axis=1)
-        w1, w2 = self.mid_velocity_perp(G, direct)
+        w1, w2 = self.mid_velocity_perp(G, direct, loaded_only)
         e1, e2 = self.mid_basis_g[:, 0], self.mid_basis_g[:, 1]
         if np.ndim(G) == 1:
             return l_len[:, None] * (w2[:, None] * e1 - w1[:, None] * e2)
@@ -272,7 +314,7 @@ def _kept_influence(previous: VLMSystem | None, lattice: Lattice, mach: float, r
     keeps the block of a surface that did not move): the tail and fin of a deforming wing. Not with AVL's
     vortex cores between components or no-wake strips (their rows are not plain influence).
     """
-    if previous is None or previous.mach != mach or previous.W_cp is not None or previous.A_rows is None:
+    if previous is None or previous.mach != mach or previous.W_cp is not None or previous.rows_A is None:
         return None
     old = previous.lattice
     if old.n_panels != lattice.n_panels or not np.array_equal(previous.rows, rows) \
@@ -349,6 +391,101 @@ def _factored(solver):
     return solver.factor() if isinstance(solver, DenseLU) else solver
 
 
+def _mirrored_blocks(lattice: Lattice) -> list[int]:
+    """The segment blocks (:func:`~trimopt.aero.vlm.segments.wake_topology`: one per surface) of the mirrored
+    surfaces; the others lie in the plane of symmetry (their panels are the mirror's ``self_``)."""
+    return [k for k, surf in enumerate(lattice.surfaces) if surf.mirror]
+
+
+def _built(solver):
+    """The solver itself, or what a :class:`_DeferredHalf` holds (None before it is built)."""
+    return solver.solver if isinstance(solver, _DeferredHalf) else solver
+
+
+class _DeferredRows:
+    """The plane-of-symmetry part of the influence rows of a mirror-symmetric lattice, evaluated on demand.
+
+    Evaluated at once: the rows of the defined halves against the mirrored surfaces (all the symmetric system
+    needs). Deferred (:meth:`complete`): the rows of the panels in the plane of symmetry against every
+    surface, and the defined halves' rows against those panels' columns (the rest of the antisymmetric one).
+    """
+
+    def __init__(self, lattice: Lattice, mach: float, rows: np.ndarray, n_pairs: int, A: np.ndarray,
+                 timings: dict):
+        self.lattice, self.mach, self.rows, self.n_pairs, self.A = lattice, mach, rows, n_pairs, A
+        self.timings = timings  # the system's: the deferred evaluation adds to its ``influence``
+        self.done = False
+
+    def complete(self) -> np.ndarray:
+        """Evaluate the deferred part of :attr:`A` (n_r, n) in place (once); returns ``A``."""
+        if not self.done:
+            t0 = time.perf_counter()
+            lat, m, n_p, A = self.lattice, self.mach, self.n_pairs, self.A
+            _normalwash_rows(lat, self.rows[:n_p], m,
+                             known=(A[None, :n_p], np.ones(n_p, dtype=bool), _mirrored_blocks(lat)))
+            _normalwash_rows(lat, self.rows[n_p:], m, out=A[None, n_p:])
+            self.done = True
+            self.timings["influence"] = self.timings.get("influence", 0.0) + time.perf_counter() - t0
+        return self.A
+
+
+class _DeferredHalf:
+    """The antisymmetric half system of a mirror-symmetric lattice with panels in its plane of symmetry, built
+    (its rows completed, folded, its solver made) on the first right-hand side that is not zero, or on
+    :meth:`factor`: symmetric flight never builds it.
+
+    Parameters
+    ----------
+    rows : _DeferredRows
+    mirror : _Mirror
+    make : callable
+        ``A_anti -> solver`` (:func:`~trimopt.aero.vlm.solvers.make_solver` with the system's options).
+    """
+
+    kind = "deferred"
+
+    def __init__(self, rows: _DeferredRows, mirror: _Mirror, make):
+        self._rows, self._mirror, self._make = rows, mirror, make
+        self.solver: Any = None
+
+    @property
+    def shape(self) -> tuple:
+        n = self._mirror.pair.size + self._mirror.self_.size
+        return (n, n)
+
+    @property
+    def factored(self) -> bool:
+        return self.solver is not None and bool(getattr(self.solver, "factored", True))
+
+    def build(self):
+        """The solver of the antisymmetric system (built now if not yet)."""
+        if self.solver is None:
+            A = self._rows.complete()
+            self.solver = self._make(_anti_system(A, self._mirror))
+        return self.solver
+
+    def factor(self) -> _DeferredHalf:
+        """Build and factor now (a dense LU; other solvers as they are); returns self."""
+        _factored(self.build())
+        return self
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """``A_anti^-1 b`` for (m,) or (m, k): zeros without building it when ``b`` is zero."""
+        if self.solver is None and not np.any(b):
+            return np.zeros(np.shape(b))
+        return self.build().solve(b)
+
+
+def _anti_system(A: np.ndarray, mir) -> np.ndarray:
+    """The antisymmetric system ``[A_pp − A_pq, A_ps]`` (n_r, n_p + n_s) of the rows ``A`` (n_r, n) (as
+    :func:`_half_systems`, without the symmetric one)."""
+    A_anti = np.empty((A.shape[0], mir.pair.size + mir.self_.size))
+    buf = np.empty((min(FOLD_ROWS, A.shape[0]), mir.pair.size))
+    for i0 in range(0, A.shape[0], FOLD_ROWS):  # blocks of rows (not a loop over panels)
+        _fold_rows(A[i0:i0 + FOLD_ROWS], i0, mir, None, A_anti, buf)
+    return A_anti
+
+
 def _nearby_lu(previous: VLMSystem | None, mach: float, rows: np.ndarray, mirror) -> tuple:
     """The dense LUs of ``previous`` (per system: ``(sym, anti)`` with symmetry) for a new state of its lattice
     to refine with (:class:`~trimopt.aero.vlm.solvers.RefinedLU`); Nones where there is none."""
@@ -359,8 +496,32 @@ def _nearby_lu(previous: VLMSystem | None, mach: float, rows: np.ndarray, mirror
     if mirror is not None and pm is not None and not (np.array_equal(pm.pair, mirror.pair)
                                                       and np.array_equal(pm.self_, mirror.self_)):
         return (None, None)
-    solvers = (previous.lu, None) if mirror is None else tuple(previous.lu)
+    solvers = (previous.lu, None) if mirror is None else tuple(_built(s) for s in previous.lu)
     return tuple(s if isinstance(s, DenseLU) else s.lu if isinstance(s, RefinedLU) else None for s in solvers)
+
+
+def _pair_rows(lattice: Lattice, mach: float, mir: _Mirror, kept, previous: VLMSystem | None) -> tuple:
+    """The influence rows (n_r, n) of a mirror-symmetric lattice with panels in its plane of symmetry, evaluated
+    for the defined halves' rows against the mirrored surfaces only (the rest: :class:`_DeferredRows`), and the
+    share copied from ``previous`` (``kept``: :func:`_kept_influence`, of which the part in these rows and
+    columns is used)."""
+    n, n_p, n_r = lattice.n_panels, mir.pair.size, mir.pair.size + mir.self_.size
+    own = _mirrored_blocks(lattice)
+    A = np.empty((1, n_r, n))
+    pairs = A[:, :n_p]
+    fixed_r = np.zeros(n_p, dtype=bool) if kept is None else kept[0][:n_p]
+    fixed_b = [] if kept is None else [k for k in kept[1] if k in own]
+    if not fixed_b or not fixed_r.any():
+        _normalwash_rows(lattice, mir.pair, mach, out=pairs, blocks=own)
+        return A[0], 0.0
+    blocks = wake_topology(lattice)
+    idx = np.arange(n)
+    cols = np.concatenate([idx[blocks[k].panels] for k in fixed_b])
+    still = np.flatnonzero(fixed_r)
+    old_rows = cast(np.ndarray, cast(VLMSystem, previous).rows_A)  # kept: previous and its rows exist
+    pairs[0, still[:, None], cols] = old_rows[still[:, None], cols]
+    _normalwash_rows(lattice, mir.pair, mach, known=(pairs, fixed_r, fixed_b), blocks=own)
+    return A[0], still.size * cols.size / (n_r * n)
 
 
 def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = False,
@@ -384,6 +545,8 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     W_cp = None
     kept_fraction = 0.0
     kept = None
+    deferred = None
+    timings: dict[str, float] = {}
     mir = mirror_map(lattice) if symmetry and not keep_cp_velocity else None
     check_budget(lattice, n if mir is None else len(mir.rows), keep_cp_velocity, solver)  # before allocating
     core = has_core_pairs(lattice)
@@ -397,9 +560,15 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
         kept = _kept_influence(previous, lattice, m, rows)
         folded = (mir is not None and kept is None and not core and rows.size > FOLD_DIRECT_ROWS
                   and bool(np.all(lattice.sheds_wake)))
+        # panels in the plane of symmetry (fins): their rows and columns wait for the antisymmetric system
+        defer = (mir is not None and not folded and not core and bool(np.all(lattice.sheds_wake))
+                 and mir.self_.size > 0 and mir.pair.size > 0)
         if folded:
             A = None
             halves = _folded_influence(lattice, m, mir)
+        elif defer:
+            A, kept_fraction = _pair_rows(lattice, m, cast(_Mirror, mir), kept, previous)
+            deferred = _DeferredRows(lattice, m, rows, cast(_Mirror, mir).pair.size, A, timings)
         elif kept is None:
             A = _normalwash_rows(lattice, rows, m)
         else:
@@ -453,16 +622,26 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     if mir is None:
         lu = _factored(make_solver(A, solver, near=near[0], layout=strip[rows]))
     else:
-        A_sym, A_anti = halves if A is None else _half_systems(A, mir)
         # the symmetric system now (every load case has a symmetric part), the antisymmetric one on its first
         # right-hand side that is not zero (symmetric flight has none: it is then never factored)
+        near_anti, layout_anti = near[1], strip[mir.rows]
+        if deferred is not None:
+            P = cast(np.ndarray, A)[: mir.pair.size]
+            A_sym = np.take(P, mir.pair, axis=1)
+            A_sym += np.take(P, mir.image, axis=1)
+            anti: Any = _DeferredHalf(deferred, mir, lambda M: make_solver(M, solver, in_place=True, near=near_anti,
+                                                                           layout=layout_anti))
+            store["deferred"] = deferred
+        else:
+            A_sym, A_anti = halves if A is None else _half_systems(A, mir)
+            anti = make_solver(A_anti, solver, in_place=True, near=near_anti, layout=layout_anti)
         lu_sym = _factored(make_solver(A_sym, solver, in_place=True, near=near[0], layout=strip[mir.pair])) \
             if A_sym is not None else None
-        lu = (lu_sym, make_solver(A_anti, solver, in_place=True, near=near[1], layout=strip[mir.rows]))
+        lu = (lu_sym, anti)
     t3 = time.perf_counter()
+    timings.update(influence=t1 - t0, trefftz=t2 - t1, factor=t3 - t2)
     return VLMSystem(
-        lattice=lattice, mach=m, mirror=mir, rows=rows, A_rows=A, lu=lu, mid_basis_g=basis,
-        M_trefftz=M, W_cp=W_cp, timings=dict(influence=t1 - t0, trefftz=t2 - t1, factor=t3 - t2),
-        kept_fraction=float(kept_fraction),
+        lattice=lattice, mach=m, mirror=mir, rows=rows, rows_A=A, lu=lu, mid_basis_g=basis,
+        M_trefftz=M, W_cp=W_cp, timings=timings, kept_fraction=float(kept_fraction),
         _store=store, constrained=constrained,
     )

@@ -207,9 +207,9 @@ def turn_body_rates(psidot, phi, theta):
     return -psidot * sin(theta), psidot * sin(phi) * cos(theta), psidot * cos(phi) * cos(theta)
 
 
-def _cross(a, b):
+def cross(a, b):
     """``numpy.cross(a, b)`` of float arrays (..., 3), broadcast: the same products and differences, bit for bit,
-    without its axis handling (a third of its time on the few vectors of a surface)."""
+    without its axis handling (half its time on the few hundred vectors of a lattice)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
@@ -231,5 +231,5 @@ def rotate_rotvec(rotvec, v):
     safe = np.where(small, 1.0, theta)
     a = np.where(small, 1.0 - t2 / 6.0, np.sin(safe) / safe)
     b = np.where(small, 0.5 - t2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
-    cross = _cross(rv, v)
-    return v + a * cross + b * _cross(rv, cross)
+    rxv = cross(rv, v)
+    return v + a * rxv + b * cross(rv, rxv)

@@ -386,7 +386,7 @@ class Lattice:
         f = self.cp_span_fraction[:, None]
         cp = (1.0 - f) * (le_a + fc * (te_a - le_a)) + f * (le_b + fc * (te_b - le_b))
         d1, d2 = te_b - le_a, te_a - le_b
-        cr = np.cross(d2, d1)
+        cr = frames.cross(d2, d1)
         area = 0.5 * np.linalg.norm(cr, axis=1)
         n_flat = _unit(cr)
         span_axis = _unit(B - A)

@@ -292,7 +292,7 @@ def solve_vlm(
     ref = np.asarray(reference.point_g, dtype=float)
     v_inf, omega = freestream_g(V, alpha, beta, p, q, r)
 
-    v_cp = v_inf - np.cross(omega, lat.control_g - ref)
+    v_cp = v_inf - frames.cross(omega, lat.control_g - ref)
     if not np.all(lat.sees_freestream):  # AVL's NOALBE: those control points see the induced velocity only
         v_cp = np.where(lat.sees_freestream[:, None], v_cp, 0.0)
     n_rhs = lat.normal_g if rhs_normal_g is None else np.asarray(rhs_normal_g, dtype=float)
@@ -301,10 +301,10 @@ def solve_vlm(
     rhs = -np.einsum("ik,ik->i", v_cp, n_rhs)
     gamma = system.solve(rhs)
 
-    v_mid = v_inf - np.cross(omega, lat.mid_g - ref)
+    v_mid = v_inf - frames.cross(omega, lat.mid_g - ref)
     l_g = lat.vortex_b_g - lat.vortex_a_g
     # (the force needs no velocity where gamma is zero: a fin in symmetric flight)
-    F_kj = rho * gamma[:, None] * (np.cross(v_mid, l_g)
+    F_kj = rho * gamma[:, None] * (frames.cross(v_mid, l_g)
                                    + system.mid_cross_l(gamma, direct=True if own else None, loaded_only=True))
 
     qbar = 0.5 * rho * V * V
@@ -342,7 +342,7 @@ def solve_vlm(
         D_s = np.where(lat.strip_load, D_s, 0.0)
 
     F_tot = F_panel.sum(axis=0)
-    M_tot = np.cross(lat.mid_g - ref, F_panel).sum(axis=0)
+    M_tot = frames.cross(lat.mid_g - ref, F_panel).sum(axis=0)
     F_lift = F_kj.sum(axis=0)
     if F_visc is not None:
         F_tot = F_tot + F_visc.sum(axis=0)

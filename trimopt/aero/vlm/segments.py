@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from trimopt.aero.lattice import Lattice
+from trimopt.frames import cross
 from trimopt.errors import ModelError
 from trimopt.threads import single_threaded_blas, vlm_threads
 
@@ -205,7 +206,7 @@ def _surface_block(c, qa, qb, nc: int, tol: float, w2_strip, i0: int, i1: int) -
 def _plucker(a, b):
     """Line coordinates ``[d; a x d]`` (6, ...) of segments a -> b, d = b - a."""
     d = b - a
-    return np.concatenate([np.moveaxis(d, -1, 0), np.moveaxis(np.cross(a, d), -1, 0)], axis=0)
+    return np.concatenate([np.moveaxis(d, -1, 0), np.moveaxis(cross(a, d), -1, 0)], axis=0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -447,7 +448,7 @@ def _weighted_field(Ps, Et, sbs, W):
             acc[i0:i1] += Kb @ Wb
 
         _map_blocks(run, range(0, m, bs))
-        U = np.concatenate([np.cross(Pb[:, None, :], Et), Et], axis=-1)  # (m, n_proj, 6)
+        U = np.concatenate([cross(Pb[:, None, :], Et), Et], axis=-1)  # (m, n_proj, 6)
         out += np.matmul(U, acc.reshape(m, 6, k)).transpose(1, 0, 2)
     out /= 2.0 * np.pi
     return out
@@ -543,7 +544,7 @@ def horseshoe_field(points_g, directions_g, lattice: Lattice, mach: float = 0.0,
     pre = []
     for sb in sbs:  # per surface: point rows of the Plücker products
         Pb = Ps - sb.origin
-        pre.append((Pb, np.concatenate([np.cross(Pb[:, None, :], Et), Et], axis=-1) / (2.0 * np.pi)))
+        pre.append((Pb, np.concatenate([cross(Pb[:, None, :], Et), Et], axis=-1) / (2.0 * np.pi)))
     per_point = max((sb.pl_tail.shape[1] + sb.pl_bound.shape[1] for sb in sbs), default=1) * npj
     bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
     if known is not None:
@@ -638,12 +639,14 @@ def trefftz_matrix(lattice: Lattice) -> np.ndarray:
         inc[e0 + b.chain_a, cols] -= 1.0
         e0 += b.nodes_g.shape[0]
         s0 += ns
-    d = mid[:, None, :] - ends[None, :, :]  # (n_s, n_e, 2): (dy, dz)
-    r2 = np.sum(d * d, axis=-1)
+    dy = mid[:, 0, None] - ends[None, :, 0]  # (n_s, n_e)
+    dz = mid[:, 1, None] - ends[None, :, 1]
+    r2 = dy * dy + dz * dz
     ok = r2 > (_CORE**2) * w2[None, :]
-    k = np.where(ok, 1.0 / (2.0 * np.pi * np.where(ok, r2, 1.0)), 0.0)
+    r2 *= 2.0 * np.pi
+    k = np.divide(1.0, r2, out=np.zeros_like(r2), where=ok)
     # x_hat x (0, dy, dz) = (0, -dz, dy);  (v x l) . x = v_y l_z - v_z l_y
-    vy, vz = (-k * d[..., 1]) @ inc, (k * d[..., 0]) @ inc
+    vy, vz = (-k * dz) @ inc, (k * dy) @ inc
     M = vy * l_yz[:, None, 1] - vz * l_yz[:, None, 0]
     M[~lattice.strip_load] = 0.0  # strips whose loads are left out (NOLOAD) add no drag
     return 0.5 * (M + M.T)

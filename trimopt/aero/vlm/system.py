@@ -14,6 +14,7 @@ from trimopt.aero.vlm.core import core_correction, core_trefftz_correction, has_
 from trimopt.aero.vlm.segments import _check_mach, horseshoe_field, induced_velocity, trefftz_matrix, wake_topology
 from trimopt.aero.vlm.solvers import DenseLU, RefinedLU, make_solver
 from trimopt.aero.vlm.symmetry import _REFLECT, _Mirror, mirror_map
+from trimopt.frames import cross
 
 
 def _perp_basis(l_g):
@@ -23,9 +24,9 @@ def _perp_basis(l_g):
     """
     lh = l_g / np.linalg.norm(l_g, axis=1, keepdims=True)
     trial = np.where((np.abs(lh[:, 2]) < 0.9)[:, None], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
-    e1 = np.cross(trial, lh)
+    e1 = cross(trial, lh)
     e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(lh, e1)
+    e2 = cross(lh, e1)
     return np.stack([e1, e2], axis=1)
 
 

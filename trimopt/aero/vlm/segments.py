@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from trimopt.aero.lattice import Lattice
-from trimopt.frames import cross
 from trimopt.errors import ModelError
+from trimopt.frames import cross
 from trimopt.threads import single_threaded_blas, vlm_threads
 
 _FOUR_PI = 4.0 * np.pi

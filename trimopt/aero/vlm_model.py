@@ -208,8 +208,8 @@ class SymbolicVLM(AeroModelBase):
                 col = -np.einsum("ikc,ik->ic", E0, dn[k]) * sees
                 col[rows] -= ind[k]
                 cols.append(col)
-        Bmat = np.concatenate(cols, axis=1)  # (n, m)
-        G = self.system.solve(Bmat)  # (n, m): Gamma / V = G s
+        # (n, m): Gamma / V = G s (the base columns are G0's)
+        G = np.concatenate([G0, self.system.solve(np.concatenate(cols[1:], axis=1))], axis=1) if nc else G0
         K = np.zeros((n, 3, m))  # free-stream part of v_loc / V at the bound midpoints
         K[:, :, 0:3] = np.eye(3)[None]
         R_mid = _skew(lat.mid_g - r0)  # [r]x of the bound midpoints about the reference point

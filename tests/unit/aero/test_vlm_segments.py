@@ -170,6 +170,122 @@ def test_fin_rows_wait_for_the_antisymmetric_system():
     assert not build_system(build_lattice(surfaces[:2]), 0.4).deferred_pending
 
 
+def _fin_aircraft(order=(0, 1, 2), **fin):
+    """small_aircraft without controls, its surfaces in ``order`` (2: the fin), the fin with ``fin`` set."""
+    surfaces, ref = small_aircraft(controls=False)
+    surfaces[2] = LiftingSurface(**{**surfaces[2].__dict__, **fin})
+    return [surfaces[k] for k in order], ref
+
+
+def test_symmetric_flight_evaluates_no_fin_influence(monkeypatch):
+    """What symmetric flight evaluates, counted at the Biot–Savart field: building the system takes the
+    defined halves' control points against the mirrored surfaces only, and a symmetric solve_vlm the
+    midpoints of those panels only, against the surfaces that carry circulation (the fin's are skipped);
+    building a coupling loop's next system from a pending one leaves the pending one pending."""
+    from trimopt.aero.vlm import segments, system as vlm_system
+
+    surfaces, ref = _fin_aircraft()
+    lat = build_lattice(surfaces)
+    fin_panels = np.flatnonzero(lat.surface_index == 2)
+    pairs = []
+    real_field, real_strengths = segments.horseshoe_field, segments._block_strengths
+
+    def field(points_g, *args, **kw):
+        pairs.append((len(points_g), kw.get("blocks")))
+        return real_field(points_g, *args, **kw)
+
+    strengths_of = []
+
+    def strengths(sb, G):
+        strengths_of.append(sb.block.panels)
+        return real_strengths(sb, G)
+
+    monkeypatch.setattr(vlm_system, "horseshoe_field", field)
+    monkeypatch.setattr(segments, "_block_strengths", strengths)
+    s = build_system(lat, 0.4)
+    n_p = s.mirror.pair.size
+    assert pairs == [(n_p, [0, 1])]  # the pair rows, once, against the wing and the tail
+    assert s.deferred_pending
+    pairs.clear()
+    loads = solve_vlm(lat, ref, 60.0, 0.06, mach=0.4, system=s)
+    assert pairs == [(n_p, None)] and s.deferred_pending  # the loaded midpoints: no fin row
+    assert slice(fin_panels[0], fin_panels[-1] + 1) not in strengths_of and not np.any(loads.gamma[fin_panels])
+    dx = np.zeros_like(lat.corners_g)
+    dx[lat.surface_index == 0, :, 2] = 0.01 * lat.corners_g[lat.surface_index == 0, :, 1] ** 2
+    s1 = build_system(lat.deformed(dx), 0.4, previous=s)
+    assert s.deferred_pending and s1.deferred_pending and s1.kept_fraction > 0.0
+
+
+@pytest.mark.parametrize("order", [(2, 0, 1), (0, 2, 1)])
+def test_a_fin_before_the_mirrored_surfaces_defers_and_keeps_alike(order):
+    """The fin first or between the mirrored surfaces: the same loads as the full system (1e-12) in symmetric
+    and in sideslip flight, also for a coupling loop's next system built from a pending one."""
+    surfaces, ref = _fin_aircraft(order)
+    lat = build_lattice(surfaces)
+    wing = lat.surface_index == order.index(0)
+    dx = np.zeros_like(lat.corners_g)
+    dx[wing, :, 2] = 0.01 * lat.corners_g[wing, :, 1] ** 2
+    s0 = build_system(lat, 0.4)
+    assert s0.deferred_pending
+    s1 = build_system(lat.deformed(dx), 0.4, previous=s0)
+    full = build_system(lat.deformed(dx), 0.4, symmetry=False)
+    for state in ((0.06, 0.0, 0.0, 0.0, 0.0), (0.06, 0.05, 0.1, 0.0, -0.08)):
+        a = solve_vlm(s1.lattice, ref, 60.0, *state, mach=0.4, system=s1)
+        b = solve_vlm(full.lattice, ref, 60.0, *state, mach=0.4, system=full)
+        assert np.allclose(a.gamma, b.gamma, rtol=0, atol=1e-12 * np.abs(b.gamma).max())
+        assert np.allclose(a.coefficients, b.coefficients, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("fin", [{"wake": False}, {"component": 1}])
+def test_no_wake_and_vortex_cores_take_the_whole_rows(fin):
+    """AVL's NOWAKE strips (a strip-sum row instead of flow tangency) and vortex cores between COMPONENTs
+    (a correction of every row) are not deferred: the sideslip loads equal the full system's (1e-12)."""
+    surfaces, ref = _fin_aircraft()
+    if "component" in fin:
+        surfaces = [LiftingSurface(**{**sf.__dict__, "component": 2}) for sf in surfaces[:2]] + surfaces[2:]
+    surfaces[2] = LiftingSurface(**{**surfaces[2].__dict__, **fin})
+    lat = build_lattice(surfaces)
+    s, full = build_system(lat, 0.4), build_system(lat, 0.4, symmetry=False)
+    assert s.mirror is not None and not s.deferred_pending
+    a = solve_vlm(lat, ref, 60.0, 0.06, 0.05, 0.1, 0.0, -0.08, mach=0.4, system=s)
+    b = solve_vlm(lat, ref, 60.0, 0.06, 0.05, 0.1, 0.0, -0.08, mach=0.4, system=full)
+    assert np.allclose(a.gamma, b.gamma, rtol=0, atol=1e-12 * np.abs(b.gamma).max())
+
+
+def test_loaded_midpoints_and_zero_weight_surfaces():
+    """loaded_only keeps a fin midpoint where any distribution loads the fin; a surface block is skipped
+    only when all of its weights are zero (one non-zero weight on an inner fin panel counts)."""
+    surfaces, ref = _fin_aircraft()
+    lat = build_lattice(surfaces)
+    s = build_system(lat, 0.4)
+    fin = s.mirror.self_
+    sym = solve_vlm(lat, ref, 60.0, 0.06, mach=0.4, system=s).gamma
+    anti = solve_vlm(lat, ref, 60.0, 0.0, 0.05, mach=0.4, system=s).gamma
+    G = np.column_stack([sym, anti])
+    both = s.mid_velocity_perp(G, direct=True, loaded_only=True)
+    assert np.allclose(both, s.mid_velocity_perp(G, direct=True), rtol=0, atol=1e-14 * np.abs(both).max())
+    assert np.all(np.any(both[:, fin, 1] != 0.0, axis=0))
+    one = np.zeros(lat.n_panels)
+    one[fin[len(fin) // 2]] = 1.0
+    w = horseshoe_field(lat.mid_g[:20], s.mid_basis_g[:20], lat, 0.4, weights=one)
+    ref_w = horseshoe_field(lat.mid_g[:20], s.mid_basis_g[:20], lat, 0.4)[..., fin[len(fin) // 2]]
+    assert np.any(w) and np.allclose(w, ref_w, rtol=0, atol=1e-14 * np.abs(ref_w).max())
+
+
+def test_a_system_pickles():
+    """A system with its antisymmetric part still waiting pickles, and solves alike after the round trip."""
+    import pickle
+
+    surfaces, ref = _fin_aircraft()
+    lat = build_lattice(surfaces)
+    s = build_system(lat, 0.4)
+    t = pickle.loads(pickle.dumps(s))
+    assert t.deferred_pending
+    a = solve_vlm(lat, ref, 60.0, 0.06, 0.05, mach=0.4, system=s)
+    b = solve_vlm(t.lattice, ref, 60.0, 0.06, 0.05, mach=0.4, system=t)
+    assert np.array_equal(a.gamma, b.gamma)
+
+
 def test_weights_and_trefftz():
     """Reference: definitions — horseshoe_field(weights=G) equals F @ G (1e-13); the Trefftz matrix equals the
     per-strip trailing-pair formula (2-D point vortices at both trailing-edge ends of each strip, 1e-13)."""

@@ -130,6 +130,13 @@ def test_a_systems_next_state_refines_with_its_lu():
         assert np.allclose(a.gamma, b.gamma, rtol=0, atol=1e-12 * np.abs(b.gamma).max())
         assert np.allclose(a.coefficients, b.coefficients, rtol=0, atol=1e-12)
     assert isinstance(s1.lu[1].solver, vlm_solvers.RefinedLU) and isinstance(fresh.lu[1].solver, DenseLU)
+    # a system solved in symmetric flight only hands on the LU it would have refined with
+    s2 = build_system(lat.deformed(1.02 * dx), mach=0.5, previous=fresh)
+    solve_vlm(s2.lattice, ref, 60.0, 0.08, mach=0.5, system=s2)
+    s3 = build_system(lat.deformed(1.03 * dx), mach=0.5, previous=s2)
+    solve_vlm(s3.lattice, ref, 60.0, 0.05, 0.1, mach=0.5, system=s3)
+    assert s2.lu[1].solver is None and isinstance(s3.lu[1].solver, vlm_solvers.RefinedLU)
+    assert s3.lu[1].solver.base is fresh.lu[1].solver
 
 
 def test_a_half_system_solved_only_with_zeros_is_never_factored():

@@ -92,7 +92,7 @@ class VLMSystem:
     mach: float
     mirror: _Mirror | None
     rows: np.ndarray
-    rows_A: np.ndarray | None  # the buffer of A_rows (its deferred part not yet evaluated: see A_rows)
+    rows_A: np.ndarray | None = field(repr=False)  # the buffer of A_rows (a deferred part not yet evaluated)
     lu: Any  # DenseLU | BlockJacobiGMRES, or a pair of them (the second possibly a _DeferredHalf)
     mid_basis_g: np.ndarray
     M_trefftz: np.ndarray
@@ -439,14 +439,20 @@ class _DeferredHalf:
     ----------
     rows : _DeferredRows
     mirror : _Mirror
-    make : callable
-        ``A_anti -> solver`` (:func:`~trimopt.aero.vlm.solvers.make_solver` with the system's options).
+    method : str
+        :func:`~trimopt.aero.vlm.solvers.make_solver`'s ``method``.
+    near : DenseLU or None
+        The antisymmetric LU of the system's ``previous`` (or the one that system would have refined with, had
+        it not been built either) to refine with.
+    layout : (n_r,) int
+        The strip of each unknown (GMRES preconditioner).
     """
 
     kind = "deferred"
 
-    def __init__(self, rows: _DeferredRows, mirror: _Mirror, make):
-        self._rows, self._mirror, self._make = rows, mirror, make
+    def __init__(self, rows: _DeferredRows, mirror: _Mirror, method: str, near: DenseLU | None, layout: np.ndarray):
+        self._rows, self._mirror = rows, mirror
+        self.method, self.near, self.layout = method, near, layout
         self.solver: Any = None
 
     @property
@@ -462,7 +468,12 @@ class _DeferredHalf:
         """The solver of the antisymmetric system (built now if not yet)."""
         if self.solver is None:
             A = self._rows.complete()
-            self.solver = self._make(_anti_system(A, self._mirror))
+            t0 = time.perf_counter()
+            self.solver = make_solver(_anti_system(A, self._mirror), self.method, in_place=True, near=self.near,
+                                      layout=self.layout)
+            self.near = None
+            timings = self._rows.timings
+            timings["factor"] = timings.get("factor", 0.0) + time.perf_counter() - t0
         return self.solver
 
     def factor(self) -> _DeferredHalf:
@@ -497,7 +508,8 @@ def _nearby_lu(previous: VLMSystem | None, mach: float, rows: np.ndarray, mirror
     if mirror is not None and pm is not None and not (np.array_equal(pm.pair, mirror.pair)
                                                       and np.array_equal(pm.self_, mirror.self_)):
         return (None, None)
-    solvers = (previous.lu, None) if mirror is None else tuple(_built(s) for s in previous.lu)
+    solvers = (previous.lu, None) if mirror is None else tuple(
+        s.near if isinstance(s, _DeferredHalf) and s.solver is None else _built(s) for s in previous.lu)
     return tuple(s if isinstance(s, DenseLU) else s.lu if isinstance(s, RefinedLU) else None for s in solvers)
 
 
@@ -630,8 +642,7 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
             P = cast(np.ndarray, A)[: mir.pair.size]
             A_sym = np.take(P, mir.pair, axis=1)
             A_sym += np.take(P, mir.image, axis=1)
-            anti: Any = _DeferredHalf(deferred, mir, lambda M: make_solver(M, solver, in_place=True, near=near_anti,
-                                                                           layout=layout_anti))
+            anti: Any = _DeferredHalf(deferred, mir, solver, near_anti, layout_anti)
             store["deferred"] = deferred
         else:
             A_sym, A_anti = halves if A is None else _half_systems(A, mir)

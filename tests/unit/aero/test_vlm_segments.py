@@ -182,7 +182,8 @@ def test_symmetric_flight_evaluates_no_fin_influence(monkeypatch):
     defined halves' control points against the mirrored surfaces only, and a symmetric solve_vlm the
     midpoints of those panels only, against the surfaces that carry circulation (the fin's are skipped);
     building a coupling loop's next system from a pending one leaves the pending one pending."""
-    from trimopt.aero.vlm import segments, system as vlm_system
+    from trimopt.aero.vlm import segments
+    from trimopt.aero.vlm import system as vlm_system
 
     surfaces, ref = _fin_aircraft()
     lat = build_lattice(surfaces)

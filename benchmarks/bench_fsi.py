@@ -128,7 +128,7 @@ def iteration_cost(repeat: int = 7):
         print("  (a nested or simultaneous trim failed in some round: the goals are not recorded)")
         return
     record("coupling iteration / (influence build + LU)", ratio(4, 0), 1.3, bound=floor,
-           bound_kind="floor with exact forces")
+           bound_kind="its Biot-Savart work, symmetric flight")
     record("partitioned elastic trim / rigid trim, nested", ratio(2, 1), 5.0)
     record("partitioned elastic trim / rigid trim, simultaneous", ratio(3, 1), 5.0)
 

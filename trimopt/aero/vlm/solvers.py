@@ -21,7 +21,8 @@ LU 0.42 s, automatic (GMRES) 0.37–0.42 s; 6400: 1.39–1.80 vs 1.15–1.44 s; 
 The next state of a lattice (a coupling loop's next iterate) need not be factored: iterative refinement
 with the LU of the last one (:class:`RefinedLU`, ``make_solver(..., near=...)``) takes 3–5 steps of a
 product and a back-substitution (a 324-unknown half system of the transport: 0.34 against 1.09 ms). On
-the transport's nested elastic trim 8 of its 70 half systems are factored, on the simultaneous one 4 of 20.
+the transport's nested elastic trim 4 of its 70 half systems are factored (its 35 antisymmetric ones are
+never built: symmetric flight), on the simultaneous one 1 of 18.
 """
 
 from __future__ import annotations

@@ -6,7 +6,8 @@ and sweep worker processes. trimopt keeps their product at the CPUs actually ava
 
 * the VLM pool has :func:`vlm_threads` threads (``TRIMOPT_NUM_THREADS``, else the CPUs in this
   process's affinity mask that the load average leaves idle, at most 8), and BLAS runs
-  single-threaded while the pool works (:func:`single_threaded_blas`);
+  single-threaded while the pool works (:func:`single_threaded_blas`) and in the VLM's own linear algebra
+  (:func:`blas_beside_the_pool`), unless ``TRIMOPT_NUM_THREADS=1``;
 * a sweep worker process gets ``CPUs / workers`` threads for both (:func:`limit_threads`);
 * ``trimopt --threads N`` sets the same limits for one command.
 """
@@ -14,15 +15,16 @@ and sweep worker processes. trimopt keeps their product at the CPUs actually ava
 from __future__ import annotations
 
 import os
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController, threadpool_limits
 
 #: Upper bound of the VLM pool (the blocks are memory bound beyond this).
 MAX_VLM_THREADS = 8
 
 _PROCESS_LIMIT: list = []  # keeps a process-wide BLAS limit alive
 _IDLE: list = []  # idle CPUs when first asked in this process
+_CONTROLLER: list = []  # [ThreadpoolController, pid that made it]
 
 
 def available_cpus() -> int:
@@ -58,11 +60,32 @@ def vlm_threads() -> int:
     return min(requested_threads() or idle_cpus(), MAX_VLM_THREADS)
 
 
+def _controller() -> ThreadpoolController:
+    """The thread pools of the libraries loaded, found once per process (``threadpool_limits`` looks them up on
+    every use: 200 against 10 us a block; a BLAS library loaded after the first use is not limited)."""
+    if not _CONTROLLER or _CONTROLLER[1] != os.getpid():
+        _CONTROLLER[:] = [ThreadpoolController(), os.getpid()]
+    return _CONTROLLER[0]
+
+
 @contextmanager
 def single_threaded_blas():
     """BLAS limited to one thread inside the block (the caller's own threads do the parallel work)."""
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _controller().limit(limits=1, user_api="blas"):
         yield
+
+
+def blas_beside_the_pool():
+    """For the VLM's own linear algebra (LU, back-substitution, refinement, GMRES products): one BLAS thread,
+    unless ``TRIMOPT_NUM_THREADS=1`` asks for one VLM thread (then BLAS keeps the caller's setting).
+
+    The VLM pool is the parallelism of the VLM (:func:`vlm_threads`). OpenBLAS's threads spin for a while
+    after each call, on the CPUs the pool's next pass needs: on the 2-CPU test machine, idle, a 1600-panel
+    one-off solve took 105 ms with a two-thread LU between the pool's passes against 84 ms with a one-thread
+    LU (82 ms all on one thread). Where the load average leaves one CPU (the pool then has one thread), a
+    second BLAS thread would compete with the other work.
+    """
+    return single_threaded_blas() if requested_threads() != 1 else nullcontext()
 
 
 def limit_threads(n: int) -> None:
@@ -75,5 +98,5 @@ def limit_threads(n: int) -> None:
     _PROCESS_LIMIT[:] = [threadpool_limits(limits=n, user_api="blas")]
 
 
-__all__ = ["MAX_VLM_THREADS", "available_cpus", "idle_cpus", "limit_threads", "requested_threads", "single_threaded_blas",
-           "vlm_threads"]
+__all__ = ["MAX_VLM_THREADS", "available_cpus", "blas_beside_the_pool", "idle_cpus", "limit_threads", "requested_threads",
+           "single_threaded_blas", "vlm_threads"]

@@ -1,9 +1,10 @@
 """Thread limits (trimopt.threads): no oversubscription of VLM pool, BLAS and sweep workers."""
 
 import os
+from types import SimpleNamespace
 
 import numpy as np
-from threadpoolctl import threadpool_info
+from threadpoolctl import threadpool_info, threadpool_limits
 
 from trimopt import threads
 from trimopt.cli import main
@@ -46,6 +47,34 @@ def test_blas_is_single_threaded_inside_the_block():
     with threads.single_threaded_blas():
         assert all(n == 1 for n in _blas_threads())
     assert _blas_threads() == before
+
+
+def test_the_vlms_linear_algebra_runs_one_blas_thread_unless_one_vlm_thread_is_asked_for(monkeypatch):
+    """blas_beside_the_pool: one BLAS thread while trimopt picks its threads itself or runs several (the pool's
+    passes follow the LU, and OpenBLAS's threads spin after each call); the caller's setting when
+    TRIMOPT_NUM_THREADS=1. VLMSystem.solve runs inside it."""
+    import scipy.linalg  # noqa: F401  (its own BLAS is loaded too)
+
+    from trimopt.aero.vlm import system as vlm_system
+
+    np.dot(np.ones((4, 4)), np.ones((4, 4)))
+    outer = threadpool_limits(limits=2, user_api="blas")  # (whatever the caller's environment set)
+    before = _blas_threads()
+    for value, limited in ((None, True), ("2", True), ("1", False)):
+        if value is None:
+            monkeypatch.delenv("TRIMOPT_NUM_THREADS", raising=False)
+        else:
+            monkeypatch.setenv("TRIMOPT_NUM_THREADS", value)
+        with threads.blas_beside_the_pool():
+            inside = _blas_threads()
+        assert (inside == [1] * len(inside)) if limited else (inside == before), value
+        assert _blas_threads() == before
+    seen = []
+    monkeypatch.delenv("TRIMOPT_NUM_THREADS", raising=False)
+    system = SimpleNamespace(_solve=lambda rhs: seen.append(_blas_threads()))
+    vlm_system.VLMSystem.solve(system, np.zeros(3))
+    outer.restore_original_limits()
+    assert seen and all(n == 1 for n in seen[0])
 
 
 def test_threads_option_limits_the_process(monkeypatch, root):

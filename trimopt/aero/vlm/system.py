@@ -15,6 +15,7 @@ from trimopt.aero.vlm.segments import _check_mach, horseshoe_field, induced_velo
 from trimopt.aero.vlm.solvers import DenseLU, RefinedLU, make_solver
 from trimopt.aero.vlm.symmetry import _REFLECT, _Mirror, mirror_map
 from trimopt.frames import cross
+from trimopt.threads import blas_beside_the_pool
 
 
 def _perp_basis(l_g):
@@ -167,7 +168,14 @@ class VLMSystem:
         return total
 
     def solve(self, rhs) -> np.ndarray:
-        """``A^-1 rhs`` for (n,) or (n, k) right-hand sides (rows of :attr:`constrained` are set to 0)."""
+        """``A^-1 rhs`` for (n,) or (n, k) right-hand sides (rows of :attr:`constrained` are set to 0).
+
+        BLAS runs on one thread here while the VLM pool has several (:func:`~trimopt.threads.blas_beside_the_pool`).
+        """
+        with blas_beside_the_pool():
+            return self._solve(rhs)
+
+    def _solve(self, rhs) -> np.ndarray:
         if self.constrained is not None:
             rhs = np.array(rhs, dtype=float)
             rhs[self.constrained] = 0.0
@@ -559,6 +567,7 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     kept_fraction = 0.0
     kept = None
     deferred = None
+    halves = None
     timings: dict[str, float] = {}
     mir = mirror_map(lattice) if symmetry and not keep_cp_velocity else None
     check_budget(lattice, n if mir is None else len(mir.rows), keep_cp_velocity, solver)  # before allocating
@@ -629,8 +638,24 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     if core:
         M = M + core_trefftz_correction(lattice)
     t2 = time.perf_counter()
-    lu: Any
     near = _nearby_lu(previous, m, rows, mir)
+    with blas_beside_the_pool():  # (the LU's BLAS threads would spin beside the pool's next pass)
+        lu = _solvers(lattice, A, mir, solver, near, deferred, halves, store)
+    t3 = time.perf_counter()
+    timings.update(influence=t1 - t0, trefftz=t2 - t1, factor=t3 - t2)
+    return VLMSystem(
+        lattice=lattice, mach=m, mirror=mir, rows=rows, rows_A=A, lu=lu, mid_basis_g=basis,
+        M_trefftz=M, W_cp=W_cp, timings=timings, kept_fraction=float(kept_fraction),
+        _store=store, constrained=constrained,
+    )
+
+
+def _solvers(lattice: Lattice, A, mir, solver: str, near: tuple, deferred, halves, store: dict):
+    """The solver of ``A`` (n_r, n) or, with the mirror ``mir``, the pair of half-system solvers (the symmetric
+    one factored now; ``halves``: the folded pair where ``A`` is None; ``deferred``: the rows the antisymmetric
+    one waits for, put in ``store``)."""
+    lu: Any
+    rows = np.arange(lattice.n_panels) if mir is None else mir.rows
     strip = lattice.strip_index  # the GMRES preconditioner's blocks and aggregates follow the strips
     if mir is None:
         lu = _factored(make_solver(A, solver, near=near[0], layout=strip[rows]))
@@ -650,10 +675,4 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
         lu_sym = _factored(make_solver(A_sym, solver, in_place=True, near=near[0], layout=strip[mir.pair])) \
             if A_sym is not None else None
         lu = (lu_sym, anti)
-    t3 = time.perf_counter()
-    timings.update(influence=t1 - t0, trefftz=t2 - t1, factor=t3 - t2)
-    return VLMSystem(
-        lattice=lattice, mach=m, mirror=mir, rows=rows, rows_A=A, lu=lu, mid_basis_g=basis,
-        M_trefftz=M, W_cp=W_cp, timings=timings, kept_fraction=float(kept_fraction),
-        _store=store, constrained=constrained,
-    )
+    return lu

@@ -10,9 +10,10 @@ the pool (the LU) keeps its own default; the ``trimopt`` command also limits BLA
 
 Each is run with no thread variable set (``OMP_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``, ``MKL_NUM_THREADS``,
 ``TRIMOPT_NUM_THREADS`` removed) and with all of them 1, alternately, ``--rounds`` times; the ratio is the
-median of the per-round ratios. The busy process starts first, and the runs wait until the load average has
-risen by 0.6 (at most ``--settle`` seconds): the default follows the load average, as on a shared machine
-where the other work has been running for a while. Printed beside it: the same ratios on the idle machine.
+median of the per-round ratios. The idle rounds wait (at most ``--settle`` seconds) for the 1-minute load
+average to fall below 0.5; then the busy process starts, and the loaded rounds wait until the load average has
+reached 1 (one CPU's worth, at most ``--settle`` seconds): the default follows the load average, as on a
+shared machine where the other work has been running for a while.
 
     python benchmarks/bench_threads.py [--rounds 5] [--settle 75]
 """
@@ -88,20 +89,26 @@ def ratios(rounds: int, out: str) -> dict:
                 statistics.median(b for _, b in v)) for k, v in rows.items()}
 
 
+def settle(done, seconds: float) -> None:
+    """Wait until ``done(1-minute load average)`` or ``seconds`` have passed."""
+    t0 = time.perf_counter()
+    while not done(os.getloadavg()[0]) and time.perf_counter() - t0 < seconds:
+        time.sleep(1.0)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--rounds", type=int, default=5)
-    parser.add_argument("--settle", type=float, default=75.0)
+    parser.add_argument("--settle", type=float, default=90.0)
     args = parser.parse_args([] if argv is None and __name__ != "__main__" else argv)
     with tempfile.TemporaryDirectory() as tmp:
         out = str(Path(tmp) / "trim.json")
+        settle(lambda load: load < 0.5, args.settle)
         idle_load = os.getloadavg()[0]
         idle = ratios(args.rounds, out)
         busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
         try:
-            start, t0 = os.getloadavg()[0], time.perf_counter()
-            while os.getloadavg()[0] < start + 0.6 and time.perf_counter() - t0 < args.settle:
-                time.sleep(1.0)
+            settle(lambda load: load >= 1.0, args.settle)
             load = os.getloadavg()[0]
             loaded = ratios(args.rounds, out)
         finally:

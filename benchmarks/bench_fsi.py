@@ -49,18 +49,46 @@ def run(case_path, overrides, cache_size):
             "alpha": r.inputs["alpha"]}
 
 
+def _anchor(fresh, np):
+    """One influence build + LU of both half systems of the lattice ``fresh`` (nothing kept or cached), and
+    what a coupling iteration in symmetric flight must evaluate of it: ``(anchor, symmetric_rows, all_rows,
+    midpoint)`` [s]."""
+    from trimopt.aero.vlm import build_system
+
+    t0 = time.perf_counter()
+    system = build_system(fresh, 0.85)
+    # what symmetric flight evaluates: the defined halves' rows against the mirrored surfaces (the fin's rows
+    # and columns wait for the antisymmetric system)
+    symmetric_rows = system.timings["influence"]
+    for half in system.lu:  # both half systems built and factored (the antisymmetric one is on demand)
+        half.factor()
+    anchor = time.perf_counter() - t0
+    if system.mirror is None:
+        raise RuntimeError("the anchor lattice lost its mirror symmetry")
+    # what every coupling iteration adds to its rows: the Kutta-Joukowski forces need the induced velocity at the
+    # bound midpoints of the solved circulation (the direct weighted pass at the loaded midpoints, as in the loop)
+    gamma = system.solve(-fresh.normal_g @ np.array([np.cos(0.03), 0.0, np.sin(0.03)]))
+    t0 = time.perf_counter()
+    system.mid_velocity_perp(gamma, direct=True, loaded_only=True)
+    return anchor, symmetric_rows, system.timings["influence"], time.perf_counter() - t0
+
+
 def iteration_cost(repeat: int = 7):
     """Issue 15 goals, measured side by side: one coupling iteration against one influence build + LU of
-    the same lattice (a fresh, deformed copy each time, as in the loop), and the partitioned elastic
-    trim (load + run, in process) against the rigid trim of the same aircraft.
+    the same lattice, and the partitioned elastic trim (load + run, in process) against the rigid trim of the
+    same aircraft.
 
-    The runs are interleaved in ``repeat`` rounds (anchor, rigid, nested, simultaneous in each), and every
+    The lattice of the anchor is the loop's own: the elastic trim's last deformed lattice (its tail at the
+    trimmed angle), deformed a little further in each round (a fresh lattice: nothing kept or cached). Its
+    bent wing has a kink at every chordwise panel edge, so its strip-edge chains have 16 nodes against 9 on
+    the undeformed wing (1192 against 825 unique segments): the anchor of sessions 5 and 6, the undeformed
+    lattice, is printed beside it.
+
+    The runs are interleaved in ``repeat`` rounds (anchors, rigid, nested, simultaneous in each), and every
     ratio is the median of its per-round ratios: a slower or faster phase of this shared machine then
     moves both sides of a ratio together.
     """
     import numpy as np
-
-    from trimopt.aero.vlm import build_system
 
     rigid_path = ROOT / "models/cases/transport_cruise.toml"
     elastic_path = CASES["2x2"]
@@ -73,64 +101,60 @@ def iteration_cost(repeat: int = 7):
         aero = case.model.aero
         return time.perf_counter() - t0, r, aero.results if aero.coupled else []
 
+    # the loop's own lattice: the elastic trim's last iterate, and its deformation
+    case = load_case(elastic_path)
+    trimmed = case.run("newton")
+    aero = case.model.aero
+    looped = aero.vlm.current_lattice([trimmed.inputs[name] for name in aero.vlm.control_names])
+    dx_loop = aero.coupling.corner_displacements(aero.last_result.point_displacements_g)
     rounds = []
     for k in range(repeat):
-        # a fresh lattice as the loop's: a new (mirror-symmetric) deformation, so nothing is kept or cached
+        # fresh lattices, a new (mirror-symmetric) deformation each, so that nothing is kept or cached
         dz = np.zeros_like(lat.corners_g)
         dz[..., 2] = 1e-9 * (k + 1)
-        fresh = lat.deformed(dz)
-        t0 = time.perf_counter()
-        system = build_system(fresh, 0.85)
-        # what symmetric flight evaluates: the defined halves' rows against the mirrored surfaces (the fin's
-        # rows and columns wait for the antisymmetric system)
-        symmetric_rows = system.timings["influence"]
-        for half in system.lu:  # both half systems built and factored (the antisymmetric one is on demand)
-            half.factor()
-        anchor = time.perf_counter() - t0
-        if system.mirror is None:
-            raise RuntimeError("the anchor lattice lost its mirror symmetry")
-        influence = system.timings["influence"]  # all rows
-        # what every coupling iteration adds to its rows: the Kutta-Joukowski forces need the induced velocity
-        # at the bound midpoints of the solved circulation (the direct weighted pass at the loaded midpoints,
-        # as in the loop)
-        gamma = system.solve(-fresh.normal_g @ np.array([np.cos(0.03), 0.0, np.sin(0.03)]))
-        t0 = time.perf_counter()
-        system.mid_velocity_perp(gamma, direct=True, loaded_only=True)
-        midpoint = time.perf_counter() - t0
+        undeformed = _anchor(lat.deformed(dz), np)
+        own = _anchor(looped.deformed(1e-9 * (k + 1) * dx_loop), np)
         rigid = load_and_run(rigid_path)[0]
         t_nested, r_nested, solves = load_and_run(elastic_path)
         t_sim, r_sim, _ = load_and_run(elastic_path, {"newton.fsi": "simultaneous"})
         # inside the loops only (their own clocks): aero solve, transfer, structure, update
         per_iteration = sum(s.history[-1].time for s in solves) / sum(s.iterations for s in solves)
-        rounds.append((anchor, rigid, t_nested, t_sim, per_iteration, r_nested, r_sim, midpoint, influence,
-                       symmetric_rows))
-    med = lambda col: float(np.median([r[col] for r in rounds]))  # noqa: E731
+        rounds.append(dict(anchor=own[0], sym_rows=own[1], rows=own[2], midpoint=own[3], old=undeformed[0],
+                           old_floor=(undeformed[1] + undeformed[3]) / undeformed[0], rigid=rigid,
+                           nested=t_nested, sim=t_sim, iteration=per_iteration, r_nested=r_nested, r_sim=r_sim))
+    med = lambda key: float(np.median([r[key] for r in rounds]))  # noqa: E731
     ratio = lambda a, b: float(np.median([r[a] / r[b] for r in rounds]))  # noqa: E731
-    c, cs = rounds[-1][5].extra["coupling"], rounds[-1][6].extra["coupling"]
-    da = abs(rounds[-1][6].inputs["alpha"] - rounds[-1][5].inputs["alpha"])
-    print(f"\ncoupling iteration (inside the loop) vs one influence build + LU of both half systems ({lat.n_panels} "
-          f"panels, fresh lattice); medians of {repeat} interleaved rounds:")
-    print(f"  influence build + LU {1e3 * med(0):7.1f} ms   coupling iteration {1e3 * med(4):7.1f} ms"
-          f"   ratio {ratio(4, 0):5.2f} (goal <= 1.3)")
-    floor = float(np.median([(r[9] + r[7]) / r[0] for r in rounds]))
-    print(f"  floor of an iteration with exact forces in symmetric flight: its rows {1e3 * med(9):.1f} ms (all rows "
-          f"{1e3 * med(8):.1f} ms) plus the midpoint pass {1e3 * med(7):.1f} ms on the fresh lattice (no kept part, "
-          f"no LU: the loop refines with the last one), ratio {floor:.2f} before any lattice, force, structure or "
-          "transfer work")
-    print(f"partitioned elastic trim vs rigid trim (load + run, in process), rigid {med(1):.3f} s:")
-    print(f"  nested (the paper's)   {med(2):.3f} s ({c['fsi_solves']} FSI solves, {c['coupling_iterations']} "
-          f"coupling iterations)   ratio {ratio(2, 1):5.1f} (goal <= 5)")
-    print(f"  simultaneous           {med(3):.3f} s ({cs['fsi_solves']} FSI solve, {cs['coupling_iterations']} "
+    floor = float(np.median([(r["sym_rows"] + r["midpoint"]) / r["anchor"] for r in rounds]))
+    c, cs = rounds[-1]["r_nested"].extra["coupling"], rounds[-1]["r_sim"].extra["coupling"]
+    da = abs(rounds[-1]["r_sim"].inputs["alpha"] - rounds[-1]["r_nested"].inputs["alpha"])
+    print(f"\ncoupling iteration (inside the loop) vs one influence build + LU of both half systems of the loop's "
+          f"own lattice ({looped.n_panels} panels, its last deformed iterate, fresh); medians of {repeat} "
+          "interleaved rounds:")
+    print(f"  influence build + LU {1e3 * med('anchor'):7.1f} ms   coupling iteration {1e3 * med('iteration'):7.1f} ms"
+          f"   ratio {ratio('iteration', 'anchor'):5.2f} (goal <= 1.3)")
+    print(f"  floor of an iteration with exact forces in symmetric flight: its rows {1e3 * med('sym_rows'):.1f} ms "
+          f"(all rows {1e3 * med('rows'):.1f} ms) plus the midpoint pass {1e3 * med('midpoint'):.1f} ms on that "
+          f"lattice (no kept part, no LU: the loop refines with the last one), ratio {floor:.2f} before any "
+          "lattice, force, structure or transfer work")
+    print(f"  against the undeformed lattice instead (sessions 5-6: straight strip edges, 825 instead of 1192 wing "
+          f"segments): influence build + LU {1e3 * med('old'):.1f} ms, ratio {ratio('iteration', 'old'):.2f}, "
+          f"floor {med('old_floor'):.2f}")
+    print(f"partitioned elastic trim vs rigid trim (load + run, in process), rigid {med('rigid'):.3f} s:")
+    print(f"  nested (the paper's)   {med('nested'):.3f} s ({c['fsi_solves']} FSI solves, {c['coupling_iterations']} "
+          f"coupling iterations)   ratio {ratio('nested', 'rigid'):5.1f} (goal <= 5)")
+    print(f"  simultaneous           {med('sim'):.3f} s ({cs['fsi_solves']} FSI solve, {cs['coupling_iterations']} "
           f"coupling iterations after {cs.get('predictor_solves', 0)} linear-predictor solves; alpha to {da:.1e} "
-          f"rad)   ratio {ratio(3, 1):5.2f} (goal <= 5)")
-    ok = all(r[5].success and r[6].success for r in rounds)
+          f"rad)   ratio {ratio('sim', 'rigid'):5.2f} (goal <= 5)")
+    ok = all(r["r_nested"].success and r["r_sim"].success for r in rounds) and trimmed.success
     if not ok:  # a failed trim's time is no figure of the goal
         print("  (a nested or simultaneous trim failed in some round: the goals are not recorded)")
         return
-    record("coupling iteration / (influence build + LU)", ratio(4, 0), 1.3, bound=floor,
-           bound_kind="its Biot-Savart work, symmetric flight")
-    record("partitioned elastic trim / rigid trim, nested", ratio(2, 1), 5.0)
-    record("partitioned elastic trim / rigid trim, simultaneous", ratio(3, 1), 5.0)
+    record("coupling iteration / (influence build + LU of its lattice)", ratio("iteration", "anchor"), 1.3,
+           bound=floor, bound_kind="its Biot-Savart work, symmetric flight")
+    record("coupling iteration / (influence build + LU of the undeformed lattice: sessions 5-6)",
+           ratio("iteration", "old"), 1.3, bound=med("old_floor"), bound_kind="its Biot-Savart work, symmetric flight")
+    record("partitioned elastic trim / rigid trim, nested", ratio("nested", "rigid"), 5.0)
+    record("partitioned elastic trim / rigid trim, simultaneous", ratio("sim", "rigid"), 5.0)
 
 
 def main():

@@ -49,10 +49,12 @@ def run(case_path, overrides, cache_size):
             "alpha": r.inputs["alpha"]}
 
 
-def _anchor(fresh, np):
+def _anchor(fresh):
     """One influence build + LU of both half systems of the lattice ``fresh`` (nothing kept or cached), and
     what a coupling iteration in symmetric flight must evaluate of it: ``(anchor, symmetric_rows, all_rows,
     midpoint)`` [s]."""
+    import numpy as np
+
     from trimopt.aero.vlm import build_system
 
     t0 = time.perf_counter()
@@ -112,8 +114,8 @@ def iteration_cost(repeat: int = 7):
         # fresh lattices, a new (mirror-symmetric) deformation each, so that nothing is kept or cached
         dz = np.zeros_like(lat.corners_g)
         dz[..., 2] = 1e-9 * (k + 1)
-        undeformed = _anchor(lat.deformed(dz), np)
-        own = _anchor(looped.deformed(1e-9 * (k + 1) * dx_loop), np)
+        undeformed = _anchor(lat.deformed(dz))
+        own = _anchor(looped.deformed(1e-9 * (k + 1) * dx_loop))
         rigid = load_and_run(rigid_path)[0]
         t_nested, r_nested, solves = load_and_run(elastic_path)
         t_sim, r_sim, _ = load_and_run(elastic_path, {"newton.fsi": "simultaneous"})

@@ -86,7 +86,8 @@ class VLMSystem:
         Velocity at the control points per unit circulation [1/m] (kept on request only).
     timings : dict
         Wall-clock seconds: ``influence`` (normal-wash rows), ``trefftz``, ``factor`` (LU) and, once
-        built, ``midpoint`` (W_mid_perp).
+        built, ``midpoint`` (W_mid_perp); a deferred antisymmetric part adds to ``influence`` and ``factor``
+        when it is built.
     """
 
     lattice: Lattice
@@ -456,21 +457,15 @@ class _DeferredHalf:
         The strip of each unknown (GMRES preconditioner).
     """
 
-    kind = "deferred"
-
     def __init__(self, rows: _DeferredRows, mirror: _Mirror, method: str, near: DenseLU | None, layout: np.ndarray):
         self._rows, self._mirror = rows, mirror
         self.method, self.near, self.layout = method, near, layout
         self.solver: Any = None
 
     @property
-    def shape(self) -> tuple:
-        n = self._mirror.pair.size + self._mirror.self_.size
-        return (n, n)
-
-    @property
     def factored(self) -> bool:
-        return self.solver is not None and bool(getattr(self.solver, "factored", True))
+        """Whether it is built as a dense LU that is factored."""
+        return isinstance(self.solver, DenseLU) and self.solver.factored
 
     def build(self):
         """The solver of the antisymmetric system (built now if not yet)."""
@@ -535,14 +530,24 @@ def _pair_rows(lattice: Lattice, mach: float, mir: _Mirror, kept, previous: VLMS
     if not fixed_b or not fixed_r.any():
         _normalwash_rows(lattice, mir.pair, mach, out=pairs, blocks=own)
         return A[0], 0.0
-    blocks = wake_topology(lattice)
-    idx = np.arange(n)
-    cols = np.concatenate([idx[blocks[k].panels] for k in fixed_b])
+    old_rows = cast(np.ndarray, cast(VLMSystem, previous).rows_A)  # kept: previous and its pair rows exist
+    copied = _rows_keeping(lattice, mach, mir.pair, pairs, fixed_r, fixed_b, old_rows, blocks=own)
+    return A[0], copied / (n_r * n)
+
+
+def _rows_keeping(lattice: Lattice, mach: float, rows: np.ndarray, out: np.ndarray, fixed_r: np.ndarray,
+                  fixed_b: list, old_rows: np.ndarray, blocks=None) -> int:
+    """The influence rows of ``rows`` into ``out`` (1, m, n): the entries of the unmoved rows ``fixed_r`` ((m,)
+    bool) against the unmoved surface blocks ``fixed_b`` copied from ``old_rows`` (an earlier system's rows, in
+    the same order), the others evaluated (against the blocks ``blocks`` only; None: all). Returns the number of
+    entries copied."""
+    topology = wake_topology(lattice)
+    idx = np.arange(lattice.n_panels)
+    cols = np.concatenate([idx[topology[k].panels] for k in fixed_b])
     still = np.flatnonzero(fixed_r)
-    old_rows = cast(np.ndarray, cast(VLMSystem, previous).rows_A)  # kept: previous and its rows exist
-    pairs[0, still[:, None], cols] = old_rows[still[:, None], cols]
-    _normalwash_rows(lattice, mir.pair, mach, known=(pairs, fixed_r, fixed_b), blocks=own)
-    return A[0], still.size * cols.size / (n_r * n)
+    out[0, still[:, None], cols] = old_rows[still[:, None], cols]
+    _normalwash_rows(lattice, rows, mach, known=(out, fixed_r, fixed_b), blocks=blocks)
+    return still.size * cols.size
 
 
 def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = False,
@@ -594,13 +599,10 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
         elif kept is None:
             A = _normalwash_rows(lattice, rows, m)
         else:
-            fixed_r, fixed_b, _, cols = kept
             A = np.empty((1, rows.size, n))
-            still = np.flatnonzero(fixed_r)
             old_rows = cast(np.ndarray, cast(VLMSystem, previous).A_rows)  # kept: previous and its rows exist
-            A[0, still[:, None], cols] = old_rows[still[:, None], cols]
-            A = _normalwash_rows(lattice, rows, m, known=(A, fixed_r, fixed_b))
-            kept_fraction = fixed_r.sum() * cols.size / (rows.size * n)
+            kept_fraction = _rows_keeping(lattice, m, rows, A, kept[0], kept[1], old_rows) / (rows.size * n)
+            A = A[0]
         if core:  # AVL's finite vortex core between COMPONENTs
             A += core_correction(lattice.control_g[rows], lattice.component[rows], lattice, m,
                                  directions_g=lattice.normal_g[rows, None, :])[0]
@@ -640,7 +642,9 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     t2 = time.perf_counter()
     near = _nearby_lu(previous, m, rows, mir)
     with blas_beside_the_pool():  # (the LU's BLAS threads would spin beside the pool's next pass)
-        lu = _solvers(lattice, A, mir, solver, near, deferred, halves, store)
+        lu = _solvers(lattice, A, mir, solver, near, deferred, halves)
+    if deferred is not None:
+        store["deferred"] = deferred
     t3 = time.perf_counter()
     timings.update(influence=t1 - t0, trefftz=t2 - t1, factor=t3 - t2)
     return VLMSystem(
@@ -650,10 +654,10 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     )
 
 
-def _solvers(lattice: Lattice, A, mir, solver: str, near: tuple, deferred, halves, store: dict):
+def _solvers(lattice: Lattice, A, mir, solver: str, near: tuple, deferred, halves):
     """The solver of ``A`` (n_r, n) or, with the mirror ``mir``, the pair of half-system solvers (the symmetric
     one factored now; ``halves``: the folded pair where ``A`` is None; ``deferred``: the rows the antisymmetric
-    one waits for, put in ``store``)."""
+    one waits for)."""
     lu: Any
     rows = np.arange(lattice.n_panels) if mir is None else mir.rows
     strip = lattice.strip_index  # the GMRES preconditioner's blocks and aggregates follow the strips
@@ -668,7 +672,6 @@ def _solvers(lattice: Lattice, A, mir, solver: str, near: tuple, deferred, halve
             A_sym = np.take(P, mir.pair, axis=1)
             A_sym += np.take(P, mir.image, axis=1)
             anti: Any = _DeferredHalf(deferred, mir, solver, near_anti, layout_anti)
-            store["deferred"] = deferred
         else:
             A_sym, A_anti = halves if A is None else _half_systems(A, mir)
             anti = make_solver(A_anti, solver, in_place=True, near=near_anti, layout=layout_anti)

@@ -83,7 +83,8 @@ def iteration_cost(repeat: int = 7):
     The lattice of the anchor is the loop's own: the elastic trim's last deformed lattice (its tail at the
     trimmed angle), deformed a little further in each round (a fresh lattice: nothing kept or cached). Its
     bent wing has a kink at every chordwise panel edge, so its strip-edge chains have 16 nodes against 9 on
-    the undeformed wing (1192 against 825 unique segments): the anchor of sessions 5 and 6, the undeformed
+    the undeformed wing (1192 against 825 unique wing segments, 1648 against 1281 in all, printed): the anchor
+    of sessions 5 and 6, the undeformed
     lattice, is printed beside it.
 
     The runs are interleaved in ``repeat`` rounds (anchors, rigid, nested, simultaneous in each), and every
@@ -91,6 +92,8 @@ def iteration_cost(repeat: int = 7):
     moves both sides of a ratio together.
     """
     import numpy as np
+
+    from trimopt.aero.vlm import wake_topology
 
     rigid_path = ROOT / "models/cases/transport_cruise.toml"
     elastic_path = CASES["2x2"]
@@ -138,9 +141,10 @@ def iteration_cost(repeat: int = 7):
           f"(all rows {1e3 * med('rows'):.1f} ms) plus the midpoint pass {1e3 * med('midpoint'):.1f} ms on that "
           f"lattice (no kept part, no LU: the loop refines with the last one), ratio {floor:.2f} before any "
           "lattice, force, structure or transfer work")
-    print(f"  against the undeformed lattice instead (sessions 5-6: straight strip edges, 825 instead of 1192 wing "
-          f"segments): influence build + LU {1e3 * med('old'):.1f} ms, ratio {ratio('iteration', 'old'):.2f}, "
-          f"floor {med('old_floor'):.2f}")
+    segments = [sum(b.n_segments for b in wake_topology(x)) for x in (lat, looped)]
+    print(f"  against the undeformed lattice instead (sessions 5-6: straight strip edges, {segments[0]} instead of "
+          f"{segments[1]} unique segments): influence build + LU {1e3 * med('old'):.1f} ms, ratio "
+          f"{ratio('iteration', 'old'):.2f}, floor {med('old_floor'):.2f}")
     print(f"partitioned elastic trim vs rigid trim (load + run, in process), rigid {med('rigid'):.3f} s:")
     print(f"  nested (the paper's)   {med('nested'):.3f} s ({c['fsi_solves']} FSI solves, {c['coupling_iterations']} "
           f"coupling iterations)   ratio {ratio('nested', 'rigid'):5.1f} (goal <= 5)")

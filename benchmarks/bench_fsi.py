@@ -83,9 +83,8 @@ def iteration_cost(repeat: int = 7):
     The lattice of the anchor is the loop's own: the elastic trim's last deformed lattice (its tail at the
     trimmed angle), deformed a little further in each round (a fresh lattice: nothing kept or cached). Its
     bent wing has a kink at every chordwise panel edge, so its strip-edge chains have 16 nodes against 9 on
-    the undeformed wing (1192 against 825 unique wing segments, 1648 against 1281 in all, printed): the anchor
-    of sessions 5 and 6, the undeformed
-    lattice, is printed beside it.
+    the undeformed wing (1192 against 825 unique wing segments, 1648 against 1281 in all, printed). The anchor
+    of sessions 5 and 6, the undeformed lattice, is printed beside it.
 
     The runs are interleaved in ``repeat`` rounds (anchors, rigid, nested, simultaneous in each), and every
     ratio is the median of its per-round ratios: a slower or faster phase of this shared machine then

@@ -107,7 +107,9 @@ def coupling_data(aero: AeroModelBase, before: dict | None = None) -> dict:
     out = {"fsi_solves": summary["fsi_solves"] - before.get("fsi_solves", 0),
            "coupling_iterations": summary["coupling_iterations"] - before.get("coupling_iterations", 0),
            "cache_hits": summary["cache_hits"]}
-    for name in ("simultaneous_iterations", "predictor_solves"):  # of a simultaneous trim (newton.fsi)
+    # the simultaneous trim's iterations (newton.fsi); the linear stand-in's (its predictor, and the first FSI
+    # solve's start of a nested trim)
+    for name in ("simultaneous_iterations", "predictor_solves", "predictor_failures"):
         if name in summary:
             out[name] = summary[name] - before.get(name, 0)
     if "structure_runs" in summary:  # runs of a structure program (CalculiX) in this trim

@@ -8,12 +8,13 @@ returns the coefficients. What it does to keep the number of FSI solves small:
   Jacobian the Θ and thrust columns leave the aerodynamic inputs unchanged, so they need no FSI solve
   (the paper: "not every variation of the trim input parameters requires a CFD computation");
 * **warm start** — every loop starts from the converged deformation of the nearest solved state, so
-  perturbed (FD) solves take few coupling iterations;
+  perturbed (FD) solves take few coupling iterations; the first one, with no solved state yet, from the
+  equilibrium of the loop's linear stand-in at its inputs (``coupling.predictor = "linear"``);
 * **active inputs** — the Callback's own Jacobian (used by Ipopt and AD trims) differentiates only the
   inputs that vary in the trim (``active_inputs``), one forward-difference FSI solve per column.
 
 Counts: ``n_loads_evaluations`` (FSI solves), ``n_coupling_iterations`` (aero solves inside them),
-``n_cache_hits``.
+``n_cache_hits``, ``n_predictor_solves`` (aero solves on the linear stand-in) and ``n_predictor_failures``.
 """
 
 from __future__ import annotations
@@ -46,8 +47,9 @@ class ElasticVLM(AeroModelBase):
     cache_size : int
         Solved states kept (inputs → coefficients and deformation).
     linear_stand_in : callable, optional
-        ``mach -> ElasticCoupling``: the same coupling on linear aerodynamics (the predictor of a simultaneous
-        trim, ``options.predictor``); None where the loop has none (an external structure program).
+        ``mach -> ElasticCoupling``: the same coupling on linear aerodynamics (``options.predictor``: the
+        predictor of a simultaneous trim, and the start of the first FSI solve); None where the loop has none
+        (an external structure program).
     """
 
     expensive = True
@@ -72,6 +74,7 @@ class ElasticVLM(AeroModelBase):
         self.results: list[CouplingResult] = []  # of every FSI solve, in order
         self.n_simultaneous_iterations = 0
         self.n_predictor_solves = 0
+        self.n_predictor_failures = 0
         self.linear_stand_in = linear_stand_in
         self._stand_ins: OrderedDict = OrderedDict()  # mach -> ElasticCoupling on linear aerodynamics
         self._cache = SolvedStates(self.cache_size)  # solved states -> CouplingResult
@@ -96,9 +99,13 @@ class ElasticVLM(AeroModelBase):
             return kept
         self.last_error = None
         u0 = self._hints.pop(key, None)
+        if u0 is None:
+            u0 = self._warm_start(key)
+        if u0 is None:
+            u0 = self._linear_start(state, controls, V, mach)
         try:
-            result = self.coupling.solve(np.asarray(state), np.asarray(controls), V, mach,
-                                         u0=self._warm_start(key) if u0 is None else u0, options=self.options)
+            result = self.coupling.solve(np.asarray(state), np.asarray(controls), V, mach, u0=u0,
+                                         options=self.options)
         except CouplingError as err:
             self.last_error = err
             self.n_coupling_iterations += len(err.history)  # the failed loop's aerodynamic solves count too
@@ -106,6 +113,32 @@ class ElasticVLM(AeroModelBase):
         self.n_coupling_iterations += result.iterations
         self._store(key, result)
         return result
+
+    def _linear_start(self, state, controls, V, mach):
+        """The first deformation of a solve with no solved state to start from: the equilibrium of the loop's
+        linear stand-in at the same inputs (:meth:`stand_in`; its aerodynamic solves count in
+        ``n_predictor_solves``), or None (undeformed: no stand-in, an update other than IQN-ILS, or the
+        stand-in's loop failed, e.g. beyond its own divergence; counted in ``n_predictor_failures``).
+
+        On the transport 2x2 trim the first solve then starts at a residual of 0.11 m instead of 19 m: 7
+        instead of 9 coupling iterations after 8 stand-in iterations (about 30 ms with the stand-in's
+        influence build), and its IQN-ILS secant pairs, taken near the equilibrium, shorten the later solves
+        too (29 instead of 35 coupling iterations in all; 26 instead of 28 in the 6-DoF trim, 36 instead of
+        38 at Mach 0.8, 37 instead of 44 at 9 km). With Aitken's relaxation the start helps the first solve
+        (11 instead of 12) but the factor it hands on does not suit the next ones (53 instead of 47 in all,
+        48 instead of 41 in the 6-DoF trim), so that update starts undeformed.
+        """
+        link = self.stand_in(mach) if self.options.method == "iqn-ils" else None
+        if link is None:
+            return None
+        try:
+            first = link.solve(np.asarray(state), np.asarray(controls), V, mach, options=self.options)
+        except CouplingError as err:
+            self.n_predictor_solves += len(err.history)
+            self.n_predictor_failures += 1
+            return None
+        self.n_predictor_solves += first.iterations
+        return first.point_displacements_g
 
     def _store(self, key, result: CouplingResult) -> None:
         """Count and keep an FSI equilibrium at inputs ``key``."""
@@ -189,7 +222,8 @@ class ElasticVLM(AeroModelBase):
         out = {"loads_evaluations": self.n_loads_evaluations, "fsi_solves": self.n_loads_evaluations,
                "coupling_iterations": self.n_coupling_iterations, "cache_hits": self.n_cache_hits,
                "simultaneous_iterations": self.n_simultaneous_iterations,
-               "predictor_solves": self.n_predictor_solves, "surface": self.coupling.surface}
+               "predictor_solves": self.n_predictor_solves, "predictor_failures": self.n_predictor_failures,
+               "surface": self.coupling.surface}
         runs = getattr(self.coupling.beam, "n_runs", None)
         if runs is not None:  # a structure program (CalculiX): its runs so far
             out["structure_runs"] = runs

@@ -53,10 +53,12 @@ class CouplingOptions:
     accept_unconverged : bool
         Return the last iterate instead of raising when (A) ends the loop.
     predictor : {"linear", "none"}
-        Simultaneous trim (``newton.fsi = "simultaneous"``): ``"linear"`` first converges the trim and the
-        deformation on the loop's linear stand-in (the fixed undeformed influence matrix, deformation as
-        normal rotations: :class:`~trimopt.elastic.linear_vlm.LinearVLM`, with the same structure) and
-        starts the real loop there; used where the structure is solved in process (the beam).
+        ``"linear"``: the loop's linear stand-in (the fixed undeformed influence matrix, deformation as
+        normal rotations: :class:`~trimopt.elastic.linear_vlm.LinearVLM`, with the same structure) predicts
+        where the real loop starts. A simultaneous trim (``newton.fsi = "simultaneous"``) first converges the
+        trim and the deformation on it; with IQN-ILS, a nested trim starts its first FSI solve (no solved
+        state yet to start from) at the stand-in's equilibrium at the same inputs. Used where the structure is solved in
+        process (the beam); ``"none"``: the first solve starts undeformed.
     """
 
     max_iterations: int = 30

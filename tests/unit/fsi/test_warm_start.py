@@ -1,13 +1,17 @@
 """Warm starts of the FSI provider (trimopt.fsi.callback.ElasticVLM): the first deformation of a new
-solve is the nearest solved one moved along the slopes of the other solved states."""
+solve is the nearest solved one moved along the slopes of the other solved states; with no solved state
+yet (and IQN-ILS), the equilibrium of the loop's linear stand-in at the same inputs."""
 
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from helpers import MODELS
 
 from trimopt.case import load_case
+from trimopt.errors import CouplingError
 from trimopt.fsi.callback import ElasticVLM
+from trimopt.fsi.iteration import CouplingOptions
 
 SLOPES = np.random.default_rng(3).normal(size=(9, 2 * 4 * 3))  # d u / d (state, controls, V, mach)
 
@@ -15,19 +19,22 @@ SLOPES = np.random.default_rng(3).normal(size=(9, 2 * 4 * 3))  # d u / d (state,
 class LinearCoupling:
     """A stand-in loop whose equilibrium deformation is linear in the inputs; records each start."""
 
-    def __init__(self):
+    def __init__(self, scale=1.0, iterations=1, fails=False):
         self.starts = []
+        self.scale, self.iterations, self.fails = scale, iterations, fails
 
     def solve(self, state, controls, V, mach, u0=None, options=None):
         self.starts.append(None if u0 is None else np.array(u0))
+        if self.fails:
+            raise CouplingError("the stand-in diverged", history=[None] * self.iterations)
         x = np.concatenate([state, controls, [V, mach]])
-        u = (x @ SLOPES).reshape(2, 4, 3)
-        return SimpleNamespace(coefficients=np.zeros(6), point_displacements_g=u, iterations=1)
+        u = self.scale * (x @ SLOPES).reshape(2, 4, 3)
+        return SimpleNamespace(coefficients=np.zeros(6), point_displacements_g=u, iterations=self.iterations)
 
 
-def provider():
+def provider(**options):
     vlm = SimpleNamespace(control_names=("eta", "aileron"))
-    return ElasticVLM(vlm, LinearCoupling())
+    return ElasticVLM(vlm, LinearCoupling(), CouplingOptions(**options) if options else None)
 
 
 def test_prediction_is_exact_for_a_linear_response_in_the_span_of_the_solved_steps():
@@ -72,3 +79,58 @@ def test_transport_trim_starts_its_newton_step_near_the_equilibrium():
     assert solves[3].history[0].residual < 0.01 * first
     for before, after in zip(solves[:-1], solves[1:]):
         assert after.history[0].relaxation == before.history[-1].relaxation
+
+
+@pytest.mark.parametrize("options, starts_there", [
+    ({"acceleration": "iqn-ils"}, True),
+    ({"acceleration": "iqn-ils", "predictor": "none"}, False),
+    ({"acceleration": "aitken"}, False),
+    ({"acceleration": "none"}, False),
+])
+def test_the_first_solve_starts_at_the_linear_stand_ins_equilibrium(options, starts_there):
+    """With IQN-ILS and ``predictor = "linear"`` a solve with no solved state to start from starts at the
+    stand-in's equilibrium at its inputs (here 0.9 of the real one; 3 stand-in iterations counted as predictor
+    solves); the next solve starts from the solved state, without the stand-in. Otherwise it starts undeformed
+    and the stand-in is not asked."""
+    p = provider(**options)
+    stand_in = LinearCoupling(scale=0.9, iterations=3)
+    p.linear_stand_in = lambda mach: stand_in
+    state, controls = np.array([0.01, 0.0, 0.0, 0.0, 0.0]), np.array([0.02, 0.0])
+    first = p.solve(state, controls, 250.0, 0.8).point_displacements_g
+    p.solve(state + [1e-4, 0, 0, 0, 0], controls, 250.0, 0.8)
+    if starts_there:
+        np.testing.assert_array_equal(p.coupling.starts[0], 0.9 * first)
+        assert len(stand_in.starts) == 1 and stand_in.starts[0] is None
+        assert p.n_predictor_solves == 3 and p.n_predictor_failures == 0
+    else:
+        assert p.coupling.starts[0] is None and stand_in.starts == []
+        assert p.n_predictor_solves == 0
+    np.testing.assert_array_equal(p.coupling.starts[1], first)
+    assert p.n_coupling_iterations == 2  # the stand-in's iterations are not the real loop's
+
+
+def test_a_failing_stand_in_leaves_the_first_solve_undeformed():
+    """A stand-in whose loop fails (beyond its own divergence, say) is not used: the solve starts undeformed,
+    the failure and the stand-in's 4 iterations are counted, and the real loop's answer stands."""
+    p = provider(acceleration="iqn-ils")
+    p.linear_stand_in = lambda mach: LinearCoupling(iterations=4, fails=True)
+    result = p.solve(np.array([0.01, 0.0, 0.0, 0.0, 0.0]), np.array([0.0, 0.0]), 250.0, 0.8)
+    assert p.coupling.starts == [None] and result.point_displacements_g.shape == (2, 4, 3)
+    assert p.n_predictor_failures == 1 and p.n_predictor_solves == 4
+
+
+def test_the_transport_trims_first_solve_starts_near_its_equilibrium():
+    """On the partitioned transport 2x2 trim (FD Newton, IQN-ILS) the first FSI solve starts within 1 % of
+    its residual from the undeformed mesh (0.11 m against 19 m) and the trim takes fewer coupling iterations
+    than without the stand-in (29 against 35 when this was written), to the same alpha (1e-10 rad)."""
+    path = MODELS / "cases" / "transport_cruise_elastic.toml"
+    cases = {pred: load_case(path, overrides={"coupling.predictor": pred}) for pred in ("linear", "none")}
+    results = {pred: case.run() for pred, case in cases.items()}
+    assert all(r.success for r in results.values())
+    first = {pred: case.model.aero.results[0].history[0].residual for pred, case in cases.items()}
+    assert first["linear"] < 0.01 * first["none"]
+    counts = {pred: r.extra["coupling"] for pred, r in results.items()}
+    assert counts["linear"]["coupling_iterations"] < counts["none"]["coupling_iterations"]
+    assert counts["linear"]["predictor_solves"] > 0 == counts["none"]["predictor_solves"]
+    assert counts["linear"]["predictor_failures"] == 0
+    assert results["linear"].inputs["alpha"] == pytest.approx(results["none"].inputs["alpha"], abs=1e-10)

@@ -146,7 +146,8 @@ def iteration_cost(repeat: int = 7):
           f"{ratio('iteration', 'old'):.2f}, floor {med('old_floor'):.2f}")
     print(f"partitioned elastic trim vs rigid trim (load + run, in process), rigid {med('rigid'):.3f} s:")
     print(f"  nested (the paper's)   {med('nested'):.3f} s ({c['fsi_solves']} FSI solves, {c['coupling_iterations']} "
-          f"coupling iterations)   ratio {ratio('nested', 'rigid'):5.1f} (goal <= 5)")
+          f"coupling iterations, the first solve started after {c.get('predictor_solves', 0)} on the linear stand-in)"
+          f"   ratio {ratio('nested', 'rigid'):5.1f} (goal <= 5)")
     print(f"  simultaneous           {med('sim'):.3f} s ({cs['fsi_solves']} FSI solve, {cs['coupling_iterations']} "
           f"coupling iterations after {cs.get('predictor_solves', 0)} linear-predictor solves; alpha to {da:.1e} "
           f"rad)   ratio {ratio('sim', 'rigid'):5.2f} (goal <= 5)")

@@ -47,7 +47,7 @@ from trimopt.aero.base import (
 )
 from trimopt.aero.geometry import validate_reference
 from trimopt.aero.lattice import Lattice, build_lattice
-from trimopt.aero.vlm import AeroLoads, VLMSystem, build_system, horseshoe_field, solve_vlm
+from trimopt.aero.vlm import AeroLoads, VLMSystem, build_system, solve_vlm
 from trimopt.aero.vlm import core as _vlm_core
 from trimopt.aero.vlm import loads as _vlm_loads
 from trimopt.aero.vlm import segments as _vlm_segments
@@ -201,9 +201,10 @@ class SymbolicVLM(AeroModelBase):
             # local velocity at the control points per unit base component: free stream (E0) + induced
             E0 = np.concatenate([np.broadcast_to(np.eye(3), (n, 3, 3)), _skew(r_cp)], axis=2)  # (n, 3, 6)
             # deflected normals to first order: (v_loc + w_ind(Gamma_0)) . (n0 + d dn) = 0; the induced
-            # part is needed along dn only, i.e. at the control points of deflected panels only
+            # part is needed along dn only, i.e. at the control points of deflected panels only (with a mirror
+            # image, evaluated at the defined halves' and the fins' points)
             rows = np.flatnonzero(np.any(dn != 0.0, axis=(0, 2)))
-            ind = horseshoe_field(lat.control_g[rows], dn[:, rows].transpose(1, 0, 2), lat, self.mach, weights=G0)
+            ind = np.einsum("kic,icj->kij", dn[:, rows], self.system.control_point_velocity(G0, rows))
             for k in range(nc):
                 col = -np.einsum("ikc,ik->ic", E0, dn[k]) * sees
                 col[rows] -= ind[k]

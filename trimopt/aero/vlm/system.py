@@ -219,16 +219,12 @@ class VLMSystem:
         mir = self.mirror
         Gk = G.reshape(G.shape[0], -1)
         k = Gk.shape[1]
-        # parity of each distribution: P G = ±G bit for bit for a symmetric or antisymmetric one (the other
-        # part is zeroed in solve), whose image-point velocities are then ± those of the rows: no second weight
         if mir is None:
             PG = PGk = None
             mixed = np.zeros(0, dtype=int)  # (no image points, no parity)
         else:
             PG = mir.P(G)
-            PGk = PG.reshape(Gk.shape)
-            sign = np.where(np.all(PGk == Gk, axis=0), 1.0, np.where(np.all(PGk == -Gk, axis=0), -1.0, 0.0))
-            mixed = np.flatnonzero(sign == 0.0)
+            PGk, sign, mixed = _parity(Gk, PG.reshape(Gk.shape))
         if direct is None:
             first = self._store.get("mid_requests", 0) == 0
             self._store["mid_requests"] = self._store.get("mid_requests", 0) + 1
@@ -290,6 +286,37 @@ class VLMSystem:
         full[:, keep] = f
         return full
 
+    def control_point_velocity(self, G, rows) -> np.ndarray:
+        """Induced velocity ``w(G)`` (n_r, 3, k) [m/s per unit circulation] at the control points of the panels
+        ``rows`` (n_r,) for circulations ``G`` (n, k), by the direct pass (:func:`horseshoe_field` with
+        ``weights``).
+
+        With a mirror image only the defined halves' and the fins' control points are evaluated: at the image
+        ``R x`` of a point ``x`` the velocity is ``R w(P G)(x)``, i.e. ``± R w(G)(x)`` for a symmetric or
+        antisymmetric distribution (mixed ones add their image ``P G`` as a second weight).
+        """
+        lat = self.lattice
+        rows = np.asarray(rows, dtype=int)
+        G = np.asarray(G, dtype=float).reshape(lat.n_panels, -1)
+        k = G.shape[1]
+        mir = self.mirror
+        if mir is None:
+            return horseshoe_field(lat.control_g[rows], np.eye(3), lat, self.mach, weights=G).transpose(1, 0, 2)
+        PG, sign, mixed = _parity(G, mir.P(G))
+        source = np.arange(lat.n_panels)
+        source[mir.image] = mir.pair  # the defined point whose reflection a row's control point is
+        imaged = np.zeros(lat.n_panels, dtype=bool)
+        imaged[mir.image] = True
+        points, at = np.unique(source[rows], return_inverse=True)
+        W = np.concatenate([G, PG[:, mixed]], axis=1)
+        w = horseshoe_field(lat.control_g[points], np.eye(3), lat, self.mach, weights=W).transpose(1, 0, 2)
+        out = w[at, :, :k].copy()
+        img = imaged[rows]
+        reflected = w[at[img]] * _REFLECT[None, :, None]  # R w at the defined points
+        out[img] = reflected[..., :k] * sign
+        out[np.ix_(img, np.arange(3), mixed)] = reflected[..., k:]
+        return out
+
     def mid_cross_l(self, G, direct: bool | None = None, loaded_only: bool = False) -> np.ndarray:
         """``w(G)_i x l_i`` (n, 3) or (n, 3, k) for circulations ``G`` (n,) or (n, k) [1/m · m/s · m].
 
@@ -307,6 +334,15 @@ class VLMSystem:
     def W_mid(self) -> np.ndarray:
         """Full midpoint velocities (n, n, 3) [1/m] (recomputed on each access: ~n^2 work, 24 n^2 bytes)."""
         return induced_velocity(self.lattice.mid_g, self.lattice, self.mach)
+
+
+def _parity(Gk: np.ndarray, PGk: np.ndarray):
+    """``(PGk, sign (k,), mixed)`` of distributions ``Gk`` (n, k) and their mirror images ``PGk``: ``sign`` +1 or
+    -1 where ``P G = ±G`` bit for bit (a symmetric or antisymmetric distribution: the other part is zeroed in
+    :meth:`VLMSystem.solve`), whose image-point velocities are then ± the reflected ones of the defined points
+    (no second weight), 0 for the ``mixed`` others."""
+    sign = np.where(np.all(PGk == Gk, axis=0), 1.0, np.where(np.all(PGk == -Gk, axis=0), -1.0, 0.0))
+    return PGk, sign, np.flatnonzero(sign == 0.0)
 
 
 def _normalwash_rows(lattice: Lattice, rows: np.ndarray, mach: float, **field) -> np.ndarray:

@@ -324,6 +324,28 @@ def test_a_system_pickles():
     assert np.array_equal(a.gamma, b.gamma)
 
 
+@pytest.mark.parametrize("project_first", [False, True])
+def test_both_orders_of_the_weighted_field(monkeypatch, project_first):
+    """Reference: definitions — horseshoe_field(weights=G) equals F @ G (1e-13 of the largest) in either order
+    of the weighted pass (segment moments weighted first, or segments projected first), for one to three
+    projections and one to 20 distributions; the choice by cost picks the projections first for many
+    distributions only."""
+    from trimopt.aero.vlm import segments
+
+    assert not segments._projects_first(2, 12) and segments._projects_first(2, 13)
+    assert segments._projects_first(1, 4) and not segments._projects_first(3, 48)
+    monkeypatch.setattr(segments, "_projects_first", lambda n_proj, k: project_first)
+    surfaces, _ = small_aircraft()
+    lat = build_lattice(surfaces)
+    G = np.random.default_rng(2).standard_normal((lat.n_panels, 20))
+    rng = np.random.default_rng(3)
+    for E in (lat.normal_g[:, None, :], rng.standard_normal((lat.n_panels, 2, 3)), np.eye(3)):
+        F = horseshoe_field(lat.mid_g, E, lat, 0.3)
+        for k in (1, 5, 20):
+            FW = horseshoe_field(lat.mid_g, E, lat, 0.3, weights=G[:, :k])
+            assert np.allclose(FW, F @ G[:, :k], rtol=0, atol=1e-13 * np.abs(F @ G[:, :k]).max())
+
+
 def test_weights_and_trefftz():
     """Reference: definitions — horseshoe_field(weights=G) equals F @ G (1e-13); the Trefftz matrix equals the
     per-strip trailing-pair formula (2-D point vortices at both trailing-edge ends of each strip, 1e-13)."""

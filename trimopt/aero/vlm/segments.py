@@ -416,40 +416,71 @@ def _block_strengths(sb: _ScaledBlock, G):
     return np.matmul(sb.tri, C).reshape(-1, k), bound.reshape(-1, k)
 
 
+def _projects_first(n_proj: int, k: int) -> bool:
+    """Whether :func:`_weighted_field` projects the segments before weighting them (its docstring)."""
+    return 6 * k > 2 * n_proj * (6 + k)
+
+
 def _weighted_field(Ps, Et, sbs, W):
     """``horseshoe_field(...) @ W`` (n_proj, m, k) without the per-horseshoe field.
 
     The velocity of circulation distributions is that of the unique segments with their net
-    circulations (:func:`_block_strengths`): per block of points, the segment kernels times the
-    strength-weighted Plücker coordinates (a matrix product) give six line-moment components per
-    distribution, which the points' Plücker rows then project: ``O(m (segments + 6 k))`` work and
-    no ``m x n`` storage.
+    circulations (:func:`_block_strengths`). Per block of points, either
+
+    * the segment kernels times the strength-weighted Plücker coordinates (a matrix product) give six
+      line-moment components per distribution, which the points' Plücker rows then project
+      (``O(m segments 6 k)`` work), or, for many distributions and few projections,
+    * the points' Plücker rows project every segment first, and the kernel-weighted projections times
+      the strengths give the distributions (``O(m segments n_proj (6 + k))``): chosen where that is less
+      than half the first (``6 k > 2 n_proj (6 + k)``: from 13 distributions for the two midpoint
+      projections; the symbolic VLM's 30 in 0.87 of the time).
+
+    No ``m x n`` storage either way.
     """
     m, npj = Et.shape[:2]
     k = W.shape[1]
     out = np.zeros((npj, m, k))
     per_point = max((sb.pl_tail.shape[1] + sb.pl_bound.shape[1] for sb in sbs), default=1)
-    bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point, 1)))
+    project_first = _projects_first(npj, k)
+    bs = max(1, min(m, _BLOCK_ELEMENTS // max(per_point * (npj if project_first else 1), 1)))
     for sb in sbs:
         Wb_panels = W[sb.block.panels]
         if not Wb_panels.any():  # no circulation on this surface (a fin in symmetric flight): exactly zero
             continue
         tails, bound = _block_strengths(sb, Wb_panels)
+        Pb = Ps - sb.origin
+        U = np.concatenate([cross(Pb[:, None, :], Et), Et], axis=-1)  # (m, n_proj, 6)
+        if project_first:
+            acc = np.empty((m, npj, k))
+
+            def projected(i0, Pb=Pb, U=U, tails=tails, bound=bound, acc=acc, sb=sb):
+                i1 = min(m, i0 + bs)
+                K, Kb = _kernels(Pb[i0:i1], sb)
+                U2 = U[i0:i1].reshape(-1, 6)
+                seg = np.matmul(U2, sb.pl_tail).reshape(i1 - i0, npj, -1)
+                seg *= K[:, None]
+                H = np.matmul(U2, sb.pl_bound).reshape(i1 - i0, npj, -1)
+                H *= Kb[:, None]
+                f = np.matmul(seg.reshape(-1, seg.shape[-1]), tails)
+                f += np.matmul(H.reshape(-1, H.shape[-1]), bound)
+                acc[i0:i1] = f.reshape(i1 - i0, npj, k)
+
+            _map_blocks(projected, range(0, m, bs))
+            out += acc.transpose(1, 0, 2)
+            continue
         # (segments, 6 k): strength-weighted Plücker coordinates
         Wt = (sb.pl_tail.T[:, :, None] * tails[:, None, :]).reshape(-1, 6 * k)
         Wb = (sb.pl_bound.T[:, :, None] * bound[:, None, :]).reshape(-1, 6 * k)
-        Pb = Ps - sb.origin
-        acc = np.empty((m, 6 * k))
+        moments = np.empty((m, 6 * k))
 
-        def run(i0, Pb=Pb, Wt=Wt, Wb=Wb, acc=acc, sb=sb):
+        def run(i0, Pb=Pb, Wt=Wt, Wb=Wb, acc=moments, sb=sb):
             i1 = min(m, i0 + bs)
             K, Kb = _kernels(Pb[i0:i1], sb)
             np.matmul(K, Wt, out=acc[i0:i1])
             acc[i0:i1] += Kb @ Wb
 
         _map_blocks(run, range(0, m, bs))
-        U = np.concatenate([cross(Pb[:, None, :], Et), Et], axis=-1)  # (m, n_proj, 6)
-        out += np.matmul(U, acc.reshape(m, 6, k)).transpose(1, 0, 2)
+        out += np.matmul(U, moments.reshape(m, 6, k)).transpose(1, 0, 2)
     out /= 2.0 * np.pi
     return out
 

@@ -260,13 +260,12 @@ class SymbolicVLM(AeroModelBase):
         for k in range(len(self.control_names)):
             parts += [controls[k] * v_g, controls[k] * w_g]
         s = ca.vertcat(*parts)
-
-        def quad(Q):
-            return ca.mtimes(s.T, ca.mtimes(ca.DM(Q), s))
-
-        CF_g = ca.vertcat(*[quad(self._QF[c]) for c in range(3)])
-        CM_g = ca.vertcat(*[quad(self._QM[c]) for c in range(3)])
-        CDi = quad(0.5 * (self._QT + self._QT.T))
+        # the seven quadratic forms s^T Q s (force, moment, induced drag) as two products with one stacked
+        # constant: (Q_1 s, ..., Q_7 s) in one matrix-vector product, then their dot products with s
+        m = self._m
+        Q = np.concatenate([self._QF.reshape(3 * m, m), self._QM.reshape(3 * m, m), 0.5 * (self._QT + self._QT.T)])
+        forms = ca.mtimes(ca.reshape(ca.mtimes(ca.DM(Q), s), m, 7).T, s)
+        CF_g, CM_g, CDi = forms[0:3], forms[3:6], forms[6]
         cl = ca.mtimes(ca.DM(self._Lcl), s)
         d = ca.DM(self._prof_a * lat.strip_cd0) + ca.DM(self._prof_a * lat.strip_cd2) * cl**2
         CD0 = ca.sum1(d)

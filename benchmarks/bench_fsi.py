@@ -20,6 +20,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from anchor import build_and_factor, fresh_copy
 from goals import record
 
 from trimopt.case import load_case
@@ -55,16 +56,8 @@ def _anchor(fresh):
     midpoint)`` [s]."""
     import numpy as np
 
-    from trimopt.aero.vlm import build_system
-
-    t0 = time.perf_counter()
-    system = build_system(fresh, 0.85)
-    # what symmetric flight evaluates: the defined halves' rows against the mirrored surfaces (the fin's rows
-    # and columns wait for the antisymmetric system)
-    symmetric_rows = system.timings["influence"]
-    for half in system.lu:  # both half systems built and factored (the antisymmetric one is on demand)
-        half.factor()
-    anchor = time.perf_counter() - t0
+    # symmetric_rows: what symmetric flight evaluates, the defined halves' rows against the mirrored surfaces
+    anchor, system, symmetric_rows = build_and_factor(fresh, 0.85)
     if system.mirror is None:
         raise RuntimeError("the anchor lattice lost its mirror symmetry")
     # what every coupling iteration adds to its rows: the Kutta-Joukowski forces need the induced velocity at the
@@ -114,10 +107,8 @@ def iteration_cost(repeat: int = 7):
     rounds = []
     for k in range(repeat):
         # fresh lattices, a new (mirror-symmetric) deformation each, so that nothing is kept or cached
-        dz = np.zeros_like(lat.corners_g)
-        dz[..., 2] = 1e-9 * (k + 1)
-        undeformed = _anchor(lat.deformed(dz))
-        own = _anchor(looped.deformed(1e-9 * (k + 1) * dx_loop))
+        undeformed = _anchor(fresh_copy(lat, k))
+        own = _anchor(fresh_copy(looped, k, dx_loop))
         rigid = load_and_run(rigid_path)[0]
         t_nested, r_nested, solves = load_and_run(elastic_path)
         t_sim, r_sim, _ = load_and_run(elastic_path, {"newton.fsi": "simultaneous"})

@@ -103,19 +103,27 @@ def run_asb(n_span: int, n_chord: int, repeat: int) -> dict | None:
     return dict(total=t, CL=float(res["CL"]), version=asb.__version__)
 
 
-def transport_trim_split() -> dict | None:
+def transport_trim_split(rounds: int = 7) -> dict | None:
     """6-DoF transport cruise trim (symbolic VLM): influence build / factorisation / set-up / trim iterations,
     cold (nothing cached) and warm (the symbolic VLM's precomputed forms from :mod:`trimopt.cache`, as on a
     second run of the same model).
 
+    ``rounds`` cold loads, each against the influence build + LU of its own system and the Biot–Savart
+    passes of its own precompute (medians of the per-load figures and ratios: this shared machine's speed
+    drifts between loads); after them the warm loads (best of 3) and one trim.
+
     Returns None (and the caller prints why) when the case or the VLM factory is not available.
     """
+    import statistics
     import tempfile
 
     case_file = ROOT / "models" / "cases" / "transport_cruise_6dof.toml"
     if not case_file.exists():
         return None
+    from anchor import build_and_factor, fresh_copy
+
     from trimopt.aero.body import WithBodyTerms
+    from trimopt.aero.vlm.system import VLMSystem
     from trimopt.case import load_case
 
     def load(cache_dir):
@@ -124,8 +132,10 @@ def transport_trim_split() -> dict | None:
         case = load_case(case_file)
         return case, time.perf_counter() - t0
 
-    import trimopt.aero.vlm_model as vlm_model
-    from trimopt.aero.vlm.system import VLMSystem
+    def system_of(case):
+        aero = case.model.aero
+        inner = aero.inner if isinstance(aero, WithBodyTerms) else aero
+        return inner, getattr(inner, "system", None)  # the SymbolicVLM of a vortex-lattice provider
 
     # the kernel work of the cold set-up besides the influence build: the SymbolicVLM's midpoint pass of its
     # distributions and its control-point field (timed by wrapping the two calls, for the floor line)
@@ -141,15 +151,28 @@ def transport_trim_split() -> dict | None:
         return run
 
     before = os.environ.get("TRIMOPT_CACHE_DIR")
-    mid, field = VLMSystem.mid_cross_l, vlm_model.horseshoe_field
+    mid, field = VLMSystem.mid_cross_l, VLMSystem.control_point_velocity
+    cold = []
     try:
         with tempfile.TemporaryDirectory() as folder:
+            load("off")  # warm-up: imports, first-use allocations
             VLMSystem.mid_cross_l = timed(mid, "midpoint")
-            vlm_model.horseshoe_field = timed(field, "control_field")
+            VLMSystem.control_point_velocity = timed(field, "control_field")
             try:
-                case, t_load = load("off")
+                for _ in range(rounds):
+                    kernels.update(midpoint=0.0, control_field=0.0)
+                    case, t_load = load("off")
+                    inner, system = system_of(case)
+                    if system is None:
+                        return None
+                    tm = system.timings
+                    build = tm.get("influence", 0.0) + tm.get("trefftz", 0.0)  # the midpoint field is set-up
+                    factor = system.factor_seconds  # both half systems (the precompute factors the second)
+                    # the anchor: one influence build + LU of a fresh copy of the same lattice, as a whole
+                    wall = build_and_factor(fresh_copy(inner.lattice, len(cold)), inner.mach)[0]
+                    cold.append(dict(load=t_load, build=build, factor=factor, anchor=wall, **kernels))
             finally:
-                VLMSystem.mid_cross_l, vlm_model.horseshoe_field = mid, field
+                VLMSystem.mid_cross_l, VLMSystem.control_point_velocity = mid, field
             load(folder)  # fills the cache
             t_warm = min(load(folder)[1] for _ in range(3))
     finally:
@@ -157,20 +180,19 @@ def transport_trim_split() -> dict | None:
             os.environ.pop("TRIMOPT_CACHE_DIR", None)
         else:
             os.environ["TRIMOPT_CACHE_DIR"] = before
-    aero = case.model.aero
-    inner = aero.inner if isinstance(aero, WithBodyTerms) else aero
-    system = getattr(inner, "system", None)  # the SymbolicVLM of a vortex-lattice provider
-    if system is None:
-        return None
     t1 = time.perf_counter()
     result = case.run()
     t_trim = time.perf_counter() - t1
-    tm = system.timings
-    build = tm.get("influence", 0.0) + tm.get("trefftz", 0.0)  # the midpoint field is part of the set-up
-    factor = system.factor_seconds  # both half systems (the antisymmetric one factored by the precompute)
-    return dict(n=system.lattice.n_panels, distributions=int(inner._m), load=t_load, build=build, factor=factor,
-                rest=t_load - build - factor, trim=t_trim, iterations=result.iterations,
-                success=result.success, warm=t_warm, **kernels)
+    med = {key: statistics.median(c[key] for c in cold) for key in cold[0]}
+    inner_timers = [c["build"] + c["factor"] for c in cold]
+    return dict(n=system.lattice.n_panels, distributions=int(inner._m), rounds=rounds, **med,
+                rest=med["load"] - med["build"] - med["factor"], trim=t_trim, iterations=result.iterations,
+                success=result.success, warm=t_warm,
+                cold_ratio=statistics.median(c["load"] / c["anchor"] for c in cold),
+                warm_ratio=t_warm / med["anchor"],
+                floor_ratio=statistics.median((c["anchor"] + c["midpoint"] + c["control_field"]) / c["anchor"]
+                                              for c in cold),
+                timer_ratio=statistics.median(c["load"] / a for c, a in zip(cold, inner_timers)))
 
 
 def main(argv=None) -> int:
@@ -224,24 +246,28 @@ def main(argv=None) -> int:
                 print("\ntransport trim: TODO(lead) - models/cases/transport_cruise_6dof.toml with a symbolic VLM "
                       "(aero.system) is not available; fill transport_trim_split()")
         if s is not None:
-            anchor = s["build"] + s["factor"]
+            anchor = s["anchor"]
             print(f"\n6-DoF transport cruise trim (transport_cruise_6dof.toml, symbolic VLM, {s['n']} panels) [s]")
             print(f"{'influence':>9} {'factor':>8} {'rest':>8} {'set-up':>8} {'cached':>8} {'trim':>8} "
                   f"{'iterations':>10} {'ok':>4}   (set-up = load_case: files, lattice, influence + LU, "
                   "SymbolicVLM precompute, CasADi graphs; cached: its precomputed forms from trimopt.cache)")
             print(f"{s['build']:9.3f} {s['factor']:8.3f} {s['rest']:8.3f} {s['load']:8.3f} {s['warm']:8.3f} "
                   f"{s['trim']:8.3f} {s['iterations']:10d} {str(s['success']):>4}")
-            print(f"set-up / (influence build + LU): cold {s['load'] / anchor:.2f}, cached {s['warm'] / anchor:.2f} "
-                  "(goal <= 3)")
+            print(f"set-up / (one influence build + LU of both half systems, {1e3 * anchor:.1f} ms: build_system and "
+                  f"the two factorisations, timed whole on a fresh copy of the lattice after each load): cold "
+                  f"{s['cold_ratio']:.2f}, cached {s['warm_ratio']:.2f} (goal <= 3; medians of {s['rounds']} loads); "
+                  f"against the influence, Trefftz and LU timers inside the load instead (sessions 5-7, "
+                  f"{1e3 * (s['build'] + s['factor']):.1f} ms, without the rest of build_system): cold "
+                  f"{s['timer_ratio']:.2f}")
             kern = anchor + s["midpoint"] + s["control_field"]
             print(f"floor of the cold set-up, its Biot-Savart work alone: influence + LU {1e3 * anchor:.1f} ms, midpoint "
                   f"pass of the {s['distributions']} force distributions {1e3 * s['midpoint']:.1f} ms, control-point "
-                  f"field {1e3 * s['control_field']:.1f} ms: ratio {kern / anchor:.2f}, leaving "
+                  f"field {1e3 * s['control_field']:.1f} ms: ratio {s['floor_ratio']:.2f}, leaving "
                   f"{1e3 * (s['load'] - kern):.1f} ms ({(s['load'] - kern) / anchor:.2f}x) of files, lattice, numpy and "
-                  "CasADi graphs")
-            record("rigid set-up / (influence build + LU), cold", s["load"] / anchor, 3.0, bound=kern / anchor,
+                  "CasADi graphs (medians)")
+            record("rigid set-up / (influence build + LU), cold", s["cold_ratio"], 3.0, bound=s["floor_ratio"],
                    bound_kind="its Biot-Savart work")
-            record("rigid set-up / (influence build + LU), cached", s["warm"] / anchor, 3.0)
+            record("rigid set-up / (influence build + LU), cached", s["warm_ratio"], 3.0)
     if not args.quick:
         large_lattices()
     return 0

@@ -4,18 +4,25 @@ lattice so that nothing is kept or cached (segment blocks are keyed by their byt
 
 from __future__ import annotations
 
+import itertools
 import time
 
 import numpy as np
 
+from trimopt.aero.vlm import build_system
 
-def fresh_copy(lattice, k: int, displacement=None):
-    """The lattice moved by ``1e-9 (k + 1)`` of ``displacement`` (corner displacements (n, 4, 3) [m]; default
-    1 m along z, which keeps a mirror symmetry): a new lattice whose influence nothing has seen."""
+#: Copies made in this process: every copy is moved by its own amount, so no two are equal bit for bit.
+_COPIES = itertools.count(1)
+
+
+def fresh_copy(lattice, displacement=None):
+    """The lattice moved by ``1e-9 c`` of ``displacement`` (corner displacements (n, 4, 3) [m]; default 1 m
+    along z, which keeps a mirror symmetry), ``c`` the number of copies made so far in this process: a new
+    lattice whose influence nothing has seen."""
     if displacement is None:
         displacement = np.zeros_like(lattice.corners_g)
         displacement[..., 2] = 1.0
-    return lattice.deformed(1e-9 * (k + 1) * displacement)
+    return lattice.deformed(1e-9 * next(_COPIES) * displacement)
 
 
 def build_and_factor(lattice, mach: float):
@@ -23,8 +30,6 @@ def build_and_factor(lattice, mach: float):
     systems (the antisymmetric one is otherwise built on demand), the system, and the time of the influence
     rows that ``build_system`` evaluated itself [s] (in symmetric flight the fin's rows and columns wait for
     the antisymmetric system, whose completion adds to ``timings["influence"]``)."""
-    from trimopt.aero.vlm import build_system
-
     t0 = time.perf_counter()
     system = build_system(lattice, mach)
     rows_as_built = system.timings["influence"]

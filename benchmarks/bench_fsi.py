@@ -105,10 +105,10 @@ def iteration_cost(repeat: int = 7):
     looped = aero.vlm.current_lattice([trimmed.inputs[name] for name in aero.vlm.control_names])
     dx_loop = aero.coupling.corner_displacements(aero.last_result.point_displacements_g)
     rounds = []
-    for k in range(repeat):
+    for _ in range(repeat):
         # fresh lattices, a new (mirror-symmetric) deformation each, so that nothing is kept or cached
-        undeformed = _anchor(fresh_copy(lat, k))
-        own = _anchor(fresh_copy(looped, k, dx_loop))
+        undeformed = _anchor(fresh_copy(lat))
+        own = _anchor(fresh_copy(looped, dx_loop))
         rigid = load_and_run(rigid_path)[0]
         t_nested, r_nested, solves = load_and_run(elastic_path)
         t_sim, r_sim, _ = load_and_run(elastic_path, {"newton.fsi": "simultaneous"})

@@ -169,7 +169,7 @@ def transport_trim_split(rounds: int = 7) -> dict | None:
                     build = tm.get("influence", 0.0) + tm.get("trefftz", 0.0)  # the midpoint field is set-up
                     factor = system.factor_seconds  # both half systems (the precompute factors the second)
                     # the anchor: one influence build + LU of a fresh copy of the same lattice, as a whole
-                    wall = build_and_factor(fresh_copy(inner.lattice, len(cold)), inner.mach)[0]
+                    wall = build_and_factor(fresh_copy(inner.lattice), inner.mach)[0]
                     cold.append(dict(load=t_load, build=build, factor=factor, anchor=wall, **kernels))
             finally:
                 VLMSystem.mid_cross_l, VLMSystem.control_point_velocity = mid, field

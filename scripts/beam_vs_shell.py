@@ -92,7 +92,9 @@ def main(argv=None):
     parser.add_argument("--output", default=str(ROOT / "out" / "beam_vs_shell.png"))
     args = parser.parse_args(argv)
 
-    runs = [run_case(CASES / "transport_cruise_elastic.toml", "beam, partitioned"),
+    # the beam's first FSI solve from the undeformed mesh, as the shell's (whose structure program has no
+    # linear stand-in): like for like, and the cold solve of the naive count
+    runs = [run_case(CASES / "transport_cruise_elastic.toml", "beam, partitioned", {"coupling.predictor": "none"}),
             run_case(CASES / "transport_cruise_elastic_calculix.toml", "CalculiX shell box, partitioned")]
     if args.rom:
         runs += [run_case(CASES / "transport_cruise_elastic_rom.toml", "beam, ROM"),

@@ -109,7 +109,7 @@ def coupling_data(aero: AeroModelBase, before: dict | None = None) -> dict:
            "cache_hits": summary["cache_hits"]}
     # the simultaneous trim's iterations (newton.fsi); the linear stand-in's (its predictor, and the first FSI
     # solve's start of a nested trim)
-    for name in ("simultaneous_iterations", "predictor_solves", "predictor_failures"):
+    for name in ("simultaneous_iterations", "predictor_solves", "linear_start_failures"):
         if name in summary:
             out[name] = summary[name] - before.get(name, 0)
     if "structure_runs" in summary:  # runs of a structure program (CalculiX) in this trim

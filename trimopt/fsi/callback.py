@@ -14,7 +14,9 @@ returns the coefficients. What it does to keep the number of FSI solves small:
   inputs that vary in the trim (``active_inputs``), one forward-difference FSI solve per column.
 
 Counts: ``n_loads_evaluations`` (FSI solves), ``n_coupling_iterations`` (aero solves inside them),
-``n_cache_hits``, ``n_predictor_solves`` (aero solves on the linear stand-in) and ``n_predictor_failures``.
+``n_cache_hits``, ``n_predictor_solves`` (aero solves on the linear stand-in: a simultaneous trim's
+predictor and the first solve's start) and ``n_linear_start_failures`` (first-solve starts the stand-in
+could not give).
 """
 
 from __future__ import annotations
@@ -74,7 +76,7 @@ class ElasticVLM(AeroModelBase):
         self.results: list[CouplingResult] = []  # of every FSI solve, in order
         self.n_simultaneous_iterations = 0
         self.n_predictor_solves = 0
-        self.n_predictor_failures = 0
+        self.n_linear_start_failures = 0
         self.linear_stand_in = linear_stand_in
         self._stand_ins: OrderedDict = OrderedDict()  # mach -> ElasticCoupling on linear aerodynamics
         self._cache = SolvedStates(self.cache_size)  # solved states -> CouplingResult
@@ -118,7 +120,8 @@ class ElasticVLM(AeroModelBase):
         """The first deformation of a solve with no solved state to start from: the equilibrium of the loop's
         linear stand-in at the same inputs (:meth:`stand_in`; its aerodynamic solves count in
         ``n_predictor_solves``), or None (undeformed: no stand-in, an update other than IQN-ILS, or the
-        stand-in's loop failed, e.g. beyond its own divergence; counted in ``n_predictor_failures``).
+        stand-in's loop failed or did not converge, e.g. beyond its own divergence; counted in
+        ``n_linear_start_failures``).
 
         On the transport 2x2 trim the first solve then starts at a residual of 0.11 m instead of 19 m: 7
         instead of 9 coupling iterations after 8 stand-in iterations (about 30 ms with the stand-in's
@@ -127,6 +130,10 @@ class ElasticVLM(AeroModelBase):
         38 at Mach 0.8, 37 instead of 44 at 9 km). With Aitken's relaxation the start helps the first solve
         (11 instead of 12) but the factor it hands on does not suit the next ones (53 instead of 47 in all,
         48 instead of 41 in the 6-DoF trim), so that update starts undeformed.
+
+        A case of one FSI solve (a fixed-state analysis, say) pays the stand-in without the later gains: at
+        low dynamic pressure or with a stiff wing, where the loop needs few iterations anyway, about 10 ms
+        more (75 instead of 66 ms measured); ``coupling.predictor = "none"`` leaves it out.
         """
         link = self.stand_in(mach) if self.options.method == "iqn-ils" else None
         if link is None:
@@ -135,9 +142,12 @@ class ElasticVLM(AeroModelBase):
             first = link.solve(np.asarray(state), np.asarray(controls), V, mach, options=self.options)
         except CouplingError as err:
             self.n_predictor_solves += len(err.history)
-            self.n_predictor_failures += 1
+            self.n_linear_start_failures += 1
             return None
         self.n_predictor_solves += first.iterations
+        if not first.converged:  # an unconverged iterate (accept_unconverged) is no equilibrium to start from
+            self.n_linear_start_failures += 1
+            return None
         return first.point_displacements_g
 
     def _store(self, key, result: CouplingResult) -> None:
@@ -222,7 +232,7 @@ class ElasticVLM(AeroModelBase):
         out = {"loads_evaluations": self.n_loads_evaluations, "fsi_solves": self.n_loads_evaluations,
                "coupling_iterations": self.n_coupling_iterations, "cache_hits": self.n_cache_hits,
                "simultaneous_iterations": self.n_simultaneous_iterations,
-               "predictor_solves": self.n_predictor_solves, "predictor_failures": self.n_predictor_failures,
+               "predictor_solves": self.n_predictor_solves, "linear_start_failures": self.n_linear_start_failures,
                "surface": self.coupling.surface}
         runs = getattr(self.coupling.beam, "n_runs", None)
         if runs is not None:  # a structure program (CalculiX): its runs so far

@@ -328,13 +328,14 @@ def test_a_system_pickles():
 def test_both_orders_of_the_weighted_field(monkeypatch, project_first):
     """Reference: definitions — horseshoe_field(weights=G) equals F @ G (1e-13 of the largest) in either order
     of the weighted pass (segment moments weighted first, or segments projected first), for one to three
-    projections and one to 20 distributions; the choice by cost picks the projections first for many
-    distributions only."""
+    projections and one to 20 distributions, in several blocks of points; the choice by cost picks the
+    projections first for many distributions only."""
     from trimopt.aero.vlm import segments
 
     assert not segments._projects_first(2, 12) and segments._projects_first(2, 13)
     assert segments._projects_first(1, 4) and not segments._projects_first(3, 48)
     monkeypatch.setattr(segments, "_projects_first", lambda n_proj, k: project_first)
+    monkeypatch.setattr(segments, "_BLOCK_ELEMENTS", 4000)  # blocks of points that do not divide them
     surfaces, _ = small_aircraft()
     lat = build_lattice(surfaces)
     G = np.random.default_rng(2).standard_normal((lat.n_panels, 20))

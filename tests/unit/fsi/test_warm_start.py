@@ -19,9 +19,9 @@ SLOPES = np.random.default_rng(3).normal(size=(9, 2 * 4 * 3))  # d u / d (state,
 class LinearCoupling:
     """A stand-in loop whose equilibrium deformation is linear in the inputs; records each start."""
 
-    def __init__(self, scale=1.0, iterations=1, fails=False):
+    def __init__(self, scale=1.0, iterations=1, fails=False, converged=True):
         self.starts = []
-        self.scale, self.iterations, self.fails = scale, iterations, fails
+        self.scale, self.iterations, self.fails, self.converged = scale, iterations, fails, converged
 
     def solve(self, state, controls, V, mach, u0=None, options=None):
         self.starts.append(None if u0 is None else np.array(u0))
@@ -29,7 +29,8 @@ class LinearCoupling:
             raise CouplingError("the stand-in diverged", history=[None] * self.iterations)
         x = np.concatenate([state, controls, [V, mach]])
         u = self.scale * (x @ SLOPES).reshape(2, 4, 3)
-        return SimpleNamespace(coefficients=np.zeros(6), point_displacements_g=u, iterations=self.iterations)
+        return SimpleNamespace(coefficients=np.zeros(6), point_displacements_g=u, iterations=self.iterations,
+                               converged=self.converged)
 
 
 def provider(**options):
@@ -101,7 +102,7 @@ def test_the_first_solve_starts_at_the_linear_stand_ins_equilibrium(options, sta
     if starts_there:
         np.testing.assert_array_equal(p.coupling.starts[0], 0.9 * first)
         assert len(stand_in.starts) == 1 and stand_in.starts[0] is None
-        assert p.n_predictor_solves == 3 and p.n_predictor_failures == 0
+        assert p.n_predictor_solves == 3 and p.n_linear_start_failures == 0
     else:
         assert p.coupling.starts[0] is None and stand_in.starts == []
         assert p.n_predictor_solves == 0
@@ -109,14 +110,16 @@ def test_the_first_solve_starts_at_the_linear_stand_ins_equilibrium(options, sta
     assert p.n_coupling_iterations == 2  # the stand-in's iterations are not the real loop's
 
 
-def test_a_failing_stand_in_leaves_the_first_solve_undeformed():
-    """A stand-in whose loop fails (beyond its own divergence, say) is not used: the solve starts undeformed,
-    the failure and the stand-in's 4 iterations are counted, and the real loop's answer stands."""
-    p = provider(acceleration="iqn-ils")
-    p.linear_stand_in = lambda mach: LinearCoupling(iterations=4, fails=True)
+@pytest.mark.parametrize("stand_in", [{"fails": True}, {"converged": False}])
+def test_a_failing_stand_in_leaves_the_first_solve_undeformed(stand_in):
+    """A stand-in whose loop fails (beyond its own divergence, say) or ends unconverged (accept_unconverged)
+    is not used: the solve starts undeformed, the failure and the stand-in's 4 iterations are counted, and
+    the real loop's answer stands."""
+    p = provider(acceleration="iqn-ils", accept_unconverged=True)
+    p.linear_stand_in = lambda mach: LinearCoupling(iterations=4, **stand_in)
     result = p.solve(np.array([0.01, 0.0, 0.0, 0.0, 0.0]), np.array([0.0, 0.0]), 250.0, 0.8)
     assert p.coupling.starts == [None] and result.point_displacements_g.shape == (2, 4, 3)
-    assert p.n_predictor_failures == 1 and p.n_predictor_solves == 4
+    assert p.n_linear_start_failures == 1 and p.n_predictor_solves == 4
 
 
 def test_the_transport_trims_first_solve_starts_near_its_equilibrium():
@@ -132,5 +135,5 @@ def test_the_transport_trims_first_solve_starts_near_its_equilibrium():
     counts = {pred: r.extra["coupling"] for pred, r in results.items()}
     assert counts["linear"]["coupling_iterations"] < counts["none"]["coupling_iterations"]
     assert counts["linear"]["predictor_solves"] > 0 == counts["none"]["predictor_solves"]
-    assert counts["linear"]["predictor_failures"] == 0
+    assert counts["linear"]["linear_start_failures"] == 0
     assert results["linear"].inputs["alpha"] == pytest.approx(results["none"].inputs["alpha"], abs=1e-10)

@@ -433,7 +433,8 @@ def _weighted_field(Ps, Et, sbs, W):
     * the points' Plücker rows project every segment first, and the kernel-weighted projections times
       the strengths give the distributions (``O(m segments n_proj (6 + k))``): chosen where that is less
       than half the first (``6 k > 2 n_proj (6 + k)``: from 13 distributions for the two midpoint
-      projections; the symbolic VLM's 30 in 0.87 of the time).
+      projections; on the transport the symbolic VLM's 30 in 0.83–0.94 of the time, 48 in 0.64–0.73,
+      in three runs).
 
     No ``m x n`` storage either way.
     """

@@ -40,10 +40,13 @@ ROUND_OFF_PART = 1e-11
 #: Below this many weights a first midpoint request takes the direct pass (a weight per circulation
 #: distribution, and with a mirror image one more for each distribution that is neither symmetric nor
 #: antisymmetric). Both paths grow as n^2; measured on the 588-panel transport (one thread, half rows, a
-#: loaded machine): direct 7.9 ms for 2 weights, 10.7 for 12, 13.7 for 30 and 13.3 for 48, stored 13.3–17.0
-#: ms for 2–30 distributions: equal at about 48 weights. Without a mirror image both paths evaluate all rows
-#: and the same count applies (the old limit, 16 distributions mirrored, was 32 weights).
-DIRECT_MID_WEIGHTS = 40
+#: loaded machine, medians of 5 fresh lattices), since the direct pass projects the segments first for many
+#: weights (:func:`~trimopt.aero.vlm.segments._weighted_field`): direct 8.6 ms for 2 weights, 13.8 for 30,
+#: 14.9 for 48, 16.3 for 64 and 18.8 for 96, the stored field built and applied 17.0, 19.5, 19.8, 21.0 and
+#: 22.1 ms. Without a mirror image both paths evaluate all rows and the same count applies (the limit was
+#: 40 weights with the moments-first pass alone: a symbolic VLM of 6 controls, 42 distributions, built the
+#: stored field).
+DIRECT_MID_WEIGHTS = 96
 
 
 @dataclass(frozen=True, eq=False)
@@ -287,35 +290,50 @@ class VLMSystem:
         return full
 
     def control_point_velocity(self, G, rows) -> np.ndarray:
-        """Induced velocity ``w(G)`` (n_r, 3, k) [m/s per unit circulation] at the control points of the panels
-        ``rows`` (n_r,) for circulations ``G`` (n, k), by the direct pass (:func:`horseshoe_field` with
-        ``weights``).
+        """Induced velocity ``w(G)`` (n_r, 3, k) at the control points of the panels ``rows`` (n_r,) (indices)
+        for circulations ``G`` (n,) or (n, k), in the units of ``G`` times 1/m (per unit circulation
+        [1/m]), by the direct pass (:func:`horseshoe_field` with ``weights``), AVL's vortex cores between
+        components included; from the stored :attr:`W_cp` where the system keeps it.
 
         With a mirror image only the defined halves' and the fins' control points are evaluated: at the image
-        ``R x`` of a point ``x`` the velocity is ``R w(P G)(x)``, i.e. ``± R w(G)(x)`` for a symmetric or
-        antisymmetric distribution (mixed ones add their image ``P G`` as a second weight).
+        ``R x`` of a point ``x`` the velocity is ``R w(P G)(x)`` (the core correction obeys the same law),
+        i.e. ``± R w(G)(x)`` for a symmetric or antisymmetric distribution (mixed ones add their image
+        ``P G`` as a second weight).
         """
         lat = self.lattice
-        rows = np.asarray(rows, dtype=int)
+        rows = np.asarray(rows)
+        if rows.dtype == bool:
+            raise ValueError("control_point_velocity: rows are panel indices, not a mask")
+        rows = rows.astype(int)
         G = np.asarray(G, dtype=float).reshape(lat.n_panels, -1)
         k = G.shape[1]
+        if self.W_cp is not None:
+            return np.einsum("rjc,jk->rck", self.W_cp[rows], G)
         mir = self.mirror
         if mir is None:
-            return horseshoe_field(lat.control_g[rows], np.eye(3), lat, self.mach, weights=G).transpose(1, 0, 2)
+            return self._cp_field(rows, G).transpose(1, 0, 2)
         PG, sign, mixed = _parity(G, mir.P(G))
         source = np.arange(lat.n_panels)
         source[mir.image] = mir.pair  # the defined point whose reflection a row's control point is
         imaged = np.zeros(lat.n_panels, dtype=bool)
         imaged[mir.image] = True
         points, at = np.unique(source[rows], return_inverse=True)
-        W = np.concatenate([G, PG[:, mixed]], axis=1)
-        w = horseshoe_field(lat.control_g[points], np.eye(3), lat, self.mach, weights=W).transpose(1, 0, 2)
+        w = self._cp_field(points, np.concatenate([G, PG[:, mixed]], axis=1)).transpose(1, 0, 2)
         out = w[at, :, :k].copy()
         img = imaged[rows]
         reflected = w[at[img]] * _REFLECT[None, :, None]  # R w at the defined points
         out[img] = reflected[..., :k] * sign
         out[np.ix_(img, np.arange(3), mixed)] = reflected[..., k:]
         return out
+
+    def _cp_field(self, points: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """``w(W)`` (3, m, k) at the control points of the panels ``points`` (m,), vortex cores included."""
+        lat, m = self.lattice, self.mach
+        w = horseshoe_field(lat.control_g[points], np.eye(3), lat, m, weights=W)
+        if has_core_pairs(lat):
+            axes = np.broadcast_to(np.eye(3), (points.size, 3, 3))
+            w = w + core_correction(lat.control_g[points], lat.component[points], lat, m, directions_g=axes) @ W
+        return w
 
     def mid_cross_l(self, G, direct: bool | None = None, loaded_only: bool = False) -> np.ndarray:
         """``w(G)_i x l_i`` (n, 3) or (n, 3, k) for circulations ``G`` (n,) or (n, k) [1/m · m/s · m].

@@ -72,5 +72,7 @@ range = [15.0, 16.0, 3]
     summary = run_sweep(path, tmp_path / "cg", fsync=False)
     assert summary.success
     records = by_point(tmp_path / "cg")
-    assert not any(r["reused"] for r in records.values())
+    # no point is moved to another structure: each loads its own case, except the first, whose case (cg 15.0)
+    # the check of the sweep's key loaded (a serial sweep's points are solved from the check's cache)
+    assert [records[i]["reused"] for i in sorted(records)] == [True, False, False]
     assert all(r["sensitivity"] is None for r in records.values())  # not retargetable: value fits only

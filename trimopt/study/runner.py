@@ -28,7 +28,7 @@ from trimopt.study.continuation import (
 )
 from trimopt.study.executors import PointTask, SerialExecutor, make_executor
 from trimopt.study.progress import Progress
-from trimopt.study.reuse import CaseCache, is_retargetable
+from trimopt.study.reuse import CaseCache, is_retargetable, worker_cache
 from trimopt.study.store import ResultStore, file_hashes, results_stem, write_atomic
 from trimopt.study.sweep import PREDICTORS, SweepSpec, load_sweep, resolve_overrides
 from trimopt.tables import read_toml
@@ -137,7 +137,7 @@ def columns_for(spec: SweepSpec, case) -> tuple[list[str], list[str]]:
     return cols, sorted(angular)
 
 
-def check_sweep(spec: SweepSpec, points=None):
+def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
     """Load the base case, and check every parameter's key before any work.
 
     A parameter is accepted when at least one of its values (alone, with the fixed overrides) gives a
@@ -149,6 +149,12 @@ def check_sweep(spec: SweepSpec, points=None):
     VLM at another Mach number: ~35 ms a load on the transport); any other key loads the case with that
     value.
 
+    ``cache``: the case cache the points will be solved from (a serial sweep's own,
+    :func:`~trimopt.study.reuse.worker_cache`): every case loaded here is kept there, so that the first
+    points of the same structure and Mach number retarget it instead of loading it again (a symbolic VLM
+    sweep over Mach numbers checked at its first Mach value, about 45 ms a load on the transport). Default:
+    a cache of its own, which keeps the base case only.
+
     Returns
     -------
     Case
@@ -159,10 +165,11 @@ def check_sweep(spec: SweepSpec, points=None):
     ModelError
         Naming the sweep file and the key (``overrides``, ``parameters[i].key``) at fault.
     """
-    cache = CaseCache(size=1)
+    shared = cache is not None
+    cache = cache if shared else CaseCache(size=1)
 
     def load(over, keep=False):
-        if keep:  # kept, so that retargetable values can be checked on it
+        if keep or shared:  # kept, so that retargetable values can be checked on it (or the points reuse it)
             return cache.case_for(spec.case, spec.solver, spec.jacobian, resolve_overrides(spec, over))[0]
         return load_case(spec.case, solver=spec.solver, jacobian=spec.jacobian,
                          overrides=resolve_overrides(spec, over))
@@ -389,7 +396,9 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
                     _submit(pool, _point_task(spec, points, chunk[0], c, None, "cold", cold_ref, point_delay,
                                               want_slopes, reuse))
                     early.add(chunk[0])
-        base = check_sweep(spec, points)
+        # a serial sweep's points reuse the cases loaded by the check (its workers' caches are their own)
+        own = worker_cache() if isinstance(pool, SerialExecutor) and reuse else None
+        base = check_sweep(spec, points, own)
         columns, angular = columns_for(spec, base)
         meta = {
             "sweep": str(spec.path), "case": str(spec.case), "name": spec.name, "mode": spec.mode,

@@ -166,17 +166,17 @@ def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
         Naming the sweep file and the key (``overrides``, ``parameters[i].key``) at fault.
     """
     shared = cache is not None
-    cache = cache if shared else CaseCache(size=1)
+    kept: CaseCache = cache if cache is not None else CaseCache(size=1)
 
     def load(over, keep=False):
         if keep or shared:  # kept, so that retargetable values can be checked on it (or the points reuse it)
-            return cache.case_for(spec.case, spec.solver, spec.jacobian, resolve_overrides(spec, over))[0]
+            return kept.case_for(spec.case, spec.solver, spec.jacobian, resolve_overrides(spec, over))[0]
         return load_case(spec.case, solver=spec.solver, jacobian=spec.jacobian,
                          overrides=resolve_overrides(spec, over))
 
     def moved(over) -> bool:
         """The kept case moved to ``over`` (its checks passed), or False when that cannot be done."""
-        got, _ = cache.case_for(spec.case, spec.solver, spec.jacobian, resolve_overrides(spec, over), load=False)
+        got, _ = kept.case_for(spec.case, spec.solver, spec.jacobian, resolve_overrides(spec, over), load=False)
         return got is not None
 
     points = points if points is not None else spec.points()

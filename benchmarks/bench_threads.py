@@ -2,8 +2,9 @@
 against the same solve on one thread, while another process keeps one CPU busy. Goal: within 10 %.
 
 What "default" is: the library's VLM pool takes the CPUs the 1-minute load average leaves idle
-(:func:`trimopt.threads.idle_cpus`, read once per process) and BLAS runs single-threaded inside it; BLAS outside
-the pool (the LU) keeps its own default; the ``trimopt`` command also limits BLAS to the idle CPUs. Measured:
+(:func:`trimopt.threads.idle_cpus`, read once per process) and BLAS runs single-threaded inside it and in the
+VLM's own linear algebra (the LU, solves and refinement: :func:`trimopt.threads.blas_beside_the_pool`); other BLAS
+keeps its own default; the ``trimopt`` command also limits BLAS to the idle CPUs. Measured:
 
 * ``solve``: one-off ``solve_vlm`` of a 1600-panel wing (influence + LU + loads), best of 3 in a fresh process;
 * ``trim``: the command ``trimopt trim`` of the elastic transport (partitioned FSI), a whole process.

@@ -366,6 +366,24 @@ def _kernels(Pb, sb: _ScaledBlock):
     return K, _segment_kernel(na[:, :-L], na[:, L:], sb.len2_bound, sb.thr_bound)
 
 
+def _projected_segments(Pb, U, sb: _ScaledBlock):
+    """Projected velocity of every unit segment of the block at the points: ``(tails (mb, n_proj, n_e L),
+    bound (mb, n_proj, (n_e - 1) L))`` in the layouts of ``pl_tail`` and ``pl_bound`` (chordwise segments and
+    legs; bound segments between neighbouring chains).
+
+    ``Pb`` (mb, 3) stretched points about the block origin, ``U`` (mb, n_proj, 6) their Plücker projection
+    rows.
+    """
+    mb, npj = U.shape[:2]
+    U2 = U.reshape(mb * npj, 6)
+    K, Kb = _kernels(Pb, sb)
+    seg = np.matmul(U2, sb.pl_tail).reshape(mb, npj, -1)
+    seg *= K[:, None]
+    H = np.matmul(U2, sb.pl_bound).reshape(mb, npj, -1)
+    H *= Kb[:, None]
+    return seg, H
+
+
 def _field_chunk(Pb, U, sb: _ScaledBlock, dst):
     """Projected influence of the block's unit horseshoes into ``dst`` (mb, n_proj, n_strips_b, n_chord).
 
@@ -376,15 +394,10 @@ def _field_chunk(Pb, U, sb: _ScaledBlock, dst):
     mb, npj = U.shape[:2]
     n_e, L = sb.shape
     nc = sb.tri.shape[1]
-    U2 = U.reshape(mb * npj, 6)
-    K, Kb = _kernels(Pb, sb)
-    # chordwise segments and legs; the tail of a node (everything downstream of it) is a 0/1 product
-    seg = np.matmul(U2, sb.pl_tail).reshape(mb, npj, n_e * L)
-    seg *= K[:, None]
+    seg, H = _projected_segments(Pb, U, sb)
+    # the tail of a node (everything downstream of it) is a 0/1 product
     tail = np.matmul(seg.reshape(-1, L), sb.tri).reshape(mb, npj, n_e, nc)
-    # bound segments between neighbouring chains, plus the tails of edge b minus those of edge a
-    H = np.matmul(U2, sb.pl_bound).reshape(mb, npj, (n_e - 1) * L)
-    H *= Kb[:, None]
+    # bound segments, plus the tails of edge b minus those of edge a
     Hq = H.reshape(mb, npj, n_e - 1, L)[..., sb.q]
     if blk.contiguous:
         np.add(Hq, tail[:, :, 1:], out=dst)
@@ -456,12 +469,7 @@ def _weighted_field(Ps, Et, sbs, W):
 
             def projected(i0, Pb=Pb, U=U, tails=tails, bound=bound, acc=acc, sb=sb):
                 i1 = min(m, i0 + bs)
-                K, Kb = _kernels(Pb[i0:i1], sb)
-                U2 = U[i0:i1].reshape(-1, 6)
-                seg = np.matmul(U2, sb.pl_tail).reshape(i1 - i0, npj, -1)
-                seg *= K[:, None]
-                H = np.matmul(U2, sb.pl_bound).reshape(i1 - i0, npj, -1)
-                H *= Kb[:, None]
+                seg, H = _projected_segments(Pb[i0:i1], U[i0:i1], sb)
                 f = np.matmul(seg.reshape(-1, seg.shape[-1]), tails)
                 f += np.matmul(H.reshape(-1, H.shape[-1]), bound)
                 acc[i0:i1] = f.reshape(i1 - i0, npj, k)

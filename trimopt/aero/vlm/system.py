@@ -545,6 +545,15 @@ class _DeferredHalf:
         return self.build().solve(b)
 
 
+def _sym_system(A: np.ndarray, mir) -> np.ndarray:
+    """The symmetric system ``A_pp + A_pq`` (n_p, n_p) of the rows ``A`` (n_r, n) (as :func:`_half_systems`,
+    without the antisymmetric one; only the pair rows and columns are read)."""
+    P = A[: mir.pair.size]
+    A_sym = np.take(P, mir.pair, axis=1)
+    A_sym += np.take(P, mir.image, axis=1)
+    return A_sym
+
+
 def _anti_system(A: np.ndarray, mir) -> np.ndarray:
     """The antisymmetric system ``[A_pp − A_pq, A_ps]`` (n_r, n_p + n_s) of the rows ``A`` (n_r, n) (as
     :func:`_half_systems`, without the symmetric one)."""
@@ -654,7 +663,7 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
             A = _normalwash_rows(lattice, rows, m)
         else:
             A = np.empty((1, rows.size, n))
-            old_rows = cast(np.ndarray, cast(VLMSystem, previous).A_rows)  # kept: previous and its rows exist
+            old_rows = cast(np.ndarray, cast(VLMSystem, previous).rows_A)  # kept: previous and its rows exist
             kept_fraction = _rows_keeping(lattice, m, rows, A, kept[0], kept[1], old_rows) / (rows.size * n)
             A = A[0]
         if core:  # AVL's finite vortex core between COMPONENTs
@@ -722,9 +731,7 @@ def _solvers(lattice: Lattice, A, mir, solver: str, near: tuple, deferred, halve
         # right-hand side that is not zero (symmetric flight has none: it is then never factored)
         near_anti, layout_anti = near[1], strip[mir.rows]
         if deferred is not None:
-            P = cast(np.ndarray, A)[: mir.pair.size]
-            A_sym = np.take(P, mir.pair, axis=1)
-            A_sym += np.take(P, mir.image, axis=1)
+            A_sym = _sym_system(cast(np.ndarray, A), mir)
             anti: Any = _DeferredHalf(deferred, mir, solver, near_anti, layout_anti)
         else:
             A_sym, A_anti = halves if A is None else _half_systems(A, mir)

@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 
 from trimopt.study import load_records, run_sweep
+from trimopt.study.executors import SerialExecutor
 
 ROOT = Path(__file__).resolve().parents[2]
 CASES = ROOT / "models" / "cases"
@@ -70,37 +71,73 @@ def test_dask_local_cluster_equals_the_local_run(grid, tmp_path):
     assert_same(serial, by_point(tmp_path / "dask"))
 
 
-def test_cold_sweep_keeps_two_points_in_flight_per_chunk_and_equals_the_serial_run(grid, tmp_path, monkeypatch):
-    """Without warm starts a chunk's next point is queued on its worker before the last one returns
-    (COLD_IN_FLIGHT); the records equal the serial cold run's, every point once."""
+@pytest.mark.parametrize("warm", [False, True])
+def test_local_workers_walk_their_chunks_and_equal_the_serial_run(grid, tmp_path, monkeypatch, warm):
+    """Local processes are given one walk per chunk, before the sweep is checked, and no single point:
+    every start is predicted in the worker, and the records (starts, sources, iterations, results) equal
+    the serial run's, every point once."""
+    import trimopt.study.runner as runner
+    from trimopt.study.tasks import ChunkWalk
+
+    path, _, serial_warm = grid
+    if warm:
+        serial = serial_warm
+    else:
+        run_sweep(path, tmp_path / "serial_cold", chunks=2, warm_start=False)
+        serial = by_point(tmp_path / "serial_cold")
+    submitted = []
+    checked = []
+    real_submit, real_check = runner._submit, runner.check_sweep
+
+    def submit(pool, task):
+        submitted.append((type(task), len(checked)))
+        return real_submit(pool, task)
+
+    def check(*args, **kwargs):
+        checked.append(True)
+        return real_check(*args, **kwargs)
+
+    monkeypatch.setattr(runner, "_submit", submit)
+    monkeypatch.setattr(runner, "check_sweep", check)
+    local = run_sweep(path, tmp_path / "local", workers=2, warm_start=warm, compare_cold=warm)
+    assert local.success and local.n_ok == 12 and local.n_warm == (10 if warm else 0)
+    assert submitted == [(ChunkWalk, 0), (ChunkWalk, 0)]  # two walks, both before the check
+    records = by_point(tmp_path / "local")
+    assert len({r["worker"] for r in records.values()}) == 2
+    assert_same(serial, records)
+    assert [records[i]["start"] for i in sorted(records)] == [serial[i]["start"] for i in sorted(serial)]
+
+
+def test_a_driver_walked_cold_sweep_keeps_two_points_in_flight_per_chunk(grid, tmp_path, monkeypatch):
+    """An executor that does not run walks (serial, Dask) is fed by the driver: without warm starts a
+    chunk's next point is queued before its last one returns (COLD_IN_FLIGHT), with them one at a time
+    (the next start needs it solved)."""
     import trimopt.study.runner as runner
 
     path, _, _ = grid
-    serial = run_sweep(path, tmp_path / "serial_cold", chunks=2, warm_start=False)
-    most = [0]
-    real = runner._submit
-    in_flight: set = set()
+    for warm, depth in ((False, runner.COLD_IN_FLIGHT), (True, 1)):
+        most = [0]
+        queued: set = set()
+        real = runner._submit
 
-    def submit(pool, task):
-        in_flight.add(task.point)
-        most[0] = max(most[0], len(in_flight))
-        return real(pool, task)
+        def submit(pool, task, queued=queued, most=most):
+            queued.add(task.point)
+            most[0] = max(most[0], len(queued))
+            return real(pool, task)
 
-    from trimopt.study.executors import ProcessExecutor
+        real_done = SerialExecutor.next_done
 
-    real_done = ProcessExecutor.next_done
+        def next_done(self, queued=queued):
+            task, outcome = real_done(self)
+            queued.discard(task.point)
+            return task, outcome
 
-    def next_done(self):
-        task, outcome = real_done(self)
-        in_flight.discard(task.point)
-        return task, outcome
-
-    monkeypatch.setattr(runner, "_submit", submit)
-    monkeypatch.setattr(ProcessExecutor, "next_done", next_done)
-    local = run_sweep(path, tmp_path / "local_cold", workers=2, warm_start=False)
-    assert local.success and local.n_ok == serial.n_ok == 12
-    assert most[0] == 2 * runner.COLD_IN_FLIGHT  # two chunks, two points each
-    assert_same(by_point(tmp_path / "serial_cold"), by_point(tmp_path / "local_cold"))
+        monkeypatch.setattr(runner, "_submit", submit)
+        monkeypatch.setattr(SerialExecutor, "next_done", next_done)
+        s = run_sweep(path, tmp_path / f"serial_{warm}", chunks=2, warm_start=warm)
+        monkeypatch.undo()
+        assert s.success and s.n_ok == 12
+        assert most[0] == 2 * depth  # two chunks
 
 
 def test_warm_starts_reduce_newton_iterations(grid, tmp_path):

@@ -4,9 +4,14 @@ CasADi Functions cannot be pickled, so a task carries only the case file path, t
 warm start; the worker loads its case itself (:func:`solve_point`), and keeps it: a later point that
 differs only in values ``TrimProblem.retarget`` can apply reuses the compiled case
 (:mod:`trimopt.study.reuse`). Every executor has the same two
-methods: ``submit(task)`` and ``next_done() -> (task, outcome)``. With warm starts the sweep driver keeps
-one task per chunk in flight, so the warm start of the next point is known when it is submitted
-(without them two, and the first point of every chunk is submitted before the sweep is checked).
+methods: ``submit(task)`` and ``next_done() -> (task, outcome)``, one outcome per point.
+
+An executor whose ``runs_walks`` is True (local processes) is submitted a whole
+:class:`~trimopt.study.tasks.ChunkWalk` per chunk, before the sweep is checked, and its worker walks the
+chunk itself. The others are submitted one :class:`~trimopt.study.tasks.PointTask` at a time by the
+driver, which walks the chunks: with warm starts one task per chunk in flight, so the warm start of the
+next point is known when it is submitted (without them two), the first of every chunk submitted before
+the sweep is checked.
 """
 
 from __future__ import annotations
@@ -16,65 +21,16 @@ import time
 import traceback
 import warnings
 from collections import deque
-from dataclasses import dataclass
 
 from trimopt.case import load_case
 from trimopt.errors import ModelError, TrimoptError, TrimoptWarning
 from trimopt.study.reuse import worker_cache
+from trimopt.study.tasks import ChunkWalk, PointTask
 from trimopt.threads import available_cpus, limit_threads
 
 EXECUTORS = ("local", "dask")
 #: Most tasks of one local worker written to its pipe at a time (the next one is queued while a point runs).
 PIPE_TASKS = 2
-
-
-@dataclass(frozen=True)
-class PointTask:
-    """Everything a worker needs to solve one sweep point (plain, picklable data).
-
-    Attributes
-    ----------
-    point : int
-        Point index.
-    case : str
-        Absolute path of the base case file (must be readable where the worker runs).
-    overrides : dict
-        Dotted key -> value for :func:`~trimopt.case.load_case`.
-    solver, jacobian : str or None
-        Overrides of the case's solver and Newton Jacobian.
-    z0 : dict or None
-        Warm start: trim inputs by name [SI]; names the case does not trim are ignored,
-        missing ones take the case's initial value. None: cold start.
-    start : str
-        ``"cold"`` or the predictor label of :func:`~trimopt.study.continuation.predict_start`
-        (how ``z0`` was made).
-    compare_cold : bool
-        Also solve from the case's own initial guess and report its iteration count.
-    delay : float
-        Seconds to sleep before solving (tests of killed sweeps).
-    sensitivity : tuple of (str, str, float)
-        ``(parameter name, override key, step)``: after a converged square trim, also return
-        ``dz/dvalue = J⁻¹ s_y ∂q/∂value`` per parameter (forward difference of the residual with the
-        key's value moved by ``step``, applied by ``retarget``; skipped where that needs a new case).
-    reuse : bool
-        Reuse a loaded case of this worker when only retargetable values differ (False: always
-        ``load_case``).
-    chunk : int
-        The chunk of the point (local processes run a chunk on one worker).
-    """
-
-    point: int
-    case: str
-    overrides: dict
-    solver: str | None = None
-    jacobian: str | None = None
-    z0: dict | None = None
-    start: str = "cold"
-    compare_cold: bool = False
-    delay: float = 0.0
-    sensitivity: tuple = ()
-    reuse: bool = True
-    chunk: int = 0
 
 
 def _failure(status: str, err: BaseException, t0: float) -> dict:
@@ -127,6 +83,7 @@ def solve_point(task: PointTask) -> dict:
         warnings.simplefilter("always", TrimoptWarning)
         out = _solve_point(task)
     out["warnings"] = list(dict.fromkeys(str(w.message) for w in caught if issubclass(w.category, TrimoptWarning)))
+    out["warm_from"] = list(task.warm_from)
     return out
 
 
@@ -142,7 +99,8 @@ def _solve_point(task: PointTask) -> dict:
         ``iterations_spent`` (all attempts), ``iterations_cold`` (cold solve, when asked or when the
         result is cold, else None), ``start``, ``warm_start``, ``result`` (``TrimResult.to_dict()`` or
         None), ``error`` (for a ModelError or another exception: status ``"bad_input"``/``"error"``),
-        ``reused`` (the case was retargeted, not loaded), ``sensitivity`` (see :class:`PointTask`;
+        ``reused`` (the case was retargeted, not loaded), ``sensitivity`` (see
+        :class:`~trimopt.study.tasks.PointTask`;
         None when not asked or not available) and ``sensitivity_evaluations`` (residual evaluations it
         took), ``wall_time`` [s], ``worker`` (pid).
     """
@@ -196,6 +154,7 @@ class SerialExecutor:
 
     name = "serial"
     workers = 1
+    runs_walks = False
 
     def __init__(self):
         self._queue: deque = deque()
@@ -236,7 +195,9 @@ def _threads_per_worker(workers: int) -> int:
 
 def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
     """Body of a :class:`ProcessExecutor` worker: solve the tasks read from ``conn`` in order and send
-    back ``(point, outcome)``; end on ``None``, when the driver's end of the pipe closes, or on SIGTERM.
+    back ``(point, outcome)`` of each point (a :class:`~trimopt.study.tasks.ChunkWalk`: of each of its
+    points in turn, each started from those before it); end on ``None``, when the driver's end of the
+    pipe closes, or on SIGTERM.
 
     ``others``: the driver's ends of the pipes, inherited by a forked child, closed here so that the
     driver closing its end is seen as the end of the pipe. Ctrl-C is the driver's (it stops the workers
@@ -262,7 +223,13 @@ def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
                 break
             if task is None:
                 break
-            conn.send((task.point, solve_point(task)))
+            if isinstance(task, ChunkWalk):
+                while (point := task.next_task()) is not None:
+                    outcome = solve_point(point)
+                    task.keep(point.point, outcome)
+                    conn.send((point.point, outcome))
+            else:
+                conn.send((task.point, solve_point(task)))
     finally:
         conn.close()
 
@@ -280,7 +247,9 @@ class ProcessExecutor:
     worker are in its pipe; the others wait in the driver (a full pipe would block the driver's write
     while the worker blocks on writing its results). The points of a chunk — neighbours solved in
     sequence — run where the previous one ran and find its case in the worker's cache
-    (:mod:`trimopt.study.reuse`) instead of loading it again.
+    (:mod:`trimopt.study.reuse`) instead of loading it again. A submitted
+    :class:`~trimopt.study.tasks.ChunkWalk` is one task in the pipe that owes an outcome for each of its
+    remaining points; the next task of that worker is written when at most one of them is left.
 
     Parameters
     ----------
@@ -289,6 +258,7 @@ class ProcessExecutor:
     """
 
     name = "local"
+    runs_walks = True
 
     def __init__(self, workers: int):
         import multiprocessing
@@ -298,7 +268,7 @@ class ProcessExecutor:
         threads = _threads_per_worker(workers)
         self._conns: list = []
         self._procs: list = []
-        self._owed: list[deque] = []  # tasks written to the pipe, in order
+        self._owed: list[deque] = []  # point tasks written to the pipe (those of a walk too), in order
         self._backlog: list[deque] = []  # tasks not yet written
         try:
             for _ in range(workers):
@@ -326,9 +296,10 @@ class ProcessExecutor:
                 self._conns[w].send(task)
             except (BrokenPipeError, OSError) as err:  # Python ignores SIGPIPE (gmsh's reset is undone at its source)
                 raise self._lost(w, "is gone") from err
-            self._owed[w].append(self._backlog[w].popleft())
+            self._backlog[w].popleft()
+            self._owed[w].extend(task.remaining() if isinstance(task, ChunkWalk) else (task,))
 
-    def submit(self, task: PointTask) -> None:
+    def submit(self, task: PointTask | ChunkWalk) -> None:
         w = task.chunk % self.workers
         self._backlog[w].append(task)
         self._feed(w)
@@ -408,6 +379,7 @@ class DaskExecutor:
     """
 
     name = "dask"
+    runs_walks = False  # its workers are not pinned to chunks: the driver walks them
 
     def __init__(self, scheduler: str | None = None, client=None):
         distributed = _import_distributed()

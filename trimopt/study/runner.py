@@ -24,13 +24,13 @@ from trimopt.study.continuation import (
     line_dimension,
     normalised_coordinates,
     plan,
-    predict_start,
 )
-from trimopt.study.executors import PointTask, SerialExecutor, make_executor
+from trimopt.study.executors import SerialExecutor, make_executor
 from trimopt.study.progress import Progress
 from trimopt.study.reuse import CaseCache, is_retargetable, worker_cache
 from trimopt.study.store import ResultStore, file_hashes, results_stem, write_atomic
 from trimopt.study.sweep import PREDICTORS, SweepSpec, load_sweep, resolve_overrides
+from trimopt.study.tasks import ChunkWalk, PointTask, solved_inputs, solved_slopes
 from trimopt.tables import read_toml
 from trimopt.threads import single_threaded_blas
 
@@ -256,13 +256,6 @@ def input_files(spec: SweepSpec, case, points=()) -> list[Path]:
     return sorted(found)
 
 
-def _trim_inputs(record: dict) -> dict | None:
-    result = record.get("result")
-    if not record.get("success") or not result:
-        return None
-    return {n: result["inputs"][n] for n in result["trim_inputs"]}
-
-
 def sensitivity_steps(spec: SweepSpec, point) -> tuple:
     """``(name, key, step)`` of the parameters whose sensitivity the worker takes at ``point``: numeric,
     swept over a range, and retargetable; on a grid only the dimension of the lines (the predictors
@@ -279,23 +272,6 @@ def sensitivity_steps(spec: SweepSpec, point) -> tuple:
         value = point.overrides[par.key]
         out.append((par.name, par.key, SENSITIVITY_STEP * (hi - lo) * (1.0 if value < hi else -1.0)))
     return tuple(out)
-
-
-def _slopes(spec: SweepSpec, record: dict) -> dict | None:
-    """A record's sensitivities in normalised coordinates: input -> array over the parameters (NaN: unknown)."""
-    import numpy as np
-
-    sens = record.get("sensitivity")
-    if not record.get("success") or not sens:
-        return None
-    names = record["result"]["trim_inputs"]
-    out = {n: np.full(len(spec.parameters), np.nan) for n in names}
-    for d, par in enumerate(spec.parameters):
-        if par.name in sens and par.numeric:
-            span = max(par.values) - min(par.values)
-            for n in names:
-                out[n][d] = sens[par.name].get(n, np.nan) * span
-    return out
 
 
 def summarise(spec: SweepSpec, store: ResultStore, n_resumed: int, n_run: int, wall: float, first, last,
@@ -385,17 +361,13 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     # the workers start (fork, thread limits) while this process checks the sweep on its base case
     pool = make_executor(executor, workers, scheduler, client)
     store = None
-    early: set = set()
+    walks = None
     try:
         n_chunks = chunks or cont.chunks or pool.workers
         chunk_plan = plan(spec, points, n_chunks)
-        if not resume:  # a chunk's first point starts cold in any plan: it runs while the sweep is checked
-            want_slopes = warm and pred in SLOPE_PREDICTORS
-            for c, chunk in enumerate(chunk_plan):
-                if chunk:
-                    _submit(pool, _point_task(spec, points, chunk[0], c, None, "cold", cold_ref, point_delay,
-                                              want_slopes, reuse))
-                    early.add(chunk[0])
+        if not resume:  # nothing is done yet: the chunks start while the sweep is checked
+            walks = _walks(spec, points, chunk_plan, {}, warm, pred, cold_ref, point_delay, reuse)
+            _start(pool, walks, warm)
         # a serial sweep's points reuse the cases loaded by the check (its workers' caches are their own)
         own = worker_cache() if isinstance(pool, SerialExecutor) and reuse else None
         base = check_sweep(spec, points, own)
@@ -417,8 +389,11 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         # threads that spin on the workers' CPUs (1.9 against 0.3 ms a prediction with two workers)
         quiet = nullcontext() if isinstance(pool, SerialExecutor) else single_threaded_blas()
         with quiet:
-            summary = _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, point_delay,
-                             stream, t_start, reuse, early)
+            if walks is None:  # resumed: the stored plan, without the points done
+                walks = _walks(spec, points, store.meta["chunks"], store.done, warm, pred, cold_ref, point_delay,
+                               reuse)
+                _start(pool, walks, warm)
+            summary = _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_start)
     finally:
         pool.close()
         if store is not None:
@@ -427,83 +402,76 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     return summary
 
 
-def _point_task(spec, points, i, c, z0, start, cold_ref, delay, want_slopes, reuse) -> PointTask:
-    """The :class:`~trimopt.study.executors.PointTask` of point ``i`` of chunk ``c`` (warm start ``z0`` by
-    name, None: cold; ``start`` the predictor's label)."""
-    return PointTask(point=i, case=str(spec.case), overrides=points[i].overrides, solver=spec.solver,
-                     jacobian=spec.jacobian, z0=z0, start=start, compare_cold=cold_ref, delay=delay,
-                     sensitivity=sensitivity_steps(spec, points[i]) if want_slopes else (), reuse=reuse, chunk=c)
-
-
-def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, delay, stream, t_start, reuse=True,
-           early=frozenset()):
-    """Walk the chunks; ``early``: points already submitted (the first of each chunk, cold, by
-    :func:`run_sweep` before the sweep was checked)."""
-    chunks = store.meta["chunks"]
+def _walks(spec, points, chunks, done, warm, pred, cold_ref, delay, reuse) -> list[ChunkWalk]:
+    """One :class:`~trimopt.study.tasks.ChunkWalk` per chunk of the plan, its points in ``done`` (point
+    index -> stored record) taken as solved."""
     x = normalised_coordinates(spec, points)
-    chunk_of = {p: c for c, chunk in enumerate(chunks) for p in chunk}
-    nxt = [0] * len(chunks)  # position in its chunk of the next point to submit
-    inflight = [0] * len(chunks)
-    solved: list[list] = [[] for _ in chunks]
-    slopes: list[dict] = [{} for _ in chunks]
-    n_resumed = len(store.done)
+    spans = tuple((p.name, p.numeric, max(p.values) - min(p.values) if p.numeric else 0.0)
+                  for p in spec.parameters)
     want_slopes = warm and pred in SLOPE_PREDICTORS
-    # a warm start needs the point before it solved; a cold point does not, so a worker gets its next one
-    # queued and never waits for the driver between two points
+    walks = []
+    for c, chunk in enumerate(chunks):
+        todo = {i: PointTask(point=i, case=str(spec.case), overrides=points[i].overrides, solver=spec.solver,
+                             jacobian=spec.jacobian, compare_cold=cold_ref, delay=delay,
+                             sensitivity=sensitivity_steps(spec, points[i]) if want_slopes else (), reuse=reuse,
+                             chunk=c)
+                for i in chunk if i not in done}
+        walks.append(ChunkWalk(chunk=c, order=list(chunk), x=x[list(chunk)], todo=todo, warm=warm, predictor=pred,
+                               spans=spans, done={i: (solved_inputs(done[i]), solved_slopes(spans, done[i]))
+                                                  for i in chunk if i in done}))
+    return walks
+
+
+def _start(pool, walks: list[ChunkWalk], warm: bool) -> None:
+    """Give the pool its first work: every walk with points left (an executor that ``runs_walks``), else
+    the first task(s) of every chunk (:func:`_advance`)."""
+    for walk in walks:
+        if pool.runs_walks:
+            if walk.remaining():
+                _submit(pool, walk)
+        else:
+            _advance(pool, walk, warm)
+
+
+def _advance(pool, walk: ChunkWalk, warm: bool) -> int:
+    """Submit the walk's next tasks while fewer than its depth are in flight (1 with warm starts: the
+    next start needs the point before it solved; without them :data:`COLD_IN_FLIGHT`, so a worker gets
+    its next one queued and never waits for the driver between two points). Returns the tasks now in
+    flight."""
     depth = 1 if warm else COLD_IN_FLIGHT
+    while walk.in_flight < depth and (task := walk.next_task()) is not None:
+        _submit(pool, task)
+    return walk.in_flight
 
-    def keep(c, i, record):
-        z = _trim_inputs(record)
-        if z is not None:
-            solved[c].append((i, z))
-            sl = _slopes(spec, record)
-            if sl is not None:
-                slopes[c][i] = sl
 
-    def advance(c):
-        """Skip the chunk's points already done and submit up to ``depth`` in flight; False when the chunk
-        has none left in flight."""
-        chunk = chunks[c]
-        while inflight[c] < depth:
-            while nxt[c] < len(chunk) and chunk[nxt[c]] in store.done:
-                keep(c, chunk[nxt[c]], store.done[chunk[nxt[c]]])
-                nxt[c] += 1
-            if nxt[c] == len(chunk):
-                break
-            i = chunk[nxt[c]]
-            nxt[c] += 1
-            inflight[c] += 1
-            if i in early:  # submitted cold before the check; nothing solved before it in its chunk
-                pending[i] = []
-                continue
-            z0, sources, start = predict_start(x, i, solved[c], pred, slopes[c]) if warm else (None, (), "cold")
-            _submit(pool, _point_task(spec, points, i, c, z0, start, cold_ref, delay, want_slopes, reuse))
-            pending[i] = list(sources)
-        return inflight[c] > 0
-
-    pending: dict = {}
+def _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_start):
+    """Collect every point's outcome and append its record to the store; with an executor that does
+    not run walks, submit each chunk's next point when its last one is done (:func:`_advance`)."""
+    chunk_of = {p: w.chunk for w in walks for p in w.order}
+    n_resumed = len(store.done)
+    owed = sum(len(w.todo) for w in walks)  # the tasks of this run: one outcome each
     n_run, first, last = 0, None, None
     bar = None
     try:
-        active = sum(advance(c) for c in range(len(chunks)))  # starts the workers (before tqdm's thread)
         bar = Progress(spec.n_points, n_resumed, enabled=progress, stream=stream, desc=spec.name)
-        while active:
+        while n_run < owed:
             try:
                 task, outcome = pool.next_done()
             except Exception as err:
                 raise _executor_failed(pool, err) from err
             i = task.point
             c = chunk_of[i]
+            walk = walks[c]
             result = outcome.get("result") or {}
             record = {"point": i, "chunk": c, "parameters": points[i].values, "overrides": points[i].overrides,
-                      "warm_from": pending.pop(i), **outcome, "quality": result.get("quality"),
+                      "warm_from": outcome.pop("warm_from", []), **outcome, "quality": result.get("quality"),
                       "solver": result.get("solver")}
             last = time.perf_counter() - t_start
             first = last if first is None else first
-            inflight[c] -= 1
-            keep(c, i, record)
             try:
-                more = advance(c)  # the chunk's worker starts its next point before this one is written
+                if not pool.runs_walks:  # the chunk's next point starts before this one is written
+                    walk.keep(i, record)
+                    _advance(pool, walk, warm)
             finally:  # written even when the executor failed on the next one
                 store.append(record)
                 n_run += 1
@@ -512,13 +480,11 @@ def _drive(spec, points, store, pool, warm, pred, cold_ref, progress, verbose, d
             bar.update(record)
             if verbose:
                 bar.write(_point_line(record))
-            if not more:
-                active -= 1
     finally:
         if bar is not None:
             bar.close()
     return summarise(spec, store, n_resumed, n_run, time.perf_counter() - t_start, first, last or 0.0, pool,
-                     len(chunks))
+                     len(walks))
 
 
 def _executor_failed(pool, err: BaseException) -> TrimError:

@@ -5,8 +5,8 @@ Three cases:
 * ``cruise_newton`` — the paper's 3-DoF 4×4 cruise, Newton with FD Jacobian (``linear_cruise.toml``).
   Every predictor with 1 worker; cold and the default predictor with 2 workers; cold and secant
   without case reuse (``load_case`` for every point, the old behaviour). With reuse a point takes about
-  2 ms, too little for process parallelism to show (the driver keeps one task per chunk in flight, so
-  each point pays a process round trip) — hence the third case.
+  2 ms, too little for process parallelism to show (the start of the worker processes and their first
+  case loads are most of the wall time) — hence the third case.
 * ``climb6_ipopt`` — the 6-DoF climb with Ipopt (``linear_climb.toml``).
 * ``transport6_vlm`` — the 6-DoF VLM transport (``transport_cruise_6dof.toml``): the symbolic VLM is
   built at one Mach number, so every new Mach number loads the case (~0.2 s), points along an

@@ -120,14 +120,14 @@ def test_a_driver_walked_cold_sweep_keeps_two_points_in_flight_per_chunk(grid, t
         queued: set = set()
         real = runner._submit
 
-        def submit(pool, task, queued=queued, most=most):
+        def submit(pool, task, queued=queued, most=most, real=real):
             queued.add(task.point)
             most[0] = max(most[0], len(queued))
             return real(pool, task)
 
         real_done = SerialExecutor.next_done
 
-        def next_done(self, queued=queued):
+        def next_done(self, queued=queued, real_done=real_done):
             task, outcome = real_done(self)
             queued.discard(task.point)
             return task, outcome

@@ -92,6 +92,7 @@ def test_walk_survives_pickling_midway():
 def test_cold_walk_hands_out_its_tasks_unchanged_and_counts_them():
     w = walk(done=(13,), warm=False)
     first, second = w.next_task(), w.next_task()
+    assert (first.point, second.point) == (10, 11)
     assert (first.z0, first.start, first.warm_from) == (None, "cold", ())
     assert first is w.todo[first.point] and w.in_flight == 2
     assert [t.point for t in w.remaining()] == [12, 14, 15]  # 10 and 11 taken, 13 done

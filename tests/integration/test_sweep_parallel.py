@@ -232,3 +232,25 @@ def test_bad_output_name_is_a_model_error(tmp_path):
     with pytest.raises(ModelError) as info:
         run_sweep(path, tmp_path / "bad")
     assert info.value.key == "outputs" and "'lift'" in str(info.value)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_points_are_timed_where_they_finish(grid, tmp_path, monkeypatch, workers):
+    """time_to_first and the steady rate take a point's finish from the worker's clock (its outcome may be
+    read only after the sweep is checked); an executor whose clock is not the driver's is timed on receipt."""
+    import time
+    import types
+
+    import trimopt.study.executors as executors
+
+    path, _, _ = grid
+    ahead = time.time() + 1000.0  # the workers' clock, 1000 s ahead of the driver's
+    monkeypatch.setattr(executors, "time", types.SimpleNamespace(time=lambda: ahead, perf_counter=time.perf_counter,
+                                                                 sleep=time.sleep))
+    s = run_sweep(path, tmp_path / "ahead", workers=workers, chunks=2)
+    assert s.success and 999.0 < s.time_to_first < 1001.0
+    assert "finished_at" not in load_records(tmp_path / "ahead")[0]
+    pool = SerialExecutor if workers == 1 else executors.ProcessExecutor
+    monkeypatch.setattr(pool, "shares_clock", False)
+    s = run_sweep(path, tmp_path / "received", workers=workers, chunks=2, overwrite=True)
+    assert s.success and 0.0 < s.time_to_first < s.wall_time

@@ -4,7 +4,9 @@ CasADi Functions cannot be pickled, so a task carries only the case file path, t
 warm start; the worker loads its case itself (:func:`solve_point`), and keeps it: a later point that
 differs only in values ``TrimProblem.retarget`` can apply reuses the compiled case
 (:mod:`trimopt.study.reuse`). Every executor has the same two
-methods: ``submit(task)`` and ``next_done() -> (task, outcome)``, one outcome per point.
+methods: ``submit(task)`` and ``next_done() -> (task, outcome)``, one outcome per point, and two flags:
+``runs_walks`` (below) and ``shares_clock`` (its workers' wall clock is the driver's, so an outcome's
+``finished_at`` times the point where it ran, not when the driver read it).
 
 An executor whose ``runs_walks`` is True (local processes) is submitted a whole
 :class:`~trimopt.study.tasks.ChunkWalk` per chunk, before the sweep is checked, and its worker walks the
@@ -84,6 +86,7 @@ def solve_point(task: PointTask) -> dict:
         out = _solve_point(task)
     out["warnings"] = list(dict.fromkeys(str(w.message) for w in caught if issubclass(w.category, TrimoptWarning)))
     out["warm_from"] = list(task.warm_from)
+    out["finished_at"] = time.time()  # [s] wall clock (the driver's own where the executor ``shares_clock``)
     return out
 
 
@@ -155,6 +158,7 @@ class SerialExecutor:
     name = "serial"
     workers = 1
     runs_walks = False
+    shares_clock = True
 
     def __init__(self):
         self._queue: deque = deque()
@@ -259,6 +263,7 @@ class ProcessExecutor:
 
     name = "local"
     runs_walks = True
+    shares_clock = True
 
     def __init__(self, workers: int):
         import multiprocessing
@@ -380,6 +385,7 @@ class DaskExecutor:
 
     name = "dask"
     runs_walks = False  # its workers are not pinned to chunks: the driver walks them
+    shares_clock = False  # its workers may run on other machines: a point is finished when it is received
 
     def __init__(self, scheduler: str | None = None, client=None):
         distributed = _import_distributed()

@@ -68,9 +68,10 @@ class SweepSummary:
     wall_time : float
         [s] of this run.
     time_to_first : float or None
-        [s] from the start until the first point of this run finished (start-up cost).
+        [s] from the start until the first point of this run finished (start-up cost), by the clock of the
+        worker that solved it (on Dask: when the driver received it).
     steady_rate : float or None
-        [points/s] between the first and the last finished point of this run.
+        [points/s] between the first and the last finished point of this run (the same clocks).
     executor : str
     workers : int
     chunks : int
@@ -451,6 +452,7 @@ def _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_
     n_resumed = len(store.done)
     owed = sum(len(w.todo) for w in walks)  # the tasks of this run: one outcome each
     n_run, first, last = 0, None, None
+    wall0 = time.time() - (time.perf_counter() - t_start)  # the wall clock at t_start
     bar = None
     try:
         bar = Progress(spec.n_points, n_resumed, enabled=progress, stream=stream, desc=spec.name)
@@ -462,12 +464,16 @@ def _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_
             i = task.point
             c = chunk_of[i]
             walk = walks[c]
+            # when the point finished: where it ran (its outcome read later, after the check, say), else now
+            finished = outcome.pop("finished_at", None)
+            done = (finished - wall0 if pool.shares_clock and finished is not None
+                    else time.perf_counter() - t_start)
             result = outcome.get("result") or {}
             record = {"point": i, "chunk": c, "parameters": points[i].values, "overrides": points[i].overrides,
                       "warm_from": outcome.pop("warm_from", []), **outcome, "quality": result.get("quality"),
                       "solver": result.get("solver")}
-            last = time.perf_counter() - t_start
-            first = last if first is None else first
+            first = done if first is None else min(first, done)
+            last = done if last is None else max(last, done)
             try:
                 if not pool.runs_walks:  # the chunk's next point starts before this one is written
                     walk.keep(i, record)

@@ -1,11 +1,12 @@
 """Sweeps on local processes and Dask equal the serial run; warm starts save iterations; a failed point
 is recorded and the sweep goes on."""
 
+import json
 from pathlib import Path
 
 import pytest
 
-from trimopt.study import load_records, run_sweep
+from trimopt.study import load_records, result_paths, run_sweep
 from trimopt.study.executors import SerialExecutor
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -138,6 +139,9 @@ def test_a_driver_walked_cold_sweep_keeps_two_points_in_flight_per_chunk(grid, t
         monkeypatch.undo()
         assert s.success and s.n_ok == 12
         assert most[0] == 2 * depth  # two chunks
+        lines = result_paths(tmp_path / f"serial_{warm}")["jsonl"].read_text().splitlines()
+        chunks = [json.loads(line)["chunk"] for line in lines]
+        assert chunks[:2] == [0, 1]  # every chunk's first point before any chunk's second
 
 
 def test_warm_starts_reduce_newton_iterations(grid, tmp_path):
@@ -241,8 +245,12 @@ def test_points_are_timed_where_they_finish(grid, tmp_path, monkeypatch, workers
     import time
     import types
 
+    import multiprocessing
+
     import trimopt.study.executors as executors
 
+    if workers > 1 and multiprocessing.get_start_method() != "fork":
+        pytest.skip("the workers' clock is patched in the driver: only forked workers inherit it")
     path, _, _ = grid
     ahead = time.time() + 1000.0  # the workers' clock, 1000 s ahead of the driver's
     monkeypatch.setattr(executors, "time", types.SimpleNamespace(time=lambda: ahead, perf_counter=time.perf_counter,

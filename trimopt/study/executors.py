@@ -12,8 +12,8 @@ An executor whose ``runs_walks`` is True (local processes) is submitted a whole
 :class:`~trimopt.study.tasks.ChunkWalk` per chunk, before the sweep is checked, and its worker walks the
 chunk itself. The others are submitted one :class:`~trimopt.study.tasks.PointTask` at a time by the
 driver, which walks the chunks: with warm starts one task per chunk in flight, so the warm start of the
-next point is known when it is submitted (without them two), the first of every chunk submitted before
-the sweep is checked.
+next point is known when it is submitted (without them two); the first task of every chunk, then the
+second of every chunk, are submitted before the sweep is checked.
 """
 
 from __future__ import annotations
@@ -206,15 +206,25 @@ def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
     ``others``: the driver's ends of the pipes, inherited by a forked child, closed here so that the
     driver closing its end is seen as the end of the pipe. Ctrl-C is the driver's (it stops the workers
     when the sweep ends); SIGTERM, by which it stops a worker with a point still running, raises
-    ``SystemExit``, so an external program the point runs is killed by its runner's own clean-up.
+    ``SystemExit``, so an external program the point runs is killed by its runner's own clean-up. A
+    ``SystemExit`` raised inside compiled code can be swallowed there (CasADi's wrappers turn it into
+    a ``SystemError``, which the point records as an error): the worker then stops after that point,
+    before sending it or starting the next.
     """
     import signal
 
     for other in others:
         other.close()
+    stopping = []
 
     def _stop(signum, frame):
+        stopping.append(signum)
         raise SystemExit(128 + signum)
+
+    def _send(point, outcome):
+        if stopping:  # a SIGTERM swallowed by the point's solve: stop now
+            raise SystemExit(128 + stopping[0])
+        conn.send((point, outcome))
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _stop)
@@ -231,9 +241,9 @@ def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
                 while (point := task.next_task()) is not None:
                     outcome = solve_point(point)
                     task.keep(point.point, outcome)
-                    conn.send((point.point, outcome))
+                    _send(point.point, outcome)
             else:
-                conn.send((task.point, solve_point(task)))
+                _send(task.point, solve_point(task))
     finally:
         conn.close()
 
@@ -338,7 +348,8 @@ class ProcessExecutor:
 
     def close(self) -> None:
         """Stop the workers: an idle one reads ``None`` and ends, one with a point still running (an
-        interrupted or failed sweep) is terminated (SIGTERM, then SIGKILL after 5 s)."""
+        interrupted or failed sweep) is terminated (SIGTERM, again after 1 s, as compiled code may have
+        swallowed the first; SIGKILL after 5 s)."""
         for conn, proc, owed in zip(self._conns, self._procs, self._owed):
             if not owed and proc.is_alive():  # its pipe is empty: this write cannot block
                 try:
@@ -348,9 +359,10 @@ class ProcessExecutor:
         for proc, owed in zip(self._procs, self._owed):
             if not owed:
                 proc.join(timeout=5.0)
-            if proc.is_alive():
-                proc.terminate()
-                proc.join(timeout=5.0)
+            for wait in (1.0, 4.0):
+                if proc.is_alive():
+                    proc.terminate()
+                    proc.join(timeout=wait)
             if proc.is_alive():
                 proc.kill()
                 proc.join(timeout=5.0)

@@ -426,20 +426,22 @@ def _walks(spec, points, chunks, done, warm, pred, cold_ref, delay, reuse) -> li
 def _start(pool, walks: list[ChunkWalk], warm: bool) -> None:
     """Give the pool its first work: every walk with points left (an executor that ``runs_walks``), else
     the first task(s) of every chunk (:func:`_advance`)."""
-    for walk in walks:
-        if pool.runs_walks:
+    if pool.runs_walks:
+        for walk in walks:
             if walk.remaining():
                 _submit(pool, walk)
-        else:
-            _advance(pool, walk, warm)
+        return
+    for depth in range(1, (1 if warm else COLD_IN_FLIGHT) + 1):  # every chunk's first task first
+        for walk in walks:
+            _advance(pool, walk, warm, depth)
 
 
-def _advance(pool, walk: ChunkWalk, warm: bool) -> int:
-    """Submit the walk's next tasks while fewer than its depth are in flight (1 with warm starts: the
-    next start needs the point before it solved; without them :data:`COLD_IN_FLIGHT`, so a worker gets
-    its next one queued and never waits for the driver between two points). Returns the tasks now in
-    flight."""
-    depth = 1 if warm else COLD_IN_FLIGHT
+def _advance(pool, walk: ChunkWalk, warm: bool, depth: int | None = None) -> int:
+    """Submit the walk's next tasks while fewer than ``depth`` are in flight (default: 1 with warm starts,
+    as the next start needs the point before it solved; without them :data:`COLD_IN_FLIGHT`, so a worker
+    gets its next one queued and never waits for the driver between two points). Returns the tasks now
+    in flight."""
+    depth = depth or (1 if warm else COLD_IN_FLIGHT)
     while walk.in_flight < depth and (task := walk.next_task()) is not None:
         _submit(pool, task)
     return walk.in_flight

@@ -127,3 +127,40 @@ def test_closing_with_points_running_terminates_the_workers_at_once(monkeypatch)
     assert time.perf_counter() - t0 < 10.0
     assert not any(p.is_alive() for p in pool._procs)
     assert all(p.exitcode is not None for p in pool._procs)
+
+
+def _swallows_sigterm(task):
+    """A stand-in for a point whose compiled code swallows the SystemExit of a SIGTERM (CasADi's wrappers
+    turn it into a SystemError): it marks that it runs, then returns as if nothing happened."""
+    import time
+
+    open(task.case, "w").close()
+    for _ in range(600):
+        try:
+            time.sleep(0.05)
+        except SystemExit:
+            break
+    return {"point": task.point}
+
+
+def test_a_worker_whose_point_swallowed_the_sigterm_stops_after_that_point(monkeypatch, tmp_path):
+    """close() on a worker with points owed: the SIGTERM's SystemExit is lost in the point, and the worker
+    ends after it (exit 128 + SIGTERM) instead of sending it and solving the next until the SIGKILL."""
+    import multiprocessing
+    import signal
+    import time
+
+    import trimopt.study.executors as executors
+
+    if multiprocessing.get_start_method() != "fork":
+        pytest.skip("the stand-in solve is patched in the driver: only forked workers inherit it")
+    monkeypatch.setattr(executors, "solve_point", _swallows_sigterm)
+    pool = executors.ProcessExecutor(1)
+    mark = tmp_path / "running"
+    for i in range(3):
+        pool.submit(PointTask(point=i, case=str(mark), overrides={}, chunk=0))
+    deadline = time.monotonic() + 30.0
+    while not mark.exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    pool.close()
+    assert pool._procs[0].exitcode == 128 + signal.SIGTERM

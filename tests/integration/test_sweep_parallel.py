@@ -242,10 +242,9 @@ def test_bad_output_name_is_a_model_error(tmp_path):
 def test_points_are_timed_where_they_finish(grid, tmp_path, monkeypatch, workers):
     """time_to_first and the steady rate take a point's finish from the worker's clock (its outcome may be
     read only after the sweep is checked); an executor whose clock is not the driver's is timed on receipt."""
+    import multiprocessing
     import time
     import types
-
-    import multiprocessing
 
     import trimopt.study.executors as executors
 

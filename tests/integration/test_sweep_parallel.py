@@ -229,6 +229,29 @@ def test_retargetable_keys_are_checked_without_loading_the_case_again(tmp_path, 
     assert not [p for p in multiprocessing.active_children() if p.name == "trimopt-sweep-worker"]
 
 
+@pytest.mark.parametrize(("machs", "n_loads"), [("[0.6, 0.85]", 1), ("[0.6, 0.7]", 2)])
+def test_a_mach_sweep_of_a_symbolic_vlm_is_checked_at_the_base_mach_if_it_can(tmp_path, monkeypatch, machs, n_loads):
+    """A Mach value the base case is built at proves the key without building the VLM at another Mach (the
+    transport's case is at Mach 0.85); without such a value the check loads the case at the first."""
+    import trimopt.study.reuse as reuse
+    import trimopt.study.runner as runner
+
+    loads = []
+    real = runner.load_case
+
+    def counting(*args, **kwargs):
+        loads.append((kwargs.get("overrides") or {}).get("condition.mach"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(runner, "load_case", counting)
+    monkeypatch.setattr(reuse, "load_case", counting)
+    path = sweep_file(tmp_path, f'[[parameters]]\nkey = "condition.mach"\nvalues = {machs}\n',
+                      case="transport_cruise_6dof.toml")
+    case = runner.check_sweep(runner.load_sweep(path))
+    assert len(loads) == n_loads and loads[1:] == [0.6][:n_loads - 1]
+    assert case.condition.mach == 0.85
+
+
 def test_bad_output_name_is_a_model_error(tmp_path):
     from trimopt.errors import ModelError
 

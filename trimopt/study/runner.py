@@ -146,9 +146,9 @@ def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
     recorded as a failed point later, not raised here. A value of a retargetable key (the condition, trim
     targets, fixed and initial values: :func:`~trimopt.study.reuse.is_retargetable`) is checked by moving
     the loaded base case to it, as a sweep worker does (:class:`~trimopt.study.reuse.CaseCache`, the same
-    checks as ``load_case``), and the case is loaded with it only where that cannot be done (a symbolic
-    VLM at another Mach number: ~35 ms a load on the transport); any other key loads the case with that
-    value.
+    checks as ``load_case``): every value is tried so first, and the case is loaded with a value only where
+    none can be moved to (a symbolic VLM swept over Mach numbers none of which is the base case's: ~45 ms
+    a load on the transport); any other key loads the case with that value.
 
     ``cache``: the case cache the points will be solved from (a serial sweep's own,
     :func:`~trimopt.study.reuse.worker_cache`): every case loaded here is kept there, so that the first
@@ -201,6 +201,10 @@ def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
                              "overrides" if spec.overrides else "case") from err
     for i, par in enumerate(spec.parameters):
         if par.key is None:
+            continue
+        # a value the loaded case moves to proves the key (a Mach sweep's value at the base case's Mach
+        # number: no symbolic VLM built at another one just for the check)
+        if is_retargetable(par.key) and any(moved({**spec.overrides, par.key: v}) for v in par.values):
             continue
         first_err = None
         for value in par.values:

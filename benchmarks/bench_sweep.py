@@ -18,7 +18,9 @@ Three cases:
 The 2-vs-1-worker speed-ups are medians of the per-round ratios of ``--rounds`` interleaved runs
 (cold and hermite), as this shared machine's speed drifts by ±20 % within a minute. Wall time includes the
 start of the worker processes; the steady rate is measured between the first
-and the last finished point. Iterations are totals over the 100 points (warm: every attempt counted);
+and the last finished point. ``gaps %``: the share of a worker's span between its first and its last point
+spent outside its points (waiting for the driver), mean over the workers — a figure the machine's speed
+hardly moves. Iterations are totals over the 100 points (warm: every attempt counted);
 ``evals`` counts residual + Jacobian evaluations, those of the sensitivities included. The load
 average (``os.getloadavg``, 1 min) is printed per row: other work on the machine skews the ratios.
 
@@ -195,6 +197,22 @@ def evaluations(records) -> int:
     return total
 
 
+def gaps(records) -> float:
+    """Share of each worker's span (its first point's start to its last point's end, by the ``finished_at``
+    and ``wall_time`` of its records) spent outside its points, mean over the workers: the time a worker
+    waits between two points (for the driver, with serial runs the driver's own work between points)."""
+    by_worker: dict = {}
+    for r in records:
+        by_worker.setdefault(r["worker"], []).append((r["finished_at"], r["wall_time"]))
+    shares = []
+    for points in by_worker.values():
+        start = min(end - wall for end, wall in points)
+        span = max(end for end, _ in points) - start
+        if span > 0:
+            shares.append(1.0 - sum(wall for _, wall in points) / span)
+    return statistics.fmean(shares) if shares else float("nan")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--points-per-axis", type=int, default=10)
@@ -230,13 +248,13 @@ def main(argv=None) -> int:
                                              (b.steady_rate or 0) / (a.steady_rate or 1)))
             print(f"\n{tag} ({case}, {solver}), {n * n} points, lines along {along or 'altitude'}")
             print(f"{'workers':>7} {'start':>9} {'reuse':>5} {'wall [s]':>9} {'first [s]':>9} {'steady [pt/s]':>13} "
-                  f"{'ms/point':>9} {'iterations':>10} {'evals':>6} {'loads':>5} {'ok':>4} {'load avg':>8}")
+                  f"{'ms/point':>9} {'iterations':>10} {'evals':>6} {'loads':>5} {'ok':>4} {'gaps %':>6} {'load avg':>8}")
             for (workers, _warm, pred, reuse), (s, recs, load) in rows.items():
                 steady = s.steady_rate or float("nan")
                 loads = sum(1 for r in recs if not r.get("reused"))
                 print(f"{workers:>7} {pred:>9} {'yes' if reuse else 'no':>5} {s.wall_time:9.3f} {s.time_to_first or 0:9.3f} "
                       f"{steady:13.1f} {1e3 * s.wall_time / s.n_points:9.2f} {s.iterations:>10} {evaluations(recs):>6} "
-                      f"{loads:>5} {s.n_ok:>4} {load:8.2f}")
+                      f"{loads:>5} {s.n_ok:>4} {100 * gaps(recs):6.1f} {load:8.2f}")
             for label, _, _ in pairs:
                 wall = [r[0] for r in per_round[label]]
                 steady = [r[1] for r in per_round[label]]

@@ -279,7 +279,7 @@ def test_points_are_timed_where_they_finish(grid, tmp_path, monkeypatch, workers
                                                                  sleep=time.sleep))
     s = run_sweep(path, tmp_path / "ahead", workers=workers, chunks=2)
     assert s.success and 999.0 < s.time_to_first < 1001.0
-    assert "finished_at" not in load_records(tmp_path / "ahead")[0]
+    assert all(r["finished_at"] == ahead for r in load_records(tmp_path / "ahead"))  # recorded as it ran
     pool = SerialExecutor if workers == 1 else executors.ProcessExecutor
     monkeypatch.setattr(pool, "shares_clock", False)
     s = run_sweep(path, tmp_path / "received", workers=workers, chunks=2, overwrite=True)

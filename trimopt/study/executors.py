@@ -105,7 +105,8 @@ def _solve_point(task: PointTask) -> dict:
         ``reused`` (the case was retargeted, not loaded), ``sensitivity`` (see
         :class:`~trimopt.study.tasks.PointTask`;
         None when not asked or not available) and ``sensitivity_evaluations`` (residual evaluations it
-        took), ``wall_time`` [s], ``worker`` (pid).
+        took), ``wall_time`` [s], ``worker`` (pid); with :func:`solve_point` also ``warnings``, ``warm_from``
+        and ``finished_at`` [s since the epoch, the worker's clock].
     """
     if task.delay > 0:
         time.sleep(task.delay)

@@ -471,7 +471,7 @@ def _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_
             c = chunk_of[i]
             walk = walks[c]
             # when the point finished: where it ran (its outcome read later, after the check, say), else now
-            finished = outcome.pop("finished_at", None)
+            finished = outcome.get("finished_at")
             done = (finished - wall0 if pool.shares_clock and finished is not None
                     else time.perf_counter() - t_start)
             result = outcome.get("result") or {}

@@ -163,6 +163,47 @@ def test_small_solve_matches_lapack_and_refuses_singular():
     np.testing.assert_array_equal(_solve_small(np.array([[0.0, 1.0], [1.0, 0.0]]), np.eye(2)), [[0.0, 1.0], [1.0, 0.0]])
 
 
+def _row_operations(A, B):
+    """Gaussian elimination with partial pivoting as NumPy row operations (the solve the predictions used
+    before plain floats): the reference the plain-float solve must equal bit for bit."""
+    A, B = np.array(A, float), np.array(B, float)
+    n = A.shape[0]
+    scale = np.abs(A).max()
+    for k in range(n):
+        piv = k + int(np.argmax(np.abs(A[k:, k])))
+        if not abs(A[piv, k]) > 1e-14 * scale:
+            return None
+        A[[k, piv]], B[[k, piv]] = A[[piv, k]], B[[piv, k]]
+        f = A[k + 1:, k] / A[k, k]
+        A[k + 1:, k:] -= f[:, None] * A[k, k:]
+        B[k + 1:] -= f[:, None] * B[k]
+    X = np.zeros_like(B)
+    for k in range(n - 1, -1, -1):
+        X[k] = (B[k] - (A[k, k + 1:, None] * X[k + 1:]).sum(axis=0)) / A[k, k]
+    return X
+
+
+def test_small_solve_equals_numpy_row_operations_bit_for_bit():
+    """The plain-float solve rounds as the NumPy row operations do (same operations, same order), on random
+    and on Hermite systems (values and slopes of a polynomial at points of a line) of every size used."""
+    from trimopt.study.continuation import _solve_small
+
+    rng = np.random.default_rng(11)
+    for trial in range(600):
+        n, m = int(rng.integers(1, 7)), int(rng.integers(1, 5))
+        if trial % 2:
+            s = rng.uniform(-4.0, 0.0, n)
+            A = [[si ** p if r % 2 == 0 else (p * si ** (p - 1) if p else 0.0) for p in range(n)]
+                 for r, si in enumerate(s)]
+        else:
+            A = rng.normal(size=(n, n)) * 10.0 ** rng.uniform(-3, 3)
+        B = rng.normal(size=(n, m))
+        want, got = _row_operations(A, B), _solve_small(A, B)
+        assert (want is None) == (got is None)
+        if want is not None:
+            np.testing.assert_array_equal(np.array(got).view(np.int64), want.view(np.int64))
+
+
 def test_prediction_uses_no_lapack(monkeypatch):
     """The Hermite start is computed without LAPACK (whose rounding depends on the number of OpenBLAS
     threads: dgesv differs by ~4e-16 on a 6 x 6 between one and two, and a degree-5 extrapolation magnifies

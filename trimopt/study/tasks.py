@@ -140,11 +140,11 @@ class ChunkWalk:
     warm: bool = True
     predictor: str = "hermite"
     spans: tuple = ()
-    in_flight: int = 0
-    _pos: int = 0
-    _solved: list = field(default_factory=list)  # (position in order, inputs) of converged points
-    _slopes: dict = field(default_factory=dict)  # position in order -> slopes
-    _where: dict = field(default_factory=dict)  # point index -> position in order
+    in_flight: int = field(default=0, init=False)
+    _pos: int = field(default=0, init=False, repr=False)  # position in order of the next point
+    _solved: list = field(default_factory=list, init=False, repr=False)  # (position, inputs) of converged points
+    _slopes: dict = field(default_factory=dict, init=False, repr=False)  # position -> slopes
+    _where: dict = field(default_factory=dict, init=False, repr=False)  # point index -> position
 
     def __post_init__(self):
         self._where = {p: k for k, p in enumerate(self.order)}

@@ -284,3 +284,24 @@ def test_points_are_timed_where_they_finish(grid, tmp_path, monkeypatch, workers
     monkeypatch.setattr(pool, "shares_clock", False)
     s = run_sweep(path, tmp_path / "received", workers=workers, chunks=2, overwrite=True)
     assert s.success and 0.0 < s.time_to_first < s.wall_time
+
+
+def test_a_sweep_along_mach_lines_loads_each_mach_number_once(tmp_path):
+    """Walked along Mach lines, a symbolic-VLM sweep comes back over the Mach numbers of the last line: the
+    worker keeps a case per Mach number, so each is loaded once (the case's own Mach number, 0.85, by the
+    check); with four cases kept it loaded 0.65 and 0.6 again on the way back."""
+    path = sweep_file(tmp_path, """
+[continuation]
+along = "mach"
+[[parameters]]
+key = "condition.altitude"
+values = [9000.0, 11000.0]
+[[parameters]]
+key = "condition.mach"
+values = [0.6, 0.65, 0.7, 0.75, 0.8, 0.85]
+""", case="transport_cruise_6dof.toml")
+    s = run_sweep(path, tmp_path / "mach_lines", chunks=1)
+    recs = load_records(tmp_path / "mach_lines")
+    assert s.success and len(recs) == 12
+    loaded = sorted(r["parameters"]["mach"] for r in recs if not r["reused"])
+    assert loaded == [0.6, 0.65, 0.7, 0.75, 0.8]

@@ -134,6 +134,10 @@ class AeroModel(Protocol):
         """Differentiate only with respect to ``names``."""
         ...
 
+    def release_memory(self) -> None:
+        """Free what the model rebuilds on demand (a model kept idle: a sweep worker's loaded cases)."""
+        ...
+
 
 class AeroModelBase:
     """Base class of every aerodynamic model: the :class:`AeroModel` contract with its defaults.
@@ -194,6 +198,10 @@ class AeroModelBase:
 
     def restrict_inputs(self, names) -> None:
         """Differentiate only with respect to these inputs (FSI models: fewer FSI solves). Default: no-op."""
+
+    def release_memory(self) -> None:
+        """Free what the model can rebuild on demand, its Function and results unchanged; called on the cases
+        a sweep worker keeps (:class:`trimopt.study.reuse.CaseCache`). Default: no-op."""
 
     def simultaneous_loop(self):
         """Coupled models whose loop can be iterated together with the trim inputs: an object with

@@ -59,6 +59,9 @@ class WithBodyTerms(AeroModelBase):
     def restrict_inputs(self, names) -> None:
         self.inner.restrict_inputs(names)
 
+    def release_memory(self) -> None:
+        self.inner.release_memory()
+
     def function(self) -> ca.Function:
         """``<inner>_body(state, controls, V, mach) -> C`` (built once)."""
         if self._function is None:

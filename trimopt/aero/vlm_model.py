@@ -140,10 +140,16 @@ class SymbolicVLM(AeroModelBase):
     @property
     def system(self) -> VLMSystem:
         """The lattice's influence system at :attr:`mach` (built on first use when the precomputed forms
-        came from the cache)."""
+        came from the cache or after :meth:`release_memory`)."""
         if self._system is None:
             self._system = build_system(self.lattice, self.mach)
         return self._system
+
+    def release_memory(self) -> None:
+        """Drop the influence system (its influence matrices and factorisations: 2.7 of the 3.8 MB a loaded
+        6-DoF transport case holds; N² doubles on a large lattice). The Function works from the
+        precomputed forms; :attr:`system` builds it again when asked."""
+        self._system = None
 
     # ------------------------------------------------------------------------------------
     #: The precomputed forms (set by :meth:`_precompute` or from the cache; see there).

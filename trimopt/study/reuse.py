@@ -11,8 +11,9 @@ A point's overrides are split (:func:`split_overrides`) into
   CL / load_factor and ``trim.fixed.*``, ``trim.targets.*``, ``trim.initial.*``;
 * *structural* keys: everything else (``aircraft.*``, ``model.*``, ``condition.type``, ``trim.inputs`` …).
 
-The worker keeps one loaded case per (case file, solver, Jacobian, structural overrides)
-(:class:`CaseCache`). For a point it builds the case *data* with all its overrides applied and derives
+The worker keeps the loaded cases that can be moved to other points, by (case file, solver, Jacobian,
+structural overrides), the :data:`CACHE_SIZE` most recently used, with what their models rebuild on demand
+released (``release_memory``: a symbolic VLM's influence system) (:class:`CaseCache`). For a point it builds the case *data* with all its overrides applied and derives
 the condition, targets, fixed values and initial guess from it by :func:`point_setup`, which follows
 ``load_case`` step by step (same readers, unit conversion and preset call). The derived values are
 applied with ``retarget`` only when that gives the problem a fresh ``load_case`` would build:
@@ -60,8 +61,10 @@ RETARGET_CONDITION_KEYS = frozenset({"mach", "V", "altitude", "gamma", "gamma_de
                                      "acceleration", "CL", "load_factor"})
 #: Tables of ``[trim]`` whose entries ``retarget`` can apply.
 RETARGET_TRIM_TABLES = ("fixed", "targets", "initial")
-#: Loaded cases kept per thread (each holds a compiled CasADi graph).
-CACHE_SIZE = 4
+#: Loaded cases kept per thread (each holds a compiled CasADi graph: about 1.1 MB for the 6-DoF transport
+#: with its influence system released). A sweep walked along Mach lines of a symbolic VLM revisits every
+#: Mach number of the line on the way back: with 4 cases kept it loaded 62 cases for 100 points.
+CACHE_SIZE = 16
 #: Relative difference of Mach numbers taken as equal (round-off of ``V / a``).
 MACH_ROUND_OFF = 1e-14
 
@@ -295,10 +298,13 @@ class CaseCache:
             setup = point_setup(data, path, case.model)
         except Exception:  # noqa: BLE001
             setup = None
-        self._serial += 1
-        self._entries[self._serial] = (key, _Entry(case, setup))
-        while len(self._entries) > self.size:
-            self._entries.popitem(last=False)
+        entry = _Entry(case, setup)
+        if entry.reusable:  # a case no point can be moved to is not kept (an FSI loop, a changed case_file)
+            case.model.aero.release_memory()  # kept idle: what it rebuilds on demand goes
+            self._serial += 1
+            self._entries[self._serial] = (key, entry)
+            while len(self._entries) > self.size:
+                self._entries.popitem(last=False)
         return case, False
 
 

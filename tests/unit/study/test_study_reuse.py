@@ -171,3 +171,42 @@ def test_sensitivity_matches_finite_difference_of_solutions():
         for n in out["result"]["trim_inputs"]:
             fd = (up["result"]["inputs"][n] - dn["result"]["inputs"][n]) / (2 * h)
             assert out["sensitivity"][name][n] == pytest.approx(fd, rel=1e-4, abs=1e-9 * (1 + abs(z[n])))
+
+
+TRANSPORT = CASES / "transport_cruise_6dof.toml"
+
+
+def _inner(case):
+    aero = case.model.aero
+    return getattr(aero, "inner", aero)
+
+
+def test_kept_symbolic_vlm_cases_release_their_influence_system_and_trim_alike():
+    """A kept case drops its symbolic VLM's influence system (rebuilt on demand): the trim after a retarget
+    equals a fresh load's, and the rebuilt system solves as the first one did."""
+    cache = CaseCache()
+    over = {"condition.mach": 0.8, "condition.altitude": 9000.0}
+    case, reused = cache.case_for(TRANSPORT, overrides=over)
+    assert not reused and _inner(case)._system is None
+    moved, reused = cache.case_for(TRANSPORT, overrides={**over, "condition.altitude": 10000.0})
+    assert reused and moved.model is case.model
+    fresh = load_case(TRANSPORT, overrides={**over, "condition.altitude": 10000.0})
+    _assert_close(_numbers(moved.run().to_dict()), _numbers(fresh.run().to_dict()))
+    assert _inner(moved)._system is None  # the trim and its result need no influence system
+    rhs = -_inner(fresh).lattice.normal_g @ np.array([1.0, 0.0, 0.05])
+    np.testing.assert_array_equal(_inner(moved).system.solve(rhs), _inner(fresh).system.solve(rhs))
+
+
+def test_the_cache_keeps_only_cases_a_point_can_be_moved_to():
+    """An FSI case is reloaded at every point (its loop is stateful), so it is not kept; movable cases are
+    kept up to the cache size, the least recently used going first."""
+    cache = CaseCache(size=2)
+    elastic = CASES / "transport_cruise_elastic.toml"
+    cache.case_for(elastic)
+    assert len(cache._entries) == 0
+    for mach in (0.4, 0.5, 0.6):
+        cache.case_for(CRUISE, overrides={"condition.mach": mach})
+        cache.case_for(TRANSPORT, overrides={"condition.mach": mach + 0.2})
+    kept = [entry.case for _, entry in cache._entries.values()]
+    assert len(kept) == 2 and {_inner(c).__class__.__name__ for c in kept} == {"LinearAero", "SymbolicVLM"}
+    assert cache.n_loaded == 5 and cache.n_reused == 2  # the linear cruise is moved, each VLM Mach number loaded

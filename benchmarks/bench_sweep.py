@@ -12,8 +12,10 @@ Three cases:
   built at one Mach number, so every new Mach number loads the case (~0.2 s), points along an
   altitude line reuse it (10 loads).
 * ``transport6_vlm_mach_lines`` — the same sweep walked along Mach lines: nearly every step changes
-  the Mach number, so nearly every point loads its case (~0.25 s of work a point). The
-  parallel-speed-up row. Skip both VLM cases with ``--quick``.
+  the Mach number. A worker keeps a case per Mach number (:data:`trimopt.study.reuse.CACHE_SIZE`), so the
+  serial run loads each of the 10 once, but with 2 chunks of whole lines each worker loads all 10: those
+  loads, about half of the serial work, are not shared, and the work bound (the serial wall over the busiest
+  worker's own points) is near 1. Skip both VLM cases with ``--quick``.
 
 The 2-vs-1-worker speed-ups are medians of the per-round ratios of ``--rounds`` interleaved runs
 (cold and hermite), as this shared machine's speed drifts by ±20 % within a minute. Wall time includes the
@@ -197,6 +199,15 @@ def evaluations(records) -> int:
     return total
 
 
+def busiest(records) -> float:
+    """[s] inside the points of the worker that spent the most there (its case loads included): no run of
+    the same plan on these workers can end sooner."""
+    busy: dict = {}
+    for r in records:
+        busy[r["worker"]] = busy.get(r["worker"], 0.0) + r["wall_time"]
+    return max(busy.values())
+
+
 def gaps(records) -> float:
     """Share of each worker's span (its first point's start to its last point's end, by the ``finished_at``
     and ``wall_time`` of its records) spent outside its points, mean over the workers: the time a worker
@@ -243,9 +254,10 @@ def main(argv=None) -> int:
             per_round: dict = {label: [] for label, _, _ in pairs}
             for _ in range(args.rounds):
                 for label, one, two in pairs:
-                    a, b = run(path, tmp / tag, *one)[0], run(path, tmp / tag, *two)[0]
+                    a, (b, b_recs, _) = run(path, tmp / tag, *one)[0], run(path, tmp / tag, *two)
                     per_round[label].append((a.wall_time / b.wall_time,
-                                             (b.steady_rate or 0) / (a.steady_rate or 1)))
+                                             (b.steady_rate or 0) / (a.steady_rate or 1),
+                                             a.wall_time / busiest(b_recs)))
             print(f"\n{tag} ({case}, {solver}), {n * n} points, lines along {along or 'altitude'}")
             print(f"{'workers':>7} {'start':>9} {'reuse':>5} {'wall [s]':>9} {'first [s]':>9} {'steady [pt/s]':>13} "
                   f"{'ms/point':>9} {'iterations':>10} {'evals':>6} {'loads':>5} {'ok':>4} {'gaps %':>6} {'load avg':>8}")
@@ -258,17 +270,23 @@ def main(argv=None) -> int:
             for label, _, _ in pairs:
                 wall = [r[0] for r in per_round[label]]
                 steady = [r[1] for r in per_round[label]]
+                work = [r[2] for r in per_round[label]]
                 print(f"speed-up 2 vs 1 workers ({label}): wall {statistics.median(wall):.2f}x, steady "
                       f"{statistics.median(steady):.2f}x (medians of {args.rounds} interleaved rounds; wall "
-                      f"{min(wall):.2f}-{max(wall):.2f}x)")
+                      f"{min(wall):.2f}-{max(wall):.2f}x); work bound {statistics.median(work):.2f}x (the serial "
+                      "wall over the busiest worker's time inside its points, its case loads included, at this "
+                      "run's speed)")
             ceiling = {}
             if tag == "transport6_vlm":
                 ceiling = independent_ceiling(path, tmp, args.rounds, n, case, solver, (h0, h1))
             if tag.startswith("transport6_vlm"):
                 for label, _, _ in pairs:
+                    work = statistics.median(r[2] for r in per_round[label])
+                    bound, kind = ((ceiling[label], "two independent processes") if label in ceiling
+                                   else (work, "the busiest worker's own points"))
                     record(f"2 vs 1 sweep workers, VLM points, lines along {along or 'altitude'}, {label} (wall)",
                            statistics.median(r[0] for r in per_round[label]), 1.7, at_most=False,
-                           bound=ceiling.get(label), bound_kind="two independent processes")
+                           bound=bound, bound_kind=kind)
             cold1 = rows[(1, False, "cold", True)][0]
             for (workers, warm, pred, reuse), (s, _, _) in rows.items():
                 if warm and workers == 1 and reuse:

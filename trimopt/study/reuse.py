@@ -65,6 +65,9 @@ RETARGET_TRIM_TABLES = ("fixed", "targets", "initial")
 #: with its influence system released). A sweep walked along Mach lines of a symbolic VLM revisits every
 #: Mach number of the line on the way back: with 4 cases kept it loaded 62 cases for 100 points.
 CACHE_SIZE = 16
+#: Of those, cases whose aerodynamics were built for their whole flight condition (a reduced-order
+#: aeroelastic model: 28 MB for the transport), which move only to points at that condition.
+CACHE_SIZE_OWN_CONDITION = 4
 #: Relative difference of Mach numbers taken as equal (round-off of ``V / a``).
 MACH_ROUND_OFF = 1e-14
 
@@ -225,10 +228,13 @@ class CaseCache:
     ----------
     size : int
         Cases kept (each holds a compiled CasADi graph).
+    own_condition : int
+        Of those, cases that move only to points at the condition their aerodynamics were built for.
     """
 
-    def __init__(self, size: int = CACHE_SIZE):
+    def __init__(self, size: int = CACHE_SIZE, own_condition: int = CACHE_SIZE_OWN_CONDITION):
         self.size = size
+        self.own_condition = own_condition
         self._entries: OrderedDict = OrderedDict()  # serial -> (key, _Entry), least recently used first
         self._serial = 0
         self._raw: dict = {}
@@ -303,6 +309,9 @@ class CaseCache:
             case.model.aero.release_memory()  # kept idle: what it rebuilds on demand goes
             self._serial += 1
             self._entries[self._serial] = (key, entry)
+            own = [eid for eid, (_, e) in self._entries.items() if e.depends is None]
+            for eid in own[:max(0, len(own) - self.own_condition)]:  # the least recently used of them
+                del self._entries[eid]
             while len(self._entries) > self.size:
                 self._entries.popitem(last=False)
         return case, False

@@ -210,3 +210,18 @@ def test_the_cache_keeps_only_cases_a_point_can_be_moved_to():
     kept = [entry.case for _, entry in cache._entries.values()]
     assert len(kept) == 2 and {_inner(c).__class__.__name__ for c in kept} == {"LinearAero", "SymbolicVLM"}
     assert cache.n_loaded == 5 and cache.n_reused == 2  # the linear cruise is moved, each VLM Mach number loaded
+
+
+def test_cases_built_for_their_whole_condition_are_kept_fewer(monkeypatch):
+    """Cases whose aerodynamics depend on the whole condition (a ROM: 28 MB on the transport) move only to
+    points at their own condition: at most ``own_condition`` of them are kept, beside the others."""
+    import trimopt.study.reuse as reuse
+
+    monkeypatch.setattr(reuse, "aero_condition_dependence", lambda aero: None)  # as a ROM's
+    cache = CaseCache(size=8, own_condition=2)
+    for mach in (0.4, 0.5, 0.6):
+        cache.case_for(CRUISE, overrides={"condition.mach": mach})
+    kept = [entry.case.condition.mach for _, entry in cache._entries.values()]
+    assert kept == [0.5, 0.6] and cache.n_loaded == 3
+    again, reused = cache.case_for(CRUISE, overrides={"condition.mach": 0.6, "trim.initial.alpha_deg": 1.0})
+    assert reused  # at its own condition it still moves

@@ -199,28 +199,26 @@ def evaluations(records) -> int:
     return total
 
 
-def busiest(records) -> float:
-    """[s] inside the points of the worker that spent the most there (its case loads included): no run of
-    the same plan on these workers can end sooner."""
-    busy: dict = {}
-    for r in records:
-        busy[r["worker"]] = busy.get(r["worker"], 0.0) + r["wall_time"]
-    return max(busy.values())
-
-
-def gaps(records) -> float:
-    """Share of each worker's span (its first point's start to its last point's end, by the ``finished_at``
-    and ``wall_time`` of its records) spent outside its points, mean over the workers: the time a worker
-    waits between two points (for the driver, with serial runs the driver's own work between points)."""
+def worker_times(records) -> list:
+    """``(span, busy)`` [s] of each worker: from its first point's start to its last point's end (by the
+    ``finished_at`` and ``wall_time`` of its records), and the time inside its points (case loads included)."""
     by_worker: dict = {}
     for r in records:
         by_worker.setdefault(r["worker"], []).append((r["finished_at"], r["wall_time"]))
-    shares = []
-    for points in by_worker.values():
-        start = min(end - wall for end, wall in points)
-        span = max(end for end, _ in points) - start
-        if span > 0:
-            shares.append(1.0 - sum(wall for _, wall in points) / span)
+    return [(max(end for end, _ in pts) - min(end - wall for end, wall in pts), sum(wall for _, wall in pts))
+            for pts in by_worker.values()]
+
+
+def busiest(records) -> float:
+    """[s] inside the points of the worker that spent the most there: no run of the same plan on these
+    workers can end sooner."""
+    return max(busy for _, busy in worker_times(records))
+
+
+def gaps(records) -> float:
+    """Share of each worker's span spent outside its points, mean over the workers: the time a worker
+    waits between two points (for the driver, with serial runs the driver's own work between points)."""
+    shares = [1.0 - busy / span for span, busy in worker_times(records) if span > 0]
     return statistics.fmean(shares) if shares else float("nan")
 
 

@@ -11,12 +11,13 @@ A point's overrides are split (:func:`split_overrides`) into
   CL / load_factor and ``trim.fixed.*``, ``trim.targets.*``, ``trim.initial.*``;
 * *structural* keys: everything else (``aircraft.*``, ``model.*``, ``condition.type``, ``trim.inputs`` …).
 
-The worker keeps the loaded cases that can be moved to other points, by (case file, solver, Jacobian,
-structural overrides), the :data:`CACHE_SIZE` most recently used, with what their models rebuild on demand
-released (``release_memory``: a symbolic VLM's influence system) (:class:`CaseCache`). For a point it builds the case *data* with all its overrides applied and derives
-the condition, targets, fixed values and initial guess from it by :func:`point_setup`, which follows
-``load_case`` step by step (same readers, unit conversion and preset call). The derived values are
-applied with ``retarget`` only when that gives the problem a fresh ``load_case`` would build:
+The worker keeps the loaded cases that can be moved to other points (:class:`CaseCache`), by (case file,
+solver, Jacobian, structural overrides), the :data:`CACHE_SIZE` most recently used, with what their models
+rebuild on demand released (``release_memory``: a symbolic VLM's influence system). For a point it builds
+the case *data* with all its overrides applied and derives the condition, targets, fixed values and
+initial guess from it by :func:`point_setup`, which follows ``load_case`` step by step (same readers, unit
+conversion and preset call). The derived values are applied with ``retarget`` only when that gives the
+problem a fresh ``load_case`` would build:
 
 * the aerodynamic model does not depend on what changed (linear aerodynamics: nothing; the symbolic
   VLM: the Mach number it was built at; every other provider, FSI and external: the whole condition),

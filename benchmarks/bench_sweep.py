@@ -13,9 +13,10 @@ Three cases:
   altitude line reuse it (10 loads).
 * ``transport6_vlm_mach_lines`` — the same sweep walked along Mach lines: nearly every step changes
   the Mach number. A worker keeps a case per Mach number (:data:`trimopt.study.reuse.CACHE_SIZE`), so the
-  serial run loads each of the 10 once, but with 2 chunks of whole lines each worker loads all 10: those
-  loads, about half of the serial work, are not shared, and the work bound (the serial wall over the busiest
-  worker's own points) is near 1. Skip both VLM cases with ``--quick``.
+  serial run loads each of the 10 once; the lines are cut across into the 2 chunks
+  (:func:`trimopt.study.reuse.lines_change_case`), so each worker loads only the 5 of its half of every
+  line (with chunks of whole lines each loaded all 10, about half of the serial work, and the 2-vs-1 ratio
+  was near 1). Skip both VLM cases with ``--quick``.
 
 The 2-vs-1-worker speed-ups are medians of the per-round ratios of ``--rounds`` interleaved runs
 (cold and hermite), as this shared machine's speed drifts by ±20 % within a minute. Wall time includes the

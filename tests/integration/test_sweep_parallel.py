@@ -305,3 +305,31 @@ values = [0.6, 0.65, 0.7, 0.75, 0.8, 0.85]
     assert s.success and len(recs) == 12
     loaded = sorted(r["parameters"]["mach"] for r in recs if not r["reused"])
     assert loaded == [0.6, 0.65, 0.7, 0.75, 0.8]
+
+
+def test_two_workers_along_mach_lines_each_load_only_their_own_mach_numbers(tmp_path):
+    """Lines along the Mach number of a symbolic VLM are cut across: each of two workers solves its own
+    half of every line, so each loads its 3 Mach numbers once (6 loads, not 12), and the records equal
+    a serial run of the same plan."""
+    path = sweep_file(tmp_path, """
+[continuation]
+along = "mach"
+[[parameters]]
+key = "condition.altitude"
+values = [9000.0, 11000.0]
+[[parameters]]
+key = "condition.mach"
+values = [0.6, 0.65, 0.7, 0.75, 0.8, 0.85]
+""", case="transport_cruise_6dof.toml")
+    s = run_sweep(path, tmp_path / "two", workers=2, chunks=2)
+    recs = load_records(tmp_path / "two")
+    assert s.success and len(recs) == 12
+    machs = [{r["parameters"]["mach"] for r in recs if r["chunk"] == c} for c in (0, 1)]
+    assert machs == [{0.6, 0.65, 0.7}, {0.75, 0.8, 0.85}]
+    for c in (0, 1):
+        loaded = sorted(r["parameters"]["mach"] for r in recs if r["chunk"] == c and not r["reused"])
+        assert loaded == sorted(machs[c])
+    run_sweep(path, tmp_path / "one", workers=1, chunks=2)
+    # to round-off: the workers factorise with one BLAS thread, this process with its default (up to 2e-12
+    # apart; equal bit for bit with OPENBLAS_NUM_THREADS=1)
+    assert_same(by_point(tmp_path / "one"), by_point(tmp_path / "two"), tol=1e-10)

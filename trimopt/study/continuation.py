@@ -4,7 +4,9 @@ Points live in a *normalised parameter space*: a numeric parameter maps its valu
 range, a non-numeric one (strings, booleans, lists) maps the position of the value in its list onto
 [0, 1]. A grid is walked as a snake (boustrophedon): lines along one dimension, every other line reversed,
 so each point after the first is one grid step from its predecessor. The walk is cut into contiguous
-*chunks* (whole lines when there are enough), solved in parallel; inside a chunk the points run in
+*chunks* (whole lines when there are enough; lines along which every step needs a case of its own,
+such as the Mach number of a symbolic VLM, are cut across instead, so that each chunk has its own part
+of every line), solved in parallel; inside a chunk the points run in
 order and each starts from the nearest converged point solved before it in the same chunk, extrapolated
 along the grid line through it (:func:`predict_start`). A chunk's first point starts cold.
 
@@ -136,7 +138,28 @@ def split(order: list[int], n_chunks: int, line_length: int = 1) -> list[list[in
     return [list(map(int, piece)) for piece in np.array_split(np.array(order, dtype=int), n_chunks)]
 
 
-def plan(spec: SweepSpec, points: list[Point], n_chunks: int = 1) -> list[list[int]]:
+def split_across(order: list[int], position: dict, n_chunks: int, line_length: int) -> list[list[int]]:
+    """Cut every line of a walk into ``n_chunks`` pieces by position along the line, chunk ``c`` taking
+    piece ``c`` of every line in walk order (a snake of the pieces: each step one grid step).
+
+    Parameters
+    ----------
+    order : list of int
+        Point indices in solve order (whole lines of ``line_length``).
+    position : dict
+        Point index -> its index along the line (0 … ``line_length`` − 1), whatever the walking direction.
+    n_chunks : int
+        At most ``line_length``.
+    """
+    pieces = np.array_split(np.arange(line_length), n_chunks)
+    chunk_of = {int(i): c for c, piece in enumerate(pieces) for i in piece}
+    chunks: list[list[int]] = [[] for _ in pieces]
+    for p in order:
+        chunks[chunk_of[position[p]]].append(p)
+    return chunks
+
+
+def plan(spec: SweepSpec, points: list[Point], n_chunks: int = 1, cut_lines: bool = False) -> list[list[int]]:
     """Chunks of point indices in solve order (see the module docstring).
 
     Parameters
@@ -146,6 +169,11 @@ def plan(spec: SweepSpec, points: list[Point], n_chunks: int = 1) -> list[list[i
         ``spec.points()``.
     n_chunks : int
         Number of contiguous pieces to solve in parallel.
+    cut_lines : bool
+        Cut the grid lines across (:func:`split_across`) instead of grouping whole lines, when there are
+        at least as many points on a line as chunks: for lines along which every step needs a case of its
+        own (:func:`trimopt.study.reuse.lines_change_case`), so that each chunk needs the cases of its own
+        part of the line only. One line, or a list sweep, is cut into contiguous pieces either way.
 
     Returns
     -------
@@ -154,6 +182,9 @@ def plan(spec: SweepSpec, points: list[Point], n_chunks: int = 1) -> list[list[i
     """
     if spec.mode == "grid":
         order, line = grid_order(spec, points, spec.continuation.along)
+        if cut_lines and 1 < n_chunks <= line:
+            fast = line_dimension(spec)
+            return split_across(order, {pt.index: pt.grid_index[fast] for pt in points}, n_chunks, line)
     else:
         order, line = nearest_neighbour_order(normalised_coordinates(spec, points)), 1
     return split(order, n_chunks, line)

@@ -55,6 +55,7 @@ from trimopt.aero.vlm_model import SymbolicVLM
 from trimopt.case import load_case
 from trimopt.flight.conditions import FlightCondition
 from trimopt.io.case_file import apply_overrides, read_condition, read_trim
+from trimopt.study.continuation import line_dimension
 from trimopt.tables import read_toml
 
 #: ``condition.`` keys whose change ``retarget`` can apply (through the preset).
@@ -125,6 +126,45 @@ def point_setup(data: dict, path, model) -> PointSetup:
     spec = read_trim(data, path, model, condition, kind, preset_args)
     return PointSetup(condition=condition, inputs=tuple(spec.inputs), targets=spec.targets, fixed=spec.fixed,
                       initial=spec.initial, bounds=spec.tables["bounds"])
+
+
+def lines_change_case(spec, points) -> bool:
+    """Whether a step along the grid lines of a sweep may need a case of its own on every model.
+
+    True for lines along a structural key (every value loads its case), and along a condition key that
+    changes the Mach number on the first line (a symbolic VLM is built at its Mach number:
+    :func:`aero_condition_dependence`); False for list sweeps, labels, trim tables and condition keys at a
+    fixed Mach number (altitude lines at a given Mach). Read from the case file's condition alone, before
+    anything is loaded, so the chunk plan (:func:`trimopt.study.continuation.plan`) depends on the sweep
+    and its case files only; anything that cannot be read gives False (the sweep's check reports it).
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    points : list of Point
+        ``spec.points()``.
+    """
+    if spec.mode != "grid" or not spec.parameters:
+        return False
+    fast = line_dimension(spec)
+    key = spec.parameters[fast].key
+    if key is None:
+        return False
+    if not is_retargetable(key):
+        return True
+    if not key.startswith("condition."):
+        return False
+    line = [pt for pt in points if not any(i for d, i in enumerate(pt.grid_index) if d != fast)]
+    path = Path(spec.case)
+    try:
+        raw = read_toml(path)
+        machs = []
+        for pt in line:
+            over = {k: v for k, v in pt.overrides.items() if not k.startswith("aircraft.")}
+            machs.append(read_condition(apply_overrides(raw, over, path), path)[0].mach)
+    except Exception:  # noqa: BLE001 - the sweep's check reports it
+        return False
+    return any(abs(m - machs[0]) > MACH_ROUND_OFF * abs(machs[0]) for m in machs[1:])
 
 
 def aero_condition_dependence(aero):

@@ -27,7 +27,7 @@ from trimopt.study.continuation import (
 )
 from trimopt.study.executors import SerialExecutor, make_executor
 from trimopt.study.progress import Progress
-from trimopt.study.reuse import CaseCache, is_retargetable, worker_cache
+from trimopt.study.reuse import CaseCache, is_retargetable, lines_change_case, worker_cache
 from trimopt.study.store import ResultStore, file_hashes, results_stem, write_atomic
 from trimopt.study.sweep import PREDICTORS, SweepSpec, load_sweep, resolve_overrides
 from trimopt.study.tasks import ChunkWalk, PointTask, solved_inputs, solved_slopes
@@ -369,7 +369,7 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     walks = None
     try:
         n_chunks = chunks or cont.chunks or pool.workers
-        chunk_plan = plan(spec, points, n_chunks)
+        chunk_plan = plan(spec, points, n_chunks, cut_lines=lines_change_case(spec, points))
         if not resume:  # nothing is done yet: the chunks start while the sweep is checked
             walks = _walks(spec, points, chunk_plan, {}, warm, pred, cold_ref, point_delay, reuse)
             _start(pool, walks, warm)

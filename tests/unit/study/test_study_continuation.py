@@ -225,3 +225,34 @@ def test_prediction_uses_no_lapack(monkeypatch):
     z0, src, label = continuation.predict_start(x, 39, solved, "hermite", slopes)
     assert label == "hermite" and src == (38, 37, 36)
     assert z0["a"] == pytest.approx(np.sin(3.0), rel=1e-6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 4), st.integers(2, 7), st.integers(2, 5))
+def test_lines_cut_across_give_each_chunk_its_own_part_of_every_line(n_lines, n_line, k):
+    """Chunk c takes piece c of every line: its line positions are its own, every point is in one chunk,
+    and each step of its walk is one grid step (a snake of the pieces)."""
+    from trimopt.study.continuation import plan
+
+    spec = spec_for(("altitude", [1000.0 * i for i in range(n_lines)]), ("mach", [0.3 + 0.05 * i for i in range(n_line)]),
+                    along="mach")
+    points = spec.points()
+    chunks = plan(spec, points, k, cut_lines=True)
+    assert sorted(p for c in chunks for p in c) == list(range(len(points)))
+    if k > n_line:  # fewer points on a line than chunks: whole lines, as without cutting
+        assert chunks == plan(spec, points, k)
+        return
+    owned = [{points[p].grid_index[1] for p in c} for c in chunks]
+    assert sum(len(o) for o in owned) == n_line and len(chunks) == k  # disjoint parts of the line
+    assert all(max(o) - min(o) + 1 == len(o) for o in owned)  # contiguous
+    for c in chunks:
+        assert len(c) == n_lines * len({points[p].grid_index[1] for p in c})
+        for a, b in zip(c, c[1:]):
+            assert sum(abs(i - j) for i, j in zip(points[a].grid_index, points[b].grid_index)) == 1
+
+
+def test_a_single_line_cut_across_is_cut_into_contiguous_pieces_as_before():
+    from trimopt.study.continuation import plan
+
+    spec = spec_for(("mach", [0.3, 0.4, 0.5, 0.6, 0.7]))
+    assert plan(spec, spec.points(), 2, cut_lines=True) == plan(spec, spec.points(), 2) == [[0, 1, 2], [3, 4]]

@@ -12,6 +12,7 @@ from trimopt.study.reuse import (
     CaseCache,
     aero_condition_dependence,
     is_retargetable,
+    lines_change_case,
     split_overrides,
 )
 
@@ -225,3 +226,33 @@ def test_cases_built_for_their_whole_condition_are_kept_fewer(monkeypatch):
     assert kept == [0.5, 0.6] and cache.n_loaded == 3
     again, reused = cache.case_for(CRUISE, overrides={"condition.mach": 0.6, "trim.initial.alpha_deg": 1.0})
     assert reused  # at its own condition it still moves
+
+
+def _sweep(tmp_path, case, along, second, mode="grid"):
+    from trimopt.study import load_sweep
+
+    key, values = second
+    path = tmp_path / f"{along}.toml"
+    path.write_text(f'case = "{Path(case).as_posix()}"\nmode = "{mode}"\n[continuation]\nalong = "{along}"\n'
+                    f'[[parameters]]\nname = "first"\nkey = "{key}"\nvalues = {values}\n'
+                    '[[parameters]]\nname = "CL"\nkey = "trim.targets.CL"\nvalues = [0.4, 0.5]\n')
+    spec = load_sweep(path)
+    return lines_change_case(spec, spec.points())
+
+
+def test_lines_change_case_where_a_step_along_them_changes_the_mach_number_or_the_structure(tmp_path):
+    """Lines along the Mach number, a structural key, or the altitude at a given speed (the speed of sound
+    changes) need a case per point on a symbolic VLM; the altitude at a given Mach number, the altitude in
+    the isothermal stratosphere at a given speed (the same speed of sound) and trim targets do not."""
+    by_speed = tmp_path / "by_speed.toml"
+    by_speed.write_text(CRUISE.read_text().replace("mach = 0.6", "V = 190.0"))
+    assert _sweep(tmp_path, CRUISE, "first", ("condition.mach", [0.5, 0.6, 0.7]))
+    assert _sweep(tmp_path, CRUISE, "first", ("aircraft.mass.mass", [5000.0, 5500.0]))
+    assert not _sweep(tmp_path, CRUISE, "first", ("condition.altitude", [4000.0, 6000.0, 8000.0]))
+    assert _sweep(tmp_path, by_speed, "first", ("condition.altitude", [4000.0, 6000.0, 8000.0]))
+    assert not _sweep(tmp_path, by_speed, "first", ("condition.altitude", [11500.0, 13000.0, 15000.0]))
+    assert not _sweep(tmp_path, CRUISE, "CL", ("condition.mach", [0.5, 0.6, 0.7]))
+    assert not _sweep(tmp_path, CRUISE, "first", ("condition.mach", [0.5, 0.6]), mode="list")
+    both = tmp_path / "both.toml"  # unreadable condition: no cut, the sweep's check reports it
+    both.write_text(CRUISE.read_text().replace("mach = 0.6", "mach = 0.6\nV = 190.0"))
+    assert not _sweep(tmp_path, both, "first", ("condition.altitude", [4000.0, 6000.0, 8000.0]))

@@ -124,10 +124,10 @@ class ElasticVLM(AeroModelBase):
         ``n_linear_start_failures``).
 
         On the transport 2x2 trim the first solve then starts at a residual of 0.11 m instead of 19 m: 7
-        instead of 9 coupling iterations after 8 stand-in iterations (about 30 ms with the stand-in's
+        instead of 9 coupling iterations after 7 stand-in iterations (about 30 ms with the stand-in's
         influence build), and its IQN-ILS secant pairs, taken near the equilibrium, shorten the later solves
-        too (29 instead of 35 coupling iterations in all; 26 instead of 28 in the 6-DoF trim, 36 instead of
-        38 at Mach 0.8, 37 instead of 44 at 9 km). With Aitken's relaxation the start helps the first solve
+        too (26 instead of 31 coupling iterations in all; 26 instead of 28 in the 6-DoF trim, 31 instead of
+        35 at Mach 0.8, 31 instead of 39 at 9 km; session 10, with criterion C's residual form). With Aitken's relaxation the start helps the first solve
         (11 instead of 12) but the factor it hands on does not suit the next ones (53 instead of 47 in all,
         48 instead of 41 in the 6-DoF trim), so that update starts undeformed.
 

@@ -9,9 +9,9 @@ One coupling iteration, as in the paper:
 4. **CSM → CFD** — volume spline (thin-plate, linear polynomial) of the point displacements to every
    lattice corner of the elastic surface;
 5. **stopping criteria** — (A) maximum iterations, (B) the coefficients no longer change, (C) the
-   change of the maximum structural displacement is negligible (or, at the first iteration from a
-   given start, the structure returns that start to ``tol_displacement``: a warm start at the
-   equilibrium costs one aerodynamic solve); otherwise **deform** the lattice (under-relaxed,
+   change of the maximum structural displacement is negligible, or the structure returns the deformation
+   of the aerodynamic solve to ``tol_displacement`` (the coupling residual, at any iteration: a warm start
+   at the equilibrium costs one aerodynamic solve); otherwise **deform** the lattice (under-relaxed,
    Aitken- or IQN-ILS-accelerated) and go back to 1.
 
 The converged coefficients are those of the last aerodynamic solve. The starboard beam carries both
@@ -229,7 +229,7 @@ class ElasticCoupling:
             loads, u_new, defl, cons = self.iterate(state, controls, V, mach, u, extra_nodal_loads)
             return loads.coefficients, u_new, (loads, defl, cons)
 
-        loop = fixed_point(exchange, u, opts, self.memory, given_start=u0 is not None,
+        loop = fixed_point(exchange, u, opts, self.memory,
                            measure=lambda u_s: float(np.linalg.norm(u_s, axis=-1).max()),
                            on_failure=lambda: self.vlm.set_deformation(None))
         u, history, (loads, defl, cons) = loop.u, loop.history, loop.last

@@ -4,8 +4,9 @@ Every partitioned loop in trimopt (the lattice and the wing beam of an aircraft,
 the lattice and the stick model of a Nastran deck, :mod:`trimopt.nastran.partitioned`) runs through
 :func:`fixed_point`, each with its own exchange (aerodynamic solve on a deformation, then the structure's
 answer to its loads). The driver holds the paper's stopping criteria — (A) the iteration cap, (B) the
-coefficients no longer change, (C) the change of the maximum structural displacement is negligible — the
-divergence check, the history, and the update between two iterations: fixed under-relaxation, Aitken's
+coefficients no longer change, (C) the change of the maximum structural displacement is negligible, or the
+structure returns the deformation of the aerodynamic solve to within it (the coupling residual: the change of
+the structural displacements between two plain iterations) — the divergence check, the history, and the update between two iterations: fixed under-relaxation, Aitken's
 dynamic relaxation, or the interface quasi-Newton method IQN-ILS (:func:`iqn_ils`, also used by the
 simultaneous trim, :mod:`trimopt.trim.simultaneous`).
 
@@ -35,7 +36,8 @@ class CouplingOptions:
     tol_coefficients : float
         Criterion (B): largest change of (CL, CD, CY, Cl, Cm, Cn) between iterations.
     tol_displacement : float
-        Criterion (C): change of the maximum structural displacement between iterations [m].
+        Criterion (C): change of the maximum structural displacement between iterations [m], or the coupling
+        residual ``||u_structure − u||`` at any iteration.
     relaxation : float
         Initial (or fixed) under-relaxation factor ω ∈ (0, 1].
     aitken : bool
@@ -287,7 +289,7 @@ class SolvedStates:
 
 
 def fixed_point(exchange, u0, options: CouplingOptions, memory: LoopMemory | None = None, *,
-                given_start: bool = False, measure=None, tol_relative: float | None = None, name: str = "FSI loop",
+                measure=None, tol_relative: float | None = None, name: str = "FSI loop",
                 unit: str = "m", on_failure=None) -> LoopOutcome:
     """The partitioned loop's iteration: exchange, the stopping criteria, the update (see the module docstring).
 
@@ -305,9 +307,6 @@ def fixed_point(exchange, u0, options: CouplingOptions, memory: LoopMemory | Non
     options : CouplingOptions
     memory : LoopMemory, optional
         Aitken's factor and IQN-ILS pairs of earlier solves (read, and updated when this one ends).
-    given_start : bool
-        ``u0`` is a deformation given by the caller (a warm start): when the structure returns it at the first
-        iteration (criterion C's tolerances), it is the equilibrium.
     measure : callable, optional
         ``measure(u_structure) -> float``, the "maximum displacement" of criterion (C) in the units of
         ``tol_displacement`` (also recorded in the history); default the largest absolute entry.
@@ -368,8 +367,10 @@ def fixed_point(exchange, u0, options: CouplingOptions, memory: LoopMemory | Non
         if tol_relative is None:
             done_C = dmax_prev is not None and abs(dmax - dmax_prev) <= opts.tol_displacement \
                 and res <= 10 * opts.tol_displacement
-            # a given start that the structure already returns (to tol_displacement) is the equilibrium
-            done_C = done_C or (k == 1 and given_start and res <= opts.tol_displacement)
+            # the structure returns the deformation this aerodynamic solve used (to tol_displacement): an
+            # equilibrium, at any iteration — a warm start at it at the first; after a quasi-Newton step the
+            # change of the maximum displacement is that of the step, the residual is what is left
+            done_C = done_C or res <= opts.tol_displacement
         else:  # the relative form, from any start
             done_C = res <= tol_relative * float(np.linalg.norm(u_new))
         if done_B or done_C:

@@ -251,7 +251,7 @@ class CouplingLoop:
             return L.coefficients, self.structure.solve_point_forces(L.panel_force_g).u_a, None
 
         try:
-            loop = fixed_point(exchange, u, self._coupling, self.memory, given_start=u0 is not None,
+            loop = fixed_point(exchange, u, self._coupling, self.memory,
                                tol_relative=self.options.tol, name="the SOL 144 coupling loop", unit="")
         except CouplingError as err:  # the failed loop's aerodynamic solves count too (as the aircraft loop's)
             self.n_iterations += len(err.history)

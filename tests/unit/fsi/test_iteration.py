@@ -91,7 +91,7 @@ def test_memory_carries_from_solve_to_solve():
     memory = LoopMemory()
     first = fixed_point(exchange_of(A, b), np.zeros(b.size), opts, memory)
     assert len(memory.secants) == 1 and len(memory.secants[0]) == len(first.history) - 2
-    warm = fixed_point(exchange_of(A, b), u_star, opts, memory, given_start=True)
+    warm = fixed_point(exchange_of(A, b), u_star, opts, memory)
     assert len(warm.history) == 1 and warm.reason == "displacement"
     b2 = b + 1e-3
     cold = fixed_point(exchange_of(A, b2), u_star, opts)
@@ -101,6 +101,21 @@ def test_memory_carries_from_solve_to_solve():
     fixed_point(exchange_of(A, b), np.zeros(b.size), CouplingOptions(tol_displacement=1e-10, max_iterations=400),
                 a_mem)
     assert a_mem.omega is not None and AITKEN_BOUNDS[0] <= a_mem.omega <= AITKEN_BOUNDS[1]
+
+
+def test_a_coupling_residual_within_tol_displacement_ends_the_loop_at_that_iteration():
+    """Criterion (C) in residual form: the first iteration whose structure returns the deformation it was
+    given to within tol_displacement is the last, although after a quasi-Newton step the maximum
+    displacement changed by far more (the step). The answer is then within the residual's reach of u*."""
+    A, b, u_star = affine(radius=0.5)
+    tol = 1e-8
+    opts = CouplingOptions(acceleration="iqn-ils", tol_coefficients=1e-30, tol_displacement=tol)
+    out = fixed_point(exchange_of(A, b), np.zeros(b.size), opts)
+    res = [h.residual for h in out.history]
+    assert out.reason == "displacement" and res[-1] <= tol and all(r > tol for r in res[:-1])
+    dmax = [h.max_displacement for h in out.history]
+    assert abs(dmax[-1] - dmax[-2]) > 10 * tol  # the old form alone (dmax change <= tol) would go on
+    assert np.linalg.norm(out.u - u_star) <= 2 * tol
 
 
 def test_relative_criterion_is_unit_free():

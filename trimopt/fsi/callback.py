@@ -127,9 +127,10 @@ class ElasticVLM(AeroModelBase):
         instead of 9 coupling iterations after 7 stand-in iterations (about 30 ms with the stand-in's
         influence build), and its IQN-ILS secant pairs, taken near the equilibrium, shorten the later solves
         too (26 instead of 31 coupling iterations in all; 26 instead of 28 in the 6-DoF trim, 31 instead of
-        35 at Mach 0.8, 31 instead of 39 at 9 km; session 10, with criterion C's residual form). With Aitken's relaxation the start helps the first solve
-        (11 instead of 12) but the factor it hands on does not suit the next ones (53 instead of 47 in all,
-        48 instead of 41 in the 6-DoF trim), so that update starts undeformed.
+        35 at Mach 0.8, 31 instead of 39 at 9 km; session 10, with criterion C's residual form). With
+        Aitken's relaxation the start helps the first solve (11 instead of 12) but the factor it hands on
+        does not suit the next ones (53 instead of 47 in all, 48 instead of 41 in the 6-DoF trim), so that
+        update starts undeformed.
 
         A case of one FSI solve (a fixed-state analysis, say) pays the stand-in without the later gains: at
         low dynamic pressure or with a stiff wing, where the loop needs few iterations anyway, about 10 ms

@@ -5,10 +5,11 @@ the lattice and the stick model of a Nastran deck, :mod:`trimopt.nastran.partiti
 :func:`fixed_point`, each with its own exchange (aerodynamic solve on a deformation, then the structure's
 answer to its loads). The driver holds the paper's stopping criteria — (A) the iteration cap, (B) the
 coefficients no longer change, (C) the change of the maximum structural displacement is negligible, or the
-structure returns the deformation of the aerodynamic solve to within it (the coupling residual: the change of
-the structural displacements between two plain iterations) — the divergence check, the history, and the update between two iterations: fixed under-relaxation, Aitken's
-dynamic relaxation, or the interface quasi-Newton method IQN-ILS (:func:`iqn_ils`, also used by the
-simultaneous trim, :mod:`trimopt.trim.simultaneous`).
+structure returns the deformation of the aerodynamic solve to within it (the coupling residual: the change
+of the structural displacements between two plain iterations) — the divergence check, the history, and the
+update between two iterations: fixed under-relaxation, Aitken's dynamic relaxation, or the interface
+quasi-Newton method IQN-ILS (:func:`iqn_ils`, also used by the simultaneous trim,
+:mod:`trimopt.trim.simultaneous`).
 
 Light on purpose (numpy only): the simultaneous trim imports it without the transfer operators.
 """

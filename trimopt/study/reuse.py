@@ -129,10 +129,10 @@ def point_setup(data: dict, path, model) -> PointSetup:
 
 
 def lines_change_case(spec, points) -> bool:
-    """Whether a step along the grid lines of a sweep may need a case of its own on every model.
+    """Whether every step along the grid lines of a sweep may need a case of its own.
 
-    True for lines along a structural key (every value loads its case), and along a condition key that
-    changes the Mach number on the first line (a symbolic VLM is built at its Mach number:
+    True for lines along a structural key (every value loads its case, on any model), and along a condition
+    key that changes the Mach number on the first line (a symbolic VLM is built at its Mach number:
     :func:`aero_condition_dependence`); False for list sweeps, labels, trim tables and condition keys at a
     fixed Mach number (altitude lines at a given Mach). Read from the case file's condition alone, before
     anything is loaded, so the chunk plan (:func:`trimopt.study.continuation.plan`) depends on the sweep

@@ -8,6 +8,7 @@ import pytest
 
 from trimopt.study import load_records, result_paths, run_sweep
 from trimopt.study.executors import SerialExecutor
+from trimopt.study.sweep import resolve_overrides
 
 ROOT = Path(__file__).resolve().parents[2]
 CASES = ROOT / "models" / "cases"
@@ -74,9 +75,9 @@ def test_dask_local_cluster_equals_the_local_run(grid, tmp_path):
 
 @pytest.mark.parametrize("warm", [False, True])
 def test_local_workers_walk_their_chunks_and_equal_the_serial_run(grid, tmp_path, monkeypatch, warm):
-    """Local processes are given one walk per chunk, before the sweep is checked, and no single point:
-    every start is predicted in the worker, and the records (starts, sources, iterations, results) equal
-    the serial run's, every point once."""
+    """Local processes are given the sweep's check (one of them), then one walk per chunk, and no single
+    point: the driver checks nothing itself, every start is predicted in the worker, and the records
+    (starts, sources, iterations, results) equal the serial run's, every point once."""
     import trimopt.study.runner as runner
     from trimopt.study.tasks import ChunkWalk
 
@@ -86,23 +87,30 @@ def test_local_workers_walk_their_chunks_and_equal_the_serial_run(grid, tmp_path
     else:
         run_sweep(path, tmp_path / "serial_cold", chunks=2, warm_start=False)
         serial = by_point(tmp_path / "serial_cold")
+    from trimopt.study.check import SweepCheck
+
     submitted = []
     checked = []
-    real_submit, real_check = runner._submit, runner.check_sweep
+    real_submit, real_check, real_submit_check = runner._submit, runner.check_sweep, runner._submit_check
 
     def submit(pool, task):
-        submitted.append((type(task), len(checked)))
+        submitted.append(type(task))
         return real_submit(pool, task)
 
-    def check(*args, **kwargs):
+    def submit_check(pool, task):
+        submitted.append(type(task))
+        return real_submit_check(pool, task)
+
+    def check(*args, **kwargs):  # in this process (a worker forked from it calls the check module's own)
         checked.append(True)
         return real_check(*args, **kwargs)
 
     monkeypatch.setattr(runner, "_submit", submit)
+    monkeypatch.setattr(runner, "_submit_check", submit_check)
     monkeypatch.setattr(runner, "check_sweep", check)
     local = run_sweep(path, tmp_path / "local", workers=2, warm_start=warm, compare_cold=warm)
     assert local.success and local.n_ok == 12 and local.n_warm == (10 if warm else 0)
-    assert submitted == [(ChunkWalk, 0), (ChunkWalk, 0)]  # two walks, both before the check
+    assert submitted == [SweepCheck, ChunkWalk, ChunkWalk] and not checked
     records = by_point(tmp_path / "local")
     assert len({r["worker"] for r in records.values()}) == 2
     assert_same(serial, records)
@@ -192,24 +200,25 @@ def test_bad_parameter_key_is_a_model_error_naming_the_sweep(tmp_path):
 def test_retargetable_keys_are_checked_without_loading_the_case_again(tmp_path, monkeypatch):
     """One load for the check of a grid over retargetable keys; a retargetable key none of whose values
     reads is still refused before any work, naming the parameter."""
+    import trimopt.study.check as check
     import trimopt.study.reuse as reuse
     import trimopt.study.runner as runner
     from trimopt.errors import ModelError
 
     loads = []
-    real = runner.load_case
+    real = check.load_case
 
     def counting(*args, **kwargs):
         loads.append(kwargs.get("overrides"))
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(runner, "load_case", counting)
+    monkeypatch.setattr(check, "load_case", counting)
     monkeypatch.setattr(reuse, "load_case", counting)
     spec = runner.load_sweep(sweep_file(tmp_path, GRID))
     case = runner.check_sweep(spec)
     assert len(loads) == 1 and case.problem.trim_inputs
     # moved back to the base values: the condition of a fresh load of the base case, bit for bit
-    fresh = real(spec.case, overrides=runner.resolve_overrides(spec, spec.overrides))
+    fresh = real(spec.case, overrides=resolve_overrides(spec, spec.overrides))
     assert case.condition == fresh.condition and case.problem.condition == fresh.problem.condition
     # values that read but that load_case refuses (unknown target, initial value out of its bounds)
     for body, key in (('key = "trim.targets.bogus"\nvalues = [0.0, 1.0]', "parameters[0].key"),
@@ -233,17 +242,18 @@ def test_retargetable_keys_are_checked_without_loading_the_case_again(tmp_path, 
 def test_a_mach_sweep_of_a_symbolic_vlm_is_checked_at_the_base_mach_if_it_can(tmp_path, monkeypatch, machs, n_loads):
     """A Mach value the base case is built at proves the key without building the VLM at another Mach (the
     transport's case is at Mach 0.85); without such a value the check loads the case at the first."""
+    import trimopt.study.check as check
     import trimopt.study.reuse as reuse
     import trimopt.study.runner as runner
 
     loads = []
-    real = runner.load_case
+    real = check.load_case
 
     def counting(*args, **kwargs):
         loads.append((kwargs.get("overrides") or {}).get("condition.mach"))
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(runner, "load_case", counting)
+    monkeypatch.setattr(check, "load_case", counting)
     monkeypatch.setattr(reuse, "load_case", counting)
     path = sweep_file(tmp_path, f'[[parameters]]\nkey = "condition.mach"\nvalues = {machs}\n',
                       case="transport_cruise_6dof.toml")
@@ -309,8 +319,9 @@ values = [0.6, 0.65, 0.7, 0.75, 0.8, 0.85]
 
 def test_two_workers_along_mach_lines_each_load_only_their_own_mach_numbers(tmp_path):
     """Lines along the Mach number of a symbolic VLM are cut across: each of two workers solves its own
-    half of every line, so each loads its 3 Mach numbers once (6 loads, not 12), and the records equal
-    a serial run of the same plan."""
+    half of every line, so each loads its 3 Mach numbers once (6 loads, not 12), and the worker holding
+    the case's own Mach number (0.85) ran the sweep's check, whose case its points move (5 loads). The
+    records equal a serial run of the same plan."""
     path = sweep_file(tmp_path, """
 [continuation]
 along = "mach"
@@ -326,10 +337,57 @@ values = [0.6, 0.65, 0.7, 0.75, 0.8, 0.85]
     assert s.success and len(recs) == 12
     machs = [{r["parameters"]["mach"] for r in recs if r["chunk"] == c} for c in (0, 1)]
     assert machs == [{0.6, 0.65, 0.7}, {0.75, 0.8, 0.85}]
-    for c in (0, 1):
-        loaded = sorted(r["parameters"]["mach"] for r in recs if r["chunk"] == c and not r["reused"])
-        assert loaded == sorted(machs[c])
+    loaded = [sorted(r["parameters"]["mach"] for r in recs if r["chunk"] == c and not r["reused"]) for c in (0, 1)]
+    assert loaded == [[0.6, 0.65, 0.7], [0.75, 0.8]]
     run_sweep(path, tmp_path / "one", workers=1, chunks=2)
     # to round-off: the workers factorise with one BLAS thread, this process with its default (up to 2e-12
     # apart; equal bit for bit with OPENBLAS_NUM_THREADS=1)
     assert_same(by_point(tmp_path / "one"), by_point(tmp_path / "two"), tol=1e-10)
+
+
+def test_outcomes_that_arrive_while_a_worker_checks_the_sweep_are_kept(grid, tmp_path, monkeypatch):
+    """The other worker walks its chunk while one checks (slowly here): the driver keeps the outcomes it
+    reads meanwhile and writes every point once, equal to the serial run."""
+    import time
+
+    from trimopt.study.check import SweepCheck
+
+    if multiprocessing_start() != "fork":
+        pytest.skip("the slow check is patched into forked workers")
+    path, _, serial = grid
+    real = SweepCheck.run
+
+    def slow(self, cache=None):
+        time.sleep(1.0)
+        return real(self, cache)
+
+    monkeypatch.setattr(SweepCheck, "run", slow)
+    local = run_sweep(path, tmp_path / "slow", workers=2, compare_cold=True)
+    assert local.success and local.n_ok == 12
+    records = by_point(tmp_path / "slow")
+    assert_same(serial, records)
+    other = [r for r in records.values() if r["chunk"] == 0]  # the check ran on the last chunk's worker
+    assert max(r["finished_at"] for r in other) < min(r["finished_at"] for r in records.values() if r["chunk"] == 1)
+
+
+def test_a_worker_lost_during_the_check_stops_the_sweep_cleanly(grid, tmp_path, monkeypatch):
+    import multiprocessing
+    import os
+
+    from trimopt.errors import TrimError
+    from trimopt.study.check import SweepCheck
+
+    if multiprocessing_start() != "fork":
+        pytest.skip("the crash is patched into forked workers")
+    path, _, _ = grid
+    monkeypatch.setattr(SweepCheck, "run", lambda self, cache=None: os._exit(3))
+    with pytest.raises(TrimError, match="ended during the sweep's check"):
+        run_sweep(path, tmp_path / "lost", workers=2)
+    assert not (tmp_path / "lost.jsonl").exists()
+    assert not [p for p in multiprocessing.active_children() if p.name == "trimopt-sweep-worker"]
+
+
+def multiprocessing_start() -> str:
+    import multiprocessing
+
+    return multiprocessing.get_start_method()

@@ -8,6 +8,11 @@ methods: ``submit(task)`` and ``next_done() -> (task, outcome)``, one outcome pe
 ``runs_walks`` (below) and ``shares_clock`` (its workers' wall clock is the driver's, so an outcome's
 ``finished_at`` times the point where it ran, not when the driver read it).
 
+An executor whose ``runs_checks`` is True (local processes) is first given the sweep's check
+(:class:`~trimopt.study.check.SweepCheck`, :meth:`ProcessExecutor.submit_check`): one worker runs it before
+its walk, in its own case cache, and the driver waits for its answer (:meth:`ProcessExecutor.check_result`)
+before it opens the store; the others check in the driver.
+
 An executor whose ``runs_walks`` is True (local processes) is submitted a whole
 :class:`~trimopt.study.tasks.ChunkWalk` per chunk, before the sweep is checked, and its worker walks the chunk
 itself (a resumed sweep's walks: once its store is open). The others are submitted one
@@ -27,6 +32,7 @@ from collections import deque
 
 from trimopt.case import load_case
 from trimopt.errors import ModelError, TrimoptError, TrimoptWarning
+from trimopt.study.check import CheckReply, SweepCheck
 from trimopt.study.reuse import worker_cache
 from trimopt.study.tasks import ChunkWalk, PointTask
 from trimopt.threads import available_cpus, limit_threads
@@ -160,6 +166,7 @@ class SerialExecutor:
     name = "serial"
     workers = 1
     runs_walks = False
+    runs_checks = False
     shares_clock = True
 
     def __init__(self):
@@ -202,8 +209,9 @@ def _threads_per_worker(workers: int) -> int:
 def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
     """Body of a :class:`ProcessExecutor` worker: solve the tasks read from ``conn`` in order and send
     back ``(point, outcome)`` of each point (a :class:`~trimopt.study.tasks.ChunkWalk`: of each of its
-    points in turn, each started from those before it); end on ``None``, when the driver's end of the
-    pipe closes, or on SIGTERM.
+    points in turn, each started from those before it), or the :class:`~trimopt.study.check.CheckReply` of
+    a :class:`~trimopt.study.check.SweepCheck`; end on ``None``, when the driver's end of the pipe closes,
+    or on SIGTERM.
 
     ``others``: the driver's ends of the pipes, inherited by a forked child, closed here so that the
     driver closing its end is seen as the end of the pipe. Ctrl-C is the driver's (it stops the workers
@@ -239,7 +247,12 @@ def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
                 break
             if task is None:
                 break
-            if isinstance(task, ChunkWalk):
+            if isinstance(task, SweepCheck):  # in the cache its points use: they move the cases it loads
+                reply = task.run(worker_cache())
+                if stopping:
+                    raise SystemExit(128 + stopping[0])
+                conn.send(reply)
+            elif isinstance(task, ChunkWalk):
                 while (point := task.next_task()) is not None:
                     outcome = solve_point(point)
                     task.keep(point.point, outcome)
@@ -275,6 +288,7 @@ class ProcessExecutor:
 
     name = "local"
     runs_walks = True
+    runs_checks = True
     shares_clock = True
 
     def __init__(self, workers: int):
@@ -287,6 +301,8 @@ class ProcessExecutor:
         self._procs: list = []
         self._owed: list[deque] = []  # point tasks written to the pipe (those of a walk too), in order
         self._backlog: list[deque] = []  # tasks not yet written
+        self._checking: int | None = None  # the worker running the sweep's check
+        self._early: deque = deque()  # (worker, point, outcome) read while waiting for the check
         try:
             for _ in range(workers):
                 mine, theirs = ctx.Pipe(duplex=True)
@@ -316,6 +332,46 @@ class ProcessExecutor:
             self._backlog[w].popleft()
             self._owed[w].extend(task.remaining() if isinstance(task, ChunkWalk) else (task,))
 
+    def submit_check(self, check: SweepCheck) -> None:
+        """Give the sweep's check to the worker of ``check.chunk``, before any task of that worker."""
+        w = check.chunk % self.workers
+        if self._owed[w] or self._backlog[w] or self._checking is not None:
+            raise RuntimeError("the check is a worker's first task, and there is one")
+        try:
+            self._conns[w].send(check)
+        except (BrokenPipeError, OSError) as err:
+            raise self._lost(w, "is gone") from err
+        self._checking = w
+
+    def check_result(self) -> CheckReply:
+        """Wait for the answer to :meth:`submit_check`; the outcomes other workers send meanwhile are kept
+        for :meth:`next_done` (their pipes do not fill while the driver waits)."""
+        from multiprocessing.connection import wait
+
+        w = self._checking
+        if w is None:
+            raise RuntimeError("no check was submitted")
+        while True:
+            others = [v for v in range(self.workers) if v != w and len(self._owed[v]) > self._early_of(v)]
+            ready = wait([self._conns[w], *(self._conns[v] for v in others)])
+            for v in others:
+                if self._conns[v] in ready:
+                    try:
+                        point, outcome = self._conns[v].recv()
+                    except (EOFError, OSError) as err:
+                        raise self._lost(v, "ended during the check") from err
+                    self._early.append((v, point, outcome))
+            if self._conns[w] in ready:
+                try:
+                    reply = self._conns[w].recv()
+                except (EOFError, OSError) as err:
+                    raise self._lost(w, "ended during the sweep's check") from err
+                self._checking = None
+                return reply
+
+    def _early_of(self, w: int) -> int:
+        return sum(1 for v, _, _ in self._early if v == w)
+
     def submit(self, task: PointTask | ChunkWalk) -> None:
         w = task.chunk % self.workers
         self._backlog[w].append(task)
@@ -332,16 +388,19 @@ class ProcessExecutor:
     def next_done(self) -> tuple[PointTask, dict]:
         from multiprocessing.connection import wait
 
-        busy = [w for w in range(self.workers) if self._owed[w]]
-        if not busy:
-            raise WorkerLost("no task is running")
-        ready = wait([self._conns[w] for w in busy])
-        # the lowest point of those done first (a deterministic order when several finish together)
-        w = min((w for w in busy if self._conns[w] in ready), key=lambda w: self._owed[w][0].point)
-        try:
-            point, outcome = self._conns[w].recv()
-        except (EOFError, OSError) as err:
-            raise self._lost(w, f"ended before point {self._owed[w][0].point} was done") from err
+        if self._early:  # read while the driver waited for the check
+            w, point, outcome = self._early.popleft()
+        else:
+            busy = [w for w in range(self.workers) if self._owed[w]]
+            if not busy:
+                raise WorkerLost("no task is running")
+            ready = wait([self._conns[w] for w in busy])
+            # the lowest point of those done first (a deterministic order when several finish together)
+            w = min((w for w in busy if self._conns[w] in ready), key=lambda w: self._owed[w][0].point)
+            try:
+                point, outcome = self._conns[w].recv()
+            except (EOFError, OSError) as err:
+                raise self._lost(w, f"ended before point {self._owed[w][0].point} was done") from err
         task = self._owed[w].popleft()
         if point != task.point:  # the pipe is ordered: anything else is a bug
             raise WorkerLost(f"worker {self._procs[w].pid} answered point {point} for point {task.point}")
@@ -352,14 +411,15 @@ class ProcessExecutor:
         """Stop the workers: an idle one reads ``None`` and ends, one with a point still running (an
         interrupted or failed sweep) is terminated (SIGTERM, again after 1 s, as compiled code may have
         swallowed the first; SIGKILL after 5 s)."""
-        for conn, proc, owed in zip(self._conns, self._procs, self._owed):
-            if not owed and proc.is_alive():  # its pipe is empty: this write cannot block
+        idle = [not owed and w != self._checking for w, owed in enumerate(self._owed)]
+        for conn, proc, free in zip(self._conns, self._procs, idle):
+            if free and proc.is_alive():  # its pipe is empty: this write cannot block
                 try:
                     conn.send(None)
                 except OSError:
                     pass
-        for proc, owed in zip(self._procs, self._owed):
-            if not owed:
+        for proc, free in zip(self._procs, idle):
+            if free:
                 proc.join(timeout=5.0)
             for wait in (1.0, 4.0):
                 if proc.is_alive():
@@ -372,6 +432,8 @@ class ProcessExecutor:
             conn.close()
         for queue in (*self._owed, *self._backlog):
             queue.clear()
+        self._early.clear()
+        self._checking = None
 
 
 def _import_distributed():
@@ -399,6 +461,7 @@ class DaskExecutor:
 
     name = "dask"
     runs_walks = False  # its workers are not pinned to chunks: the driver walks them
+    runs_checks = False
     shares_clock = False  # its workers may run on other machines: a point is finished when it is received
 
     def __init__(self, scheduler: str | None = None, client=None):

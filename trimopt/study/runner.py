@@ -15,10 +15,16 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from trimopt import __version__
-from trimopt.case import load_case
 from trimopt.errors import ModelError, TrimError, TrimoptWarning
-from trimopt.flight.eom import is_angular
-from trimopt.io.case_file import ANGULAR_OUTPUTS
+from trimopt.study.check import (
+    DEFAULT_OUTPUTS,
+    CheckedSweep,
+    SweepCheck,
+    check_chunk,
+    check_sweep,
+    checked_sweep,
+    columns_for,
+)
 from trimopt.study.continuation import (
     SLOPE_PREDICTORS,
     line_dimension,
@@ -27,17 +33,12 @@ from trimopt.study.continuation import (
 )
 from trimopt.study.executors import SerialExecutor, make_executor
 from trimopt.study.progress import Progress
-from trimopt.study.reuse import CaseCache, is_retargetable, lines_change_case, worker_cache
+from trimopt.study.reuse import is_retargetable, lines_change_case, worker_cache
 from trimopt.study.store import ResultStore, file_hashes, results_stem, write_atomic
-from trimopt.study.sweep import PREDICTORS, SweepSpec, load_sweep, resolve_overrides
+from trimopt.study.sweep import PREDICTORS, SweepSpec, load_sweep
 from trimopt.study.tasks import ChunkWalk, PointTask, solved_inputs, solved_slopes
-from trimopt.tables import read_toml
 from trimopt.threads import single_threaded_blas
 
-#: Trim outputs written as CSV columns unless the sweep file lists its own ``outputs``.
-DEFAULT_OUTPUTS = ("gamma", "nz", "CL", "CD", "Cm", "L", "D", "qbar", "mach")
-#: Probe at most this many points when no single parameter value gives a valid case.
-_PROBE_POINTS = 5
 #: Points of a chunk in flight at once in a sweep without warm starts (1 with them).
 COLD_IN_FLIGHT = 2
 #: Finite-difference step of the sensitivities, relative to the parameter's range.
@@ -109,156 +110,6 @@ class SweepSummary:
 
     def to_dict(self) -> dict:
         return dict(asdict(self), iterations_saved=self.iterations_saved, success=self.success)
-
-
-def _input_columns(case) -> tuple[list[str], set]:
-    model = case.model
-    names = list(case.problem.trim_inputs) + [n for n in ("V",) if n not in case.problem.trim_inputs]
-    angular = {n for n in model.input_names if is_angular(n, model)}
-    return names, angular
-
-
-def columns_for(spec: SweepSpec, case) -> tuple[list[str], list[str]]:
-    """CSV columns and the names whose ``_deg`` columns derive from radians, from a loaded base case."""
-    inputs, angular = _input_columns(case)
-    angular |= set(ANGULAR_OUTPUTS)
-    outputs = list(spec.outputs) or [o for o in DEFAULT_OUTPUTS if o in case.model.output_names]
-    unknown = [o for o in outputs if o not in case.model.output_names]
-    if unknown:
-        raise ModelError(f"{unknown[0]!r} is not an output of the model; expected one of "
-                         f"{sorted(case.model.output_names)}", spec.path, "outputs")
-    params = [p.name for p in spec.parameters]
-    cols = ["point", *params, "success", "status", "iterations", "iterations_cold", "warm_start", "start",
-            "chunk", "quality"]
-    for name in inputs + outputs:
-        for col in (name, f"{name}_deg") if name in angular else (name,):
-            if col not in params and col not in cols:
-                cols.append(col)
-    cols.append("message")
-    return cols, sorted(angular)
-
-
-def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
-    """Load the base case, and check every parameter's key before any work.
-
-    A parameter is accepted when at least one of its values (alone, with the fixed overrides) gives a
-    valid case, or when one of the first points does; a value that is invalid only at some points is
-    recorded as a failed point later, not raised here. A value of a retargetable key (the condition, trim
-    targets, fixed and initial values: :func:`~trimopt.study.reuse.is_retargetable`) is checked by moving
-    the loaded base case to it, as a sweep worker does (:class:`~trimopt.study.reuse.CaseCache`, the same
-    checks as ``load_case``): every value is tried so first, and the case is loaded with a value only where
-    none can be moved to (a symbolic VLM swept over Mach numbers none of which is the base case's: ~45 ms
-    a load on the transport); any other key loads the case with that value.
-
-    ``cache``: the case cache the points will be solved from (a serial sweep's own,
-    :func:`~trimopt.study.reuse.worker_cache`): every case loaded here is kept there, so that the first
-    points of the same structure and Mach number retarget it instead of loading it again (a symbolic VLM
-    sweep over Mach numbers checked at its first Mach value, about 45 ms a load on the transport). Default:
-    a cache of its own, which keeps the base case only.
-
-    Returns
-    -------
-    Case
-        A loaded base case (for the CSV columns).
-
-    Raises
-    ------
-    ModelError
-        Naming the sweep file and the key (``overrides``, ``parameters[i].key``) at fault.
-    """
-    shared = cache is not None
-    kept: CaseCache = cache if cache is not None else CaseCache(size=1)
-
-    def load(over, keep=False):
-        if keep or shared:  # kept, so that retargetable values can be checked on it (or the points reuse it)
-            return kept.case_for(spec.case, spec.solver, spec.jacobian, resolve_overrides(spec, over))[0]
-        return load_case(spec.case, solver=spec.solver, jacobian=spec.jacobian,
-                         overrides=resolve_overrides(spec, over))
-
-    def moved(over) -> bool:
-        """The kept case moved to ``over`` (its checks passed), or False when that cannot be done."""
-        got, _ = kept.case_for(spec.case, spec.solver, spec.jacobian, resolve_overrides(spec, over), load=False)
-        return got is not None
-
-    points = points if points is not None else spec.points()
-
-    def any_point(keep=False):
-        err = None
-        for pt in points[:_PROBE_POINTS]:
-            try:
-                return load(pt.overrides, keep), pt.overrides
-            except ModelError as e:
-                err = err or e
-        return None, err
-
-    base = spec.overrides
-    try:
-        case = load(base, keep=True)
-    except ModelError as err:
-        case, base = any_point(keep=True)
-        if case is None:
-            raise ModelError(f"the base case with the sweep's fixed overrides is invalid: {err}", spec.path,
-                             "overrides" if spec.overrides else "case") from err
-    for i, par in enumerate(spec.parameters):
-        if par.key is None:
-            continue
-        # a value the loaded case moves to proves the key (a Mach sweep's value at the base case's Mach
-        # number: no symbolic VLM built at another one just for the check)
-        if is_retargetable(par.key) and any(moved({**spec.overrides, par.key: v}) for v in par.values):
-            continue
-        first_err = None
-        for value in par.values:
-            try:
-                over = {**spec.overrides, par.key: value}
-                if not (is_retargetable(par.key) and moved(over)):
-                    load(over)
-                break
-            except ModelError as err:
-                first_err = first_err or err
-        else:
-            ok, _ = any_point()
-            if ok is None:
-                raise ModelError(f"no value of {par.name!r} gives a valid case: {first_err}", spec.path,
-                                 f"parameters[{i}].key") from first_err
-    return load(base, keep=True)  # the kept case back at the base values (moved, else loaded)
-
-
-def _referenced_files(data, folder: Path, found: set) -> None:
-    """Add every string value of a parsed file (nested tables and lists) naming an existing file
-    relative to ``folder`` (camber tables, AVL files, external model files …)."""
-    if isinstance(data, dict):
-        for value in data.values():
-            _referenced_files(value, folder, found)
-    elif isinstance(data, (list, tuple)):
-        for value in data:
-            _referenced_files(value, folder, found)
-    elif isinstance(data, str) and data and "\n" not in data and len(data) < 4096:
-        try:
-            path = (folder / data).resolve()
-            if path.is_file():
-                found.add(path)
-        except (OSError, ValueError):
-            pass
-
-
-def input_files(spec: SweepSpec, case, points=()) -> list[Path]:
-    """Every file the points of a sweep read: the case, its aircraft, the files they name (camber
-    tables, AVL and external model files) and files named in the overrides."""
-    case_path = Path(case.path).resolve()
-    found = {case_path}
-    _referenced_files(case.data, case_path.parent, found)
-    source = case.model.aircraft.source
-    if source and Path(source).is_file():
-        ac = Path(source).resolve()
-        found.add(ac)
-        if ac.suffix.lower() == ".toml":
-            try:
-                _referenced_files(read_toml(ac), ac.parent, found)
-            except ModelError:
-                pass
-    for over in [spec.overrides, *(pt.overrides for pt in points)]:
-        _referenced_files(over, case_path.parent, found)
-    return sorted(found)
 
 
 def sensitivity_steps(spec: SweepSpec, point) -> tuple:
@@ -370,22 +221,24 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     try:
         n_chunks = chunks or cont.chunks or pool.workers
         chunk_plan = plan(spec, points, n_chunks, cut_lines=lines_change_case(spec, points))
+        # local workers: the check runs on the worker of the chunk at the base case's Mach number, first
+        checking = getattr(pool, "runs_checks", False)
+        if checking:
+            _submit_check(pool, SweepCheck(spec, tuple(points), check_chunk(spec, points, chunk_plan)))
         if not resume:  # nothing is done yet: the chunks start while the sweep is checked
             walks = _walks(spec, points, chunk_plan, {}, warm, pred, cold_ref, point_delay, reuse)
             _start(pool, walks, warm)
-        # a serial sweep's points reuse the cases loaded by the check (its workers' caches are their own)
-        own = worker_cache() if isinstance(pool, SerialExecutor) and reuse else None
-        base = check_sweep(spec, points, own)
-        columns, angular = columns_for(spec, base)
+        checked = _checked(pool, spec, points, reuse)
+        columns, angular = checked.columns, checked.angular
         meta = {
             "sweep": str(spec.path), "case": str(spec.case), "name": spec.name, "mode": spec.mode,
-            "solver": spec.solver or base.solver, "trim_inputs": list(base.problem.trim_inputs),
+            "solver": spec.solver or checked.solver, "trim_inputs": list(checked.trim_inputs),
             "parameters": [{"name": p.name, "key": p.key, "values": list(p.values)} for p in spec.parameters],
             "overrides": dict(spec.overrides),
             "points": [{"point": pt.index, "parameters": pt.values} for pt in points],
             "chunks": chunk_plan, "columns": columns, "angular": angular,
             "continuation": {"warm_start": warm, "predictor": pred, "compare_cold": cold_ref},
-            "trimopt_version": __version__, "input_files": file_hashes(input_files(spec, base, points)),
+            "trimopt_version": __version__, "input_files": file_hashes(checked.input_files),
         }
         store = ResultStore(results_stem(output, spec.name), meta, resume=resume, overwrite=overwrite, fsync=fsync)
         stored = store.meta.get("continuation", meta["continuation"])  # a resumed sweep keeps its plan
@@ -405,6 +258,31 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
             store.close()
     write_atomic(Path(summary.paths["summary"]), json.dumps(summary.to_dict(), indent=1, allow_nan=True))
     return summary
+
+
+def _submit_check(pool, check: SweepCheck) -> None:
+    try:
+        pool.submit_check(check)
+    except Exception as err:
+        raise _executor_failed(pool, err) from err
+
+
+def _checked(pool, spec: SweepSpec, points, reuse: bool) -> CheckedSweep:
+    """The sweep checked (:func:`~trimopt.study.check.check_sweep`): on the worker it was submitted to (its
+    warnings shown here, its error raised here), else in this process, whose serial points then reuse the
+    cases it loaded."""
+    if not getattr(pool, "runs_checks", False):
+        own = worker_cache() if isinstance(pool, SerialExecutor) and reuse else None
+        return checked_sweep(spec, check_sweep(spec, points, own), points)
+    try:
+        reply = pool.check_result()
+    except Exception as err:
+        raise _executor_failed(pool, err) from err
+    for text in reply.warnings:  # as the driver's own check would have shown them
+        warnings.warn(TrimoptWarning(text), stacklevel=3)
+    if reply.error is not None:
+        raise reply.error
+    return reply.checked
 
 
 def _walks(spec, points, chunks, done, warm, pred, cold_ref, delay, reuse) -> list[ChunkWalk]:

@@ -138,7 +138,7 @@ def test_full_disk_during_a_sweep_names_the_file(tmp_path, monkeypatch):
 
 def test_input_files_include_files_named_in_the_model(tmp_path):
     """Camber tables, AVL or external model files named anywhere in the case or aircraft are hashed."""
-    from trimopt.study.runner import _referenced_files
+    from trimopt.study.check import _referenced_files
 
     (tmp_path / "root.dat").write_text("0 0\n1 0\n")
     (tmp_path / "tip.dat").write_text("0 0\n1 0\n")

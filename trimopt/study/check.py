@@ -1,0 +1,304 @@
+"""The check of a sweep before its points run, in the driver or on one of its worker processes.
+
+:func:`check_sweep` loads the base case and proves every swept key on it (the errors name the sweep file
+and the key); :func:`checked_sweep` takes from the loaded case what the results need: the CSV columns, the
+solver, the trim inputs and every input file. A sweep on local worker processes runs the check on one of
+them (:class:`SweepCheck`, :meth:`~trimopt.study.executors.ProcessExecutor.submit_check`) while the others
+start on their points: the worker whose chunk holds the base case's Mach number and structure
+(:func:`check_chunk`), so that its points move the case the check loaded instead of loading it again, and
+no third process shares the CPUs with the workers (on the 2-CPU test machine the driver's own check cost
+the 2-worker transport sweep 11 % of its wall time).
+"""
+
+from __future__ import annotations
+
+import math
+import traceback
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from trimopt.case import load_case
+from trimopt.errors import ModelError, TrimoptError, TrimoptWarning
+from trimopt.flight.eom import is_angular
+from trimopt.io.case_file import ANGULAR_OUTPUTS, apply_overrides
+from trimopt.study.reuse import CaseCache, is_retargetable
+from trimopt.study.sweep import SweepSpec, resolve_overrides
+from trimopt.tables import read_toml
+
+#: Trim outputs written as CSV columns unless the sweep file lists its own ``outputs``.
+DEFAULT_OUTPUTS = ("gamma", "nz", "CL", "CD", "Cm", "L", "D", "qbar", "mach")
+#: Probe at most this many points when no single parameter value gives a valid case.
+_PROBE_POINTS = 5
+
+
+def _input_columns(case) -> tuple[list[str], set]:
+    model = case.model
+    names = list(case.problem.trim_inputs) + [n for n in ("V",) if n not in case.problem.trim_inputs]
+    angular = {n for n in model.input_names if is_angular(n, model)}
+    return names, angular
+
+
+def columns_for(spec: SweepSpec, case) -> tuple[list[str], list[str]]:
+    """CSV columns and the names whose ``_deg`` columns derive from radians, from a loaded base case."""
+    inputs, angular = _input_columns(case)
+    angular |= set(ANGULAR_OUTPUTS)
+    outputs = list(spec.outputs) or [o for o in DEFAULT_OUTPUTS if o in case.model.output_names]
+    unknown = [o for o in outputs if o not in case.model.output_names]
+    if unknown:
+        raise ModelError(f"{unknown[0]!r} is not an output of the model; expected one of "
+                         f"{sorted(case.model.output_names)}", spec.path, "outputs")
+    params = [p.name for p in spec.parameters]
+    cols = ["point", *params, "success", "status", "iterations", "iterations_cold", "warm_start", "start",
+            "chunk", "quality"]
+    for name in inputs + outputs:
+        for col in (name, f"{name}_deg") if name in angular else (name,):
+            if col not in params and col not in cols:
+                cols.append(col)
+    cols.append("message")
+    return cols, sorted(angular)
+
+
+def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
+    """Load the base case, and check every parameter's key before any work.
+
+    A parameter is accepted when at least one of its values (alone, with the fixed overrides) gives a
+    valid case, or when one of the first points does; a value that is invalid only at some points is
+    recorded as a failed point later, not raised here. A value of a retargetable key (the condition, trim
+    targets, fixed and initial values: :func:`~trimopt.study.reuse.is_retargetable`) is checked by moving
+    the loaded base case to it, as a sweep worker does (:class:`~trimopt.study.reuse.CaseCache`, the same
+    checks as ``load_case``): every value is tried so first, and the case is loaded with a value only where
+    none can be moved to (a symbolic VLM swept over Mach numbers none of which is the base case's: ~45 ms
+    a load on the transport); any other key loads the case with that value.
+
+    ``cache``: the case cache the points will be solved from (a serial sweep's own, or a local worker's:
+    :func:`~trimopt.study.reuse.worker_cache`): every case loaded here is kept there, so that the first
+    points of the same structure and Mach number retarget it instead of loading it again (a symbolic VLM
+    sweep over Mach numbers checked at its first Mach value, about 45 ms a load on the transport). Default:
+    a cache of its own, which keeps the base case only.
+
+    Returns
+    -------
+    Case
+        A loaded base case (for the CSV columns).
+
+    Raises
+    ------
+    ModelError
+        Naming the sweep file and the key (``overrides``, ``parameters[i].key``) at fault.
+    """
+    shared = cache is not None
+    kept: CaseCache = cache if cache is not None else CaseCache(size=1)
+
+    def load(over, keep=False):
+        if keep or shared:  # kept, so that retargetable values can be checked on it (or the points reuse it)
+            return kept.case_for(spec.case, spec.solver, spec.jacobian, resolve_overrides(spec, over))[0]
+        return load_case(spec.case, solver=spec.solver, jacobian=spec.jacobian,
+                         overrides=resolve_overrides(spec, over))
+
+    def moved(over) -> bool:
+        """The kept case moved to ``over`` (its checks passed), or False when that cannot be done."""
+        got, _ = kept.case_for(spec.case, spec.solver, spec.jacobian, resolve_overrides(spec, over), load=False)
+        return got is not None
+
+    points = points if points is not None else spec.points()
+
+    def any_point(keep=False):
+        err = None
+        for pt in points[:_PROBE_POINTS]:
+            try:
+                return load(pt.overrides, keep), pt.overrides
+            except ModelError as e:
+                err = err or e
+        return None, err
+
+    base = spec.overrides
+    try:
+        case = load(base, keep=True)
+    except ModelError as err:
+        case, base = any_point(keep=True)
+        if case is None:
+            raise ModelError(f"the base case with the sweep's fixed overrides is invalid: {err}", spec.path,
+                             "overrides" if spec.overrides else "case") from err
+    for i, par in enumerate(spec.parameters):
+        if par.key is None:
+            continue
+        # a value the loaded case moves to proves the key (a Mach sweep's value at the base case's Mach
+        # number: no symbolic VLM built at another one just for the check)
+        if is_retargetable(par.key) and any(moved({**spec.overrides, par.key: v}) for v in par.values):
+            continue
+        first_err = None
+        for value in par.values:
+            try:
+                over = {**spec.overrides, par.key: value}
+                if not (is_retargetable(par.key) and moved(over)):
+                    load(over)
+                break
+            except ModelError as err:
+                first_err = first_err or err
+        else:
+            ok, _ = any_point()
+            if ok is None:
+                raise ModelError(f"no value of {par.name!r} gives a valid case: {first_err}", spec.path,
+                                 f"parameters[{i}].key") from first_err
+    return load(base, keep=True)  # the kept case back at the base values (moved, else loaded)
+
+
+def _referenced_files(data, folder: Path, found: set) -> None:
+    """Add every string value of a parsed file (nested tables and lists) naming an existing file
+    relative to ``folder`` (camber tables, AVL files, external model files …)."""
+    if isinstance(data, dict):
+        for value in data.values():
+            _referenced_files(value, folder, found)
+    elif isinstance(data, (list, tuple)):
+        for value in data:
+            _referenced_files(value, folder, found)
+    elif isinstance(data, str) and data and "\n" not in data and len(data) < 4096:
+        try:
+            path = (folder / data).resolve()
+            if path.is_file():
+                found.add(path)
+        except (OSError, ValueError):
+            pass
+
+
+def input_files(spec: SweepSpec, case, points=()) -> list[Path]:
+    """Every file the points of a sweep read: the case, its aircraft, the files they name (camber
+    tables, AVL and external model files) and files named in the overrides."""
+    case_path = Path(case.path).resolve()
+    found = {case_path}
+    _referenced_files(case.data, case_path.parent, found)
+    source = case.model.aircraft.source
+    if source and Path(source).is_file():
+        ac = Path(source).resolve()
+        found.add(ac)
+        if ac.suffix.lower() == ".toml":
+            try:
+                _referenced_files(read_toml(ac), ac.parent, found)
+            except ModelError:
+                pass
+    for over in [spec.overrides, *(pt.overrides for pt in points)]:
+        _referenced_files(over, case_path.parent, found)
+    return sorted(found)
+
+
+@dataclass(frozen=True)
+class CheckedSweep:
+    """What the results of a sweep take from its checked base case.
+
+    Attributes
+    ----------
+    columns : list of str
+        CSV columns (:func:`columns_for`).
+    angular : list of str
+        Names whose ``_deg`` columns derive from radians.
+    solver : str
+        The base case's solver (the sweep file's overrides it).
+    trim_inputs : list of str
+    input_files : list of Path
+        Every file the points read (:func:`input_files`).
+    """
+
+    columns: list
+    angular: list
+    solver: str
+    trim_inputs: list
+    input_files: list
+
+
+def checked_sweep(spec: SweepSpec, case, points=()) -> CheckedSweep:
+    """The :class:`CheckedSweep` of a loaded base case (``check_sweep``'s)."""
+    columns, angular = columns_for(spec, case)
+    return CheckedSweep(columns=columns, angular=angular, solver=case.solver,
+                        trim_inputs=list(case.problem.trim_inputs), input_files=input_files(spec, case, points))
+
+
+@dataclass(frozen=True)
+class CheckReply:
+    """A worker's answer to a :class:`SweepCheck`: the checked sweep or the error the check raised, and the
+    :class:`~trimopt.errors.TrimoptWarning` s it gave (messages, once each, for the driver to show)."""
+
+    checked: CheckedSweep | None
+    error: BaseException | None = None
+    warnings: list = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class SweepCheck:
+    """:func:`check_sweep` and :func:`checked_sweep` as a task for a worker process, on its own case cache.
+
+    Attributes
+    ----------
+    spec : SweepSpec
+    points : tuple of Point
+    chunk : int
+        The chunk whose worker runs it (:func:`check_chunk`).
+    """
+
+    spec: SweepSpec
+    points: tuple
+    chunk: int
+
+    def run(self, cache: CaseCache | None = None) -> CheckReply:
+        """The check; never raises: its error is returned (a trimopt error as it is, anything else as a
+        RuntimeError with its type, message and traceback, which any pipe carries)."""
+        error: BaseException | None = None
+        checked = None
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", TrimoptWarning)
+            try:
+                case = check_sweep(self.spec, list(self.points), cache)
+                checked = checked_sweep(self.spec, case, self.points)
+            except TrimoptError as err:  # ModelError naming the sweep file and the key: the driver raises it
+                error = err
+            except Exception as err:  # noqa: BLE001 - a bug: its text for the driver
+                error = RuntimeError(f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=8)}")
+        texts = list(dict.fromkeys(str(w.message) for w in caught if issubclass(w.category, TrimoptWarning)))
+        return CheckReply(checked=checked, error=error, warnings=texts)
+
+
+def _dotted(data: dict, key: str):
+    """The value at a dotted key of parsed case data, or None."""
+    node = data
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+        return math.isclose(float(a), float(b), rel_tol=1e-12, abs_tol=0.0)
+    return a == b
+
+
+def check_chunk(spec: SweepSpec, points, chunks) -> int:
+    """The chunk whose worker runs the check: the first holding a point at the base case's own values of
+    the swept keys a case is built for — structural keys of the case file and ``condition.mach`` (a
+    symbolic VLM is built at it) — so that its points can move the case the check loaded (the first chunk
+    when no such key is swept); the last chunk when none does, or when the case file cannot be read (the
+    check reports that). Keys of the aircraft file and the other condition keys (a point moves the kept
+    case to them) are not compared."""
+    try:
+        over = resolve_overrides(spec, spec.overrides)
+        data = apply_overrides(read_toml(spec.case), {k: v for k, v in over.items()
+                                                       if not k.startswith("aircraft.")}, spec.case)
+    except Exception:  # noqa: BLE001 - the check reports it
+        return len(chunks) - 1
+    wanted = {}
+    for par in spec.parameters:
+        if par.key is None or par.key.startswith("aircraft.") or "[" in par.key:
+            continue
+        if par.key == "condition.mach" or not is_retargetable(par.key):
+            value = _dotted(data, par.key)
+            if value is not None:
+                wanted[par.name] = value
+    for c, chunk in enumerate(chunks):
+        if any(all(_same(points[i].values[name], v) for name, v in wanted.items()) for i in chunk):
+            return c
+    return len(chunks) - 1
+
+
+__all__ = ["DEFAULT_OUTPUTS", "CheckReply", "CheckedSweep", "SweepCheck", "check_chunk", "check_sweep",
+           "checked_sweep", "columns_for", "input_files"]

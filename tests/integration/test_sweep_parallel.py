@@ -350,7 +350,8 @@ def test_outcomes_that_arrive_while_a_worker_checks_the_sweep_are_kept(grid, tmp
     reads meanwhile and writes every point once, equal to the serial run."""
     import time
 
-    from trimopt.study.check import SweepCheck
+    from trimopt.study import load_sweep
+    from trimopt.study.check import SweepCheck, check_chunk
 
     if multiprocessing_start() != "fork":
         pytest.skip("the slow check is patched into forked workers")
@@ -366,8 +367,10 @@ def test_outcomes_that_arrive_while_a_worker_checks_the_sweep_are_kept(grid, tmp
     assert local.success and local.n_ok == 12
     records = by_point(tmp_path / "slow")
     assert_same(serial, records)
-    other = [r for r in records.values() if r["chunk"] == 0]  # the check ran on the last chunk's worker
-    assert max(r["finished_at"] for r in other) < min(r["finished_at"] for r in records.values() if r["chunk"] == 1)
+    spec = load_sweep(path)
+    checking = check_chunk(spec, spec.points(), json.loads(result_paths(tmp_path / "slow")["meta"].read_text())["chunks"])
+    other = [r["finished_at"] for r in records.values() if r["chunk"] != checking]
+    assert other and max(other) < min(r["finished_at"] for r in records.values() if r["chunk"] == checking)
 
 
 def test_a_worker_lost_during_the_check_stops_the_sweep_cleanly(grid, tmp_path, monkeypatch):
@@ -391,3 +394,55 @@ def multiprocessing_start() -> str:
     import multiprocessing
 
     return multiprocessing.get_start_method()
+
+
+def _slow_check(monkeypatch, seconds):
+    import time
+
+    from trimopt.study.check import SweepCheck
+
+    real = SweepCheck.run
+
+    def slow(self, cache=None):
+        time.sleep(seconds)
+        return real(self, cache)
+
+    monkeypatch.setattr(SweepCheck, "run", slow)
+
+
+def _mach_line(tmp_path, n):
+    return sweep_file(tmp_path, f'[[parameters]]\nkey = "condition.mach"\nrange = [0.45, 0.75, {n}]\n', name="line.toml")
+
+
+def test_a_worker_lost_while_another_checks_keeps_the_points_it_finished(tmp_path, monkeypatch):
+    """Chunk 0 (the first Mach value, at which the check loads the case) checks, slowly; the other worker
+    solves points 4 and 5 and dies at point 6 meanwhile: the sweep stops with that loss, and points 4 and 5,
+    read during the check, are saved."""
+    import os
+
+    import trimopt.study.executors as executors
+    from trimopt.errors import TrimError
+
+    if multiprocessing_start() != "fork":
+        pytest.skip("the crash is patched into forked workers")
+    _slow_check(monkeypatch, 1.0)
+    real = executors.solve_point
+    monkeypatch.setattr(executors, "solve_point", lambda task: os._exit(7) if task.point == 6 else real(task))
+    with pytest.raises(TrimError, match="ended before point 6 was done"):
+        run_sweep(_mach_line(tmp_path, 8), tmp_path / "lost", workers=2)
+    assert {r["point"] for r in load_records(tmp_path / "lost")} == {4, 5}
+
+
+def test_with_more_chunks_than_workers_the_others_go_on_to_their_next_chunk_during_the_check(tmp_path, monkeypatch):
+    """4 chunks on 2 workers, the check slowed to 1 s: the worker that does not check solves both its
+    chunks before the checking worker's first point."""
+    if multiprocessing_start() != "fork":
+        pytest.skip("the slow check is patched into forked workers")
+    _slow_check(monkeypatch, 1.0)
+    path = _mach_line(tmp_path, 16)
+    assert run_sweep(path, tmp_path / "four", workers=2, chunks=4).success
+    records = load_records(tmp_path / "four")
+    checker = {r["worker"] for r in records if r["chunk"] == 0}  # the chunk of the first Mach value checks
+    other = [r["finished_at"] for r in records if r["worker"] not in checker]
+    assert {r["chunk"] for r in records if r["worker"] not in checker} == {1, 3}
+    assert max(other) < min(r["finished_at"] for r in records if r["worker"] in checker)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from trimopt.case import load_case
-from trimopt.errors import ModelError, TrimoptError, TrimoptWarning
+from trimopt.errors import ModelError, TrimoptError
 from trimopt.flight.eom import is_angular
 from trimopt.io.case_file import ANGULAR_OUTPUTS, apply_overrides
 from trimopt.study.reuse import CaseCache, is_retargetable
@@ -216,7 +216,7 @@ def checked_sweep(spec: SweepSpec, case, points=()) -> CheckedSweep:
 @dataclass(frozen=True)
 class CheckReply:
     """A worker's answer to a :class:`SweepCheck`: the checked sweep or the error the check raised, and the
-    :class:`~trimopt.errors.TrimoptWarning` s it gave (messages, once each, for the driver to show)."""
+    warnings it gave (``(category, message)``, once each, for the driver to show)."""
 
     checked: CheckedSweep | None
     error: BaseException | None = None
@@ -240,21 +240,22 @@ class SweepCheck:
     chunk: int
 
     def run(self, cache: CaseCache | None = None) -> CheckReply:
-        """The check; never raises: its error is returned (a trimopt error as it is, anything else as a
+        """The check; never raises: its error is returned (a trimopt error or an ``OSError`` as it is, so that
+        the command line reports it as bad input as it does for the driver's own check; anything else as a
         RuntimeError with its type, message and traceback, which any pipe carries)."""
         error: BaseException | None = None
         checked = None
         with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", TrimoptWarning)
+            warnings.simplefilter("always")
             try:
                 case = check_sweep(self.spec, list(self.points), cache)
                 checked = checked_sweep(self.spec, case, self.points)
-            except TrimoptError as err:  # ModelError naming the sweep file and the key: the driver raises it
+            except (TrimoptError, OSError) as err:  # a ModelError names the sweep file and the key
                 error = err
             except Exception as err:  # noqa: BLE001 - a bug: its text for the driver
                 error = RuntimeError(f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=8)}")
-        texts = list(dict.fromkeys(str(w.message) for w in caught if issubclass(w.category, TrimoptWarning)))
-        return CheckReply(checked=checked, error=error, warnings=texts)
+        shown = list(dict.fromkeys((w.category, str(w.message)) for w in caught))
+        return CheckReply(checked=checked, error=error, warnings=shown)
 
 
 def _dotted(data: dict, key: str):
@@ -277,26 +278,30 @@ def check_chunk(spec: SweepSpec, points, chunks) -> int:
     """The chunk whose worker runs the check: the first holding a point at the base case's own values of
     the swept keys a case is built for — structural keys of the case file and ``condition.mach`` (a
     symbolic VLM is built at it) — so that its points can move the case the check loaded (the first chunk
-    when no such key is swept); the last chunk when none does, or when the case file cannot be read (the
-    check reports that). Keys of the aircraft file and the other condition keys (a point moves the kept
-    case to them) are not compared."""
+    when no such key is swept). When no point is at those values, the check loads the case at the first
+    value of such a key as well (:func:`check_sweep`): the first chunk holding a point at the first values.
+    The last chunk when none does, or when the case file cannot be read (the check reports that). Keys of
+    the aircraft file and the other condition keys (a point moves the kept case to them) are not
+    compared."""
     try:
         over = resolve_overrides(spec, spec.overrides)
         data = apply_overrides(read_toml(spec.case), {k: v for k, v in over.items()
                                                        if not k.startswith("aircraft.")}, spec.case)
     except Exception:  # noqa: BLE001 - the check reports it
         return len(chunks) - 1
-    wanted = {}
+    base, first = {}, {}
     for par in spec.parameters:
         if par.key is None or par.key.startswith("aircraft.") or "[" in par.key:
             continue
         if par.key == "condition.mach" or not is_retargetable(par.key):
+            first[par.name] = par.values[0]
             value = _dotted(data, par.key)
             if value is not None:
-                wanted[par.name] = value
-    for c, chunk in enumerate(chunks):
-        if any(all(_same(points[i].values[name], v) for name, v in wanted.items()) for i in chunk):
-            return c
+                base[par.name] = value
+    for wanted in (base, first):
+        for c, chunk in enumerate(chunks):
+            if any(all(_same(points[i].values[name], v) for name, v in wanted.items()) for i in chunk):
+                return c
     return len(chunks) - 1
 
 

@@ -303,6 +303,8 @@ class ProcessExecutor:
         self._backlog: list[deque] = []  # tasks not yet written
         self._checking: int | None = None  # the worker running the sweep's check
         self._early: deque = deque()  # (worker, point, outcome) read while waiting for the check
+        self._stashed: list[int] = [0] * workers  # of them, per worker
+        self._gone: dict[int, WorkerLost] = {}  # workers whose pipe closed while the driver waited for the check
         try:
             for _ in range(workers):
                 mine, theirs = ctx.Pipe(duplex=True)
@@ -322,8 +324,11 @@ class ProcessExecutor:
         return WorkerLost(f"worker {self._procs[w].pid} {what} ({self._exit(w)})")
 
     def _feed(self, w: int) -> None:
-        """Write backlog tasks of worker ``w`` to its pipe while fewer than :data:`PIPE_TASKS` are in it."""
-        while self._backlog[w] and len(self._owed[w]) < PIPE_TASKS:
+        """Write backlog tasks of worker ``w`` to its pipe while fewer than :data:`PIPE_TASKS` are in it (none
+        while it checks the sweep: a walk larger than the pipe would block the driver until the check ends)."""
+        if w == self._checking or w in self._gone:
+            return
+        while self._backlog[w] and len(self._owed[w]) - self._stashed[w] < PIPE_TASKS:
             task = self._backlog[w][0]
             try:
                 self._conns[w].send(task)
@@ -344,33 +349,38 @@ class ProcessExecutor:
         self._checking = w
 
     def check_result(self) -> CheckReply:
-        """Wait for the answer to :meth:`submit_check`; the outcomes other workers send meanwhile are kept
-        for :meth:`next_done` (their pipes do not fill while the driver waits)."""
+        """Wait for the answer to :meth:`submit_check`. The outcomes other workers send meanwhile are kept
+        for :meth:`next_done`, and their next tasks written, so they neither wait for the check nor fill
+        their pipes; a worker lost meanwhile is reported by :meth:`next_done` once its points that did
+        finish are taken (the store is open by then)."""
         from multiprocessing.connection import wait
 
         w = self._checking
         if w is None:
             raise RuntimeError("no check was submitted")
         while True:
-            others = [v for v in range(self.workers) if v != w and len(self._owed[v]) > self._early_of(v)]
+            others = [v for v in range(self.workers)
+                      if v != w and v not in self._gone and len(self._owed[v]) > self._stashed[v]]
             ready = wait([self._conns[w], *(self._conns[v] for v in others)])
             for v in others:
                 if self._conns[v] in ready:
                     try:
                         point, outcome = self._conns[v].recv()
-                    except (EOFError, OSError) as err:
-                        raise self._lost(v, "ended during the check") from err
+                    except (EOFError, OSError):
+                        self._gone[v] = self._lost(v, f"ended before point {self._owed[v][self._stashed[v]].point} "
+                                                      "was done")
+                        continue
                     self._early.append((v, point, outcome))
+                    self._stashed[v] += 1
+                    self._feed(v)
             if self._conns[w] in ready:
                 try:
                     reply = self._conns[w].recv()
                 except (EOFError, OSError) as err:
                     raise self._lost(w, "ended during the sweep's check") from err
                 self._checking = None
+                self._feed(w)
                 return reply
-
-    def _early_of(self, w: int) -> int:
-        return sum(1 for v, _, _ in self._early if v == w)
 
     def submit(self, task: PointTask | ChunkWalk) -> None:
         w = task.chunk % self.workers
@@ -390,7 +400,11 @@ class ProcessExecutor:
 
         if self._early:  # read while the driver waited for the check
             w, point, outcome = self._early.popleft()
+            self._stashed[w] -= 1
         else:
+            for v, lost in self._gone.items():  # its finished points are all taken: now it is missed
+                if self._owed[v]:
+                    raise lost
             busy = [w for w in range(self.workers) if self._owed[w]]
             if not busy:
                 raise WorkerLost("no task is running")
@@ -433,6 +447,8 @@ class ProcessExecutor:
         for queue in (*self._owed, *self._backlog):
             queue.clear()
         self._early.clear()
+        self._stashed = [0] * self.workers
+        self._gone.clear()
         self._checking = None
 
 

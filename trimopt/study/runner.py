@@ -277,9 +277,10 @@ def _checked(pool, spec: SweepSpec, points, reuse: bool) -> CheckedSweep:
     try:
         reply = pool.check_result()
     except Exception as err:
-        raise _executor_failed(pool, err) from err
-    for text in reply.warnings:  # as the driver's own check would have shown them
-        warnings.warn(TrimoptWarning(text), stacklevel=3)
+        raise TrimError(f"the {pool.name} executor failed during the sweep's check ({type(err).__name__}: "
+                        f"{err}); nothing was saved") from err
+    for category, text in reply.warnings:  # as the driver's own check would have shown them
+        warnings.warn(text, category, stacklevel=3)
     if reply.error is not None:
         raise reply.error
     return reply.checked

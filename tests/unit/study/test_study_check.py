@@ -34,10 +34,10 @@ values = {machs}
 
 
 @pytest.mark.parametrize(("machs", "chunk"), [("[0.6, 0.7, 0.8, 0.85]", 1), ("[0.85, 0.8, 0.7, 0.6]", 0),
-                                               ("[0.6, 0.65, 0.7, 0.75]", 1)])
+                                               ("[0.7, 0.75, 0.6, 0.65]", 0), ("[0.6, 0.65, 0.75, 0.7]", 0)])
 def test_the_check_runs_on_the_chunk_that_holds_the_base_mach_number(tmp_path, machs, chunk):
     """The transport's case is at Mach 0.85: the chunk with that Mach line checks (its points move the
-    check's case); without it, the last chunk."""
+    check's case); without it, the chunk of the first Mach value, at which the check loads the case too."""
     spec = _spec(tmp_path, GRID.format(machs=machs))
     points = spec.points()
     chunks = plan(spec, points, 2)
@@ -68,7 +68,8 @@ def test_a_sweep_check_task_returns_what_the_driver_needs_its_warnings_and_its_e
         here = checked_sweep(spec, check_sweep(spec), spec.points())
     reply = SweepCheck(spec, tuple(spec.points()), 0).run()
     assert reply.error is None and reply.checked == here
-    assert any("over-determined" in w for w in reply.warnings) and len(set(reply.warnings)) == len(reply.warnings)
+    assert any(c is TrimoptWarning and "over-determined" in m for c, m in reply.warnings)
+    assert len(set(reply.warnings)) == len(reply.warnings)
     bad = _spec(tmp_path, '[[parameters]]\nkey = "condition.mach"\nvalues = ["fast"]\n', case="linear_cruise.toml")
     reply = pickle.loads(pickle.dumps(SweepCheck(bad, tuple(bad.points()), 0).run()))
     assert reply.checked is None and isinstance(reply.error, ModelError)
@@ -94,7 +95,7 @@ def test_the_driver_shows_the_workers_check_warnings_and_raises_its_error(tmp_pa
     spec = _spec(tmp_path, '[[parameters]]\nkey = "condition.mach"\nvalues = [0.5, 0.6]\n', case="linear_cruise.toml")
     checked = SweepCheck(spec, tuple(spec.points()), 0).run().checked
     with pytest.warns(TrimoptWarning, match="from the worker"):
-        assert _checked(_Pool(CheckReply(checked, None, ["from the worker"])), spec, spec.points(), True) is checked
+        assert _checked(_Pool(CheckReply(checked, None, [(TrimoptWarning, "from the worker")])), spec, spec.points(), True) is checked
     with pytest.raises(ModelError, match="bad value"):
         _checked(_Pool(CheckReply(None, ModelError("bad value", spec.path, "parameters[0].key"))), spec,
                  spec.points(), True)

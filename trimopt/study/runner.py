@@ -264,7 +264,12 @@ def _submit_check(pool, check: SweepCheck) -> None:
     try:
         pool.submit_check(check)
     except Exception as err:
-        raise _executor_failed(pool, err) from err
+        raise _check_failed(pool, err) from err
+
+
+def _check_failed(pool, err: BaseException) -> TrimError:
+    return TrimError(f"the {pool.name} executor failed during the sweep's check ({type(err).__name__}: {err}); "
+                     "nothing was saved")
 
 
 def _checked(pool, spec: SweepSpec, points, reuse: bool) -> CheckedSweep:
@@ -277,8 +282,7 @@ def _checked(pool, spec: SweepSpec, points, reuse: bool) -> CheckedSweep:
     try:
         reply = pool.check_result()
     except Exception as err:
-        raise TrimError(f"the {pool.name} executor failed during the sweep's check ({type(err).__name__}: "
-                        f"{err}); nothing was saved") from err
+        raise _check_failed(pool, err) from err
     for category, text in reply.warnings:  # as the driver's own check would have shown them
         warnings.warn(text, category, stacklevel=3)
     if reply.error is not None:

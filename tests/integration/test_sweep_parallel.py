@@ -296,11 +296,8 @@ def test_points_are_timed_where_they_finish(grid, tmp_path, monkeypatch, workers
     assert s.success and 0.0 < s.time_to_first < s.wall_time
 
 
-def test_a_sweep_along_mach_lines_loads_each_mach_number_once(tmp_path):
-    """Walked along Mach lines, a symbolic-VLM sweep comes back over the Mach numbers of the last line: the
-    worker keeps a case per Mach number, so each is loaded once (the case's own Mach number, 0.85, by the
-    check); with four cases kept it loaded 0.65 and 0.6 again on the way back."""
-    path = sweep_file(tmp_path, """
+#: The transport (built at Mach 0.85) over 2 altitudes x 6 Mach numbers, walked along Mach lines.
+MACH_LINES = """
 [continuation]
 along = "mach"
 [[parameters]]
@@ -309,7 +306,14 @@ values = [9000.0, 11000.0]
 [[parameters]]
 key = "condition.mach"
 values = [0.6, 0.65, 0.7, 0.75, 0.8, 0.85]
-""", case="transport_cruise_6dof.toml")
+"""
+
+
+def test_a_sweep_along_mach_lines_loads_each_mach_number_once(tmp_path):
+    """Walked along Mach lines, a symbolic-VLM sweep comes back over the Mach numbers of the last line: the
+    worker keeps a case per Mach number, so each is loaded once (the case's own Mach number, 0.85, by the
+    check); with four cases kept it loaded 0.65 and 0.6 again on the way back."""
+    path = sweep_file(tmp_path, MACH_LINES, case="transport_cruise_6dof.toml")
     s = run_sweep(path, tmp_path / "mach_lines", chunks=1)
     recs = load_records(tmp_path / "mach_lines")
     assert s.success and len(recs) == 12
@@ -322,16 +326,7 @@ def test_two_workers_along_mach_lines_each_load_only_their_own_mach_numbers(tmp_
     half of every line, so each loads its 3 Mach numbers once (6 loads, not 12), and the worker holding
     the case's own Mach number (0.85) ran the sweep's check, whose case its points move (5 loads). The
     records equal a serial run of the same plan."""
-    path = sweep_file(tmp_path, """
-[continuation]
-along = "mach"
-[[parameters]]
-key = "condition.altitude"
-values = [9000.0, 11000.0]
-[[parameters]]
-key = "condition.mach"
-values = [0.6, 0.65, 0.7, 0.75, 0.8, 0.85]
-""", case="transport_cruise_6dof.toml")
+    path = sweep_file(tmp_path, MACH_LINES, case="transport_cruise_6dof.toml")
     s = run_sweep(path, tmp_path / "two", workers=2, chunks=2)
     recs = load_records(tmp_path / "two")
     assert s.success and len(recs) == 12

@@ -18,6 +18,7 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from trimopt import tables
 from trimopt.case import load_case
 from trimopt.errors import ModelError, TrimoptError
 from trimopt.flight.eom import is_angular
@@ -258,16 +259,6 @@ class SweepCheck:
         return CheckReply(checked=checked, error=error, warnings=shown)
 
 
-def _dotted(data: dict, key: str):
-    """The value at a dotted key of parsed case data, or None."""
-    node = data
-    for part in key.split("."):
-        if not isinstance(node, dict) or part not in node:
-            return None
-        node = node[part]
-    return node
-
-
 def _same(a, b) -> bool:
     if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
         return math.isclose(float(a), float(b), rel_tol=1e-12, abs_tol=0.0)
@@ -295,7 +286,7 @@ def check_chunk(spec: SweepSpec, points, chunks) -> int:
             continue
         if par.key == "condition.mach" or not is_retargetable(par.key):
             first[par.name] = par.values[0]
-            value = _dotted(data, par.key)
+            value = tables.get(data, par.key)
             if value is not None:
                 base[par.name] = value
     for wanted in (base, first):

@@ -14,8 +14,9 @@ its walk, in its own case cache, and the driver waits for its answer (:meth:`Pro
 before it opens the store; the others check in the driver.
 
 An executor whose ``runs_walks`` is True (local processes) is submitted a whole
-:class:`~trimopt.study.tasks.ChunkWalk` per chunk, before the sweep is checked, and its worker walks the chunk
-itself (a resumed sweep's walks: once its store is open). The others are submitted one
+:class:`~trimopt.study.tasks.ChunkWalk` per chunk, while the sweep is checked (after the check, on the
+worker that runs it), and its worker walks the chunk itself (a resumed sweep's walks: once its store is
+open). The others are submitted one
 :class:`~trimopt.study.tasks.PointTask` at a time by the driver, which walks the chunks: with warm starts one
 task per chunk in flight, so the warm start of the next point is known when it is submitted (without them
 two); the first task of every chunk, then the second of every chunk, are submitted before the sweep is

@@ -24,7 +24,15 @@ from trimopt.case.providers import coupling_options, external_provider, make_aer
 from trimopt.errors import ModelError
 from trimopt.flight.conditions import FlightCondition
 from trimopt.flight.eom import FlightModel
-from trimopt.io.case_file import CASE_KEYS, TrimSpecification, apply_overrides, read_condition, read_trim
+from trimopt.io.case_file import (
+    AIRCRAFT_PREFIX,
+    CASE_KEYS,
+    TrimSpecification,
+    apply_overrides,
+    case_data,
+    read_condition,
+    read_trim,
+)
 from trimopt.io.model_file import aircraft_from_dict, load_aircraft
 from trimopt.tables import TableReader, options, read_toml
 from trimopt.trim.newton import NewtonOptions
@@ -172,8 +180,8 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
         raise ModelError(f"overrides must be a dict of dotted keys and values, got {type(overrides).__name__}",
                          path, "overrides")
     overrides = dict(overrides or {})
-    ac_over = {k[len("aircraft."):]: v for k, v in overrides.items() if k.startswith("aircraft.")}
-    data = apply_overrides(data, {k: v for k, v in overrides.items() if not k.startswith("aircraft.")}, path)
+    ac_over = {k[len(AIRCRAFT_PREFIX):]: v for k, v in overrides.items() if k.startswith(AIRCRAFT_PREFIX)}
+    data = case_data(data, overrides, path)
     r = TableReader(path)
     r.only(data, CASE_KEYS, "")
     ac_rel = r.string(data, "aircraft")
@@ -181,7 +189,7 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
     if not ac_path.exists():
         raise ModelError(f"aircraft file {ac_rel!r} not found (resolved to {ac_path})", path, "aircraft")
     if ac_over:
-        ac_data = apply_overrides(read_toml(ac_path), ac_over, ac_path, "aircraft.")
+        ac_data = apply_overrides(read_toml(ac_path), ac_over, ac_path, AIRCRAFT_PREFIX)
         aircraft = aircraft_from_dict(ac_data, ac_path)
     else:
         aircraft = load_aircraft(ac_path)

@@ -42,6 +42,16 @@ TRIM_KEYS = {"inputs", "targets", "fixed", "initial", "bounds", "max_step", "out
 _INDEXED_PART = re.compile(r"^(?P<name>[A-Za-z_][\w-]*)\[(?P<index>\d+)\]$")
 
 
+#: Override keys with this prefix go into the aircraft file the case names, the others into the case file.
+AIRCRAFT_PREFIX = "aircraft."
+
+
+def case_data(data: dict, overrides: dict, file) -> dict:
+    """A copy of a parsed case file with its part of ``overrides`` applied (:func:`apply_overrides`); the
+    ``aircraft.`` keys (:data:`AIRCRAFT_PREFIX`) are left for the aircraft file."""
+    return apply_overrides(data, {k: v for k, v in overrides.items() if not k.startswith(AIRCRAFT_PREFIX)}, file)
+
+
 def apply_overrides(data: dict, overrides, file, prefix: str = "") -> dict:
     """Set dotted keys in a copy of a parsed file; tables are created as needed.
 
@@ -242,4 +252,4 @@ def read_trim(data: dict, path, model, condition, kind, preset_args) -> TrimSpec
     return TrimSpecification(inputs, targets, fixed, initial, tables, objective, sources, tuple(notes))
 
 
-__all__ = ["ANGULAR_OUTPUTS", "CASE_KEYS", "TrimSpecification", "apply_overrides", "read_condition", "read_trim"]
+__all__ = ["AIRCRAFT_PREFIX", "ANGULAR_OUTPUTS", "CASE_KEYS", "TrimSpecification", "apply_overrides", "case_data", "read_condition", "read_trim"]

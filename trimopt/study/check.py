@@ -6,8 +6,9 @@ solver, the trim inputs and every input file. A sweep on local worker processes 
 them (:class:`SweepCheck`, :meth:`~trimopt.study.executors.ProcessExecutor.submit_check`) while the others
 start on their points: the worker whose chunk holds the base case's Mach number and structure
 (:func:`check_chunk`), so that its points move the case the check loaded instead of loading it again, and
-no third process shares the CPUs with the workers (on the 2-CPU test machine the driver's own check cost
-the 2-worker transport sweep 11 % of its wall time).
+no third process shares the CPUs with the workers (the check is a case load, 43 ms on the transport; on
+the 2-CPU test machine the 2-worker transport sweep then needs 9 loads instead of 10, and ran 0–6 %
+faster in A/B runs).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from trimopt import tables
 from trimopt.case import load_case
 from trimopt.errors import ModelError, TrimoptError
 from trimopt.flight.eom import is_angular
-from trimopt.io.case_file import ANGULAR_OUTPUTS, apply_overrides
+from trimopt.io.case_file import AIRCRAFT_PREFIX, ANGULAR_OUTPUTS, case_data
 from trimopt.study.reuse import CaseCache, is_retargetable
 from trimopt.study.sweep import SweepSpec, resolve_overrides
 from trimopt.tables import read_toml
@@ -275,14 +276,12 @@ def check_chunk(spec: SweepSpec, points, chunks) -> int:
     the aircraft file and the other condition keys (a point moves the kept case to them) are not
     compared."""
     try:
-        over = resolve_overrides(spec, spec.overrides)
-        data = apply_overrides(read_toml(spec.case), {k: v for k, v in over.items()
-                                                       if not k.startswith("aircraft.")}, spec.case)
+        data = case_data(read_toml(spec.case), resolve_overrides(spec, spec.overrides), spec.case)
     except Exception:  # noqa: BLE001 - the check reports it
         return len(chunks) - 1
     base, first = {}, {}
     for par in spec.parameters:
-        if par.key is None or par.key.startswith("aircraft.") or "[" in par.key:
+        if par.key is None or par.key.startswith(AIRCRAFT_PREFIX) or "[" in par.key:
             continue
         if par.key == "condition.mach" or not is_retargetable(par.key):
             first[par.name] = par.values[0]

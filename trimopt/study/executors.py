@@ -342,7 +342,7 @@ class ProcessExecutor:
         """Give the sweep's check to the worker of ``check.chunk``, before any task of that worker."""
         w = check.chunk % self.workers
         if self._owed[w] or self._backlog[w] or self._checking is not None:
-            raise RuntimeError("the check is a worker's first task, and there is one")
+            raise RuntimeError("the sweep's check goes to a worker before any of its tasks, and only once")
         try:
             self._conns[w].send(check)
         except (BrokenPipeError, OSError) as err:

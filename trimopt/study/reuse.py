@@ -54,7 +54,7 @@ from trimopt.aero.linear import LinearAero
 from trimopt.aero.vlm_model import SymbolicVLM
 from trimopt.case import load_case
 from trimopt.flight.conditions import FlightCondition
-from trimopt.io.case_file import apply_overrides, read_condition, read_trim
+from trimopt.io.case_file import case_data, read_condition, read_trim
 from trimopt.study.continuation import line_dimension
 from trimopt.tables import read_toml
 
@@ -160,8 +160,7 @@ def lines_change_case(spec, points) -> bool:
         raw = read_toml(path)
         machs = []
         for pt in line:
-            over = {k: v for k, v in pt.overrides.items() if not k.startswith("aircraft.")}
-            machs.append(read_condition(apply_overrides(raw, over, path), path)[0].mach)
+            machs.append(read_condition(case_data(raw, pt.overrides, path), path)[0].mach)
     except Exception:  # noqa: BLE001 - the sweep's check reports it
         return False
     return any(abs(m - machs[0]) > MACH_ROUND_OFF * abs(machs[0]) for m in machs[1:])
@@ -307,8 +306,7 @@ class CaseCache:
         structural, _ = split_overrides(overrides)
         try:
             stamp, raw = self._read(path)
-            case_over = {k: v for k, v in overrides.items() if not k.startswith("aircraft.")}
-            data = apply_overrides(raw, case_over, path)
+            data = case_data(raw, overrides, path)
             ac = data.get("aircraft")
             ac_stamp = _stamp((path.parent / ac).resolve()) if isinstance(ac, str) else None
             key = (stamp, ac_stamp, solver, jacobian, json.dumps(structural, sort_keys=True, default=repr))

@@ -214,16 +214,14 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         raise ModelError(f"unknown predictor {pred!r}; expected one of {PREDICTORS}", key="--predictor")
     cold_ref = cont.compare_cold if compare_cold is None else bool(compare_cold)
     points = spec.points()
-    # the workers start (fork, thread limits) while this process checks the sweep on its base case
+    # the workers start (fork, thread limits) while the sweep is planned and checked
     pool = make_executor(executor, workers, scheduler, client)
     store = None
     walks = None
     try:
         n_chunks = chunks or cont.chunks or pool.workers
         chunk_plan = plan(spec, points, n_chunks, cut_lines=lines_change_case(spec, points))
-        # local workers: the check runs on the worker of the chunk at the base case's Mach number, first
-        checking = getattr(pool, "runs_checks", False)
-        if checking:
+        if pool.runs_checks:  # local workers: the worker of the chunk at the base case's Mach number, first
             _submit_check(pool, SweepCheck(spec, tuple(points), check_chunk(spec, points, chunk_plan)))
         if not resume:  # nothing is done yet: the chunks start while the sweep is checked
             walks = _walks(spec, points, chunk_plan, {}, warm, pred, cold_ref, point_delay, reuse)
@@ -276,7 +274,7 @@ def _checked(pool, spec: SweepSpec, points, reuse: bool) -> CheckedSweep:
     """The sweep checked (:func:`~trimopt.study.check.check_sweep`): on the worker it was submitted to (its
     warnings shown here, its error raised here), else in this process, whose serial points then reuse the
     cases it loaded."""
-    if not getattr(pool, "runs_checks", False):
+    if not pool.runs_checks:
         own = worker_cache() if isinstance(pool, SerialExecutor) and reuse else None
         return checked_sweep(spec, check_sweep(spec, points, own), points)
     try:

@@ -100,3 +100,23 @@ def test_inertial_relief_same_in_both_routes():
     # regression: 1.98 m tip deflection without relief (ruled-surface twist; 1.83 m with the former
     # linear twist interpolation), 1.50 m with it
     assert part.extra["coupling"]["tip_deflection"] < 0.8 * 1.98
+
+
+def test_the_jacobian_surrogate_keeps_at_most_surrogate_modes_unless_n_modes_is_given():
+    """``newton.jacobian = "surrogate"`` builds the ROM with at most :data:`SURROGATE_MODES` flexibility modes
+    per side when ``model.n_modes`` is not given (a given count is kept). Reference: the surrogate of the full
+    basis (120 modes per side, the flexibility's rank): the 6-DoF elastic transport's trim Jacobian at the
+    start agrees to 1e-4 of its largest entry (measured 4.6e-6)."""
+    from trimopt.elastic.rom import SURROGATE_MODES
+
+    path = MODELS / "cases" / "transport_cruise_elastic_6dof.toml"
+    jacobians = {}
+    for n in (None, 120, 45):
+        case = load_case(path, overrides={"newton.jacobian": "surrogate", **({} if n is None else {"model.n_modes": n})})
+        surrogate = case.problem.surrogate
+        sides = len(surrogate.model.aero.coupling.sides)
+        assert surrogate.model.aero.n_modes == sides * (SURROGATE_MODES if n is None else n)
+        jacobians[n] = np.asarray(surrogate.jacobian(case.problem.z0))
+    full = jacobians[120]
+    assert np.abs(jacobians[None] - full).max() <= 1e-4 * np.abs(full).max()
+    assert np.abs(jacobians[None] - full).max() > 0.0  # truncated: not the full basis

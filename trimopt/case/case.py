@@ -250,9 +250,11 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
             raise ModelError("jacobian = 'surrogate' is for elastic routes of an aircraft with [structure]", path,
                              "newton.jacobian")
 
-        def surrogate() -> TrimProblem:  # the reduced-order model (~0.6 s on the transport), on first use
+        def surrogate() -> TrimProblem:  # the reduced-order model (0.1 s on the transport), on first use
+            from trimopt.elastic.rom import SURROGATE_MODES  # an elastic route has loaded it already
+
             rom = make_aero_model(aircraft, mach=condition.mach, rho=condition.rho, route="rom",
-                                  n_modes=model_t.get("n_modes"))
+                                  n_modes=model_t.get("n_modes"), max_modes=SURROGATE_MODES)
             return TrimProblem(
                 FlightModel(aircraft, rom, dof=dof, engines_out=engines_out), condition, inputs, targets,
                 fixed=fixed, initial=initial, bounds=trim_tables["bounds"], source=str(path))

@@ -22,7 +22,7 @@ from trimopt.structure.wing import build_wing_beam
 
 
 def elastic_model(aircraft: Aircraft, mach: float, rho: float, coupling: CouplingOptions | None, route: str,
-                  n_modes: int | None = None) -> AeroModelBase:
+                  n_modes: int | None = None, max_modes: int | None = None) -> AeroModelBase:
     """The elastic loads provider of ``route`` for an aircraft with a ``[structure]`` table.
 
     Parameters
@@ -39,6 +39,8 @@ def elastic_model(aircraft: Aircraft, mach: float, rho: float, coupling: Couplin
         See :func:`trimopt.case.providers.make_aero_model`.
     n_modes : int, optional
         Flexibility modes per side of the ROM (default all).
+    max_modes : int, optional
+        Cap of that default (the ROM as a Jacobian surrogate).
 
     Raises
     ------
@@ -62,7 +64,8 @@ def elastic_model(aircraft: Aircraft, mach: float, rho: float, coupling: Couplin
     link = ElasticCoupling(loads, beam, spec.surface, inertia=inertia)
     if route == "rom":
         return ReducedOrderAeroelastic(loads, link, n_modes=n_modes, body_terms=data.body_terms,
-                                       aircraft_mass=aircraft.mass.mass, inertial_relief=spec.inertial_relief)
+                                       aircraft_mass=aircraft.mass.mass, inertial_relief=spec.inertial_relief,
+                                       max_modes=max_modes)
     # the simultaneous trim's linear predictor (the same beam and transfers on the fixed influence matrix)
     stand_in = LinearStandIn(link, aircraft.reference, tuple(data.control_names), rho) \
         if route == "partitioned" else None

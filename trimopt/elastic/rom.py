@@ -62,18 +62,32 @@ def coupling_matrices(coupling):
     return H, R, C
 
 
-def flexibility_basis(C, sides, n_modes=None):
+#: Flexibility modes per side the reduced-order model keeps when it serves as the Newton trim's Jacobian
+#: surrogate (``newton.jacobian = "surrogate"``) and ``model.n_modes`` is not given. The surrogate gives the
+#: step's direction only (the FSI residual decides the trim, Broyden updates correct the rest), and its linear
+#: aerodynamics differ from the lattice's by far more than the modes left out: on the 6-DoF elastic transport
+#: its Jacobian at the start differs from the full basis (120 modes per side) by 4.6e-6 of its largest entry
+#: with 30 modes, 1.1e-6 with 60, 1.1e-4 with 20, 2e-3 with 8, and the trim takes the same 6 FSI solves and
+#: 26 coupling iterations with 4 to 120 modes. Built with its first Jacobian in 0.13 s instead of 0.73 s
+#: (session 11).
+SURROGATE_MODES = 30
+
+
+def flexibility_basis(C, sides, n_modes=None, max_modes=None):
     """Orthonormal basis Φ (n_u, N): the ``n_modes`` most flexible eigenvectors of ``C`` per side.
 
     By default (``n_modes=None``) every eigenvector with a non-zero flexibility, i.e. the numerical rank
     of ``C`` (eigenvalues above 1e-12 of the largest): exact, since the others move no point. (A beam
     node's rib points are collinear along the chord, so rotation about that line is not seen: the rank
-    is about 5/9 of the size.)
+    is about 5/9 of the size.) ``max_modes`` caps that default (not a given ``n_modes``).
     """
     w, U = np.linalg.eigh(0.5 * (C + C.T))
     order = np.argsort(w)[::-1]
     rank = int(np.count_nonzero(w > 1e-12 * max(float(w.max()), 0.0))) if w.size else 0
-    k = max(rank, 1) if n_modes is None else int(n_modes)
+    if n_modes is None:
+        k = max(rank, 1) if max_modes is None else max(min(rank, int(max_modes)), 1)
+    else:
+        k = int(n_modes)
     if not 1 <= k <= C.shape[0]:
         raise ModelError(f"n_modes must lie in [1, {C.shape[0]}], got {n_modes!r}", key="model.n_modes")
     U = U[:, order[:k]]
@@ -101,6 +115,8 @@ class ReducedOrderAeroelastic(AeroModelBase):
         [kg], for the load factor of inertial relief.
     inertial_relief : bool
         Load the wing with its own inertia at ``n = L/W`` in the trim (``[structure] inertial_relief``).
+    max_modes : int, optional
+        Cap of the default ``n_modes`` (a Jacobian surrogate: :data:`SURROGATE_MODES`).
     """
 
     expensive = False
@@ -108,14 +124,14 @@ class ReducedOrderAeroelastic(AeroModelBase):
     prefer_limited_memory_hessian = True
 
     def __init__(self, linear, coupling, n_modes=None, body_terms=(0.0, 0.0, 0.0), name="aero_rom",
-                 aircraft_mass: float = 0.0, inertial_relief: bool = False):
+                 aircraft_mass: float = 0.0, inertial_relief: bool = False, max_modes: int | None = None):
         self.linear, self.coupling = linear, coupling
         self.control_names = linear.control_names
         self.rho = linear.rho
         self.body_terms = tuple(float(b) for b in body_terms)
         self.name = name
         H, R, C = coupling_matrices(coupling)
-        self.Phi = flexibility_basis(C, coupling.sides, n_modes)
+        self.Phi = flexibility_basis(C, coupling.sides, n_modes, max_modes)
         self.n_modes = self.Phi.shape[1]
         Mn = linear.D @ (H @ self.Phi)  # (3n, N): normal change per mode
         n = linear.lattice.n_panels

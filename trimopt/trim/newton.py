@@ -49,9 +49,10 @@ class NewtonOptions:
         Step halvings tried before criterion (4) stops the trim.
     jacobian : {"ad", "fd", "surrogate"}
         Exact algorithmic derivatives, finite differences, or the AD Jacobian of a cheap surrogate
-        problem (``problem.surrogate``, e.g. the reduced-order model of an FSI trim): then every Newton
-        iteration costs one expensive evaluation; with ``jacobian_update="broyden"`` the surrogate gives
-        the first Jacobian and Broyden's updates correct it.
+        problem (``problem.surrogate``, e.g. the reduced-order model of an FSI trim, with at most
+        :data:`trimopt.elastic.rom.SURROGATE_MODES` flexibility modes per side unless ``model.n_modes``
+        says otherwise): then every Newton iteration costs one expensive evaluation; with
+        ``jacobian_update="broyden"`` the surrogate gives the first Jacobian and Broyden's updates correct it.
     fd_scheme : {"forward", "central"}
     fd_step : float
         Finite-difference step in scaled input units.

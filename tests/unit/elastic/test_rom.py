@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from trimopt.case import make_aero_model
-from trimopt.elastic.rom import strip_theory_wing
+from trimopt.elastic.rom import flexibility_basis, strip_theory_wing
+from trimopt.errors import ModelError
 from trimopt.io.model_file import load_aircraft
 from trimopt.structure.beam import BeamModel, BeamSpec
 
@@ -30,6 +31,30 @@ def test_strip_theory_closed_form():
         q = frac * q_D
         lam_s = math.sqrt(q * a * e * c**2 / GJ) * s
         assert st.lift_ratio(q) == pytest.approx(math.tan(lam_s) / lam_s, rel=0.01)
+
+
+def test_flexibility_basis_caps_only_its_default_count():
+    """Φ holds the most flexible eigenvectors per side: all of the rank by default, at most ``max_modes`` of
+    them when that is given (a Jacobian surrogate), and exactly a given ``n_modes`` whatever the cap; the
+    port side's columns are the starboard ones mirrored in y."""
+    rng = np.random.default_rng(3)
+    Q, _ = np.linalg.qr(rng.normal(size=(9, 9)))
+    w = np.array([5.0, 4.0, 3.0, 2.0, 1.0, 0.0, 0.0, 0.0, 0.0])  # rank 5
+    C = (Q * w) @ Q.T
+    sides = (1, -1)
+    assert flexibility_basis(C, sides).shape == (18, 10)
+    assert flexibility_basis(C, sides, max_modes=8).shape == (18, 10)  # the cap above the rank: the rank
+    Phi = flexibility_basis(C, sides, max_modes=3)
+    assert Phi.shape == (18, 6)
+    U = Phi[:9, :3]
+    np.testing.assert_allclose(U.T @ U, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(np.diag(U.T @ C @ U), w[:3], rtol=1e-12)  # the three most flexible
+    np.testing.assert_allclose(Phi[9:, 3:], np.tile([1.0, -1.0, 1.0], 3)[:, None] * U, atol=0)
+    assert not Phi[:9, 3:].any() and not Phi[9:, :3].any()
+    assert flexibility_basis(C, sides, n_modes=7, max_modes=3).shape == (18, 14)  # a given count wins
+    with pytest.raises(ModelError) as err:
+        flexibility_basis(C, sides, n_modes=10)
+    assert err.value.key == "model.n_modes"
 
 
 @pytest.fixture(scope="module")

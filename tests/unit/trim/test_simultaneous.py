@@ -204,15 +204,16 @@ def test_an_unreachable_target_fails_as_in_the_nested_trim():
 
 
 def test_the_surrogate_is_built_only_when_a_jacobian_asks_for_it():
-    """The 6-DoF elastic case names the reduced-order model as its Jacobian source (``jacobian =
+    """The 6-DoF elastic case with the reduced-order model as its Jacobian source (``jacobian =
     "surrogate"``). Loading builds no ROM; a simultaneous trim that converges in its phase never asks for a
     Jacobian and never builds it; the nested trim builds it at its first Jacobian and trims."""
     path = MODELS / "cases" / "transport_cruise_elastic_6dof.toml"
-    case = load_case(path, overrides={"newton.fsi": "simultaneous"})
+    surrogate = {"newton.jacobian": "surrogate"}
+    case = load_case(path, overrides={**surrogate, "newton.fsi": "simultaneous"})
     assert case.problem.has_surrogate and case.problem._surrogate is None
     result = case.run()
     assert result.success and result.iterations == 0 and case.problem._surrogate is None
-    nested = load_case(path)
+    nested = load_case(path, overrides=surrogate)
     r = nested.run()
     assert r.success and nested.problem._surrogate is not None
     for name in ("alpha", "eta", "theta"):

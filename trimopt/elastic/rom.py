@@ -99,6 +99,26 @@ def flexibility_basis(C, sides, n_modes=None, max_modes=None):
     return Phi
 
 
+def _pair_sums(X: np.ndarray) -> np.ndarray:
+    """``X`` (6, 6, ...) of a bilinear form ``Σ_jj' s_j s_j' X[j, j']`` as its 21 pairs ``j <= j'`` (21, ...):
+    ``X[j, j'] + X[j', j]`` off the diagonal, ``X[j, j]`` on it (the order of :func:`numpy.triu_indices`)."""
+    j, k = np.triu_indices(6)
+    return X[j, k] + np.where((j != k).reshape((-1,) + (1,) * (X.ndim - 2)), X[k, j], 0.0)
+
+
+def _pair_products(R: np.ndarray, AB: np.ndarray) -> np.ndarray:
+    """``K_jl = R_l AB_j`` of ``R`` (6, N, n) and ``AB`` (6, n, N) as the 21 pairs of :func:`_pair_sums`
+    (21, N, N), one matrix product a pair: ``[R_l R_j] [AB_j; AB_l]`` off the diagonal."""
+    j, k = np.triu_indices(6)
+    out = np.empty((j.size, R.shape[1], AB.shape[2]))
+    for p, (a, b) in enumerate(zip(j, k)):
+        if a == b:
+            np.matmul(R[a], AB[a], out=out[p])
+        else:
+            np.matmul(np.concatenate([R[b], R[a]], axis=1), np.concatenate([AB[a], AB[b]], axis=0), out=out[p])
+    return out
+
+
 class ReducedOrderAeroelastic(AeroModelBase):
     """Elastic aircraft aerodynamics as one symbolic Function (aero contract of :mod:`trimopt.aero.base`).
 
@@ -141,7 +161,9 @@ class ReducedOrderAeroelastic(AeroModelBase):
         self.AB = np.stack([linear.system.solve(-np.einsum("ic,icN->iN", E0[:, :, j], Mn)) for j in range(6)])
         RPhi = self.Phi.T @ R  # (N, 3n)
         self.Q = np.stack([RPhi[:, c::3] for c in range(3)])  # (3, N, n)
-        self.K = np.einsum("cNi,ick,jiM->jkNM", self.Q, J6, self.AB, optimize=True)  # (6, 6, N, N)
+        self._R = np.einsum("cNi,icl->lNi", self.Q, J6, order="C")  # modal loads per unit s_l of Γ/V
+        # Σ_jl s_j s_l K_jl with K_jl = R_l AB_j, by its 21 pairs j <= l (never the (6, 6, N, N) array)
+        self.K_pairs = _pair_products(self._R, self.AB)
         # wing inertia at 1 g (downwards), for inertial relief / unrestrained derivatives
         beam = coupling.beam
         self.mass_total = float(aircraft_mass)
@@ -156,6 +178,7 @@ class ReducedOrderAeroelastic(AeroModelBase):
         self._function: ca.Function | None = None
         self._deformation: ca.Function | None = None
         self._variants: dict = {}
+        self._graph_forms: dict | None = None
 
     def design_condition(self) -> dict:
         """Mach number of the linear aerodynamics and density of the dimensional loads."""
@@ -164,40 +187,86 @@ class ReducedOrderAeroelastic(AeroModelBase):
     # ------------------------------------------------------------------ divergence
     def divergence_qbar(self) -> float:
         """Divergence dynamic pressure [Pa] at α = β = 0 (smallest positive critical qbar), inf if none."""
-        lam = np.linalg.eigvals(self.K[0, 0])
+        lam = np.linalg.eigvals(self.K_pairs[0])  # K_00: the pair (0, 0)
         real = lam[(np.abs(lam.imag) <= 1e-9 * max(1.0, np.abs(lam).max())) & (lam.real > 0)].real
         return float(1.0 / (2.0 * real.max())) if real.size else math.inf
 
     # ------------------------------------------------------------------ graph
+    def _forms(self) -> dict:
+        """The constant blocks of the graph, contracted once (numpy) to what the coefficients need.
+
+        With ``s`` the unit free stream (6), ``c = (1, δ)`` and ``G_d`` (n, 6) the rigid circulations of the
+        base and of each control, ``Γ/V = Σ_d c_d G_d s + Σ_j s_j AB_j ξ`` enters the coefficients only
+        through six force and moment functionals ``Λ_l`` (per unit ``s_l``: rows of ``J6``, and ``r_mid x``
+        them) and the strip sums: bilinear in ``s``, they are summed over the 21 pairs ``j <= j'`` of
+        ``ss = s_j s_j'`` (:func:`_pair_sums`). So the graph holds (21, 6 N) force blocks and (6 n_strips, N)
+        strip blocks instead of the (6 n, N) circulation modes and the (3, N, n) force modes, and the 21
+        stiffness pairs instead of the 36 blocks ``K_jj'``. On the transport (588 panels, 60 modes per side):
+        0.09 M instead of 0.64 M constants, and 0.30 M instead of 0.52 M for the stiffness; the ROM cases
+        load and trim in 0.19-0.22 s instead of 0.29-0.34 s (session 11; CasADi takes about 90 ns per
+        constant it is handed).
+        """
+        if self._graph_forms is not None:
+            return self._graph_forms
+        lin, lat = self.linear, self.linear.lattice
+        n, N = lat.n_panels, self.n_modes
+        J6, rm = lin.J6, lin.r_mid  # (n, 3, 6), (n, 3)
+        Lam = np.empty((6, n, 6))  # force and moment functionals of Γ/V per unit s_l: (a, i, l)
+        Lam[:3] = J6.transpose(1, 0, 2)
+        for a, (b, c) in enumerate(((1, 2), (2, 0), (0, 1))):  # (r x f)_a = r_b f_c - r_c f_b
+            Lam[3 + a] = rm[:, b, None] * J6[:, c] - rm[:, c, None] * J6[:, b]
+        G = np.stack([lin.G0, *[lin.Gk[d] for d in range(len(self.control_names))]])  # (1 + n_c, n, 6)
+        strips = np.zeros((lat.n_strips, n))
+        strips[lat.strip_index, np.arange(n)] = 1.0
+        R = self._R  # modal loads per unit s_l of Γ/V: (l, N, i)
+        forms = {
+            # Σ_d c_d Σ_lm s_l s_m (Λ_l G_d)[:, m] -> (21, (1 + n_c) 6), column d 6 + a
+            "force0": _pair_sums(np.tensordot(Lam, G, axes=(1, 1)).transpose(1, 3, 2, 0)).reshape(21, -1),
+            # Σ_lj s_l s_j Λ_l AB_j ξ -> (21, 6 N), column a N + m
+            "force_modes": _pair_sums(np.tensordot(Lam, self.AB, axes=(1, 1)).transpose(1, 2, 0, 3)).reshape(21, -1),
+            "strips0": np.matmul(strips, G),  # (1 + n_c, n_s, 6)
+            "strip_modes": np.matmul(strips, self.AB).transpose(1, 0, 2).reshape(-1, N),  # (6 n_s, N), row 6 s + j
+            # ρV² Σ_c Q_c ((J6_c s) ∘ g0) = ρV² Σ_d c_d Σ_lm s_l s_m (R_l G_d)[:, m] -> (21, (1 + n_c) N)
+            "rhs": _pair_sums(np.tensordot(R, G, axes=(2, 1)).transpose(0, 3, 2, 1)).reshape(21, -1),
+            "K": self.K_pairs.reshape(21, N * N),  # (21, N²), row-major (N, N) blocks
+        }
+        self._graph_forms = forms
+        return forms
+
     def _graph(self, state, controls, V, elastic=True, relief=False):
         """Coefficients ``C`` (6) and point displacements ``u`` for MX inputs.
 
         ``elastic=False``: the rigid linear model (ξ = 0). ``relief=True``: the wing's inertia at the load
         factor ``n = L / W`` loads the structure too (the unrestrained, free-flying aircraft).
         """
-        lin = self.linear
+        forms = self._forms()
         alpha, beta, p, q, r = (state[i] for i in range(5))
         v_g = ca.mtimes(ca.DM(C_G2B), -frames.velocity_body(1.0, alpha, beta))
         w_g = ca.mtimes(ca.DM(C_G2B), ca.vertcat(p, q, r)) / V
         s = ca.vertcat(v_g, w_g)
-        g0 = ca.mtimes(ca.DM(lin.G0), s)
-        for k in range(len(self.control_names)):
-            g0 += controls[k] * ca.mtimes(ca.DM(lin.Gk[k]), s)
+        j, k = np.triu_indices(6)
+        ss = ca.vertcat(*[s[a] * s[b] for a, b in zip(j, k)])  # s_j s_j', j <= j' (21)
+        n_c = len(self.control_names)
+        c = ca.vertcat(1, controls) if n_c else ca.DM.ones(1)
         N = self.n_modes
-        ABcat = ca.DM(self.AB.transpose(1, 0, 2).reshape(-1, N))  # (6 n, N), row 6 i + j
-        W = [ca.mtimes(ca.DM(lin.J6[:, c, :]), s) for c in range(3)]  # (n,) each
+        force0 = ca.mtimes(ca.reshape(ca.mtimes(ca.DM(forms["force0"].T), ss), 6, n_c + 1), c)  # (6,)
+        strips0 = ca.mtimes(ca.DM(forms["strips0"][0]), s)
+        for d in range(n_c):
+            strips0 += controls[d] * ca.mtimes(ca.DM(forms["strips0"][d + 1]), s)
+        force_modes = ca.reshape(ca.mtimes(ca.DM(forms["force_modes"].T), ss), N, 6).T  # (6, N)
+        strip_modes = ca.DM(forms["strip_modes"])
 
-        def gamma(xi):
-            return g0 + ca.mtimes(ca.reshape(ca.mtimes(ABcat, xi), 6, -1).T, s)
+        def coefficients(xi):
+            forces = force0 + ca.mtimes(force_modes, xi)
+            strip_gamma = strips0 + ca.mtimes(ca.reshape(ca.mtimes(strip_modes, xi), 6, -1).T, s)
+            return self._coefficients(forces, strip_gamma, alpha, beta)
 
         if not elastic:
             xi = ca.DM.zeros(N)
         else:
             rho_V2 = self.rho * V**2
-            rhs = rho_V2 * sum(ca.mtimes(ca.DM(self.Q[c]), W[c] * g0) for c in range(3))
-            Kflat = ca.DM(self.K.reshape(36, N * N))
-            ss = ca.vec(ca.mtimes(s, s.T))  # s_j s_j' (symmetric, so the vec order does not matter)
-            Kmat = ca.reshape(ca.mtimes(Kflat.T, ss), N, N).T  # row-major (N, N) blocks of K
+            rhs = rho_V2 * ca.mtimes(ca.reshape(ca.mtimes(ca.DM(forms["rhs"].T), ss), N, n_c + 1), c)
+            Kmat = ca.reshape(ca.mtimes(ca.DM(forms["K"].T), ss), N, N).T  # Σ_jj' s_j s_j' K_jj'
             system = ca.DM.eye(N) - rho_V2 * Kmat
             if relief:
                 if self.xi_1g is None or self.mass_total <= 0:
@@ -205,7 +274,7 @@ class ReducedOrderAeroelastic(AeroModelBase):
                                      key="structure.mass_per_length_root")
                 # ξ += n ξ_1g with n = L / (m g) = qbar S CL(ξ) / (m g): affine in ξ
                 xi_s = ca.MX.sym("xi", N)
-                CL_xi = self._coefficients(gamma(xi_s), W, alpha, beta)[0]
+                CL_xi = coefficients(xi_s)[0]
                 dCL = ca.jacobian(CL_xi, xi_s)
                 CL0 = ca.substitute(CL_xi, xi_s, ca.DM.zeros(N))
                 n_per_CL = 0.5 * self.rho * V**2 * self.linear.reference.S / (self.mass_total * 9.80665)
@@ -213,26 +282,19 @@ class ReducedOrderAeroelastic(AeroModelBase):
                 system = system - ca.mtimes(b, dCL)
                 rhs = rhs + b * CL0
             xi = ca.solve(system, rhs)
-        C = self._coefficients(gamma(xi), W, alpha, beta)
+        C = coefficients(xi)
         CD0_body, Cm0_body, Cma_body = self.body_terms
         C = C + ca.vertcat(0, CD0_body, 0, 0, Cm0_body + Cma_body * alpha, 0)
         return C, ca.mtimes(ca.DM(self.Phi), xi)
 
-    def _coefficients(self, g, W, alpha, beta):
-        """(CL, CD, CY, Cl, Cm, Cn) of the lattice from Γ/V (no body terms)."""
+    def _coefficients(self, forces, strip_gamma, alpha, beta):
+        """(CL, CD, CY, Cl, Cm, Cn) of the lattice (no body terms) from the force and moment sums
+        ``Σ_i (Γ_i/V) (J6_i s)`` and ``Σ_i r_mid,i x …`` (6,) and the strip sums of ``Γ/V`` (n_strips,)."""
         lin, ref, lat = self.linear, self.linear.reference, self.linear.lattice
-        f = [g * W[c] for c in range(3)]
-        CF_g = ca.vertcat(*[2.0 / ref.S * ca.sum1(fc) for fc in f])
-        rm = lin.r_mid
-        Mx = ca.dot(ca.DM(rm[:, 1]), f[2]) - ca.dot(ca.DM(rm[:, 2]), f[1])
-        My = ca.dot(ca.DM(rm[:, 2]), f[0]) - ca.dot(ca.DM(rm[:, 0]), f[2])
-        Mz = ca.dot(ca.DM(rm[:, 0]), f[1]) - ca.dot(ca.DM(rm[:, 1]), f[0])
-        CM_g = 2.0 / ref.S * ca.vertcat(Mx, My, Mz)
-        Sstrip = np.zeros((lat.n_strips, lat.n_panels))
-        Sstrip[lat.strip_index, np.arange(lat.n_panels)] = 1.0
-        gs = ca.mtimes(ca.DM(Sstrip), g)
-        CDi = ca.mtimes(gs.T, ca.mtimes(ca.DM(lin.system.M_trefftz), gs)) / ref.S
-        cl = 2.0 * gs / ca.DM(lat.strip_chord)
+        CF_g = 2.0 / ref.S * forces[0:3]
+        CM_g = 2.0 / ref.S * forces[3:6]
+        CDi = ca.mtimes(strip_gamma.T, ca.mtimes(ca.DM(lin.system.M_trefftz), strip_gamma)) / ref.S
+        cl = 2.0 * strip_gamma / ca.DM(lat.strip_chord)
         CD0 = ca.sum1(ca.DM(lin.strip_area_S * lat.strip_cd0) + ca.DM(lin.strip_area_S * lat.strip_cd2) * cl**2)
         CL, _, CY = frames.body_force_to_wind_coefficients(ca.mtimes(ca.DM(C_G2B), CF_g), alpha, beta)
         CM_b = ca.mtimes(ca.DM(C_G2B), CM_g)

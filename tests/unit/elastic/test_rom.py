@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from trimopt.case import make_aero_model
-from trimopt.elastic.rom import flexibility_basis, strip_theory_wing
+from trimopt.elastic.rom import _pair_products, _pair_sums, flexibility_basis, strip_theory_wing
 from trimopt.errors import ModelError
 from trimopt.io.model_file import load_aircraft
 from trimopt.structure.beam import BeamModel, BeamSpec
@@ -55,6 +55,23 @@ def test_flexibility_basis_caps_only_its_default_count():
     with pytest.raises(ModelError) as err:
         flexibility_basis(C, sides, n_modes=10)
     assert err.value.key == "model.n_modes"
+
+
+def test_pair_forms_equal_the_full_bilinear_forms():
+    """The ROM's graph sums its bilinear forms in ``s`` over the 21 pairs ``j <= l``: ``Σ_p ss_p X_p`` equals
+    ``Σ_jl s_j s_l X_jl`` to round-off, for the pair sums of any (6, 6, ...) array and for the modal stiffness
+    pairs ``K_jl = R_l AB_j`` (one product a pair)."""
+    rng = np.random.default_rng(7)
+    s = rng.normal(size=6)
+    j, k = np.triu_indices(6)
+    ss = s[j] * s[k]
+    X = rng.normal(size=(6, 6, 4, 3))
+    np.testing.assert_allclose(np.tensordot(ss, _pair_sums(X), axes=1), np.einsum("j,l,jlab->ab", s, s, X),
+                               rtol=1e-13, atol=1e-13)
+    R, AB = rng.normal(size=(6, 5, 8)), rng.normal(size=(6, 8, 5))
+    K = np.einsum("lNi,jiM->jlNM", R, AB)
+    np.testing.assert_allclose(_pair_products(R, AB), _pair_sums(K), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(_pair_products(R, AB)[0], R[0] @ AB[0], rtol=1e-13)  # pair (0, 0) is K_00
 
 
 @pytest.fixture(scope="module")

@@ -126,11 +126,10 @@ class ElasticVLM(AeroModelBase):
         On the transport 2x2 trim the first solve then starts at a residual of 0.11 m instead of 19 m: 7
         instead of 9 coupling iterations after 7 stand-in iterations (about 30 ms with the stand-in's
         influence build), and its IQN-ILS secant pairs, taken near the equilibrium, shorten the later solves
-        too (26 instead of 31 coupling iterations in all; 26 instead of 28 in the 6-DoF trim, 31 instead of
-        35 at Mach 0.8, 31 instead of 39 at 9 km; session 10, with criterion C's residual form). With
-        Aitken's relaxation the start helps the first solve (11 instead of 12) but the factor it hands on
-        does not suit the next ones (53 instead of 47 in all, 48 instead of 41 in the 6-DoF trim), so that
-        update starts undeformed.
+        too (26 instead of 31 coupling iterations in all; 24 instead of 29 in the 6-DoF trim, 31 instead of
+        35 at Mach 0.8, 31 instead of 39 at 9 km; session 11). With Aitken's relaxation the start helps the
+        first solve (10 instead of 12) but the factor it hands on does not suit the next ones (51 instead of
+        47 in all, 43 instead of 41 in the 6-DoF trim), so that update starts undeformed.
 
         A case of one FSI solve (a fixed-state analysis, say) pays the stand-in without the later gains: at
         low dynamic pressure or with a stiff wing, where the loop needs few iterations anyway, about 10 ms

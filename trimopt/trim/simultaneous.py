@@ -40,12 +40,13 @@ keeps the undeformed geometry in its influence matrix: the wake and the wing–t
 with the wing (on the transport its pitching moment is off by 0.015 at the elastic equilibrium, of which
 the moved force points explain 0.0004), so the real loop still converges the rest.
 
-Measured (single thread, the transport, same tolerances as the nested trim, load + run): the 2x2 cruise
-trim takes 9 aerodynamic solves after 7 linear-predictor iterations (12 without the predictor: 2 for ``B``,
-10 in the phase) against 35 nested, 0.25 against 0.79 s; a 10-input steady turn 14 against 123 (0.67
-against 4.7 s), a sideslip 12 against 78, a pull-up 9 against 35; the case with an external aerodynamics
-program 14 runs against 50. On a wing soft enough to need 118 coupling iterations nested, the
-simultaneous trim takes 26.
+Measured (single thread, the transport, same tolerances as the nested trim, load + run, best of 3,
+session 11): the 2x2 cruise trim takes 9 aerodynamic solves after 7 linear-predictor iterations (12 without
+the predictor: 2 for ``B``, 10 in the phase) against 26 nested, 0.20 against 0.46 s; a 10-input steady turn
+14 against 108 (0.60 against 3.9 s), a sideslip 12 against 66 (0.52 against 2.3 s), a pull-up 9 against 26;
+the case with an external aerodynamics program 14 runs against 54 (12 against 54 runs of its structure
+program). On a wing soft enough to need 92 coupling iterations nested, the simultaneous trim takes 25. Both
+reach the same trim: α to 2e-10 rad or better.
 """
 
 from __future__ import annotations

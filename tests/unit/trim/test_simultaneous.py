@@ -36,7 +36,7 @@ def test_equations_with_the_models_own_coefficients_are_the_model():
 def test_simultaneous_trim_reaches_the_nested_equilibrium_with_one_fsi_solve():
     """Reference: the paper's nested trim of the transport (2x2, partitioned FSI). The simultaneous trim
     gives alpha and eta to 1e-9 rad (the problem's tolerance: Q <= 1e-9) with less than half the coupling
-    iterations (measured: 9 against 35, after 7 iterations of the linear predictor). Its last coupling
+    iterations (measured: 9 against 26, after 7 iterations of the linear predictor; session 11). Its last coupling
     iteration is the FSI equilibrium (the structure returned its start to tol_displacement): it is the one
     FSI solve, and no further aerodynamic solve confirms it."""
     nested = load_case(ELASTIC).run()
@@ -171,8 +171,9 @@ def test_simultaneous_steady_turn_equals_the_nested_one():
 @pytest.mark.slow
 def test_simultaneous_trims_a_flexible_wing_in_a_fraction_of_the_nested_cost():
     """A wing 50x softer in bending and 12x in torsion at sea level (Mach 0.85), near its divergence: the
-    nested trim needs 118 coupling iterations (its first FSI solve 33 of the 40 allowed; whether it makes it
-    in 40 depends on round-off, so that is not what is tested), the simultaneous trim 26. Both reach the same
+    nested trim needs 92 coupling iterations (its first FSI solve 21 of the 40 allowed; session 11: 118 and 33
+    before; whether it makes it in 40 depends on round-off, so that is not what is tested), the simultaneous
+    trim 25. Both reach the same
     alpha and eta (to 1e-8 rad) with Q <= 1e-9; the simultaneous one with less than half the iterations."""
     over = {"condition.altitude": 0.0, "aircraft.structure.EI_flap_root": 2e9, "aircraft.structure.GJ_ratio": 0.05}
     nested = load_case(ELASTIC, overrides=over).run()

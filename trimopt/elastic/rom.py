@@ -34,20 +34,30 @@ from trimopt.errors import ModelError
 from trimopt.fsi.coupling import MIRROR
 
 
+def corner_modes(coupling, Phi):
+    """``H Φ`` (12 n, N): the panel-corner displacements (panel, corner, xyz) of the point displacement modes
+    ``Φ`` (n_u, N), ``u`` stacked (side, point, xyz), through the coupling's spline operators (mirrored for the
+    port side). Only the elastic surface's panels move, each with its own side's points: block by block, not
+    as the (12 n, n_u) matrix ``H`` (on the transport 3 instead of 24 ms)."""
+    lat = coupling.vlm.lattice
+    m = coupling.n_points
+    out = np.zeros((lat.n_panels, 12, Phi.shape[1]))
+    for i, s in enumerate(coupling.sides):
+        panels = coupling.panels[s]
+        Hs = coupling.displacement_ops[s].matrix()  # (3 * 4 na, 3 m), rows (panel, corner, xyz)
+        if s == -1:
+            Hs = np.tile(MIRROR, 4 * panels.size)[:, None] * Hs * np.tile(MIRROR, m)[None, :]
+        out[panels] = (Hs @ Phi[i * 3 * m:(i + 1) * 3 * m]).reshape(panels.size, 12, -1)
+    return out.reshape(12 * lat.n_panels, -1)
+
+
 def coupling_matrices(coupling):
-    """Dense maps of an :class:`ElasticCoupling`: ``H`` (12 n, n_u) corners ← points and
-    ``R`` (n_u, 3 n) points ← panel forces (flexibility included), ``u`` stacked (side, point, xyz)."""
+    """Dense maps of an :class:`ElasticCoupling`: ``R`` (n_u, 3 n) points ← panel forces (flexibility
+    included) and the point flexibility ``C`` (3 m, 3 m) of one side, ``u`` stacked (side, point, xyz) (the
+    corners ← points map: :func:`corner_modes`)."""
     lat = coupling.vlm.lattice
     sides, m = coupling.sides, coupling.n_points
     n_u = len(sides) * m * 3
-    H = np.zeros((lat.n_panels, 12, n_u))
-    for i, s in enumerate(sides):  # the spline operators as matrices, mirrored for the port side
-        panels = coupling.panels[s]
-        Hs = coupling.displacement_ops[s].matrix()  # (3 * 4 na, 3 m)
-        if s == -1:
-            Hs = np.tile(MIRROR, 4 * panels.size)[:, None] * Hs * np.tile(MIRROR, m)[None, :]
-        H[panels, :, i * 3 * m:(i + 1) * 3 * m] = Hs.reshape(panels.size, 12, 3 * m)
-    H = H.reshape(12 * lat.n_panels, n_u)
     C = coupling.beam.flexibility_matrix_points()
     R = np.zeros((n_u, 3 * lat.n_panels))
     mir_pts = np.tile(MIRROR, m)
@@ -59,7 +69,7 @@ def coupling_matrices(coupling):
         if s == -1:
             block = mir_pts[:, None] * block * np.tile(MIRROR, panels.size)[None, :]
         R[i * 3 * m:(i + 1) * 3 * m, cols] = block
-    return H, R, C
+    return R, C
 
 
 #: Flexibility modes per side the reduced-order model keeps when it serves as the Newton trim's Jacobian
@@ -150,10 +160,10 @@ class ReducedOrderAeroelastic(AeroModelBase):
         self.rho = linear.rho
         self.body_terms = tuple(float(b) for b in body_terms)
         self.name = name
-        H, R, C = coupling_matrices(coupling)
+        R, C = coupling_matrices(coupling)
         self.Phi = flexibility_basis(C, coupling.sides, n_modes, max_modes)
         self.n_modes = self.Phi.shape[1]
-        Mn = linear.D @ (H @ self.Phi)  # (3n, N): normal change per mode
+        Mn = linear.D @ corner_modes(coupling, self.Phi)  # (3n, N): normal change per mode
         n = linear.lattice.n_panels
         Mn = Mn.reshape(n, 3, -1)
         E0, J6 = linear.E0, linear.J6

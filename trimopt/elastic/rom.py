@@ -78,8 +78,8 @@ def coupling_matrices(coupling):
 #: aerodynamics differ from the lattice's by far more than the modes left out: on the 6-DoF elastic transport
 #: its Jacobian at the start differs from the full basis (120 modes per side) by 4.6e-6 of its largest entry
 #: with 30 modes, 1.1e-6 with 60, 1.1e-4 with 20, 2e-3 with 8, and the trim takes the same 6 FSI solves and
-#: 26 coupling iterations with 4 to 120 modes. Built with its first Jacobian in 0.13 s instead of 0.73 s
-#: (session 11).
+#: 26 coupling iterations with 4 to 120 modes. Built with its first Jacobian in 0.09 s instead of 0.73 s
+#: (session 11, with the contracted graph of :meth:`ReducedOrderAeroelastic._forms`).
 SURROGATE_MODES = 30
 
 
@@ -212,9 +212,9 @@ class ReducedOrderAeroelastic(AeroModelBase):
         ``ss = s_j s_j'`` (:func:`_pair_sums`). So the graph holds (21, 6 N) force blocks and (6 n_strips, N)
         strip blocks instead of the (6 n, N) circulation modes and the (3, N, n) force modes, and the 21
         stiffness pairs instead of the 36 blocks ``K_jj'``. On the transport (588 panels, 60 modes per side):
-        0.09 M instead of 0.64 M constants, and 0.30 M instead of 0.52 M for the stiffness; the ROM cases
-        load and trim in 0.19-0.22 s instead of 0.29-0.34 s (session 11; CasADi takes about 90 ns per
-        constant it is handed).
+        0.09 M instead of 0.64 M constants, and 0.30 M instead of 0.52 M for the stiffness; with
+        :func:`corner_modes` the ROM cases load and trim in 0.18-0.21 s instead of 0.29-0.34 s (session 11;
+        CasADi takes about 90 ns per constant it is handed).
         """
         if self._graph_forms is not None:
             return self._graph_forms

@@ -120,3 +120,19 @@ def test_the_jacobian_surrogate_keeps_at_most_surrogate_modes_unless_n_modes_is_
     full = jacobians[120]
     assert np.abs(jacobians[None] - full).max() <= 1e-4 * np.abs(full).max()
     assert np.abs(jacobians[None] - full).max() > 0.0  # truncated: not the full basis
+
+
+def test_rom_and_partitioned_agree_off_symmetric_flight_with_every_control():
+    """Reference: the partitioned loop on the same linear aerodynamics (``partitioned_linear``, full basis). At a
+    sideslipping, rolling, pitching and yawing state with all four controls deflected, the ROM's six coefficients
+    equal the loop's to 1e-7 (measured 2e-9, the loop's coupling tolerance): the lateral and control terms of the
+    graph's contracted forms, which symmetric cruise does not see (a sign error in the elastic Cl and Cn terms
+    moves them by 5e-3)."""
+    path = MODELS / "cases" / "transport_sideslip_elastic_rom.toml"
+    rom = load_case(path, overrides=FULL).model.aero
+    loop = load_case(path, overrides={**FULL, "model.route": "partitioned_linear"}).model.aero
+    state, controls, V = np.array([0.04, 0.05, 0.1, 0.03, -0.08]), np.array([0.03, 0.05, -0.04, 0.02]), 240.0
+    C_rom = np.asarray(rom.function()(state, controls, V, 0.85)).ravel()
+    C_loop = np.asarray(loop.function()(state, controls, V, 0.85)).ravel()
+    assert np.all(np.abs(C_rom[[2, 3, 5]]) > 1e-3)  # the lateral coefficients are not zero here
+    np.testing.assert_allclose(C_rom, C_loop, rtol=0, atol=1e-7)

@@ -138,9 +138,9 @@ def coupling_data(aero: AeroModelBase, before: dict | None = None) -> dict:
     return out
 
 
-#: Flexibility modes per side of the reduced-order model as the Newton trim's Jacobian surrogate when
-#: ``model.n_modes`` is not given (an elastic route has loaded the module already).
-SURROGATE_MODES = "trimopt.elastic.rom:SURROGATE_MODES"
+#: The cap of flexibility modes per side of the reduced-order model as the Newton trim's Jacobian surrogate when
+#: ``model.n_modes`` is not given, by its deferred name (an elastic route has loaded the module already).
+SURROGATE_MODE_CAP = "trimopt.elastic.rom:SURROGATE_MODES"
 #: Environment variable that refuses cases running external programs (``trimopt … --no-external``
 #: sets it, so that sweep worker processes inherit it).
 NO_EXTERNAL_ENV = "TRIMOPT_NO_EXTERNAL"
@@ -256,7 +256,7 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
 
         def surrogate() -> TrimProblem:  # the reduced-order model (0.1 s on the transport), on first use
             rom = make_aero_model(aircraft, mach=condition.mach, rho=condition.rho, route="rom",
-                                  n_modes=model_t.get("n_modes"), max_modes=resolve(SURROGATE_MODES))
+                                  n_modes=model_t.get("n_modes"), max_modes=resolve(SURROGATE_MODE_CAP))
             return TrimProblem(
                 FlightModel(aircraft, rom, dof=dof, engines_out=engines_out), condition, inputs, targets,
                 fixed=fixed, initial=initial, bounds=trim_tables["bounds"], source=str(path))

@@ -38,7 +38,7 @@ def corner_modes(coupling, Phi):
     """``H Φ`` (12 n, N): the panel-corner displacements (panel, corner, xyz) of the point displacement modes
     ``Φ`` (n_u, N), ``u`` stacked (side, point, xyz), through the coupling's spline operators (mirrored for the
     port side). Only the elastic surface's panels move, each with its own side's points: block by block, not
-    as the (12 n, n_u) matrix ``H`` (on the transport 3 instead of 24 ms)."""
+    as the (12 n, n_u) matrix ``H`` (on the transport with all 120 modes per side: 16 instead of 46 ms)."""
     lat = coupling.vlm.lattice
     m = coupling.n_points
     out = np.zeros((lat.n_panels, 12, Phi.shape[1]))
@@ -78,8 +78,9 @@ def coupling_matrices(coupling):
 #: aerodynamics differ from the lattice's by far more than the modes left out: on the 6-DoF elastic transport
 #: its Jacobian at the start differs from the full basis (120 modes per side) by 4.6e-6 of its largest entry
 #: with 30 modes, 1.1e-6 with 60, 1.1e-4 with 20, 2e-3 with 8, and the trim takes the same 6 FSI solves and
-#: 26 coupling iterations with 4 to 120 modes. Built with its first Jacobian in 0.09 s instead of 0.73 s
-#: (session 11, with the contracted graph of :meth:`ReducedOrderAeroelastic._forms`).
+#: 26 coupling iterations with 4 to 120 modes. Built with its first Jacobian in 0.09 s instead of 0.37 s with all
+#: 120 modes (the contracted graph of :meth:`ReducedOrderAeroelastic._forms`; 0.73 s with the former graph;
+#: session 11).
 SURROGATE_MODES = 30
 
 
@@ -94,6 +95,8 @@ def flexibility_basis(C, sides, n_modes=None, max_modes=None):
     w, U = np.linalg.eigh(0.5 * (C + C.T))
     order = np.argsort(w)[::-1]
     rank = int(np.count_nonzero(w > 1e-12 * max(float(w.max()), 0.0))) if w.size else 0
+    if max_modes is not None and (int(max_modes) != max_modes or max_modes < 1):
+        raise ValueError(f"max_modes must be a positive integer, got {max_modes!r}")
     if n_modes is None:
         k = max(rank, 1) if max_modes is None else max(min(rank, int(max_modes)), 1)
     else:
@@ -208,8 +211,9 @@ class ReducedOrderAeroelastic(AeroModelBase):
         With ``s`` the unit free stream (6), ``c = (1, δ)`` and ``G_d`` (n, 6) the rigid circulations of the
         base and of each control, ``Γ/V = Σ_d c_d G_d s + Σ_j s_j AB_j ξ`` enters the coefficients only
         through six force and moment functionals ``Λ_l`` (per unit ``s_l``: rows of ``J6``, and ``r_mid x``
-        them) and the strip sums: bilinear in ``s``, they are summed over the 21 pairs ``j <= j'`` of
-        ``ss = s_j s_j'`` (:func:`_pair_sums`). So the graph holds (21, 6 N) force blocks and (6 n_strips, N)
+        them), bilinear in ``s`` and so summed over the 21 pairs ``j <= j'`` of ``ss = s_j s_j'``
+        (:func:`_pair_sums`), and through the strip sums of ``Γ/V`` (linear in ``s``: contracted with it in the
+        graph). So the graph holds (21, 6 N) force blocks and (6 n_strips, N)
         strip blocks instead of the (6 n, N) circulation modes and the (3, N, n) force modes, and the 21
         stiffness pairs instead of the 36 blocks ``K_jj'``. On the transport (588 panels, 60 modes per side):
         0.09 M instead of 0.64 M constants, and 0.30 M instead of 0.52 M for the stiffness; with

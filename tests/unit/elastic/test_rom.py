@@ -55,6 +55,9 @@ def test_flexibility_basis_caps_only_its_default_count():
     with pytest.raises(ModelError) as err:
         flexibility_basis(C, sides, n_modes=10)
     assert err.value.key == "model.n_modes"
+    for cap in (0, -3, 2.7):
+        with pytest.raises(ValueError, match="max_modes"):
+            flexibility_basis(C, sides, max_modes=cap)
 
 
 def test_pair_forms_equal_the_full_bilinear_forms():
@@ -100,3 +103,19 @@ def test_lift_ratio_grows_towards_divergence(straight_rom):
         V = math.sqrt(2 * frac * q_D / 1.225)
         ratios.append(float(ela(st, ca.DM(0, 1), V, 0)[0]) / float(rig(st, ca.DM(0, 1), V, 0)[0]))
     assert all(b > a for a, b in zip(ratios, ratios[1:])) and ratios[0] > 1.0 and ratios[-1] > 5.0
+
+
+def test_rom_without_controls_is_odd_in_alpha_with_an_elastic_lift_ratio(straight_rom):
+    """A model without controls (the graph's n_c = 0 branch), at half its divergence pressure: the restrained lift
+    is odd in α (to 1e-12 relative), above the rigid one (an unswept wing's bending-torsion washes in), and the
+    elastic/rigid ratio is the same at α = 0.01 and 0.02 to 1e-3 (a linear structure; measured 1.2710 and 1.2709,
+    apart by 7e-5: the forces are quadratic in the unit free stream)."""
+    f, rig = straight_rom.function(), straight_rom.variant("rigid").function()
+    V = 0.5 * math.sqrt(2 * straight_rom.divergence_qbar() / 1.225)
+
+    def CL(fn, a):
+        return float(fn([a, 0, 0, 0, 0], ca.DM(0, 1), V, 0)[0])
+
+    assert CL(f, -0.02) == pytest.approx(-CL(f, 0.02), rel=1e-12)
+    ratios = [CL(f, a) / CL(rig, a) for a in (0.01, 0.02)]
+    assert ratios[0] > 1.1 and ratios[1] == pytest.approx(ratios[0], rel=1e-3)

@@ -9,7 +9,8 @@ and sweep worker processes. trimopt keeps their product at the CPUs actually ava
   single-threaded while the pool works (:func:`single_threaded_blas`) and in the VLM's own linear algebra
   (:func:`blas_beside_the_pool`), unless ``TRIMOPT_NUM_THREADS=1``;
 * a sweep worker process gets ``CPUs / workers`` threads for both (:func:`limit_threads`);
-* ``trimopt --threads N`` sets the same limits for one command.
+* ``trimopt --threads N`` sets the same limits for one command, and the command's BLAS libraries start their
+  own thread pools at its thread count (:func:`pools_sized`).
 """
 
 from __future__ import annotations
@@ -47,6 +48,31 @@ def idle_cpus() -> int:
             load = 0.0
         _IDLE.append(max(1, min(cpus, int(round(cpus - load)))))
     return _IDLE[0]
+
+
+#: The environment variables by which BLAS (OpenBLAS, MKL) and OpenMP libraries size their thread pools when
+#: they are loaded.
+POOL_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def pools_sized(n: int):
+    """Libraries loaded inside the block start their BLAS and OpenMP thread pools with ``n`` threads, where the
+    environment does not say otherwise (:data:`POOL_VARIABLES`); the environment is restored after the block,
+    so that programs this process starts see the caller's.
+
+    OpenBLAS starts its pool, with one thread per CPU, when it is loaded (NumPy and SciPy each load their own),
+    and :func:`limit_threads` only limits it afterwards: with one CPU of two busy, starting the two pools of two
+    threads made the ``trimopt trim`` command of the elastic transport 1.07x slower than with the pools started
+    at one thread (0.884 against 0.827 s, medians of 5; session 11).
+    """
+    added = [k for k in POOL_VARIABLES if k not in os.environ]
+    os.environ.update({k: str(max(1, int(n))) for k in added})
+    try:
+        yield
+    finally:
+        for k in added:
+            os.environ.pop(k, None)
 
 
 def requested_threads() -> int | None:
@@ -98,5 +124,6 @@ def limit_threads(n: int) -> None:
     _PROCESS_LIMIT[:] = [threadpool_limits(limits=n, user_api="blas")]
 
 
-__all__ = ["MAX_VLM_THREADS", "available_cpus", "blas_beside_the_pool", "idle_cpus", "limit_threads", "requested_threads",
+__all__ = ["MAX_VLM_THREADS", "POOL_VARIABLES", "available_cpus", "blas_beside_the_pool", "idle_cpus", "limit_threads",
+           "pools_sized", "requested_threads",
            "single_threaded_blas", "vlm_threads"]

@@ -105,3 +105,39 @@ def test_environment_thread_limit_holds_for_commands(monkeypatch, root):
         for limit in threads._PROCESS_LIMIT:
             limit.restore_original_limits()
         threads._PROCESS_LIMIT.clear()
+
+
+def test_pools_sized_sets_only_what_the_environment_leaves_and_restores_it(monkeypatch):
+    """Inside the block the unset pool variables hold the thread count; a variable the caller set keeps its value;
+    after the block the environment is the caller's again (also when the block raises)."""
+    for k in threads.POOL_VARIABLES:
+        monkeypatch.delenv(k, raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")
+    try:
+        with threads.pools_sized(2):
+            assert os.environ["OPENBLAS_NUM_THREADS"] == "2" and os.environ["OMP_NUM_THREADS"] == "2"
+            assert os.environ["MKL_NUM_THREADS"] == "3"
+            raise KeyError("inside")
+    except KeyError:
+        pass
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and "OMP_NUM_THREADS" not in os.environ
+    assert os.environ["MKL_NUM_THREADS"] == "3"
+
+
+def test_the_command_starts_its_blas_pools_at_its_thread_count(root):
+    """Reference: OpenBLAS starts one thread per CPU when it is loaded unless told otherwise. In a fresh process
+    with no thread variable but ``TRIMOPT_NUM_THREADS=1``, importing the command line leaves every BLAS library
+    (NumPy's and SciPy's) with one thread, and no pool variable in the environment (child programs see the
+    caller's)."""
+    import json
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in threads.POOL_VARIABLES}
+    env["TRIMOPT_NUM_THREADS"] = "1"
+    code = ("import json, os, trimopt.cli, threadpoolctl; "
+            "print(json.dumps([[d['num_threads'] for d in threadpoolctl.threadpool_info() if d['user_api'] == 'blas'], "
+            "[k for k in trimopt.threads.POOL_VARIABLES if k in os.environ]]))")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=root, check=True)
+    counts, left = json.loads(out.stdout.strip().splitlines()[-1])
+    assert len(counts) >= 2 and all(c == 1 for c in counts) and left == []

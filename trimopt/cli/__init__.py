@@ -14,10 +14,14 @@ from __future__ import annotations
 import argparse
 
 import trimopt
-from trimopt.cli.arguments import EPILOG, positive_int
-from trimopt.cli.commands import add_commands
-from trimopt.cli.common import dispatch
-from trimopt.threads import idle_cpus, limit_threads, requested_threads
+from trimopt.threads import idle_cpus, limit_threads, pools_sized, requested_threads
+
+# NumPy and SciPy load their BLAS here (through the arguments' flight conditions): its thread pools start at the
+# threads this command will use (--threads, parsed later, can still raise them), not at one per CPU
+with pools_sized(requested_threads() or idle_cpus()):
+    from trimopt.cli.arguments import EPILOG, positive_int
+    from trimopt.cli.commands import add_commands
+    from trimopt.cli.common import dispatch
 
 
 def build_parser() -> argparse.ArgumentParser:

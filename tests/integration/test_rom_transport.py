@@ -136,3 +136,20 @@ def test_rom_and_partitioned_agree_off_symmetric_flight_with_every_control():
     C_loop = np.asarray(loop.function()(state, controls, V, 0.85)).ravel()
     assert np.all(np.abs(C_rom[[2, 3, 5]]) > 1e-3)  # the lateral coefficients are not zero here
     np.testing.assert_allclose(C_rom, C_loop, rtol=0, atol=1e-7)
+
+
+def test_the_mirror_symmetric_rom_keeps_two_stiffness_blocks_of_four(rom_case):
+    """The transport's ROM works in symmetric and antisymmetric modes (both wing halves elastic, the lattice
+    mirror-symmetric): each pair ``s_j s_l`` of its modal stiffness couples modes of one parity when the pair keeps
+    its sign in the mirror and of opposite parities when it changes it. Reference: the dense pairs of the same
+    basis (``_pair_products``): the kept blocks equal them to round-off and the dropped ones are below 1e-13 of
+    the largest entry (measured 4e-16)."""
+    from trimopt.elastic.rom import _pair_products
+
+    rom = rom_case.model.aero
+    assert rom.parity and rom.K_pairs.shape == (21, 2, rom.n_modes // 2, rom.n_modes // 2)
+    dense = _pair_products(rom._R, rom.AB)
+    for p in range(21):
+        scale = np.abs(dense[p]).max()
+        np.testing.assert_allclose(rom.stiffness_pair(p), dense[p], rtol=0, atol=1e-13 * scale)
+        assert np.abs(rom.stiffness_pair(p)).max() == pytest.approx(scale, rel=1e-12)  # the kept blocks hold it

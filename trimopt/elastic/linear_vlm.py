@@ -37,13 +37,9 @@ def unit_freestream(alpha, beta, p, q, r, V):
     return np.concatenate([v_g, w_g])
 
 
-def normal_change_operator(lattice) -> sp.csr_matrix:
-    """Sparse (3n, 12n) map from panel-corner displacements to first-order normal changes.
-
-    With diagonals ``d1 = c2 − c0``, ``d2 = c1 − c3`` and ``ñ = d1 × d2``:
-    ``Δn = P (Δd1 × d2 + d1 × Δd2) / |ñ|``, ``P = I − n nᵀ`` (the flat panel rotates; the camber slope
-    rides along to first order). Rows panel-major ``[i, component]``, columns ``[i, corner, component]``.
-    """
+def normal_change_blocks(lattice) -> np.ndarray:
+    """The blocks (n, 3, 12) of :func:`normal_change_operator`: panel ``i``'s first-order normal change (3) per
+    displacement of its own corners ``[corner, component]`` (12)."""
     c = lattice.corners_g
     d1, d2 = c[:, 2] - c[:, 0], c[:, 1] - c[:, 3]
     nt = np.cross(d1, d2)
@@ -60,11 +56,21 @@ def normal_change_operator(lattice) -> sp.csr_matrix:
     blocks[:, :, 1] += S2
     blocks[:, :, 3] -= S2
     blocks = np.einsum("iab,ibkc->iakc", P, blocks) * (sign / norm)[:, None, None, None]
-    n = c.shape[0]
-    rows = np.broadcast_to((3 * np.arange(n))[:, None, None, None] + np.arange(3)[None, :, None, None],
-                           blocks.shape)
-    cols = np.broadcast_to((12 * np.arange(n))[:, None, None, None] + 3 * np.arange(4)[None, None, :, None]
-                           + np.arange(3)[None, None, None, :], blocks.shape)
+    return blocks.reshape(c.shape[0], 3, 12)
+
+
+def normal_change_operator(lattice, blocks: np.ndarray | None = None) -> sp.csr_matrix:
+    """Sparse (3n, 12n) map from panel-corner displacements to first-order normal changes.
+
+    With diagonals ``d1 = c2 − c0``, ``d2 = c1 − c3`` and ``ñ = d1 × d2``:
+    ``Δn = P (Δd1 × d2 + d1 × Δd2) / |ñ|``, ``P = I − n nᵀ`` (the flat panel rotates; the camber slope
+    rides along to first order). Rows panel-major ``[i, component]``, columns ``[i, corner, component]``;
+    block diagonal, of :func:`normal_change_blocks` (given, or computed here).
+    """
+    blocks = normal_change_blocks(lattice) if blocks is None else blocks
+    n = blocks.shape[0]
+    rows = np.broadcast_to((3 * np.arange(n))[:, None, None] + np.arange(3)[None, :, None], blocks.shape)
+    cols = np.broadcast_to((12 * np.arange(n))[:, None, None] + np.arange(12)[None, None, :], blocks.shape)
     return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(3 * n, 12 * n))
 
 
@@ -113,7 +119,8 @@ class LinearVLM:
         self.n0 = lat.normal_g
         nc = len(self.control_names)
         self.dn = lat.input_dnormal_g()[self._idx] if nc else np.zeros((0, n, 3))
-        self.D = normal_change_operator(lat)
+        self.D_blocks = normal_change_blocks(lat)  # (n, 3, 12)
+        self.D = normal_change_operator(lat, self.D_blocks)
         # Γ/V per unit s6 for the undeformed, undeflected normals and per unit control
         self.G0 = self.system.solve(-np.einsum("icj,ic->ij", self.E0, self.n0))  # (n, 6)
         self.Gk = np.stack([self.system.solve(-np.einsum("icj,ic->ij", self.E0, self.dn[k])) for k in range(nc)]) \

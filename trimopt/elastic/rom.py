@@ -34,27 +34,30 @@ from trimopt.errors import ModelError
 from trimopt.fsi.coupling import MIRROR
 
 
-def corner_modes(coupling, Phi):
-    """``H Φ`` (12 n, N): the panel-corner displacements (panel, corner, xyz) of the point displacement modes
-    ``Φ`` (n_u, N), ``u`` stacked (side, point, xyz), through the coupling's spline operators (mirrored for the
-    port side). Only the elastic surface's panels move, each with its own side's points: block by block, not
-    as the (12 n, n_u) matrix ``H`` (on the transport with all 120 modes per side: 16 instead of 46 ms)."""
+def normal_modes(coupling, blocks: np.ndarray, Phi: np.ndarray) -> np.ndarray:
+    """``D H Φ`` (3 n, N): the first-order normal changes (panel, xyz) of the point displacement modes ``Φ``
+    (n_u, N), ``u`` stacked (side, point, xyz), through the coupling's spline operators ``H`` (mirrored for the
+    port side) and the panels' normal-change blocks ``D`` (n, 3, 12) (:func:`~trimopt.elastic.linear_vlm.
+    normal_change_blocks`). Only the elastic surface's panels move, each with its own side's points: ``D H`` a
+    side at a time, (3 na, 3 m), then its modes, never the (12 n, n_u) corner map nor the (12 n, N) corner
+    modes (on OpenAeroStruct's CRM wing with all 360 modes per side 0.15 instead of 0.95 s)."""
     lat = coupling.vlm.lattice
     m = coupling.n_points
-    out = np.zeros((lat.n_panels, 12, Phi.shape[1]))
+    out = np.zeros((lat.n_panels, 3, Phi.shape[1]))
     for i, s in enumerate(coupling.sides):
         panels = coupling.panels[s]
         Hs = coupling.displacement_ops[s].matrix()  # (3 * 4 na, 3 m), rows (panel, corner, xyz)
         if s == -1:
             Hs = np.tile(MIRROR, 4 * panels.size)[:, None] * Hs * np.tile(MIRROR, m)[None, :]
-        out[panels] = (Hs @ Phi[i * 3 * m:(i + 1) * 3 * m]).reshape(panels.size, 12, -1)
-    return out.reshape(12 * lat.n_panels, -1)
+        DH = np.matmul(blocks[panels], Hs.reshape(panels.size, 12, 3 * m))  # (na, 3, 3 m)
+        out[panels] = (DH.reshape(-1, 3 * m) @ Phi[i * 3 * m:(i + 1) * 3 * m]).reshape(panels.size, 3, -1)
+    return out.reshape(3 * lat.n_panels, -1)
 
 
 def coupling_matrices(coupling):
     """Dense maps of an :class:`ElasticCoupling`: ``R`` (n_u, 3 n) points ← panel forces (flexibility
     included) and the point flexibility ``C`` (3 m, 3 m) of one side, ``u`` stacked (side, point, xyz) (the
-    corners ← points map: :func:`corner_modes`)."""
+    corners ← points map, with the normals: :func:`normal_modes`)."""
     lat = coupling.vlm.lattice
     sides, m = coupling.sides, coupling.n_points
     n_u = len(sides) * m * 3
@@ -132,6 +135,39 @@ def _pair_products(R: np.ndarray, AB: np.ndarray) -> np.ndarray:
     return out
 
 
+#: Mirror parity of the unit free stream ``s = (v_g, ω_g / V)`` (geometry axes): +1 for the components a
+#: mirror image in the x-z plane keeps (u, w and the pitch rate), -1 for those it reverses (v, roll, yaw).
+S_PARITY = np.array([1, -1, 1, -1, 1, -1])
+
+
+def _mirrored_modes(k: int) -> np.ndarray:
+    """``T`` (2 k, 2 k): the symmetric and antisymmetric combinations ``(ξ_s ± ξ_p) / √2`` of the starboard and
+    port modes of a two-sided basis (orthogonal: ``Φ T`` is orthonormal again)."""
+    I = np.eye(k) / np.sqrt(2.0)
+    return np.block([[I, I], [I, -I]])
+
+
+def _parity_pair_products(R: np.ndarray, AB: np.ndarray, h: int) -> np.ndarray:
+    """The 21 pairs of :func:`_pair_products` in a symmetric / antisymmetric modal basis (the first ``h`` modes
+    symmetric, the other ``h`` antisymmetric) of a mirror-symmetric model: a pair whose ``s_j s_l`` keeps its
+    sign in the mirror couples symmetric modes with symmetric ones and antisymmetric with antisymmetric only, one
+    that changes it couples the two kinds. Only those two blocks are computed and kept, (21, 2, h, h): ``(ss, aa)``
+    for the first kind, ``(sa, as)`` (rows, columns) for the second (half the products and half the storage of
+    the dense pairs; on the transport the other blocks are 4e-16 of the largest entry)."""
+    j, k = np.triu_indices(6)
+    sym, anti = slice(0, h), slice(h, 2 * h)
+    out = np.empty((j.size, 2, h, h))
+    for p, (a, b) in enumerate(zip(j, k)):
+        blocks = ((sym, sym), (anti, anti)) if S_PARITY[a] * S_PARITY[b] > 0 else ((sym, anti), (anti, sym))
+        for q, (rows, cols) in enumerate(blocks):
+            if a == b:
+                np.matmul(R[a, rows], AB[a][:, cols], out=out[p, q])
+            else:
+                np.matmul(np.concatenate([R[b, rows], R[a, rows]], axis=1),
+                          np.concatenate([AB[a][:, cols], AB[b][:, cols]], axis=0), out=out[p, q])
+    return out
+
+
 class ReducedOrderAeroelastic(AeroModelBase):
     """Elastic aircraft aerodynamics as one symbolic Function (aero contract of :mod:`trimopt.aero.base`).
 
@@ -166,7 +202,12 @@ class ReducedOrderAeroelastic(AeroModelBase):
         R, C = coupling_matrices(coupling)
         self.Phi = flexibility_basis(C, coupling.sides, n_modes, max_modes)
         self.n_modes = self.Phi.shape[1]
-        Mn = linear.D @ corner_modes(coupling, self.Phi)  # (3n, N): normal change per mode
+        # a mirror-symmetric model with both sides elastic: its modes as symmetric and antisymmetric pairs, in
+        # which the stiffness of each pair s_j s_l has two of its four blocks (_parity_pair_products)
+        self.parity = tuple(coupling.sides) == (1, -1) and linear.system.mirror is not None
+        if self.parity:
+            self.Phi = self.Phi @ _mirrored_modes(self.n_modes // 2)
+        Mn = normal_modes(coupling, linear.D_blocks, self.Phi)  # (3n, N): normal change per mode
         n = linear.lattice.n_panels
         Mn = Mn.reshape(n, 3, -1)
         E0, J6 = linear.E0, linear.J6
@@ -176,7 +217,8 @@ class ReducedOrderAeroelastic(AeroModelBase):
         self.Q = np.stack([RPhi[:, c::3] for c in range(3)])  # (3, N, n)
         self._R = np.einsum("cNi,icl->lNi", self.Q, J6, order="C")  # modal loads per unit s_l of Γ/V
         # Σ_jl s_j s_l K_jl with K_jl = R_l AB_j, by its 21 pairs j <= l (never the (6, 6, N, N) array)
-        self.K_pairs = _pair_products(self._R, self.AB)
+        self.K_pairs = _parity_pair_products(self._R, self.AB, self.n_modes // 2) if self.parity \
+            else _pair_products(self._R, self.AB)
         # wing inertia at 1 g (downwards), for inertial relief / unrestrained derivatives
         beam = coupling.beam
         self.mass_total = float(aircraft_mass)
@@ -200,9 +242,24 @@ class ReducedOrderAeroelastic(AeroModelBase):
     # ------------------------------------------------------------------ divergence
     def divergence_qbar(self) -> float:
         """Divergence dynamic pressure [Pa] at α = β = 0 (smallest positive critical qbar), inf if none."""
-        lam = np.linalg.eigvals(self.K_pairs[0])  # K_00: the pair (0, 0)
+        lam = np.linalg.eigvals(self.stiffness_pair(0))  # K_00: the pair (0, 0)
         real = lam[(np.abs(lam.imag) <= 1e-9 * max(1.0, np.abs(lam).max())) & (lam.real > 0)].real
         return float(1.0 / (2.0 * real.max())) if real.size else math.inf
+
+    def stiffness_pair(self, p: int) -> np.ndarray:
+        """The pair ``p`` (of ``numpy.triu_indices(6)``) of the modal stiffness, ``K_jl + K_lj`` (``K_jj`` on the
+        diagonal), as a dense (N, N) matrix in this model's modal basis."""
+        if not self.parity:
+            return self.K_pairs[p]
+        j, k = np.triu_indices(6)
+        h = self.n_modes // 2
+        out = np.zeros((2 * h, 2 * h))
+        first, second = self.K_pairs[p]
+        if S_PARITY[j[p]] * S_PARITY[k[p]] > 0:
+            out[:h, :h], out[h:, h:] = first, second
+        else:
+            out[:h, h:], out[h:, :h] = first, second
+        return out
 
     # ------------------------------------------------------------------ graph
     def _forms(self) -> dict:
@@ -216,8 +273,9 @@ class ReducedOrderAeroelastic(AeroModelBase):
         graph). So the graph holds (21, 6 N) force blocks and (6 n_strips, N)
         strip blocks instead of the (6 n, N) circulation modes and the (3, N, n) force modes, and the 21
         stiffness pairs instead of the 36 blocks ``K_jj'``. On the transport (588 panels, 60 modes per side):
-        0.09 M instead of 0.64 M constants, and 0.30 M instead of 0.52 M for the stiffness; with
-        :func:`corner_modes` the ROM cases load and trim in 0.18-0.21 s instead of 0.29-0.34 s (session 11;
+        0.09 M instead of 0.64 M constants, and 0.15 M instead of 0.52 M for the stiffness (its 21 pairs, two
+        blocks of four each in the symmetric / antisymmetric modes of :func:`_parity_pair_products`); with
+        :func:`normal_modes` the ROM cases load and trim in 0.15-0.17 s instead of 0.29-0.34 s (session 11;
         CasADi takes about 90 ns per constant it is handed).
         """
         if self._graph_forms is not None:
@@ -242,8 +300,16 @@ class ReducedOrderAeroelastic(AeroModelBase):
             "strip_modes": np.matmul(strips, self.AB).transpose(1, 0, 2).reshape(-1, N),  # (6 n_s, N), row 6 s + j
             # ρV² Σ_c Q_c ((J6_c s) ∘ g0) = ρV² Σ_d c_d Σ_lm s_l s_m (R_l G_d)[:, m] -> (21, (1 + n_c) N)
             "rhs": _pair_sums(np.tensordot(R, G, axes=(2, 1)).transpose(0, 3, 2, 1)).reshape(21, -1),
-            "K": self.K_pairs.reshape(21, N * N),  # (21, N²), row-major (N, N) blocks
         }
+        if self.parity:  # the pairs that keep their sign in the mirror, and those that change it: 2 blocks each
+            j, k = np.triu_indices(6)
+            keep = S_PARITY[j] * S_PARITY[k] > 0
+            h2 = (N // 2) ** 2
+            forms["K_keep"] = self.K_pairs[keep].reshape(-1, 2 * h2)  # (n_keep, 2 h²): ss then aa, row-major
+            forms["K_change"] = self.K_pairs[~keep].reshape(-1, 2 * h2)  # (n_change, 2 h²): sa then as
+            forms["keep"] = np.flatnonzero(keep)
+        else:
+            forms["K"] = self.K_pairs.reshape(21, N * N)  # (21, N²), row-major (N, N) blocks
         self._graph_forms = forms
         return forms
 
@@ -280,7 +346,7 @@ class ReducedOrderAeroelastic(AeroModelBase):
         else:
             rho_V2 = self.rho * V**2
             rhs = rho_V2 * ca.mtimes(ca.reshape(ca.mtimes(ca.DM(forms["rhs"].T), ss), N, n_c + 1), c)
-            Kmat = ca.reshape(ca.mtimes(ca.DM(forms["K"].T), ss), N, N).T  # Σ_jj' s_j s_j' K_jj'
+            Kmat = self._stiffness(forms, ss)  # Σ_jj' s_j s_j' K_jj'
             system = ca.DM.eye(N) - rho_V2 * Kmat
             if relief:
                 if self.xi_1g is None or self.mass_total <= 0:
@@ -300,6 +366,23 @@ class ReducedOrderAeroelastic(AeroModelBase):
         CD0_body, Cm0_body, Cma_body = self.body_terms
         C = C + ca.vertcat(0, CD0_body, 0, 0, Cm0_body + Cma_body * alpha, 0)
         return C, ca.mtimes(ca.DM(self.Phi), xi)
+
+    def _stiffness(self, forms: dict, ss):
+        """``Σ_p ss_p K_p`` (N, N), MX, for the pair products ``ss`` (21,)."""
+        N = self.n_modes
+        if not self.parity:
+            return ca.reshape(ca.mtimes(ca.DM(forms["K"].T), ss), N, N).T
+        h = N // 2
+        keep = [int(p) for p in forms["keep"]]
+        change = [p for p in range(21) if p not in keep]
+
+        def blocks(name, products):  # the two (h, h) blocks, each the sum over its pairs
+            v = ca.mtimes(ca.DM(forms[name].T), products)  # (2 h²,): first block, then the second, row-major
+            return ca.reshape(v[: h * h], h, h).T, ca.reshape(v[h * h:], h, h).T
+
+        K_ss, K_aa = blocks("K_keep", ss[keep])
+        K_sa, K_as = blocks("K_change", ss[change])
+        return ca.blockcat([[K_ss, K_sa], [K_as, K_aa]])
 
     def _coefficients(self, forces, strip_gamma, alpha, beta):
         """(CL, CD, CY, Cl, Cm, Cn) of the lattice (no body terms) from the force and moment sums

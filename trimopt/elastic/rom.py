@@ -361,7 +361,9 @@ class ReducedOrderAeroelastic(AeroModelBase):
                 b = ca.DM(self.xi_1g) * n_per_CL
                 system = system - ca.mtimes(b, dCL)
                 rhs = rhs + b * CL0
-            xi = ca.solve(system, rhs)
+            # LAPACK's LU (CasADi's "lapacklu"), its derivatives by the same factors: at N = 720 a solve takes
+            # 16 instead of 144 ms with CasADi's default QR, a Jacobian 33 instead of 284 ms (session 11)
+            xi = ca.solve(system, rhs, "lapacklu", {})
         C = coefficients(xi)
         CD0_body, Cm0_body, Cma_body = self.body_terms
         C = C + ca.vertcat(0, CD0_body, 0, 0, Cm0_body + Cma_body * alpha, 0)

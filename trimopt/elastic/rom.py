@@ -115,6 +115,17 @@ def flexibility_basis(C, sides, n_modes=None, max_modes=None):
     return Phi
 
 
+def _constant(a: np.ndarray) -> ca.DM:
+    """A dense CasADi constant of the float array ``a`` (1-D: a column; 2-D: the matrix), handed over as one
+    contiguous buffer: for large blocks 1.6-3x faster than ``casadi.DM(a)`` (0.8 M entries: 57 instead of
+    90 ms; twelve 0.26 M columns: 0.10 instead of 0.32 s)."""
+    a = np.asarray(a, dtype=float)
+    if a.ndim == 1:
+        return ca.DM(memoryview(np.ascontiguousarray(a)))
+    column = ca.DM(memoryview(np.ascontiguousarray(a.ravel(order="F"))))
+    return ca.DM(ca.Sparsity.dense(*a.shape), column)
+
+
 def _pair_sums(X: np.ndarray) -> np.ndarray:
     """``X`` (6, 6, ...) of a bilinear form ``Σ_jj' s_j s_j' X[j, j']`` as its 21 pairs ``j <= j'`` (21, ...):
     ``X[j, j'] + X[j', j]`` off the diagonal, ``X[j, j]`` on it (the order of :func:`numpy.triu_indices`)."""
@@ -333,8 +344,8 @@ class ReducedOrderAeroelastic(AeroModelBase):
         strips0 = ca.mtimes(ca.DM(forms["strips0"][0]), s)
         for d in range(n_c):
             strips0 += controls[d] * ca.mtimes(ca.DM(forms["strips0"][d + 1]), s)
-        force_modes = ca.reshape(ca.mtimes(ca.DM(forms["force_modes"].T), ss), N, 6).T  # (6, N)
-        strip_modes = ca.DM(forms["strip_modes"])
+        force_modes = ca.reshape(ca.mtimes(_constant(forms["force_modes"].T), ss), N, 6).T  # (6, N)
+        strip_modes = _constant(forms["strip_modes"])
 
         def coefficients(xi):
             forces = force0 + ca.mtimes(force_modes, xi)
@@ -345,7 +356,7 @@ class ReducedOrderAeroelastic(AeroModelBase):
             xi = ca.DM.zeros(N)
         else:
             rho_V2 = self.rho * V**2
-            rhs = rho_V2 * ca.mtimes(ca.reshape(ca.mtimes(ca.DM(forms["rhs"].T), ss), N, n_c + 1), c)
+            rhs = rho_V2 * ca.mtimes(ca.reshape(ca.mtimes(_constant(forms["rhs"].T), ss), N, n_c + 1), c)
             Kmat = self._stiffness(forms, ss)  # Σ_jj' s_j s_j' K_jj'
             system = ca.DM.eye(N) - rho_V2 * Kmat
             if relief:
@@ -367,19 +378,19 @@ class ReducedOrderAeroelastic(AeroModelBase):
         C = coefficients(xi)
         CD0_body, Cm0_body, Cma_body = self.body_terms
         C = C + ca.vertcat(0, CD0_body, 0, 0, Cm0_body + Cma_body * alpha, 0)
-        return C, ca.mtimes(ca.DM(self.Phi), xi)
+        return C, ca.mtimes(_constant(self.Phi), xi)
 
     def _stiffness(self, forms: dict, ss):
         """``Σ_p ss_p K_p`` (N, N), MX, for the pair products ``ss`` (21,)."""
         N = self.n_modes
         if not self.parity:
-            return ca.reshape(ca.mtimes(ca.DM(forms["K"].T), ss), N, N).T
+            return ca.reshape(ca.mtimes(_constant(forms["K"].T), ss), N, N).T
         h = N // 2
         keep = [int(p) for p in forms["keep"]]
         change = [p for p in range(21) if p not in keep]
 
         def blocks(name, products):  # the two (h, h) blocks, each the sum over its pairs
-            v = ca.mtimes(ca.DM(forms[name].T), products)  # (2 h²,): first block, then the second, row-major
+            v = ca.mtimes(_constant(forms[name].T), products)  # (2 h²,): first block, then the second, row-major
             return ca.reshape(v[: h * h], h, h).T, ca.reshape(v[h * h:], h, h).T
 
         K_ss, K_aa = blocks("K_keep", ss[keep])

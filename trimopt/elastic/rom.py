@@ -121,8 +121,8 @@ def _constant(a: np.ndarray) -> ca.DM:
     90 ms; twelve 0.26 M columns: 0.10 instead of 0.32 s)."""
     a = np.asarray(a, dtype=float)
     if a.ndim == 1:
-        return ca.DM(memoryview(np.ascontiguousarray(a)))
-    column = ca.DM(memoryview(np.ascontiguousarray(a.ravel(order="F"))))
+        return ca.DM(np.ascontiguousarray(a).data)
+    column = ca.DM(np.ascontiguousarray(a.ravel(order="F")).data)
     return ca.DM(ca.Sparsity.dense(*a.shape), column)
 
 

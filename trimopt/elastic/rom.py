@@ -228,8 +228,15 @@ class ReducedOrderAeroelastic(AeroModelBase):
         self.Q = np.stack([RPhi[:, c::3] for c in range(3)])  # (3, N, n)
         self._R = np.einsum("cNi,icl->lNi", self.Q, J6, order="C")  # modal loads per unit s_l of Γ/V
         # Σ_jl s_j s_l K_jl with K_jl = R_l AB_j, by its 21 pairs j <= l (never the (6, 6, N, N) array)
-        self.K_pairs = _parity_pair_products(self._R, self.AB, self.n_modes // 2) if self.parity \
-            else _pair_products(self._R, self.AB)
+        if self.parity:
+            # each kept block sums panel and image alike (the mirror maps the products onto themselves): the
+            # defined halves' panels twice and the plane's once, over half the panels
+            mir = linear.system.mirror
+            R_half = np.concatenate([2.0 * self._R[:, :, mir.pair], self._R[:, :, mir.self_]], axis=2)
+            AB_half = np.concatenate([self.AB[:, mir.pair], self.AB[:, mir.self_]], axis=1)
+            self.K_pairs = _parity_pair_products(R_half, AB_half, self.n_modes // 2)
+        else:
+            self.K_pairs = _pair_products(self._R, self.AB)
         # wing inertia at 1 g (downwards), for inertial relief / unrestrained derivatives
         beam = coupling.beam
         self.mass_total = float(aircraft_mass)

@@ -225,8 +225,8 @@ class ReducedOrderAeroelastic(AeroModelBase):
         # Γ/V change per mode and per unit s_j: A^-1 (-(E0_j · Δn))
         self.AB = np.stack([linear.system.solve(-np.einsum("ic,icN->iN", E0[:, :, j], Mn)) for j in range(6)])
         RPhi = self.Phi.T @ R  # (N, 3n)
-        self.Q = np.stack([RPhi[:, c::3] for c in range(3)])  # (3, N, n)
-        self._R = np.einsum("cNi,icl->lNi", self.Q, J6, order="C")  # modal loads per unit s_l of Γ/V
+        Q = np.stack([RPhi[:, c::3] for c in range(3)])  # (3, N, n): modal loads per unit panel force
+        self._R = np.einsum("cNi,icl->lNi", Q, J6, order="C")  # modal loads per unit s_l of Γ/V
         # Σ_jl s_j s_l K_jl with K_jl = R_l AB_j, by its 21 pairs j <= l (never the (6, 6, N, N) array)
         if self.parity:
             # each kept block sums panel and image alike (the mirror maps the products onto themselves): the

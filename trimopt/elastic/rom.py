@@ -40,7 +40,7 @@ def normal_modes(coupling, blocks: np.ndarray, Phi: np.ndarray) -> np.ndarray:
     port side) and the panels' normal-change blocks ``D`` (n, 3, 12) (:func:`~trimopt.elastic.linear_vlm.
     normal_change_blocks`). Only the elastic surface's panels move, each with its own side's points: ``D H`` a
     side at a time, (3 na, 3 m), then its modes, never the (12 n, n_u) corner map nor the (12 n, N) corner
-    modes (on OpenAeroStruct's CRM wing with all 360 modes per side 0.15 instead of 0.95 s)."""
+    modes (on OpenAeroStruct's CRM wing with all 360 modes per side 0.07-0.10 instead of 0.95 s)."""
     lat = coupling.vlm.lattice
     m = coupling.n_points
     out = np.zeros((lat.n_panels, 3, Phi.shape[1]))
@@ -133,17 +133,28 @@ def _pair_sums(X: np.ndarray) -> np.ndarray:
     return X[j, k] + np.where((j != k).reshape((-1,) + (1,) * (X.ndim - 2)), X[k, j], 0.0)
 
 
+def _pair_blocks(R: np.ndarray, AB: np.ndarray, blocks) -> np.ndarray:
+    """Blocks of ``K_jl = R_l AB_j`` of ``R`` (6, N, n) and ``AB`` (6, n, N) over the 21 pairs of
+    :func:`_pair_sums`, one matrix product a block: ``[R_l R_j] [AB_j; AB_l]`` off the diagonal. ``blocks(j, l)``
+    gives the ``(rows, columns)`` slices of the blocks of pair ``(j, l)``, all of one shape; (21, n_blocks, ...)."""
+    j, k = np.triu_indices(6)
+    rows0, cols0 = blocks(0, 0)[0]
+    out = np.empty((j.size, len(blocks(0, 0)), R[0, rows0].shape[0], AB[0][:, cols0].shape[1]))
+    for p, (a, b) in enumerate(zip(j, k)):
+        for q, (rows, cols) in enumerate(blocks(a, b)):
+            if a == b:
+                np.matmul(R[a, rows], AB[a][:, cols], out=out[p, q])
+            else:
+                np.matmul(np.concatenate([R[b, rows], R[a, rows]], axis=1),
+                          np.concatenate([AB[a][:, cols], AB[b][:, cols]], axis=0), out=out[p, q])
+    return out
+
+
 def _pair_products(R: np.ndarray, AB: np.ndarray) -> np.ndarray:
     """``K_jl = R_l AB_j`` of ``R`` (6, N, n) and ``AB`` (6, n, N) as the 21 pairs of :func:`_pair_sums`
-    (21, N, N), one matrix product a pair: ``[R_l R_j] [AB_j; AB_l]`` off the diagonal."""
-    j, k = np.triu_indices(6)
-    out = np.empty((j.size, R.shape[1], AB.shape[2]))
-    for p, (a, b) in enumerate(zip(j, k)):
-        if a == b:
-            np.matmul(R[a], AB[a], out=out[p])
-        else:
-            np.matmul(np.concatenate([R[b], R[a]], axis=1), np.concatenate([AB[a], AB[b]], axis=0), out=out[p])
-    return out
+    (21, N, N)."""
+    whole = ((slice(None), slice(None)),)
+    return _pair_blocks(R, AB, lambda a, b: whole)[:, 0]
 
 
 #: Mirror parity of the unit free stream ``s = (v_g, ω_g / V)`` (geometry axes): +1 for the components a
@@ -165,18 +176,9 @@ def _parity_pair_products(R: np.ndarray, AB: np.ndarray, h: int) -> np.ndarray:
     that changes it couples the two kinds. Only those two blocks are computed and kept, (21, 2, h, h): ``(ss, aa)``
     for the first kind, ``(sa, as)`` (rows, columns) for the second (half the products and half the storage of
     the dense pairs; on the transport the other blocks are 4e-16 of the largest entry)."""
-    j, k = np.triu_indices(6)
     sym, anti = slice(0, h), slice(h, 2 * h)
-    out = np.empty((j.size, 2, h, h))
-    for p, (a, b) in enumerate(zip(j, k)):
-        blocks = ((sym, sym), (anti, anti)) if S_PARITY[a] * S_PARITY[b] > 0 else ((sym, anti), (anti, sym))
-        for q, (rows, cols) in enumerate(blocks):
-            if a == b:
-                np.matmul(R[a, rows], AB[a][:, cols], out=out[p, q])
-            else:
-                np.matmul(np.concatenate([R[b, rows], R[a, rows]], axis=1),
-                          np.concatenate([AB[a][:, cols], AB[b][:, cols]], axis=0), out=out[p, q])
-    return out
+    same, crossed = ((sym, sym), (anti, anti)), ((sym, anti), (anti, sym))
+    return _pair_blocks(R, AB, lambda a, b: same if S_PARITY[a] * S_PARITY[b] > 0 else crossed)
 
 
 class ReducedOrderAeroelastic(AeroModelBase):
@@ -281,7 +283,8 @@ class ReducedOrderAeroelastic(AeroModelBase):
 
     # ------------------------------------------------------------------ graph
     def _forms(self) -> dict:
-        """The constant blocks of the graph, contracted once (numpy) to what the coefficients need.
+        """The constant blocks of the graph, contracted once (numpy) to what the coefficients need, as CasADi
+        constants made once for every graph of this model (its Function, deformation and variants).
 
         With ``s`` the unit free stream (6), ``c = (1, δ)`` and ``G_d`` (n, 6) the rigid circulations of the
         base and of each control, ``Γ/V = Σ_d c_d G_d s + Σ_j s_j AB_j ξ`` enters the coefficients only
@@ -293,8 +296,9 @@ class ReducedOrderAeroelastic(AeroModelBase):
         stiffness pairs instead of the 36 blocks ``K_jj'``. On the transport (588 panels, 60 modes per side):
         0.09 M instead of 0.64 M constants, and 0.15 M instead of 0.52 M for the stiffness (its 21 pairs, two
         blocks of four each in the symmetric / antisymmetric modes of :func:`_parity_pair_products`); with
-        :func:`normal_modes` the ROM cases load and trim in 0.15-0.17 s instead of 0.29-0.34 s (session 11;
-        CasADi takes about 90 ns per constant it is handed).
+        :func:`normal_modes` and the LU of :meth:`_graph` the ROM cases load and trim in 0.13-0.16 s instead of
+        0.29-0.34 s (session 11; CasADi takes about 90 ns per constant it is handed). The three variants of
+        :meth:`variant` share these constants: built in 0.05 instead of 0.17 s with all modes.
         """
         if self._graph_forms is not None:
             return self._graph_forms
@@ -325,11 +329,15 @@ class ReducedOrderAeroelastic(AeroModelBase):
             h2 = (N // 2) ** 2
             forms["K_keep"] = self.K_pairs[keep].reshape(-1, 2 * h2)  # (n_keep, 2 h²): ss then aa, row-major
             forms["K_change"] = self.K_pairs[~keep].reshape(-1, 2 * h2)  # (n_change, 2 h²): sa then as
-            forms["keep"] = np.flatnonzero(keep)
         else:
             forms["K"] = self.K_pairs.reshape(21, N * N)  # (21, N²), row-major (N, N) blocks
-        self._graph_forms = forms
-        return forms
+        # the graph multiplies the pair forms from the left: their transposes
+        constants: dict = {name: _constant(a.T if name != "strip_modes" else a)
+                           for name, a in forms.items() if name != "strips0"}
+        constants["strips0"] = [_constant(a) for a in forms["strips0"]]
+        constants["Phi"] = _constant(self.Phi)
+        self._graph_forms = constants
+        return constants
 
     def _graph(self, state, controls, V, elastic=True, relief=False):
         """Coefficients ``C`` (6) and point displacements ``u`` for MX inputs.
@@ -347,12 +355,12 @@ class ReducedOrderAeroelastic(AeroModelBase):
         n_c = len(self.control_names)
         c = ca.vertcat(1, controls) if n_c else ca.DM.ones(1)
         N = self.n_modes
-        force0 = ca.mtimes(ca.reshape(ca.mtimes(ca.DM(forms["force0"].T), ss), 6, n_c + 1), c)  # (6,)
-        strips0 = ca.mtimes(ca.DM(forms["strips0"][0]), s)
+        force0 = ca.mtimes(ca.reshape(ca.mtimes(forms["force0"], ss), 6, n_c + 1), c)  # (6,)
+        strips0 = ca.mtimes(forms["strips0"][0], s)
         for d in range(n_c):
-            strips0 += controls[d] * ca.mtimes(ca.DM(forms["strips0"][d + 1]), s)
-        force_modes = ca.reshape(ca.mtimes(_constant(forms["force_modes"].T), ss), N, 6).T  # (6, N)
-        strip_modes = _constant(forms["strip_modes"])
+            strips0 += controls[d] * ca.mtimes(forms["strips0"][d + 1], s)
+        force_modes = ca.reshape(ca.mtimes(forms["force_modes"], ss), N, 6).T  # (6, N)
+        strip_modes = forms["strip_modes"]
 
         def coefficients(xi):
             forces = force0 + ca.mtimes(force_modes, xi)
@@ -363,7 +371,7 @@ class ReducedOrderAeroelastic(AeroModelBase):
             xi = ca.DM.zeros(N)
         else:
             rho_V2 = self.rho * V**2
-            rhs = rho_V2 * ca.mtimes(ca.reshape(ca.mtimes(_constant(forms["rhs"].T), ss), N, n_c + 1), c)
+            rhs = rho_V2 * ca.mtimes(ca.reshape(ca.mtimes(forms["rhs"], ss), N, n_c + 1), c)
             Kmat = self._stiffness(forms, ss)  # Σ_jj' s_j s_j' K_jj'
             system = ca.DM.eye(N) - rho_V2 * Kmat
             if relief:
@@ -385,19 +393,20 @@ class ReducedOrderAeroelastic(AeroModelBase):
         C = coefficients(xi)
         CD0_body, Cm0_body, Cma_body = self.body_terms
         C = C + ca.vertcat(0, CD0_body, 0, 0, Cm0_body + Cma_body * alpha, 0)
-        return C, ca.mtimes(_constant(self.Phi), xi)
+        return C, ca.mtimes(forms["Phi"], xi)
 
     def _stiffness(self, forms: dict, ss):
         """``Σ_p ss_p K_p`` (N, N), MX, for the pair products ``ss`` (21,)."""
         N = self.n_modes
         if not self.parity:
-            return ca.reshape(ca.mtimes(_constant(forms["K"].T), ss), N, N).T
+            return ca.reshape(ca.mtimes(forms["K"], ss), N, N).T
         h = N // 2
-        keep = [int(p) for p in forms["keep"]]
+        j, k = np.triu_indices(6)
+        keep = [p for p in range(21) if S_PARITY[j[p]] * S_PARITY[k[p]] > 0]
         change = [p for p in range(21) if p not in keep]
 
         def blocks(name, products):  # the two (h, h) blocks, each the sum over its pairs
-            v = ca.mtimes(_constant(forms[name].T), products)  # (2 h²,): first block, then the second, row-major
+            v = ca.mtimes(forms[name], products)  # (2 h²,): first block, then the second, row-major
             return ca.reshape(v[: h * h], h, h).T, ca.reshape(v[h * h:], h, h).T
 
         K_ss, K_aa = blocks("K_keep", ss[keep])

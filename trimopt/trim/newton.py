@@ -209,6 +209,7 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                            "simultaneous_iterations": phase.iterations,
                            "simultaneous_jacobian_solves": phase.jacobian_solves,
                            "simultaneous_predictor_iterations": phase.predictor_iterations,
+                           "simultaneous_correction_iterations": phase.correction_iterations,
                            "simultaneous_message": phase.message}
         q, y = problem.evaluate(z)
         if not np.all(np.isfinite(q)):

@@ -40,13 +40,36 @@ keeps the undeformed geometry in its influence matrix: the wake and the wing–t
 with the wing (on the transport its pitching moment is off by 0.015 at the elastic equilibrium, of which
 the moved force points explain 0.0004), so the real loop still converges the rest.
 
-Measured (single thread, the transport, same tolerances as the nested trim, load + run, best of 3,
-session 11): the 2x2 cruise trim takes 9 aerodynamic solves after 7 linear-predictor iterations (12 without
-the predictor: 2 for ``B``, 10 in the phase) against 26 nested, 0.20 against 0.46 s; a 10-input steady turn
-14 against 108 (0.60 against 3.9 s), a sideslip 12 against 66 (0.52 against 2.3 s), a pull-up 9 against 26;
-the case with an external aerodynamics program 14 runs against 54 (12 against 54 runs of its structure
-program). On a wing soft enough to need 92 coupling iterations nested, the simultaneous trim takes 25. Both
-reach the same trim: α to 2e-10 rad or better.
+**Defect correction.** With the predictor, the real loop does not iterate ``G`` itself (:func:`_corrected`).
+At each real coupling iteration ``(z, u)`` it takes the stand-in's step there too, shifts the stand-in by
+the differences (coefficients and structural answer: :class:`_Corrected`, which then agrees with the real
+loop at ``(z, u)``), and trims and converges that corrected stand-in (to :data:`CORRECTION_TOL` of the real
+``Q`` and coupling residual). Its answer is the next real iterate, with an IQN-ILS update over the real
+iterations on top. The corrected problems differ only by constants, so the stand-in's IQN-ILS pairs
+(from its predictor phase on) serve each next one: after the first, a correction takes 2–3 stand-in
+iterations. Each real iteration then gains what the stand-in's Jacobian is worth (one to two orders of the
+residual on the transport) instead of what the secants have learnt so far. Where a corrected problem
+diverges, that real iteration takes the plain step of ``G``.
+
+Measured (single thread, the transport, same tolerances as the nested trim, load + run, medians of 3 in two
+interleaved rounds against the session-11 code, session 12):
+
+==========================  ======  ====================  ====================  ==============
+case                        nested  session 11            with the corrections  trim inputs
+==========================  ======  ====================  ====================  ==============
+2x2 cruise                  26      9 its, 205–220 ms     5 its, 146–148 ms     2.4e-11 rad
+4x4 6-DoF cruise            24      9, 206–234 ms         6, 172–173 ms         4.9e-13 rad
+pull-up                     26      9, 210–231 ms         6, 175–178 ms         1.4e-12 rad
+wing 50x softer, sea level  92      25, 566–599 ms        10, 319–405 ms        1.7e-10 rad
+10-input steady turn        108     14, 602–766 ms        7, 376–377 ms         1.4e-9 rad
+sideslip                    66      12, 530–533 ms        8, 433–440 ms         4.9e-11 rad
+==========================  ======  ====================  ====================  ==============
+
+(real its: coupling iterations on the real loop; the stand-in's iterations, about 1 ms each against 17 ms,
+rise from 12–31 to 25–73; "trim inputs": the largest difference of an angle or rate against session 11, the
+thrust to 4e-10 relative). Without the predictor (an external structure program) the real loop iterates
+``G``: the case with an external aerodynamics program takes 14 runs against 54 nested (12 against 54 runs
+of its structure program).
 """
 
 from __future__ import annotations
@@ -72,6 +95,12 @@ IQN_ILS = "trimopt.fsi.iteration:iqn_ils"
 PREDICTOR_TOL_QUALITY = 1e-4
 PREDICTOR_TOL_RESIDUAL = 1e-4
 
+#: Each corrected linear problem of the real phase (:func:`_corrected`) is converged to this fraction of the
+#: real iteration's ``Q`` and coupling residual, and not below :data:`CORRECTION_FLOOR` times the trim's and
+#: the loop's tolerances (on the transport 1e-1 costs a real iteration more on four cases of six, 1e-3 saves none).
+CORRECTION_TOL = 1e-2
+CORRECTION_FLOOR = 1e-3
+
 
 @dataclass
 class SimultaneousOutcome:
@@ -94,7 +123,9 @@ class SimultaneousOutcome:
     rows : list of dict
         Per iteration: ``z`` (n,), ``q`` (m,), ``y`` (n_y,), ``Q``, ``coupling_residual`` [m], ``dz`` (n,) [SI].
     predictor_iterations : int
-        Coupling iterations on the loop's linear stand-in (``coupling.predictor = "linear"``).
+        Coupling iterations on the loop's linear stand-in (``coupling.predictor = "linear"``) before the real loop.
+    correction_iterations : int
+        Coupling iterations on the stand-in in the real loop's corrections (:func:`_corrected`).
     """
 
     z: np.ndarray
@@ -104,6 +135,7 @@ class SimultaneousOutcome:
     message: str
     rows: list = field(default_factory=list)
     predictor_iterations: int = 0
+    correction_iterations: int = 0
 
 
 @dataclass
@@ -119,6 +151,7 @@ class _Phase:
     best: tuple  # (Q, z) of the best iterate with a converged coupling residual
     message: str
     rows: list
+    linear_iterations: int = 0  # of the stand-in in the corrections (:func:`_corrected`)
 
 
 def _frozen_jacobian(problem: TrimProblem, loop, aero_inputs, z, u, q, fd_step):
@@ -138,22 +171,27 @@ def _frozen_jacobian(problem: TrimProblem, loop, aero_inputs, z, u, q, fd_step):
 
 
 def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality,
-             relative_residual=None) -> _Phase:
+             relative_residual=None, *, tol_residual=None, secants=None, first=None) -> _Phase:
     """The stacked IQN-ILS iteration of ``G`` (module docstring) on ``loop`` from ``(z, u)``; ``B`` is
     taken by forward differences at the start when None. It converges when ``Q <= tol_quality`` and the
-    coupling residual is at most the loop's ``tol_displacement`` [m], or ``relative_residual`` times the
-    structure's answer when given."""
+    coupling residual is at most the loop's ``tol_displacement`` [m], ``relative_residual`` times the
+    structure's answer, or ``tol_residual`` [m], when given (the last two without the stall rule).
+
+    ``secants``: a list of IQN-ILS pairs (newest first) to start from and to add this run's to (kept at
+    :data:`MAX_SECANTS`; the corrected linear problems of :func:`_corrected` share the stand-in's pairs).
+    ``first``: ``(C, u_new)`` of ``loop``'s step at ``(z, u)`` when already known.
+    """
     iqn_ils = resolve(IQN_ILS)
     opts = loop.options
     s_z = problem.input_scale
     lo_s, hi_s = problem.lower / s_z, problem.upper / s_z
     max_step_s = problem.max_step / s_z
-    C, u_new = loop.step(*aero_inputs(z), u)
+    C, u_new = loop.step(*aero_inputs(z), u) if first is None else first
     q, y = problem.residual_given_coefficients(z, C)
     if B is None:
         B = _frozen_jacobian(problem, loop, aero_inputs, z, u, q, fd_step)
     rows: list = []
-    secants: list = []
+    secants = [] if secants is None else secants
     f_prev = g_prev = None
     r0 = None
     best = (np.inf, z.copy())
@@ -165,45 +203,141 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
             C, u_new = loop.step(*aero_inputs(z), u)
             q, y = problem.residual_given_coefficients(z, C)
         Q = float(np.linalg.norm(q))
-        r = u_new - u
-        res = float(np.linalg.norm(r))
+        res = float(np.linalg.norm(u_new - u))
         r0 = res if r0 is None else r0
         zs = z / s_z
         step = svd_step(B, -q, rcond)[0]  # q = (ŷ − ỹ)/s: dq/dz̃ = B, so q + B Δ = 0
         step = step * step_scale(step, max_step_s)  # the box: clipped below (the secants need the full map)
         rows.append({"z": z.copy(), "q": q.copy(), "y": y.copy(), "Q": Q, "coupling_residual": res,
                      "dz": step * s_z})
-        if not np.isfinite(Q) or not np.isfinite(res):
-            raise CouplingError(f"simultaneous trim: NaN/Inf at coupling iteration {k + 1}")
-        if r0 > 0 and res > opts.divergence_factor * r0:
-            message = (f"the coupling residual grew from {r0:.3e} to {res:.3e} m at iteration {k + 1} "
-                       "(above divergence?)")
-            diverged = True
+        stop = _stop(k, Q, res, r0, res_prev, u_new, opts, tol_quality, relative_residual, tol_residual)
+        if stop is not None:
+            message, converged, exact, diverged = stop
             break
         if res <= 10 * opts.tol_displacement and Q < best[0]:
             best = (Q, z.copy())
-        tol_res = opts.tol_displacement if relative_residual is None else \
-            relative_residual * float(np.linalg.norm(u_new))
-        # converged to tol_displacement (the last iteration is an FSI equilibrium), or to the loop's criterion
-        # C level (10 tol_displacement) with the residual no longer falling tenfold per iteration (a noisy
-        # structure's floor: an FSI solve from here confirms it sooner than more simultaneous iterations)
-        stalled = relative_residual is None and res <= 10 * tol_res and res_prev is not None and res > 0.1 * res_prev
-        if Q <= tol_quality and (res <= tol_res or stalled):
-            converged, exact = True, res <= tol_res
-            message = f"Q = {Q:.3e} and coupling residual {res:.3e} m after {k + 1} coupling iterations"
-            break
         res_prev = res
         x = np.concatenate([zs, u.ravel()])
         g = np.concatenate([np.clip(zs + step, lo_s, hi_s), u_new.ravel()])
         f = g - x
         if f_prev is not None:
             secants.insert(0, (f - f_prev, g - g_prev))
+            del secants[MAX_SECANTS:]
         f_prev, g_prev = f, g
-        x_next = iqn_ils(g, f, secants[:MAX_SECANTS], rcond=1e-10)
+        x_next = iqn_ils(g, f, secants, rcond=1e-10)
         z = np.clip(x_next[:problem.n], lo_s, hi_s) * s_z
         u = x_next[problem.n:].reshape(u.shape)
     return _Phase(z=z, u=u, u_structure=u_new, converged=converged, exact=exact, diverged=diverged, best=best,
                   message=message, rows=rows)
+
+
+def _stop(k, Q, res, r0, res_prev, u_new, opts, tol_quality, relative_residual=None, tol_residual=None):
+    """The stopping rule of one coupling iteration ``k`` (0-based) of a phase: None to go on, else
+    ``(message, converged, exact, diverged)``.
+
+    Converged: ``Q <= tol_quality`` and the coupling residual ``res`` [m] at most the loop's
+    ``tol_displacement`` (``exact``: the last iteration is an FSI equilibrium), or at most ten times it with the
+    residual no longer falling tenfold per iteration (a noisy structure's floor: an FSI solve from here
+    confirms it sooner than more iterations); or, for a phase on the linear stand-in, at most
+    ``relative_residual`` times the structure's answer ``u_new`` or ``tol_residual`` [m]. Diverged: the
+    residual above the loop's ``divergence_factor`` times its first value ``r0``.
+    """
+    if not np.isfinite(Q) or not np.isfinite(res):
+        raise CouplingError(f"simultaneous trim: NaN/Inf at coupling iteration {k + 1}")
+    if r0 > 0 and res > opts.divergence_factor * r0:
+        return (f"the coupling residual grew from {r0:.3e} to {res:.3e} m at iteration {k + 1} "
+                "(above divergence?)", False, False, True)
+    own = relative_residual is None and tol_residual is None
+    if tol_residual is not None:
+        tol_res = tol_residual
+    elif relative_residual is not None:
+        tol_res = relative_residual * float(np.linalg.norm(u_new))
+    else:
+        tol_res = opts.tol_displacement
+    stalled = own and res <= 10 * tol_res and res_prev is not None and res > 0.1 * res_prev
+    if Q <= tol_quality and (res <= tol_res or stalled):
+        return (f"Q = {Q:.3e} and coupling residual {res:.3e} m after {k + 1} coupling iterations", True,
+                res <= tol_res, False)
+    return None
+
+
+class _Corrected:
+    """The loop's linear stand-in shifted by the defect of one real coupling iteration: its coefficients and
+    structural answer plus the constant differences ``dC`` (6,) and ``du`` (2, m, 3) [m] between the real
+    loop and the stand-in at that iterate (:func:`_corrected`)."""
+
+    def __init__(self, linear, dC, du):
+        self.linear, self.dC, self.du = linear, dC, du
+        self.options = linear.options
+
+    def step(self, state, controls, V, mach, u):
+        C, u_new = self.linear.step(state, controls, V, mach, u)
+        return C + self.dC, u_new + self.du
+
+
+def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step, rcond, tol_quality,
+               secants) -> _Phase:
+    """The real loop's phase by defect correction with its linear stand-in ``linear`` (module docstring):
+    at each real coupling iteration ``(z, u)`` the stand-in, shifted to agree with it there (:class:`_Corrected`),
+    is trimmed and converged (:func:`_iterate`, to :data:`CORRECTION_TOL` of the real ``Q`` and coupling
+    residual, with the stand-in's IQN-ILS pairs ``secants`` kept from one correction to the next), and its
+    answer, with an IQN-ILS update over the real iterations, is the next real iterate. Stops as
+    :func:`_iterate` (:func:`_stop`); where a corrected problem diverges, that iteration takes the plain step
+    of ``G``."""
+    iqn_ils = resolve(IQN_ILS)
+    opts = loop.options
+    s_z = problem.input_scale
+    lo_s, hi_s = problem.lower / s_z, problem.upper / s_z
+    max_step_s = problem.max_step / s_z
+    rows: list = []
+    pairs: list = []
+    f_prev = g_prev = None
+    r0 = res_prev = None
+    best = (np.inf, z.copy())
+    message = f"the loop's max_iterations ({opts.max_iterations}) reached"
+    converged = diverged = exact = False
+    u_new = u
+    n_linear = 0
+    for k in range(opts.max_iterations):
+        C, u_new = loop.step(*aero_inputs(z), u)
+        q, y = problem.residual_given_coefficients(z, C)
+        Q = float(np.linalg.norm(q))
+        res = float(np.linalg.norm(u_new - u))
+        r0 = res if r0 is None else r0
+        rows.append({"z": z.copy(), "q": q.copy(), "y": y.copy(), "Q": Q, "coupling_residual": res,
+                     "dz": np.zeros_like(z)})
+        stop = _stop(k, Q, res, r0, res_prev, u_new, opts, tol_quality)
+        if stop is not None:
+            message, converged, exact, diverged = stop
+            break
+        if res <= 10 * opts.tol_displacement and Q < best[0]:
+            best = (Q, z.copy())
+        res_prev = res
+        C_lin, u_lin = linear.step(*aero_inputs(z), u)
+        shifted = _Corrected(linear, C - C_lin, u_new - u_lin)
+        sub = _iterate(problem, shifted, aero_inputs, z, u, B, fd_step, rcond,
+                       max(CORRECTION_TOL * Q, CORRECTION_FLOOR * tol_quality),
+                       tol_residual=max(CORRECTION_TOL * res, CORRECTION_FLOOR * opts.tol_displacement),
+                       secants=secants, first=(C, u_new))
+        n_linear += len(sub.rows)  # its first row is the step C_lin, u_lin above
+        zs = z / s_z
+        if sub.diverged:  # the plain step of G instead
+            step = svd_step(B, -q, rcond)[0]
+            g = np.concatenate([np.clip(zs + step * step_scale(step, max_step_s), lo_s, hi_s), u_new.ravel()])
+        else:
+            g = np.concatenate([np.clip(sub.z / s_z, lo_s, hi_s), sub.u_structure.ravel()])
+        x = np.concatenate([zs, u.ravel()])
+        f = g - x
+        if f_prev is not None:
+            pairs.insert(0, (f - f_prev, g - g_prev))
+            del pairs[MAX_SECANTS:]
+        f_prev, g_prev = f, g
+        x_next = iqn_ils(g, f, pairs, rcond=1e-10)
+        z_next = np.clip(x_next[:problem.n], lo_s, hi_s) * s_z
+        rows[-1]["dz"] = z_next - z
+        z, u = z_next, x_next[problem.n:].reshape(u.shape)
+    return _Phase(z=z, u=u, u_structure=u_new, converged=converged, exact=exact, diverged=diverged, best=best,
+                  message=message, rows=rows, linear_iterations=n_linear)
 
 
 def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
@@ -244,12 +378,13 @@ def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
     z, u, B = z0, loop.start(*aero_inputs(z0)), None
     pre_iterations, pre_message = 0, ""
     predictor = loop.predictor(*aero_inputs(z0))
+    linear_pairs: list = []  # the stand-in's IQN-ILS pairs, shared by its phase and the corrected problems
     if predictor is not None:
         # the same iteration on the loop's linear stand-in (a fixed influence matrix: a coupling iteration
         # costs a back-substitution); its trim, deformation and frozen-deformation Jacobian start the real loop
         try:
             pre = _iterate(problem, predictor, aero_inputs, z, u, None, fd_step, rcond,
-                           max(tol_quality, PREDICTOR_TOL_QUALITY), PREDICTOR_TOL_RESIDUAL)
+                           max(tol_quality, PREDICTOR_TOL_QUALITY), PREDICTOR_TOL_RESIDUAL, secants=linear_pairs)
         except CouplingError as err:
             pre_message = f"linear predictor failed ({err}), not used; "
         else:
@@ -261,7 +396,11 @@ def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
                 pre_message = f"linear predictor: {pre_iterations} coupling iterations; "
             else:
                 pre_message = f"linear predictor unconverged ({pre.message}), not used; "
-    ph = _iterate(problem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality)
+    if B is not None:  # the predictor converged: the real loop by defect correction with the stand-in
+        ph = _corrected(problem, loop, predictor, aero_inputs, z, u, B, fd_step, rcond, tol_quality, linear_pairs)
+        pre_message += f"{ph.linear_iterations} stand-in iterations in {max(len(ph.rows) - 1, 0)} corrections; "
+    else:
+        ph = _iterate(problem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality)
     jacobian_solves = problem.n if B is None else 0
     message = pre_message + ph.message
     if ph.converged:
@@ -279,7 +418,7 @@ def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
             loop.seed(*aero_inputs(z_out), ph.u)
     return SimultaneousOutcome(z=z_out, converged=ph.converged, iterations=len(ph.rows),
                                jacobian_solves=jacobian_solves, message=message, rows=ph.rows,
-                               predictor_iterations=pre_iterations)
+                               predictor_iterations=pre_iterations, correction_iterations=ph.linear_iterations)
 
 
 __all__ = ["MAX_SECANTS", "SimultaneousOutcome", "simultaneous_start"]

@@ -36,7 +36,8 @@ def test_equations_with_the_models_own_coefficients_are_the_model():
 def test_simultaneous_trim_reaches_the_nested_equilibrium_with_one_fsi_solve():
     """Reference: the paper's nested trim of the transport (2x2, partitioned FSI). The simultaneous trim
     gives alpha and eta to 1e-9 rad (the problem's tolerance: Q <= 1e-9) with less than half the coupling
-    iterations (measured: 9 against 26, after 7 iterations of the linear predictor; session 11). Its last coupling
+    iterations (measured: 5 against 26, after 7 iterations of the linear predictor and 13 on it in the real loop's
+    4 corrections; session 12; 9 without the corrections, session 11). Its last coupling
     iteration is the FSI equilibrium (the structure returned its start to tol_displacement): it is the one
     FSI solve, and no further aerodynamic solve confirms it."""
     nested = load_case(ELASTIC).run()
@@ -50,7 +51,11 @@ def test_simultaneous_trim_reaches_the_nested_equilibrium_with_one_fsi_solve():
     assert c["fsi_solves"] == 1 and result.iterations == 0  # the start is already trimmed
     assert c["simultaneous_iterations"] == stats["simultaneous_iterations"] == c["coupling_iterations"]
     assert c["coupling_iterations"] < 0.5 * nested.extra["coupling"]["coupling_iterations"]
-    assert 0 < stats["simultaneous_predictor_iterations"] <= c["predictor_solves"]  # + its B and base solves
+    # every stand-in solve: its phase (its B at the start: n), the B handed on (n + 1) and the corrections
+    n = len(result.trim_inputs)
+    assert stats["simultaneous_predictor_iterations"] > 0 and stats["simultaneous_correction_iterations"] > 0
+    assert c["predictor_solves"] == (stats["simultaneous_predictor_iterations"] + 2 * n + 1
+                                     + stats["simultaneous_correction_iterations"])
     assert c["last_solve"]["reason"] == "simultaneous" and c["last_solve"]["iterations"] == 1
     phase = [h for h in result.history if h.extra.get("phase") == "simultaneous"]
     assert len(phase) == stats["simultaneous_iterations"] and phase[-1].Q <= 1e-9
@@ -62,7 +67,7 @@ def test_simultaneous_trim_reaches_the_nested_equilibrium_with_one_fsi_solve():
 def test_the_linear_predictor_saves_real_coupling_iterations():
     """The same trim without the predictor (``coupling.predictor = "none"``): the same alpha and eta to
     1e-9 rad, with the frozen-deformation Jacobian's n solves on the real loop and more phase iterations
-    (measured: 12 aerodynamic solves against 9)."""
+    (measured: 12 aerodynamic solves against 5)."""
     with_p = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
     without = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous", "coupling.predictor": "none"}).run()
     assert with_p.success and without.success
@@ -72,6 +77,77 @@ def test_the_linear_predictor_saves_real_coupling_iterations():
     assert c_o["predictor_solves"] == 0 and without.solver_stats["simultaneous_jacobian_solves"] == 2
     assert with_p.solver_stats["simultaneous_jacobian_solves"] == 0
     assert c_w["coupling_iterations"] < c_o["coupling_iterations"]
+
+
+def _uncorrected(problem, loop, linear, aero_inputs, z, u, B, fd_step, rcond, tol_quality, secants):
+    """The real phase as in session 11: the stacked iteration on the real loop from the predictor's point."""
+    return simultaneous._iterate(problem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality)
+
+
+def test_the_corrections_save_real_coupling_iterations(monkeypatch):
+    """Reference: the same trim with the real loop iterated directly from the predictor's point (the stacked
+    IQN-ILS iteration, session 11). Correcting the stand-in by each real iteration's defect reaches the same
+    alpha and eta to 1e-9 rad with at most two thirds of the real coupling iterations (measured: 5 against 9),
+    each correction converged on the stand-in (about 1 ms an iteration against 17 ms a real one)."""
+    corrected = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
+    monkeypatch.setattr(simultaneous, "_corrected", _uncorrected)
+    plain = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
+    assert corrected.success and plain.success
+    for name in ("alpha", "eta"):
+        assert corrected.inputs[name] == pytest.approx(plain.inputs[name], abs=1e-9)
+    n_c, n_p = (r.extra["coupling"]["coupling_iterations"] for r in (corrected, plain))
+    assert n_c <= 2 * n_p / 3
+    assert plain.solver_stats["simultaneous_correction_iterations"] == 0
+    assert corrected.solver_stats["simultaneous_correction_iterations"] > 0
+    assert "corrections" in corrected.solver_stats["simultaneous_message"]
+
+
+def test_a_diverging_correction_falls_back_to_the_plain_step(monkeypatch):
+    """A corrected stand-in problem that diverges (forced here) leaves that real iteration the plain step of
+    the stacked map: the trim still converges in its phase, to the same alpha and eta (1e-9 rad)."""
+    reference = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
+    iterate = simultaneous._iterate
+    diverged = []
+
+    def failing(*args, **kwargs):
+        phase = iterate(*args, **kwargs)
+        if kwargs.get("tol_residual") is not None:  # a correction
+            diverged.append(True)
+            # what a diverged problem leaves is not to be used: NaN here
+            return dataclasses.replace(phase, diverged=True, converged=False, z=np.full_like(phase.z, np.nan),
+                                       u_structure=np.full_like(phase.u_structure, np.nan))
+        return phase
+
+    monkeypatch.setattr(simultaneous, "_iterate", failing)
+    result = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
+    assert diverged and result.success and result.solver_stats["simultaneous_converged"]
+    for name in ("alpha", "eta"):
+        assert result.inputs[name] == pytest.approx(reference.inputs[name], abs=1e-9)
+
+
+def test_a_corrected_stand_in_agrees_with_the_real_loop_at_its_iterate():
+    """_Corrected: the stand-in shifted by the defect at (z, u) returns the real coefficients and structural
+    answer there (to round-off), and the stand-in's own change elsewhere."""
+    case = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"})
+    pr, model = case.problem, case.model
+    env = pr.condition.env()
+    z = pr.start_point()
+    inputs = model.aero_inputs(pr.input_vector(z), env)
+    loop = model.aero.simultaneous_loop()
+    linear = loop.predictor(*inputs)
+    u = np.zeros(loop.shape)
+    u[..., 2] = 0.01 * np.linspace(0.0, 1.0, loop.shape[1])  # some bending
+    C, u_new = loop.step(*inputs, u)
+    C_lin, u_lin = linear.step(*inputs, u)
+    shifted = simultaneous._Corrected(linear, C - C_lin, u_new - u_lin)
+    C_s, u_s = shifted.step(*inputs, u)
+    assert np.allclose(C_s, C, rtol=0, atol=1e-14) and np.allclose(u_s, u_new, rtol=0, atol=1e-12)
+    u2 = 1.5 * u
+    C2_lin, u2_lin = linear.step(*inputs, u2)
+    C2_s, u2_s = shifted.step(*inputs, u2)
+    assert np.allclose(C2_s - C_s, C2_lin - C_lin, rtol=0, atol=1e-14)
+    assert np.allclose(u2_s - u_s, u2_lin - u_lin, rtol=0, atol=1e-12)
+    assert not np.allclose(C_lin, C, rtol=0, atol=1e-6)  # the defect is not nothing
 
 
 def test_the_accepted_iteration_is_what_a_nested_solve_from_its_start_returns():
@@ -150,8 +226,8 @@ def test_simultaneous_needs_a_loop():
 def test_simultaneous_steady_turn_equals_the_nested_one():
     """Reference: the nested partitioned trim of the transport's steady turn (10 trim inputs, asymmetric
     loads and deformation). The simultaneous trim gives every angle and rate to 1e-8 (rad, rad/s) and the
-    thrust to 1e-7 relative, as one FSI equilibrium (measured: 14 coupling iterations after 31
-    linear-predictor solves, against 123)."""
+    thrust to 1e-7 relative, as one FSI equilibrium (measured: 7 coupling iterations after 54
+    stand-in solves, against 108; session 11: 14 after 31)."""
     over = {"model.route": "partitioned", "coupling.acceleration": "iqn-ils", "newton.jacobian": "fd",
             "newton.fd_step": 1e-4, "newton.tol_quality": 1e-8, "coupling.tol_coefficients": 1e-10,
             "coupling.tol_displacement": 1e-8, "coupling.max_iterations": 40}
@@ -173,7 +249,7 @@ def test_simultaneous_trims_a_flexible_wing_in_a_fraction_of_the_nested_cost():
     """A wing 50x softer in bending and 12x in torsion at sea level (Mach 0.85), near its divergence: the
     nested trim needs 92 coupling iterations (its first FSI solve 21 of the 40 allowed; session 11: 118 and 33
     before; whether it makes it in 40 depends on round-off, so that is not what is tested), the simultaneous
-    trim 25. Both reach the same
+    trim 10 (25 before the corrections, session 11). Both reach the same
     alpha and eta (to 1e-8 rad) with Q <= 1e-9; the simultaneous one with less than half the iterations."""
     over = {"condition.altitude": 0.0, "aircraft.structure.EI_flap_root": 2e9, "aircraft.structure.GJ_ratio": 0.05}
     nested = load_case(ELASTIC, overrides=over).run()

@@ -9,7 +9,8 @@ Strategies, each on the 2x2 (CL, Cm) and the 6-DoF 4x4 elastic transport trims, 
 * ``fd+iqn``     the same with the IQN-ILS coupling update (the shipped cases' setting);
 * ``rom+broyden`` Jacobian of the reduced-order model (exact AD, no FSI) corrected by Broyden updates;
 * ``simultaneous`` trim inputs and deformation iterated together (``newton.fsi = "simultaneous"``: one
-                 coupling iteration per step, IQN-ILS on the stacked vector), confirmed by one FSI solve.
+                 coupling iteration per step, each corrected by the loop's linear stand-in, IQN-ILS on the
+                 stacked vector), its last iteration the one FSI solve.
 
 Printed: Newton iterations, FSI solves, coupling iterations (aerodynamic solves), wall time, and the
 FSI-solve and coupling-iteration ratios against the measured naive run.

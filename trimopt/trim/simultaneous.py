@@ -282,8 +282,8 @@ def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step
     is trimmed and converged (:func:`_iterate`, to :data:`CORRECTION_TOL` of the real ``Q`` and coupling
     residual, with the stand-in's IQN-ILS pairs ``secants`` kept from one correction to the next), and its
     answer, with an IQN-ILS update over the real iterations, is the next real iterate. Stops as
-    :func:`_iterate` (:func:`_stop`); where a corrected problem diverges, that iteration takes the plain step
-    of ``G``."""
+    :func:`_iterate` (:func:`_stop`); where a corrected problem diverges or its stand-in fails, that iteration
+    takes the plain step of ``G``."""
     iqn_ils = resolve(IQN_ILS)
     opts = loop.options
     s_z = problem.input_scale
@@ -313,15 +313,19 @@ def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step
         if res <= 10 * opts.tol_displacement and Q < best[0]:
             best = (Q, z.copy())
         res_prev = res
-        C_lin, u_lin = linear.step(*aero_inputs(z), u)
-        shifted = _Corrected(linear, C - C_lin, u_new - u_lin)
-        sub = _iterate(problem, shifted, aero_inputs, z, u, B, fd_step, rcond,
-                       max(CORRECTION_TOL * Q, CORRECTION_FLOOR * tol_quality),
-                       tol_residual=max(CORRECTION_TOL * res, CORRECTION_FLOOR * opts.tol_displacement),
-                       secants=secants, first=(C, u_new))
-        n_linear += len(sub.rows)  # its first row is the step C_lin, u_lin above
+        try:
+            C_lin, u_lin = linear.step(*aero_inputs(z), u)
+            shifted = _Corrected(linear, C - C_lin, u_new - u_lin)
+            sub = _iterate(problem, shifted, aero_inputs, z, u, B, fd_step, rcond,
+                           max(CORRECTION_TOL * Q, CORRECTION_FLOOR * tol_quality),
+                           tol_residual=max(CORRECTION_TOL * res, CORRECTION_FLOOR * opts.tol_displacement),
+                           secants=secants, first=(C, u_new))
+            n_linear += len(sub.rows)  # its first row is the step C_lin, u_lin above
+            failed = sub.diverged
+        except CouplingError:  # the stand-in's own solve failed: not this loop's failure
+            failed = True
         zs = z / s_z
-        if sub.diverged:  # the plain step of G instead
+        if failed:  # the plain step of G instead
             step = svd_step(B, -q, rcond)[0]
             g = np.concatenate([np.clip(zs + step * step_scale(step, max_step_s), lo_s, hi_s), u_new.ravel()])
         else:

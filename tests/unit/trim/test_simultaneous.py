@@ -7,7 +7,7 @@ import pytest
 from helpers import MODELS
 
 from trimopt.case import load_case
-from trimopt.errors import ModelError
+from trimopt.errors import CouplingError, ModelError
 from trimopt.fsi.callback import SimultaneousLoop
 from trimopt.trim import simultaneous
 from trimopt.trim.newton import NewtonOptions
@@ -102,25 +102,29 @@ def test_the_corrections_save_real_coupling_iterations(monkeypatch):
     assert "corrections" in corrected.solver_stats["simultaneous_message"]
 
 
-def test_a_diverging_correction_falls_back_to_the_plain_step(monkeypatch):
-    """A corrected stand-in problem that diverges (forced here) leaves that real iteration the plain step of
-    the stacked map: the trim still converges in its phase, to the same alpha and eta (1e-9 rad)."""
+@pytest.mark.parametrize("failure", ["diverges", "raises"])
+def test_a_failing_correction_falls_back_to_the_plain_step(monkeypatch, failure):
+    """A corrected stand-in problem that diverges, or whose stand-in solve raises a CouplingError (forced
+    here), leaves that real iteration the plain step of the stacked map: the trim still converges in its
+    phase, to the same alpha and eta (1e-9 rad)."""
     reference = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
     iterate = simultaneous._iterate
-    diverged = []
+    failed = []
 
     def failing(*args, **kwargs):
+        if kwargs.get("tol_residual") is None:  # not a correction
+            return iterate(*args, **kwargs)
+        failed.append(True)
+        if failure == "raises":
+            raise CouplingError("the stand-in failed")
         phase = iterate(*args, **kwargs)
-        if kwargs.get("tol_residual") is not None:  # a correction
-            diverged.append(True)
-            # what a diverged problem leaves is not to be used: NaN here
-            return dataclasses.replace(phase, diverged=True, converged=False, z=np.full_like(phase.z, np.nan),
-                                       u_structure=np.full_like(phase.u_structure, np.nan))
-        return phase
+        # what a diverged problem leaves is not to be used: NaN here
+        return dataclasses.replace(phase, diverged=True, converged=False, z=np.full_like(phase.z, np.nan),
+                                   u_structure=np.full_like(phase.u_structure, np.nan))
 
     monkeypatch.setattr(simultaneous, "_iterate", failing)
     result = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
-    assert diverged and result.success and result.solver_stats["simultaneous_converged"]
+    assert failed and result.success and result.solver_stats["simultaneous_converged"]
     for name in ("alpha", "eta"):
         assert result.inputs[name] == pytest.approx(reference.inputs[name], abs=1e-9)
 

@@ -242,3 +242,37 @@ def test_rigid_trim_with_external_worker_failing_mid_trim(aircraft, tmp_path):
     assert "simulated crash of the vlm solver" in r.message and "exit code 3" in r.message
     assert len(r.history) >= 1 and r.history[0].z == {"alpha": problem.z0[0], "eta": problem.z0[1]}
     assert r.evaluations["loads"] >= 4 and int(counter.read_text()) >= 4
+
+
+@pytest.mark.slow
+def test_simultaneous_trim_with_a_loads_program_is_corrected_by_the_in_process_stand_in(tmp_path, monkeypatch):
+    """The shipped external case with only the loads out of process (the beam in process, as with a CFD
+    program and trimopt's beam): the simultaneous trim's stand-in is trimopt's linear VLM with that beam, and
+    correcting each real coupling iteration by it trims in fewer runs of the loads program than the plain
+    stacked iteration (measured: 5 against 9, 2.0 against 3.9 s; the nested trim takes 54), to the same alpha
+    and eta (1e-9 rad). Every real coupling iteration is one program run."""
+    from helpers import MODELS
+
+    from trimopt.case import load_case
+    from trimopt.trim import simultaneous
+
+    text = (MODELS / "cases" / "transport_cruise_elastic_external.toml").read_text()
+    text = text.replace('aircraft = "../transport.toml"', f'aircraft = "{(MODELS / "transport.toml").as_posix()}"')
+    lines = [line for line in text.splitlines() if not line.startswith("structure = ")]
+    path = tmp_path / "loads_program.toml"
+    path.write_text("\n".join(lines) + "\n")
+
+    def runs(result):
+        return result.extra["coupling"]["coupling_iterations"]
+
+    corrected = load_case(path).run()
+    monkeypatch.setattr(simultaneous, "_corrected", lambda problem, loop, linear, aero_inputs, z, u, B, fd_step,
+                        rcond, tol_quality, secants: simultaneous._iterate(problem, loop, aero_inputs, z, u, B,
+                                                                           fd_step, rcond, tol_quality))
+    plain = load_case(path).run()
+    assert corrected.success and plain.success
+    assert corrected.solver_stats["simultaneous_correction_iterations"] > 0
+    for name in ("alpha", "eta"):
+        assert corrected.inputs[name] == pytest.approx(plain.inputs[name], abs=1e-9)
+    assert runs(corrected) <= 2 * runs(plain) / 3
+    assert corrected.extra["coupling"]["fsi_solves"] == 1

@@ -97,7 +97,10 @@ PREDICTOR_TOL_RESIDUAL = 1e-4
 
 #: Each corrected linear problem of the real phase (:func:`_corrected`) is converged to this fraction of the
 #: real iteration's ``Q`` and coupling residual, and not below :data:`CORRECTION_FLOOR` times the trim's and
-#: the loop's tolerances (on the transport 1e-1 costs a real iteration more on four cases of six, 1e-3 saves none).
+#: the loop's tolerances. On the six transport cases of the module docstring: 42 real coupling iterations in
+#: all (286 on the stand-in); 1e-1: 51, 1-5 more on four of them; 3e-2: 41 (269), but the turn then stops
+#: with its aileron 1.9e-8 rad from the nested trim (inside its Q tolerance: a looser last iterate); 1e-3: 41
+#: (296).
 CORRECTION_TOL = 1e-2
 CORRECTION_FLOOR = 1e-3
 

@@ -45,11 +45,15 @@ At each real coupling iteration ``(z, u)`` it takes the stand-in's step there to
 the differences (coefficients and structural answer: :class:`_Corrected`, which then agrees with the real
 loop at ``(z, u)``), and trims and converges that corrected stand-in (to :data:`CORRECTION_TOL` of the real
 ``Q`` and coupling residual). Its answer is the next real iterate, with an IQN-ILS update over the real
-iterations on top. The corrected problems differ only by constants, so the stand-in's IQN-ILS pairs
-(from its predictor phase on) serve each next one: after the first, a correction takes 2–3 stand-in
-iterations. Each real iteration then gains what the stand-in's Jacobian is worth (one to two orders of the
-residual on the transport) instead of what the secants have learnt so far. Where a corrected problem
-diverges, that real iteration takes the plain step of ``G``.
+iterations on top. The corrected problems differ from the stand-in only by constants, so the stand-in's
+IQN-ILS pairs serve them all: those of its predictor phase, and those each correction adds (on the 2x2
+cruise the four corrections take 13 stand-in solves, 14 with the predictor's pairs alone, 24 with none; 3–7
+a correction on the cases below). Each real iteration then gains what the stand-in's Jacobian is worth
+(one to two orders of the residual on most iterations of the cases below, less than one on some of the
+turn's) instead of what the secants have learnt so far. Where a corrected problem diverges, does not
+converge in :data:`CORRECTION_MAX_ITERATIONS`, or its stand-in fails, that real iteration takes the plain
+step of ``G``; after :data:`CORRECTION_FAILURES` of them in a row (a target the loop cannot reach) the
+phase ends and the paper's Newton method goes on.
 
 Measured (single thread, the transport, same tolerances as the nested trim, load + run, medians of 3 in two
 interleaved rounds against the session-11 code, session 12):
@@ -103,6 +107,14 @@ PREDICTOR_TOL_RESIDUAL = 1e-4
 #: (296).
 CORRECTION_TOL = 1e-2
 CORRECTION_FLOOR = 1e-3
+#: Most stand-in iterations of one correction; one that has not converged by then (a target the corrected
+#: stand-in cannot reach, say) leaves that real iteration the plain step of ``G``. A correction takes 3-7
+#: stand-in solves on the six cases of the module docstring (its first included).
+CORRECTION_MAX_ITERATIONS = 12
+#: After this many corrections in a row that fail, the phase ends unconverged and the Newton method goes on
+#: (a target the loop cannot reach: on the transport's pull-up with the thrust bounded to [231.7, 300] kN the
+#: phase then ends after 4 real coupling iterations instead of running its 40 to the loop's cap).
+CORRECTION_FAILURES = 2
 
 
 @dataclass
@@ -124,7 +136,9 @@ class SimultaneousOutcome:
         predictor gave it).
     message : str
     rows : list of dict
-        Per iteration: ``z`` (n,), ``q`` (m,), ``y`` (n_y,), ``Q``, ``coupling_residual`` [m], ``dz`` (n,) [SI].
+        Per iteration: ``z`` (n,), ``q`` (m,), ``y`` (n_y,), ``Q``, ``coupling_residual`` [m], ``dz`` (n,) [SI]:
+        with corrections the step to the next iterate (None on the row that ends the phase), else the
+        bounded frozen-deformation step ``B⁺q``.
     predictor_iterations : int
         Coupling iterations on the loop's linear stand-in (``coupling.predictor = "linear"``) before the real loop.
     correction_iterations : int
@@ -155,6 +169,8 @@ class _Phase:
     message: str
     rows: list
     linear_iterations: int = 0  # of the stand-in in the corrections (:func:`_corrected`)
+    corrections: int = 0  # corrected problems solved (:func:`_corrected`)
+    failed_corrections: int = 0  # of them, those that left their real iteration the plain step
 
 
 def _frozen_jacobian(problem: TrimProblem, loop, aero_inputs, z, u, q, fd_step):
@@ -174,7 +190,8 @@ def _frozen_jacobian(problem: TrimProblem, loop, aero_inputs, z, u, q, fd_step):
 
 
 def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality,
-             relative_residual=None, *, tol_residual=None, secants=None, first=None) -> _Phase:
+             relative_residual=None, *, tol_residual=None, secants=None, first=None,
+             max_iterations=None) -> _Phase:
     """The stacked IQN-ILS iteration of ``G`` (module docstring) on ``loop`` from ``(z, u)``; ``B`` is
     taken by forward differences at the start when None. It converges when ``Q <= tol_quality`` and the
     coupling residual is at most the loop's ``tol_displacement`` [m], ``relative_residual`` times the
@@ -182,7 +199,8 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
 
     ``secants``: a list of IQN-ILS pairs (newest first) to start from and to add this run's to (kept at
     :data:`MAX_SECANTS`; the corrected linear problems of :func:`_corrected` share the stand-in's pairs).
-    ``first``: ``(C, u_new)`` of ``loop``'s step at ``(z, u)`` when already known.
+    ``first``: ``(C, u_new)`` of ``loop``'s step at ``(z, u)`` when already known. ``max_iterations``: instead
+    of the loop's own.
     """
     iqn_ils = resolve(IQN_ILS)
     opts = loop.options
@@ -198,10 +216,11 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
     f_prev = g_prev = None
     r0 = None
     best = (np.inf, z.copy())
-    message = f"the loop's max_iterations ({opts.max_iterations}) reached"
+    cap = opts.max_iterations if max_iterations is None else max_iterations
+    message = f"the loop's max_iterations ({cap}) reached"
     converged = diverged = exact = False
     res_prev = None
-    for k in range(opts.max_iterations):
+    for k in range(cap):
         if k > 0:
             C, u_new = loop.step(*aero_inputs(z), u)
             q, y = problem.residual_given_coefficients(z, C)
@@ -272,8 +291,10 @@ class _Corrected:
     def __init__(self, linear, dC, du):
         self.linear, self.dC, self.du = linear, dC, du
         self.options = linear.options
+        self.steps = 0  # stand-in solves made (also those that raised)
 
     def step(self, state, controls, V, mach, u):
+        self.steps += 1
         C, u_new = self.linear.step(state, controls, V, mach, u)
         return C + self.dC, u_new + self.du
 
@@ -285,8 +306,9 @@ def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step
     is trimmed and converged (:func:`_iterate`, to :data:`CORRECTION_TOL` of the real ``Q`` and coupling
     residual, with the stand-in's IQN-ILS pairs ``secants`` kept from one correction to the next), and its
     answer, with an IQN-ILS update over the real iterations, is the next real iterate. Stops as
-    :func:`_iterate` (:func:`_stop`); where a corrected problem diverges or its stand-in fails, that iteration
-    takes the plain step of ``G``."""
+    :func:`_iterate` (:func:`_stop`); where a corrected problem diverges, does not converge in
+    :data:`CORRECTION_MAX_ITERATIONS` or its stand-in fails, that iteration takes the plain step of ``G``, and
+    after :data:`CORRECTION_FAILURES` such iterations in a row the phase ends unconverged."""
     iqn_ils = resolve(IQN_ILS)
     opts = loop.options
     s_z = problem.input_scale
@@ -300,15 +322,14 @@ def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step
     message = f"the loop's max_iterations ({opts.max_iterations}) reached"
     converged = diverged = exact = False
     u_new = u
-    n_linear = 0
+    n_linear = n_corrections = n_failed = in_a_row = 0
     for k in range(opts.max_iterations):
         C, u_new = loop.step(*aero_inputs(z), u)
         q, y = problem.residual_given_coefficients(z, C)
         Q = float(np.linalg.norm(q))
         res = float(np.linalg.norm(u_new - u))
         r0 = res if r0 is None else r0
-        rows.append({"z": z.copy(), "q": q.copy(), "y": y.copy(), "Q": Q, "coupling_residual": res,
-                     "dz": np.zeros_like(z)})
+        rows.append({"z": z.copy(), "q": q.copy(), "y": y.copy(), "Q": Q, "coupling_residual": res, "dz": None})
         stop = _stop(k, Q, res, r0, res_prev, u_new, opts, tol_quality)
         if stop is not None:
             message, converged, exact, diverged = stop
@@ -316,17 +337,29 @@ def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step
         if res <= 10 * opts.tol_displacement and Q < best[0]:
             best = (Q, z.copy())
         res_prev = res
+        # the stand-in's pairs are shared on trial: those of a correction that fails are not kept
+        n_corrections += 1
+        trial = list(secants)
+        shifted = None
         try:
+            n_linear += 1
             C_lin, u_lin = linear.step(*aero_inputs(z), u)
             shifted = _Corrected(linear, C - C_lin, u_new - u_lin)
             sub = _iterate(problem, shifted, aero_inputs, z, u, B, fd_step, rcond,
                            max(CORRECTION_TOL * Q, CORRECTION_FLOOR * tol_quality),
                            tol_residual=max(CORRECTION_TOL * res, CORRECTION_FLOOR * opts.tol_displacement),
-                           secants=secants, first=(C, u_new))
-            n_linear += len(sub.rows)  # its first row is the step C_lin, u_lin above
-            failed = sub.diverged
+                           secants=trial, first=(C, u_new), max_iterations=CORRECTION_MAX_ITERATIONS)
+            failed = not sub.converged  # diverged, or out of iterations: its last iterate is not a solution
         except CouplingError:  # the stand-in's own solve failed: not this loop's failure
             failed = True
+        finally:
+            n_linear += 0 if shifted is None else shifted.steps
+        if failed:
+            n_failed += 1
+            in_a_row += 1
+        else:
+            secants[:] = trial
+            in_a_row = 0
         zs = z / s_z
         if failed:  # the plain step of G instead
             step = svd_step(B, -q, rcond)[0]
@@ -343,8 +376,13 @@ def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step
         z_next = np.clip(x_next[:problem.n], lo_s, hi_s) * s_z
         rows[-1]["dz"] = z_next - z
         z, u = z_next, x_next[problem.n:].reshape(u.shape)
+        if in_a_row >= CORRECTION_FAILURES:
+            message = (f"{in_a_row} corrections in a row failed after {k + 1} coupling iterations (a target the "
+                       f"stand-in cannot reach?): the Newton method goes on")
+            break
     return _Phase(z=z, u=u, u_structure=u_new, converged=converged, exact=exact, diverged=diverged, best=best,
-                  message=message, rows=rows, linear_iterations=n_linear)
+                  message=message, rows=rows, linear_iterations=n_linear, corrections=n_corrections,
+                  failed_corrections=n_failed)
 
 
 def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
@@ -405,7 +443,8 @@ def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
                 pre_message = f"linear predictor unconverged ({pre.message}), not used; "
     if B is not None:  # the predictor converged: the real loop by defect correction with the stand-in
         ph = _corrected(problem, loop, predictor, aero_inputs, z, u, B, fd_step, rcond, tol_quality, linear_pairs)
-        pre_message += f"{ph.linear_iterations} stand-in iterations in {max(len(ph.rows) - 1, 0)} corrections; "
+        failed = f" ({ph.failed_corrections} failed: the plain step)" if ph.failed_corrections else ""
+        pre_message += f"{ph.linear_iterations} stand-in iterations in {ph.corrections} corrections{failed}; "
     else:
         ph = _iterate(problem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality)
     jacobian_solves = problem.n if B is None else 0

@@ -129,6 +129,134 @@ def test_a_failing_correction_falls_back_to_the_plain_step(monkeypatch, failure)
         assert result.inputs[name] == pytest.approx(reference.inputs[name], abs=1e-9)
 
 
+def _sharing(monkeypatch, phase: str):
+    """Let ``phase`` ("corrections" or "predictor") of the simultaneous trim start from no stand-in pairs and
+    keep none for the others."""
+    iterate = simultaneous._iterate
+
+    def fresh(*args, **kwargs):
+        correction = kwargs.get("tol_residual") is not None
+        predictor = not correction and len(args) > 9 and args[9] is not None  # its relative_residual
+        if (phase == "corrections" and correction) or (phase == "predictor" and predictor):
+            kwargs["secants"] = []
+        return iterate(*args, **kwargs)
+
+    monkeypatch.setattr(simultaneous, "_iterate", fresh)
+
+
+def test_the_corrections_share_the_stand_ins_pairs(monkeypatch):
+    """The corrected problems differ from the stand-in by constants, so its IQN-ILS pairs serve each next one:
+    the stand-in iterations of the corrections fall by a third or more with them (measured on the 2x2 cruise: 13
+    against 24 with none; 14 with the predictor phase's pairs alone, not tested apart); without the predictor
+    phase's pairs, the corrections need more (18, and 6 real iterations against 5). The same trim each time
+    (1e-9 rad)."""
+    shared = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
+    with monkeypatch.context() as m:
+        _sharing(m, "corrections")
+        alone = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
+    with monkeypatch.context() as m:
+        _sharing(m, "predictor")
+        unseeded = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
+    for r in (alone, unseeded):
+        assert r.success and r.solver_stats["simultaneous_converged"]
+        for name in ("alpha", "eta"):
+            assert r.inputs[name] == pytest.approx(shared.inputs[name], abs=1e-9)
+
+    def corrections(r):
+        return r.solver_stats["simultaneous_correction_iterations"]
+
+    assert corrections(shared) <= 2 * corrections(alone) / 3
+    assert corrections(shared) < corrections(unseeded)
+    real = [r.extra["coupling"]["coupling_iterations"] for r in (shared, unseeded)]
+    assert real[0] <= real[1]
+
+
+class _Capped:
+    """The real loop with its own options but ``max_iterations`` (the phase's cap)."""
+
+    def __init__(self, loop, max_iterations):
+        self._loop = loop
+        self.options = dataclasses.replace(loop.options, max_iterations=max_iterations)
+
+    def __getattr__(self, name):
+        return getattr(self._loop, name)
+
+
+def test_a_corrected_phase_out_of_iterations_hands_over_to_the_nested_newton(monkeypatch):
+    """The corrected phase capped at 3 real coupling iterations: unconverged, it hands its last iterate to the
+    paper's Newton method (its deformation seeds the first FSI solve there), which trims to the same alpha and
+    eta (1e-9 rad)."""
+    reference = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
+    corrected = simultaneous._corrected
+
+    def capped(problem, loop, *args):
+        return corrected(problem, _Capped(loop, 3), *args)
+
+    monkeypatch.setattr(simultaneous, "_corrected", capped)
+    result = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
+    stats = result.solver_stats
+    assert not stats["simultaneous_converged"] and stats["simultaneous_iterations"] == 3
+    assert "max_iterations (3)" in stats["simultaneous_message"] and "3 corrections" in stats["simultaneous_message"]
+    assert result.success and result.iterations >= 1 and result.extra["coupling"]["fsi_solves"] > 1
+    for name in ("alpha", "eta"):
+        assert result.inputs[name] == pytest.approx(reference.inputs[name], abs=1e-9)
+
+
+def test_a_diverging_real_loop_ends_the_corrected_phase(monkeypatch):
+    """A real loop whose structural answer grows without bound in the phase (forced: 1e4 times per coupling
+    iteration after the first) ends the corrected phase as diverged (the residual above the loop's
+    divergence_factor times its first one) at its second iteration; the trim goes back to its start and the
+    paper's Newton method, whose FSI solves are not forced, trims to the same alpha and eta (1e-9 rad)."""
+    reference = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
+    step = SimultaneousLoop.step
+    count = []
+
+    def growing(self, state, controls, V, mach, u):
+        C, u_new = step(self, state, controls, V, mach, u)
+        if not self.is_predictor:
+            count.append(1)
+            u_new = u_new * 1e4 ** (len(count) - 1)
+        return C, u_new
+
+    monkeypatch.setattr(SimultaneousLoop, "step", growing)
+    case = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"})
+    start = case.problem.start_point()
+    result = case.run()
+    stats = result.solver_stats
+    assert not stats["simultaneous_converged"] and "grew" in stats["simultaneous_message"]
+    assert stats["simultaneous_iterations"] == 2
+    first_newton = next(h for h in result.history if h.extra.get("phase") != "simultaneous")
+    assert np.allclose([first_newton.z[n] for n in result.trim_inputs], start, rtol=0, atol=1e-15)
+    assert result.success
+    for name in ("alpha", "eta"):
+        assert result.inputs[name] == pytest.approx(reference.inputs[name], abs=1e-9)
+
+
+@pytest.mark.slow
+def test_a_target_the_corrected_stand_in_cannot_reach_ends_the_phase_early():
+    """A partitioned pull-up with the thrust bounded to [231.7, 300] kN: the stand-in's own trim reaches it, the
+    real loop does not. The corrections then fail (out of their CORRECTION_MAX_ITERATIONS), and after
+    CORRECTION_FAILURES of them in a row the phase ends after 4 real coupling iterations (not the loop's 40),
+    the stand-in iterations bounded; the Newton method then fails as the nested trim does (bound_blocked,
+    naming the thrust bound and the missed flight-path angle). Measured: 31 coupling iterations and 0.7 s in
+    all, against 70 and 1.4 s before the corrections stopped early (session 12) and 40 nested."""
+    over = {"model.route": "partitioned", "coupling.acceleration": "iqn-ils", "newton.jacobian": "fd",
+            "newton.fd_step": 1e-4, "newton.tol_quality": 1e-8, "coupling.tol_coefficients": 1e-10,
+            "coupling.tol_displacement": 1e-8, "coupling.max_iterations": 40,
+            "trim.bounds.thrust": [231700.0, 300000.0], "trim.initial.thrust": 240000.0}
+    path = MODELS / "cases" / "transport_pullup.toml"
+    nested = load_case(path, overrides=over).run()
+    result = load_case(path, overrides={**over, "newton.fsi": "simultaneous"}).run()
+    stats = result.solver_stats
+    assert not stats["simultaneous_converged"] and "in a row failed" in stats["simultaneous_message"]
+    assert stats["simultaneous_iterations"] <= 2 + simultaneous.CORRECTION_FAILURES
+    n_corrections = stats["simultaneous_iterations"]
+    assert stats["simultaneous_correction_iterations"] <= n_corrections * simultaneous.CORRECTION_MAX_ITERATIONS
+    for r in (nested, result):
+        assert not r.success and r.status.value == "bound_blocked"
+        assert "thrust" in r.message and "gamma" in r.message
+
+
 def test_a_corrected_stand_in_agrees_with_the_real_loop_at_its_iterate():
     """_Corrected: the stand-in shifted by the defect at (z, u) returns the real coefficients and structural
     answer there (to round-off), and the stand-in's own change elsewhere."""

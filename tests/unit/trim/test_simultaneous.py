@@ -105,14 +105,14 @@ def test_the_corrections_save_real_coupling_iterations(monkeypatch):
 @pytest.mark.parametrize("failure", ["diverges", "raises"])
 def test_a_failing_correction_falls_back_to_the_plain_step(monkeypatch, failure):
     """A corrected stand-in problem that diverges, or whose stand-in solve raises a CouplingError (forced
-    here), leaves that real iteration the plain step of the stacked map: the trim still converges in its
-    phase, to the same alpha and eta (1e-9 rad)."""
+    here, at the first correction), leaves that real iteration the plain step of the stacked map: the trim
+    still converges in its phase, to the same alpha and eta (1e-9 rad), and says that a correction failed."""
     reference = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
     iterate = simultaneous._iterate
     failed = []
 
     def failing(*args, **kwargs):
-        if kwargs.get("tol_residual") is None:  # not a correction
+        if kwargs.get("tol_residual") is None or failed:  # not a correction, or not the first
             return iterate(*args, **kwargs)
         failed.append(True)
         if failure == "raises":
@@ -125,6 +125,7 @@ def test_a_failing_correction_falls_back_to_the_plain_step(monkeypatch, failure)
     monkeypatch.setattr(simultaneous, "_iterate", failing)
     result = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
     assert failed and result.success and result.solver_stats["simultaneous_converged"]
+    assert "(1 failed: the plain step)" in result.solver_stats["simultaneous_message"]
     for name in ("alpha", "eta"):
         assert result.inputs[name] == pytest.approx(reference.inputs[name], abs=1e-9)
 

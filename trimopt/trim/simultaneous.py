@@ -61,12 +61,12 @@ interleaved rounds against the session-11 code, session 12):
 ==========================  ======  ====================  ====================  ==============
 case                        nested  session 11            with the corrections  trim inputs
 ==========================  ======  ====================  ====================  ==============
-2x2 cruise                  26      9 its, 205–220 ms     5 its, 146–148 ms     2.4e-11 rad
-4x4 6-DoF cruise            24      9, 206–234 ms         6, 172–173 ms         4.9e-13 rad
-pull-up                     26      9, 210–231 ms         6, 175–178 ms         1.4e-12 rad
-wing 50x softer, sea level  92      25, 566–599 ms        10, 319–405 ms        1.7e-10 rad
-10-input steady turn        108     14, 602–766 ms        7, 376–377 ms         1.4e-9 rad
-sideslip                    66      12, 530–533 ms        8, 433–440 ms         4.9e-11 rad
+2x2 cruise                  26      9 its, 202–204 ms     5 its, 140–147 ms     2.4e-11 rad
+4x4 6-DoF cruise            24      9, 201–206 ms         6, 162–164 ms         4.9e-13 rad
+pull-up                     26      9, 206–208 ms         6, 169 ms             1.4e-12 rad
+wing 50x softer, sea level  92      25, 510–527 ms        10, 322–334 ms        1.7e-10 rad
+10-input steady turn        108     14, 591–603 ms        7, 364–394 ms         1.4e-9 rad
+sideslip                    66      12, 504–508 ms        8, 422–455 ms         4.9e-11 rad
 ==========================  ======  ====================  ====================  ==============
 
 (real its: coupling iterations on the real loop; the stand-in's iterations, about 1 ms each against 17 ms,

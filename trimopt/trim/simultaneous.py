@@ -72,8 +72,9 @@ sideslip                    66      12, 504–508 ms        8, 422–455 ms     
 (real its: coupling iterations on the real loop; the stand-in's iterations, about 1 ms each against 17 ms,
 rise from 12–31 to 25–73; "trim inputs": the largest difference of an angle or rate against session 11, the
 thrust to 4e-10 relative). Without the predictor (an external structure program) the real loop iterates
-``G``: the case with an external aerodynamics program takes 14 runs against 54 nested (12 against 54 runs
-of its structure program).
+``G``: the case with external aerodynamics and structure programs takes 14 runs against 54 nested (12
+against 54 runs of its structure program). With only the loads out of process the stand-in is in process
+and corrects them: 5 runs of the loads program instead of 9 (``docs/external.md``).
 """
 
 from __future__ import annotations

@@ -25,6 +25,8 @@ rates, aerodynamic coefficients, ``L, D`` [N], ``qbar`` [Pa], ``mach``, the weig
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import casadi as ca
 import numpy as np
 
@@ -194,95 +196,36 @@ class FlightModel:
         """``flight_{dof}dof_equations(x, env, C) -> y``: the outputs for given aerodynamic coefficients
         ``C = (CL, CD, CY, Cl, Cm, Cn)`` about the moment reference point (the aero Function left out;
         used by the simultaneous trim of a coupled loop; :attr:`function` calls it). Built once, of scalar
-        (SX) expressions: on the 6-DoF transport built in 3.2 instead of 4.4 ms as an MX graph and evaluated in
-        36 instead of 40 us, equal to round-off (trims to 3e-16)."""
+        (SX) expressions: the template of its layout (:func:`_equations_template`, shared by every model of
+        that layout) with this aircraft's :meth:`parameters` put in. On the 6-DoF transport 0.2 ms instead of
+        3.7 ms for its own graph (CasADi takes about 12 us per symbolic operation from Python here), evaluated
+        as fast and equal to it to round-off."""
         if self._equations is None:
             x = ca.SX.sym("x", len(self.input_names))
             env = ca.SX.sym("env", len(ENV_NAMES))
             C = ca.SX.sym("C", len(COEFFICIENT_NAMES))
-            self._equations = ca.Function(f"flight_{self.dof}dof_equations", [x, env, C],
-                                          [self._outputs(x, env, C)], ["x", "env", "C"], ["y"])
+            template = _equations_template(self.dof, self.input_names, self.output_names)
+            y = template(x, env, C, ca.DM(self.parameters()))
+            self._equations = ca.Function(f"flight_{self.dof}dof_equations", [x, env, C], [y],
+                                          ["x", "env", "C"], ["y"])
         return self._equations
 
-    def _outputs(self, x, env, C):
-        """The outputs ``y`` (symbolic) for inputs ``x``, ``env`` and aerodynamic coefficients ``C``."""
+    def parameters(self) -> np.ndarray:
+        """The aircraft's numbers in the equations (:data:`EQUATION_PARAMETERS`), (31,) [SI]: mass, reference
+        S, cbar, b, the moment reference point from the CG in body axes, the thrust force and its moment about
+        the CG per unit total thrust in body axes (the operating engines' shares), the inertia tensor and its
+        inverse (row-major)."""
         ac = self.aircraft
-        rho, g = env[0], env[2]
-        named = {n: x[i] for i, n in enumerate(self.input_names)}
-        if self.dof == 3:
-            zero = 0 * named["alpha"]
-            named.update(beta=zero, phi=zero, psi=zero, p=zero, r=zero)
-        alpha, beta, theta, phi, psi = (named[k] for k in ("alpha", "beta", "theta", "phi", "psi"))
-        p, q, r, V, thrust = (named[k] for k in ("p", "q", "r", "V", "thrust"))
-
-        m = ac.mass.mass
-        S, cbar, b = ac.reference.S, ac.reference.cbar, ac.reference.b
-        mach = V / env[1]
-        qbar = 0.5 * rho * V**2
-
-        # --- aerodynamics (about the moment reference point) --------------------------------
-        CL, CD, CY, Cl, Cm, Cn = (C[i] for i in range(6))
-        F_aero_b = qbar * S * frames.wind_coefficients_to_body_force(CL, CD, CY, alpha, beta)
-        M_ref_b = qbar * S * ca.vertcat(b * Cl, cbar * Cm, b * Cn)
-        r_ref_b = frames.geometry_to_body(ac.reference.point_g - ac.mass.cg_g)
-        M_aero_b = M_ref_b + ca.cross(ca.DM(r_ref_b), F_aero_b)
-
-        # --- thrust ---------------------------------------------------------------------------
-        F_T_b = ca.DM.zeros(3)
-        M_T_b = ca.DM.zeros(3)
+        r_ref_b = frames.geometry_to_body(np.asarray(ac.reference.point_g, float) - ac.mass.cg_g)
+        f_b, m_b = np.zeros(3), np.zeros(3)
         for share, eng in zip(self.engine_shares(), ac.engines):
-            d_b = frames.geometry_to_body(eng.direction_g)
-            r_b = frames.geometry_to_body(eng.position_g - ac.mass.cg_g)
-            F_i = thrust * share * ca.DM(d_b)
-            F_T_b = F_T_b + F_i
-            M_T_b = M_T_b + ca.cross(ca.DM(r_b), F_i)
-
-        F_b = F_aero_b + F_T_b  # non-gravitational force
-        M_b = M_aero_b + M_T_b
-        g_b = frames.gravity_body(phi, theta, g)
-        v_b = frames.velocity_body(V, alpha, beta)
-        omega = ca.vertcat(p, q, r)
-        I_b = ca.DM(ac.mass.inertia_b)
-
-        if self.dof == 6:
-            vdot_b = F_b / m + g_b - ca.cross(omega, v_b)
-            I_inv_b = ca.DM(np.linalg.inv(ac.mass.inertia_b))  # constant: keeps the graph expandable to SX
-            omegadot = ca.mtimes(I_inv_b, M_b - ca.cross(omega, ca.mtimes(I_b, omega)))
-        else:
-            u, w = v_b[0], v_b[2]
-            udot = F_b[0] / m + g_b[0] - q * w
-            wdot = F_b[2] / m + g_b[2] + q * u
-            vdot_b = ca.vertcat(udot, 0, wdot)
-            omegadot = ca.vertcat(0, M_b[1] / float(ac.mass.inertia_b[1, 1]), 0)
-
-        u, v, w = v_b[0], v_b[1], v_b[2]
-        udot, vdot, wdot = vdot_b[0], vdot_b[1], vdot_b[2]
-        Vdot = (u * udot + v * vdot + w * wdot) / V
-        alphadot = (u * wdot - w * udot) / (u**2 + w**2)
-        betadot = (vdot * V - v * Vdot) / (V**2 * ca.cos(beta))
-        phidot, thetadot, psidot = frames.euler_rates(phi, theta, p, q, r)
-        if self.dof == 6:
-            v_e = ca.mtimes(frames.dcm_earth_to_body(phi, theta, psi).T, v_b)
-            gamma = ca.asin(-v_e[2] / V)
-            chi = ca.atan2(v_e[1], v_e[0])
-        else:
-            gamma = theta - alpha
-        weight = m * g
-        load = F_b / weight
-        L, D = qbar * S * CL, qbar * S * CD
-        out = {
-            "udot": udot, "vdot": vdot, "wdot": wdot,
-            "pdot": omegadot[0], "qdot": omegadot[1], "rdot": omegadot[2],
-            "gamma": gamma, "nx": load[0], "ny": load[1], "nz": -load[2],
-            "Vdot": Vdot, "alphadot": alphadot, "betadot": betadot,
-            "phidot": phidot, "thetadot": thetadot, "psidot": psidot,
-            "CL": CL, "CD": CD, "CY": CY, "Cl": Cl, "Cm": Cm, "Cn": Cn,
-            "L": L, "D": D, "qbar": qbar, "mach": mach, "CW": weight / (qbar * S),
-            "L_minus_W": L - weight, "M_aero": M_aero_b[1],
-        }  # fmt: skip
-        if self.dof == 6:
-            out["chi"] = chi
-        return ca.vertcat(*[out[name] for name in self.output_names])
+            d_b = frames.geometry_to_body(np.asarray(eng.direction_g, float))
+            r_b = frames.geometry_to_body(np.asarray(eng.position_g, float) - ac.mass.cg_g)
+            f_b += share * d_b
+            m_b += share * np.cross(r_b, d_b)
+        I_b = np.asarray(ac.mass.inertia_b, float)
+        return np.concatenate([[ac.mass.mass, ac.reference.S, ac.reference.cbar, ac.reference.b], r_ref_b, f_b, m_b,
+                               I_b.ravel(), np.linalg.inv(I_b).ravel()])
 
     def simplified_function(self) -> ca.Function:
         """The paper's simplified equilibrium (eqs. 3-4) as ``flight_simplified(x, env) -> [L − G, M]``.
@@ -294,3 +237,100 @@ class FlightModel:
         y = self.function(x, env)
         sel = [self.output_index("L_minus_W"), self.output_index("M_aero")]
         return ca.Function("flight_simplified", [x, env], [y[sel]], ["x", "env"], ["LG_M"])
+
+#: The parameters of :func:`_equations_template`, in order, with their sizes (:meth:`FlightModel.parameters`).
+EQUATION_PARAMETERS = (("mass", 1), ("S", 1), ("cbar", 1), ("b", 1), ("r_ref_b", 3), ("thrust_force_b", 3),
+                       ("thrust_moment_b", 3), ("inertia_b", 9), ("inertia_inv_b", 9))
+
+
+@lru_cache(maxsize=32)
+def _equations_template(dof: int, input_names: tuple, output_names: tuple) -> ca.Function:
+    """``flight_{dof}dof_equations_template(x, env, C, p) -> y`` of one layout (the degrees of freedom and the
+    names and order of the inputs and outputs), with the aircraft's numbers ``p`` (:data:`EQUATION_PARAMETERS`)
+    as an input: built once per layout in a process and shared by its models (a sweep's cases, the variants
+    of a model)."""
+    x = ca.SX.sym("x", len(input_names))
+    env = ca.SX.sym("env", len(ENV_NAMES))
+    C = ca.SX.sym("C", len(COEFFICIENT_NAMES))
+    n_p = sum(size for _, size in EQUATION_PARAMETERS)
+    p = ca.SX.sym("p", n_p)
+    y = _outputs(dof, input_names, output_names, x, env, C, p)
+    return ca.Function(f"flight_{dof}dof_equations_template", [x, env, C, p], [y], ["x", "env", "C", "p"], ["y"])
+
+
+def _outputs(dof, input_names, output_names, x, env, C, p):
+    """The outputs ``y`` (symbolic) for inputs ``x``, ``env``, aerodynamic coefficients ``C`` and the aircraft's
+    numbers ``p`` (:data:`EQUATION_PARAMETERS`)."""
+    par, i = {}, 0
+    for name, size in EQUATION_PARAMETERS:
+        par[name] = p[i] if size == 1 else p[i:i + size]
+        i += size
+    rho, g = env[0], env[2]
+    named = {n: x[i] for i, n in enumerate(input_names)}
+    if dof == 3:
+        zero = 0 * named["alpha"]
+        named.update(beta=zero, phi=zero, psi=zero, p=zero, r=zero)
+    alpha, beta, theta, phi, psi = (named[k] for k in ("alpha", "beta", "theta", "phi", "psi"))
+    p_, q, r, V, thrust = (named[k] for k in ("p", "q", "r", "V", "thrust"))
+
+    m, S, cbar, b = par["mass"], par["S"], par["cbar"], par["b"]
+    mach = V / env[1]
+    qbar = 0.5 * rho * V**2
+
+    # --- aerodynamics (about the moment reference point) --------------------------------
+    CL, CD, CY, Cl, Cm, Cn = (C[i] for i in range(6))
+    F_aero_b = qbar * S * frames.wind_coefficients_to_body_force(CL, CD, CY, alpha, beta)
+    M_ref_b = qbar * S * ca.vertcat(b * Cl, cbar * Cm, b * Cn)
+    M_aero_b = M_ref_b + ca.cross(par["r_ref_b"], F_aero_b)
+
+    # --- thrust (the operating engines' shares of the total, at their positions) ---------
+    F_T_b = thrust * par["thrust_force_b"]
+    M_T_b = thrust * par["thrust_moment_b"]
+
+    F_b = F_aero_b + F_T_b  # non-gravitational force
+    M_b = M_aero_b + M_T_b
+    g_b = frames.gravity_body(phi, theta, g)
+    v_b = frames.velocity_body(V, alpha, beta)
+    omega = ca.vertcat(p_, q, r)
+
+    if dof == 6:
+        I_b = ca.reshape(par["inertia_b"], 3, 3).T  # row-major
+        I_inv_b = ca.reshape(par["inertia_inv_b"], 3, 3).T
+        vdot_b = F_b / m + g_b - ca.cross(omega, v_b)
+        omegadot = ca.mtimes(I_inv_b, M_b - ca.cross(omega, ca.mtimes(I_b, omega)))
+    else:
+        u, w = v_b[0], v_b[2]
+        udot = F_b[0] / m + g_b[0] - q * w
+        wdot = F_b[2] / m + g_b[2] + q * u
+        vdot_b = ca.vertcat(udot, 0, wdot)
+        omegadot = ca.vertcat(0, M_b[1] / par["inertia_b"][4], 0)
+
+    u, v, w = v_b[0], v_b[1], v_b[2]
+    udot, vdot, wdot = vdot_b[0], vdot_b[1], vdot_b[2]
+    Vdot = (u * udot + v * vdot + w * wdot) / V
+    alphadot = (u * wdot - w * udot) / (u**2 + w**2)
+    betadot = (vdot * V - v * Vdot) / (V**2 * ca.cos(beta))
+    phidot, thetadot, psidot = frames.euler_rates(phi, theta, p_, q, r)
+    if dof == 6:
+        v_e = ca.mtimes(frames.dcm_earth_to_body(phi, theta, psi).T, v_b)
+        gamma = ca.asin(-v_e[2] / V)
+        chi = ca.atan2(v_e[1], v_e[0])
+    else:
+        gamma = theta - alpha
+    weight = m * g
+    load = F_b / weight
+    L, D = qbar * S * CL, qbar * S * CD
+    out = {
+        "udot": udot, "vdot": vdot, "wdot": wdot,
+        "pdot": omegadot[0], "qdot": omegadot[1], "rdot": omegadot[2],
+        "gamma": gamma, "nx": load[0], "ny": load[1], "nz": -load[2],
+        "Vdot": Vdot, "alphadot": alphadot, "betadot": betadot,
+        "phidot": phidot, "thetadot": thetadot, "psidot": psidot,
+        "CL": CL, "CD": CD, "CY": CY, "Cl": Cl, "Cm": Cm, "Cn": Cn,
+        "L": L, "D": D, "qbar": qbar, "mach": mach, "CW": weight / (qbar * S),
+        "L_minus_W": L - weight, "M_aero": M_aero_b[1],
+    }  # fmt: skip
+    if dof == 6:
+        out["chi"] = chi
+    return ca.vertcat(*[out[name] for name in output_names])
+

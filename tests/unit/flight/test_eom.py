@@ -138,3 +138,37 @@ def test_flight_function_named_and_ad_matches_fd(flight6, rng):
         xm[i] -= h
         fd = (np.asarray(f(xp, ENV)) - np.asarray(f(xm, ENV))).ravel() / (2 * h)
         assert np.allclose(J[:, i], fd, rtol=1e-6, atol=1e-7 * max(1.0, np.abs(fd).max())), flight6.input_names[i]
+
+
+def test_the_equations_template_is_shared_by_the_models_of_a_layout():
+    """Two aircraft of one layout (6-DoF, the same input names) share one template Function, built once, each
+    with its own numbers: the heavier one accelerates less under the same thrust (u̇ = T/m, hand computation),
+    and a second engine out of its two halves the thrust force per unit thrust (its share goes to the other)."""
+    from trimopt.flight import eom
+
+    eng = [Engine(n, position_g=CG + np.array([0.0, y, 0.0]), direction_g=np.array([-1.0, 0, 0]), max_thrust=1e5)
+           for n, y in (("left", -5.0), ("right", 5.0))]
+    light = FlightModel(make_aircraft(eng), ConstantAero([0] * 6), dof=6)
+    heavy_ac = make_aircraft(eng)
+    heavy_ac = Aircraft(name="heavy", mass=MassProperties(160000.0, CG, I_B), reference=heavy_ac.reference,
+                        engines=heavy_ac.engines, aero_model="test", aero=None)
+    heavy = FlightModel(heavy_ac, ConstantAero([0] * 6), dof=6)
+    one_out = FlightModel(make_aircraft(eng), ConstantAero([0] * 6), dof=6, engines_out=("left",))
+    before = eom._equations_template.cache_info()
+    for model in (light, heavy, one_out):
+        model._equations = None
+        model.equations
+    after = eom._equations_template.cache_info()
+    assert after.hits - before.hits == 3 and after.misses == before.misses  # built when `light` was made
+    env = np.array([0.4, 300.0, 0.0])
+    T = 5.0e4
+    udot = [m.evaluate(x6(m, thrust=T), env)["udot"] for m in (light, heavy)]
+    assert udot == pytest.approx([T / 80000.0, T / 160000.0], rel=1e-14)
+    p_light, p_out = light.parameters(), one_out.parameters()
+    assert p_light.shape == (sum(size for _, size in eom.EQUATION_PARAMETERS),)
+    assert p_light[7:10] == pytest.approx([1.0, 0.0, 0.0]) and p_out[7:10] == pytest.approx([1.0, 0.0, 0.0])
+    # the yawing moment per unit thrust: none with both engines, that of the right one alone with one out
+    r_b = frames.geometry_to_body(eng[1].position_g - CG)
+    assert p_light[10:13] == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
+    assert p_out[10:13] == pytest.approx(np.cross(r_b, [1.0, 0.0, 0.0]).tolist(), abs=1e-12)
+    assert np.allclose(p_light[22:31].reshape(3, 3) @ I_B, np.eye(3), atol=1e-12)

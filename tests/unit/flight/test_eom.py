@@ -157,7 +157,7 @@ def test_the_equations_template_is_shared_by_the_models_of_a_layout():
     before = eom._equations_template.cache_info()
     for model in (light, heavy, one_out):
         model._equations = None
-        model.equations
+        assert isinstance(model.equations, ca.Function)
     after = eom._equations_template.cache_info()
     assert after.hits - before.hits == 3 and after.misses == before.misses  # built when `light` was made
     env = np.array([0.4, 300.0, 0.0])

@@ -174,6 +174,32 @@ class _Phase:
     failed_corrections: int = 0  # of them, those that left their real iteration the plain step
 
 
+class _Stacked:
+    """The IQN-ILS update of a phase on the stacked vector ``(z̃, u)`` (scaled trim inputs, deformation): its
+    secant pairs (newest first, at most :data:`MAX_SECANTS`; ``pairs``: a list to share) and its last
+    ``(f, g)``."""
+
+    def __init__(self, problem: TrimProblem, pairs=None):
+        self.problem = problem
+        self.pairs = [] if pairs is None else pairs
+        self.f_prev = self.g_prev = None
+
+    def next(self, z, u, g):
+        """The next iterate ``(z [SI], u)`` from the iterate ``(z, u)`` and the map's answer ``g`` there (the
+        stacked vector, inputs scaled); the inputs are clipped to their bounds."""
+        pr = self.problem
+        s_z = pr.input_scale
+        x = np.concatenate([z / s_z, u.ravel()])
+        f = g - x
+        if self.f_prev is not None:
+            self.pairs.insert(0, (f - self.f_prev, g - self.g_prev))
+            del self.pairs[MAX_SECANTS:]
+        self.f_prev, self.g_prev = f, g
+        x_next = resolve(IQN_ILS)(g, f, self.pairs, rcond=1e-10)
+        z_next = np.clip(x_next[:pr.n], pr.lower / s_z, pr.upper / s_z) * s_z
+        return z_next, x_next[pr.n:].reshape(u.shape)
+
+
 def _frozen_jacobian(problem: TrimProblem, loop, aero_inputs, z, u, q, fd_step):
     """Scaled ``dq/dz`` at frozen deformation ``u`` (forward differences, stepping inwards at an upper bound)."""
     s_z = problem.input_scale
@@ -203,7 +229,6 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
     ``first``: ``(C, u_new)`` of ``loop``'s step at ``(z, u)`` when already known. ``max_iterations``: instead
     of the loop's own.
     """
-    iqn_ils = resolve(IQN_ILS)
     opts = loop.options
     s_z = problem.input_scale
     lo_s, hi_s = problem.lower / s_z, problem.upper / s_z
@@ -213,8 +238,7 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
     if B is None:
         B = _frozen_jacobian(problem, loop, aero_inputs, z, u, q, fd_step)
     rows: list = []
-    secants = [] if secants is None else secants
-    f_prev = g_prev = None
+    update = _Stacked(problem, secants)
     r0 = None
     best = (np.inf, z.copy())
     cap = opts.max_iterations if max_iterations is None else max_iterations
@@ -237,21 +261,17 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
         if stop is not None:
             message, converged, exact, diverged = stop
             break
-        if res <= 10 * opts.tol_displacement and Q < best[0]:
-            best = (Q, z.copy())
+        best = _better(best, Q, res, z, opts)
         res_prev = res
-        x = np.concatenate([zs, u.ravel()])
-        g = np.concatenate([np.clip(zs + step, lo_s, hi_s), u_new.ravel()])
-        f = g - x
-        if f_prev is not None:
-            secants.insert(0, (f - f_prev, g - g_prev))
-            del secants[MAX_SECANTS:]
-        f_prev, g_prev = f, g
-        x_next = iqn_ils(g, f, secants, rcond=1e-10)
-        z = np.clip(x_next[:problem.n], lo_s, hi_s) * s_z
-        u = x_next[problem.n:].reshape(u.shape)
+        z, u = update.next(z, u, np.concatenate([np.clip(zs + step, lo_s, hi_s), u_new.ravel()]))
     return _Phase(z=z, u=u, u_structure=u_new, converged=converged, exact=exact, diverged=diverged, best=best,
                   message=message, rows=rows)
+
+
+def _better(best, Q, res, z, opts):
+    """``best`` ``(Q, z)``, or this iterate's where its coupling residual ``res`` is converged to the loop's
+    criterion C level (10 ``tol_displacement``) and its ``Q`` is smaller."""
+    return (Q, z.copy()) if res <= 10 * opts.tol_displacement and Q < best[0] else best
 
 
 def _stop(k, Q, res, r0, res_prev, u_new, opts, tol_quality, relative_residual=None, tol_residual=None):
@@ -310,14 +330,12 @@ def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step
     :func:`_iterate` (:func:`_stop`); where a corrected problem diverges, does not converge in
     :data:`CORRECTION_MAX_ITERATIONS` or its stand-in fails, that iteration takes the plain step of ``G``, and
     after :data:`CORRECTION_FAILURES` such iterations in a row the phase ends unconverged."""
-    iqn_ils = resolve(IQN_ILS)
     opts = loop.options
     s_z = problem.input_scale
     lo_s, hi_s = problem.lower / s_z, problem.upper / s_z
     max_step_s = problem.max_step / s_z
     rows: list = []
-    pairs: list = []
-    f_prev = g_prev = None
+    update = _Stacked(problem)
     r0 = res_prev = None
     best = (np.inf, z.copy())
     message = f"the loop's max_iterations ({opts.max_iterations}) reached"
@@ -335,8 +353,7 @@ def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step
         if stop is not None:
             message, converged, exact, diverged = stop
             break
-        if res <= 10 * opts.tol_displacement and Q < best[0]:
-            best = (Q, z.copy())
+        best = _better(best, Q, res, z, opts)
         res_prev = res
         # the stand-in's pairs are shared on trial: those of a correction that fails are not kept
         n_corrections += 1
@@ -367,16 +384,9 @@ def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step
             g = np.concatenate([np.clip(zs + step * step_scale(step, max_step_s), lo_s, hi_s), u_new.ravel()])
         else:
             g = np.concatenate([np.clip(sub.z / s_z, lo_s, hi_s), sub.u_structure.ravel()])
-        x = np.concatenate([zs, u.ravel()])
-        f = g - x
-        if f_prev is not None:
-            pairs.insert(0, (f - f_prev, g - g_prev))
-            del pairs[MAX_SECANTS:]
-        f_prev, g_prev = f, g
-        x_next = iqn_ils(g, f, pairs, rcond=1e-10)
-        z_next = np.clip(x_next[:problem.n], lo_s, hi_s) * s_z
+        z_next, u = update.next(z, u, g)
         rows[-1]["dz"] = z_next - z
-        z, u = z_next, x_next[problem.n:].reshape(u.shape)
+        z = z_next
         if in_a_row >= CORRECTION_FAILURES:
             message = (f"{in_a_row} corrections in a row failed after {k + 1} coupling iterations (a target the "
                        f"stand-in cannot reach?): the Newton method goes on")

@@ -30,11 +30,12 @@ ROOT = Path(__file__).resolve().parent.parent
 CASES = {"2x2": ROOT / "models/cases/transport_cruise_elastic.toml",
          "4x4 6-DoF": ROOT / "models/cases/transport_cruise_elastic_6dof.toml"}
 AITKEN, IQN = {"coupling.acceleration": "aitken"}, {"coupling.acceleration": "iqn-ils"}
+NESTED = {"newton.fsi": "nested"}  # the paper's method (the default "auto" is simultaneous on these cases)
 STRATEGIES = {
-    "naive": ({"newton.jacobian": "fd", "newton.jacobian_update": "none", **AITKEN}, 0),
-    "fd+cache": ({"newton.jacobian": "fd", "newton.jacobian_update": "none", **AITKEN}, 64),
-    "fd+iqn": ({"newton.jacobian": "fd", "newton.jacobian_update": "none", **IQN}, 64),
-    "rom+broyden": ({"newton.jacobian": "surrogate", "newton.jacobian_update": "broyden", **IQN}, 64),
+    "naive": ({"newton.jacobian": "fd", "newton.jacobian_update": "none", **AITKEN, **NESTED}, 0),
+    "fd+cache": ({"newton.jacobian": "fd", "newton.jacobian_update": "none", **AITKEN, **NESTED}, 64),
+    "fd+iqn": ({"newton.jacobian": "fd", "newton.jacobian_update": "none", **IQN, **NESTED}, 64),
+    "rom+broyden": ({"newton.jacobian": "surrogate", "newton.jacobian_update": "broyden", **IQN, **NESTED}, 64),
     "simultaneous": ({"newton.fsi": "simultaneous", **IQN}, 64),
 }
 
@@ -100,7 +101,7 @@ def iteration_cost(repeat: int = 7):
         return time.perf_counter() - t0, r, aero.results if aero.coupled else []
 
     # the loop's own lattice: the elastic trim's last iterate, and its deformation
-    case = load_case(elastic_path)
+    case = load_case(elastic_path, overrides=NESTED)
     trimmed = case.run("newton")
     aero = case.model.aero
     looped = aero.vlm.current_lattice([trimmed.inputs[name] for name in aero.vlm.control_names])
@@ -111,7 +112,7 @@ def iteration_cost(repeat: int = 7):
         undeformed = _anchor(fresh_copy(lat))
         own = _anchor(fresh_copy(looped, dx_loop))
         rigid = load_and_run(rigid_path)[0]
-        t_nested, r_nested, solves = load_and_run(elastic_path)
+        t_nested, r_nested, solves = load_and_run(elastic_path, NESTED)
         t_sim, r_sim, _ = load_and_run(elastic_path, {"newton.fsi": "simultaneous"})
         # inside the loops only (their own clocks): aero solve, transfer, structure, update
         per_iteration = sum(s.history[-1].time for s in solves) / sum(s.iterations for s in solves)

@@ -64,11 +64,16 @@ class NewtonOptions:
         ``broyden_restart`` in a step or a step is rejected. Cuts expensive (FSI) evaluations.
     broyden_restart : float
         Ratio Q_new/Q above which the next iteration recomputes the Jacobian.
-    fsi : {"nested", "simultaneous"}
+    fsi : {"auto", "nested", "simultaneous"}
         Coupled (partitioned elastic) models: ``"nested"``, the paper's way, converges the FSI loop at
         every trim residual; ``"simultaneous"`` first iterates the trim inputs together with the
         deformation, one coupling iteration each (:mod:`trimopt.trim.simultaneous`), and then confirms
-        (or, failing that, continues from) its answer with the nested Newton method.
+        (or, failing that, continues from) its answer with the nested Newton method. ``"auto"`` (default):
+        simultaneous where the aerodynamic model opens its loop
+        (:meth:`~trimopt.aero.base.AeroModelBase.simultaneous_loop`), else nested (rigid, monolithic and
+        reduced-order models have no loop: nothing changes for them). The same trims, in 3-9x fewer
+        aerodynamic solves on the transport (5 instead of 26 coupling iterations in the 2x2 cruise, 7
+        instead of 100 with an engine out).
     """
 
     max_iterations: int = 25
@@ -82,7 +87,7 @@ class NewtonOptions:
     rcond: float = 1e-10
     jacobian_update: str = "none"
     broyden_restart: float = 0.5
-    fsi: str = "nested"
+    fsi: str = "auto"
 
     def __post_init__(self):
         for name in ("max_iterations", "max_backtracks"):
@@ -101,8 +106,8 @@ class NewtonOptions:
         if self.jacobian not in ("ad", "fd", "surrogate"):
             raise ModelError(f"jacobian must be 'ad', 'fd' or 'surrogate', got {self.jacobian!r}",
                              key="newton.jacobian")
-        if self.fsi not in ("nested", "simultaneous"):
-            raise ModelError(f"fsi must be 'nested' or 'simultaneous', got {self.fsi!r}", key="newton.fsi")
+        if self.fsi not in ("auto", "nested", "simultaneous"):
+            raise ModelError(f"fsi must be 'auto', 'nested' or 'simultaneous', got {self.fsi!r}", key="newton.fsi")
         if self.fd_scheme not in ("forward", "central"):
             raise ModelError(f"fd_scheme must be 'forward' or 'central', got {self.fd_scheme!r}",
                              key="newton.fd_scheme")
@@ -144,6 +149,13 @@ def scaled_jacobian(problem: TrimProblem, z: np.ndarray, q: np.ndarray, options:
         else:
             J[:, i] = -(qp - q) / (direction * options.fd_step)
     return J
+
+
+def uses_simultaneous(opts: NewtonOptions, problem: TrimProblem) -> bool:
+    """Whether a Newton trim with ``opts`` of ``problem`` starts with the simultaneous phase (``fsi``)."""
+    if opts.fsi == "auto":
+        return problem.model.aero.simultaneous_loop() is not None
+    return opts.fsi == "simultaneous"
 
 
 def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, callback=None,
@@ -199,7 +211,7 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
         status, message = blocked
         return failed_before_start(problem, z, status, message, "newton", t0)
     try:
-        if opts.fsi == "simultaneous":
+        if uses_simultaneous(opts, problem):
             phase = simultaneous_start(problem, z, opts.fd_step, opts.rcond, opts.tol_quality)
             for row in phase.rows:
                 record(row["z"], row["q"], row["y"], dz=row["dz"],

@@ -13,6 +13,8 @@ from trimopt.trim import simultaneous
 from trimopt.trim.newton import NewtonOptions
 
 ELASTIC = MODELS / "cases" / "transport_cruise_elastic.toml"
+#: The paper's method, which this case file sets and the default ``newton.fsi = "auto"`` does not take.
+NESTED = {"newton.fsi": "nested"}
 
 
 def test_equations_with_the_models_own_coefficients_are_the_model():
@@ -40,7 +42,7 @@ def test_simultaneous_trim_reaches_the_nested_equilibrium_with_one_fsi_solve():
     4 corrections; session 12; 9 without the corrections, session 11). Its last coupling
     iteration is the FSI equilibrium (the structure returned its start to tol_displacement): it is the one
     FSI solve, and no further aerodynamic solve confirms it."""
-    nested = load_case(ELASTIC).run()
+    nested = load_case(ELASTIC, overrides=NESTED).run()
     case = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"})
     result = case.run()
     assert nested.success and result.success
@@ -246,7 +248,7 @@ def test_a_target_the_corrected_stand_in_cannot_reach_ends_the_phase_early():
             "coupling.tol_displacement": 1e-8, "coupling.max_iterations": 40,
             "trim.bounds.thrust": [231700.0, 300000.0], "trim.initial.thrust": 240000.0}
     path = MODELS / "cases" / "transport_pullup.toml"
-    nested = load_case(path, overrides=over).run()
+    nested = load_case(path, overrides={**over, **NESTED}).run()
     result = load_case(path, overrides={**over, "newton.fsi": "simultaneous"}).run()
     stats = result.solver_stats
     assert not stats["simultaneous_converged"] and "in a row failed" in stats["simultaneous_message"]
@@ -339,7 +341,7 @@ def test_an_unconverged_phase_hands_over_to_the_nested_newton(monkeypatch):
         self.options = dataclasses.replace(provider.options, max_iterations=6)
 
     monkeypatch.setattr(SimultaneousLoop, "__init__", six_iterations)
-    nested = load_case(ELASTIC).run()
+    nested = load_case(ELASTIC, overrides=NESTED).run()
     result = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
     stats = result.solver_stats
     assert not stats["simultaneous_converged"] and stats["simultaneous_iterations"] == 6
@@ -365,7 +367,7 @@ def test_simultaneous_steady_turn_equals_the_nested_one():
             "newton.fd_step": 1e-4, "newton.tol_quality": 1e-8, "coupling.tol_coefficients": 1e-10,
             "coupling.tol_displacement": 1e-8, "coupling.max_iterations": 40}
     path = MODELS / "cases" / "transport_turn.toml"
-    nested = load_case(path, overrides=over).run()
+    nested = load_case(path, overrides={**over, **NESTED}).run()
     result = load_case(path, overrides={**over, "newton.fsi": "simultaneous"}).run()
     assert nested.success and result.success and result.solver_stats["simultaneous_converged"]
     for name in result.trim_inputs:
@@ -385,7 +387,7 @@ def test_simultaneous_trims_a_flexible_wing_in_a_fraction_of_the_nested_cost():
     trim 10 (25 before the corrections, session 11). Both reach the same
     alpha and eta (to 1e-8 rad) with Q <= 1e-9; the simultaneous one with less than half the iterations."""
     over = {"condition.altitude": 0.0, "aircraft.structure.EI_flap_root": 2e9, "aircraft.structure.GJ_ratio": 0.05}
-    nested = load_case(ELASTIC, overrides=over).run()
+    nested = load_case(ELASTIC, overrides={**over, **NESTED}).run()
     result = load_case(ELASTIC, overrides={**over, "newton.fsi": "simultaneous"}).run()
     assert result.success and result.solver_stats["simultaneous_converged"] and result.quality <= 1e-9
     if nested.success:
@@ -405,7 +407,7 @@ def test_an_unreachable_target_fails_as_in_the_nested_trim():
             "newton.fd_step": 1e-4, "newton.tol_quality": 1e-8, "coupling.tol_coefficients": 1e-10,
             "coupling.tol_displacement": 1e-8, "coupling.max_iterations": 40, "trim.bounds.thrust": [0.0, 150000.0]}
     path = MODELS / "cases" / "transport_pullup.toml"
-    nested = load_case(path, overrides=over).run()
+    nested = load_case(path, overrides={**over, **NESTED}).run()
     result = load_case(path, overrides={**over, "newton.fsi": "simultaneous"}).run()
     assert not result.solver_stats["simultaneous_converged"]
     for r in (nested, result):
@@ -423,8 +425,27 @@ def test_the_surrogate_is_built_only_when_a_jacobian_asks_for_it():
     assert case.problem.has_surrogate and case.problem._surrogate is None
     result = case.run()
     assert result.success and result.iterations == 0 and case.problem._surrogate is None
-    nested = load_case(path, overrides=surrogate)
+    nested = load_case(path, overrides={**surrogate, **NESTED})
     r = nested.run()
     assert r.success and nested.problem._surrogate is not None
     for name in ("alpha", "eta", "theta"):
         assert result.inputs[name] == pytest.approx(r.inputs[name], abs=1e-8)
+
+
+def test_auto_takes_the_simultaneous_start_where_the_model_opens_its_loop():
+    """``newton.fsi = "auto"`` (the default): the simultaneous start on a partitioned model (the 6-DoF elastic
+    case, which sets no fsi), the paper's nested trim where the case file asks for it (the 2x2 paper case) and
+    no phase at all on models without a loop (rigid VLM, reduced-order model); an unknown value names the key
+    and the three choices."""
+    assert NewtonOptions().fsi == "auto"
+    auto = load_case(MODELS / "cases" / "transport_cruise_elastic_6dof.toml")
+    assert auto.newton.fsi == "auto"
+    r = auto.run()
+    assert r.success and r.solver_stats.get("fsi") == "simultaneous" and r.extra["coupling"]["fsi_solves"] == 1
+    paper = load_case(ELASTIC)
+    assert paper.newton.fsi == "nested"
+    for path in ("transport_cruise_6dof.toml", "transport_cruise_elastic_rom.toml"):
+        r = load_case(MODELS / "cases" / path).run()
+        assert r.success and "fsi" not in r.solver_stats, path
+    with pytest.raises(ModelError, match="'auto', 'nested' or 'simultaneous'"):
+        NewtonOptions(fsi="both")

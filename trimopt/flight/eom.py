@@ -197,9 +197,9 @@ class FlightModel:
         ``C = (CL, CD, CY, Cl, Cm, Cn)`` about the moment reference point (the aero Function left out;
         used by the simultaneous trim of a coupled loop; :attr:`function` calls it). Built once, of scalar
         (SX) expressions: the template of its layout (:func:`_equations_template`, shared by every model of
-        that layout) with this aircraft's :meth:`parameters` put in. On the 6-DoF transport 0.2 ms instead of
-        3.7 ms for its own graph (CasADi takes about 12 us per symbolic operation from Python here), evaluated
-        as fast and equal to it to round-off."""
+        that layout) with this aircraft's :meth:`parameters` put in. On the 6-DoF transport 0.28 ms instead of
+        4.6 ms for its own graph (CasADi takes about 12 us per symbolic operation from Python here), evaluated
+        as fast and equal to it bit for bit (session 12)."""
         if self._equations is None:
             x = ca.SX.sym("x", len(self.input_names))
             env = ca.SX.sym("env", len(ENV_NAMES))
@@ -237,6 +237,7 @@ class FlightModel:
         y = self.function(x, env)
         sel = [self.output_index("L_minus_W"), self.output_index("M_aero")]
         return ca.Function("flight_simplified", [x, env], [y[sel]], ["x", "env"], ["LG_M"])
+
 
 #: The parameters of :func:`_equations_template`, in order, with their sizes (:meth:`FlightModel.parameters`).
 EQUATION_PARAMETERS = (("mass", 1), ("S", 1), ("cbar", 1), ("b", 1), ("r_ref_b", 3), ("thrust_force_b", 3),
@@ -333,4 +334,3 @@ def _outputs(dof, input_names, output_names, x, env, C, p):
     if dof == 6:
         out["chi"] = chi
     return ca.vertcat(*[out[name] for name in output_names])
-

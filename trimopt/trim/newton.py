@@ -71,9 +71,9 @@ class NewtonOptions:
         (or, failing that, continues from) its answer with the nested Newton method. ``"auto"`` (default):
         simultaneous where the aerodynamic model opens its loop
         (:meth:`~trimopt.aero.base.AeroModelBase.simultaneous_loop`), else nested (rigid, monolithic and
-        reduced-order models have no loop: nothing changes for them). The same trims, in 3-9x fewer
-        aerodynamic solves on the transport (5 instead of 26 coupling iterations in the 2x2 cruise, 7
-        instead of 100 with an engine out).
+        reduced-order models have no loop: nothing changes for them). The same trims, in 4-15x fewer
+        aerodynamic solves on the transport (6 instead of 24 coupling iterations in the 6-DoF cruise, 5
+        instead of 26 in the 2x2 one, 7 instead of 100 with an engine out; session 12).
     """
 
     max_iterations: int = 25

@@ -183,6 +183,7 @@ class _Stacked:
         self.problem = problem
         self.pairs = [] if pairs is None else pairs
         self.f_prev = self.g_prev = None
+        self._iqn_ils = resolve(IQN_ILS)
 
     def next(self, z, u, g):
         """The next iterate ``(z [SI], u)`` from the iterate ``(z, u)`` and the map's answer ``g`` there (the
@@ -195,7 +196,7 @@ class _Stacked:
             self.pairs.insert(0, (f - self.f_prev, g - self.g_prev))
             del self.pairs[MAX_SECANTS:]
         self.f_prev, self.g_prev = f, g
-        x_next = resolve(IQN_ILS)(g, f, self.pairs, rcond=1e-10)
+        x_next = self._iqn_ils(g, f, self.pairs, rcond=1e-10)
         z_next = np.clip(x_next[:pr.n], pr.lower / s_z, pr.upper / s_z) * s_z
         return z_next, x_next[pr.n:].reshape(u.shape)
 

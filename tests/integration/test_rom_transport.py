@@ -122,14 +122,36 @@ def test_the_jacobian_surrogate_keeps_at_most_surrogate_modes_unless_n_modes_is_
     assert np.abs(jacobians[None] - full).max() > 0.0  # truncated: not the full basis
 
 
-def test_rom_and_partitioned_agree_off_symmetric_flight_with_every_control():
+class _Proxy:
+    """An object with some attributes replaced and the others those of ``inner``."""
+
+    def __init__(self, inner, **replaced):
+        self._inner = inner
+        self.__dict__.update(replaced)
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+
+@pytest.mark.parametrize("parity", [True, False])
+def test_rom_and_partitioned_agree_off_symmetric_flight_with_every_control(parity):
     """Reference: the partitioned loop on the same linear aerodynamics (``partitioned_linear``, full basis). At a
     sideslipping, rolling, pitching and yawing state with all four controls deflected, the ROM's six coefficients
     equal the loop's to 1e-7 (measured 2e-9, the loop's coupling tolerance): the lateral and control terms of the
     graph's contracted forms, which symmetric cruise does not see (a sign error in the elastic Cl and Cn terms
-    moves them by 5e-3)."""
+    moves them by 5e-3). ``parity=False``: the same ROM built without the lattice's mirror map, so in the modes of
+    each side and with the dense stiffness pairs (the path of a model that is not mirror-symmetric; measured
+    2.0e-9 too)."""
+    from trimopt.elastic.rom import ReducedOrderAeroelastic
+
     path = MODELS / "cases" / "transport_sideslip_elastic_rom.toml"
     rom = load_case(path, overrides=FULL).model.aero
+    if not parity:
+        linear = _Proxy(rom.linear, system=_Proxy(rom.linear.system, mirror=None))
+        rom = ReducedOrderAeroelastic(linear, rom.coupling, n_modes=None, body_terms=rom.body_terms,
+                                      aircraft_mass=rom.mass_total, inertial_relief=rom.inertial_relief)
+        assert rom.K_pairs.shape == (21, rom.n_modes, rom.n_modes)
+    assert rom.parity is parity
     loop = load_case(path, overrides={**FULL, "model.route": "partitioned_linear"}).model.aero
     state, controls, V = np.array([0.04, 0.05, 0.1, 0.03, -0.08]), np.array([0.03, 0.05, -0.04, 0.02]), 240.0
     C_rom = np.asarray(rom.function()(state, controls, V, 0.85)).ravel()
@@ -152,4 +174,5 @@ def test_the_mirror_symmetric_rom_keeps_two_stiffness_blocks_of_four(rom_case):
     for p in range(21):
         scale = np.abs(dense[p]).max()
         np.testing.assert_allclose(rom.stiffness_pair(p), dense[p], rtol=0, atol=1e-13 * scale)
-        assert np.abs(rom.stiffness_pair(p)).max() == pytest.approx(scale, rel=1e-12)  # the kept blocks hold it
+        # neither kept block is empty: both parities carry the pair (measured 0.94-1.00 of its largest entry)
+        assert np.abs(rom.K_pairs[p]).max(axis=(1, 2)).min() > 0.5 * scale

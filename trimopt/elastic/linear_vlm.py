@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 
 from trimopt import frames
 from trimopt.aero.vlm import build_system
@@ -38,8 +37,13 @@ def unit_freestream(alpha, beta, p, q, r, V):
 
 
 def normal_change_blocks(lattice) -> np.ndarray:
-    """The blocks (n, 3, 12) of :func:`normal_change_operator`: panel ``i``'s first-order normal change (3) per
-    displacement of its own corners ``[corner, component]`` (12)."""
+    """Panel ``i``'s first-order normal change (3) per displacement of its own corners ``[corner, component]``
+    (12): the blocks (n, 3, 12) of the block-diagonal map from corner displacements to normal changes.
+
+    With diagonals ``d1 = c2 − c0``, ``d2 = c1 − c3`` and ``ñ = d1 × d2``:
+    ``Δn = P (Δd1 × d2 + d1 × Δd2) / |ñ|``, ``P = I − n nᵀ`` (the flat panel rotates; the camber slope
+    rides along to first order).
+    """
     c = lattice.corners_g
     d1, d2 = c[:, 2] - c[:, 0], c[:, 1] - c[:, 3]
     nt = np.cross(d1, d2)
@@ -57,21 +61,6 @@ def normal_change_blocks(lattice) -> np.ndarray:
     blocks[:, :, 3] -= S2
     blocks = np.einsum("iab,ibkc->iakc", P, blocks) * (sign / norm)[:, None, None, None]
     return blocks.reshape(c.shape[0], 3, 12)
-
-
-def normal_change_operator(lattice, blocks: np.ndarray | None = None) -> sp.csr_matrix:
-    """Sparse (3n, 12n) map from panel-corner displacements to first-order normal changes.
-
-    With diagonals ``d1 = c2 − c0``, ``d2 = c1 − c3`` and ``ñ = d1 × d2``:
-    ``Δn = P (Δd1 × d2 + d1 × Δd2) / |ñ|``, ``P = I − n nᵀ`` (the flat panel rotates; the camber slope
-    rides along to first order). Rows panel-major ``[i, component]``, columns ``[i, corner, component]``;
-    block diagonal, of :func:`normal_change_blocks` (given, or computed here).
-    """
-    blocks = normal_change_blocks(lattice) if blocks is None else blocks
-    n = blocks.shape[0]
-    rows = np.broadcast_to((3 * np.arange(n))[:, None, None] + np.arange(3)[None, :, None], blocks.shape)
-    cols = np.broadcast_to((12 * np.arange(n))[:, None, None] + np.arange(12)[None, None, :], blocks.shape)
-    return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(3 * n, 12 * n))
 
 
 @dataclass(frozen=True)
@@ -120,7 +109,6 @@ class LinearVLM:
         nc = len(self.control_names)
         self.dn = lat.input_dnormal_g()[self._idx] if nc else np.zeros((0, n, 3))
         self.D_blocks = normal_change_blocks(lat)  # (n, 3, 12)
-        self.D = normal_change_operator(lat, self.D_blocks)
         # Γ/V per unit s6 for the undeformed, undeflected normals and per unit control
         self.G0 = self.system.solve(-np.einsum("icj,ic->ij", self.E0, self.n0))  # (n, 6)
         self.Gk = np.stack([self.system.solve(-np.einsum("icj,ic->ij", self.E0, self.dn[k])) for k in range(nc)]) \
@@ -134,18 +122,23 @@ class LinearVLM:
         """Corner displacements (n, 4, 3) [m] (or None), entering as normal rotations only."""
         self._dx = None if dx_corners_g is None else np.asarray(dx_corners_g, float)
 
+    def normal_change(self, dx_corners_g) -> np.ndarray:
+        """First-order normal changes (n, 3) of corner displacements (n, 4, 3) [m] (:func:`normal_change_blocks`)."""
+        n = self.D_blocks.shape[0]
+        return np.einsum("iak,ik->ia", self.D_blocks, np.asarray(dx_corners_g, float).reshape(n, 12))
+
     def normals(self, controls, dx_corners_g=None) -> np.ndarray:
         """Boundary-condition normals (n, 3): undeformed + controls + deformation (first order)."""
         n = self.n0 + np.einsum("k,kic->ic", np.asarray(controls, float), self.dn)
         if dx_corners_g is not None:
-            n = n + (self.D @ np.asarray(dx_corners_g, float).ravel()).reshape(-1, 3)
+            n = n + self.normal_change(dx_corners_g)
         return n
 
     def gamma_per_V(self, s6, controls, dx_corners_g=None) -> np.ndarray:
         """Γ/V (n,) [m] for unit free stream ``s6`` (6,)."""
         g = self.G0 @ s6 + np.einsum("k,kij,j->i", np.asarray(controls, float), self.Gk, s6)
         if dx_corners_g is not None:
-            dn = (self.D @ np.asarray(dx_corners_g, float).ravel()).reshape(-1, 3)
+            dn = self.normal_change(dx_corners_g)
             g = g + self.system.solve(-np.einsum("icj,j,ic->i", self.E0, s6, dn))
         return g
 

@@ -80,8 +80,8 @@ def coupling_matrices(coupling):
 #: step's direction only (the FSI residual decides the trim, Broyden updates correct the rest), and its linear
 #: aerodynamics differ from the lattice's by far more than the modes left out: on the 6-DoF elastic transport
 #: its Jacobian at the start differs from the full basis (120 modes per side) by 4.6e-6 of its largest entry
-#: with 30 modes, 1.1e-6 with 60, 1.1e-4 with 20, 2e-3 with 8, and the trim takes the same 6 FSI solves and
-#: 26 coupling iterations with 4 to 120 modes. Built with its first Jacobian in 0.09 s instead of 0.37 s with all
+#: with 30 modes, 1.1e-6 with 60, 1.1e-4 with 20, 2e-3 with 8, and the nested trim takes the same 6 FSI solves
+#: and 26 coupling iterations with 30 and with 120 modes (6 and 25 with 4). Built with its first Jacobian in 0.09 s instead of 0.37 s with all
 #: 120 modes (the contracted graph of :meth:`ReducedOrderAeroelastic._forms`; 0.73 s with the former graph;
 #: session 11).
 SURROGATE_MODES = 30
@@ -126,10 +126,14 @@ def _constant(a: np.ndarray) -> ca.DM:
     return ca.DM(ca.Sparsity.dense(*a.shape), column)
 
 
+#: The 21 pairs ``j <= l`` of the six unit free-stream components, ``(j, l)`` each (21,) (``numpy.triu_indices``).
+PAIRS = np.triu_indices(6)
+
+
 def _pair_sums(X: np.ndarray) -> np.ndarray:
     """``X`` (6, 6, ...) of a bilinear form ``Σ_jj' s_j s_j' X[j, j']`` as its 21 pairs ``j <= j'`` (21, ...):
-    ``X[j, j'] + X[j', j]`` off the diagonal, ``X[j, j]`` on it (the order of :func:`numpy.triu_indices`)."""
-    j, k = np.triu_indices(6)
+    ``X[j, j'] + X[j', j]`` off the diagonal, ``X[j, j]`` on it (the order of :data:`PAIRS`)."""
+    j, k = PAIRS
     return X[j, k] + np.where((j != k).reshape((-1,) + (1,) * (X.ndim - 2)), X[k, j], 0.0)
 
 
@@ -137,7 +141,7 @@ def _pair_blocks(R: np.ndarray, AB: np.ndarray, blocks) -> np.ndarray:
     """Blocks of ``K_jl = R_l AB_j`` of ``R`` (6, N, n) and ``AB`` (6, n, N) over the 21 pairs of
     :func:`_pair_sums`, one matrix product a block: ``[R_l R_j] [AB_j; AB_l]`` off the diagonal. ``blocks(j, l)``
     gives the ``(rows, columns)`` slices of the blocks of pair ``(j, l)``, all of one shape; (21, n_blocks, ...)."""
-    j, k = np.triu_indices(6)
+    j, k = PAIRS
     rows0, cols0 = blocks(0, 0)[0]
     out = np.empty((j.size, len(blocks(0, 0)), R[0, rows0].shape[0], AB[0][:, cols0].shape[1]))
     for p, (a, b) in enumerate(zip(j, k)):
@@ -158,8 +162,11 @@ def _pair_products(R: np.ndarray, AB: np.ndarray) -> np.ndarray:
 
 
 #: Mirror parity of the unit free stream ``s = (v_g, ω_g / V)`` (geometry axes): +1 for the components a
-#: mirror image in the x-z plane keeps (u, w and the pitch rate), -1 for those it reverses (v, roll, yaw).
-S_PARITY = np.array([1, -1, 1, -1, 1, -1])
+#: mirror image in the x-z plane keeps (u, w and the pitch rate), -1 for those it reverses (v, roll, yaw):
+#: a velocity reflects as :data:`~trimopt.fsi.coupling.MIRROR`, an angular velocity (a pseudovector) opposite.
+S_PARITY = np.concatenate([MIRROR, -MIRROR]).astype(int)
+#: Whether each of the 21 pairs ``s_j s_l`` (:data:`PAIRS`) keeps its sign in the mirror (21,) bool.
+KEEPS_SIGN = S_PARITY[PAIRS[0]] * S_PARITY[PAIRS[1]] > 0
 
 
 def _mirrored_modes(k: int) -> np.ndarray:
@@ -267,15 +274,14 @@ class ReducedOrderAeroelastic(AeroModelBase):
         return float(1.0 / (2.0 * real.max())) if real.size else math.inf
 
     def stiffness_pair(self, p: int) -> np.ndarray:
-        """The pair ``p`` (of ``numpy.triu_indices(6)``) of the modal stiffness, ``K_jl + K_lj`` (``K_jj`` on the
+        """The pair ``p`` (of :data:`PAIRS`) of the modal stiffness, ``K_jl + K_lj`` (``K_jj`` on the
         diagonal), as a dense (N, N) matrix in this model's modal basis."""
         if not self.parity:
             return self.K_pairs[p]
-        j, k = np.triu_indices(6)
         h = self.n_modes // 2
         out = np.zeros((2 * h, 2 * h))
         first, second = self.K_pairs[p]
-        if S_PARITY[j[p]] * S_PARITY[k[p]] > 0:
+        if KEEPS_SIGN[p]:
             out[:h, :h], out[h:, h:] = first, second
         else:
             out[:h, h:], out[h:, :h] = first, second
@@ -307,8 +313,7 @@ class ReducedOrderAeroelastic(AeroModelBase):
         J6, rm = lin.J6, lin.r_mid  # (n, 3, 6), (n, 3)
         Lam = np.empty((6, n, 6))  # force and moment functionals of Γ/V per unit s_l: (a, i, l)
         Lam[:3] = J6.transpose(1, 0, 2)
-        for a, (b, c) in enumerate(((1, 2), (2, 0), (0, 1))):  # (r x f)_a = r_b f_c - r_c f_b
-            Lam[3 + a] = rm[:, b, None] * J6[:, c] - rm[:, c, None] * J6[:, b]
+        Lam[3:] = np.cross(rm[:, None, :], J6.transpose(0, 2, 1)).transpose(2, 0, 1)  # r_mid x (J6 per unit s_l)
         G = np.stack([lin.G0, *[lin.Gk[d] for d in range(len(self.control_names))]])  # (1 + n_c, n, 6)
         strips = np.zeros((lat.n_strips, n))
         strips[lat.strip_index, np.arange(n)] = 1.0
@@ -324,11 +329,9 @@ class ReducedOrderAeroelastic(AeroModelBase):
             "rhs": _pair_sums(np.tensordot(R, G, axes=(2, 1)).transpose(0, 3, 2, 1)).reshape(21, -1),
         }
         if self.parity:  # the pairs that keep their sign in the mirror, and those that change it: 2 blocks each
-            j, k = np.triu_indices(6)
-            keep = S_PARITY[j] * S_PARITY[k] > 0
             h2 = (N // 2) ** 2
-            forms["K_keep"] = self.K_pairs[keep].reshape(-1, 2 * h2)  # (n_keep, 2 h²): ss then aa, row-major
-            forms["K_change"] = self.K_pairs[~keep].reshape(-1, 2 * h2)  # (n_change, 2 h²): sa then as
+            forms["K_keep"] = self.K_pairs[KEEPS_SIGN].reshape(-1, 2 * h2)  # (n_keep, 2 h²): ss then aa, row-major
+            forms["K_change"] = self.K_pairs[~KEEPS_SIGN].reshape(-1, 2 * h2)  # (n_change, 2 h²): sa then as
         else:
             forms["K"] = self.K_pairs.reshape(21, N * N)  # (21, N²), row-major (N, N) blocks
         # the graph multiplies the pair forms from the left: their transposes
@@ -336,6 +339,11 @@ class ReducedOrderAeroelastic(AeroModelBase):
                            for name, a in forms.items() if name != "strips0"}
         constants["strips0"] = [_constant(a) for a in forms["strips0"]]
         constants["Phi"] = _constant(self.Phi)
+        # Trefftz drag and profile drag of the strips (the same for every graph of the model)
+        constants["trefftz"] = _constant(lin.system.M_trefftz)
+        constants["strip_chord"] = _constant(lat.strip_chord)
+        constants["cd0_area"] = _constant(lin.strip_area_S * lat.strip_cd0)
+        constants["cd2_area"] = _constant(lin.strip_area_S * lat.strip_cd2)
         self._graph_forms = constants
         return constants
 
@@ -350,8 +358,7 @@ class ReducedOrderAeroelastic(AeroModelBase):
         v_g = ca.mtimes(ca.DM(C_G2B), -frames.velocity_body(1.0, alpha, beta))
         w_g = ca.mtimes(ca.DM(C_G2B), ca.vertcat(p, q, r)) / V
         s = ca.vertcat(v_g, w_g)
-        j, k = np.triu_indices(6)
-        ss = ca.vertcat(*[s[a] * s[b] for a, b in zip(j, k)])  # s_j s_j', j <= j' (21)
+        ss = ca.vertcat(*[s[a] * s[b] for a, b in zip(*PAIRS)])  # s_j s_j', j <= j' (21)
         n_c = len(self.control_names)
         c = ca.vertcat(1, controls) if n_c else ca.DM.ones(1)
         N = self.n_modes
@@ -365,7 +372,7 @@ class ReducedOrderAeroelastic(AeroModelBase):
         def coefficients(xi):
             forces = force0 + ca.mtimes(force_modes, xi)
             strip_gamma = strips0 + ca.mtimes(ca.reshape(ca.mtimes(strip_modes, xi), 6, -1).T, s)
-            return self._coefficients(forces, strip_gamma, alpha, beta)
+            return self._coefficients(forms, forces, strip_gamma, alpha, beta)
 
         if not elastic:
             xi = ca.DM.zeros(N)
@@ -401,9 +408,7 @@ class ReducedOrderAeroelastic(AeroModelBase):
         if not self.parity:
             return ca.reshape(ca.mtimes(forms["K"], ss), N, N).T
         h = N // 2
-        j, k = np.triu_indices(6)
-        keep = [p for p in range(21) if S_PARITY[j[p]] * S_PARITY[k[p]] > 0]
-        change = [p for p in range(21) if p not in keep]
+        keep, change = np.flatnonzero(KEEPS_SIGN).tolist(), np.flatnonzero(~KEEPS_SIGN).tolist()
 
         def blocks(name, products):  # the two (h, h) blocks, each the sum over its pairs
             v = ca.mtimes(forms[name], products)  # (2 h²,): first block, then the second, row-major
@@ -413,15 +418,15 @@ class ReducedOrderAeroelastic(AeroModelBase):
         K_sa, K_as = blocks("K_change", ss[change])
         return ca.blockcat([[K_ss, K_sa], [K_as, K_aa]])
 
-    def _coefficients(self, forces, strip_gamma, alpha, beta):
+    def _coefficients(self, forms, forces, strip_gamma, alpha, beta):
         """(CL, CD, CY, Cl, Cm, Cn) of the lattice (no body terms) from the force and moment sums
         ``Σ_i (Γ_i/V) (J6_i s)`` and ``Σ_i r_mid,i x …`` (6,) and the strip sums of ``Γ/V`` (n_strips,)."""
-        lin, ref, lat = self.linear, self.linear.reference, self.linear.lattice
+        ref = self.linear.reference
         CF_g = 2.0 / ref.S * forces[0:3]
         CM_g = 2.0 / ref.S * forces[3:6]
-        CDi = ca.mtimes(strip_gamma.T, ca.mtimes(ca.DM(lin.system.M_trefftz), strip_gamma)) / ref.S
-        cl = 2.0 * strip_gamma / ca.DM(lat.strip_chord)
-        CD0 = ca.sum1(ca.DM(lin.strip_area_S * lat.strip_cd0) + ca.DM(lin.strip_area_S * lat.strip_cd2) * cl**2)
+        CDi = ca.mtimes(strip_gamma.T, ca.mtimes(forms["trefftz"], strip_gamma)) / ref.S
+        cl = 2.0 * strip_gamma / forms["strip_chord"]
+        CD0 = ca.sum1(forms["cd0_area"] + forms["cd2_area"] * cl**2)
         CL, _, CY = frames.body_force_to_wind_coefficients(ca.mtimes(ca.DM(C_G2B), CF_g), alpha, beta)
         CM_b = ca.mtimes(ca.DM(C_G2B), CM_g)
         return ca.vertcat(CL, CDi + CD0, CY, CM_b[0] / ref.b, CM_b[1] / ref.cbar, CM_b[2] / ref.b)

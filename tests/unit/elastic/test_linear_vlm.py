@@ -43,3 +43,21 @@ def test_rigid_pitch_deformation_equals_alpha_change(wing):
     lin.set_deformation(None)
     pitched = lin.loads([alpha + theta, 0, 0, 0, 0], [], 60.0, 0.0).coefficients[0]
     assert deformed == pytest.approx(pitched, rel=1e-6)
+
+
+def test_first_order_normal_change_matches_the_deformed_lattice(wing):
+    """Reference: the normals of the lattice with its corners really displaced (``Lattice.deformed``), for a
+    bending, twisting and sweeping displacement of amplitude ε. The first-order change differs from them by
+    O(ε²): measured 2.2e-4 at ε = 1e-3 and 2.2e-6 at ε = 1e-4, against changes of 2.1e-2 and 2.1e-3."""
+    ac, lin = wing
+    lat = ac.aero.lattice
+    c = lat.corners_g
+    errors = []
+    for eps in (1e-3, 1e-4):
+        dx = np.zeros_like(c)
+        dx[..., 2] = eps * (c[..., 1] ** 2 + 0.3 * c[..., 0] * c[..., 1])
+        dx[..., 0] = 0.2 * eps * c[..., 1]
+        exact = lat.deformed(dx).normal_g
+        errors.append(np.abs(lin.normals([], dx) - exact).max())
+        assert errors[-1] <= 20 * eps * np.abs(exact - lat.normal_g).max()  # measured 10.5 eps
+    assert errors[0] / errors[1] > 90  # second order

@@ -21,7 +21,6 @@ import numpy as np
 from trimopt.aero.base import AeroModelBase
 from trimopt.aero.vlm import AeroLoads
 from trimopt.case.providers import coupling_options, external_provider, make_aero_model
-from trimopt.deferred import resolve
 from trimopt.errors import ModelError
 from trimopt.flight.conditions import FlightCondition
 from trimopt.flight.eom import FlightModel
@@ -138,9 +137,6 @@ def coupling_data(aero: AeroModelBase, before: dict | None = None) -> dict:
     return out
 
 
-#: The cap of flexibility modes per side of the reduced-order model as the Newton trim's Jacobian surrogate when
-#: ``model.n_modes`` is not given, by its deferred name (an elastic route has loaded the module already).
-SURROGATE_MODE_CAP = "trimopt.elastic.rom:SURROGATE_MODES"
 #: Environment variable that refuses cases running external programs (``trimopt … --no-external``
 #: sets it, so that sweep worker processes inherit it).
 NO_EXTERNAL_ENV = "TRIMOPT_NO_EXTERNAL"
@@ -256,7 +252,7 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
 
         def surrogate() -> TrimProblem:  # the reduced-order model (0.1 s on the transport), on first use
             rom = make_aero_model(aircraft, mach=condition.mach, rho=condition.rho, route="rom",
-                                  n_modes=model_t.get("n_modes"), max_modes=resolve(SURROGATE_MODE_CAP))
+                                  n_modes=model_t.get("n_modes"), surrogate=True)
             return TrimProblem(
                 FlightModel(aircraft, rom, dof=dof, engines_out=engines_out), condition, inputs, targets,
                 fixed=fixed, initial=initial, bounds=trim_tables["bounds"], source=str(path))

@@ -13,7 +13,7 @@ from trimopt.aero.vlm_data import VLMAeroData
 from trimopt.aero.vlm_model import CallbackVLM
 from trimopt.aircraft import Aircraft
 from trimopt.elastic.linear_vlm import LinearStandIn, LinearVLM
-from trimopt.elastic.rom import ReducedOrderAeroelastic
+from trimopt.elastic.rom import SURROGATE_MODES, ReducedOrderAeroelastic
 from trimopt.errors import ModelError
 from trimopt.fsi.callback import ElasticVLM
 from trimopt.fsi.coupling import ElasticCoupling
@@ -22,7 +22,7 @@ from trimopt.structure.wing import build_wing_beam
 
 
 def elastic_model(aircraft: Aircraft, mach: float, rho: float, coupling: CouplingOptions | None, route: str,
-                  n_modes: int | None = None, max_modes: int | None = None) -> AeroModelBase:
+                  n_modes: int | None = None, surrogate: bool = False) -> AeroModelBase:
     """The elastic loads provider of ``route`` for an aircraft with a ``[structure]`` table.
 
     Parameters
@@ -39,8 +39,8 @@ def elastic_model(aircraft: Aircraft, mach: float, rho: float, coupling: Couplin
         See :func:`trimopt.case.providers.make_aero_model`.
     n_modes : int, optional
         Flexibility modes per side of the ROM (default all).
-    max_modes : int, optional
-        Cap of that default (the ROM as a Jacobian surrogate).
+    surrogate : bool
+        The ROM as a Jacobian surrogate: that default capped at :data:`~trimopt.elastic.rom.SURROGATE_MODES`.
 
     Raises
     ------
@@ -65,7 +65,7 @@ def elastic_model(aircraft: Aircraft, mach: float, rho: float, coupling: Couplin
     if route == "rom":
         return ReducedOrderAeroelastic(loads, link, n_modes=n_modes, body_terms=data.body_terms,
                                        aircraft_mass=aircraft.mass.mass, inertial_relief=spec.inertial_relief,
-                                       max_modes=max_modes)
+                                       max_modes=SURROGATE_MODES if surrogate else None)
     # the simultaneous trim's linear predictor (the same beam and transfers on the fixed influence matrix)
     stand_in = LinearStandIn(link, aircraft.reference, tuple(data.control_names), rho) \
         if route == "partitioned" else None

@@ -49,7 +49,7 @@ STRIP_POLARS = {"avl": "trimopt.avl.convert:cdcl_strip_polars"}
 
 def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, provider: str | None = None,
                     route: str = "rigid", coupling: CouplingOptions | None = None, n_modes=None,
-                    max_modes: int | None = None) -> AeroModelBase:
+                    surrogate: bool = False) -> AeroModelBase:
     """The aerodynamic model (:class:`~trimopt.aero.base.AeroModelBase`) for ``aircraft.aero_model``.
 
     Parameters
@@ -71,14 +71,14 @@ def make_aero_model(aircraft: Aircraft, mach: float = 0.0, rho: float = 1.225, p
         Options of the FSI loop.
     n_modes : int, optional
         Flexibility modes per side of the ROM (default all).
-    max_modes : int, optional
-        Cap of that default: the ROM as the Newton trim's Jacobian surrogate
-        (:data:`trimopt.elastic.rom.SURROGATE_MODES`).
+    surrogate : bool
+        The ROM as the Newton trim's Jacobian surrogate: its default is capped at
+        :data:`trimopt.elastic.rom.SURROGATE_MODES` modes per side.
     """
     if route not in ROUTES:
         raise ModelError(f"unknown route {route!r}; expected one of {ROUTES}", aircraft.source, "model.route")
     if route != "rigid":
-        return resolve(ELASTIC_ROUTES[route])(aircraft, mach, rho, coupling, route, n_modes, max_modes=max_modes)
+        return resolve(ELASTIC_ROUTES[route])(aircraft, mach, rho, coupling, route, n_modes, surrogate=surrogate)
     if aircraft.aero_model == "linear":
         if provider is not None:
             raise ModelError(f"aero_provider {provider!r} applies to vortex-lattice aircraft only", None,

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from trimopt.flight.conditions import preset
 from trimopt.tables import read_toml
+from trimopt.trim import simultaneous
 from trimopt.trim.problem import TrimProblem
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -47,3 +48,9 @@ def make_problem(model, condition, kind="cruise", **overrides):
     inputs = kw.pop("inputs", spec.inputs)
     targets = kw.pop("targets", spec.targets)
     return TrimProblem(model, condition, inputs, targets, **kw)
+
+
+def uncorrected_phase(problem, loop, linear, aero_inputs, z, u, B, fd_step, rcond, tol_quality, secants):
+    """Stand-in for ``trimopt.trim.simultaneous._corrected``: the real loop iterated by itself from the
+    predictor's point (the stacked IQN-ILS iteration without the stand-in's corrections, session 11)."""
+    return simultaneous._iterate(problem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality)

@@ -251,7 +251,7 @@ def test_simultaneous_trim_with_a_loads_program_is_corrected_by_the_in_process_s
     correcting each real coupling iteration by it trims in fewer runs of the loads program than the plain
     stacked iteration (measured: 5 against 9, 2.0 against 3.9 s; the nested trim takes 54), to the same alpha
     and eta (1e-9 rad). Every real coupling iteration is one program run."""
-    from helpers import MODELS
+    from helpers import MODELS, uncorrected_phase
 
     from trimopt.case import load_case
     from trimopt.trim import simultaneous
@@ -266,9 +266,7 @@ def test_simultaneous_trim_with_a_loads_program_is_corrected_by_the_in_process_s
         return result.extra["coupling"]["coupling_iterations"]
 
     corrected = load_case(path).run()
-    monkeypatch.setattr(simultaneous, "_corrected", lambda problem, loop, linear, aero_inputs, z, u, B, fd_step,
-                        rcond, tol_quality, secants: simultaneous._iterate(problem, loop, aero_inputs, z, u, B,
-                                                                           fd_step, rcond, tol_quality))
+    monkeypatch.setattr(simultaneous, "_corrected", uncorrected_phase)
     plain = load_case(path).run()
     assert corrected.success and plain.success
     assert corrected.solver_stats["simultaneous_correction_iterations"] > 0

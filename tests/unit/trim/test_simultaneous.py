@@ -4,7 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from helpers import MODELS
+from helpers import MODELS, uncorrected_phase
 
 from trimopt.case import load_case
 from trimopt.errors import CouplingError, ModelError
@@ -81,18 +81,13 @@ def test_the_linear_predictor_saves_real_coupling_iterations():
     assert c_w["coupling_iterations"] < c_o["coupling_iterations"]
 
 
-def _uncorrected(problem, loop, linear, aero_inputs, z, u, B, fd_step, rcond, tol_quality, secants):
-    """The real phase as in session 11: the stacked iteration on the real loop from the predictor's point."""
-    return simultaneous._iterate(problem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality)
-
-
 def test_the_corrections_save_real_coupling_iterations(monkeypatch):
     """Reference: the same trim with the real loop iterated directly from the predictor's point (the stacked
     IQN-ILS iteration, session 11). Correcting the stand-in by each real iteration's defect reaches the same
     alpha and eta to 1e-9 rad with at most two thirds of the real coupling iterations (measured: 5 against 9),
     each correction converged on the stand-in (about 1 ms an iteration against 17 ms a real one)."""
     corrected = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
-    monkeypatch.setattr(simultaneous, "_corrected", _uncorrected)
+    monkeypatch.setattr(simultaneous, "_corrected", uncorrected_phase)
     plain = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
     assert corrected.success and plain.success
     for name in ("alpha", "eta"):

@@ -238,10 +238,12 @@ def test_retargetable_keys_are_checked_without_loading_the_case_again(tmp_path, 
     assert not [p for p in multiprocessing.active_children() if p.name == "trimopt-sweep-worker"]
 
 
-@pytest.mark.parametrize(("machs", "n_loads"), [("[0.6, 0.85]", 1), ("[0.6, 0.7]", 2)])
-def test_a_mach_sweep_of_a_symbolic_vlm_is_checked_at_the_base_mach_if_it_can(tmp_path, monkeypatch, machs, n_loads):
-    """A Mach value the base case is built at proves the key without building the VLM at another Mach (the
-    transport's case is at Mach 0.85); without such a value the check loads the case at the first."""
+@pytest.mark.parametrize(("machs", "loaded"), [("[0.6, 0.85]", 0.85), ("[0.6, 0.7]", 0.6), ("[0.7, 0.6]", 0.7)])
+def test_a_mach_sweep_of_a_symbolic_vlm_is_checked_by_one_load_at_a_mach_it_sweeps(tmp_path, monkeypatch, machs,
+                                                                                     loaded):
+    """One load proves the key: at the base case's Mach number where the sweep holds it (the transport's case
+    is at Mach 0.85), else at the first point's, never a case at a Mach number no point uses (that was a
+    second load); the case is left there, where the points start from it."""
     import trimopt.study.check as check
     import trimopt.study.reuse as reuse
     import trimopt.study.runner as runner
@@ -258,8 +260,23 @@ def test_a_mach_sweep_of_a_symbolic_vlm_is_checked_at_the_base_mach_if_it_can(tm
     path = sweep_file(tmp_path, f'[[parameters]]\nkey = "condition.mach"\nvalues = {machs}\n',
                       case="transport_cruise_6dof.toml")
     case = runner.check_sweep(runner.load_sweep(path))
-    assert len(loads) == n_loads and loads[1:] == [0.6][:n_loads - 1]
-    assert case.condition.mach == 0.85
+    assert loads == [loaded]
+    assert case.condition.mach == pytest.approx(loaded, rel=1e-12)
+
+
+def test_a_sweep_whose_first_point_is_invalid_is_checked_key_by_key(tmp_path):
+    """The one-load check falls back to the base case and the keys one by one when its point does not load:
+    a valid later value still proves the key, and a key with no valid value is named."""
+    import trimopt.study.runner as runner
+    from trimopt.errors import ModelError
+
+    ok = sweep_file(tmp_path, '[[parameters]]\nkey = "trim.initial.alpha_deg"\nvalues = [60.0, 2.0]\n')
+    assert runner.check_sweep(runner.load_sweep(ok)).problem.trim_inputs
+    bad = sweep_file(tmp_path, '[[parameters]]\nkey = "trim.initial.alpha_deg"\nvalues = [60.0, 70.0]\n',
+                     name="bad.toml")
+    with pytest.raises(ModelError) as info:
+        runner.check_sweep(runner.load_sweep(bad))
+    assert info.value.key == "parameters[0].key" and "no value of 'alpha_deg'" in str(info.value)
 
 
 def test_bad_output_name_is_a_model_error(tmp_path):

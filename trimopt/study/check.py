@@ -8,7 +8,10 @@ start on their points: the worker whose chunk holds the base case's Mach number 
 (:func:`check_chunk`), so that its points move the case the check loaded instead of loading it again, and
 no third process shares the CPUs with the workers (the check is a case load, 43 ms on the transport; on
 the 2-CPU test machine the 2-worker transport sweep then needs 9 loads instead of 10, and ran 0–6 %
-faster in A/B runs).
+faster in A/B runs). Where every swept key is one a loaded case moves to, the check loads a point's case
+instead of the base case (:func:`check_point`): a sweep that does not hold the base case's Mach number
+then needs no load at it (on the transport's 10x10 sweep over Mach 0.5–0.8: 10 loads in all instead of
+11, and the first serial point starts 55 ms after the sweep instead of 100–130 ms; session 13).
 """
 
 from __future__ import annotations
@@ -73,6 +76,11 @@ def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
     none can be moved to (a symbolic VLM swept over Mach numbers none of which is the base case's: ~45 ms
     a load on the transport); any other key loads the case with that value.
 
+    Where every swept key is retargetable (:func:`check_point`), one point's case is loaded first: a valid
+    point proves every key at once (the same acceptance as above), and its case is the one the points start
+    from; only when it does not load are the base case and the keys checked one by one, for the error that
+    names the key at fault.
+
     ``cache``: the case cache the points will be solved from (a serial sweep's own, or a local worker's:
     :func:`~trimopt.study.reuse.worker_cache`): every case loaded here is kept there, so that the first
     points of the same structure and Mach number retarget it instead of loading it again (a symbolic VLM
@@ -82,7 +90,8 @@ def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
     Returns
     -------
     Case
-        A loaded base case (for the CSV columns).
+        A loaded case of the sweep's structure (for the CSV columns): at the base values, or at those of
+        the point of :func:`check_point` when the case does not move to the base values.
 
     Raises
     ------
@@ -115,6 +124,16 @@ def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
         return None, err
 
     base = spec.overrides
+    first = check_point(spec, points)
+    if first is not None:
+        # one load proves every key: a point where every swept key has a value (moved back to the base
+        # values where the case moves there, else left at the point's, where the points start from it)
+        try:
+            case = load(points[first].overrides, keep=True)
+        except ModelError:
+            pass  # the base case and every key one by one, for the error that names the key at fault
+        else:
+            return load(base, keep=True) if moved(base) else case
     try:
         case = load(base, keep=True)
     except ModelError as err:
@@ -266,8 +285,40 @@ def _same(a, b) -> bool:
     return a == b
 
 
+def _base_data(spec: SweepSpec):
+    """The case file's data with the sweep's fixed overrides (as ``load_case`` reads it); None when it does not
+    read (the check reports that)."""
+    try:
+        return case_data(read_toml(spec.case), resolve_overrides(spec, spec.overrides), spec.case)
+    except Exception:  # noqa: BLE001 - the check reports it
+        return None
+
+
+def check_point(spec: SweepSpec, points) -> int | None:
+    """The point whose case the check loads instead of the base case, or None (the base case is loaded).
+
+    Where every swept key is one a loaded case moves to (:func:`~trimopt.study.reuse.is_retargetable`), one
+    valid point proves every key, and loading it instead of the base case saves the load of a case no point
+    uses when the base case's Mach number is not swept (a symbolic VLM is built at it): the first point at
+    the base case's Mach number, else the first point. On the transport's 100-point sweep over Mach 0.5–0.8
+    the check then loads one case instead of two.
+    """
+    keyed = [par for par in spec.parameters if par.key is not None]
+    if not points or not keyed or not all(is_retargetable(par.key) for par in keyed):
+        return None
+    mach = next((par for par in keyed if par.key == "condition.mach"), None)
+    if mach is None:
+        return 0
+    data = _base_data(spec)
+    if data is None:
+        return None
+    base = tables.get(data, "condition.mach")
+    return next((i for i, pt in enumerate(points) if base is not None and _same(pt.values[mach.name], base)), 0)
+
+
 def check_chunk(spec: SweepSpec, points, chunks) -> int:
-    """The chunk whose worker runs the check: the first holding a point at the base case's own values of
+    """The chunk whose worker runs the check: the chunk of the point whose case the check loads where it loads
+    one (:func:`check_point`); otherwise the first holding a point at the base case's own values of
     the swept keys a case is built for — structural keys of the case file and ``condition.mach`` (a
     symbolic VLM is built at it) — so that its points can move the case the check loaded (the first chunk
     when no such key is swept). When no point is at those values, the check loads the case at the first
@@ -275,9 +326,11 @@ def check_chunk(spec: SweepSpec, points, chunks) -> int:
     The last chunk when none does, or when the case file cannot be read (the check reports that). Keys of
     the aircraft file and the other condition keys (a point moves the kept case to them) are not
     compared."""
-    try:
-        data = case_data(read_toml(spec.case), resolve_overrides(spec, spec.overrides), spec.case)
-    except Exception:  # noqa: BLE001 - the check reports it
+    point = check_point(spec, points)
+    if point is not None:
+        return next((c for c, chunk in enumerate(chunks) if point in chunk), len(chunks) - 1)
+    data = _base_data(spec)
+    if data is None:
         return len(chunks) - 1
     base, first = {}, {}
     for par in spec.parameters:
@@ -295,5 +348,5 @@ def check_chunk(spec: SweepSpec, points, chunks) -> int:
     return len(chunks) - 1
 
 
-__all__ = ["DEFAULT_OUTPUTS", "CheckReply", "CheckedSweep", "SweepCheck", "check_chunk", "check_sweep",
-           "checked_sweep", "columns_for", "input_files"]
+__all__ = ["DEFAULT_OUTPUTS", "CheckReply", "CheckedSweep", "SweepCheck", "check_chunk", "check_point",
+           "check_sweep", "checked_sweep", "columns_for", "input_files"]

@@ -51,6 +51,22 @@ def test_without_a_mach_or_structural_key_any_chunk_can_reuse_the_check_so_the_f
     assert check_chunk(spec, spec.points(), plan(spec, spec.points(), 2)) == 0
 
 
+def test_the_check_loads_a_points_case_only_where_every_swept_key_moves_a_loaded_case(tmp_path):
+    """Retargetable keys: the first point at the base Mach number, else the first point; a structural key
+    (the model route) or none swept: the base case (None)."""
+    from trimopt.study.check import check_point
+
+    for machs, want in (("[0.6, 0.85]", {"mach": 0.85, "altitude": 9000.0}), ("[0.7, 0.6]", {"mach": 0.7,
+                                                                                        "altitude": 9000.0})):
+        spec = _spec(tmp_path, GRID.format(machs=machs))
+        i = check_point(spec, spec.points())
+        assert spec.points()[i].values == want
+    structural = _spec(tmp_path, '[[parameters]]\nkey = "model.route"\nvalues = ["vlm", "linear"]\n')
+    assert check_point(structural, structural.points()) is None
+    label = _spec(tmp_path, '[[parameters]]\nname = "tag"\nvalues = ["a", "b"]\n')
+    assert check_point(label, label.points()) is None
+
+
 def test_a_case_file_that_does_not_read_leaves_the_check_to_the_last_chunk(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[condition\n")

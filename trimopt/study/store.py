@@ -13,8 +13,11 @@
   results stops at once instead of duplicating points; released when the process ends, even by
   ``kill -9``, and removed on a normal close.
 
-Each record is appended with a single ``write`` of a complete line, then ``fsync`` (JSON lines first,
-then CSV). On resume a torn last line (no newline, or not parseable) is cut off, duplicate points are
+Each record is appended with a single ``write`` of a complete line (JSON lines first, then CSV), and the
+files are ``fsync``-ed at most every :data:`SYNC_INTERVAL` and when the store closes (group commit): a killed
+process loses nothing written (the lines are the kernel's at once), a power loss at most the points of the
+last interval, which a resume solves again. An ``fsync`` per line took 0.5–1.4 ms here, two per point: on the
+transport's 100-point VLM sweep (a point in 2–6 ms) 0.1–0.3 s of a 0.7 s serial sweep (session 13). On resume a torn last line (no newline, or not parseable) is cut off, duplicate points are
 dropped, and the CSV is rebuilt from the JSON lines, so a sweep killed at any moment resumes and ends
 with every point exactly once.
 """
@@ -27,6 +30,7 @@ import io
 import json
 import math
 import os
+import time
 import warnings
 from pathlib import Path
 
@@ -38,6 +42,9 @@ except ImportError:  # pragma: no cover
     fcntl = None  # type: ignore[assignment]
 
 FORMAT = "trimopt-sweep/1"
+#: Longest time [s] between two ``fsync`` s of the appended results (and at the close): a point that takes
+#: longer than this (a CFD or FE point) is on disk when it is recorded, faster points are synced in groups.
+SYNC_INTERVAL = 1.0
 SUFFIXES = (".jsonl", ".csv", ".sweep.json", ".summary.json")
 
 
@@ -185,7 +192,8 @@ class ResultStore:
     overwrite : bool
         Start afresh even if results exist.
     fsync : bool
-        fsync after every appended line (durability against power loss; off only for benchmarks).
+        fsync the appended lines at most every :data:`SYNC_INTERVAL` and at the close (durability against
+        power loss; off only for benchmarks).
 
     Attributes
     ----------
@@ -198,6 +206,7 @@ class ResultStore:
     def __init__(self, stem, meta: dict, resume: bool = False, overwrite: bool = False, fsync: bool = True):
         self.paths = result_paths(stem)
         self.fsync = fsync
+        self._synced_at = time.monotonic()  # the files are written atomically (fsync-ed) when opened
         self._fd_jsonl: int | None = None
         self._fd_csv: int | None = None
         self._fd_lock: int | None = None
@@ -300,22 +309,40 @@ class ResultStore:
         return stored
 
     def append(self, record: dict) -> None:
-        """Record one finished point: a JSON line, then a CSV row, each one write + fsync."""
+        """Record one finished point: a JSON line, then a CSV row, each one write; both files fsync-ed when
+        :data:`SYNC_INTERVAL` has passed since they last were."""
         point = int(record["point"])
         if point in self.done:
             return
         if self._fd_jsonl is None or self._fd_csv is None:
             raise ModelError("the results are closed: nothing more can be appended", self.paths["jsonl"])
+        now = time.monotonic()
+        sync = self.fsync and now - self._synced_at >= SYNC_INTERVAL
         for fd, name, line in ((self._fd_jsonl, "jsonl", json.dumps(record, allow_nan=True) + "\n"),
                                (self._fd_csv, "csv", _csv_line(csv_row(record, self.columns, self.angular)))):
             try:
-                _append_line(fd, line, self.fsync)
+                _append_line(fd, line, sync)
             except OSError as err:  # a full disk: name the file (a torn line is cut off on --resume)
                 raise OSError(err.errno, err.strerror or str(err), str(self.paths[name])) from err
+        if sync:
+            self._synced_at = now
         self.done[point] = record
 
+    def sync(self) -> None:
+        """fsync the appended results now (what :meth:`close` does before it closes them)."""
+        for fd in (self._fd_jsonl, self._fd_csv):
+            if fd is not None:
+                os.fsync(fd)
+        self._synced_at = time.monotonic()
+
     def close(self) -> None:
-        """Rewrite the CSV in point order, close the files and release (and remove) the lock."""
+        """Sync the appended results, rewrite the CSV in point order, close the files and release (and
+        remove) the lock."""
+        if self.fsync:
+            try:
+                self.sync()
+            except OSError:
+                pass  # the lines are written; closing must still release the lock
         if self._fd_csv is not None:
             try:  # rows were appended in solve order; the finished table is in point order
                 write_atomic(self.paths["csv"], _csv_line(self.columns) + "".join(
@@ -361,4 +388,4 @@ def load_records(path) -> list[dict]:
     return [unique[k] for k in sorted(unique)]
 
 
-__all__ = ["ResultStore", "csv_row", "file_hashes", "record_value", "load_records", "read_jsonl", "result_paths", "results_stem", "write_atomic"]
+__all__ = ["SYNC_INTERVAL", "ResultStore", "csv_row", "file_hashes", "record_value", "load_records", "read_jsonl", "result_paths", "results_stem", "write_atomic"]

@@ -112,3 +112,37 @@ def test_csv_row_for_a_failed_point_without_result():
     rec = {"point": 5, "parameters": {"mach": 0.9}, "success": False, "status": "bad_input", "message": "m",
            "result": None}
     assert csv_row(rec, COLUMNS, {"alpha"}) == ["5", "0.9", "false", "bad_input", "", "", "", "m"]
+
+
+def test_appended_results_are_synced_in_groups_and_at_the_close(tmp_path, monkeypatch):
+    """Fast points share an fsync (at most one per SYNC_INTERVAL, the files' descriptors only), a point slower
+    than the interval is synced when it is recorded, and the close syncs what is left; ``fsync=False``
+    never syncs the appended lines."""
+    import trimopt.study.store as store_mod
+
+    synced = []
+    real = store_mod.os.fsync
+    monkeypatch.setattr(store_mod.os, "fsync", lambda fd: (synced.append(fd), real(fd)))
+    clock = [100.0]
+    monkeypatch.setattr(store_mod.time, "monotonic", lambda: clock[0])
+    store = ResultStore(tmp_path / "run", meta())
+    appended = {store._fd_jsonl, store._fd_csv}
+    synced.clear()
+    store.append(record(0))
+    store.append(record(1))
+    assert synced == []  # within the interval: written, not synced
+    clock[0] += store_mod.SYNC_INTERVAL
+    store.append(record(2))
+    assert sorted(synced) == sorted(appended)  # both files, once
+    synced.clear()
+    clock[0] += 0.1
+    store.append(record(3))
+    assert synced == []
+    store.close()
+    assert appended <= set(synced)  # the close syncs the appended lines (and writes the CSV atomically)
+    assert [r["point"] for r in load_records(tmp_path / "run")] == [0, 1, 2, 3]
+    with ResultStore(tmp_path / "fast", meta(), fsync=False) as fast:
+        synced.clear()  # (the files written atomically when the store opened are synced)
+        clock[0] += 10 * store_mod.SYNC_INTERVAL
+        fast.append(record(0))
+        assert synced == []

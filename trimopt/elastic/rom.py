@@ -34,45 +34,63 @@ from trimopt.errors import ModelError
 from trimopt.fsi.coupling import MIRROR
 
 
+def _side_columns(Phi_i: np.ndarray) -> np.ndarray:
+    """The columns of one side's rows of a basis that are not zero (all of them in a symmetric / antisymmetric
+    basis; that side's own modes in a basis of per-side modes)."""
+    return np.flatnonzero(np.any(Phi_i != 0.0, axis=0))
+
+
 def normal_modes(coupling, blocks: np.ndarray, Phi: np.ndarray) -> np.ndarray:
     """``D H Φ`` (3 n, N): the first-order normal changes (panel, xyz) of the point displacement modes ``Φ``
     (n_u, N), ``u`` stacked (side, point, xyz), through the coupling's spline operators ``H`` (mirrored for the
     port side) and the panels' normal-change blocks ``D`` (n, 3, 12) (:func:`~trimopt.elastic.linear_vlm.
     normal_change_blocks`). Only the elastic surface's panels move, each with its own side's points: ``D H`` a
-    side at a time, (3 na, 3 m), then its modes, never the (12 n, n_u) corner map nor the (12 n, N) corner
-    modes (on OpenAeroStruct's CRM wing with all 360 modes per side 0.07-0.10 instead of 0.95 s)."""
+    side at a time, (3 na, 3 m), then the modes that move that side's points, never the (12 n, n_u) corner map
+    nor the (12 n, N) corner modes (on OpenAeroStruct's CRM wing with all 360 modes per side 0.07-0.10 instead
+    of 0.95 s)."""
     lat = coupling.vlm.lattice
     m = coupling.n_points
     out = np.zeros((lat.n_panels, 3, Phi.shape[1]))
     for i, s in enumerate(coupling.sides):
         panels = coupling.panels[s]
+        Phi_i = Phi[i * 3 * m:(i + 1) * 3 * m]
+        cols = _side_columns(Phi_i)
         Hs = coupling.displacement_ops[s].matrix()  # (3 * 4 na, 3 m), rows (panel, corner, xyz)
         if s == -1:
             Hs = np.tile(MIRROR, 4 * panels.size)[:, None] * Hs * np.tile(MIRROR, m)[None, :]
         DH = np.matmul(blocks[panels], Hs.reshape(panels.size, 12, 3 * m))  # (na, 3, 3 m)
-        out[panels] = (DH.reshape(-1, 3 * m) @ Phi[i * 3 * m:(i + 1) * 3 * m]).reshape(panels.size, 3, -1)
+        moved = (DH.reshape(-1, 3 * m) @ Phi_i[:, cols]).reshape(panels.size, 3, -1)
+        if cols.size == Phi.shape[1]:
+            out[panels] = moved
+        else:
+            out[np.ix_(panels, np.arange(3), cols)] = moved
     return out.reshape(3 * lat.n_panels, -1)
 
 
-def coupling_matrices(coupling):
-    """Dense maps of an :class:`ElasticCoupling`: ``R`` (n_u, 3 n) points ← panel forces (flexibility
-    included) and the point flexibility ``C`` (3 m, 3 m) of one side, ``u`` stacked (side, point, xyz) (the
-    corners ← points map, with the normals: :func:`normal_modes`)."""
-    lat = coupling.vlm.lattice
+def modal_loads(coupling, C: np.ndarray, Phi: np.ndarray) -> np.ndarray:
+    """``Φᵀ R`` (N, 3 n): the modal loads per unit panel force (panel, xyz), with ``R`` the points ← panel forces
+    map through the flexibility, ``R = C T`` a side at a time (``T`` the coupling's force map of that side,
+    mirrored for the port side; ``C`` (3 m, 3 m) the point flexibility of one side).
+
+    Formed as ``(Φ_sᵀ C) T`` per side, with the force map sparse where it is, and for the modes that move that
+    side's points only: never the dense (n_u, 3 n) ``R`` and its zero blocks (on OpenAeroStruct's CRM wing with
+    all 360 modes per side about 0.02 instead of 0.13 s; session 13)."""
     sides, m = coupling.sides, coupling.n_points
-    n_u = len(sides) * m * 3
-    C = coupling.beam.flexibility_matrix_points()
-    R = np.zeros((n_u, 3 * lat.n_panels))
+    out = np.zeros((Phi.shape[1], 3 * coupling.vlm.lattice.n_panels))
     mir_pts = np.tile(MIRROR, m)
     for i, s in enumerate(sides):
-        T = coupling.force_maps[s].matrix().toarray()  # (3m, 3 na)
         panels = coupling.panels[s]
-        cols = (3 * panels[:, None] + np.arange(3)[None, :]).ravel()
-        block = C @ T
+        Phi_i = Phi[i * 3 * m:(i + 1) * 3 * m]
+        rows = _side_columns(Phi_i)
+        P = Phi_i[:, rows] * (mir_pts[:, None] if s == -1 else 1.0)
+        PC = P.T @ C  # (k, 3m)
+        T = coupling.force_maps[s].matrix()  # (3m, 3 na), sparse for the nearest-neighbour map
+        block = np.asarray(T.T @ PC.T).T if hasattr(T, "tocsr") else PC @ T
         if s == -1:
-            block = mir_pts[:, None] * block * np.tile(MIRROR, panels.size)[None, :]
-        R[i * 3 * m:(i + 1) * 3 * m, cols] = block
-    return R, C
+            block = block * np.tile(MIRROR, panels.size)[None, :]
+        cols = (3 * panels[:, None] + np.arange(3)[None, :]).ravel()
+        out[np.ix_(rows, cols)] = block
+    return out
 
 
 #: Flexibility modes per side the reduced-order model keeps when it serves as the Newton trim's Jacobian
@@ -176,6 +194,15 @@ def _mirrored_modes(k: int) -> np.ndarray:
     return np.block([[I, I], [I, -I]])
 
 
+def _mirrored(X: np.ndarray, k: int, axis: int) -> np.ndarray:
+    """``X`` with its mode axis ``axis`` (2 k: starboard then port modes) taken to the symmetric and
+    antisymmetric combinations of :func:`_mirrored_modes` (``X T`` on the last axis, ``T X`` on the first;
+    ``T`` is symmetric), as the sums and differences themselves instead of a product with ``T``."""
+    a = np.take(X, np.arange(k), axis=axis)
+    b = np.take(X, np.arange(k, 2 * k), axis=axis)
+    return np.concatenate([a + b, a - b], axis=axis) / np.sqrt(2.0)
+
+
 def _parity_pair_products(R: np.ndarray, AB: np.ndarray, h: int) -> np.ndarray:
     """The 21 pairs of :func:`_pair_products` in a symmetric / antisymmetric modal basis (the first ``h`` modes
     symmetric, the other ``h`` antisymmetric) of a mirror-symmetric model: a pair whose ``s_j s_l`` keeps its
@@ -219,21 +246,23 @@ class ReducedOrderAeroelastic(AeroModelBase):
         self.rho = linear.rho
         self.body_terms = tuple(float(b) for b in body_terms)
         self.name = name
-        R, C = coupling_matrices(coupling)
+        C = coupling.beam.flexibility_matrix_points()
         self.Phi = flexibility_basis(C, coupling.sides, n_modes, max_modes)
         self.n_modes = self.Phi.shape[1]
+        # the normal changes and modal loads of the per-side modes (each moves one side's points)
+        Mn = normal_modes(coupling, linear.D_blocks, self.Phi)  # (3n, N): normal change per mode
+        RPhi = modal_loads(coupling, C, self.Phi)  # (N, 3n)
         # a mirror-symmetric model with both sides elastic: its modes as symmetric and antisymmetric pairs, in
         # which the stiffness of each pair s_j s_l has two of its four blocks (_parity_pair_products)
         self.parity = tuple(coupling.sides) == (1, -1) and linear.system.mirror is not None
         if self.parity:
-            self.Phi = self.Phi @ _mirrored_modes(self.n_modes // 2)
-        Mn = normal_modes(coupling, linear.D_blocks, self.Phi)  # (3n, N): normal change per mode
+            h = self.n_modes // 2
+            self.Phi, Mn, RPhi = _mirrored(self.Phi, h, 1), _mirrored(Mn, h, 1), _mirrored(RPhi, h, 0)
         n = linear.lattice.n_panels
         Mn = Mn.reshape(n, 3, -1)
         E0, J6 = linear.E0, linear.J6
         # Γ/V change per mode and per unit s_j: A^-1 (-(E0_j · Δn))
         self.AB = np.stack([linear.system.solve(-np.einsum("ic,icN->iN", E0[:, :, j], Mn)) for j in range(6)])
-        RPhi = self.Phi.T @ R  # (N, 3n)
         Q = np.stack([RPhi[:, c::3] for c in range(3)])  # (3, N, n): modal loads per unit panel force
         self._R = np.einsum("cNi,icl->lNi", Q, J6, order="C")  # modal loads per unit s_l of Γ/V
         # Σ_jl s_j s_l K_jl with K_jl = R_l AB_j, by its 21 pairs j <= l (never the (6, 6, N, N) array)

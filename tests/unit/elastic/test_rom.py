@@ -77,6 +77,47 @@ def test_pair_forms_equal_the_full_bilinear_forms():
     np.testing.assert_allclose(_pair_products(R, AB)[0], R[0] @ AB[0], rtol=1e-13)  # pair (0, 0) is K_00
 
 
+def _dense_R(coupling, C):
+    """The dense points <- panel forces map through the flexibility (n_u, 3 n), side by side: ``C T`` with the
+    port side mirrored (the definition :func:`~trimopt.elastic.rom.modal_loads` contracts)."""
+    from trimopt.fsi.coupling import MIRROR
+
+    m, n = coupling.n_points, coupling.vlm.lattice.n_panels
+    R = np.zeros((len(coupling.sides) * 3 * m, 3 * n))
+    for i, s in enumerate(coupling.sides):
+        T = coupling.force_maps[s].matrix().toarray()
+        panels = coupling.panels[s]
+        block = C @ T
+        if s == -1:
+            block = np.tile(MIRROR, m)[:, None] * block * np.tile(MIRROR, panels.size)[None, :]
+        R[i * 3 * m:(i + 1) * 3 * m, (3 * panels[:, None] + np.arange(3)).ravel()] = block
+    return R
+
+
+def test_modal_loads_and_normal_modes_per_side_equal_the_dense_products(straight_rom):
+    """``modal_loads`` (per side, the force map sparse, each side's own modes) equals ``Φᵀ R`` of the dense map,
+    and ``normal_modes`` skips no mode that moves a side, for the per-side basis and for its symmetric /
+    antisymmetric combinations (``_mirrored`` equals the product with ``_mirrored_modes``), to round-off."""
+    from trimopt.elastic.rom import _mirrored, _mirrored_modes, modal_loads, normal_modes
+
+    coupling, D = straight_rom.coupling, straight_rom.linear.D_blocks
+    C = coupling.beam.flexibility_matrix_points()
+    side_basis = flexibility_basis(C, coupling.sides)
+    k = side_basis.shape[1] // 2
+    R = _dense_R(coupling, C)
+    assert len(coupling.sides) == 2 and np.count_nonzero(side_basis[: side_basis.shape[0] // 2, k:]) == 0
+    for Phi in (side_basis, side_basis @ _mirrored_modes(k)):
+        scale = np.abs(Phi.T @ R).max()
+        np.testing.assert_allclose(modal_loads(coupling, C, Phi), Phi.T @ R, rtol=0, atol=1e-13 * scale)
+    dense_normals = normal_modes(coupling, D, side_basis @ _mirrored_modes(k))  # every column on both sides
+    np.testing.assert_allclose(_mirrored(normal_modes(coupling, D, side_basis), k, 1), dense_normals, rtol=0,
+                               atol=1e-13 * np.abs(dense_normals).max())
+    np.testing.assert_allclose(_mirrored(side_basis, k, 1), side_basis @ _mirrored_modes(k), rtol=0, atol=1e-15)
+    loads = modal_loads(coupling, C, side_basis)
+    np.testing.assert_allclose(_mirrored(loads, k, 0), _mirrored_modes(k) @ loads, rtol=0,
+                               atol=1e-13 * np.abs(loads).max())
+
+
 @pytest.fixture(scope="module")
 def straight_rom():
     ac = load_aircraft(MODELS / "straight_wing.toml")

@@ -194,8 +194,8 @@ class VLMSystem:
         floor = ROUND_OFF_PART * np.max(np.abs(b), axis=0, initial=0.0)
         ra = np.where(np.max(np.abs(ra), axis=0, initial=0.0) <= floor, 0.0, ra)
         rs = np.where(np.max(np.abs(rs), axis=0, initial=0.0) <= floor, 0.0, rs)
-        ga = self.lu[1].solve(ra)
-        gs = self.lu[0].solve(rs) if p.size else 0.0 * ga[: p.size]
+        ga = _live_columns(self.lu[1], ra)
+        gs = _live_columns(self.lu[0], rs) if p.size else 0.0 * ga[: p.size]
         g[p] = gs + ga[: p.size]
         g[q] = gs - ga[: p.size]
         g[z] = ga[p.size :]
@@ -543,6 +543,26 @@ class _DeferredHalf:
         if self.solver is None and not np.any(b):
             return np.zeros(np.shape(b))
         return self.build().solve(b)
+
+
+def _live_columns(solver, b: np.ndarray) -> np.ndarray:
+    """``solver.solve(b)`` with the zero columns of ``b`` (m, k) left out (their answer is zero).
+
+    The symmetric or antisymmetric part of a right-hand side is zero where the side is mirror-symmetric or
+    antisymmetric: the modes of a ROM in its symmetric / antisymmetric basis make half the columns of each
+    part zero, so each half system solves half of them (the exact ROM of OpenAeroStruct's CRM wing: 720
+    columns a solve, 0.23 s instead of 0.45 s of LU solves for its six; session 13). A half system with no
+    live column is not built (a deferred antisymmetric one stays so).
+    """
+    if b.ndim != 2 or b.shape[1] < 2:
+        return solver.solve(b)
+    live = np.flatnonzero(np.any(b != 0.0, axis=0))
+    if live.size == b.shape[1]:
+        return solver.solve(b)
+    out = np.zeros(b.shape)
+    if live.size:
+        out[:, live] = solver.solve(np.ascontiguousarray(b[:, live]))
+    return out
 
 
 def _sym_system(A: np.ndarray, mir) -> np.ndarray:

@@ -217,8 +217,10 @@ def test_retargetable_keys_are_checked_without_loading_the_case_again(tmp_path, 
     spec = runner.load_sweep(sweep_file(tmp_path, GRID))
     case = runner.check_sweep(spec)
     assert len(loads) == 1 and case.problem.trim_inputs
-    # moved back to the base values: the condition of a fresh load of the base case, bit for bit
-    fresh = real(spec.case, overrides=resolve_overrides(spec, spec.overrides))
+    # loaded at the first point (linear aerodynamics: every key retargetable, the base Mach number not swept),
+    # where the points start: the condition of a fresh load of that point, bit for bit
+    first = spec.points()[0]
+    fresh = real(spec.case, overrides=resolve_overrides(spec, first.overrides))
     assert case.condition == fresh.condition and case.problem.condition == fresh.problem.condition
     # values that read but that load_case refuses (unknown target, initial value out of its bounds)
     for body, key in (('key = "trim.targets.bogus"\nvalues = [0.0, 1.0]', "parameters[0].key"),
@@ -277,6 +279,32 @@ def test_a_sweep_whose_first_point_is_invalid_is_checked_key_by_key(tmp_path):
     with pytest.raises(ModelError) as info:
         runner.check_sweep(runner.load_sweep(bad))
     assert info.value.key == "parameters[0].key" and "no value of 'alpha_deg'" in str(info.value)
+
+
+def test_the_one_load_check_accepts_and_refuses_as_the_base_case_check(tmp_path):
+    """Acceptance does not change with the one-load check: a base case that does not load is refused unless one
+    of the first five points loads, even when a later point (which ``check_point`` does not take) would; a
+    point whose load raises something other than a ModelError falls back to the base case (the sweep runs,
+    that point recorded as an error)."""
+    import trimopt.study.runner as runner
+    from trimopt.errors import ModelError
+
+    text = (CASES / "linear_cruise.toml").read_text()
+    bad = tmp_path / "bad_start.toml"  # its initial alpha outside its bounds [-10, 20] deg: the base case is refused
+    bad.write_text(text.replace('aircraft = "../linear_demo.toml"', f'aircraft = "{(CASES.parent / "linear_demo.toml").as_posix()}"')
+                   .replace("alpha_deg = 0.0", "alpha_deg = 60.0", 1))
+    late = tmp_path / "late.toml"
+    late.write_text(f'case = "{bad.as_posix()}"\nmode = "list"\n[[parameters]]\nkey = "condition.mach"\n'
+                    'values = [0.5, 0.5, 0.5, 0.5, 0.5, 0.6]\n[[parameters]]\nkey = "trim.initial.alpha_deg"\n'
+                    'values = [60.0, 60.0, 60.0, 60.0, 60.0, 2.0]\n')
+    with pytest.raises(ModelError) as info:
+        runner.check_sweep(runner.load_sweep(late))
+    assert info.value.key == "case" and "base case" in str(info.value)
+    tiny = sweep_file(tmp_path, '[[parameters]]\nkey = "condition.mach"\nvalues = [1e-300, 0.7]\n', name="tiny.toml")
+    for workers in (1, 2):
+        summary = run_sweep(tiny, tmp_path / f"tiny{workers}", workers=workers, fsync=False)
+        records = by_point(tmp_path / f"tiny{workers}")
+        assert summary.n_points == 2 and records[1]["success"] and records[0]["status"] == "error"
 
 
 def test_bad_output_name_is_a_model_error(tmp_path):

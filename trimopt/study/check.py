@@ -1,7 +1,7 @@
 """The check of a sweep before its points run, in the driver or on one of its worker processes.
 
-:func:`check_sweep` loads the base case and proves every swept key on it (the errors name the sweep file
-and the key); :func:`checked_sweep` takes from the loaded case what the results need: the CSV columns, the
+:func:`check_sweep` loads the base case (or, where every swept key is retargetable, one point's case) and
+proves every swept key on it (the errors name the sweep file and the key); :func:`checked_sweep` takes from the loaded case what the results need: the CSV columns, the
 solver, the trim inputs and every input file. A sweep on local worker processes runs the check on one of
 them (:class:`SweepCheck`, :meth:`~trimopt.study.executors.ProcessExecutor.submit_check`) while the others
 start on their points: the worker whose chunk holds the base case's Mach number and structure
@@ -65,7 +65,7 @@ def columns_for(spec: SweepSpec, case) -> tuple[list[str], list[str]]:
 
 
 def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
-    """Load the base case, and check every parameter's key before any work.
+    """Load the base case (or a point's: below), and check every parameter's key before any work.
 
     A parameter is accepted when at least one of its values (alone, with the fixed overrides) gives a
     valid case, or when one of the first points does; a value that is invalid only at some points is
@@ -76,22 +76,23 @@ def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
     none can be moved to (a symbolic VLM swept over Mach numbers none of which is the base case's: ~45 ms
     a load on the transport); any other key loads the case with that value.
 
-    Where every swept key is retargetable (:func:`check_point`), one point's case is loaded first: a valid
-    point proves every key at once (the same acceptance as above), and its case is the one the points start
-    from; only when it does not load are the base case and the keys checked one by one, for the error that
-    names the key at fault.
+    Where :func:`check_point` gives a point (every swept key retargetable, the point one of the first
+    :data:`_PROBE_POINTS`), that point's case is loaded first: a valid point among the first ones proves
+    every key at once (exactly the acceptance above), and its case is the one the points start from; when it
+    does not load (whatever it raises), the base case and the keys are checked one by one as above, for the
+    error that names the key at fault (one load more than before).
 
     ``cache``: the case cache the points will be solved from (a serial sweep's own, or a local worker's:
     :func:`~trimopt.study.reuse.worker_cache`): every case loaded here is kept there, so that the first
     points of the same structure and Mach number retarget it instead of loading it again (a symbolic VLM
     sweep over Mach numbers checked at its first Mach value, about 45 ms a load on the transport). Default:
-    a cache of its own, which keeps the base case only.
+    a cache of its own, which keeps the one case the check loaded.
 
     Returns
     -------
     Case
-        A loaded case of the sweep's structure (for the CSV columns): at the base values, or at those of
-        the point of :func:`check_point` when the case does not move to the base values.
+        A loaded case of the sweep's structure (for the CSV columns): at the values of the point of
+        :func:`check_point` where it loaded, else at the base values.
 
     Raises
     ------
@@ -126,14 +127,12 @@ def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
     base = spec.overrides
     first = check_point(spec, points)
     if first is not None:
-        # one load proves every key: a point where every swept key has a value (moved back to the base
-        # values where the case moves there, else left at the point's, where the points start from it)
+        # one load proves every key: a point among the first where every swept key has a value (left at it:
+        # the points start from it)
         try:
-            case = load(points[first].overrides, keep=True)
-        except ModelError:
-            pass  # the base case and every key one by one, for the error that names the key at fault
-        else:
-            return load(base, keep=True) if moved(base) else case
+            return load(points[first].overrides, keep=True)
+        except Exception:  # noqa: BLE001 - the base case and every key one by one, for the error naming the key
+            pass
     try:
         case = load(base, keep=True)
     except ModelError as err:
@@ -300,8 +299,10 @@ def check_point(spec: SweepSpec, points) -> int | None:
     Where every swept key is one a loaded case moves to (:func:`~trimopt.study.reuse.is_retargetable`), one
     valid point proves every key, and loading it instead of the base case saves the load of a case no point
     uses when the base case's Mach number is not swept (a symbolic VLM is built at it): the first point at
-    the base case's Mach number, else the first point. On the transport's 100-point sweep over Mach 0.5–0.8
-    the check then loads one case instead of two.
+    the base case's Mach number, else the first point; None when that point is not one of the first
+    :data:`_PROBE_POINTS` (the points :func:`check_sweep` probes when the base case does not load, so that a
+    sweep is accepted or refused as when the base case is loaded). On the transport's 100-point sweep over
+    Mach 0.5–0.8 the check then loads one case instead of two.
     """
     keyed = [par for par in spec.parameters if par.key is not None]
     if not points or not keyed or not all(is_retargetable(par.key) for par in keyed):
@@ -313,7 +314,8 @@ def check_point(spec: SweepSpec, points) -> int | None:
     if data is None:
         return None
     base = tables.get(data, "condition.mach")
-    return next((i for i, pt in enumerate(points) if base is not None and _same(pt.values[mach.name], base)), 0)
+    first = next((i for i, pt in enumerate(points) if base is not None and _same(pt.values[mach.name], base)), 0)
+    return first if first < _PROBE_POINTS else None
 
 
 def check_chunk(spec: SweepSpec, points, chunks) -> int:

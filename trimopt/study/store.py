@@ -13,11 +13,14 @@
   results stops at once instead of duplicating points; released when the process ends, even by
   ``kill -9``, and removed on a normal close.
 
-Each record is appended with a single ``write`` of a complete line (JSON lines first, then CSV), and the
-files are ``fsync``-ed at most every :data:`SYNC_INTERVAL` and when the store closes (group commit): a killed
-process loses nothing written (the lines are the kernel's at once), a power loss at most the points of the
-last interval, which a resume solves again. An ``fsync`` per line took 0.5–1.4 ms here, two per point: on the
-transport's 100-point VLM sweep (a point in 2–6 ms) 0.1–0.3 s of a 0.7 s serial sweep (session 13). On resume a torn last line (no newline, or not parseable) is cut off, duplicate points are
+Each record is appended with a single ``write`` of a complete line (JSON lines first, then CSV); the
+files are ``fsync``-ed with a record whose point took :data:`SYNC_INTERVAL` or longer, with the first
+record at least that long after the last ``fsync``, and when the store closes (group commit). A killed
+process loses nothing written (the lines are the kernel's at once); a power loss loses only points that
+each took less than the interval and were recorded within one interval after the last ``fsync``, about
+one interval of solving per worker, which a resume solves again. An ``fsync`` per line took 0.5–1.4 ms
+here, two per point: on the transport's 100-point VLM sweep (a point in 2–6 ms) 0.1–0.3 s of a 0.7 s
+serial sweep (session 13). On resume a torn last line (no newline, or not parseable) is cut off, duplicate points are
 dropped, and the CSV is rebuilt from the JSON lines, so a sweep killed at any moment resumes and ends
 with every point exactly once.
 """
@@ -42,8 +45,9 @@ except ImportError:  # pragma: no cover
     fcntl = None  # type: ignore[assignment]
 
 FORMAT = "trimopt-sweep/1"
-#: Longest time [s] between two ``fsync`` s of the appended results (and at the close): a point that takes
-#: longer than this (a CFD or FE point) is on disk when it is recorded, faster points are synced in groups.
+#: [s] A record of a point that took this long or longer (a CFD or FE point) is ``fsync``-ed when it is
+#: appended; faster points are synced in groups, with the first record appended at least this long after the
+#: last ``fsync`` (and at the close).
 SYNC_INTERVAL = 1.0
 SUFFIXES = (".jsonl", ".csv", ".sweep.json", ".summary.json")
 
@@ -192,7 +196,7 @@ class ResultStore:
     overwrite : bool
         Start afresh even if results exist.
     fsync : bool
-        fsync the appended lines at most every :data:`SYNC_INTERVAL` and at the close (durability against
+        fsync the appended lines in groups (:data:`SYNC_INTERVAL`) and at the close (durability against
         power loss; off only for benchmarks).
 
     Attributes
@@ -206,7 +210,8 @@ class ResultStore:
     def __init__(self, stem, meta: dict, resume: bool = False, overwrite: bool = False, fsync: bool = True):
         self.paths = result_paths(stem)
         self.fsync = fsync
-        self._synced_at = time.monotonic()  # the files are written atomically (fsync-ed) when opened
+        self._synced_at = time.monotonic()  # the files are written atomically (fsync-ed) when opened, or as an
+        # earlier run left them (resume)
         self._fd_jsonl: int | None = None
         self._fd_csv: int | None = None
         self._fd_lock: int | None = None
@@ -309,15 +314,17 @@ class ResultStore:
         return stored
 
     def append(self, record: dict) -> None:
-        """Record one finished point: a JSON line, then a CSV row, each one write; both files fsync-ed when
-        :data:`SYNC_INTERVAL` has passed since they last were."""
+        """Record one finished point: a JSON line, then a CSV row, each one write; both files fsync-ed when the
+        point took :data:`SYNC_INTERVAL` or longer (its ``wall_time``) or that long has passed since they last
+        were."""
         point = int(record["point"])
         if point in self.done:
             return
         if self._fd_jsonl is None or self._fd_csv is None:
             raise ModelError("the results are closed: nothing more can be appended", self.paths["jsonl"])
         now = time.monotonic()
-        sync = self.fsync and now - self._synced_at >= SYNC_INTERVAL
+        slow = float(record.get("wall_time") or 0.0) >= SYNC_INTERVAL
+        sync = self.fsync and (slow or now - self._synced_at >= SYNC_INTERVAL)
         for fd, name, line in ((self._fd_jsonl, "jsonl", json.dumps(record, allow_nan=True) + "\n"),
                                (self._fd_csv, "csv", _csv_line(csv_row(record, self.columns, self.angular)))):
             try:
@@ -329,20 +336,37 @@ class ResultStore:
         self.done[point] = record
 
     def sync(self) -> None:
-        """fsync the appended results now (what :meth:`close` does before it closes them)."""
-        for fd in (self._fd_jsonl, self._fd_csv):
+        """fsync the appended results now (what :meth:`close` does before it closes them).
+
+        Raises
+        ------
+        OSError
+            Naming the results file that could not be synced.
+        """
+        for fd, name in ((self._fd_jsonl, "jsonl"), (self._fd_csv, "csv")):
             if fd is not None:
-                os.fsync(fd)
+                try:
+                    os.fsync(fd)
+                except OSError as err:
+                    raise OSError(err.errno, err.strerror or str(err), str(self.paths[name])) from err
         self._synced_at = time.monotonic()
 
     def close(self) -> None:
         """Sync the appended results, rewrite the CSV in point order, close the files and release (and
-        remove) the lock."""
+        remove) the lock.
+
+        Raises
+        ------
+        OSError
+            When the appended results could not be synced (naming the file), after the files are closed
+            and the lock released: what was written may not be on disk.
+        """
+        unsynced = None
         if self.fsync:
             try:
                 self.sync()
-            except OSError:
-                pass  # the lines are written; closing must still release the lock
+            except OSError as err:  # closing must still release the lock; raised at the end
+                unsynced = err
         if self._fd_csv is not None:
             try:  # rows were appended in solve order; the finished table is in point order
                 write_atomic(self.paths["csv"], _csv_line(self.columns) + "".join(
@@ -363,6 +387,8 @@ class ResultStore:
                 pass
             os.close(self._fd_lock)  # closing releases the flock
             self._fd_lock = None
+        if unsynced is not None:
+            raise unsynced
 
     def __enter__(self):
         return self

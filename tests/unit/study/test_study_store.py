@@ -146,3 +146,36 @@ def test_appended_results_are_synced_in_groups_and_at_the_close(tmp_path, monkey
         clock[0] += 10 * store_mod.SYNC_INTERVAL
         fast.append(record(0))
         assert synced == []
+
+
+def test_a_slow_point_is_synced_when_recorded_and_a_failed_sync_at_the_close_is_raised(tmp_path, monkeypatch):
+    """A record whose point took SYNC_INTERVAL or longer is fsync-ed at once, inside the interval; an fsync that
+    fails at the close raises an OSError naming the results file, after the files are closed and the lock
+    released (a second sweep can take the results)."""
+    import errno
+
+    import trimopt.study.store as store_mod
+
+    synced = []
+    real = store_mod.os.fsync
+    monkeypatch.setattr(store_mod.os, "fsync", lambda fd: (synced.append(fd), real(fd)))
+    monkeypatch.setattr(store_mod.time, "monotonic", lambda: 100.0)  # no time passes
+    store = ResultStore(tmp_path / "run", meta())
+    appended = {store._fd_jsonl, store._fd_csv}
+    synced.clear()
+    store.append({**record(0), "wall_time": 0.5 * store_mod.SYNC_INTERVAL})
+    assert synced == []
+    store.append({**record(1), "wall_time": store_mod.SYNC_INTERVAL})
+    assert sorted(synced) == sorted(appended)
+    store.append(record(2))
+
+    def failing(fd):
+        raise OSError(errno.EIO, "Input/output error")
+
+    monkeypatch.setattr(store_mod.os, "fsync", failing)
+    with pytest.raises(OSError) as info:
+        store.close()
+    assert info.value.filename == str(result_paths(tmp_path / "run")["jsonl"])
+    assert store._fd_jsonl is None and store._fd_lock is None and not result_paths(tmp_path / "run")["lock"].exists()
+    monkeypatch.setattr(store_mod.os, "fsync", real)
+    assert [r["point"] for r in load_records(tmp_path / "run")] == [0, 1, 2]

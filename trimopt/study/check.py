@@ -16,6 +16,7 @@ then needs no load at it (on the transport's 10x10 sweep over Mach 0.5–0.8: 10
 
 from __future__ import annotations
 
+import contextlib
 import math
 import traceback
 import warnings
@@ -129,10 +130,8 @@ def check_sweep(spec: SweepSpec, points=None, cache: CaseCache | None = None):
     if first is not None:
         # one load proves every key: a point among the first where every swept key has a value (left at it:
         # the points start from it)
-        try:
+        with contextlib.suppress(Exception):  # else the base case and every key one by one (the error names it)
             return load(points[first].overrides, keep=True)
-        except Exception:  # noqa: BLE001 - the base case and every key one by one, for the error naming the key
-            pass
     try:
         case = load(base, keep=True)
     except ModelError as err:

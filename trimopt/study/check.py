@@ -1,8 +1,8 @@
 """The check of a sweep before its points run, in the driver or on one of its worker processes.
 
 :func:`check_sweep` loads the base case (or, where every swept key is retargetable, one point's case) and
-proves every swept key on it (the errors name the sweep file and the key); :func:`checked_sweep` takes from the loaded case what the results need: the CSV columns, the
-solver, the trim inputs and every input file. A sweep on local worker processes runs the check on one of
+proves every swept key on it (the errors name the sweep file and the key); :func:`checked_sweep` takes from
+the loaded case what the results need: the CSV columns, the solver, the trim inputs and every input file. A sweep on local worker processes runs the check on one of
 them (:class:`SweepCheck`, :meth:`~trimopt.study.executors.ProcessExecutor.submit_check`) while the others
 start on their points: the worker whose chunk holds the base case's Mach number and structure
 (:func:`check_chunk`), so that its points move the case the check loaded instead of loading it again, and

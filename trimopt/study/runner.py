@@ -185,8 +185,8 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     point_delay : float
         Seconds each worker sleeps before a point (to test killed sweeps).
     fsync : bool
-        fsync the appended results at most every :data:`~trimopt.study.store.SYNC_INTERVAL` and at the end
-        (:class:`~trimopt.study.store.ResultStore`).
+        fsync the appended results in groups (:data:`~trimopt.study.store.SYNC_INTERVAL`: a point that took
+        that long at once, faster ones together) and at the end (:class:`~trimopt.study.store.ResultStore`).
     stream : file, optional
         For progress and verbose lines (default ``sys.stderr``).
     reuse : bool

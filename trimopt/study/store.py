@@ -20,9 +20,9 @@ process loses nothing written (the lines are the kernel's at once); a power loss
 each took less than the interval and were recorded within one interval after the last ``fsync``, about
 one interval of solving per worker, which a resume solves again. An ``fsync`` per line took 0.5–1.4 ms
 here, two per point: on the transport's 100-point VLM sweep (a point in 2–6 ms) 0.1–0.3 s of a 0.7 s
-serial sweep (session 13). On resume a torn last line (no newline, or not parseable) is cut off, duplicate points are
-dropped, and the CSV is rebuilt from the JSON lines, so a sweep killed at any moment resumes and ends
-with every point exactly once.
+serial sweep (session 13). On resume a torn last line (no newline, or not parseable) is cut off, duplicate
+points are dropped, and the CSV is rebuilt from the JSON lines, so a sweep killed at any moment resumes and
+ends with every point exactly once.
 """
 
 from __future__ import annotations

@@ -550,8 +550,8 @@ def _live_columns(solver, b: np.ndarray) -> np.ndarray:
 
     The symmetric or antisymmetric part of a right-hand side is zero where the side is mirror-symmetric or
     antisymmetric: the modes of a ROM in its symmetric / antisymmetric basis make half the columns of each
-    part zero, so each half system solves half of them (the exact ROM of OpenAeroStruct's CRM wing: 720
-    columns a solve, 0.23 s instead of 0.45 s of LU solves for its six; session 13). A half system with no
+    part zero, so each half system solves half of them (the exact ROM of OpenAeroStruct's CRM wing: 360 of 720
+    columns a solve, 0.09 s instead of 0.23 s of LU solves in its set-up; session 13). A half system with no
     live column is not built (a deferred antisymmetric one stays so).
     """
     if b.ndim != 2 or b.shape[1] < 2:

@@ -74,7 +74,7 @@ def modal_loads(coupling, C: np.ndarray, Phi: np.ndarray) -> np.ndarray:
 
     Formed as ``(Φ_sᵀ C) T`` per side, with the force map sparse where it is, and for the modes that move that
     side's points only: never the dense (n_u, 3 n) ``R`` and its zero blocks (on OpenAeroStruct's CRM wing with
-    all 360 modes per side about 0.02 instead of 0.13 s; session 13)."""
+    all 360 modes per side about 0.05 instead of 0.15 s with the mirroring; session 13)."""
     sides, m = coupling.sides, coupling.n_points
     out = np.zeros((Phi.shape[1], 3 * coupling.vlm.lattice.n_panels))
     mir_pts = np.tile(MIRROR, m)

@@ -118,6 +118,23 @@ def test_modal_loads_and_normal_modes_per_side_equal_the_dense_products(straight
                                atol=1e-13 * np.abs(loads).max())
 
 
+def test_modal_loads_of_a_one_sided_elastic_wing_equal_the_dense_product(tmp_path):
+    """The same on a wing that is not mirrored (one side elastic, no symmetric / antisymmetric basis)."""
+    from trimopt.elastic.rom import modal_loads
+
+    text = (MODELS / "straight_wing.toml").read_text()
+    assert text.count("mirror = true") == 1
+    one_side = tmp_path / "one_side.toml"
+    one_side.write_text(text.replace("mirror = true", "mirror = false"))
+    rom = make_aero_model(load_aircraft(one_side), mach=0.0, rho=1.225, route="rom")
+    coupling = rom.coupling
+    assert tuple(coupling.sides) == (1,) and not rom.parity
+    C = coupling.beam.flexibility_matrix_points()
+    Phi = flexibility_basis(C, coupling.sides)
+    dense = Phi.T @ _dense_R(coupling, C)
+    np.testing.assert_allclose(modal_loads(coupling, C, Phi), dense, rtol=0, atol=1e-13 * np.abs(dense).max())
+
+
 @pytest.fixture(scope="module")
 def straight_rom():
     ac = load_aircraft(MODELS / "straight_wing.toml")

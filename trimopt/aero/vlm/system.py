@@ -552,7 +552,10 @@ def _live_columns(solver, b: np.ndarray) -> np.ndarray:
     antisymmetric: the modes of a ROM in its symmetric / antisymmetric basis make half the columns of each
     part zero, so each half system solves half of them (the exact ROM of OpenAeroStruct's CRM wing: 360 of 720
     columns a solve, 0.09 s instead of 0.23 s of LU solves in its set-up; session 13). A half system with no
-    live column is not built (a deferred antisymmetric one stays so).
+    live column is not built (a deferred antisymmetric one stays so). Above the iterative crossover the
+    GMRES solver's rent-or-buy choice (:meth:`~trimopt.aero.vlm.solvers.BlockJacobiGMRES.solve`) counts the
+    live columns only: a system its zero columns used to push into a factorisation may stay on GMRES (the
+    answers then agree within GMRES's 1e-12 tolerance, not bit for bit).
     """
     if b.ndim != 2 or b.shape[1] < 2:
         return solver.solve(b)

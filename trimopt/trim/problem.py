@@ -22,6 +22,64 @@ from trimopt.flight.eom import ANGULAR_OUTPUTS, FlightModel, degree_unit, is_ang
 from trimopt.trim.status import TrimStatus
 
 
+class _Buffered:
+    """A CasADi Function evaluated on numpy arrays through its own evaluation buffer (``Function.buffer``).
+
+    A call copies the inputs into fixed arrays the Function reads and reads its outputs from fixed arrays,
+    instead of converting every input to a ``DM`` and every output back: on the paper's 4x4 linear cruise a
+    residual evaluation takes 3.6 instead of 53 us, which is a fifth of a reused sweep point's time (session
+    13). The values are those of a plain call, bit for bit (the same evaluation); errors are raised as by a
+    plain call (a ``RuntimeError``). A call made while another is running on the same buffer (a Callback
+    evaluating its own problem again) takes the plain path.
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        Dense inputs (column vectors or matrices); outputs of any sparsity, returned dense.
+    """
+
+    def __init__(self, fn: ca.Function):
+        self.fn = fn
+        self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self._res = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        self._shapes = [fn.size_out(i) for i in range(fn.n_out())]
+        # linear (column-major) positions of each output's nonzeros; None where the output is dense
+        self._where = [None if fn.sparsity_out(i).is_dense() else np.array(fn.sparsity_out(i).find(), dtype=int)
+                       for i in range(fn.n_out())]
+        self._buffer, self._trigger = fn.buffer()
+        # (CasADi's stubs list a size argument that its Python wrapper takes from the buffer itself)
+        for i, a in enumerate(self._args):
+            self._buffer.set_arg(i, memoryview(a))  # type: ignore[call-arg, arg-type]
+        for i, r in enumerate(self._res):
+            self._buffer.set_res(i, memoryview(r))  # type: ignore[call-arg, arg-type]
+        self._busy = False
+
+    @staticmethod
+    def supports(fn: ca.Function) -> bool:
+        """Whether ``fn`` can be evaluated so: every input dense (the buffer reads nonzeros only)."""
+        return hasattr(fn, "buffer") and all(fn.sparsity_in(i).is_dense() for i in range(fn.n_in()))
+
+    def __call__(self, *args):
+        if self._busy or len(args) != len(self._args):
+            return self.fn(*args)
+        self._busy = True
+        try:
+            for a, value in zip(self._args, args):
+                a[:] = np.asarray(value, dtype=float).ravel(order="F")
+            self._trigger()
+        finally:
+            self._busy = False
+        out = []
+        for r, (n1, n2), where in zip(self._res, self._shapes, self._where):
+            if where is None:
+                values = r.copy()
+            else:
+                values = np.zeros(n1 * n2)
+                values[where] = r
+            out.append(values.reshape(n2, n1).T)
+        return out[0] if len(out) == 1 else tuple(out)
+
+
 class TrimProblem:
     """A trim problem on one flight model at one flight condition.
 
@@ -278,6 +336,7 @@ class TrimProblem:
         self.residual_function = ca.Function("trim_residual", [z, p], [q, y], ["z", "p"], ["q", "y"])
         self._jacobian_function = None
         self._given_coefficients_function = None
+        self._evaluators: dict = {}  # id(Function) -> (Function, its buffered evaluation)
 
     def residual_given_coefficients(self, z, C) -> tuple[np.ndarray, np.ndarray]:
         """Scaled residual q (m,) and outputs y (n_y,) at trim inputs ``z`` (n,) [SI] with the aerodynamic
@@ -358,9 +417,18 @@ class TrimProblem:
         return self
 
     # ------------------------------------------------------------------ numeric evaluation
+    def _buffered(self, fn):
+        """The :class:`_Buffered` evaluation of one of this problem's Functions (made once per Function), or the
+        Function itself where it cannot be evaluated so."""
+        kept = self._evaluators.get(id(fn))
+        if kept is None or kept[0] is not fn:
+            kept = (fn, _Buffered(fn) if _Buffered.supports(fn) else fn)
+            self._evaluators[id(fn)] = kept
+        return kept[1]
+
     def _call(self, fn, z):
         try:
-            out = call_numeric(fn, np.asarray(z, float), self.parameters())
+            out = call_numeric(self._buffered(fn), np.asarray(z, float), self.parameters())
         except TrimoptError:  # a provider's own error (kept by the Callback, CasADi printed nothing)
             raise
         except RuntimeError as err:

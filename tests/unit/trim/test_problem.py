@@ -114,3 +114,44 @@ def test_least_change_follows_retargeted_initial_point(flight3, cruise_condition
     c = solve_ipopt(fresh, opts)
     assert a.success and b.success and not np.allclose(a.z, b.z)
     assert np.allclose(b.z, c.z, atol=1e-9)
+
+
+def test_buffered_evaluation_equals_the_plain_call_bit_for_bit(flight3, cruise_condition):
+    """The problem evaluates its Functions through their buffers (``_Buffered``): the residual, outputs and the
+    sparse AD Jacobian equal a plain CasADi call bit for bit, a matrix input and a sparse output come back in
+    their shapes, a nested call takes the plain path, and an evaluation error is a RuntimeError as before."""
+    import casadi as ca
+
+    from trimopt.trim.problem import _Buffered
+
+    p = make_problem(flight3, cruise_condition)
+    rng = np.random.default_rng(3)
+    for z in (p.z0, p.z0 + 0.01 * rng.standard_normal(p.n)):
+        q, y = p.evaluate(z)
+        q0, y0 = (np.asarray(v).ravel() for v in p.residual_function(z, p.parameters()))
+        assert np.array_equal(q, q0) and np.array_equal(y, y0)
+        J = p.jacobian(z)
+        J0 = -np.asarray(p.jacobian_function(z, p.parameters())) * p.output_scale[:, None]
+        assert np.array_equal(J, J0)
+    assert isinstance(p._buffered(p.residual_function), _Buffered)
+    assert p._buffered(p.residual_function) is p._buffered(p.residual_function)  # made once
+    assert p.jacobian_function.sparsity_out(0).nnz() < p.m * p.n  # a sparse output, returned dense
+
+    X = ca.MX.sym("X", 2, 3)
+    v = ca.MX.sym("v", 3)
+    f = ca.Function("f", [X, v], [ca.mtimes(X, v), ca.diag(v), X.T], ["X", "v"], ["Xv", "D", "XT"])
+    buffered = _Buffered(f)
+    Xn, vn = rng.standard_normal((2, 3)), rng.standard_normal(3)
+    for got, want in zip(buffered(Xn, vn), f(Xn, vn)):
+        assert got.shape == want.shape and np.array_equal(got, np.asarray(want))
+    buffered._busy = True  # a call while another runs: the plain path, whose DM outputs tell it
+    assert isinstance(buffered(Xn, vn)[0], ca.DM)
+    buffered._busy = False
+    root = ca.MX.sym("x")
+    sqrt_of_negative = ca.Function("g", [root], [ca.sqrt(root) + ca.MX(ca.Sparsity.dense(1, 1), 0)], ["x"], ["y"])
+    assert np.isnan(_Buffered(sqrt_of_negative)(np.array([-1.0])))  # NaN as CasADi gives it, not an error
+    lapack = ca.Function("h", [root], [ca.solve(ca.MX(ca.DM.zeros(2, 2)) * root, ca.DM.ones(2), "lapacklu", {})])
+    with pytest.raises(RuntimeError):
+        _Buffered(lapack)(np.array([1.0]))
+    with pytest.raises(RuntimeError):
+        lapack(1.0)

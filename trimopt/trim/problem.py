@@ -349,7 +349,8 @@ class TrimProblem:
             _, y, q = self.expressions(zs, ps, Cs)
             self._given_coefficients_function = ca.Function(
                 "trim_residual_given_C", [zs, ps, Cs], [q, y], ["z", "p", "C"], ["q", "y"])
-        q, y = self._given_coefficients_function(np.asarray(z, float), self.parameters(), np.asarray(C, float))
+        q, y = self._buffered(self._given_coefficients_function)(np.asarray(z, float), self.parameters(),
+                                                                  np.asarray(C, float))
         return np.asarray(q).ravel(), np.asarray(y).ravel()
 
     @property

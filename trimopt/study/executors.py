@@ -306,6 +306,7 @@ class ProcessExecutor:
         self._early: deque = deque()  # (worker, point, outcome) read while waiting for the check
         self._stashed: list[int] = [0] * workers  # of them, per worker
         self._gone: dict[int, WorkerLost] = {}  # workers whose pipe closed while the driver waited for the check
+        self._released: set[int] = set()  # workers told to end (release)
         try:
             for _ in range(workers):
                 mine, theirs = ctx.Pipe(duplex=True)
@@ -422,17 +423,25 @@ class ProcessExecutor:
         self._feed(w)
         return task, outcome
 
+    def release(self) -> None:
+        """Tell the idle workers to end (``None`` on their pipes), without waiting for them: they exit while
+        the driver finishes its results (:meth:`close` then finds them gone: 6-10 ms of joining the two
+        workers of the transport sweep no longer at the end of the sweep)."""
+        for w, (conn, proc) in enumerate(zip(self._conns, self._procs)):
+            if w in self._released or self._owed[w] or w == self._checking or not proc.is_alive():
+                continue
+            try:  # its pipe is empty: this write cannot block
+                conn.send(None)
+            except OSError:
+                pass
+            self._released.add(w)
+
     def close(self) -> None:
         """Stop the workers: an idle one reads ``None`` and ends, one with a point still running (an
         interrupted or failed sweep) is terminated (SIGTERM, again after 1 s, as compiled code may have
         swallowed the first; SIGKILL after 5 s)."""
         idle = [not owed and w != self._checking for w, owed in enumerate(self._owed)]
-        for conn, proc, free in zip(self._conns, self._procs, idle):
-            if free and proc.is_alive():  # its pipe is empty: this write cannot block
-                try:
-                    conn.send(None)
-                except OSError:
-                    pass
+        self.release()
         for proc, free in zip(self._procs, idle):
             if free:
                 proc.join(timeout=5.0)
@@ -450,6 +459,7 @@ class ProcessExecutor:
         self._early.clear()
         self._stashed = [0] * self.workers
         self._gone.clear()
+        self._released.clear()
         self._checking = None
 
 

@@ -252,9 +252,14 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
                 _start(pool, walks, warm)
             summary = _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_start)
     finally:
-        pool.close()
-        if store is not None:
-            store.close()
+        release = getattr(pool, "release", None)
+        if release is not None and store is not None:
+            release()  # idle workers end while the store closes
+        try:
+            if store is not None:
+                store.close()
+        finally:
+            pool.close()
     write_atomic(Path(summary.paths["summary"]), json.dumps(summary.to_dict(), indent=1, allow_nan=True))
     return summary
 

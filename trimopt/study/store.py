@@ -270,9 +270,10 @@ class ResultStore:
             write_atomic(self.paths["jsonl"], "")
         self.columns = list(self.meta["columns"])
         self.angular = set(self.meta.get("angular", ()))
-        ordered = sorted(self.done.values(), key=_order(self.meta))
-        write_atomic(self.paths["csv"], _csv_line(self.columns) + "".join(
-            _csv_line(csv_row(r, self.columns, self.angular)) for r in ordered))
+        # the CSV row of every stored point, as written (the close rewrites the table in point order from them)
+        self._csv_rows = {k: _csv_line(csv_row(r, self.columns, self.angular)) for k, r in self.done.items()}
+        ordered = sorted(self.done, key=lambda k: _order(self.meta)(self.done[k]))
+        write_atomic(self.paths["csv"], _csv_line(self.columns) + "".join(self._csv_rows[k] for k in ordered))
         flags = os.O_WRONLY | os.O_APPEND | getattr(os, "O_BINARY", 0)
         self._fd_jsonl = os.open(self.paths["jsonl"], flags)
         self._fd_csv = os.open(self.paths["csv"], flags)
@@ -325,8 +326,9 @@ class ResultStore:
         now = time.monotonic()
         slow = float(record.get("wall_time") or 0.0) >= SYNC_INTERVAL
         sync = self.fsync and (slow or now - self._synced_at >= SYNC_INTERVAL)
+        row = _csv_line(csv_row(record, self.columns, self.angular))
         for fd, name, line in ((self._fd_jsonl, "jsonl", json.dumps(record, allow_nan=True) + "\n"),
-                               (self._fd_csv, "csv", _csv_line(csv_row(record, self.columns, self.angular)))):
+                               (self._fd_csv, "csv", row)):
             try:
                 _append_line(fd, line, sync)
             except OSError as err:  # a full disk: name the file (a torn line is cut off on --resume)
@@ -334,6 +336,7 @@ class ResultStore:
         if sync:
             self._synced_at = now
         self.done[point] = record
+        self._csv_rows[point] = row
 
     def sync(self) -> None:
         """fsync the appended results now (what :meth:`close` does before it closes them).
@@ -370,7 +373,7 @@ class ResultStore:
         if self._fd_csv is not None:
             try:  # rows were appended in solve order; the finished table is in point order
                 write_atomic(self.paths["csv"], _csv_line(self.columns) + "".join(
-                    _csv_line(csv_row(self.done[k], self.columns, self.angular)) for k in sorted(self.done)))
+                    self._csv_rows[k] for k in sorted(self.done)))
             except OSError:
                 pass  # the appended CSV stays valid (rows in solve order); the JSON lines are authoritative
         for fd in (self._fd_jsonl, self._fd_csv):

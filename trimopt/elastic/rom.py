@@ -187,17 +187,11 @@ S_PARITY = np.concatenate([MIRROR, -MIRROR]).astype(int)
 KEEPS_SIGN = S_PARITY[PAIRS[0]] * S_PARITY[PAIRS[1]] > 0
 
 
-def _mirrored_modes(k: int) -> np.ndarray:
-    """``T`` (2 k, 2 k): the symmetric and antisymmetric combinations ``(ξ_s ± ξ_p) / √2`` of the starboard and
-    port modes of a two-sided basis (orthogonal: ``Φ T`` is orthonormal again)."""
-    I = np.eye(k) / np.sqrt(2.0)
-    return np.block([[I, I], [I, -I]])
-
-
 def _mirrored(X: np.ndarray, k: int, axis: int) -> np.ndarray:
-    """``X`` with its mode axis ``axis`` (2 k: starboard then port modes) taken to the symmetric and
-    antisymmetric combinations of :func:`_mirrored_modes` (``X T`` on the last axis, ``T X`` on the first;
-    ``T`` is symmetric), as the sums and differences themselves instead of a product with ``T``."""
+    """``X`` with its mode axis ``axis`` (2 k: starboard then port modes of a two-sided basis) taken to their
+    symmetric and antisymmetric combinations ``(ξ_s ± ξ_p) / √2``: ``X T`` on the last axis, ``T X`` on the
+    first, with ``T = [[I, I], [I, -I]] / √2`` (symmetric and orthogonal: ``Φ T`` is orthonormal again), formed
+    as the sums and differences themselves instead of a product with ``T``."""
     a = np.take(X, np.arange(k), axis=axis)
     b = np.take(X, np.arange(k, 2 * k), axis=axis)
     return np.concatenate([a + b, a - b], axis=axis) / np.sqrt(2.0)

@@ -292,7 +292,7 @@ def _base_data(spec: SweepSpec):
         return None
 
 
-def check_point(spec: SweepSpec, points) -> int | None:
+def check_point(spec: SweepSpec, points, data=None) -> int | None:
     """The point whose case the check loads instead of the base case, or None (the base case is loaded).
 
     Where every swept key is one a loaded case moves to (:func:`~trimopt.study.reuse.is_retargetable`), one
@@ -301,7 +301,8 @@ def check_point(spec: SweepSpec, points) -> int | None:
     the base case's Mach number, else the first point; None when that point is not one of the first
     :data:`_PROBE_POINTS` (the points :func:`check_sweep` probes when the base case does not load, so that a
     sweep is accepted or refused as when the base case is loaded). On the transport's 100-point sweep over
-    Mach 0.5–0.8 the check then loads one case instead of two.
+    Mach 0.5–0.8 the check then loads one case instead of two. ``data``: the case data of :func:`_base_data`
+    where the caller has read it already.
     """
     keyed = [par for par in spec.parameters if par.key is not None]
     if not points or not keyed or not all(is_retargetable(par.key) for par in keyed):
@@ -309,7 +310,7 @@ def check_point(spec: SweepSpec, points) -> int | None:
     mach = next((par for par in keyed if par.key == "condition.mach"), None)
     if mach is None:
         return 0
-    data = _base_data(spec)
+    data = _base_data(spec) if data is None else data
     if data is None:
         return None
     base = tables.get(data, "condition.mach")
@@ -327,12 +328,12 @@ def check_chunk(spec: SweepSpec, points, chunks) -> int:
     The last chunk when none does, or when the case file cannot be read (the check reports that). Keys of
     the aircraft file and the other condition keys (a point moves the kept case to them) are not
     compared."""
-    point = check_point(spec, points)
-    if point is not None:
-        return next((c for c, chunk in enumerate(chunks) if point in chunk), len(chunks) - 1)
-    data = _base_data(spec)
+    data = _base_data(spec)  # read once, for both rules
     if data is None:
         return len(chunks) - 1
+    point = check_point(spec, points, data)
+    if point is not None:
+        return next((c for c, chunk in enumerate(chunks) if point in chunk), len(chunks) - 1)
     base, first = {}, {}
     for par in spec.parameters:
         if par.key is None or par.key.startswith(AIRCRAFT_PREFIX) or "[" in par.key:

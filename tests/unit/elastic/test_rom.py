@@ -97,8 +97,13 @@ def _dense_R(coupling, C):
 def test_modal_loads_and_normal_modes_per_side_equal_the_dense_products(straight_rom):
     """``modal_loads`` (per side, the force map sparse, each side's own modes) equals ``Φᵀ R`` of the dense map,
     and ``normal_modes`` skips no mode that moves a side, for the per-side basis and for its symmetric /
-    antisymmetric combinations (``_mirrored`` equals the product with ``_mirrored_modes``), to round-off."""
-    from trimopt.elastic.rom import _mirrored, _mirrored_modes, modal_loads, normal_modes
+    antisymmetric combinations (``_mirrored`` equals the product with ``T = [[I, I], [I, -I]] / √2``), to
+    round-off."""
+    from trimopt.elastic.rom import _mirrored, modal_loads, normal_modes
+
+    def _mirrored_modes(k):  # the definition _mirrored forms without the product
+        I = np.eye(k) / np.sqrt(2.0)
+        return np.block([[I, I], [I, -I]])
 
     coupling, D = straight_rom.coupling, straight_rom.linear.D_blocks
     C = coupling.beam.flexibility_matrix_points()

@@ -148,7 +148,7 @@ def test_buffered_evaluation_equals_the_plain_call_bit_for_bit(flight3, cruise_c
     assert isinstance(buffered(Xn, vn)[0], ca.DM)
     buffered._busy = False
     root = ca.MX.sym("x")
-    sqrt_of_negative = ca.Function("g", [root], [ca.sqrt(root) + ca.MX(ca.Sparsity.dense(1, 1), 0)], ["x"], ["y"])
+    sqrt_of_negative = ca.Function("g", [root], [ca.sqrt(root)], ["x"], ["y"])
     assert np.isnan(_Buffered(sqrt_of_negative)(np.array([-1.0])))  # NaN as CasADi gives it, not an error
     lapack = ca.Function("h", [root], [ca.solve(ca.MX(ca.DM.zeros(2, 2)) * root, ca.DM.ones(2), "lapacklu", {})])
     with pytest.raises(RuntimeError):

@@ -97,6 +97,9 @@ def test_meshing_leaves_the_signals_of_this_process_as_python_set_them(root):
 
     script = f"""
 import os, signal
+# a process started in the background by a shell without job control inherits SIGINT ignored, and Python then
+# leaves it ignored: set Python's own handler, which the mesh must not undo
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from trimopt.external.wingbox import WingBoxDesign, wing_box_mesh
 from trimopt.io.model_file import load_aircraft
 from trimopt.structure.wing import build_wing_beam

@@ -3,8 +3,9 @@
 At a given state (α, β, body rates, control deflections, speed, Mach, density) the aircraft's lattice is
 solved once and around the state by central differences (the influence matrix is factorised once):
 
-* totals: ``CL, CD, CY`` (wind axes), ``CY_b`` (body axes, with the aircraft's CD0 along the free stream, as
-  AVL's CDp), body moments ``Cl, Cm, Cn`` about the moment
+* totals: ``CL, CD, CY`` (wind axes; ``CD = CDff + CD0``, the Trefftz-plane induced drag), ``CY_b`` (body axes,
+  with the aircraft's CD0 along the free stream, as AVL's CDp; AVL's CYtot), ``CD_s`` (AVL's CDtot: the near-field
+  force along minus the stability x axis, plus CD0; :func:`stability_axis_drag`), body moments ``Cl, Cm, Cn`` about the moment
   reference point, stability-axis moments ``Cl_s = Cl cos α + Cn sin α``, ``Cn_s = Cn cos α − Cl sin α``
   (AVL's ``Cl'``, ``Cn'``), the Trefftz-plane ``CLff, CYff, CDff``, the span efficiency
   ``e = (CLff² + CYff²) / (π A CDff)`` and the profile drag ``CD0``;
@@ -31,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from trimopt import frames
 from trimopt.aero.vlm import build_system, freestream_g, solve_vlm
 from trimopt.aero.vlm_data import VLMAeroData
 from trimopt.avl.convert import cdcl_strip_polars
@@ -106,6 +108,20 @@ def _lattice(aircraft):
     return aircraft.aero.lattice
 
 
+def stability_axis_drag(loads, alpha: float) -> float:
+    """AVL's drag without its CDp: ``-CX_s``, the near-field total force of ``loads`` (Kutta-Joukowski,
+    profile and CDCL viscous strip forces) along minus the stability x axis (the body x axis turned by α
+    about y; not by β), per ``qbar S``. AVL's CDtot is this plus CDp, its CDind this minus its strip CDvis.
+
+    trimopt's own ``CD`` is another quantity: the wind-axis drag with the Trefftz-plane induced drag
+    (``CDff + CD0``), the drag the trims balance with thrust. The two agree in symmetric flight without
+    rates to the near-field/far-field difference (0.1-1 %); at β = 10° or with rates they differ in
+    kind (AVL's reference files: 0.0081 against 0.0937 on uav.avl with p̂ = q̂ = r̂ = 0.05).
+    """
+    C_b = frames.geometry_to_body(np.asarray(loads.force_g, float)) / (loads.qbar * loads.S_ref)
+    return float(-(frames.dcm_body_to_stability(alpha) @ C_b)[0])
+
+
 def _coefficients(loads, alpha: float) -> dict:
     S = loads.S_ref
     ca_, sa = math.cos(alpha), math.sin(alpha)
@@ -169,6 +185,7 @@ def analyze_state(aircraft, V: float = 1.0, alpha: float = 0.0, beta: float = 0.
     totals.update(_trefftz(lat, system, loads, ref, V))
     totals["CD0"] = float(loads.CD0 + cd0)
     totals["CDi_nearfield"] = float(loads.CDi_nearfield)
+    totals["CD_s"] = stability_axis_drag(loads, alpha) + cd0
     p, r = stability_rates_to_body(p_hat * 2 * V / b, r_hat * 2 * V / b, alpha)
     state = {"alpha": float(alpha), "beta": float(beta), "p": float(p), "q": float(q_hat * 2 * V / c), "r": float(r),
              "p_hat": float(p_hat), "q_hat": float(q_hat), "r_hat": float(r_hat), "V": float(V), "mach": float(mach),
@@ -270,11 +287,14 @@ def format_analysis(res: Analysis) -> str:
              f"  Mach  = {s['mach']:10.3f}       rb/2V = {s['r_hat']:10.5f}", ""]
     for name, v in s["controls"].items():
         lines.append(f"  {name:<12} = {math.degrees(v):10.5f} deg")
-    lines += ["", f"  CLtot = {t['CL']:10.5f}   CYtot = {t['CY']:10.5f}   CDtot = {t['CD']:10.5f}",
+    lines += ["", f"  CLtot = {t['CL']:10.5f}   CYtot = {t['CY_b']:10.5f}   CDtot = {t['CD_s']:10.5f}   (AVL's: CY body, "
+                  "CD stability axes, near field + CD0)",
               f"  Cltot = {t['Cl']:10.5f}   Cmtot = {t['Cm']:10.5f}   Cntot = {t['Cn']:10.5f}   (body axes)",
               f"  Cl'   = {t['Cl_s']:10.5f}   Cn'   = {t['Cn_s']:10.5f}   (stability axes)",
               f"  CLff  = {t['CLff']:10.5f}   CYff  = {t['CYff']:10.5f}   CDff  = {t['CDff']:10.6f}   e = {t['e']:.4f}",
-              f"  CD0   = {t['CD0']:10.6f}"]
+              f"  CD0   = {t['CD0']:10.6f}   CDind = {t['CD_s'] - t['CD0']:10.6f}   (AVL's CDvis, CDind)",
+              f"  CD    = {t['CD']:10.6f}   CY    = {t['CY']:10.5f}   (wind axes; CD = CDff + CD0, the drag a trim "
+              "uses)"]
     if res.derivatives:
         vars_ = list(next(iter(res.derivatives.values())).keys())
         lines += ["", "  Stability-axis derivatives (per rad):", "  " + f"{'':>10}" + "".join(

@@ -29,6 +29,7 @@ where noted at the cases.
 from __future__ import annotations
 
 import contextlib
+import importlib
 import io
 import math
 import os
@@ -44,10 +45,12 @@ from trimopt.analysis import analyze_state
 from trimopt.avl import AVLWarning
 from trimopt.avl.case import avl_case
 from trimopt.avl.convert import cdcl_strip_polars, load_avl
+from trimopt.avl.report import avl_report
 from trimopt.avl.run import read_run
 from trimopt.case import make_aero_model
 
-optvl = pytest.importorskip("optvl")
+# optvl is a test dependency: on CI (CI=true) a failing import fails the module instead of skipping AVL's references
+optvl = importlib.import_module("optvl") if os.environ.get("CI") == "true" else pytest.importorskip("optvl")
 
 ROOT = Path(__file__).resolve().parents[2]
 REF = ROOT / "tests" / "data" / "avl" / "reference"
@@ -138,7 +141,8 @@ def avl_reference(path: Path, state: dict, controls: dict) -> dict:
     strips = {surf: np.column_stack([sd["Y LE"], sd["Z LE"], sd["CL strip"] * sd["chord"]])
               for surf, sd in s.get_strip_forces().items()}
     out = dict(totals={"CL": float(t["CL"]), "CY": float(t["CY"]), "Cl_s": float(t["Cl'"]), "Cm": float(t["Cm"]),
-                       "Cn_s": float(t["Cn'"]), "CDff": float(t["CDff"]), "CLff": float(t["CLff"])},
+                       "Cn_s": float(t["Cn'"]), "CDff": float(t["CDff"]), "CLff": float(t["CLff"]),
+                       "CD": float(t["CD"]), "CDv": float(t["CDv"])},
                derivatives=derivs, strips_raw=strips,
                wrot=np.array(s.get_avl_fort_arr("CASE_R", "WROT"), float))
     _CACHE[key] = out
@@ -183,7 +187,11 @@ def avl_control_differences(path: Path, state: dict, controls: dict, name: str, 
 
 @pytest.mark.parametrize("model,state", TOTAL_CASES)
 def test_totals_match_avl(model, state):
-    """CL, CY (0.2 % of the force scale), Cl', Cm, Cn' (0.2 % of the moment scale), CDff (1 %)."""
+    """CL, CY (0.2 % of the force scale), Cl', Cm, Cn' (0.2 % of the moment scale), CDff (1 %), and AVL's
+    near-field drags: CDtot (stability axes, with CDp) and CDvis within 1e-5 of the force scale (measured: at
+    most 1.4e-7, the AFILE wing; 1e-9 elsewhere). trimopt's own CD (wind axes, Trefftz plane) is not AVL's
+    CDtot: at beta 10 deg they differ by up to 5 % of the force scale (twinfin), with the rates on uav.avl
+    0.0937 against 0.0081 (docs/avl.md)."""
     path, st, ctl = MODELS[model], STATES[state], CONTROLS.get(model, {})
     ref = avl_reference(path, st, ctl)
     res, _ = trimopt_analysis(path, st, ctl)
@@ -195,6 +203,8 @@ def test_totals_match_avl(model, state):
     for c in ("Cl_s", "Cm", "Cn_s"):
         assert tot[c] == pytest.approx(ref["totals"][c], abs=tol * M), c
     assert tot["CDff"] == pytest.approx(ref["totals"]["CDff"], rel=0.01)
+    assert tot["CD_s"] == pytest.approx(ref["totals"]["CD"], abs=1e-5 * F)
+    assert tot["CD0"] == pytest.approx(ref["totals"]["CDv"], abs=1e-5 * F)
 
 
 @pytest.mark.parametrize("model,state", DERIVATIVE_CASES)
@@ -290,6 +300,11 @@ def _trim_compare(path: Path, index: int):
     for t, a in c.avl_controls.items():
         ours = c.avl_signs.get(t, 1.0) * math.degrees(r.inputs[t])
         assert ours == pytest.approx(float(defl[a]), abs=0.05), a
+    # the AVL-style report's drags in AVL's terms at the trimmed state: 0.2 % (the two trims differ by up to
+    # 0.004 deg here; measured 1e-5 to 9e-4)
+    f, t = avl_report(c, r.inputs, derivatives=False)["forces"], s.get_total_forces()
+    for ours, avl in (("CDtot", "CD"), ("CDvis", "CDv"), ("CDind", "CDi"), ("CDff", "CDff")):
+        assert f[ours] == pytest.approx(float(t[avl]), rel=2e-3, abs=1e-9), ours
     return r, s
 
 

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from trimopt.aero.vlm import solve_vlm
+from trimopt.analysis import stability_axis_drag
 from trimopt.avl.case import AVLCase
 from trimopt.avl.convert import cdcl_strip_polars
 from trimopt.flight.derivatives import stability_derivatives
@@ -45,10 +46,14 @@ def avl_report(case: AVLCase, inputs: dict, derivatives: bool = True) -> dict:
     -------
     dict
         ``state`` (Alpha, Beta [deg], pb/2V, qc/2V, rb/2V stability axes, Mach, V), ``forces``
-        (CLtot, CDtot, CYtot, Cltot, Cmtot, Cntot, Cl'tot, Cn'tot, CDvis, CDind, CLff, CDff, CYff, e),
-        ``controls`` [deg] by AVL name, and ``derivatives`` (stability axes, :func:`stability_axis_derivatives`).
-        Trefftz-plane values come from a vortex-lattice solve at the trimmed state (exact-normal control
-        deflections); ``CLtot``… from the trim model.
+        (CLtot, CDtot, CYtot, Cltot, Cmtot, Cntot, Cl'tot, Cn'tot, CDvis, CDind, CLff, CDff, CYff, e, and
+        trimopt's own CD), ``controls`` [deg] by AVL name, and ``derivatives`` (stability axes,
+        :func:`stability_axis_derivatives`). CLtot, CYtot and the moments come from the trim model; the
+        drag and Trefftz-plane values from a vortex-lattice solve at the trimmed state (AVL's linear control
+        model, as the trim model's). The drags are AVL's: CDtot the near-field force along minus the
+        stability x axis plus CDp (:func:`trimopt.analysis.stability_axis_drag`), CDvis the strips' profile
+        drag plus CDp, CDind = CDtot - CDvis, CDff the Trefftz plane's; ``CD`` is trimopt's wind-axis
+        ``CDff + CDvis``, the drag its trims use.
     """
     model, cond = case.model, case.condition
     x = np.array([inputs.get(n, 0.0) for n in model.input_names])
@@ -60,17 +65,22 @@ def avl_report(case: AVLCase, inputs: dict, derivatives: bool = True) -> dict:
     p, q, r = (float(inputs.get(k, 0.0)) for k in ("p", "q", "r"))
     lat = ac.aero.lattice
     ctl = {c: float(inputs.get(c, 0.0)) for c in lat.input_names}
-    loads = solve_vlm(lat.deflect(ctl, rotate_geometry=False), ref, V, a, bta, p, q, r, mach=case.mach, rho=cond.rho,
+    # AVL's linear control model, as the trim model's: the free-stream normals turn by delta dn/ddelta
+    delta = lat.deflection_vector(ctl)
+    n_rhs = lat.normal_g + np.einsum("k,kij->ij", delta, lat.input_dnormal_g()) if np.any(delta) else None
+    loads = solve_vlm(lat, ref, V, a, bta, p, q, r, mach=case.mach, rho=cond.rho, rhs_normal_g=n_rhs,
                       strip_polar=cdcl_strip_polars(ac, lat))  # CDvis with AVL's CDCL polars
-    lat_d = lat.deflect(ctl, rotate_geometry=False)
-    gam_s = np.bincount(lat_d.strip_index, loads.gamma, minlength=lat_d.n_strips)
-    l = lat_d.strip_te_b_g - lat_d.strip_te_a_g
+    object.__setattr__(loads, "S_ref", float(ref.S))
+    gam_s = np.bincount(lat.strip_index, loads.gamma, minlength=lat.n_strips)
+    l = lat.strip_te_b_g - lat.strip_te_a_g
     qS = 0.5 * V * V * ref.S  # per unit density
     Fz = float(np.sum(gam_s * l[:, 1])) * V / qS
     Fy = float(np.sum(gam_s * -l[:, 2])) * V / qS
     CLff = Fz  # Kutta–Joukowski in the Trefftz plane: lift = rho V sum(Gamma l_y)
     CYff = Fy
     CDff = loads.CDi
+    CDvis = loads.CD0 + case.cdo  # the strips' profile (CDCL) drag and CDp
+    CDtot = stability_axis_drag(loads, a) + case.cdo  # AVL's: near field, stability axes
     A = ref.b**2 / ref.S
     e = (CLff**2 + CYff**2) / (math.pi * A * CDff) if CDff > 0 else float("nan")
     ps = p * math.cos(a) + r * math.sin(a)
@@ -81,9 +91,9 @@ def avl_report(case: AVLCase, inputs: dict, derivatives: bool = True) -> dict:
                   "qc/2V": q * ref.cbar / (2 * V), "rb/2V": rs * ref.b / (2 * V), "p'b/2V": ps * ref.b / (2 * V),
                   "r'b/2V": rs * ref.b / (2 * V), "pb/2V_body": p * ref.b / (2 * V), "rb/2V_body": r * ref.b / (2 * V),
                   "Mach": case.mach, "V": V, "rho": cond.rho},
-        "forces": {"CLtot": y["CL"], "CDtot": y["CD"], "CYtot": y["CY_b"], "Cltot": y["Cl"], "Cmtot": y["Cm"],
-                   "Cntot": y["Cn"], "Cl'tot": y["Cl_s"], "Cn'tot": y["Cn_s"], "CDvis": loads.CD0 + case.cdo,
-                   "CDind": loads.CDi_nearfield, "CLff": CLff, "CDff": CDff, "CYff": CYff, "e": e,
+        "forces": {"CLtot": y["CL"], "CDtot": CDtot, "CYtot": y["CY_b"], "Cltot": y["Cl"], "Cmtot": y["Cm"],
+                   "Cntot": y["Cn"], "Cl'tot": y["Cl_s"], "Cn'tot": y["Cn_s"], "CDvis": CDvis,
+                   "CDind": CDtot - CDvis, "CLff": CLff, "CDff": CDff, "CYff": CYff, "e": e, "CD": y["CD"],
                    "Sref": ref.S, "Cref": ref.cbar, "Bref": ref.b, "Xref": float(ref.point_g[0]),
                    "Yref": float(ref.point_g[1]), "Zref": float(ref.point_g[2])},
         "controls": {case.avl_controls.get(c, c): case.avl_signs.get(c, 1.0) * math.degrees(float(inputs.get(c, 0.0)))
@@ -123,6 +133,7 @@ def format_report(rep: dict) -> str:
               f"  CLtot = {fo['CLtot']:10.5f}",
               f"  CDtot = {fo['CDtot']:10.5f}",
               f"  CDvis = {fo['CDvis']:10.5f}     CDind = {fo['CDind']:10.7f}",
+              f"  CD    = {fo['CD']:10.5f}     (trimopt: wind axes, CDff + CDvis)",
               f"  CLff  = {fo['CLff']:10.5f}     CDff  = {fo['CDff']:10.7f}    | Trefftz",
               f"  CYff  = {fo['CYff']:10.5f}         e = {fo['e']:10.4f}    | Plane", ""]
     for name, v in rep["controls"].items():

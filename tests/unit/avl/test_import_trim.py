@@ -267,7 +267,8 @@ def test_fixed_state_case_and_rate_conversion(plane):
 
 
 def test_report_in_avl_terms(plane, cruise_results):
-    """AVL-style results: CLtot = target, CDtot = CDff + CDvis, CLff ≈ CLtot (Trefftz, 1 %), e within
+    """AVL-style results: CLtot = target, CDtot = CDvis + CDind (AVL's near-field drag, stability axes; within
+    3 % of trimopt's CD = CDff + CDvis in this symmetric trim), CLff ≈ CLtot (Trefftz, 1 %), e within
     [0.8, 1.1], control settings in degrees; stability-axis derivatives: Cm_alpha < 0 (CG ahead of the
     neutral point), Cl'_p' < 0 (roll damping), Cn'_beta > 0 (weathercock), CL_alpha within 20 % of the
     lifting-line estimate 2 pi A/(A + 2); control derivatives per AVL control (AVL's sign)."""
@@ -275,7 +276,9 @@ def test_report_in_avl_terms(plane, cruise_results):
     rep = avl_report(case, rn.inputs)
     f = rep["forces"]
     assert f["CLtot"] == pytest.approx(0.4, abs=1e-9)
-    assert f["CDtot"] == pytest.approx(f["CDff"] + f["CDvis"], rel=1e-6)
+    assert f["CDtot"] == pytest.approx(f["CDvis"] + f["CDind"], rel=1e-12)
+    assert f["CD"] == pytest.approx(f["CDff"] + f["CDvis"], rel=1e-6)
+    assert f["CDind"] == pytest.approx(f["CDff"], rel=0.03) and f["CDtot"] == pytest.approx(f["CD"], rel=0.03)
     assert f["CLff"] == pytest.approx(f["CLtot"], rel=0.01)
     assert 0.8 < f["e"] < 1.1
     assert rep["controls"]["elevator"] == pytest.approx(math.degrees(rn.inputs["elevator"]))

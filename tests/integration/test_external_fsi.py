@@ -274,3 +274,39 @@ def test_simultaneous_trim_with_a_loads_program_is_corrected_by_the_in_process_s
         assert corrected.inputs[name] == pytest.approx(plain.inputs[name], abs=1e-9)
     assert runs(corrected) <= 2 * runs(plain) / 3
     assert corrected.extra["coupling"]["fsi_solves"] == 1
+
+
+@pytest.mark.parametrize("program", ["loads", "structure"])
+def test_trim_outputs_of_a_case_with_one_program_are_written(tmp_path, program):
+    """``trimopt trim CASE -o x.json --section-loads x.csv`` of the shipped external case with only the loads (or
+    only the structure) out of process: the JSON and the section loads are written (session 14: the structure
+    program's point cloud has no beam nodes, and a loads program gives no circulations; both stopped the
+    output with an AttributeError after the trim). The section loads of the trimmed state carry the weight:
+    their root shears sum to the aircraft's lift (CL = 0.46) within 1 %."""
+    import csv
+    import json
+
+    from helpers import MODELS
+
+    from trimopt.cli import main
+    from trimopt.io.model_file import load_aircraft
+
+    text = (MODELS / "cases" / "transport_cruise_elastic_external.toml").read_text()
+    text = text.replace('aircraft = "../transport.toml"', f'aircraft = "{(MODELS / "transport.toml").as_posix()}"')
+    other = "structure" if program == "loads" else "loads"
+    lines = [line for line in text.splitlines() if not line.startswith(f"{other} = ")]
+    path = tmp_path / f"{program}_program.toml"
+    path.write_text("\n".join(lines) + "\n")
+    out, loads = tmp_path / "x.json", tmp_path / "x.csv"
+    assert main(["trim", str(path), "--quiet", "-o", str(out), "--section-loads", str(loads)]) == 0
+    result = json.loads(out.read_text())
+    assert result["success"] and result["outputs"]["CL"] == pytest.approx(0.46, abs=1e-8)
+    rows = list(csv.DictReader(line for line in loads.read_text().splitlines() if not line.startswith("#")))
+    root: dict = {}
+    for row in rows:  # the root section of each surface and side: the smallest station
+        key = (row["surface"], row["side"])
+        if key not in root or float(row["station_m"]) < float(root[key]["station_m"]):
+            root[key] = row
+    assert {k[0] for k in root} >= {"wing", "htail"}
+    weight = load_aircraft(MODELS / "transport.toml").mass.mass * 9.80665
+    assert sum(float(r["shear_N"]) for r in root.values()) == pytest.approx(weight, rel=0.01)

@@ -32,8 +32,10 @@ from trimopt.aero.vlm_model import LatticeProvider, SymbolicVLM
 from trimopt.elastic.linear_vlm import LinearVLM
 from trimopt.elastic.rom import ReducedOrderAeroelastic
 from trimopt.errors import ModelError
+from trimopt.external.loads import ExternalAeroLoads
 from trimopt.fsi.callback import ElasticVLM
 from trimopt.fsi.coupling import ElasticCoupling
+from trimopt.structure.beam import BeamSpec
 from trimopt.structure.wing import build_wing_beam
 
 MIRROR = np.array([1.0, -1.0, 1.0])
@@ -208,7 +210,8 @@ def state_from_loads(route, lattice, deformed, loads, qbar, frames=(), beam=(), 
     lattice : Lattice
         Undeformed, controls applied.
     deformed : Lattice or None
-    loads : object with ``panel_force_g`` (n, 3) [N], ``force_points_g`` (n, 3) [m], ``gamma`` (n,),
+    loads : object with ``panel_force_g`` (n, 3) [N], ``force_points_g`` (n, 3) [m], ``gamma`` (n,) (NaN for an
+        :class:`~trimopt.external.loads.ExternalAeroLoads`: a program gives forces, not circulations),
         ``coefficients`` (6,) (e.g. :class:`~trimopt.aero.vlm.AeroLoads`)
     qbar : float [Pa]
     frames, beam : tuples of CouplingFrame, BeamState
@@ -221,9 +224,11 @@ def state_from_loads(route, lattice, deformed, loads, qbar, frames=(), beam=(), 
     fn = np.einsum("ic,ic->i", F, on.normal_g) / on.area
     sections = section_loads(on, F, pts, axis_g=axis)
     dx = np.zeros_like(lattice.corners_g) if deformed is None else deformed.corners_g - lattice.corners_g
+    # an external loads program returns forces, not circulations
+    gamma = np.full(len(F), np.nan) if isinstance(loads, ExternalAeroLoads) else np.asarray(loads.gamma, dtype=float)
     return TrimmedState(
         route=route, lattice=lattice, lattice_deformed=deformed, corner_displacements_g=dx, panel_force_g=F,
-        force_points_g=pts, gamma=np.asarray(loads.gamma, dtype=float), normal_force_per_area=fn,
+        force_points_g=pts, gamma=gamma, normal_force_per_area=fn,
         delta_cp=fn / qbar, control_deflection=_control_rotation(lattice, lattice.deflections), qbar=qbar,
         coefficients=np.asarray(loads.coefficients, dtype=float), sections=sections, beam=beam, coupling=frames)
 
@@ -295,10 +300,14 @@ def trimmed_state(case, result, replay_coupling: bool = False) -> TrimmedState:
                                         delta_cp=dcp))
         if replay_coupling:
             coupling.vlm.set_deformation(coupling.corner_displacements(used) if np.any(used) else None)
-        beam = _beam_states(coupling, [res.deflection if s == 1 else res.deflection_port for s in coupling.sides])
         route = "partitioned_linear" if isinstance(coupling.vlm, LinearVLM) else "partitioned"
+        if not isinstance(coupling.beam.spec, BeamSpec):  # an external structure: its points, no beam nodes; the
+            # section loads about the [structure] wing's axis, as the rigid routes'
+            return state_from_loads(route, lattice, deformed, res.loads, qbar, tuple(frames),
+                                    axis=_rigid_axis(case.model.aircraft))
+        beam = _beam_states(coupling, [res.deflection if s == 1 else res.deflection_port for s in coupling.sides])
         return state_from_loads(route, lattice, deformed, res.loads, qbar, tuple(frames), beam,
-                         axis={coupling.surface: np.asarray(coupling.beam.spec.nodes_g)})
+                                axis={coupling.surface: np.asarray(coupling.beam.spec.nodes_g)})
     if isinstance(inner, ReducedOrderAeroelastic):
         coupling = inner.coupling
         lin = inner.linear

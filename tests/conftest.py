@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from calculix_check import require_module
 from helpers import HA144A_DECK, MODELS, ROOT
 
 # Tests start cold and write nothing to the user's cache (trimopt.cache); tests/unit/test_cache.py turns
@@ -59,8 +60,8 @@ def transport_rom_case():
 
 @pytest.fixture(scope="session")
 def ha144a_model():
-    """MSC's HA144A deck read once per session (pyNastran, from the test extra)."""
-    pytest.importorskip("pyNastran")
+    """MSC's HA144A deck read once per session (pyNastran, from the test extra; required under CI=true)."""
+    require_module("pyNastran")
     from trimopt.nastran.read import read_bdf
 
     return read_bdf(HA144A_DECK)

@@ -29,7 +29,6 @@ where noted at the cases.
 from __future__ import annotations
 
 import contextlib
-import importlib
 import io
 import math
 import os
@@ -39,6 +38,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+from calculix_check import require_module
 
 from trimopt.aero.vlm_model import SymbolicVLM
 from trimopt.analysis import analyze_state
@@ -49,8 +49,7 @@ from trimopt.avl.report import avl_report
 from trimopt.avl.run import read_run
 from trimopt.case import make_aero_model
 
-# optvl is a test dependency: on CI (CI=true) a failing import fails the module instead of skipping AVL's references
-optvl = importlib.import_module("optvl") if os.environ.get("CI") == "true" else pytest.importorskip("optvl")
+optvl = require_module("optvl")  # a test dependency: under CI=true a failing import fails instead of skipping
 
 ROOT = Path(__file__).resolve().parents[2]
 REF = ROOT / "tests" / "data" / "avl" / "reference"

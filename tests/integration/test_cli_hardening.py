@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
+from calculix_check import require_module
 from helpers import MODELS
 
 from trimopt.cli import main
@@ -87,8 +88,17 @@ def test_avl_only_options_with_a_case_file_are_bad_input(flags, capsys):
     assert flags[0] in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("flags", [["--rigid"], ["--route", "partitioned"], ["--subcase", "2"],
+                                   ["--variant", "restrained"]])
+def test_nastran_only_options_with_a_case_file_are_bad_input(flags, capsys):
+    """Nastran-only options of `trimopt trim` given with a TOML case were ignored silently (session 14: the
+    elastic ROM case with --rigid trimmed elastic, exit 0)."""
+    assert main(["trim", str(CASE), "-q", *flags]) == 2
+    assert flags[0] in capsys.readouterr().err
+
+
 def test_nastran_output_checked_before_the_solve(tmp_path, capsys):
-    pytest.importorskip("pyNastran")
+    require_module("pyNastran")
     blocker = tmp_path / "afile"
     blocker.write_text("x")
     deck = MODELS / "nastran" / "ha144a.bdf"

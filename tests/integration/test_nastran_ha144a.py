@@ -1,24 +1,32 @@
 """MSC Nastran example HA144A (SOL 144): trims and derivative tables vs MSC's published answers, elastic
 trends, divergence, ROM = partitioned, and the command line.
 
-Tolerances (issue 12): subcase 1 and every rigid figure within 1 %, subcase 2 within 3 % (ANGLEA there,
-close to zero, within 3e-4 rad). Published values: tests/data/nastran/ha144a_reference.toml (with sources).
+Tolerances: the published digits, not issue 12's 1 % / 3 % (within which the restrained model, wrong for
+SOL 144, passed too: subcase 1 ANGLEA +0.39 %, ELEV -0.17 %; its q = 40 table 0.2-0.7 % off the unrestrained
+one). MSC prints the trim variables to 6 decimals: within TRIM_ABS = 1e-6 rad (two half-units of the last
+digit; measured <= 3e-7, the restrained trim is 6e-4 rad off). It prints the tables to 4-5 significant
+digits, whose rounding is up to 2.0e-4 relative (rigid CZδ -0.2461): within TABLE_REL = 3e-4 (measured
+<= 1.72e-4; the restrained / unrestrained swap is >= 1.9e-3 off). Published values:
+tests/data/nastran/ha144a_reference.toml (with sources).
 """
 
 import json
 
 import numpy as np
 import pytest
+from calculix_check import require_module
 from helpers import HA144A_DECK, HA144A_REFERENCE
 
-pytest.importorskip("pyNastran")
+require_module("pyNastran")
 
-from trimopt.nastran.case import Sol144, build_case
-from trimopt.nastran.read import read_bdf
-from trimopt.trim.newton import solve_newton
-from trimopt.trim.nlp import solve_ipopt
+from trimopt.nastran.case import Sol144, build_case  # noqa: E402
+from trimopt.nastran.read import read_bdf  # noqa: E402
+from trimopt.trim.newton import solve_newton  # noqa: E402
+from trimopt.trim.nlp import solve_ipopt  # noqa: E402
 
 DECK, REF = HA144A_DECK, HA144A_REFERENCE
+#: MSC's trim variables (6 decimals) and derivative tables (4-5 significant digits): see the module docstring
+TRIM_ABS, TABLE_REL = 1e-6, 3e-4
 
 
 @pytest.fixture(scope="session")
@@ -38,12 +46,8 @@ def test_trim_matches_msc(model, sub, solver):
     r = solve_newton(case.problem) if solver == "newton" else solve_ipopt(case.problem)
     assert r.success
     ref = REF["trim"][f"subcase{sub}"]
-    if sub == 1:
-        assert r.inputs["ANGLEA"] == pytest.approx(ref["ANGLEA"], rel=0.01)
-        assert r.inputs["ELEV"] == pytest.approx(ref["ELEV"], rel=0.01)
-    else:
-        assert r.inputs["ANGLEA"] == pytest.approx(ref["ANGLEA"], abs=3e-4)
-        assert r.inputs["ELEV"] == pytest.approx(ref["ELEV"], rel=0.03)
+    for lab in ("ANGLEA", "ELEV"):
+        assert r.inputs[lab] == pytest.approx(ref[lab], rel=0, abs=TRIM_ABS), lab
     assert r.outputs["URDD3"] == pytest.approx(-1.0, abs=1e-9)
     assert r.outputs["URDD5"] == pytest.approx(0.0, abs=1e-9)
     # 1 g: lift = weight (8000 lb on the half model): CZ = -W / (q S)
@@ -74,12 +78,12 @@ def test_rigid_trim(model):
 
 @pytest.mark.parametrize("variant,q", [("restrained", 40.0), ("unrestrained", 40.0), ("unrestrained", 1200.0)])
 def test_derivative_tables_match_msc(sol, variant, q):
-    """Restrained and unrestrained (mean-axis) tables vs Table 7-1 within 1 % (issue: 1 % at q = 40,
-    3 % at q = 1200; every entry agrees to < 0.2 %)."""
+    """Restrained and unrestrained (mean-axis) tables vs Table 7-1 within TABLE_REL = 3e-4, above the printed
+    digits' rounding (every entry agrees to <= 1.72e-4; swapping restrained and unrestrained is >= 1.9e-3 off)."""
     d = sol.derivatives(q, variant)
     ref = REF[variant][f"q{int(q)}"]
     for key, value in ref.items():
-        assert d[key] == pytest.approx(value, rel=0.01), key
+        assert d[key] == pytest.approx(value, rel=TABLE_REL), key
 
 
 def test_unrestrained_table_refers_to_the_mean_axes(sol):
@@ -229,7 +233,8 @@ def test_cli_trim_json(tmp_path):
     d = json.loads(out.read_text())
     assert set(d["nastran"]) == {"ANGLEA", "PITCH", "URDD3", "URDD5", "ELEV"}
     assert d["nastran"]["URDD3"] == pytest.approx(-1.0)
-    assert d["nastran"]["ANGLEA"] == pytest.approx(REF["trim"]["subcase2"]["ANGLEA"], abs=3e-4)
+    assert d["nastran"]["ANGLEA"] == pytest.approx(REF["trim"]["subcase2"]["ANGLEA"], rel=0, abs=TRIM_ABS)
+    assert d["nastran"]["ELEV"] == pytest.approx(REF["trim"]["subcase2"]["ELEV"], rel=0, abs=TRIM_ABS)
     assert d["success"] is True and d["variant"] == "unrestrained"
     assert {"shear", "bending", "torsion"} <= set(d["monitor"]["wing_root"])
     assert "120" in d["monitor"]["tip_displacement"]
@@ -252,7 +257,7 @@ def test_cli_partitioned_rigid_ipopt(tmp_path):
     assert main(["trim", str(DECK), "--subcase", "1", "--route", "partitioned", "--solver", "ipopt", "-q",
                  "-o", str(out)]) == 0
     d = json.loads(out.read_text())
-    assert d["nastran"]["ELEV"] == pytest.approx(REF["trim"]["subcase1"]["ELEV"], rel=0.01)
+    assert d["nastran"]["ELEV"] == pytest.approx(REF["trim"]["subcase1"]["ELEV"], rel=0, abs=TRIM_ABS)
     c = d["extra"]["coupling"]  # where the aircraft routes write theirs
     assert c["acceleration"] == "iqn-ils" and c["coupling_iterations"] >= c["fsi_solves"] > 0
     assert main(["trim", str(DECK), "--subcase", "1", "--rigid", "-q", "-o", str(out)]) == 0
@@ -268,8 +273,8 @@ def test_cli_derivatives_and_divergence(tmp_path, capsys):
     assert "RESTRAINED" in text and "ANGLEA" in text
     d = json.loads(out.read_text())
     assert set(d) >= {"rigid", "restrained", "unrestrained"}
-    assert d["rigid"]["Cz_ANGLEA"] == pytest.approx(REF["rigid"]["CZ_ANGLEA"], rel=0.01)
-    assert d["unrestrained"]["Cm_0"] == pytest.approx(REF["unrestrained"]["q40"]["CMY_0"], rel=0.01)
+    assert d["rigid"]["Cz_ANGLEA"] == pytest.approx(REF["rigid"]["CZ_ANGLEA"], rel=TABLE_REL)
+    assert d["unrestrained"]["Cm_0"] == pytest.approx(REF["unrestrained"]["q40"]["CMY_0"], rel=TABLE_REL)
     out2 = tmp_path / "q.json"
     assert main(["divergence", str(DECK), "--subcase", "2", "-q", "-o", str(out2)]) == 0
     assert json.loads(out2.read_text())["divergence_dynamic_pressure"] == pytest.approx(4074.845, rel=1e-5)

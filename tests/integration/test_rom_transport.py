@@ -20,21 +20,28 @@ def rom_case(transport_rom_case):
 
 
 def test_rom_ad_jacobian_matches_fd(rom_case):
-    """The ROM Function's AD Jacobian equals central differences (1e-6 relative; step 1e-5, so that the
-    round-off of the lateral coefficients, ~1e-15, stays below the 1e-9 absolute tolerance)."""
+    """The ROM Function's AD Jacobian in all nine inputs (alpha, beta, p, q, r, eta, elevator, aileron, rudder)
+    equals central differences at a state that is not symmetric (sideslip, roll, pitch and yaw rates, all four
+    controls deflected), to 1e-9 absolute. Step h = 1e-5: the truncation error h² |f'''| / 6 is at most 1.1e-10
+    (the alpha column: measured 1.1e-6 at h = 1e-3 and 1.1e-8 at 1e-4, falling as h²), the round-off about
+    2e-16 / h = 2e-11 (measured 2e-9 at h = 1e-7); measured at h = 1e-5: at most 1.1e-10. The Jacobian's largest
+    entry in each column is 2.8e-2 (aileron) to 4.9 (alpha): 1e-9 is below 4e-8 of it."""
     f = rom_case.model.aero.function()
     x = [ca.MX.sym("s", 5), ca.MX.sym("c", 4), ca.MX.sym("V"), ca.MX.sym("M")]
     J = ca.Function("J", x, [ca.jacobian(f(*x), ca.vertcat(x[0], x[1]))])
-    st, u, V = np.array([0.02, 0.0, 0.0, 0.0, 0.0]), np.array([0.03, 0.0, 0.0, 0.0]), 254.0
+    st, u, V = np.array([0.02, 0.03, 0.05, 0.02, -0.04]), np.array([0.03, 0.02, -0.03, 0.01]), 254.0
+    assert tuple(rom_case.model.aero.control_names) == ("eta", "elevator", "aileron", "rudder")
     Ja = np.asarray(J(st, u, V, 0.85))
+    assert Ja.shape == (6, 9) and np.abs(Ja).max(axis=0).min() > 1e-2  # every input moves a coefficient
+    assert np.all(np.abs(np.asarray(f(st, u, V, 0.85)).ravel()[[2, 3, 5]]) > 1e-3)  # lateral: not symmetric
     z = np.concatenate([st, u])
     h = 1e-5
-    for i in (0, 5, 6):
+    for i in range(z.size):
         zp, zm = z.copy(), z.copy()
         zp[i] += h
         zm[i] -= h
         fd = (np.asarray(f(zp[:5], zp[5:], V, 0.85)) - np.asarray(f(zm[:5], zm[5:], V, 0.85))).ravel() / (2 * h)
-        assert np.allclose(Ja[:, i], fd, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(Ja[:, i], fd, rtol=0, atol=1e-9, err_msg=f"input column {i}")
 
 
 def test_rom_and_partitioned_agree_on_linear_aero(rom_case):
@@ -93,13 +100,19 @@ def test_inertial_relief_same_in_both_routes():
     part = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml",
                      overrides={**ov, "model.route": "partitioned_linear", "newton.jacobian": "fd",
                                 "newton.fd_step": 1e-5}).run()
-    assert rom.success and part.success
+    part_base = load_case(MODELS / "cases" / "transport_cruise_elastic_rom.toml",
+                          overrides={**FULL, "model.route": "partitioned_linear", "newton.jacobian": "fd",
+                                     "newton.fd_step": 1e-5}).run()
+    assert rom.success and part.success and part_base.success
     for name in ("alpha", "eta"):
         assert abs(math.degrees(rom.inputs[name] - part.inputs[name])) < 1e-6
     assert rom.inputs["alpha"] < base.inputs["alpha"]
-    # regression: 1.98 m tip deflection without relief (ruled-surface twist; 1.83 m with the former
-    # linear twist interpolation), 1.50 m with it
-    assert part.extra["coupling"]["tip_deflection"] < 0.8 * 1.98
+    # regression, measured 2026-12-16: beam tip deflection 1.98425 m without relief (ruled-surface twist; 1.83 m
+    # with the former linear twist interpolation), 1.49687 m with it: the relief takes a quarter off
+    tip, tip_base = part.extra["coupling"]["tip_deflection"], part_base.extra["coupling"]["tip_deflection"]
+    assert tip_base == pytest.approx(1.98425, rel=1e-3)
+    assert tip == pytest.approx(1.49687, rel=1e-3)
+    assert tip < 0.8 * tip_base
 
 
 def test_the_jacobian_surrogate_keeps_at_most_surrogate_modes_unless_n_modes_is_given():

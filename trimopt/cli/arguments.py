@@ -148,10 +148,12 @@ def add_nastran_arguments(parser, command: str = "trim") -> None:
     g.add_argument("--subcase", type=int, help="case-control SUBCASE to run (default: the first)")
     if command == "trim":
         g.add_argument("--rigid", action="store_true", help="trim the rigid aircraft")
-        g.add_argument("--route", choices=["rom", "partitioned"], default="rom",
-                       help="elastic route: one CasADi graph (rom) or the FE/lattice coupling loop (partitioned)")
-        g.add_argument("--variant", choices=["unrestrained", "restrained"], default="unrestrained",
-                       help="elastic aircraft: free with inertia relief (SOL 144 with SUPORT) or held at SUPORT")
+        g.add_argument("--route", choices=["rom", "partitioned"], default=None,
+                       help="elastic route: one CasADi graph (rom) or the FE/lattice coupling loop (partitioned); "
+                            "default rom")
+        g.add_argument("--variant", choices=["unrestrained", "restrained"], default=None,
+                       help="elastic aircraft: free with inertia relief (SOL 144 with SUPORT) or held at SUPORT; "
+                            "default unrestrained")
 
 
 def add_trim_parsers(sub) -> dict[str, argparse.ArgumentParser]:

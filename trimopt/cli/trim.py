@@ -41,6 +41,13 @@ def cmd_trim(args) -> int:
     if given:  # AVL-only options with a TOML case would otherwise be ignored silently
         raise ModelError(f"{', '.join(given)} apply to AVL models (MODEL.avl) only, not to a case file", args.case,
                          given[0])
+    given = [flag for flag, value in (("--subcase", getattr(args, "subcase", None)),
+                                      ("--rigid", getattr(args, "rigid", False) or None),
+                                      ("--route", getattr(args, "route", None)),
+                                      ("--variant", getattr(args, "variant", None))) if value is not None]
+    if given:  # and so would the Nastran-only ones ([model] route = ... chooses a case file's route)
+        raise ModelError(f"{', '.join(given)} apply to Nastran decks (MODEL.bdf) only, not to a case file; a case "
+                         "file's route is its [model] route (--set model.route=...)", args.case, given[0])
     if args.output:
         check_writable(args.output)  # before the solve, not after it
     check_output(args.output)

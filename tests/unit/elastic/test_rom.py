@@ -147,11 +147,69 @@ def straight_rom():
 
 
 def test_vlm_divergence_above_strip_theory(straight_rom):
-    """docs/references.md: the VLM-based model diverges later than strip theory (3-D relief near the tip);
-    measured ratio q_D,VLM / q_D,strip ≈ 1.38 for A = 10 (the test holds it to (1, 2))."""
+    """docs/references.md: the VLM-based model diverges later than strip theory (3-D relief near the tip):
+    q_D,VLM / q_D,strip > 1 for A = 10, and the ratio is the measured one to 0.01."""
     q_strip = math.pi**2 * 2.0e6 / (4 * 2 * math.pi * 0.15 * 4.0 * 100.0)
     ratio = straight_rom.divergence_qbar() / q_strip
-    assert 1.0 < ratio < 2.0
+    assert ratio > 1.0
+    # regression value, measured 2026-12-16: 1.380397 (n_chord 6, n_span 20 cosine, 41 beam nodes)
+    assert ratio == pytest.approx(1.3804, abs=0.01)
+
+
+class _Proxy:
+    """An object with some attributes replaced and the others those of ``inner``."""
+
+    def __init__(self, inner, **replaced):
+        self._inner = inner
+        self.__dict__.update(replaced)
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+
+def test_production_rom_with_strip_theory_aerodynamics_gives_the_closed_forms(tmp_path):
+    """The trims' model itself (``ReducedOrderAeroelastic`` over the straight wing's coupling: its force maps,
+    splines, beam, flexibility modes and symmetric / antisymmetric stiffness blocks) with strip-theory
+    aerodynamics in place of the vortex lattice reproduces the closed forms of docs/references.md to 1 %:
+    q_D = π² GJ / (4 a e c² s²) and the elastic/rigid lift ratio tan(λs)/(λs) at 0.3, 0.6, 0.9 q_D.
+
+    Strip theory: one chordwise panel per strip (vortex at c/4, control point at 3c/4), each panel's
+    circulation from its own normal wash only, the 2-D lumped vortex ``Γ/V = -π c (rhs)`` (``rhs = -v·n``): the
+    influence matrix diagonal, a = 2π. Checked by the rigid lift CL = 2π sin α (to 1e-12). Measured: q_D
+    ratio 0.99964, lift ratios / closed form 1.0015, 1.0032, 1.0049. (With the vortex lattice:
+    test_vlm_divergence_above_strip_theory.)"""
+    from trimopt.elastic.rom import ReducedOrderAeroelastic
+
+    text = (MODELS / "straight_wing.toml").read_text()
+    assert text.count("n_chord = 6") == 1
+    strip_wing = tmp_path / "strip_wing.toml"
+    strip_wing.write_text(text.replace("n_chord = 6", "n_chord = 1"))
+    vlm_rom = make_aero_model(load_aircraft(strip_wing), mach=0.0, rho=1.225, route="rom")
+    lin = vlm_rom.linear
+    chord = lin.lattice.strip_chord[lin.lattice.strip_index]  # (n,): one panel a strip
+
+    def strip_solve(rhs):  # Γ/V per panel of the 2-D lumped vortex, for (n,) or (n, k) right-hand sides
+        rhs = np.asarray(rhs, dtype=float)
+        return -math.pi * (chord if rhs.ndim == 1 else chord[:, None]) * rhs
+
+    linear = _Proxy(lin, system=_Proxy(lin.system, solve=strip_solve),
+                    G0=strip_solve(-np.einsum("icj,ic->ij", lin.E0, lin.n0)))
+    rom = ReducedOrderAeroelastic(linear, vlm_rom.coupling, body_terms=vlm_rom.body_terms)
+    assert rom.parity  # the trims' symmetric / antisymmetric path
+    GJ, c, s, a, e = 2.0e6, 2.0, 10.0, 2 * math.pi, 0.15  # models/straight_wing.toml
+    q_D = math.pi**2 * GJ / (4 * a * e * c**2 * s**2)
+    assert rom.divergence_qbar() == pytest.approx(q_D, rel=0.01)
+    ela, rig = rom.function(), rom.variant("rigid").function()
+    alpha = 0.02
+
+    def CL(fn, V):
+        return float(fn([alpha, 0, 0, 0, 0], ca.DM(0, 1), V, 0)[0])
+
+    assert CL(rig, 50.0) == pytest.approx(2 * math.pi * math.sin(alpha), rel=1e-12)
+    for frac in (0.3, 0.6, 0.9):
+        V = math.sqrt(2 * frac * q_D / 1.225)
+        lam_s = math.sqrt(frac * q_D * a * e * c**2 / GJ) * s
+        assert CL(ela, V) / CL(rig, V) == pytest.approx(math.tan(lam_s) / lam_s, rel=0.01)
 
 
 @pytest.mark.slow

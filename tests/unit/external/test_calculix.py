@@ -223,7 +223,8 @@ def test_transport_box_matches_its_beam_under_tip_force_and_torque(transport, tm
 
 
 def test_straight_box_against_the_beam_formulas(tmp_path):
-    """A prismatic unswept box: tip deflection P L^3 / (3 EI) and twist T L / GJ within 5 %."""
+    """A prismatic unswept box: tip deflection P L^3 / (3 EI) and twist T L / GJ within 0.5 % (measured
+    1.001842 and 1.001161 of them, docs/external.md: 1.0018 and 1.0012; S8R, n_chord 4, n_depth 2, n_bay 2)."""
     require_ccx()
     L, c, EI, GJ = 20.0, 2.0, 2.0e7, 1.2e7
     sections = (SimpleNamespace(le=(0.0, 0.0, 0.0), chord=c, twist=0.0),
@@ -240,9 +241,9 @@ def test_straight_box_against_the_beam_formulas(tmp_path):
     res = _tip_checks(s, beam, F=P)
     arm = pts.points_g[-1, 0] - pts.points_g[-3, 0]  # the couple's arm (rear − front spar) [m]
     assert arm == pytest.approx(0.44 * c)
-    assert res["force"][0][0] == pytest.approx(P * L**3 / (3 * EI), rel=0.05)
+    assert res["force"][0][0] == pytest.approx(P * L**3 / (3 * EI), rel=5e-3)
     assert abs(res["force"][0][1]) < 1e-3 * abs(res["torque"][0][1])  # force through the shear centre
-    assert res["torque"][0][1] == pytest.approx(P * arm * L / GJ, rel=0.05)  # LE up, TE down: nose up
+    assert res["torque"][0][1] == pytest.approx(P * arm * L / GJ, rel=5e-3)  # LE up, TE down: nose up
     assert res["force"][1][0] == pytest.approx(P * L**3 / (3 * EI), rel=1e-9)  # the beam itself
 
 

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from helpers import make_problem
 
-from trimopt import frames
 from trimopt.case import make_aero_model
 from trimopt.errors import ModelError
 from trimopt.flight.conditions import FlightCondition, flight_path_angle, preset
@@ -46,7 +45,14 @@ def test_pullup(flight3, cruise_condition, n, gamma):
 @pytest.mark.parametrize("phi_deg", [20.0, 45.0])
 def test_level_turn(flight6, cruise_condition, phi_deg):
     """docs/references.md level turn: n = 1/cosφ, ψ̇ = g tanφ / V, p = −ψ̇ sinθ, q = ψ̇ sinφ cosθ,
-    r = ψ̇ cosφ cosθ; all six accelerations zero to 1e-8. Newton and Ipopt agree to 1e-8."""
+    r = ψ̇ cosφ cosθ; all six accelerations zero to 1e-8. Newton and Ipopt agree to 1e-8.
+
+    The rates are written out here, not taken from trimopt.frames: the kinematics of its 3-2-1 (yaw, pitch,
+    roll) Euler angles (dcm_earth_to_body; docs/conventions.md: earth north-east-down, body z down), p = φ̇ − ψ̇ sinθ,
+    q = θ̇ cosφ + ψ̇ sinφ cosθ, r = −θ̇ sinφ + ψ̇ cosφ cosθ, with φ̇ = θ̇ = 0; a right bank (φ > 0) turns to the
+    right (ψ̇ > 0). The load factor is the exact one: the non-gravitational force over the weight (thrust
+    included: the outputs nx, ny, nz, nz positive up) resolved perpendicular to the flight path (the
+    horizontal centripetal g tanφ and the vertical g: g / cosφ), to 1e-8 (measured 2e-16 at 20°, 7e-15 at 45°)."""
     phi = math.radians(phi_deg)
     problem = make_problem(flight6, cruise_condition, "turn", phi=phi)
     r = solve_newton(problem)
@@ -54,14 +60,19 @@ def test_level_turn(flight6, cruise_condition, phi_deg):
     assert max_acc(r) < 1e-8
     V, g = cruise_condition.V, cruise_condition.g
     psidot = g * math.tan(phi) / V
-    assert r.outputs["psidot"] == pytest.approx(psidot, rel=1e-10)
-    p, q, rr = frames.turn_body_rates(psidot, phi, r.inputs["theta"])
-    assert [r.inputs["p"], r.inputs["q"], r.inputs["r"]] == pytest.approx([p, q, rr], abs=1e-10)
+    assert psidot > 0 and r.outputs["psidot"] == pytest.approx(psidot, rel=1e-10)
+    theta = r.inputs["theta"]
+    assert abs(theta) > 1e-2  # p = −ψ̇ sinθ is not zero here
+    expected = [-psidot * math.sin(theta), psidot * math.sin(phi) * math.cos(theta),
+                psidot * math.cos(phi) * math.cos(theta)]
+    assert [r.inputs["p"], r.inputs["q"], r.inputs["r"]] == pytest.approx(expected, rel=1e-10)
     assert abs(r.outputs["gamma"]) < 1e-10
-    # load factor perpendicular to the flight path: total non-gravitational force over weight
-    W = flight6.aircraft.mass.mass * g
-    Fz_w = (r.outputs["L"]) / W  # lift only; thrust component along the velocity is small
-    assert Fz_w == pytest.approx(1 / math.cos(phi), rel=2e-2)
+    # load factor perpendicular to the flight path (tests/integration/test_example_cases.py normal_load_factor)
+    alpha, beta = r.inputs["alpha"], r.inputs["beta"]
+    n_b = np.array([r.outputs["nx"], r.outputs["ny"], -r.outputs["nz"]])  # body axes, z down
+    v_b = np.array([math.cos(alpha) * math.cos(beta), math.sin(beta), math.sin(alpha) * math.cos(beta)])
+    n_perp = float(np.linalg.norm(n_b - (n_b @ v_b) * v_b))
+    assert n_perp == pytest.approx(1 / math.cos(phi), rel=1e-8)
     ri = solve_ipopt(problem)
     assert ri.success and np.allclose(ri.z / problem.input_scale, r.z / problem.input_scale, atol=1e-8)
 

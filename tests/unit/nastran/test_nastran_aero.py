@@ -1,17 +1,19 @@
 """HA144A rigid aerodynamics: the CAERO1 boxes as trimopt's vortex lattice vs the published MSC rigid
-derivatives (1 %) and vs the real AVL (optvl) on the same boxes (0.5 %); splines reproduce rigid motion."""
+derivatives (3e-4: their printed digits) and vs the real AVL (optvl) on the same boxes (1e-4); splines
+reproduce rigid motion."""
 
 
 import numpy as np
 import pytest
+from calculix_check import require_module
 from helpers import HA144A_DECK, HA144A_REFERENCE, ROOT
 
-pytest.importorskip("pyNastran")
+require_module("pyNastran")
 
-from trimopt.nastran.aero import steady_aero
-from trimopt.nastran.case import Sol144
-from trimopt.nastran.splines import spline_matrix
-from trimopt.structure.frame import rigid_body_modes
+from trimopt.nastran.aero import steady_aero  # noqa: E402
+from trimopt.nastran.case import Sol144  # noqa: E402
+from trimopt.nastran.splines import spline_matrix  # noqa: E402
+from trimopt.structure.frame import rigid_body_modes  # noqa: E402
 
 DECK, REF = HA144A_DECK, HA144A_REFERENCE
 
@@ -39,9 +41,9 @@ def test_lattice_is_nastran_box_geometry(model):
 
 @pytest.mark.parametrize("key", sorted(REF["rigid"]))
 def test_rigid_derivatives_match_msc(rigid, key):
-    """Published HA144A rigid derivatives (Table 7-1) within 1 % (issue 12: all rigid figures 1 %)."""
-    name = key.replace("CMY", "CMY")
-    assert rigid[name] == pytest.approx(REF["rigid"][key], rel=0.01)
+    """Published HA144A rigid derivatives (Table 7-1) within 3e-4, above the rounding of their 4-5 printed
+    digits (up to 2.0e-4, CZδ -0.2461); measured <= 1.6e-4 (CZδ), the rest <= 5.3e-5."""
+    assert rigid[key] == pytest.approx(REF["rigid"][key], rel=3e-4)
 
 
 def test_rigid_regression(rigid):
@@ -53,9 +55,10 @@ def test_rigid_regression(rigid):
 
 def test_same_boxes_in_avl(model):
     """The same boxes written as an AVL file (tests/data/nastran/ha144a.avl) and run by the real AVL (optvl)
-    at Mach 0.9: CL0 (W2GJ as AINC), CLα, Cmα, CLδ, Cmδ within 0.5 %. AVL's finite vortex core between
-    different surfaces (VRCOREW = 2 strip widths by default) is switched off: Nastran's lattice has none."""
-    optvl = pytest.importorskip("optvl")
+    at Mach 0.9: CL0 (W2GJ as AINC), Cm0, CLα, Cmα, CLδ, Cmδ within 1e-4 (measured <= 5.1e-5, Cmα). AVL's
+    finite vortex core between different surfaces (VRCOREW = 2 strip widths by default) is switched off:
+    Nastran's lattice has none (with it every entry is >= 2.5e-3 off: CL0 0.25 %, CLδ 6.8 %)."""
+    optvl = require_module("optvl")
     s = optvl.OVLSolver(geo_file=str(ROOT / "tests" / "data" / "nastran" / "ha144a.avl"))
     s.set_avl_fort_arr("CASE_R", "VRCOREW", 0.0)
     s.set_parameter("Mach", 0.9)
@@ -75,7 +78,7 @@ def test_same_boxes_in_avl(model):
     ours = dict(CL0=-d["CZ_0"], Cm0=d["CMY_0"], CLa=-d["CZ_ANGLEA"], Cma=d["CMY_ANGLEA"], CLd=-d["CZ_ELEV"],
                 Cmd=d["CMY_ELEV"])
     for k in avl:
-        assert ours[k] == pytest.approx(avl[k], rel=0.005), k
+        assert ours[k] == pytest.approx(avl[k], rel=1e-4), k
 
 
 def test_splines_reproduce_rigid_motion(model):

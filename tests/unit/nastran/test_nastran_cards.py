@@ -3,8 +3,9 @@ RBE2, a GRID displacement system (CD) and SPC1 — against beam formulas and rig
 
 import numpy as np
 import pytest
+from calculix_check import require_module
 
-pytest.importorskip("pyNastran")
+require_module("pyNastran")
 
 from trimopt.nastran.read import read_frame  # noqa: E402
 from trimopt.structure.frame import FrameModel  # noqa: E402

@@ -4,12 +4,13 @@ file, the card and its id; exit 2 on the command line)."""
 from pathlib import Path
 
 import pytest
+from calculix_check import require_module
 
-pytest.importorskip("pyNastran")
+require_module("pyNastran")
 
-from trimopt.errors import ModelError
-from trimopt.nastran.case import build_case
-from trimopt.nastran.read import read_bdf
+from trimopt.errors import ModelError  # noqa: E402
+from trimopt.nastran.case import build_case  # noqa: E402
+from trimopt.nastran.read import read_bdf  # noqa: E402
 
 DECK = Path(__file__).parents[3] / "models" / "nastran" / "ha144a.bdf"
 

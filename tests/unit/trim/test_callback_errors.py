@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+from calculix_check import require_module
 from helpers import MODELS, make_problem
 
 from trimopt.aero.base import AeroCallback, AeroModelBase
@@ -85,7 +86,7 @@ def test_direct_calls_still_raise_and_nothing_stays_pending(flight3):
 
 def test_nastran_coupling_loop_failure_prints_nothing(capfd, monkeypatch):
     """The SOL 144 partitioned loop's Callback (trimopt.nastran.partitioned) follows the same rule."""
-    pytest.importorskip("pyNastran")
+    require_module("pyNastran")
     from trimopt.nastran.case import build_case
     from trimopt.nastran.partitioned import CouplingLoop
     from trimopt.nastran.read import read_bdf

@@ -113,6 +113,8 @@ def test_rigid_vtk_and_csv_output(tmp_path, capsys):
     assert float(rows[("input", "alpha_deg")]["value"]) == pytest.approx(
         np.degrees(float(rows[("input", "alpha")]["value"])), rel=1e-12)
     assert rows[("output", "L")]["unit"] == "N"
+    for rate in ("p", "q", "r"):  # a rate in degrees is per second (session 14: written "deg")
+        assert (rows[("input", rate)]["unit"], rows[("input", f"{rate}_deg")]["unit"]) == ("rad/s", "deg/s")
 
 
 def test_output_suffix_is_checked_before_the_trim(tmp_path, capsys):

@@ -128,8 +128,8 @@ def result_rows(result, model=None) -> list[tuple[str, str, float, str]]:
             unit = _unit(name, model)
             rows.append((group, name, float(value), unit))
             angular = unit == "rad" or (model is not None and is_angular(name, model))
-            if angular:
-                rows.append((group, f"{name}_deg", math.degrees(float(value)), "deg"))
+            if angular:  # a rate's degrees are per second
+                rows.append((group, f"{name}_deg", math.degrees(float(value)), "deg/s" if unit == "rad/s" else "deg"))
     return rows
 
 

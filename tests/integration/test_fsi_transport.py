@@ -20,12 +20,30 @@ def comparison():
     return compare_rigid_elastic(rigid, elastic), elastic
 
 
+#: Regression values of the elastic trim (Newton, nested FSI; measured 2026-12-16): alpha, eta [deg], the
+#: starboard tip deflection of the beam [m] and CD elastic − rigid (transport_cruise.toml) in drag counts.
+#: Not reference values: they only catch a change of the trim; compared to 1e-5 relative (the FSI loop is
+#: converged to 1e-10 in the coefficients). The paper's wing has about seven counts (docs/references.md);
+#: this VLM transport has 35.7.
+REGRESSION_ELASTIC = {"alpha_deg": 0.8471602023005542, "eta_deg": 2.5070159965780077,
+                      "tip_deflection": 1.9717151412985465, "delta_CD_counts": 35.702961404448644}
+#: docs/external.md ("beam, partitioned"), at its printed precision: (value, decimals).
+DOC_ELASTIC = {"alpha_deg": (0.8472, 4), "eta_deg": (2.5070, 4), "tip_deflection": (1.972, 3)}
+
+
 def test_elastic_trim_meets_targets(comparison):
-    """CL = 0.46 to 1e-6 and Cm = 0 to 1e-8 at the aeroelastic equilibrium."""
+    """CL = 0.46 to 1e-6 and Cm = 0 to 1e-8 at the aeroelastic equilibrium; the trimmed state, tip deflection
+    and drag increment equal the regression values (REGRESSION_ELASTIC) and round to docs/external.md's."""
     summary, _ = comparison
     r = summary["results"]["elastic"]
     assert r.success, r.message
     assert r.outputs["CL"] == pytest.approx(0.46, abs=1e-6) and abs(r.outputs["Cm"]) < 1e-8
+    got = {**summary["elastic"], "delta_CD_counts": summary["delta_CD_counts"]}
+    assert got["tip_deflection"] == r.extra["coupling"]["tip_deflection"]
+    for name, value in REGRESSION_ELASTIC.items():
+        assert got[name] == pytest.approx(value, rel=1e-5), (name, got[name])
+    for name, (value, decimals) in DOC_ELASTIC.items():
+        assert abs(got[name] - value) <= 0.5 * 10.0**-decimals, (name, got[name], value)
 
 
 def test_paper_four_trends(comparison):
@@ -53,16 +71,19 @@ def test_fsi_counts_and_coupling_data(comparison):
 
 
 def test_coupling_converges_from_undeformed_and_conserves_force(comparison):
-    """At the trimmed state the loop converges from the undeformed mesh in a few iterations (≤ 15);
-    the transferred structural force equals the aerodynamic wing force (1e-10 relative); no panel of the
-    deformed lattice is inverted (normals keep their direction, areas change by < 5 %)."""
+    """At the trimmed state the loop with its own (empty) IQN-ILS memory converges from the undeformed mesh in
+    9 coupling iterations (regression value measured 2026-12-16; ≤ 10 asserted; the paper's loop: about three;
+    with the trim's secant memory 6, which depends on the solves before); the transferred structural force
+    equals the aerodynamic wing force (1e-10 relative); no panel of the deformed lattice is inverted (normals
+    keep their direction, areas change by < 5 %)."""
     summary, case = comparison
     inputs = summary["results"]["elastic"].inputs
     aero = case.model.aero
     st = np.array([inputs.get(n, 0.0) for n in STATE_NAMES])
     u = np.array([inputs[n] for n in aero.control_names])
-    res = aero.coupling.solve(st, u, inputs["V"], case.condition.mach, options=aero.options)
-    assert res.converged and res.iterations <= 15
+    loop = aero.coupling.with_loads_solver(aero.coupling.vlm)  # its own memory: the count is the cold loop's
+    res = loop.solve(st, u, inputs["V"], case.condition.mach, options=aero.options)
+    assert res.converged and res.iterations <= 10
     fa, fs = (np.array(res.force_conservation[k]) for k in ("force_sum_aero", "force_sum_struct"))
     assert np.abs(fa - fs).max() <= 1e-10 * np.abs(fa).max()
     lat = aero.coupling.vlm.lattice
@@ -80,7 +101,8 @@ def test_coupling_converges_from_undeformed_and_conserves_force(comparison):
 
 
 def test_callback_jacobian_matches_direct_fd(comparison):
-    """The Callback's Jacobian (active columns) equals a central difference of cold FSI solves (1e-4 rel)."""
+    """The Callback's Jacobian (active columns: alpha and eta) equals a central difference of cold FSI solves
+    (CL 1e-4, Cm 1e-3 relative; measured 2026-12-16: CL 5e-7 / Cm 6e-8 for alpha, 2e-7 / 7e-7 for eta)."""
     summary, case = comparison
     inputs = summary["results"]["elastic"].inputs
     aero = case.model.aero
@@ -98,6 +120,16 @@ def test_callback_jacobian_matches_direct_fd(comparison):
     assert blocks[0][0, 0] == pytest.approx(fd[0], rel=1e-4)  # dCL/dalpha
     assert blocks[0][4, 0] - case.model.aero.body_terms[2] == pytest.approx(fd[4], rel=1e-3, abs=1e-4)
     assert np.all(blocks[0][:, 1:] == 0)  # beta, p, q, r are not trim inputs: not differentiated
+    j = aero.control_names.index("eta")  # the same for the tail angle's column (no body term)
+    up, um = u.copy(), u.copy()
+    up[j] += h
+    um[j] -= h
+    cp = aero.coupling.solve(st, up, V, M, options=aero.options).coefficients
+    cm = aero.coupling.solve(st, um, V, M, options=aero.options).coefficients
+    fd = (cp - cm) / (2 * h)
+    assert blocks[1][0, j] == pytest.approx(fd[0], rel=1e-4)  # dCL/deta
+    assert blocks[1][4, j] == pytest.approx(fd[4], rel=1e-3, abs=1e-4)  # dCm/deta
+    assert np.all(np.delete(blocks[1], j, axis=1) == 0)  # elevator, aileron, rudder: not trim inputs
 
 
 @pytest.mark.slow

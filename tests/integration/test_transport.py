@@ -21,22 +21,64 @@ def cruise6():
     return load_case(CASES / "transport_cruise_6dof.toml")
 
 
+def _runs(case):
+    """``run(solver)`` of a case, each solver trimmed once for the module."""
+    cache = {}
+
+    def run(solver):
+        if solver not in cache:
+            cache[solver] = case.run(solver)
+        return cache[solver]
+    return run
+
+
+@pytest.fixture(scope="module")
+def trim2(cruise2):
+    return _runs(cruise2)
+
+
+@pytest.fixture(scope="module")
+def trim6(cruise6):
+    return _runs(cruise6)
+
+
+#: Regression values (measured 2026-12-16 with Newton; Ipopt agreed to 5e-11 deg): the trimmed state of
+#: transport_cruise.toml (alpha, eta [deg], CD) and transport_cruise_6dof.toml (+ theta [deg], thrust [N]).
+#: Not reference values: they only catch a change of the trim (deterministic, compared to 1e-6 relative).
+REGRESSION_2X2 = {"alpha": -0.32398929193177406, "eta": 2.0682795810075953, "CD": 0.027785448745935228}
+REGRESSION_6DOF = {"alpha": -0.35380416195305936, "eta": 2.196662180523477, "theta": -0.35380416195305936,
+                   "thrust": 142638.69030899566, "CD": 0.027804363779212655}
+OTHER = {"newton": "ipopt", "ipopt": "newton"}
+
+
+def assert_regression(r, expected, rel):
+    """The trimmed inputs (angles in degrees) and CD of ``r`` equal ``expected`` to ``rel`` relative."""
+    for name, value in expected.items():
+        got = r.outputs[name] if name == "CD" else r.inputs[name]
+        got = got if name in ("CD", "thrust") else np.degrees(got)
+        assert got == pytest.approx(value, rel=rel), (name, got, value)
+
+
 @pytest.mark.parametrize("solver", ["newton", "ipopt"])
-def test_transport_2x2(cruise2, solver):
-    """CL = 0.46 to 1e-6 and Cm = 0 to 1e-8 with both solvers; the solvers agree to 1e-8 rad."""
-    r = cruise2.run(solver)
+def test_transport_2x2(trim2, solver):
+    """CL = 0.46 to 1e-6 and Cm = 0 to 1e-8 with both solvers; the solvers agree to 1e-8 rad (each against the
+    other); the trimmed state equals the regression values (REGRESSION_2X2)."""
+    r = trim2(solver)
     assert r.success, r.message
     assert r.outputs["CL"] == pytest.approx(0.46, abs=1e-6)
     assert abs(r.outputs["Cm"]) < 1e-8
-    ref = cruise2.run("newton")
-    assert np.allclose(r.z, ref.z, atol=1e-8)
+    other = trim2(OTHER[solver])
+    assert other.success and np.allclose(r.z, other.z, atol=1e-8, rtol=0)
+    assert_regression(r, REGRESSION_2X2, rel=1e-6)
 
 
 @pytest.mark.parametrize("solver", ["newton", "ipopt"])
-def test_transport_6dof(cruise6, solver):
-    """6-DoF cruise: accelerations below 1e-8, gamma = 0, CL ≈ 0.46 (the mass is chosen for it)."""
-    r = cruise6.run(solver)
+def test_transport_6dof(trim6, solver):
+    """6-DoF cruise: accelerations below 1e-8, gamma = 0, CL ≈ 0.46 (the mass is chosen for it); the trimmed
+    state equals the regression values (REGRESSION_6DOF) with both solvers."""
+    r = trim6(solver)
     assert r.success, r.message
+    assert_regression(r, REGRESSION_6DOF, rel=1e-6)
     for n in ("udot", "vdot", "wdot", "pdot", "qdot", "rdot"):
         assert abs(r.outputs[n]) < 1e-8, n
     assert abs(r.outputs["gamma"]) < 1e-10
@@ -46,19 +88,19 @@ def test_transport_6dof(cruise6, solver):
     assert r.iterations <= 8 or solver == "ipopt"
 
 
-def test_transport_fd_and_ad_newton_agree(cruise2):
-    rf = cruise2.run("newton")
+def test_transport_fd_and_ad_newton_agree(cruise2, trim2):
+    rf = trim2("newton")
     from trimopt.trim.newton import NewtonOptions, solve_newton
 
     ra = solve_newton(cruise2.problem, NewtonOptions(jacobian="ad"))
     assert ra.success and np.allclose(ra.z, rf.z, atol=1e-9)
 
 
-def test_transport_derivatives_signs_and_neutral_point(cruise6):
+def test_transport_derivatives_signs_and_neutral_point(cruise6, trim6):
     """Trimmed-state derivatives from the symbolic graph: the signs a conventional transport has
     (CLα > 0, Cmα < 0, Cm_q < 0, Cm_η < 0, CYβ < 0, Clβ < 0, Cnβ > 0, Cl_p < 0, Cn_r < 0,
     Cl_aileron < 0 (starboard TE down), Cm_elevator < 0) and a neutral point aft of the CG."""
-    r = cruise6.run("newton")
+    r = trim6("newton")
     d = stability_derivatives(cruise6.model, r.inputs, cruise6.condition)
     positive = ["CL_alpha", "CL_eta", "CL_elevator", "Cn_beta"]
     negative = ["Cm_alpha", "Cm_q", "Cm_eta", "Cm_elevator", "CY_beta", "Cl_beta", "Cl_p", "Cn_r", "Cl_aileron"]

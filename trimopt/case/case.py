@@ -150,6 +150,23 @@ def external_allowed(allow_external: bool | None = None) -> bool:
     return os.environ.get(NO_EXTERNAL_ENV, "") in ("", "0")
 
 
+def _check_replaced_overrides(overrides: dict, spec, data: dict, path) -> None:
+    """A condition value set by ``overrides`` (``--set``, a sweep) that the file's own ``[trim.targets]`` replaces
+    would be dropped with a warning and the trim would look right: a :class:`ModelError` naming the key and the
+    file's target key to set instead."""
+    for key in overrides:
+        section, _, leaf = key.partition(".")
+        name = leaf[:-4] if leaf.endswith("_deg") else leaf
+        if section != "condition" or spec.target_sources.get(name) != "the file (replacing the preset's)":
+            continue
+        keys = [f"trim.targets.{k}" for k in (name, f"{name}_deg")]
+        if any(k in overrides for k in keys):
+            continue  # the user's own target
+        file_key = next((k for k in keys if k.rpartition(".")[2] in data.get("trim", {}).get("targets", {})), keys[0])
+        raise ModelError(f"{key} = {overrides[key]!r} sets the condition's target {name!r}, but the file's "
+                         f"[trim.targets] replaces it: set {file_key} instead", path, key)
+
+
 def load_case(path, solver: str | None = None, jacobian: str | None = None, overrides: dict | None = None,
               allow_external: bool | None = None) -> Case:
     """Read a case file and build its flight model and trim problem.
@@ -229,6 +246,7 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
         raise ModelError(err.detail, err.file or path, err.key) from err
 
     spec = read_trim(data, path, model, condition, kind, preset_args)
+    _check_replaced_overrides(overrides, spec, data, path)
     inputs, targets, fixed, initial, trim_tables = spec.inputs, spec.targets, spec.fixed, spec.initial, spec.tables
 
     problem = TrimProblem(

@@ -480,7 +480,10 @@ class ReducedOrderAeroelastic(AeroModelBase):
         return u.reshape(len(self.coupling.sides), self.coupling.n_points, 3)
 
     def tip_deflection_twist(self, state, controls, V, mach=0.0):
-        """Starboard tip deflection [m] and twist [rad] from the beam under the ROM's loads."""
+        """Starboard tip deflection [m] (the mean z of the tip rib's points) and streamwise tip twist [rad] (the
+        nose-up pitch of the tip rib's LE -> TE chord: the rotation about y, bending wash-out of the swept wing
+        included; not :attr:`BeamDeflection.tip_twist`, the rotation about the elastic axis: -0.053 against
+        -0.0064 rad on the transport, with the same deformation)."""
         u = self.deformation(state, controls, V, mach)
         beam = self.coupling.beam
         pts = beam.spec.points_g

@@ -54,3 +54,15 @@ def uncorrected_phase(problem, loop, linear, aero_inputs, z, u, B, fd_step, rcon
     """Stand-in for ``trimopt.trim.simultaneous._corrected``: the real loop iterated by itself from the
     predictor's point (the stacked IQN-ILS iteration without the stand-in's corrections, session 11)."""
     return simultaneous._iterate(problem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality)
+
+
+class Proxy:
+    """An object with some attributes replaced and the others those of ``inner`` (a stand-in for one part of a
+    model in tests)."""
+
+    def __init__(self, inner, **replaced):
+        self._inner = inner
+        self.__dict__.update(replaced)
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)

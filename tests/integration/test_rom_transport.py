@@ -6,7 +6,7 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
-from helpers import MODELS
+from helpers import MODELS, Proxy
 
 from trimopt.case import load_case
 from trimopt.trim.status import TrimStatus
@@ -135,17 +135,6 @@ def test_the_jacobian_surrogate_keeps_at_most_surrogate_modes_unless_n_modes_is_
     assert np.abs(jacobians[None] - full).max() > 0.0  # truncated: not the full basis
 
 
-class _Proxy:
-    """An object with some attributes replaced and the others those of ``inner``."""
-
-    def __init__(self, inner, **replaced):
-        self._inner = inner
-        self.__dict__.update(replaced)
-
-    def __getattr__(self, name):
-        return getattr(self._inner, name)
-
-
 @pytest.mark.parametrize("parity", [True, False])
 def test_rom_and_partitioned_agree_off_symmetric_flight_with_every_control(parity):
     """Reference: the partitioned loop on the same linear aerodynamics (``partitioned_linear``, full basis). At a
@@ -160,7 +149,7 @@ def test_rom_and_partitioned_agree_off_symmetric_flight_with_every_control(parit
     path = MODELS / "cases" / "transport_sideslip_elastic_rom.toml"
     rom = load_case(path, overrides=FULL).model.aero
     if not parity:
-        linear = _Proxy(rom.linear, system=_Proxy(rom.linear.system, mirror=None))
+        linear = Proxy(rom.linear, system=Proxy(rom.linear.system, mirror=None))
         rom = ReducedOrderAeroelastic(linear, rom.coupling, n_modes=None, body_terms=rom.body_terms,
                                       aircraft_mass=rom.mass_total, inertial_relief=rom.inertial_relief)
         assert rom.K_pairs.shape == (21, rom.n_modes, rom.n_modes)

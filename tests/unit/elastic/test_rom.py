@@ -7,6 +7,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+from helpers import Proxy
 
 from trimopt.case import make_aero_model
 from trimopt.elastic.rom import _pair_products, _pair_sums, flexibility_basis, strip_theory_wing
@@ -15,6 +16,15 @@ from trimopt.io.model_file import load_aircraft
 from trimopt.structure.beam import BeamModel, BeamSpec
 
 MODELS = Path(__file__).resolve().parents[3] / "models"
+
+
+def _straight_wing_with(tmp_path, old: str, new: str):
+    """The straight wing (models/straight_wing.toml) with its one line ``old`` replaced by ``new``, loaded."""
+    text = (MODELS / "straight_wing.toml").read_text()
+    assert text.count(old) == 1
+    path = tmp_path / "straight_wing_variant.toml"
+    path.write_text(text.replace(old, new))
+    return load_aircraft(path)
 
 
 def test_strip_theory_closed_form():
@@ -127,11 +137,8 @@ def test_modal_loads_of_a_one_sided_elastic_wing_equal_the_dense_product(tmp_pat
     """The same on a wing that is not mirrored (one side elastic, no symmetric / antisymmetric basis)."""
     from trimopt.elastic.rom import modal_loads
 
-    text = (MODELS / "straight_wing.toml").read_text()
-    assert text.count("mirror = true") == 1
-    one_side = tmp_path / "one_side.toml"
-    one_side.write_text(text.replace("mirror = true", "mirror = false"))
-    rom = make_aero_model(load_aircraft(one_side), mach=0.0, rho=1.225, route="rom")
+    rom = make_aero_model(_straight_wing_with(tmp_path, "mirror = true", "mirror = false"), mach=0.0, rho=1.225,
+                          route="rom")
     coupling = rom.coupling
     assert tuple(coupling.sides) == (1,) and not rom.parity
     C = coupling.beam.flexibility_matrix_points()
@@ -156,17 +163,6 @@ def test_vlm_divergence_above_strip_theory(straight_rom):
     assert ratio == pytest.approx(1.3804, abs=0.01)
 
 
-class _Proxy:
-    """An object with some attributes replaced and the others those of ``inner``."""
-
-    def __init__(self, inner, **replaced):
-        self._inner = inner
-        self.__dict__.update(replaced)
-
-    def __getattr__(self, name):
-        return getattr(self._inner, name)
-
-
 def test_production_rom_with_strip_theory_aerodynamics_gives_the_closed_forms(tmp_path):
     """The trims' model itself (``ReducedOrderAeroelastic`` over the straight wing's coupling: its force maps,
     splines, beam, flexibility modes and symmetric / antisymmetric stiffness blocks) with strip-theory
@@ -180,11 +176,8 @@ def test_production_rom_with_strip_theory_aerodynamics_gives_the_closed_forms(tm
     test_vlm_divergence_above_strip_theory.)"""
     from trimopt.elastic.rom import ReducedOrderAeroelastic
 
-    text = (MODELS / "straight_wing.toml").read_text()
-    assert text.count("n_chord = 6") == 1
-    strip_wing = tmp_path / "strip_wing.toml"
-    strip_wing.write_text(text.replace("n_chord = 6", "n_chord = 1"))
-    vlm_rom = make_aero_model(load_aircraft(strip_wing), mach=0.0, rho=1.225, route="rom")
+    vlm_rom = make_aero_model(_straight_wing_with(tmp_path, "n_chord = 6", "n_chord = 1"), mach=0.0, rho=1.225,
+                              route="rom")
     lin = vlm_rom.linear
     chord = lin.lattice.strip_chord[lin.lattice.strip_index]  # (n,): one panel a strip
 
@@ -192,7 +185,7 @@ def test_production_rom_with_strip_theory_aerodynamics_gives_the_closed_forms(tm
         rhs = np.asarray(rhs, dtype=float)
         return -math.pi * (chord if rhs.ndim == 1 else chord[:, None]) * rhs
 
-    linear = _Proxy(lin, system=_Proxy(lin.system, solve=strip_solve),
+    linear = Proxy(lin, system=Proxy(lin.system, solve=strip_solve),
                     G0=strip_solve(-np.einsum("icj,ic->ij", lin.E0, lin.n0)))
     rom = ReducedOrderAeroelastic(linear, vlm_rom.coupling, body_terms=vlm_rom.body_terms)
     assert rom.parity  # the trims' symmetric / antisymmetric path

@@ -11,7 +11,7 @@ solved once and around the state by central differences (the influence matrix is
   ``e = (CLff² + CYff²) / (π A CDff)`` and the profile drag ``CD0``;
 * stability-axis derivatives (per rad; rates ``p̂' = p_s b / 2V``, ``q̂ = q c / 2V``, ``r̂' = r_s b / 2V``
   about the stability axes; the α derivative as AVL's: at non-zero p', r' their axes turn by −dα relative
-  to the body while they are held): ``CL, CY_b, Cl', Cm, Cn', CD`` with
+  to the body while they are held): ``CL, CY_b, Cl', Cm, Cn', CD, CD_s`` with
   respect to ``alpha, beta, p', q', r'`` and each control;
 * strip loads per surface (AVL's FS): ``y, z`` of the strip's force centre, chord, width, ``cl`` and
   ``c·cl`` (force per unit span / q along the strip's own lift direction, free stream × strip span
@@ -39,7 +39,7 @@ from trimopt.avl.convert import cdcl_strip_polars
 from trimopt.errors import ModelError
 
 #: Coefficients whose derivatives are reported, and the stability-axis variables.
-DERIVATIVE_COEFFICIENTS = ("CL", "CY_b", "Cl_s", "Cm", "Cn_s", "CD")
+DERIVATIVE_COEFFICIENTS = ("CL", "CY_b", "Cl_s", "Cm", "Cn_s", "CD", "CD_s")
 STATE_VARIABLES = ("alpha", "beta", "p_hat", "q_hat", "r_hat")
 _STEP = 1e-4  # rad, and per unit nondimensional rate
 
@@ -125,7 +125,8 @@ def stability_axis_drag(loads, alpha: float) -> float:
 def _coefficients(loads, alpha: float) -> dict:
     S = loads.S_ref
     ca_, sa = math.cos(alpha), math.sin(alpha)
-    return {"CL": loads.CL, "CD": loads.CD, "CY": loads.CY, "CY_b": float(loads.force_g[1] / (loads.qbar * S)),
+    return {"CL": loads.CL, "CD": loads.CD, "CD_s": stability_axis_drag(loads, alpha), "CY": loads.CY,
+            "CY_b": float(loads.force_g[1] / (loads.qbar * S)),
             "Cl": loads.Cl, "Cm": loads.Cm, "Cn": loads.Cn,
             "Cl_s": loads.Cl * ca_ + loads.Cn * sa, "Cn_s": loads.Cn * ca_ - loads.Cl * sa}
 
@@ -185,7 +186,7 @@ def analyze_state(aircraft, V: float = 1.0, alpha: float = 0.0, beta: float = 0.
     totals.update(_trefftz(lat, system, loads, ref, V))
     totals["CD0"] = float(loads.CD0 + cd0)
     totals["CDi_nearfield"] = float(loads.CDi_nearfield)
-    totals["CD_s"] = stability_axis_drag(loads, alpha) + cd0
+    totals["CD_s"] += cd0
     p, r = stability_rates_to_body(p_hat * 2 * V / b, r_hat * 2 * V / b, alpha)
     state = {"alpha": float(alpha), "beta": float(beta), "p": float(p), "q": float(q_hat * 2 * V / c), "r": float(r),
              "p_hat": float(p_hat), "q_hat": float(q_hat), "r_hat": float(r_hat), "V": float(V), "mach": float(mach),

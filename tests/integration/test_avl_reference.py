@@ -176,7 +176,7 @@ DERIVATIVE_CASES = TOTAL_CASES
 
 def avl_control_differences(path: Path, state: dict, controls: dict, name: str, step_deg: float = 0.01) -> dict:
     """Central differences of AVL's own totals over control ``name`` (per rad of AVL's variable)."""
-    keys = {"CL": "CL", "CY_b": "CY", "Cl_s": "Cl_s", "Cm": "Cm", "Cn_s": "Cn_s"}
+    keys = {"CL": "CL", "CY_b": "CY", "Cl_s": "Cl_s", "Cm": "Cm", "Cn_s": "Cn_s", "CD_s": "CD"}
     up, down = dict(controls), dict(controls)
     up[name] = controls.get(name, 0.0) + step_deg
     down[name] = controls.get(name, 0.0) - step_deg
@@ -209,7 +209,8 @@ def test_totals_match_avl(model, state):
 @pytest.mark.parametrize("model,state", DERIVATIVE_CASES)
 def test_stability_derivatives_match_avl(model, state):
     """d(CL, CY, Cl', Cm, Cn')/d(alpha, beta, p', q', r', controls) in stability axes: 0.2 % of the
-    largest derivative of each variable."""
+    largest derivative of each variable; and AVL's CD derivatives (of its CDtot) as those of trimopt's CD_s, to
+    the same tolerance (measured: within 2.3e-7 of that scale)."""
     path, st, ctl = MODELS[model], STATES[state], CONTROLS.get(model, {})
     ref = avl_reference(path, st, ctl)
     res, t2a = trimopt_analysis(path, st, ctl)
@@ -217,15 +218,15 @@ def test_stability_derivatives_match_avl(model, state):
     coeffs = ("CL", "CY_b", "Cl_s", "Cm", "Cn_s")
     for var in ref["derivatives"]["CL"]:
         if var in ("alpha", "beta", "p_hat", "q_hat", "r_hat"):
-            ours = {c: res.derivatives[c][var] for c in coeffs}
+            ours = {c: res.derivatives[c][var] for c in (*coeffs, "CD_s")}
         else:  # an AVL control (per rad of AVL's variable)
             tname = next(t for t, (a, _) in t2a.items() if a == var)
-            ours = {c: t2a[tname][1] * res.derivatives[c][tname] for c in coeffs}
-        avl = {c: ref["derivatives"][c][var] for c in coeffs}
+            ours = {c: t2a[tname][1] * res.derivatives[c][tname] for c in (*coeffs, "CD_s")}
+        avl = {c: ref["derivatives"][c][var] for c in coeffs} | {"CD_s": ref["derivatives"]["CD"][var]}
         if model in CDCL_MODELS and var in ctl:  # AVL's own totals (see CDCL_MODELS)
             avl = avl_control_differences(path, st, ctl, var)
         scale = max(abs(avl[c]) for c in coeffs)
-        for c in coeffs:
+        for c in (*coeffs, "CD_s"):
             assert ours[c] == pytest.approx(avl[c], abs=tol * scale + 1e-9), (c, var)
 
 

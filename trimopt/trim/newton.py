@@ -10,7 +10,14 @@ make progress); if that leaves no progress the trim stops with ``BOUND_BLOCKED``
 Stopping criteria (the paper's five, :mod:`trimopt.trim.status`): (1) maximum iterations,
 (2) ``Q ≤ tol_quality`` (success), (3) ``||κ Δz̃||`` (scaled) ``≤ tol_step`` (success), (4) the
 quality rose by more than ``max_quality_increase`` (relative) even after ``max_backtracks`` step
-halvings, (5) an active bound blocks progress.
+halvings, (5) an active bound blocks progress. For an over-determined problem (m > n) criterion (3)
+also ends the trim at a least-squares stationary point: there the Gauss-Newton step ``J⁺q`` of a nonzero
+residual need not vanish (the Jacobian's FD/round-off error times ``q`` leaves a floor above ``tol_step``,
+and a large-residual compromise can repel the full Gauss-Newton step, which the halving then holds in a
+cycle), so the trim stops when, with a fresh Jacobian, Q falls by less than ``LSQ_STAGNATION`` (relative)
+in an iteration, the full step is no smaller than the previous one (it stopped converging) and the
+gradient is ~0: ``||Jᵀq|| ≤ LSQ_GRADIENT · ||J||₂ · Q`` over the inputs not held on a bound.
+:func:`finish` then reports the compromise as ``LEAST_SQUARES`` (never a success).
 
 The Jacobian is the exact AD one (``jacobian="ad"``) or finite differences (``"fd"``, forward or
 central, step ``fd_step`` in scaled input units), as the paper does.
@@ -29,6 +36,20 @@ from trimopt.trim.result import TrimIteration, TrimResult
 from trimopt.trim.simultaneous import simultaneous_start
 from trimopt.trim.status import TrimStatus
 from trimopt.trim.step import step_scale, svd_step
+
+#: Relative decrease of Q in one iteration below which Q counts as no longer decreasing (m > n).
+LSQ_STAGNATION = 1e-12
+#: Relative gradient ``||Jᵀq|| / (||J||₂ Q)`` (free inputs, fresh Jacobian) of a least-squares stationary point.
+LSQ_GRADIENT = 1e-6
+
+
+def _relative_gradient(J_s: np.ndarray, q: np.ndarray, free: np.ndarray) -> float:
+    """``||J_freeᵀ q|| / (||J_free||₂ ||q||)``: 0 where no free input can lower Q to first order."""
+    if free.size == 0:
+        return 0.0
+    J = J_s[:, free]
+    scale = float(np.linalg.norm(J, 2)) * float(np.linalg.norm(q))
+    return float(np.linalg.norm(J.T @ q)) / scale if scale > 0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -191,6 +212,8 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
     J_s = None
     fresh = True
     n_full_jacobians = 0
+    least_squares_stats: dict = {}
+    previous_step = None  # the last accepted iteration's full Newton step (scaled)
 
     phase_stats: dict = {}
 
@@ -285,13 +308,27 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                 message = (f"bound blocks progress (inputs {list(frozen_names)} held at their bounds; no step of "
                            f"the others lowers Q = {Q:.3e}): " + problem.diagnose(z, q))
                 break
+            # m > n: Q has stopped decreasing (no step lowers it, or one lowers it by round-off only) and the
+            # Newton step no longer shrinks, with a fresh Jacobian; the gradient Jᵀq says whether that is the
+            # least-squares compromise (while the step still shrinks, criterion (3) is left to end the trim)
+            newton_step = float(np.linalg.norm(step))  # criterion (3) on the full step, not on κ Δz
+            stationary = (problem.m > problem.n and fresh and Q > opts.tol_quality
+                          and (not accepted or (Q_new >= Q * (1.0 - LSQ_STAGNATION)
+                                                and previous_step is not None and newton_step >= previous_step))
+                          and (gradient := _relative_gradient(J_s, q, free)) <= LSQ_GRADIENT)
+            if not accepted and stationary:
+                status = TrimStatus.STEP_TOLERANCE  # finish() reports the compromise as LEAST_SQUARES
+                message = (f"least-squares stationary point: no step lowers Q = {Q:.3e}, "
+                           f"||Jᵀq||/(||J|| Q) = {gradient:.1e} after {k} iterations")
+                least_squares_stats = {"least_squares_gradient": gradient}
+                break
             if not accepted:
                 status = TrimStatus.QUALITY_INCREASED
                 message = (f"quality would increase from {Q:.3e} (to {Q_new:.3e} even after "
                            f"{opts.max_backtracks} halvings of the step): " + problem.diagnose(z, q))
                 break
             applied = float(np.linalg.norm(zs_new - zs))
-            newton_step = float(np.linalg.norm(step))  # criterion (3) on the full step, not on κ Δz
+            previous_step = newton_step
             if broyden:
                 ds = zs_new - zs
                 dds = float(ds @ ds)
@@ -317,6 +354,12 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                     message = (f"converged: step {newton_step:.3e} <= tol_step {opts.tol_step:.1e}, "
                                f"Q = {Q:.3e} after {k} iterations")
                 break
+            if stationary and Q > opts.tol_quality:
+                status = TrimStatus.STEP_TOLERANCE  # finish() reports the compromise as LEAST_SQUARES
+                message = (f"least-squares stationary point: Q = {Q:.3e} stopped decreasing, "
+                           f"||Jᵀq||/(||J|| Q) = {gradient:.1e} after {k} iterations")
+                least_squares_stats = {"least_squares_gradient": gradient}
+                break
     except CouplingError as err:
         status = TrimStatus.LOADS_FAILED
         message = f"loads provider failed at iteration {k}: {err}"
@@ -326,7 +369,7 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
 
     return finish(problem, z, status, message, history, "newton", t0, iterations=k, rcond=opts.rcond,
                   solver_stats={"full_jacobians": n_full_jacobians, "jacobian_update": opts.jacobian_update,
-                                **phase_stats},
+                                **phase_stats, **least_squares_stats},
                   tol_quality=opts.tol_quality)
 
 

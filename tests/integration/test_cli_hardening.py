@@ -1,6 +1,7 @@
 """Issue 13 items 7 and 8 from the command line: output paths checked before the solve and named in
 write errors, no temporaries left, plot formats, exit code 2 for sweeps whose failures are all bad input."""
 
+import csv
 import errno
 import json
 from pathlib import Path
@@ -111,3 +112,69 @@ def test_analyze_output_checked(tmp_path, capsys):
     blocker.write_text("x")
     assert main(["analyze", str(CASE), "-q", "--csv", str(blocker / "s.csv")]) == 2
     assert "is a file, not a folder" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["derivatives", "divergence"])
+def test_avl_model_to_a_case_file_command_is_refused(command, capsys):
+    """Review item 3: `trimopt derivatives|divergence MODEL.avl` reported "TOML syntax error … line 1,
+    column 9"; they say which commands take an AVL model and how to convert it."""
+    model = MODELS / "avl" / "uav.avl"
+    assert main([command, str(model), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "TOML syntax" not in err and f"`trimopt {command}` does not take AVL models" in err
+    assert f"`trimopt trim {model}`" in err and f"`trimopt analyze {model}`" in err
+    assert f"`trimopt convert {model}`" in err
+
+
+def test_condition_errors_name_the_dotted_key_from_the_command_line(capsys):
+    """Review items 1 and 2, as typed."""
+    assert main(["trim", str(CASE), "-q", "--set", "condition.type=descent", "--set", "condition.gamma_deg=3"]) == 2
+    err = capsys.readouterr().err
+    assert "key 'condition.gamma_deg'" in err and "got 3 deg" in err and "rad" not in err
+    assert main(["trim", str(CASE), "-q", "--set", "condition.altitude=30000"]) == 2
+    assert "key 'condition.altitude'" in capsys.readouterr().err
+
+
+ELASTIC = MODELS / "cases" / "transport_cruise_elastic_rom.toml"
+
+
+def test_derivatives_ratio_column_says_restrained_over_rigid(capsys):
+    """Review item 4: the column of restrained / rigid was labelled "elastic/rigid"."""
+    assert main(["derivatives", str(ELASTIC)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    header = next(line for line in lines if "unrestrained" in line)
+    assert header.split() == ["rigid", "restrained", "unrestrained", "restrained/rigid"]
+    line = next(line for line in lines if line.split()[0] == "CL_alpha")
+    row = line.split()
+    assert float(row[4]) == pytest.approx(float(row[2]) / float(row[1]), abs=1e-4)
+    assert len(header) == len(line)  # the label right-aligned over its column
+
+
+def test_divergence_quotes_no_ratio_of_a_root_outside_the_aerodynamics(capsys):
+    """Review item 5: "no divergence below q̄ = 18505 Pa … the root lies outside its aerodynamics", then
+    "q̄ / q_D = 0.0023" from that root."""
+    assert main(["divergence", str(ELASTIC), "--solver", "newton"]) == 0
+    out = capsys.readouterr().out
+    assert "no divergence below q̄ = 18505.4 Pa" in out and "outside its subsonic aerodynamics" in out
+    trimmed = next(line for line in out.splitlines() if "trimmed with newton" in line)
+    assert "q_D =" not in trimmed and "0.0023" not in trimmed
+    assert "0.7225 x the 18505.4 Pa below which it does not diverge" in trimmed
+
+
+def test_cg_sweep_comment_matches_its_drag(tmp_path):
+    """Review item 6: models/sweeps/cg_linear.toml said a forward CG gives "more lift and more induced
+    drag", but the linear model's drag falls as the CG moves forward (one polar in the total CL; the thrust
+    carries more of the weight at the higher alpha)."""
+    sweep_file = MODELS / "sweeps" / "cg_linear.toml"
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'case = "{(MODELS / "cases" / "linear_cruise.toml").as_posix()}"\n[[parameters]]\n'
+                     'name = "cg_x"\nkey = "aircraft.mass.cg[0]"\nvalues = [14.0, 16.6]\n')
+    assert main(["sweep", str(sweep), "-o", str(tmp_path / "out" / "s"), "--quiet"]) == 0
+    with open(tmp_path / "out" / "s.csv", newline="") as f:
+        rows = {float(r["cg_x"]): {k: float(r[k]) for k in ("D", "CL")} for r in csv.DictReader(f)}
+    fwd, aft = rows[14.0], rows[16.6]
+    assert fwd["D"] < aft["D"] and fwd["CL"] < aft["CL"]
+    assert round(fwd["D"]) == 38244 and round(aft["D"]) == 38273
+    comment = " ".join(line.lstrip("# ") for line in sweep_file.read_text().splitlines() if line.startswith("#"))
+    assert "more induced drag" not in comment
+    assert "the drag even falls slightly as the CG moves forward (38273 N at 16.6 m, 38244 N at 14 m)" in comment

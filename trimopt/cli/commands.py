@@ -4,8 +4,9 @@
 and a :class:`Command` as its ``func``. :data:`COMMANDS` names each implementation as
 ``"module:function"`` (:mod:`trimopt.deferred`); for ``trim``, ``derivatives`` and ``divergence`` a
 file format may implement the command itself, chosen by the suffix of CASE (:data:`FORMAT_COMMANDS`:
-AVL models, Nastran decks). So ``trimopt trim CASE.toml`` loads neither the AVL converter nor the
-Nastran reader, the study machinery or the post-processing. ``tests/test_architecture.py`` checks
+AVL models, Nastran decks); a file of a format that does not implement the command is refused
+(:func:`check_format`: ``trimopt derivatives MODEL.avl``). So ``trimopt trim CASE.toml`` loads neither
+the AVL converter nor the Nastran reader, the study machinery or the post-processing. ``tests/test_architecture.py`` checks
 the names in these tables like imports (the module exists and defines the function, in this layer
 or below, no cycles).
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from trimopt.cli.arguments import (
+    FORMAT_SUFFIXES,
     add_analyze_parser,
     add_convert_parser,
     add_plot_parser,
@@ -23,6 +25,7 @@ from trimopt.cli.arguments import (
     file_format,
 )
 from trimopt.deferred import resolve
+from trimopt.errors import ModelError
 
 #: The implementation of each command, ``args -> exit code`` (0 trimmed, 1 trim failed, 2 bad input).
 COMMANDS = {
@@ -42,10 +45,39 @@ FORMAT_COMMANDS = {
 }
 
 
+#: What else takes a file of each format (beyond its :data:`FORMAT_COMMANDS`) and how to make a case file
+#: of it, for the error of a command the format does not implement (``trimopt derivatives MODEL.avl``).
+FORMAT_HELP = {
+    "avl": ("AVL models", ("analyze",),
+            "to use it here, convert it with `trimopt convert {path}` (a trimopt model file) and name that "
+            "file as `aircraft` in a case file (TOML)"),
+}
+
+
 def implementation(command: str, path=None) -> str:
     """``"module:function"`` of ``command`` for the CASE file ``path`` (the format's own, if it has one)."""
     fmt = file_format(path) if path is not None else None
     return FORMAT_COMMANDS.get(fmt or "", {}).get(command, COMMANDS[command])
+
+
+def check_format(command: str, path=None) -> None:
+    """Refuse a CASE file of a format (:data:`FORMAT_SUFFIXES`) that does not implement ``command``, a command
+    that reads a case file (TOML) otherwise (``trimopt derivatives MODEL.avl``), before the TOML reader
+    would report a syntax error in it.
+
+    Raises
+    ------
+    ModelError
+        Naming the file, the commands that take it and how to make a case file of it (:data:`FORMAT_HELP`).
+    """
+    fmt = file_format(path) if path is not None else None
+    table = FORMAT_COMMANDS.get(fmt or "", {})
+    if fmt is None or command in table or not any(command in t for t in FORMAT_COMMANDS.values()):
+        return
+    name, others, how = FORMAT_HELP.get(fmt, (f"{fmt} files", (), ""))
+    takes = " and ".join(f"`trimopt {c} {path}`" for c in dict.fromkeys((*table, *others)))
+    raise ModelError(f"`trimopt {command}` does not take {name} ({', '.join(FORMAT_SUFFIXES[fmt])}), only case "
+                     f"files (TOML); {name} go to {takes}" + (f"; {how.format(path=path)}" if how else ""), path)
 
 
 @dataclass(frozen=True)
@@ -55,7 +87,9 @@ class Command:
     name: str
 
     def __call__(self, args) -> int:
-        return resolve(implementation(self.name, getattr(args, "case", None)))(args)
+        path = getattr(args, "case", None)
+        check_format(self.name, path)
+        return resolve(implementation(self.name, path))(args)
 
 
 def add_commands(subparsers) -> None:
@@ -67,4 +101,4 @@ def add_commands(subparsers) -> None:
         parser.set_defaults(func=Command(name))
 
 
-__all__ = ["COMMANDS", "FORMAT_COMMANDS", "Command", "add_commands", "implementation"]
+__all__ = ["COMMANDS", "FORMAT_COMMANDS", "FORMAT_HELP", "Command", "add_commands", "check_format", "implementation"]

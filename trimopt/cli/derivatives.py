@@ -76,10 +76,13 @@ def cmd_derivatives(args) -> int:
     if not args.quiet:
         print(f"case {case.name!r}: trimmed ({result.status.value}), α = {math.degrees(result.inputs['alpha']):.4f}°,"
               f" q̄ = {case.condition.qbar:.0f} Pa; derivatives per rad, rates non-dimensional")
-        print(f"{'':>12}" + "".join(f"{c:>14}" for c in cols) + ("   elastic/rigid" if len(cols) > 1 else ""))
+        # the ratio column is the second table over the first: restrained / rigid (the unrestrained
+        # derivatives, when there are any, only have their own column)
+        ratio_label = f"{cols[1]}/{cols[0]}" if len(cols) > 1 else ""
+        print(f"{'':>12}" + "".join(f"{c:>14}" for c in cols) + (f"{ratio_label:>18}" if ratio_label else ""))
         for name in rows:
             vals = [tables[c][name] for c in cols]
-            ratio = f"{vals[1] / vals[0]:14.4f}" if len(cols) > 1 and vals[0] != 0 else ""
+            ratio = f"{vals[1] / vals[0]:18.4f}" if len(cols) > 1 and vals[0] != 0 else ""
             print(f"{name:>12}" + "".join(f"{v:14.5f}" for v in vals) + ratio)
         print(f"{'x_np [m]':>12}" + "".join(f"{tables[c].neutral_point_x_g:14.4f}" for c in cols))
         print(f"{'margin [%]':>12}" + "".join(f"{100 * tables[c].static_margin:14.2f}" for c in cols))
@@ -157,8 +160,12 @@ def cmd_divergence(args) -> int:
         out["trim"] = {"success": bool(result.success), "status": result.status.value,
                        "alpha": result.inputs.get("alpha"), "qbar": c.qbar}
         if not args.quiet:
+            # q̄ / q_D only of a root inside the aerodynamics; else q̄ against the bound quoted above
+            margin = (f"q̄ / q_D = {c.qbar / q_D:.4f}" if out["in_envelope"] else
+                      f"no q_D inside the aerodynamics; q̄ = {c.qbar / out['qbar_mach_limit']:.4f} x the "
+                      f"{out['qbar_mach_limit']:.6g} Pa below which it does not diverge")
             print(f"  trimmed with {args.solver}: {result.status.value}, α = "
-                  f"{math.degrees(result.inputs['alpha']):.4f}°, q̄ / q_D = {c.qbar / q_D if q_D else math.nan:.4f}")
+                  f"{math.degrees(result.inputs['alpha']):.4f}°, {margin}")
     if args.output:
         write_json({**out, "provenance": provenance(case), "units": {"divergence_qbar": "Pa", "qbar": "Pa",
                     "V_D_true": "m/s", "V_D_equivalent": "m/s", "altitude": "m"}}, args.output)

@@ -29,6 +29,14 @@ from trimopt import atmosphere
 from trimopt.errors import ModelError
 
 
+def _isa(altitude):
+    """The ISA state at ``altitude``; an altitude outside the model's range names ``condition.altitude``."""
+    try:
+        return atmosphere.isa(altitude)
+    except ModelError as err:
+        raise ModelError(err.detail, err.file, "condition.altitude") from err
+
+
 @dataclass(frozen=True)
 class FlightCondition:
     """Atmosphere and air speed of a trim.
@@ -58,7 +66,7 @@ class FlightCondition:
         """Condition at Mach ``mach`` [-] and ISA altitude ``altitude`` [m]."""
         if not (math.isfinite(mach) and mach > 0):
             raise ModelError(f"Mach number must be positive, got {mach!r}", key="condition.mach")
-        state = atmosphere.isa(altitude)
+        state = _isa(altitude)
         return cls(altitude, mach * state.speed_of_sound, state.density, state.speed_of_sound, g)
 
     @classmethod
@@ -66,7 +74,7 @@ class FlightCondition:
         """Condition at true air speed ``V`` [m/s] and ISA altitude ``altitude`` [m]."""
         if not (math.isfinite(V) and V > 0):
             raise ModelError(f"air speed must be positive, got {V!r}", key="condition.V")
-        state = atmosphere.isa(altitude)
+        state = _isa(altitude)
         return cls(altitude, V, state.density, state.speed_of_sound, g)
 
     @property
@@ -145,6 +153,24 @@ def flight_path_angle(condition: FlightCondition, gamma=None, rate_of_climb=None
     return 0.0 if gamma is None else float(gamma)
 
 
+#: What a ``climb`` / ``descent`` needs of its flight path.
+PATH_SIGN_NEEDS = {"climb": "gamma > 0 or a positive rate of climb",
+                   "descent": "gamma < 0 or a negative rate of climb"}
+
+
+def path_sign_error(name: str, gamma=None, rate_of_climb=None) -> ModelError:
+    """The error of a ``climb`` / ``descent`` whose γ̂ has the wrong sign, naming the argument given
+    (``condition.gamma`` [rad] or ``condition.rate_of_climb`` [m/s]) or, given neither, ``condition.type``.
+    (The case-file reader quotes the value as the file writes it, degrees for ``gamma_deg``.)"""
+    need = PATH_SIGN_NEEDS[name]
+    if rate_of_climb is not None:
+        return ModelError(f"a {name} needs {need} (got {rate_of_climb!r} m/s)", key="condition.rate_of_climb")
+    if gamma is not None:
+        return ModelError(f"a {name} needs {need} (got {gamma!r} rad = {math.degrees(gamma):.6g} deg)",
+                          key="condition.gamma")
+    return ModelError(f"a {name} needs {need}; neither is given", key="condition.type")
+
+
 def pullup_pitch_rate(load_factor: float, gamma: float, V: float, g: float) -> float:
     """Pitch rate [rad/s] of a symmetric pull-up at load factor n: ``q = g (n − cos γ) / V``."""
     return g * (load_factor - math.cos(gamma)) / V
@@ -210,10 +236,8 @@ def preset(
     ac = model.aircraft
     eta = pitch_control(model.control_names)
     gam = flight_path_angle(condition, gamma, rate_of_climb)
-    if name == "climb" and gam <= 0:
-        raise ModelError(f"a climb needs gamma > 0 or a positive rate of climb (got {gam!r} rad)", key="condition")
-    if name == "descent" and gam >= 0:
-        raise ModelError(f"a descent needs gamma < 0 or a negative rate of climb (got {gam!r} rad)", key="condition")
+    if (name == "climb" and gam <= 0) or (name == "descent" and gam >= 0):
+        raise path_sign_error(name, gamma, rate_of_climb)
     g, V = condition.g, condition.V
     weight = ac.mass.mass * g
     CW = weight / (condition.qbar * ac.reference.S)

@@ -25,7 +25,7 @@ import warnings
 from dataclasses import dataclass, field
 
 from trimopt.errors import ModelError, TrimoptWarning
-from trimopt.flight.conditions import FlightCondition, preset
+from trimopt.flight.conditions import PATH_SIGN_NEEDS, FlightCondition, preset
 from trimopt.flight.eom import ANGULAR_OUTPUTS, is_angular
 from trimopt.tables import TableReader
 from trimopt.units import si_table
@@ -162,7 +162,34 @@ def read_condition(data: dict, path):
     preset_args = {k: cond_t[k] for k in PRESET_ARGUMENTS if k in cond_t}
     if kind is None and preset_args:
         raise ModelError(f"{list(preset_args)} need a condition 'type'", path, "condition.type")
+    _check_path_sign(data["condition"], cond_t, kind, path)
     return condition, kind, preset_args
+
+
+def _check_path_sign(raw: dict, cond_t: dict, kind, path) -> None:
+    """A ``climb`` needs γ̂ > 0 and a ``descent`` γ̂ < 0: checked here (as the preset does) to name the key
+    as written and quote its value as written (degrees for ``gamma_deg``)."""
+    if kind not in PATH_SIGN_NEEDS:
+        return
+    written = [k for k in ("gamma_deg", "gamma", "rate_of_climb") if k in raw]
+    if len(written) != 1:  # neither (the preset's error) or both (the preset's "either … or")
+        return
+    key = written[0]
+    value = cond_t["rate_of_climb" if key == "rate_of_climb" else "gamma"]
+    if (kind == "climb" and value > 0) or (kind == "descent" and value < 0):
+        return
+    unit = {"gamma_deg": "deg", "gamma": "rad", "rate_of_climb": "m/s"}[key]
+    raise ModelError(f"a {kind} needs {PATH_SIGN_NEEDS[kind]} (got {raw[key]!r} {unit})", path, f"condition.{key}")
+
+
+def _written_key(data: dict, key):
+    """``condition.NAME_deg`` for a preset's error about ``condition.NAME`` when the file writes the angle in
+    degrees; else ``key``."""
+    prefix, _, name = (key or "").partition(".")
+    condition = data.get("condition")
+    if prefix == "condition" and isinstance(condition, dict) and name and f"{name}_deg" in condition:
+        return f"condition.{name}_deg"
+    return key
 
 
 def read_trim(data: dict, path, model, condition, kind, preset_args) -> TrimSpecification:
@@ -176,7 +203,7 @@ def read_trim(data: dict, path, model, condition, kind, preset_args) -> TrimSpec
         try:
             spec = preset(kind, model, condition, **preset_args)
         except ModelError as err:
-            raise ModelError(err.detail, path, err.key) from err
+            raise ModelError(err.detail, path, _written_key(data, err.key)) from err
         inputs, targets, initial, fixed = list(spec.inputs), dict(spec.targets), dict(spec.initial), dict(spec.fixed)
     if "inputs" in trim_t:
         value = trim_t["inputs"]

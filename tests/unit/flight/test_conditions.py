@@ -131,3 +131,28 @@ def test_preset_rejects_arguments_it_does_not_use(flight6, cruise_condition):
     with pytest.raises(ModelError) as info:
         preset("pullup", flight6, cruise_condition, load_factor=2.0, phi=0.3)
     assert info.value.key == "condition.phi"
+
+
+@pytest.mark.parametrize("kind, args, key", [
+    ("descent", {"gamma": 0.05}, "condition.gamma"),
+    ("climb", {"gamma": -0.05}, "condition.gamma"),
+    ("climb", {"rate_of_climb": -2.0}, "condition.rate_of_climb"),
+    ("descent", {}, "condition.type"),
+])
+def test_wrong_path_sign_names_the_argument(flight3, cruise_condition, kind, args, key):
+    """A climb / descent of the wrong sign named key 'condition' (review: `--set condition.type=descent
+    --set condition.gamma_deg=3` said "key 'condition' … got 0.0524 rad")."""
+    with pytest.raises(ModelError) as info:
+        preset(kind, flight3, cruise_condition, **args)
+    assert info.value.key == key
+    if "gamma" in args:
+        assert f"{math.degrees(args['gamma']):.6g} deg" in info.value.detail
+
+
+@pytest.mark.parametrize("make", [lambda: FlightCondition.from_mach(0.6, 30000.0),
+                                  lambda: FlightCondition.from_speed(180.0, 30000.0)])
+def test_altitude_outside_the_atmosphere_names_condition_altitude(make):
+    """Review: an altitude above the ISA range named key 'altitude', not the case file's 'condition.altitude'."""
+    with pytest.raises(ModelError) as info:
+        make()
+    assert info.value.key == "condition.altitude" and "30000" in info.value.detail

@@ -161,3 +161,47 @@ def test_negative_max_step_quoted_as_written(tmp_path):
     with pytest.raises(ModelError) as info:
         load_case(case)
     assert info.value.key == "trim.max_step.alpha_deg" and "-5.0" in info.value.detail
+
+
+CRUISE = MODELS / "cases" / "linear_cruise.toml"
+
+
+@pytest.mark.parametrize("overrides, key, quoted", [
+    ({"condition.type": "descent", "condition.gamma_deg": 3}, "condition.gamma_deg", "got 3 deg"),
+    ({"condition.type": "climb", "condition.gamma_deg": -2.5}, "condition.gamma_deg", "got -2.5 deg"),
+    ({"condition.type": "climb", "condition.gamma_deg": 0}, "condition.gamma_deg", "got 0 deg"),
+])
+def test_wrong_path_sign_quotes_the_key_as_written(overrides, key, quoted):
+    """Review item 1: `--set condition.type=descent --set condition.gamma_deg=3` said "key 'condition': …
+    (got 0.05235987755982989 rad)"; the file's key and value, in degrees, are quoted."""
+    with pytest.raises(ModelError) as info:
+        load_case(CRUISE, overrides=overrides)
+    assert info.value.key == key and quoted in info.value.detail, str(info.value)
+    assert "rad" not in info.value.detail and str(CRUISE) in str(info.value)
+
+
+def test_wrong_path_sign_of_a_rate_of_climb_or_radians(tmp_path):
+    path = tmp_path / "case.toml"
+    path.write_text(f'aircraft = "{LINEAR.as_posix()}"\n[model]\ndof = 3\n[condition]\ntype = "climb"\n'
+                    'mach = 0.6\naltitude = 8000.0\nrate_of_climb = -2.0\n')
+    with pytest.raises(ModelError) as info:
+        load_case(path)
+    assert info.value.key == "condition.rate_of_climb" and "got -2.0 m/s" in info.value.detail
+    path.write_text(path.read_text().replace("rate_of_climb = -2.0", "gamma = -0.01"))
+    with pytest.raises(ModelError) as info:
+        load_case(path)
+    assert info.value.key == "condition.gamma" and "got -0.01 rad" in info.value.detail
+
+
+def test_altitude_above_the_atmosphere_names_condition_altitude():
+    """Review item 2: `--set condition.altitude=30000` named key 'altitude'."""
+    with pytest.raises(ModelError) as info:
+        load_case(CRUISE, overrides={"condition.altitude": 30000.0})
+    assert info.value.key == "condition.altitude" and str(CRUISE) in str(info.value)
+
+
+def test_preset_angle_error_names_the_deg_key():
+    """A preset's error about an angle the file writes in degrees names the `_deg` key."""
+    with pytest.raises(ModelError) as info:
+        load_case(MODELS / "cases" / "transport_turn.toml", overrides={"condition.phi_deg": 95.0})
+    assert info.value.key == "condition.phi_deg"

@@ -136,6 +136,8 @@ def format_report(rep: dict) -> str:
               f"  CD    = {fo['CD']:10.5f}     (trimopt: wind axes, CDff + CDvis)",
               f"  CLff  = {fo['CLff']:10.5f}     CDff  = {fo['CDff']:10.7f}    | Trefftz",
               f"  CYff  = {fo['CYff']:10.5f}         e = {fo['e']:10.4f}    | Plane", ""]
+    if rep["controls"]:  # AVL's sign of each control, which may be the opposite of trimopt's (the trim table's)
+        lines.append("  controls (AVL's names and signs):")
     for name, v in rep["controls"].items():
         lines.append(f"  {name:<12} = {v:10.5f} deg")
     if "derivatives" in rep:

@@ -69,7 +69,7 @@ def test_tuck_rectangular(A, expected):
 def test_elliptic_span_efficiency():
     """Reference: elliptic planform, flat, untwisted: e = CL^2/(pi A CDi) = 1 (Trefftz-plane CDi);
     tolerance 1% on 4 x 40-per-side (sections at the strip edges, straight quarter-chord line).
-    Measured e = 0.998."""
+    Measured e = 0.9966 (session 14)."""
     A, c0, n = 8.0, 1.0, 40
     b = A * np.pi / 4 * c0
     eta = spacing(n, "cosine", half=True)
@@ -122,7 +122,7 @@ def test_gothert_3d_stretched_geometry():
 def test_mesh_convergence_wing_tail():
     """Reference: docs/references.md mesh convergence — CL and Cm change < 0.5% between the default lattice
     (8 x 16 per side on wing and tail) and the 2x finer one (16 x 32), swept tapered twisted wing with
-    dihedral + tail, Cm about the wing root leading edge region. Measured 0.10% (CL), 0.32% (Cm)."""
+    dihedral + tail, Cm about the wing root leading edge region. Measured 0.03% (CL), 0.40% (Cm) (session 14)."""
     d = np.radians
 
     def conf(f):

@@ -101,7 +101,8 @@ def test_moment_reference_transfer():
 
 
 def test_six_dof_equals_three_dof_on_symmetric_states(linear_aircraft, flight3, flight6, rng):
-    """docs/references.md: 6-DoF reduces to 3-DoF exactly for β = p = r = φ = 0 (Ixy = Iyz = 0)."""
+    """docs/references.md: 6-DoF reduces to 3-DoF exactly for β = p = r = φ = 0 (Ixy = Iyz = 0): every output
+    within 1e-12 (relative and absolute)."""
     for _ in range(20):
         vals = dict(alpha=rng.uniform(-0.2, 0.3), theta=rng.uniform(-0.5, 0.5), q=rng.uniform(-0.2, 0.2),
                     V=rng.uniform(80, 250), thrust=rng.uniform(0, 2e5), eta=rng.uniform(-0.2, 0.1))

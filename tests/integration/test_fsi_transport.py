@@ -70,6 +70,25 @@ def test_fsi_counts_and_coupling_data(comparison):
     assert r.evaluations["loads"] >= c["fsi_solves"]
 
 
+def test_trim_and_fsi_iteration_counts_match_the_claims(comparison):
+    """The paper: the elastic trim reaches its targets in "just a few" iterations; docs/references.md: "the
+    later, warm-started [FSI solves take] 2-5" coupling iterations. The nested Newton trim (the fixture's,
+    no new solve) takes <= 4 iterations (measured 2026-12: 2), and every FSI solve of it after the first
+    takes 2-5 coupling iterations (measured: [7, 4, 3, 5, 3, 2, 2], 26 in all; the first, 7, starts at the
+    linear stand-in's equilibrium, not cold: the cold loop's 9 is held by
+    test_coupling_converges_from_undeformed_and_conserves_force)."""
+    summary, case = comparison
+    r = summary["results"]["elastic"]
+    assert r.success and r.iterations <= 4, r.iterations
+    c = r.extra["coupling"]
+    # the trim's solves are the callback's first ones (the fixture ran it on a fresh case; later tests may
+    # add more); their sum must be the trim's coupling count, or the slice is not the trim's
+    counts = [res.iterations for res in case.model.aero.results[:c["fsi_solves"]]]
+    assert sum(counts) == c["coupling_iterations"], (counts, c["coupling_iterations"])
+    assert len(counts) >= 2, counts  # else "every solve after the first" holds vacuously
+    assert all(2 <= n <= 5 for n in counts[1:]), counts
+
+
 def test_coupling_converges_from_undeformed_and_conserves_force(comparison):
     """At the trimmed state the loop with its own (empty) IQN-ILS memory converges from the undeformed mesh in
     9 coupling iterations (regression value measured 2026-12-16; ≤ 10 asserted; the paper's loop: about three;

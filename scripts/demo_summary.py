@@ -28,7 +28,7 @@ FILES = (
                                                   "*_lattice_deformed.vtu coloured by delta_cp"),
     ("derivatives_rom.json", "rigid / restrained / unrestrained derivatives of the elastic ROM"),
     ("elastic_routes.md", "the elastic routes (partitioned, partitioned_linear, rom) compared"),
-    ("rom_divergence.png", "elastic/rigid lift and tip twist over q̄ up to divergence (straight wing, transport)"),
+    ("rom_divergence.png", "elastic/rigid lift and tip twist over q̄: the straight wing up to divergence, the transport up to Mach 1"),
     ("ha144a_subcase1.json", "the Nastran HA144A SOL 144 deck trimmed (subcase 1)"),
     ("ha144a_derivatives.json", "HA144A rigid / restrained / unrestrained derivatives"),
     ("paraview/transport_cruise_elastic_lattice_deformed.vtu", "ParaView: the deformed transport, colour by delta_cp (docs/outputs.md)"),

@@ -63,14 +63,15 @@ def main(argv=None):
     for name in result.targets:
         ax_out.semilogy(k, [max(abs(h.y[name] - result.targets[name]), 1e-17) for h in hist], "o-",
                         label=f"|{name} − target| [{units.get(name, '-')}]")
-    ax_out.set_ylabel("deviation from prescribed value")
+    ax_out.set_ylabel("|output − target| [unit in the legend]")
     ax_out.set_title("trim outputs (floor 1e-17: exactly met)")
-    ax_out.legend(loc="lower left")
+    ax_out.legend(loc="upper right")  # the deviations fall from the upper left to the floor
     for ax in (ax_ang, ax_T, ax_out):
         ax.set_xlabel("trim iteration")
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.grid(True, which="both", alpha=0.3)
-    fig.suptitle(f"{case.name}: {result.status.value}, Q = {result.quality:.1e} after {result.iterations} iterations")
+    verdict = "trimmed" if result.success else f"NOT trimmed ({result.status.value})"
+    fig.suptitle(f"{case.name}: {verdict}, quality Q = {result.quality:.1e} after {result.iterations} iterations")
     fig.tight_layout()
     save_figure(fig, args.output)
     return 0 if result.success else 1

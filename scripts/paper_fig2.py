@@ -51,12 +51,13 @@ def main(argv=None):
     ax_3d.set_title("3-D view (equal scales)")
     ax_side = fig.add_subplot(gs[2, 1:3])
     plot_lattice_cp(ax_side, lattice, state.delta_cp, view="side", vmin=-lim, vmax=lim, linewidth=0.05)
-    ax_side.set_title("side view from starboard (tail at its trim angle η, equal scales)")
+    ax_side.set_title("side view from port, nose to the left (tail at its trim angle η, equal scales)")
     cax = fig.add_subplot(gs[2, 0])
     cax.set_visible(False)
-    fig.colorbar(coll, ax=cax, orientation="horizontal", fraction=0.5, aspect=18,
-                 label="ΔCp = Cp,lower − Cp,upper (lift per area / q̄)")
-    fig.suptitle(f"{case.name}: {result.status.value}, α = {math.degrees(result.inputs['alpha']):.3f}°, "
+    fig.colorbar(coll, ax=cax, orientation="horizontal", fraction=0.5, aspect=18, extend="both",
+                 label="ΔCp = Cp,lower − Cp,upper (lift per area / q̄)\narrows: values beyond the range shown")
+    verdict = "trimmed" if result.success else f"NOT trimmed ({result.status.value})"
+    fig.suptitle(f"{case.name}: {verdict}, α = {math.degrees(result.inputs['alpha']):.3f}°, "
                  f"η = {math.degrees(result.inputs['eta']):.3f}°, CL = {result.outputs['CL']:.6f}, "
                  f"Cm = {result.outputs['Cm']:.1e}, {result.iterations} trim iterations")
     fig.tight_layout()

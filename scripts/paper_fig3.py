@@ -1,9 +1,13 @@
 """Reproduce the paper's Figure 3: the FSI loop at the elastic trimmed state.
 
-Left: the wing in front view, to true scale (equal axes), after every coupling iteration: the
-undeformed lattice (iteration 0, grey), the quarter-chord line of every iteration coloured by its
-number, and the converged lattice. Middle: CL and Cm over the coupling iterations. Right: the
-displacement residual ``||u_structure − u_used||`` and the coefficient change per iteration (log axis).
+Top: the wing seen from behind (looking forward: starboard on the right), to true scale (equal axes), after
+every coupling iteration: the undeformed lattice (the mesh of iteration 1, grey), the quarter-chord line of
+every iteration coloured by its number, and the converged lattice. Bottom left: CL and Cm over the coupling
+iterations. Bottom right: the displacement residual ``||u_structure − u_used||`` and the coefficient change
+per iteration (log axis), with the loop's stopping tests: B the largest coefficient change, C the residual (or
+10 times it once the largest displacement has settled to ``tol_displacement``). The title gives the tip deflection and both tip
+twists: about the elastic axis (the beam's torsion) and streamwise (about y_g, which sets the local angle
+of attack; bending of the swept wing washes it out).
 As in the paper's figure, the loop of the last trim iteration is shown from the undeformed mesh (inside
 the trim it is warm-started from the previous equilibrium and needs fewer iterations).
 
@@ -77,8 +81,8 @@ def main(argv=None):
     ax_mesh.set_aspect("equal")
     ax_mesh.set_xlabel("y_g [m]")
     ax_mesh.set_ylabel("z_g [m]")
-    ax_mesh.set_title("wing in front view, true scale: grey the undeformed lattice (iteration 1's mesh), lines the "
-                      "quarter-chord line of every iteration's mesh, last the converged lattice")
+    ax_mesh.set_title("wing seen from behind, true scale: grey the undeformed lattice (iteration 1's mesh), "
+                      "lines the quarter chord of every iteration's mesh,\nlast the converged lattice")
     ax_mesh.grid(True, alpha=0.3)
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(1, n))
     fig.colorbar(sm, ax=ax_mesh, label="coupling iteration", fraction=0.03, pad=0.01)
@@ -97,22 +101,25 @@ def main(argv=None):
     ax_c.legend(handles=ax_c.lines + ax2.lines, loc="upper right")
     res = np.array([f.residual for f in frames])
     dC = np.abs(np.diff(np.array([f.coefficients for f in frames]), axis=0)).max(axis=1)
-    ax_r.semilogy(k, res, "o-", label="displacement residual ||u_s − u|| [m]")
-    ax_r.semilogy(k[1:], dC, "s-", label="max |ΔC| of (CL … Cn) [-]")
+    ax_r.semilogy(k, res, "o-", label="residual ||u_s − u|| [m]")
+    ax_r.semilogy(k[1:], dC, "s-", label="max |ΔC| (CL … Cn) [-]")
     opts = aero.options
     ax_r.axhline(opts.tol_coefficients, color="C1", linestyle=":",
-                 label=f"criterion B: tol_coefficients = {opts.tol_coefficients:g}")
-    ax_r.axhline(10 * opts.tol_displacement, color="C0", linestyle=":",
-                 label=f"criterion C: residual ≤ 10 tol_displacement = {10 * opts.tol_displacement:g} m")
+                 label=f"B: tol_coefficients {opts.tol_coefficients:g}")
+    ax_r.axhline(opts.tol_displacement, color="C0", linestyle=":",
+                 label=f"C: tol_displacement {opts.tol_displacement:g} m")  # (or 10x it with max |u| settled)
     ax_r.set_title(f"FSI convergence: {n} iterations (log axis)")
-    ax_r.legend(fontsize=8)
+    ax_r.set_ylabel("residual [m], coefficient change [-]")
+    ax_r.set_ylim(top=100 * max(res.max(), dC.max()))  # room for the legend above the curves
+    ax_r.legend(fontsize=8, loc="upper right", ncol=2)  # the curves fall from the upper left
     for ax in (ax_c, ax_r):
         ax.set_xlabel("coupling iteration")
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.grid(True, which="both", alpha=0.3)
     beam = next(b for b in state.beam if b.side == 1)
     fig.suptitle(f"{case.name}: tip deflection {beam.displacements_g[-1, 2]:.3f} m, tip twist "
-                 f"{np.degrees(beam.twist[-1]):.3f}° (α = {np.degrees(alpha):.3f}°)")
+                 f"{np.degrees(beam.twist[-1]):.3f}° about the elastic axis, {np.degrees(beam.rotations_g[-1, 1]):.2f}° "
+                 f"streamwise (α = {np.degrees(alpha):.3f}°)")
     fig.tight_layout()
     save_figure(fig, args.output)
     return 0

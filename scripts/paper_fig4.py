@@ -59,7 +59,7 @@ def main(argv=None):
     for label in ("rigid", "elastic"):
         sp = summary["spanwise"][label]
         ax.plot([100 * e for e in sp["eta"]], [f / 1e3 for f in sp["force_vertical"]], label=label, **styles[label])
-    ax.set_xlabel("span position η [% semi-span]")
+    ax.set_xlabel("span position y/s [% semi-span]")
     ax.set_ylabel("vertical force per unit span [kN/m]")
     ax.set_title("spanwise lift")
     ax.grid(True, alpha=0.3)
@@ -78,7 +78,8 @@ def main(argv=None):
     ax_t.legend(fontsize=8)
     R, E = summary["rigid"], summary["elastic"]
     fig.suptitle(f"rigid vs elastic: α {R['alpha_deg']:.3f}° → {E['alpha_deg']:.3f}°, η {R['eta_deg']:.3f}° → "
-                 f"{E['eta_deg']:.3f}°, ΔCD = {summary['delta_CD_counts']:.1f} counts, tip deflection "
+                 f"{E['eta_deg']:.3f}°, ΔCD = {summary['delta_CD_counts']:.1f} counts (the paper's RANS wing: about "
+                 f"7), tip deflection "
                  f"{E['tip_deflection']:.2f} m ({100 * summary['tip_deflection_fraction']:.1f} % semi-span)")
     fig.tight_layout()
     out = save_figure(fig, args.output)

@@ -1,9 +1,11 @@
-"""Elastic/rigid lift ratio and tip twist against dynamic pressure, up to divergence (issue 5).
+"""Elastic/rigid lift ratio and tip twist against dynamic pressure, up to divergence or Mach 1 (issue 5).
 
 Left: the straight elastic wing of ``models/straight_wing.toml`` — the reduced-order model on the VLM
 and the strip-theory closed form ``tan(λs)/(λs)``, each up to its divergence pressure.
 Right: the CRM-class transport's elastic wing (route "rom") at its cruise angle of attack: lift ratio
-and streamwise tip twist against q̄, with the cruise q̄ and the divergence q̄ marked.
+and streamwise tip twist against q̄ up to 1.5 times the q̄ of Mach 1 at 10 km (the subsonic model ends
+there; its divergence root lies far beyond, at Mach 17.8, and is named in the title, not drawn), with the
+cruise q̄ and Mach 1 marked.
 
 The curves use the ``--modes`` most flexible modes per side (40 on the straight wing, 60 on the
 transport: the lift ratio within 2e-6 and q_D within 1e-4 resp. 2e-3 of the full basis, 100x faster);
@@ -88,10 +90,10 @@ def main(argv=None):
     qD_t = make_aero_model(ac, mach=cond.mach, rho=cond.rho, route="rom").divergence_qbar()
     rom_t = make_aero_model(ac, mach=cond.mach, rho=cond.rho, route="rom", n_modes=args.modes[1] or None)
     controls = ca.DM([math.radians(2.0), 0, 0, 0])
-    q_max = min(qD_t, 20 * cond.qbar)
+    q_mach1 = 0.5 * cond.rho * cond.a**2
+    q_max = min(qD_t, 1.5 * q_mach1)  # beyond Mach 1 the subsonic aerodynamics mean nothing
     q, ratio, twist = ratio_curve(rom_t, math.radians(1.5), controls, cond.rho, q_max, n=30)
     progress(t0, f"transport: q_D = {qD_t / 1e3:.0f} kPa, lift ratio and tip twist over {len(q)} pressures done")
-    q_mach1 = 0.5 * cond.rho * cond.a**2
     ax2.plot(q / 1e3, ratio, label="elastic / rigid CL")
     ax2.axvline(cond.qbar / 1e3, color="k", linestyle=":", label=f"cruise q̄ = {cond.qbar / 1e3:.1f} kPa (Mach 0.85)")
     ax2.axvline(q_mach1 / 1e3, color="0.5", linestyle="--",
@@ -103,15 +105,17 @@ def main(argv=None):
     ax3.set_ylabel("streamwise tip twist [deg]", color="C1")
     V_D = math.sqrt(2 * qD_t / cond.rho)
     off = qD_t > q.max()
-    ax2.set_title(f"CRM-class transport wing (swept), 10 km: q_D = {qD_t / 1e3:.0f} kPa ({qD_t / cond.qbar:.0f}× "
-                  f"cruise, Mach {V_D / cond.a:.1f})" + ("\nq_D is off this axis (shown to 20× cruise): no "
-                                                        f"divergence below Mach 1 (q̄ = {q_mach1 / 1e3:.1f} kPa)"
-                                                        if off else ""), fontsize=10)
-    if off:
-        ax2.annotate(f"q_D = {qD_t / 1e3:.0f} kPa →", xy=(1.0, 0.5), xycoords="axes fraction", ha="right",
-                     va="center", fontsize=9, color="C3", xytext=(-4, 0), textcoords="offset points")
+    if off:  # the root lies outside the subsonic model: named, not drawn
+        ax2.set_title(f"CRM-class transport wing (swept), 10 km: no divergence below Mach 1\n(the subsonic "
+                      f"model's root, q̄ = {qD_t / 1e3:.0f} kPa at Mach {V_D / cond.a:.1f}, lies outside it)",
+                      fontsize=10)
+    else:
+        ax2.set_title(f"CRM-class transport wing (swept), 10 km: q_D = {qD_t / 1e3:.1f} kPa "
+                      f"({qD_t / cond.qbar:.1f}× cruise, Mach {V_D / cond.a:.2f})", fontsize=10)
+        ax2.axvline(qD_t / 1e3, color="C3", linestyle=":", label=f"q_D = {qD_t / 1e3:.1f} kPa")
     ax2.grid(True, alpha=0.3)
-    ax2.legend(handles=ax2.lines + ax3.lines, loc="lower left", fontsize=8)
+    ax2.set_xlim(0, q_max / 1e3)
+    ax2.legend(handles=ax2.lines + ax3.lines, loc="upper right", fontsize=8)  # the curves fall to the lower right
     fig.tight_layout()
     save_figure(fig, args.output)
     progress(t0, "done")

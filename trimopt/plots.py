@@ -111,7 +111,7 @@ def plot_section_loads(axes, states, surface="wing", quantities=("shear", "bendi
         for label, st in states.items():
             sec = st.section(surface, side)
             ax.plot(100 * sec.eta, scale * getattr(sec, q), label=label, **styles.get(label, {}))
-        ax.set_xlabel("span position η [% semi-span]")
+        ax.set_xlabel("span position y/s [% semi-span]")
         ax.set_ylabel(f"{title} [{unit}]")
         ax.axhline(0.0, color="k", linewidth=0.5)
         ax.grid(True, alpha=0.3)
@@ -140,7 +140,7 @@ def plot_beam_deflection(ax_w, ax_twist, states, styles=None):
                               **style)
     for ax, lab in ((ax_w, "bending deflection w [m]"), (ax_twist, "elastic twist [deg] (nose-up +)")):
         if ax is not None:
-            ax.set_xlabel("span position η [% semi-span]")
+            ax.set_xlabel("span position y/s [% semi-span]")
             ax.set_ylabel(lab)
             ax.grid(True, alpha=0.3)
 

@@ -93,7 +93,8 @@ def format_summary(summary: dict) -> str:
                      ("CD", "{:.6f}"), ("load_centroid", "{:.4f}"), ("tip_deflection", "{:.3f} m"),
                      ("tip_twist_deg", "{:.3f}"), ("iterations", "{}"), ("fsi_solves", "{}"),
                      ("coupling_iterations", "{}")):
-        lines.append(f"| {key} | {fmt.format(R[key])} | {fmt.format(E[key])} |")
+        name = "tip_twist_deg (about the elastic axis)" if key == "tip_twist_deg" else key
+        lines.append(f"| {name} | {fmt.format(R[key])} | {fmt.format(E[key])} |")
     lines.append(f"| ΔCD elastic − rigid | | {summary['delta_CD_counts']:.1f} counts |")
     lines.append(f"| tip deflection / semi-span | | {100 * summary['tip_deflection_fraction']:.2f} % |")
     lines.append("")

@@ -106,15 +106,37 @@ def plot_section_loads(axes, states, surface="wing", quantities=("shear", "bendi
         Keys of :data:`SECTION_LABELS`.
     """
     styles = styles or {}
-    for ax, q in zip(axes, quantities):
+    breaks = _planform_breaks(states, surface, side)
+    for i, (ax, q) in enumerate(zip(axes, quantities)):
         title, unit, scale = SECTION_LABELS[q]
         for label, st in states.items():
             sec = st.section(surface, side)
             ax.plot(100 * sec.eta, scale * getattr(sec, q), label=label, **styles.get(label, {}))
+        for j, eta in enumerate(breaks):  # the loads kink at a planform break (the crank): straight lines between
+            ax.axvline(100 * eta, color="0.55", linestyle=":", linewidth=1.0,  # cuts do not show where
+                       label="planform break" if i == 0 and j == 0 else None)
+            if i == 0:
+                ax.annotate(" planform break", xy=(100 * eta, 1.0), xycoords=("data", "axes fraction"), ha="left",
+                            va="top", fontsize=8, color="0.4")
         ax.set_xlabel("span position y/s [% semi-span]")
         ax.set_ylabel(f"{title} [{unit}]")
         ax.axhline(0.0, color="k", linewidth=0.5)
         ax.grid(True, alpha=0.3)
+
+
+def _planform_breaks(states, surface: str, side: int) -> list:
+    """Span positions η (0 root, 1 tip) of the interior sections of ``surface`` (its planform breaks), from
+    the lattice of the first state that has one (a :class:`~trimopt.post.state.TrimmedState`); [] otherwise."""
+    for st in states.values():
+        lattice = getattr(st, "lattice", None)  # states are duck-typed: anything with section(surface, side)
+        surf = next((sf for sf in getattr(lattice, "surfaces", ()) if sf.name == surface), None)
+        if surf is None or len(surf.sections) < 3:
+            continue
+        sec = st.section(surface, side)
+        span = sec.station[-1] - sec.station[0]
+        return [float((abs(np.asarray(s.le, float) @ sec.e_s) - sec.station[0]) / span)
+                for s in surf.sections[1:-1]] if span > 0 else []
+    return []
 
 
 def plot_beam_deflection(ax_w, ax_twist, states, styles=None):

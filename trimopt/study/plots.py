@@ -207,7 +207,8 @@ def plot_results(records, x: str | None = None, y=None, by: str | None = None, o
             ax.legend(fontsize="small")
     for k in range(n, nrows * ncols):
         axes[k // ncols][k % ncols].set_visible(False)
-    fig.suptitle(title or (meta.get("name", "sweep") + (f" ({n_failed} failed points)" if n_failed else "")))
+    described = meta.get("name", "sweep") + (f": {meta['description']}" if meta.get("description") else "")
+    fig.suptitle(title or (described + (f" ({n_failed} failed points)" if n_failed else "")))
     fig.tight_layout()
     if output is not None:
         Path(output).parent.mkdir(parents=True, exist_ok=True)

@@ -230,7 +230,8 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         checked = _checked(pool, spec, points, reuse)
         columns, angular = checked.columns, checked.angular
         meta = {
-            "sweep": str(spec.path), "case": str(spec.case), "name": spec.name, "mode": spec.mode,
+            "sweep": str(spec.path), "case": str(spec.case), "name": spec.name, "description": spec.description,
+            "mode": spec.mode,
             "solver": spec.solver or checked.solver, "trim_inputs": list(checked.trim_inputs),
             "parameters": [{"name": p.name, "key": p.key, "values": list(p.values)} for p in spec.parameters],
             "overrides": dict(spec.overrides),

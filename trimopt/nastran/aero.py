@@ -6,7 +6,21 @@ the box quarter-chord line, the normalwash collocated at the three-quarter chord
 Prandtl–Glauert compressibility at the TRIM Mach number. The lattice is trimopt's
 :class:`~trimopt.aero.lattice.Lattice` built with Nastran's box corners (no re-meshing), and the
 influence matrix is trimopt's kernel (:func:`trimopt.aero.vlm.influence_matrix`). A half model
-(AEROS SYMXZ = 1) gets the mirror image boxes and the symmetric influence ``A[j, j] + A[j, image(j)]``.
+(AEROS SYMXZ = 1, or the subcase's AESYMXZ = SYMMETRIC) gets the mirror image boxes and the symmetric
+influence ``A[j, j] + A[j, image(j)]``. On such a half model
+
+* boxes lying in the plane of symmetry (every corner at ``|y| <= 1e-6`` × the model size, e.g. a fin on
+  the centre line) take no part in the symmetric solution: a box and its image coincide with opposite
+  normals, their symmetric loads cancel (their influence block vanishes, the matrix would be singular);
+  they carry zero load, as Nastran's (HA144A-like aerobeam deck: the fin's RUDDER has zero derivatives
+  and hinge moment in the symmetric subcase);
+* the antisymmetric motions SIDES, ROLL and YAW have no symmetric incidence (Nastran prints zero
+  derivatives for them); the derivative table is the whole aircraft's (half model + image, per the half
+  reference area REFS: CY, CMX, CMZ vanish, as Nastran's table), the trim's coefficients the half
+  model's (as Nastran's aerodynamic monitor point: its rolling moment is the root's).
+
+The influence matrix is inverted only when its 1-norm condition number is at most ``MAX_CONDITION``
+(1e12); else a ModelError names the boxes and CAERO1 panels of its near null vector.
 
 Conventions (per box ``j`` of the j-set, Nastran's box order)
 ------------------------------------------------------------
@@ -38,6 +52,63 @@ _R = np.array([1.0, -1.0, 1.0])
 #: AESTAT labels that are rigid-body motions (the others: accelerations URDD1..6).
 MOTION_LABELS = ("ANGLEA", "SIDES", "ROLL", "PITCH", "YAW")
 ACCEL_LABELS = tuple(f"URDD{i}" for i in range(1, 7))
+#: Antisymmetric rigid-body motions and accelerations (no symmetric load on a symmetric half model).
+ANTISYMMETRIC_LABELS = ("SIDES", "ROLL", "YAW", "URDD2", "URDD4", "URDD6")
+#: Largest 1-norm condition number of the (symmetric) influence matrix that is inverted.
+MAX_CONDITION = 1e12
+
+
+def symmetry_plane_boxes(model: NastranModel) -> np.ndarray:
+    """Boxes lying in the plane of symmetry y = 0.
+
+    Parameters
+    ----------
+    model : NastranModel
+
+    Returns
+    -------
+    (n_j,) bool
+        True for a box (j-set order) whose four corners all have ``|y| <= 1e-6 * max(1, max |x|)``.
+    """
+    c = np.concatenate([p.corners.reshape(-1, 4, 3) for p in model.panels])
+    tol = 1e-6 * max(1.0, float(np.abs(c).max()))
+    return np.all(np.abs(c[:, :, 1]) <= tol, axis=1)
+
+
+def _panel_of(model: NastranModel) -> np.ndarray:
+    """CAERO1 id of every box (j-set order)."""
+    return np.concatenate([np.full(p.box_ids.size, p.eid) for p in model.panels])
+
+
+def _checked_inverse(A: np.ndarray, model: NastranModel, boxes: np.ndarray) -> np.ndarray:
+    """``A⁻¹`` of the influence matrix of the j-set ``boxes``, refused when (near) singular.
+
+    Raises
+    ------
+    ModelError
+        The 1-norm condition number exceeds :data:`MAX_CONDITION` (or A is singular / not finite): names
+        the boxes with the largest entries of the near null vector and their CAERO1 panels.
+    """
+    cond = np.inf
+    Ainv = None
+    if np.all(np.isfinite(A)):
+        try:
+            Ainv = np.linalg.inv(A)
+            cond = float(np.linalg.norm(A, 1) * np.linalg.norm(Ainv, 1))
+        except np.linalg.LinAlgError:
+            cond = np.inf
+    if Ainv is not None and np.isfinite(cond) and cond <= MAX_CONDITION:
+        return Ainv
+    hit = np.arange(len(boxes))
+    if np.all(np.isfinite(A)):
+        v = np.abs(np.linalg.svd(A)[2][-1])
+        hit = np.nonzero(v >= 0.1 * v.max())[0]
+    ids = [int(b) for b in model.box_ids[boxes[hit]]]
+    panels = sorted({int(e) for e in _panel_of(model)[boxes[hit]]})
+    more = f" (+{len(ids) - 8} more)" if len(ids) > 8 else ""
+    raise ModelError(f"the aerodynamic influence matrix is singular (1-norm condition number {cond:.3g} > "
+                     f"{MAX_CONDITION:g}): its near null vector is on boxes {ids[:8]}{more} of CAERO1 "
+                     f"{panels} (coincident or overlapping boxes?)", model.source, f"CAERO1 {panels[0]}")
 
 
 def build_lattice(model: NastranModel) -> tuple[Lattice, np.ndarray, np.ndarray | None]:
@@ -141,6 +212,9 @@ class SteadyAero:
         Lattice panel of each box.
     image_index : (n_j,) int or None
         Lattice panel of each box's mirror image (SYMXZ = 1).
+    in_symmetry_plane : (n_j,) bool or None
+        Boxes of a symmetric half model lying in the plane of symmetry: no load (their rows and columns of
+        ``Q`` are zero).
     """
 
     lattice: Lattice
@@ -159,17 +233,32 @@ class SteadyAero:
     rcs_axes: np.ndarray
     j_index: np.ndarray
     image_index: np.ndarray | None = None
+    in_symmetry_plane: np.ndarray | None = None
 
     def box_forces(self, theta) -> np.ndarray:
         """Box normal forces per unit q (n_j,) for incidences (n_j,) (W2GJ not added)."""
         return self.Q @ np.asarray(theta, float)
 
-    def resultant_matrix(self) -> np.ndarray:
-        """(6, n_j): force (3) and moment about the RCSID origin (3), in RCSID axes, per unit box force."""
+    def resultant_matrix(self, whole_aircraft: bool = False) -> np.ndarray:
+        """(6, n_j): force (3) and moment about the RCSID origin (3), in RCSID axes, per unit box force.
+
+        Parameters
+        ----------
+        whole_aircraft : bool
+            On a symmetric half model, the whole aircraft's resultant: the mean of each box and its mirror
+            image (per the half reference area, as Nastran's derivative table), whose side force, rolling
+            and yawing moments vanish. Default: the boxes of the model (the half model's, as Nastran's
+            aerodynamic monitor point).
+        """
         n = self.normal
         r = self.force_point - self.ref_point
         F = n.T
         M = np.cross(r, n).T
+        if whole_aircraft and self.image_index is not None:
+            n_i = n * _R
+            r_i = self.force_point * _R - self.ref_point
+            F = 0.5 * (F + n_i.T)
+            M = 0.5 * (M + np.cross(r_i, n_i).T)
         return np.vstack([self.rcs_axes.T @ F, self.rcs_axes.T @ M])
 
 
@@ -184,13 +273,17 @@ def steady_aero(model: NastranModel, mach: float, rate_point: str = "collocation
     lat: Any = built  # Lattice's derived fields are set in __post_init__ (not declared)
     A = influence_matrix(built, mach)
     Ah = A[np.ix_(jl, jl)]
+    nj = len(jl)
+    in_plane = np.zeros(nj, dtype=bool)
     if il is not None:
         Ah = Ah + A[np.ix_(jl, il)]
-    try:
-        Ainv = np.linalg.inv(Ah)
-    except np.linalg.LinAlgError as err:
-        raise ModelError("singular aerodynamic influence matrix (overlapping boxes?)", model.source,
-                         "CAERO1") from err
+        in_plane = symmetry_plane_boxes(model)  # no symmetric load: left out of the symmetric system
+    keep = np.nonzero(~in_plane)[0]
+    if keep.size == 0:
+        raise ModelError("every box lies in the plane of symmetry of the half model: no symmetric load",
+                         model.source, f"CAERO1 {model.panels[0].eid}")
+    Ainv = np.zeros((nj, nj))
+    Ainv[np.ix_(keep, keep)] = _checked_inverse(Ah[np.ix_(keep, keep)], model, keep)
     normal = lat.normal_g[jl]
     xh = np.array([1.0, 0.0, 0.0])
     p = np.cross(normal, xh)
@@ -204,7 +297,6 @@ def steady_aero(model: NastranModel, mach: float, rate_point: str = "collocation
     center = lat.corners_g[jl].mean(axis=1)
     fpt = lat.mid_g[jl]
     arm = np.einsum("ij,ij->i", np.cross(fpt - center, normal), p)
-    nj = len(jl)
     S_k = np.zeros((2 * nj, nj))
     S_k[0::2, :] = np.eye(nj)
     S_k[1::2, :] = np.diag(arm)
@@ -221,9 +313,13 @@ def steady_aero(model: NastranModel, mach: float, rate_point: str = "collocation
     for label, w in (("ROLL", np.array([-2.0 / ref.bref, 0.0, 0.0])), ("PITCH", np.array([0.0, 2.0 / ref.cref, 0.0])),
                      ("YAW", np.array([0.0, 0.0, -2.0 / ref.bref]))):
         theta[label] = -np.einsum("ij,ij->i", np.cross(w[None, :], pts - r0), normal)
+    if il is not None:  # symmetric half model: the antisymmetric motions have no symmetric incidence
+        for label in ANTISYMMETRIC_LABELS:
+            if label in theta:
+                theta[label] = np.zeros(nj)
     for k, ctl in enumerate(model.controls):
         theta[ctl.label] = np.einsum("ij,ij->i", lat.input_axis_g[k][jl], p)
     theta0 = np.zeros(nj) if model.w2gj is None else model.w2gj.copy()
     f0 = np.zeros(nj) if model.fa2j is None else model.fa2j.copy()
     return SteadyAero(lat, float(mach), normal, p, center, fpt, lat.area[jl], Q, S_k, theta, theta0, f0,
-                      r0, ref.rcsid.axes, jl, il)
+                      r0, ref.rcsid.axes, jl, il, in_plane if il is not None else None)

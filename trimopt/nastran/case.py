@@ -27,6 +27,7 @@ the aerodynamic coefficients ``CX CY CZ CMX CMY CMZ`` in RCSID axes about its or
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, replace
 from types import SimpleNamespace
 from typing import TYPE_CHECKING
@@ -38,9 +39,10 @@ import scipy.linalg as sla
 from trimopt.aero.base import AeroModelBase
 from trimopt.errors import ModelError
 from trimopt.flight.conditions import FlightCondition
-from trimopt.nastran.aero import ACCEL_LABELS, MOTION_LABELS, steady_aero
+from trimopt.nastran.aero import ACCEL_LABELS, ANTISYMMETRIC_LABELS, MOTION_LABELS, steady_aero
 from trimopt.nastran.model import NastranModel
 from trimopt.nastran.partitioned import PartitionedOptions, partitioned_function
+from trimopt.nastran.read import trim_problem
 from trimopt.nastran.splines import spline_matrix
 from trimopt.structure.frame import FrameModel
 from trimopt.trim.problem import TrimProblem
@@ -107,7 +109,10 @@ class Sol144:
         self.g_scale = np.array([model.aunits] * 3 + [1.0] * 3)  # URDD = a * AUNITS (translations)
         R6 = aero.resultant_matrix()
         S, b, c = ref.sref, ref.bref, ref.cref
-        self.C_box = np.diag([1 / S, 1 / S, 1 / S, 1 / (S * b), 1 / (S * c), 1 / (S * b)]) @ R6
+        scale = np.diag([1 / S, 1 / S, 1 / S, 1 / (S * b), 1 / (S * c), 1 / (S * b)])
+        self.C_box = scale @ R6  # the model's boxes (a half model's: as Nastran's aerodynamic monitor point)
+        # the derivative table's: the whole aircraft (on a symmetric half model CY, CMX, CMZ vanish, as Nastran's)
+        self.C_table = scale @ aero.resultant_matrix(whole_aircraft=True)
         self.l, self.r = fem.l, fem.r
         self.j_index, self.image_index = aero.j_index, aero.image_index
         c = aero.lattice.corners_g[aero.j_index]
@@ -176,6 +181,8 @@ class Sol144:
         to the mean axes of the elastic aircraft, ``ANGLEA_m = ANGLEA + θ_y`` and ``SIDES_m = SIDES − θ_z``
         with the mean-axis rotation ``θ = M_r⁻¹ Dᵀ M u`` (RCSID axes) of the deformation ``u`` measured
         from the SUPORT point; the trim itself (and ``mean_axis=False``) uses the SUPORT-point attitude.
+        On a symmetric half model the coefficients are the whole aircraft's (CY, CMX, CMZ zero, as Nastran's
+        table; the trim outputs keep the half model's, as its monitor point).
         """
         A, B, b0 = self.system(q, variant)
         nl, nx = len(self.l), len(self.labels)
@@ -189,7 +196,7 @@ class Sol144:
                 f = self.aero.Q @ (th + self.aero.theta0) + self.aero.f0
             else:
                 f = self.aero.Q @ (th + self.Theta[:, i - 1])
-            Cs.append(self.C_box @ f)
+            Cs.append(self.C_table @ f)
             u_a = np.zeros(self.fem.n_a)
             u_a[self.l] = z[:nl]
             rots.append(self.accel_map @ np.linalg.solve(self.M_r, self.D.T @ (M @ u_a)))
@@ -345,14 +352,65 @@ def condition_for(trim, aunits: float) -> FlightCondition:
     return FlightCondition(altitude=0.0, V=1.0, rho=2.0 * trim.q, a=a, g=g)
 
 
-def build_case(model: NastranModel, subcase: int, *, rigid: bool = False, variant: str | None = None,
-               route: str = "rom", partitioned_options: PartitionedOptions | None = None,
-               solver: str = "newton") -> Sol144Case:
-    """Set up ``subcase`` of ``model`` as a :class:`Sol144Case` (TrimProblem with Nastran's labels).
+#: Case-control AESYMXZ values and the AEROS SYMXZ they stand for (ANTISYMMETRIC: -1, refused).
+_AESYMXZ = {"SYMMETRIC": 1, "ASYMMETRIC": 0, "ANTISYMMETRIC": -1}
 
-    ``rigid`` (or TRIM AEQR = 0) trims the rigid aircraft; else ``variant`` (default ``unrestrained``,
-    SOL 144 with SUPORT) or ``restrained``. ``route``: ``rom`` (one CasADi graph, exact AD) or
-    ``partitioned`` (the stick FE and the lattice in a coupling loop behind a callback node).
+
+def _symxz(model: NastranModel, subcase: int) -> int:
+    """The XZ symmetry of ``subcase``: its case-control AESYMXZ if given (it overrides AEROS SYMXZ, as in
+    Nastran), else AEROS SYMXZ; 1 (symmetric half model) or 0 (none). Checks AESYMXY / SYMXY too."""
+    src, sc, ref = model.source, model.subcases[subcase], model.aero
+    key = f"SUBCASE {subcase} AESYMXY"
+    if sc.aesymxy is not None:
+        if sc.aesymxy not in _AESYMXZ:
+            raise ModelError(f"AESYMXY = {sc.aesymxy}: expected SYMMETRIC, ASYMMETRIC or ANTISYMMETRIC", src, key)
+        if sc.aesymxy != "ASYMMETRIC":
+            raise ModelError(f"AESYMXY = {sc.aesymxy} (ground effect / XY symmetry) is not supported: only "
+                             "ASYMMETRIC", src, key)
+    elif ref.symxy != 0:
+        raise ModelError(f"SYMXY = {ref.symxy} (ground effect / XY symmetry) is not supported", src, "AEROS SYMXY")
+    key = f"SUBCASE {subcase} AESYMXZ"
+    if sc.aesymxz is not None:
+        if sc.aesymxz not in _AESYMXZ:
+            raise ModelError(f"AESYMXZ = {sc.aesymxz}: expected SYMMETRIC, ASYMMETRIC or ANTISYMMETRIC", src, key)
+        if sc.aesymxz == "ANTISYMMETRIC":
+            raise ModelError("AESYMXZ = ANTISYMMETRIC is not supported: trimopt trims symmetric half models "
+                             "(SYMMETRIC) and whole aircraft (ASYMMETRIC) only", src, key)
+        sym = _AESYMXZ[sc.aesymxz]
+        if sym != ref.symxz:
+            warnings.warn(f"{src}: subcase {subcase}: AESYMXZ = {sc.aesymxz} overrides AEROS SYMXZ = {ref.symxz} "
+                          "(the case control wins, as in Nastran)", stacklevel=3)
+        return sym
+    if ref.symxz not in (0, 1):
+        raise ModelError(f"SYMXZ = {ref.symxz}: only symmetric (1) and no symmetry (0) are supported", src,
+                         "AEROS SYMXZ")
+    return ref.symxz
+
+
+def subcase_model(model: NastranModel, subcase: int) -> tuple[NastranModel, TrimCard]:
+    """The model as ``subcase`` analyses it, and its TRIM card, both checked.
+
+    Only this subcase's TRIM is checked (labels, AEQR, Mach: :func:`~trimopt.nastran.read.trim_problem`),
+    and its aerodynamic symmetry resolved: case-control AESYMXZ / AESYMXY (global or in the subcase)
+    override AEROS SYMXZ / SYMXY, as in Nastran; SYMMETRIC is a half model with mirror images (AEROS
+    SYMXZ = 1), ASYMMETRIC none, ANTISYMMETRIC is refused.
+
+    Parameters
+    ----------
+    model : NastranModel
+    subcase : int
+
+    Returns
+    -------
+    model : NastranModel
+        ``model`` with ``aero.symxz`` / ``aero.symxy`` those of the subcase.
+    trim : TrimCard
+
+    Raises
+    ------
+    ModelError
+        A missing subcase or TRIM, an invalid TRIM, an unsupported symmetry (naming the key), a half model
+        with a panel at y < 0.
     """
     src = model.source
     if subcase not in model.subcases:
@@ -364,16 +422,64 @@ def build_case(model: NastranModel, subcase: int, *, rigid: bool = False, varian
     if tid not in model.trims:
         raise ModelError(f"TRIM {tid} selected by subcase {subcase} is not in the bulk data", src, f"TRIM {tid}")
     trim = model.trims[tid]
+    problem = trim_problem(trim, model.aestat, model.control_labels)
+    if problem:
+        raise ModelError(problem, src, f"TRIM {tid}")
+    sym = _symxz(model, subcase)
+    if sym == 1:
+        for pan in model.panels:
+            c = pan.corners
+            if np.any(c[..., 1] < -1e-9 * max(1.0, float(np.abs(c).max()))):
+                raise ModelError(f"a symmetric half model (subcase {subcase}) needs every panel at y >= 0", src,
+                                 f"CAERO1 {pan.eid}")
+    if (sym, 0) != (model.aero.symxz, model.aero.symxy):
+        model = replace(model, aero=replace(model.aero, symxz=sym, symxy=0))
+    return model, trim
+
+
+def build_case(model: NastranModel, subcase: int, *, rigid: bool = False, variant: str | None = None,
+               route: str = "rom", partitioned_options: PartitionedOptions | None = None,
+               solver: str = "newton") -> Sol144Case:
+    """Set up ``subcase`` of ``model`` as a :class:`Sol144Case` (TrimProblem with Nastran's labels).
+
+    ``rigid`` (or TRIM AEQR = 0) trims the rigid aircraft; else ``variant`` (default ``unrestrained``,
+    SOL 144 with SUPORT) or ``restrained``. ``route``: ``rom`` (one CasADi graph, exact AD) or
+    ``partitioned`` (the stick FE and the lattice in a coupling loop behind a callback node). The subcase's
+    TRIM and symmetry are checked and applied by :func:`subcase_model`.
+
+    A prescribed acceleration that no SUPORT dof carries is accepted when it is zero (Nastran's too: it is
+    no equation of the trim) and refused otherwise. On a symmetric half model the antisymmetric variables
+    (SIDES, ROLL, YAW) have no effect: they must be fixed at zero by the TRIM.
+    """
+    model, trim = subcase_model(model, subcase)
+    src, tid = model.source, trim.tid
     if rigid or trim.aeqr == 0.0:
         variant = "rigid"
     variant = variant or "unrestrained"
     sol = Sol144(model, trim.mach)
-    given_acc = {lab: v for lab, v in trim.fixed.items() if lab in ACCEL_LABELS}
-    for lab in given_acc:
+    given_acc = {}
+    for lab, v in trim.fixed.items():
+        if lab not in ACCEL_LABELS:
+            continue
         if lab not in sol.accel_labels:
             raise ModelError(f"{lab} is prescribed but has no AESTAT", src, f"TRIM {tid}")
         if not sol.observable[ACCEL_LABELS.index(lab)]:
-            raise ModelError(f"{lab} is prescribed but no SUPORT dof carries it", src, f"TRIM {tid}")
+            if v != 0.0:
+                raise ModelError(f"{lab} = {v:g} is prescribed but no SUPORT dof carries it (only a zero value of "
+                                 "an unsupported acceleration is accepted)", src, f"TRIM {tid}")
+            continue  # zero and not a SUPORT dof: no trim equation (as in Nastran)
+        given_acc[lab] = v
+    if model.aero.symxz == 1:
+        for lab in sol.labels:
+            if lab not in ANTISYMMETRIC_LABELS:
+                continue
+            where = "AESYMXZ = SYMMETRIC" if model.subcases[subcase].aesymxz else "AEROS SYMXZ = 1"
+            if lab not in trim.fixed:
+                raise ModelError(f"{lab} is antisymmetric and has no effect on a symmetric half model ({where}): "
+                                 f"fix it at 0 in the TRIM", src, f"TRIM {tid}")
+            if trim.fixed[lab] != 0.0:
+                raise ModelError(f"{lab} = {trim.fixed[lab]:g}: an antisymmetric motion cannot be trimmed on a "
+                                 f"symmetric half model ({where}); only 0 is accepted", src, f"TRIM {tid}")
     free = [lab for lab in sol.labels if lab not in trim.fixed]
     if len(free) > len(given_acc):
         raise ModelError(f"TRIM {tid} leaves {len(free)} variables free ({free}) for {len(given_acc)} prescribed "

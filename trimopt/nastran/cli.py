@@ -18,7 +18,7 @@ import numpy as np
 from trimopt.cli.arguments import FORMAT_SUFFIXES, file_format
 from trimopt.cli.common import check_format_outputs, check_writable, write_text_atomic
 from trimopt.errors import ModelError
-from trimopt.nastran.case import COEFFICIENTS, Sol144, build_case
+from trimopt.nastran.case import COEFFICIENTS, Sol144, build_case, subcase_model
 from trimopt.nastran.read import read_bdf
 
 NASTRAN_SUFFIXES = FORMAT_SUFFIXES["nastran"]
@@ -143,10 +143,12 @@ def trim(args) -> int:
 
 
 def derivative_tables(model, sub) -> tuple:
-    """``({"rigid": {...}, "restrained": {...}, "unrestrained": {...}}, sol, trim)``; keys ``Cz_ANGLEA``, ``Cm_0`` …"""
-    if sub not in model.subcases or model.subcases[sub].trim not in model.trims:
-        raise ModelError(f"subcase {sub} has no TRIM", model.source, f"SUBCASE {sub}")
-    trim = model.trims[model.subcases[sub].trim]
+    """``({"rigid": {...}, "restrained": {...}, "unrestrained": {...}}, sol, trim)``; keys ``Cz_ANGLEA``, ``Cm_0`` …
+
+    The subcase's TRIM and aerodynamic symmetry (AESYMXZ over AEROS SYMXZ) as the trim's
+    (:func:`~trimopt.nastran.case.subcase_model`).
+    """
+    model, trim = subcase_model(model, sub)
     sol = Sol144(model, trim.mach)
     names = dict(zip(COEFFICIENTS, ("Cx", "Cy", "Cz", "Cmx", "Cm", "Cmz")))
     out = {}
@@ -178,9 +180,7 @@ def derivatives(args) -> int:
 def divergence(args) -> int:
     """Divergence dynamic pressure of the restrained aircraft at the subcase's Mach number."""
     model, sub = _load(args)
-    if sub not in model.subcases or model.subcases[sub].trim not in model.trims:
-        raise ModelError(f"subcase {sub} has no TRIM", model.source, f"SUBCASE {sub}")
-    trim = model.trims[model.subcases[sub].trim]
+    model, trim = subcase_model(model, sub)
     qd = Sol144(model, trim.mach).divergence_q()
     if not getattr(args, "quiet", False):
         print(f"{model.source}: Mach {trim.mach:g}: divergence dynamic pressure of the restrained aircraft "

@@ -79,14 +79,34 @@ class TrimCard:
 
 @dataclass(frozen=True, eq=False)
 class Subcase:
+    """A case-control SUBCASE: its TRIM id, LABEL and the aerodynamic symmetry keys it selects.
+
+    Attributes
+    ----------
+    sid : int
+    trim : int or None
+        The TRIM it selects (None: none).
+    label : str
+    aesymxz, aesymxy : str or None
+        Case-control ``AESYMXZ`` / ``AESYMXY`` (``SYMMETRIC``, ``ASYMMETRIC``, ``ANTISYMMETRIC``; global or
+        in the subcase), None if absent (then AEROS SYMXZ / SYMXY apply). When present they override AEROS,
+        as in Nastran; :func:`trimopt.nastran.case.subcase_model` resolves and checks them.
+    """
+
     sid: int
     trim: int | None
     label: str = ""
+    aesymxz: str | None = None
+    aesymxy: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
 class AeroReference:
-    """AEROS: reference chord, span, area, the RCSID frame (derivative axes) and symmetry flags."""
+    """AEROS: reference chord, span, area, the RCSID frame (derivative axes) and symmetry flags.
+
+    ``symxz`` / ``symxy`` are the AEROS fields as read (SYMXZ = 1 symmetric half model, 0 none); a
+    subcase's case-control AESYMXZ / AESYMXY replaces them (:func:`trimopt.nastran.case.subcase_model`).
+    """
 
     acsid: Frame
     rcsid: Frame

@@ -9,7 +9,14 @@ ignoring it leaves the trim unchanged, and an error where it would change the an
 Cards (fields as the MSC Nastran Quick Reference Guide defines them): GRID (CP, CD, PS), CORD2R,
 CORD1R, CBAR/PBAR, CBEAM/PBEAM, CROD/PROD, MAT1, CONM2, RBAR, RBE2, SPC, SPC1, SPCADD, SUPORT,
 PARAM WTMASS/AUNITS/GRDPNT, AEROS, CAERO1/PAERO1/AEFACT, SPLINE1, SPLINE2, SET1, AESURF, AELIST,
-AESTAT, TRIM, DMI W2GJ/WKK/FA2J, case control SUBCASE/TRIM/SPC/LABEL.
+AESTAT, TRIM, DMI W2GJ/WKK/FA2J, MDLPRM (HDF5 output keys only), case control
+SUBCASE/TRIM/SPC/LABEL/AESYMXZ/AESYMXY. PLOTEL, PLOTEL3, PLOTEL4 (plot-only elements) are ignored with a
+note.
+
+Only the TRIM of the subcase that is run is checked (:func:`trim_problem`, called by
+:func:`trimopt.nastran.case.subcase_model`); a TRIM no subcase selects is a note when it is not valid. The
+aerodynamic symmetry of a subcase (case-control AESYMXZ / AESYMXY over AEROS SYMXZ / SYMXY) is resolved
+and checked there too.
 """
 
 from __future__ import annotations
@@ -38,12 +45,47 @@ from trimopt.structure.frame import FrameSpec
 SUPPORTED = {
     "GRID", "CORD2R", "CORD1R", "CBAR", "PBAR", "CBEAM", "PBEAM", "CROD", "PROD", "MAT1", "CONM2", "RBAR", "RBE2",
     "SPC", "SPC1", "SPCADD", "SUPORT", "PARAM", "AEROS", "CAERO1", "PAERO1", "AEFACT", "SPLINE1", "SPLINE2",
-    "SET1", "AESURF", "AELIST", "AESTAT", "TRIM", "DMI", "ENDDATA",
+    "SET1", "AESURF", "AELIST", "AESTAT", "TRIM", "DMI", "ENDDATA", "MDLPRM",
 }
 #: Cards that SOL 144 static trim does not use (a warning, nothing changes).
 IGNORED = {"AERO", "MKAERO1", "MKAERO2", "FLFACT", "FLUTTER", "EIGR", "EIGRL", "DIVERG", "MONPNT1", "MONPNT2",
-           "MONPNT3", "MONDSP1", "UXVEC", "CORD2C", "CORD2S", "CORD1C", "CORD1S"}
+           "MONPNT3", "MONDSP1", "UXVEC", "CORD2C", "CORD2S", "CORD1C", "CORD1S",
+           "PLOTEL", "PLOTEL3", "PLOTEL4"}
+#: Plot-only elements: no stiffness, no mass (ignored with a note).
+PLOT_ONLY = {"PLOTEL", "PLOTEL3", "PLOTEL4"}
 _DMI_USED = {"W2GJ", "WKK", "FA2J"}
+
+
+def _mdlprm_output_only(key: str) -> bool:
+    """True for an MDLPRM key that only selects output (the HDF5 file: HDF5 and the H5* keys)."""
+    return key == "HDF5" or key.startswith("H5")
+
+
+def trim_problem(trim: TrimCard, aestat: tuple, control_labels: tuple) -> str | None:
+    """What makes ``trim`` unusable for a SOL 144 trim here (None if nothing).
+
+    Parameters
+    ----------
+    trim : TrimCard
+    aestat : tuple of str
+        The deck's AESTAT labels.
+    control_labels : tuple of str
+        The deck's AESURF labels.
+
+    Returns
+    -------
+    str or None
+        A label that is neither an AESTAT nor an AESURF label, AEQR other than 0 or 1, or a Mach number
+        outside [0, 1) (the vortex lattice is subsonic).
+    """
+    for lab in trim.fixed:
+        if lab not in aestat and lab not in control_labels:
+            return f"label {lab} is neither an AESTAT nor an AESURF label"
+    if trim.aeqr not in (0.0, 1.0):
+        return f"AEQR = {trim.aeqr}: only 0 (rigid) and 1 (elastic) are supported"
+    if not (0.0 <= trim.mach < 1.0):
+        return f"Mach {trim.mach} outside [0, 1): the vortex lattice is subsonic"
+    return None
 
 
 def _pynastran():
@@ -101,14 +143,23 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
         raise ModelError("no such file", src)
     BDF = _pynastran()
     bdf = BDF(debug=None, log=None)
+    crash = Path("pyNastran_crash.bdf")  # pyNastran dumps the lines read so far here (cwd) on a bad INCLUDE
+    crash_existed = crash.exists()
     try:
         with redirect_stdout(io.StringIO()), warnings.catch_warnings():
             warnings.simplefilter("ignore")
             bdf.read_bdf(src, xref=True, punch=False)
     except Exception as err:  # pyNastran raises many types (SyntaxError, KeyError, RuntimeError, ...)
-        msg = str(err).strip().splitlines()
-        raise ModelError(f"pyNastran cannot read the deck: {type(err).__name__}: "
-                         f"{msg[-1] if msg else ''}"[:600], src, "bulk data") from err
+        if not crash_existed:
+            crash.unlink(missing_ok=True)  # its dump, not the user's file
+        # pyNastran's messages are several lines with the cause first (e.g. "No such bdf_filename: ..."
+        # followed by the searched directories): keep them all, joined, the start if it is long.
+        lines = [ln.strip() for ln in str(err).strip().splitlines() if ln.strip()]
+        text = "; ".join(lines)
+        if len(text) > 600:
+            text = text[:597] + "..."
+        raise ModelError(f"pyNastran cannot read the deck: {type(err).__name__}: {text}", src,
+                         "bulk data") from err
 
     notes: list[str] = []
     counts = dict(bdf.card_count)
@@ -123,9 +174,17 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
         raise ModelError(f"card(s) {bad} are not supported and would change the static aeroelastic answer",
                          src, first_id(bad[0]))
     for c in sorted(c for c in counts if c in IGNORED):
-        ids = ids_of.get(c) or []
-        notes.append(f"card {c} {', '.join(str(i) for i in ids[:10]) or ''} ignored (not used by a SOL 144 "
-                     "trim)".replace("  ", " "))
+        ids = ids_of.get(c) or ([eid for eid, e in bdf.plotels.items() if e.type == c] if c in PLOT_ONLY else [])
+        why = "a plot-only element: no stiffness, no mass" if c in PLOT_ONLY else "not used by a SOL 144 trim"
+        notes.append(f"card {c} {', '.join(str(i) for i in ids[:10]) or ''} ignored ({why})".replace("  ", " "))
+    if "MDLPRM" in counts:
+        keys = dict(getattr(bdf.mdlprm, "mdlprm_dict", None) or {})
+        bad_keys = sorted(k for k in keys if not _mdlprm_output_only(str(k).upper()))
+        if bad_keys:
+            raise ModelError(f"MDLPRM {bad_keys[0]} = {keys[bad_keys[0]]} is not supported: MDLPRM keys other than "
+                             "the HDF5 output ones (HDF5, H5*) change the model (e.g. OFFDEF the element offsets, "
+                             "MLTSPLIN the splines); remove it if it does not apply", src, f"MDLPRM {bad_keys[0]}")
+        notes.append(f"MDLPRM {', '.join(f'{k} = {v}' for k, v in keys.items())} ignored (output selection only)")
     if bdf.sol not in (None, 144):
         notes.append(f"SOL {bdf.sol} in the executive control: the deck is trimmed as SOL 144")
 
@@ -149,7 +208,9 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
                 continue
             trim = get(sc, "TRIM")
             label = str(get(sc, "LABEL") or "")
-            subcases[int(sid)] = Subcase(int(sid), None if trim is None else int(trim), label)
+            sym = [get(sc, key) for key in ("AESYMXZ", "AESYMXY")]  # inherited from the global subcase
+            sym = [None if v is None else str(v).strip().upper() for v in sym]
+            subcases[int(sid)] = Subcase(int(sid), None if trim is None else int(trim), label, sym[0], sym[1])
             if get(sc, "SPC") is not None:
                 spc_ids.add(int(get(sc, "SPC")))
         if glob is not None and get(glob, "SPC") is not None and not spc_ids:
@@ -350,10 +411,8 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
     a = bdf.aeros
     if a is None:
         raise ModelError("no AEROS card (static aeroelasticity needs it)", src, "AEROS")
-    if int(a.sym_xz or 0) not in (0, 1):
-        raise ModelError(f"SYMXZ = {a.sym_xz}: only symmetric (1) and no symmetry (0) are supported", src, "AEROS")
-    if int(a.sym_xy or 0) != 0:
-        raise ModelError("SYMXY (ground effect / xy symmetry) is not supported", src, "AEROS")
+    # SYMXZ / SYMXY are checked for the subcase that uses them (case-control AESYMXZ / AESYMXY override
+    # them): trimopt.nastran.case.subcase_model
     acsid = _frame(coords, a.acsid, src, "AEROS ACSID")
     if not np.allclose(acsid.axes[:, 0], [1.0, 0.0, 0.0], atol=1e-6):
         raise ModelError("the aerodynamic coordinate system ACSID must have its x axis along basic x", src,
@@ -374,8 +433,6 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
         ns, nc = ids.shape
         P = np.asarray(pts, float).reshape(ns + 1, nc + 1, 3)
         corners = np.stack([P[:-1, :-1], P[1:, :-1], P[1:, 1:], P[:-1, 1:]], axis=2)
-        if aero.symxz == 1 and np.any(P[..., 1] < -1e-9 * max(1.0, np.abs(P).max())):
-            raise ModelError("a half model (SYMXZ = 1) needs every panel at y >= 0", src, f"CAERO1 {eid}")
         panels.append(AeroPanel(int(eid), ids, corners))
     if not panels:
         raise ModelError("no CAERO1 panel", src, "CAERO1")
@@ -443,20 +500,15 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
     aestat = tuple(str(s.label) for _, s in sorted(bdf.aestats.items()))
 
     trims = {}
+    selected = {s.trim for s in subcases.values()}
+    control_labels = tuple(c.label for c in controls)
     for tid, t in sorted(bdf.trims.items()):
-        card = f"TRIM {tid}"
-        fixed = {}
-        for lab, val in zip(t.labels, t.uxs):
-            lab = str(lab)
-            if lab not in aestat and lab not in [c.label for c in controls]:
-                raise ModelError(f"label {lab} is neither an AESTAT nor an AESURF label", src, card)
-            fixed[lab] = float(val)
+        fixed = {str(lab).upper(): float(val) for lab, val in zip(t.labels, t.uxs)}
         aeqr = float(1.0 if t.aeqr is None else t.aeqr)
-        if aeqr not in (0.0, 1.0):
-            raise ModelError(f"AEQR = {aeqr}: only 0 (rigid) and 1 (elastic) are supported", src, card)
-        if not (0.0 <= float(t.mach) < 1.0):
-            raise ModelError(f"Mach {t.mach} outside [0, 1): the vortex lattice is subsonic", src, card)
         trims[int(tid)] = TrimCard(int(tid), float(t.mach), float(t.q), fixed, aeqr)
+        problem = trim_problem(trims[int(tid)], aestat, control_labels)
+        if problem and int(tid) not in selected:  # a selected one is refused when its subcase is run
+            notes.append(f"TRIM {tid} (selected by no subcase) ignored: {problem}")
 
     # ------------------------------------------------------------------ DMI
     n_j = len(all_boxes)

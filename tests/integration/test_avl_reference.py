@@ -301,7 +301,7 @@ def _trim_compare(path: Path, index: int):
         ours = c.avl_signs.get(t, 1.0) * math.degrees(r.inputs[t])
         assert ours == pytest.approx(float(defl[a]), abs=0.05), a
     # the AVL-style report's drags in AVL's terms at the trimmed state: 0.2 % (the two trims differ by up to
-    # 0.004 deg here; measured 1e-5 to 9e-4)
+    # 0.006 deg here; measured 1e-5 to 9e-4)
     f, t = avl_report(c, r.inputs, derivatives=False)["forces"], s.get_total_forces()
     for ours, avl in (("CDtot", "CD"), ("CDvis", "CDv"), ("CDind", "CDi"), ("CDff", "CDff")):
         assert f[ours] == pytest.approx(float(t[avl]), rel=2e-3, abs=1e-9), ours

@@ -99,6 +99,8 @@ def test_plot_unknown_column_exit_2(tmp_path, capsys):
     assert run(["sweep", str(SWEEPS / "climb_cruise_descent.toml"), "-o", str(stem), "-q"]) == 0
     assert main(["plot", str(stem), "--y", "nothing_deg"]) == 2
     assert "nothing_deg" in capsys.readouterr().err
+    assert main(["plot", str(stem), "--y", ","]) == 2  # no column at all: it crashed in matplotlib (session 14)
+    assert "no column to plot" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("command", ["sweep", "plot"])

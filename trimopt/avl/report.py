@@ -142,9 +142,10 @@ def format_report(rep: dict) -> str:
         lines.append(f"  {name:<12} = {v:10.5f} deg")
     if "derivatives" in rep:
         d = rep["derivatives"]
-        lines += ["", "  Stability-axis derivatives (per rad; rates p'b/2V, qc/2V, r'b/2V; controls per rad):"]
+        lines += ["", "  Stability-axis derivatives (per rad; rates p'b/2V, qc/2V, r'b/2V; controls per rad; CD: "
+                  "trimopt's wind-axis CD, not AVL's CDtot):"]
         coeffs = ["CL", "CY", "Cl'", "Cm", "Cn'", "CD"]
-        lines.append("  " + f"{'':>10}" + "".join(f"{c:>11}" for c in coeffs))
+        lines.append("  " + f"{'':>10}" + "".join(f"{c if c != 'CD' else 'CD (wind)':>11}" for c in coeffs))
         vars_ = list(dict.fromkeys(k.split("_", 1)[1] for k in d))
         for v in vars_:
             lines.append("  " + f"{v:>10}" + "".join(f"{d[f'{c}_{v}']:11.5f}" for c in coeffs))

@@ -37,7 +37,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from trimopt.aero.base import AeroModelBase
-from trimopt.errors import ModelError
+from trimopt.errors import ModelError, TrimoptWarning
 from trimopt.flight.conditions import FlightCondition
 from trimopt.nastran.aero import ACCEL_LABELS, ANTISYMMETRIC_LABELS, MOTION_LABELS, steady_aero
 from trimopt.nastran.model import NastranModel
@@ -378,8 +378,8 @@ def _symxz(model: NastranModel, subcase: int) -> int:
                              "(SYMMETRIC) and whole aircraft (ASYMMETRIC) only", src, key)
         sym = _AESYMXZ[sc.aesymxz]
         if sym != ref.symxz:
-            warnings.warn(f"{src}: subcase {subcase}: AESYMXZ = {sc.aesymxz} overrides AEROS SYMXZ = {ref.symxz} "
-                          "(the case control wins, as in Nastran)", stacklevel=3)
+            warnings.warn(TrimoptWarning(f"AESYMXZ = {sc.aesymxz} overrides AEROS SYMXZ = {ref.symxz} (the case "
+                                         "control wins, as in Nastran)", src, key), stacklevel=3)
         return sym
     if ref.symxz not in (0, 1):
         raise ModelError(f"SYMXZ = {ref.symxz}: only symmetric (1) and no symmetry (0) are supported", src,

@@ -150,6 +150,9 @@ def plot_results(records, x: str | None = None, y=None, by: str | None = None, o
         y = list(dict.fromkeys(y))[:4] or list(DEFAULT_Y[:1])
     elif isinstance(y, str):
         y = [s.strip() for s in y.split(",") if s.strip()]
+    if not y:  # "--y ," names no column
+        raise ModelError(f"no column to plot; available columns: {', '.join(available_columns(records, angular))}",
+                         key="--y")
     if by is None and len(params) > 1:
         by = next(p for p in params if p != x)
     for name, what in [(x, "--x"), *((n, "--y") for n in y), *(((by, "--by"),) if by else ())]:

@@ -50,10 +50,10 @@ def make_problem(model, condition, kind="cruise", **overrides):
     return TrimProblem(model, condition, inputs, targets, **kw)
 
 
-def uncorrected_phase(problem, loop, linear, aero_inputs, z, u, B, fd_step, rcond, tol_quality, secants):
+def uncorrected_phase(problem, loop, linear, aero_inputs, z, u, B, fd_step, rcond, tol_quality, secants, rows=None):
     """Stand-in for ``trimopt.trim.simultaneous._corrected``: the real loop iterated by itself from the
     predictor's point (the stacked IQN-ILS iteration without the stand-in's corrections, session 11)."""
-    return simultaneous._iterate(problem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality)
+    return simultaneous._iterate(problem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality, rows=rows)
 
 
 class Proxy:

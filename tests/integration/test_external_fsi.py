@@ -310,3 +310,28 @@ def test_trim_outputs_of_a_case_with_one_program_are_written(tmp_path, program):
     assert {k[0] for k in root} >= {"wing", "htail"}
     weight = load_aircraft(MODELS / "transport.toml").mass.mass * 9.80665
     assert sum(float(r["shear_N"]) for r in root.values()) == pytest.approx(weight, rel=0.01)
+
+
+def test_a_program_failing_in_the_simultaneous_phase_keeps_its_iterations_and_is_not_run_again(aircraft, tmp_path):
+    """The loads program of a partitioned trim (simultaneous phase, the default) crashes on its 3rd run: the trim
+    ends LOADS_FAILED at the phase's last iterate with the iterations before it as rows, and the program is
+    not run again for the returned point (session 14, helper-38: the result went back to the start with one NaN
+    row, and the failing program was run twice more, for the re-evaluation and for the section loads)."""
+    from trimopt.flight.conditions import FlightCondition
+    from trimopt.flight.eom import FlightModel
+    from trimopt.trim.newton import NewtonOptions, solve_newton
+    from trimopt.trim.status import TrimStatus
+
+    counter = tmp_path / "calls"
+    aero = external_partitioned(aircraft, 0.2, 1.1, loads_command=worker("vlm", "--fail", "crash", "--fail-after",
+                                                                         "2", "--counter", str(counter)),
+                                timeout=30.0)
+    problem = make_problem(FlightModel(aircraft, aero, dof=3), FlightCondition.from_mach(0.2, 1000.0),
+                           "simplified", CL=0.5)
+    r = solve_newton(problem, NewtonOptions(jacobian="fd", fsi="simultaneous"))
+    assert r.status is TrimStatus.LOADS_FAILED and not r.success
+    assert "simultaneous phase" in r.message and "simulated crash of the vlm solver" in r.message
+    phase = [h for h in r.history if h.extra.get("phase") == "simultaneous"]
+    assert len(phase) >= 1 and all(np.isfinite(h.Q) for h in phase)
+    assert r.inputs["alpha"] == pytest.approx(phase[-1].z["alpha"]) and r.inputs["alpha"] != problem.z0[0]
+    assert int(counter.read_text()) == 3  # two good runs and the failing one: none after it

@@ -45,6 +45,9 @@ def write_trim_outputs(result, case, args, derivatives=None):
     if want_state and case.model.aircraft.aero_model == "vlm":
         if not all(map(math.isfinite, result.inputs.values())):
             failure = TrimoptError("the trim returned non-finite inputs: no loads to evaluate")
+        elif result.status.value == "loads_failed" and case.model.expensive:  # not run a failing program again
+            failure = TrimoptError("a loads or structure solve failed: the loads at the returned point are not "
+                                   "evaluated again")
         else:
             try:
                 state = trimmed_state(case, result, replay_coupling=bool(args.vtk))

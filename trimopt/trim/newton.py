@@ -216,6 +216,7 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
     previous_step = None  # the last accepted iteration's full Newton step (scaled)
 
     phase_stats: dict = {}
+    phase_error = None  # the simultaneous phase's failure (its rows kept)
 
     def record(z, q, y, **kw):  # row k: the simultaneous phase's rows first, then one per Newton iteration
         it = TrimIteration(
@@ -240,6 +241,9 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                 record(row["z"], row["q"], row["y"], dz=row["dz"],
                        extra={"phase": "simultaneous", "coupling_residual": row["coupling_residual"]})
             z = phase.z
+            if phase.error is not None:  # its rows are recorded and z is the last of them: nothing is lost
+                phase_error = phase.error
+                raise phase_error
             phase_stats = {"fsi": "simultaneous", "simultaneous_converged": phase.converged,
                            "simultaneous_iterations": phase.iterations,
                            "simultaneous_jacobian_solves": phase.jacobian_solves,
@@ -362,7 +366,9 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                 break
     except CouplingError as err:
         status = TrimStatus.LOADS_FAILED
-        message = f"loads provider failed at iteration {k}: {err}"
+        where = (f"in the simultaneous phase after {len(history)} coupling iterations" if err is phase_error
+                 else f"at iteration {k}")
+        message = f"a loads or structure solve failed {where}: {err}"
     except FloatingPointError:
         status = TrimStatus.NUMERICAL_ERROR
         message = f"a model evaluation returned NaN/Inf at z = {dict(zip(problem.trim_inputs, z.tolist()))}"
@@ -398,16 +404,22 @@ def finish(problem: TrimProblem, z, status: TrimStatus, message: str, history: l
     z = np.asarray(z, float)
     stats = dict(solver_stats or {})
     jac = s = cond = rank = None
+    last = history[-1] if history and np.array_equal(np.array(list(history[-1].z.values())), z) else None
     try:
-        q, y = problem.evaluate(z)
-        outputs = problem.outputs_dict(y)
-        if np.all(np.isfinite(q)) and not problem.model.expensive:
-            jac = problem.jacobian(z)
-            Js = jac / problem.output_scale[:, None] * problem.input_scale[None, :]
-            s = np.linalg.svd(Js, compute_uv=False)
-            rank = int((s > rcond * s[0]).sum()) if s.size and s[0] > 0 else 0
-            smallest = s[min(problem.m, problem.n) - 1]
-            cond = float(s[0] / smallest) if smallest > 0 else float("inf")
+        if status is TrimStatus.LOADS_FAILED and problem.model.expensive and last is not None:
+            # a failing loads or structure program is not run again: the returned point is the last row
+            q = np.asarray(last.q, float).copy()
+            outputs = {n: float("nan") for n in problem.model.output_names} | dict(last.y)
+        else:
+            q, y = problem.evaluate(z)
+            outputs = problem.outputs_dict(y)
+            if np.all(np.isfinite(q)) and not problem.model.expensive:
+                jac = problem.jacobian(z)
+                Js = jac / problem.output_scale[:, None] * problem.input_scale[None, :]
+                s = np.linalg.svd(Js, compute_uv=False)
+                rank = int((s > rcond * s[0]).sum()) if s.size and s[0] > 0 else 0
+                smallest = s[min(problem.m, problem.n) - 1]
+                cond = float(s[0] / smallest) if smallest > 0 else float("inf")
     except CouplingError as err:
         q = np.full(problem.m, np.nan)
         outputs = {n: float("nan") for n in problem.model.output_names}

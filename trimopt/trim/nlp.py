@@ -203,7 +203,7 @@ def solve_ipopt(problem: TrimProblem, options: IpoptOptions | None = None, z0=No
         sol = call_numeric(solver, **args)
         stats = solver.stats()
     except CouplingError as err:  # a provider failed (kept by its Callback: CasADi printed nothing)
-        message = f"loads provider failed during the Ipopt solve: {err}"
+        message = f"a loads or structure solve failed during the Ipopt solve: {err}"
         return finish(problem, start, TrimStatus.LOADS_FAILED, message, history, "ipopt", t0, iterations=0,
                       solver_stats={"error": str(err), "formulation": kind})
     except RuntimeError as err:

@@ -144,6 +144,9 @@ class SimultaneousOutcome:
         Coupling iterations on the loop's linear stand-in (``coupling.predictor = "linear"``) before the real loop.
     correction_iterations : int
         Coupling iterations on the stand-in in the real loop's corrections (:func:`_corrected`).
+    error : CouplingError or None
+        The failure of an aerodynamic or structural solve of the real loop: the phase stopped there; ``rows``
+        are the iterations before it and ``z`` the last of them (the start when there is none).
     """
 
     z: np.ndarray
@@ -154,6 +157,7 @@ class SimultaneousOutcome:
     rows: list = field(default_factory=list)
     predictor_iterations: int = 0
     correction_iterations: int = 0
+    error: CouplingError | None = None
 
 
 @dataclass
@@ -219,7 +223,7 @@ def _frozen_jacobian(problem: TrimProblem, loop, aero_inputs, z, u, q, fd_step):
 
 def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality,
              relative_residual=None, *, tol_residual=None, secants=None, first=None,
-             max_iterations=None) -> _Phase:
+             max_iterations=None, rows=None) -> _Phase:
     """The stacked IQN-ILS iteration of ``G`` (module docstring) on ``loop`` from ``(z, u)``; ``B`` is
     taken by forward differences at the start when None. It converges when ``Q <= tol_quality`` and the
     coupling residual is at most the loop's ``tol_displacement`` [m], ``relative_residual`` times the
@@ -228,7 +232,7 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
     ``secants``: a list of IQN-ILS pairs (newest first) to start from and to add this run's to (kept at
     :data:`MAX_SECANTS`; the corrected linear problems of :func:`_corrected` share the stand-in's pairs).
     ``first``: ``(C, u_new)`` of ``loop``'s step at ``(z, u)`` when already known. ``max_iterations``: instead
-    of the loop's own.
+    of the loop's own. ``rows``: a list to append the rows to (kept by the caller when a solve fails).
     """
     opts = loop.options
     s_z = problem.input_scale
@@ -238,7 +242,7 @@ def _iterate(problem: TrimProblem, loop, aero_inputs, z, u, B, fd_step, rcond, t
     q, y = problem.residual_given_coefficients(z, C)
     if B is None:
         B = _frozen_jacobian(problem, loop, aero_inputs, z, u, q, fd_step)
-    rows: list = []
+    rows = [] if rows is None else rows
     update = _Stacked(problem, secants)
     r0 = None
     best = (np.inf, z.copy())
@@ -322,7 +326,7 @@ class _Corrected:
 
 
 def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step, rcond, tol_quality,
-               secants) -> _Phase:
+               secants, rows=None) -> _Phase:
     """The real loop's phase by defect correction with its linear stand-in ``linear`` (module docstring):
     at each real coupling iteration ``(z, u)`` the stand-in, shifted to agree with it there (:class:`_Corrected`),
     is trimmed and converged (:func:`_iterate`, to :data:`CORRECTION_TOL` of the real ``Q`` and coupling
@@ -330,12 +334,13 @@ def _corrected(problem: TrimProblem, loop, linear, aero_inputs, z, u, B, fd_step
     answer, with an IQN-ILS update over the real iterations, is the next real iterate. Stops as
     :func:`_iterate` (:func:`_stop`); where a corrected problem diverges, does not converge in
     :data:`CORRECTION_MAX_ITERATIONS` or its stand-in fails, that iteration takes the plain step of ``G``, and
-    after :data:`CORRECTION_FAILURES` such iterations in a row the phase ends unconverged."""
+    after :data:`CORRECTION_FAILURES` such iterations in a row the phase ends unconverged. ``rows``: as
+    :func:`_iterate`'s."""
     opts = loop.options
     s_z = problem.input_scale
     lo_s, hi_s = problem.lower / s_z, problem.upper / s_z
     max_step_s = problem.max_step / s_z
-    rows: list = []
+    rows = [] if rows is None else rows
     update = _Stacked(problem)
     r0 = res_prev = None
     best = (np.inf, z.copy())
@@ -453,12 +458,20 @@ def simultaneous_start(problem: TrimProblem, z0, fd_step: float, rcond: float,
                 pre_message = f"linear predictor: {pre_iterations} coupling iterations; "
             else:
                 pre_message = f"linear predictor unconverged ({pre.message}), not used; "
-    if B is not None:  # the predictor converged: the real loop by defect correction with the stand-in
-        ph = _corrected(problem, loop, predictor, aero_inputs, z, u, B, fd_step, rcond, tol_quality, linear_pairs)
-        failed = f" ({ph.failed_corrections} failed: the plain step)" if ph.failed_corrections else ""
-        pre_message += f"{ph.linear_iterations} stand-in iterations in {ph.corrections} corrections{failed}; "
-    else:
-        ph = _iterate(problem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality)
+    rows: list = []  # the real loop's iterations, kept when one of its solves fails
+    try:
+        if B is not None:  # the predictor converged: the real loop by defect correction with the stand-in
+            ph = _corrected(problem, loop, predictor, aero_inputs, z, u, B, fd_step, rcond, tol_quality,
+                            linear_pairs, rows=rows)
+            failed = f" ({ph.failed_corrections} failed: the plain step)" if ph.failed_corrections else ""
+            pre_message += f"{ph.linear_iterations} stand-in iterations in {ph.corrections} corrections{failed}; "
+        else:
+            ph = _iterate(problem, loop, aero_inputs, z, u, B, fd_step, rcond, tol_quality, rows=rows)
+    except CouplingError as err:  # a program (or the loop) failed: what was solved before it is kept
+        return SimultaneousOutcome(z=rows[-1]["z"].copy() if rows else z0, converged=False, iterations=len(rows),
+                                   jacobian_solves=problem.n if B is None else 0,
+                                   message=pre_message + f"failed after {len(rows)} coupling iterations: {err}",
+                                   rows=rows, predictor_iterations=pre_iterations, error=err)
     jacobian_solves = problem.n if B is None else 0
     message = pre_message + ph.message
     if ph.converged:

@@ -187,8 +187,8 @@ def test_a_corrected_phase_out_of_iterations_hands_over_to_the_nested_newton(mon
     reference = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()
     corrected = simultaneous._corrected
 
-    def capped(problem, loop, *args):
-        return corrected(problem, _Capped(loop, 3), *args)
+    def capped(problem, loop, *args, **kwargs):
+        return corrected(problem, _Capped(loop, 3), *args, **kwargs)
 
     monkeypatch.setattr(simultaneous, "_corrected", capped)
     result = load_case(ELASTIC, overrides={"newton.fsi": "simultaneous"}).run()

@@ -335,3 +335,33 @@ def test_a_program_failing_in_the_simultaneous_phase_keeps_its_iterations_and_is
     assert len(phase) >= 1 and all(np.isfinite(h.Q) for h in phase)
     assert r.inputs["alpha"] == pytest.approx(phase[-1].z["alpha"]) and r.inputs["alpha"] != problem.z0[0]
     assert int(counter.read_text()) == 3  # two good runs and the failing one: none after it
+
+
+@pytest.mark.parametrize("slip,factor", [("the wrong sign", -1.0), ("kN", 1e-3)])
+def test_panel_forces_that_do_not_carry_the_coefficients_lift_are_refused(aircraft, tmp_path, slip, factor):
+    """A loads program whose panel forces have {slip} (its coefficients right): refused at its first run, naming
+    both lifts, where it trimmed "successfully" to a wrong state (session 14, helper-38: alpha -3.02 deg and the
+    tip 4.88 m down with the sign flipped; effectively rigid in kN)."""
+    import json
+    import subprocess
+
+    from trimopt.flight.conditions import FlightCondition
+    from trimopt.flight.eom import FlightModel
+    from trimopt.trim.newton import NewtonOptions, solve_newton
+    from trimopt.trim.status import TrimStatus
+
+    script = tmp_path / "slip.py"
+    script.write_text(
+        "import json, subprocess, sys\n"
+        "model, inp, out = sys.argv[1:4]\n"
+        "subprocess.run([sys.executable, '-m', 'trimopt.external.worker', 'vlm', model, inp, out], check=True)\n"
+        "data = json.load(open(out))\n"
+        f"data['panel_force_g'] = [[{factor} * f for f in row] for row in data['panel_force_g']]\n"
+        "json.dump(data, open(out, 'w'))\n")
+    aero = external_loads(aircraft, 1.1, ["{python}", str(script), "{model}", "{input}", "{output}"], timeout=30.0)
+    problem = make_problem(FlightModel(aircraft, aero, dof=3), FlightCondition.from_mach(0.2, 1000.0),
+                           "simplified", CL=0.5)
+    r = solve_newton(problem, NewtonOptions(jacobian="fd"))
+    assert r.status is TrimStatus.LOADS_FAILED and not r.success
+    assert "the panel forces give CL" in r.message and "sign or unit mistake" in r.message
+    assert json and subprocess  # the script's imports, used in its own process

@@ -31,6 +31,11 @@ from trimopt.external.runner import (
     finite_array,
 )
 
+#: The lift of a loads program's panel forces must match its CL within this fraction of |CL| ...
+LIFT_CONSISTENCY = 0.05
+#: ... plus this (a program whose coefficients model more than its panels, a fuselage say, stays inside it).
+LIFT_CONSISTENCY_ABS = 0.01
+
 if TYPE_CHECKING:  # types only
     from trimopt.aero.lattice import Lattice
 
@@ -237,6 +242,13 @@ class ExternalLoads(RunsProgram, LatticeProvider):
             C = np.array([output_scalar(coeffs, k) for k in COEFFICIENT_NAMES])
             F = output_array(data, "panel_force_g", (n, 3))
             P = output_array(data, "force_points_g", (n, 3), required=False)
+            # the panel forces carry the lift the coefficients give (a sign or unit slip in one of them would
+            # otherwise trim "successfully" to a wrong state)
+            CL_F = float(F.sum(axis=0) @ lift_direction_g(st[0], st[1])) / (0.5 * self.rho * V * V * self.reference.S)
+            if abs(CL_F - C[0]) > LIFT_CONSISTENCY * abs(C[0]) + LIFT_CONSISTENCY_ABS:
+                raise BadOutput(f"the panel forces give CL = {CL_F:.6g}, the coefficients CL = {C[0]:.6g}: a sign or "
+                                "unit mistake in 'panel_force_g' (N, geometry axes: x aft, y starboard, z up) or in "
+                                "'coefficients'?")
             return C, F, P, {k: v for k, v in data.items()
                              if k not in ("coefficients", "panel_force_g", "force_points_g")}
 

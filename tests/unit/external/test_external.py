@@ -69,8 +69,9 @@ EI_flap_root = 4.0e6
 """
 
 # A "CFD program": the coefficients of tests/unit/trim/test_newton.py::FailingAero with a quadratic lift
-# term (a Newton trim takes a few iterations), unit z panel forces; with FAKE_COUNTER / FAKE_FAIL_AFTER it
-# crashes from the (N+1)-th call on.
+# term (a Newton trim takes a few iterations), panel forces that carry that lift (equal on every panel, along
+# the lift direction: the consistency the provider checks); with FAKE_COUNTER / FAKE_FAIL_AFTER it crashes
+# from the (N+1)-th call on.
 FAKE_LOADS = r'''
 import json, os, sys
 inp, out = sys.argv[1], sys.argv[2]
@@ -85,8 +86,10 @@ d = json.load(open(inp))
 a, eta = d["state"]["alpha"], d["controls"]["eta"]
 CL = 0.25 + 5.5 * a + 0.35 * eta + 8.0 * a * a
 C = {"CL": CL, "CD": 0.02 + 0.045 * CL ** 2, "CY": 0.0, "Cl": 0.0, "Cm": 0.05 - 1.2 * a - 1.4 * eta, "Cn": 0.0}
-json.dump({"coefficients": C, "panel_force_g": [[0.0, 0.0, 1.0]] * len(d["corners_g"]), "note": "fake"},
-          open(out, "w"))
+from trimopt.aero.vlm import lift_direction_g
+n = len(d["corners_g"])
+f = (CL * d["qbar"] * d["reference"]["S"] / n) * lift_direction_g(a, d["state"]["beta"])
+json.dump({"coefficients": C, "panel_force_g": [f.tolist()] * n, "note": "fake"}, open(out, "w"))
 '''
 
 # A "FE program": a rigid pitch rotation theta (nose-up) about the y axis through x = 1 plus a

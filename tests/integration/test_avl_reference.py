@@ -9,7 +9,8 @@ a wing split into two abutting surfaces), a wing with every kind of control (tra
 aileron with SgnDup −1, leading-edge slat, whole-chord tail), a wing with a ring nacelle (a closed loop of
 sections), twin fins from ``YDUPLICATE 1.5`` with rudders, a wing, tail and fin of three COMPONENTs (AVL's
 finite vortex core: it changes CY by 28 %, CL by 1.8 % there), a wing with a different AFILE on each section,
-a tail with NOLOAD, one with NOALBE, one with NOWAKE, and the shipped ``models/avl/uav.avl``.
+a tail with NOLOAD, one with NOALBE, one with NOWAKE, the shipped ``models/avl/uav.avl`` and the import
+tests' ``tests/data/avl/plane.avl``.
 States: α = 2° (issue table), β = 10°, and rates pb/2V = qc/2V = rb/2V = 0.05 (stability axes).
 
 Tolerances (issue 11, same lattice): CL, CY and moments 0.2 % of their scale (forces: max |CL|, |CY|
@@ -75,12 +76,13 @@ MODELS = {
     "noalbe": REF / "noalbe.avl",
     "nowake": REF / "nowake.avl",
     "uav": UAV,
+    "plane": REF.parent / "plane.avl",  # the AVL import tests' model (wing with aileron and CDCL, tail, fin)
 }
 #: Control deflections [deg, AVL's names and signs] applied in the control-model cases.
 CONTROLS = {"controls": {"flap": 4.0, "aileron": 3.0, "slat": -5.0, "tail": 2.0},
             "uav": {"aileron": 2.0, "elevator": -3.0, "rudder": 4.0}, "twinfin": {"rudder": 5.0}, "noload": {"elevator": -2.0, "rudder": 3.0},
             "noalbe": {"elevator": -2.0, "rudder": 3.0}, "nowake": {"elevator": -2.0, "rudder": 3.0},
-            "components": {"elevator": -2.0, "rudder": 3.0}}
+            "components": {"elevator": -2.0, "rudder": 3.0}, "plane": {"aileron": 2.0, "elevator": -3.0, "rudder": 4.0}}
 #: Models with CDCL profile drag (models/avl/uav.avl). trimopt's profile_drag = "local" is AVL's SFFORC
 #: viscous term: cd from AVL's three-point polar with its stall extensions beyond CL1/CL3 (cdcl.f: CLINC 0.2,
 #: CDINC 0.05; the uav's outer wing reaches cl 0.94 > CL3 = 0.8 with the rates), of the strip cl = the
@@ -94,7 +96,7 @@ CONTROLS = {"controls": {"flap": 4.0, "aileron": 3.0, "slat": -5.0, "tail": 2.0}
 #: cos(alpha) CFx of each strip per degree of the aileron, zero for the elevator and rudder), so they
 #: disagree with AVL's own totals by up to 0.36 % (Cm_aileron, alpha 2 deg), 0.56 % (CY_aileron, beta
 #: 10 deg), 29 % (Cn'_aileron with rates) of the scale; trimopt matches AVL's differences within 1e-5.
-CDCL_MODELS = {"uav"}
+CDCL_MODELS = {"uav", "plane"}
 
 _CACHE: dict = {}
 

@@ -108,24 +108,24 @@ def _lattice(aircraft):
     return aircraft.aero.lattice
 
 
-def stability_axis_drag(loads, alpha: float) -> float:
+def stability_axis_drag(loads, alpha: float, S_ref: float) -> float:
     """AVL's drag without its CDp: ``-CX_s``, the near-field total force of ``loads`` (Kutta-Joukowski,
     profile and CDCL viscous strip forces) along minus the stability x axis (the body x axis turned by α
-    about y; not by β), per ``qbar S``. AVL's CDtot is this plus CDp, its CDind this minus its strip CDvis.
+    about y; not by β), per ``qbar S_ref`` (``S_ref`` [m^2]). AVL's CDtot is this plus CDp, its CDind this minus its strip CDvis.
 
     trimopt's own ``CD`` is another quantity: the wind-axis drag with the Trefftz-plane induced drag
     (``CDff + CD0``), the drag the trims balance with thrust. The two agree in symmetric flight without
     rates to the near-field/far-field difference (0.1-1 %); at β = 10° or with rates they differ in
     kind (AVL's reference files: 0.0081 against 0.0937 on uav.avl with p̂ = q̂ = r̂ = 0.05).
     """
-    C_b = frames.geometry_to_body(np.asarray(loads.force_g, float)) / (loads.qbar * loads.S_ref)
+    C_b = frames.geometry_to_body(np.asarray(loads.force_g, float)) / (loads.qbar * S_ref)
     return float(-(frames.dcm_body_to_stability(alpha) @ C_b)[0])
 
 
 def _coefficients(loads, alpha: float) -> dict:
     S = loads.S_ref
     ca_, sa = math.cos(alpha), math.sin(alpha)
-    return {"CL": loads.CL, "CD": loads.CD, "CD_s": stability_axis_drag(loads, alpha), "CY": loads.CY,
+    return {"CL": loads.CL, "CD": loads.CD, "CD_s": stability_axis_drag(loads, alpha, S), "CY": loads.CY,
             "CY_b": float(loads.force_g[1] / (loads.qbar * S)),
             "Cl": loads.Cl, "Cm": loads.Cm, "Cn": loads.Cn,
             "Cl_s": loads.Cl * ca_ + loads.Cn * sa, "Cn_s": loads.Cn * ca_ - loads.Cl * sa}
@@ -162,8 +162,7 @@ def analyze_state(aircraft, V: float = 1.0, alpha: float = 0.0, beta: float = 0.
     b, c = ref.b, ref.cbar
 
     def normals(ctl):
-        delta = lat.deflection_vector(ctl)
-        return lat.normal_g + np.einsum("k,kij->ij", delta, dn) if np.any(delta) else None
+        return lat.linear_control_normals(ctl, dn)
 
     n_rhs = normals(controls)
     polar = cdcl_strip_polars(aircraft, lat)  # AVL's CDCL polars of an imported model (profile_drag "local")

@@ -460,6 +460,16 @@ class Lattice:
         """Small-angle normal derivatives ``dn/d(input) = axis x n``, shape (n_in, n, 3) [1/rad]."""
         return np.cross(self.input_axis_g, self.normal_g[None, :, :])
 
+    def linear_control_normals(self, deflections, dnormal_g=None) -> np.ndarray | None:
+        """AVL's linear control model: the free-stream normals ``n + sum_k delta_k dn/d(input_k)`` (n, 3) for
+        ``deflections`` (as :meth:`deflection_vector`), or None when every deflection is zero (the normals
+        themselves). ``dnormal_g``: :meth:`input_dnormal_g`, when the caller keeps it."""
+        delta = self.deflection_vector(deflections)
+        if not np.any(delta):
+            return None
+        dn = self.input_dnormal_g() if dnormal_g is None else dnormal_g
+        return self.normal_g + np.einsum("k,kij->ij", delta, dn)
+
     # -- new lattices ----------------------------------------------------------------------
     def deflection_vector(self, deflections) -> np.ndarray:
         """Input vector (n_in,) from a dict ``{name: rad}`` (missing = 0) or a sequence."""

@@ -66,11 +66,9 @@ def avl_report(case: AVLCase, inputs: dict, derivatives: bool = True) -> dict:
     lat = ac.aero.lattice
     ctl = {c: float(inputs.get(c, 0.0)) for c in lat.input_names}
     # AVL's linear control model, as the trim model's: the free-stream normals turn by delta dn/ddelta
-    delta = lat.deflection_vector(ctl)
-    n_rhs = lat.normal_g + np.einsum("k,kij->ij", delta, lat.input_dnormal_g()) if np.any(delta) else None
-    loads = solve_vlm(lat, ref, V, a, bta, p, q, r, mach=case.mach, rho=cond.rho, rhs_normal_g=n_rhs,
+    loads = solve_vlm(lat, ref, V, a, bta, p, q, r, mach=case.mach, rho=cond.rho,
+                      rhs_normal_g=lat.linear_control_normals(ctl),
                       strip_polar=cdcl_strip_polars(ac, lat))  # CDvis with AVL's CDCL polars
-    object.__setattr__(loads, "S_ref", float(ref.S))
     gam_s = np.bincount(lat.strip_index, loads.gamma, minlength=lat.n_strips)
     l = lat.strip_te_b_g - lat.strip_te_a_g
     qS = 0.5 * V * V * ref.S  # per unit density
@@ -80,7 +78,7 @@ def avl_report(case: AVLCase, inputs: dict, derivatives: bool = True) -> dict:
     CYff = Fy
     CDff = loads.CDi
     CDvis = loads.CD0 + case.cdo  # the strips' profile (CDCL) drag and CDp
-    CDtot = stability_axis_drag(loads, a) + case.cdo  # AVL's: near field, stability axes
+    CDtot = stability_axis_drag(loads, a, ref.S) + case.cdo  # AVL's: near field, stability axes
     A = ref.b**2 / ref.S
     e = (CLff**2 + CYff**2) / (math.pi * A * CDff) if CDff > 0 else float("nan")
     ps = p * math.cos(a) + r * math.sin(a)

@@ -27,6 +27,7 @@ from trimopt.flight.eom import FlightModel
 from trimopt.io.case_file import (
     AIRCRAFT_PREFIX,
     CASE_KEYS,
+    REPLACED_BY_FILE,
     TrimSpecification,
     apply_overrides,
     case_data,
@@ -157,7 +158,7 @@ def _check_replaced_overrides(overrides: dict, spec, data: dict, path) -> None:
     for key in overrides:
         section, _, leaf = key.partition(".")
         name = leaf[:-4] if leaf.endswith("_deg") else leaf
-        if section != "condition" or spec.target_sources.get(name) != "the file (replacing the preset's)":
+        if section != "condition" or spec.target_sources.get(name) != REPLACED_BY_FILE:
             continue
         keys = [f"trim.targets.{k}" for k in (name, f"{name}_deg")]
         if any(k in overrides for k in keys):

@@ -22,6 +22,7 @@ from trimopt.plots import plot_section_loads, save_figure
 from trimopt.post.output import UNITS, provenance, write_result_csv, write_section_loads_csv
 from trimopt.post.state import TrimmedState, trimmed_state
 from trimopt.post.vtk import write_vtk
+from trimopt.trim.status import TrimStatus
 
 
 def _write_section_loads(target, case, state: TrimmedState, result, quiet: bool) -> None:
@@ -45,7 +46,7 @@ def write_trim_outputs(result, case, args, derivatives=None):
     if want_state and case.model.aircraft.aero_model == "vlm":
         if not all(map(math.isfinite, result.inputs.values())):
             failure = TrimoptError("the trim returned non-finite inputs: no loads to evaluate")
-        elif result.status.value == "loads_failed" and case.model.expensive:  # not run a failing program again
+        elif result.status is TrimStatus.LOADS_FAILED and case.model.expensive:  # not run a failing program again
             failure = TrimoptError("a loads or structure solve failed: the loads at the returned point are not "
                                    "evaluated again")
         else:

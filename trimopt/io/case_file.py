@@ -100,6 +100,9 @@ def apply_overrides(data: dict, overrides, file, prefix: str = "") -> dict:
     return data
 
 
+#: The source of a target the file's [trim.targets] gives in place of the condition preset's (other value).
+REPLACED_BY_FILE = "the file (replacing the preset's)"
+
 @dataclass(frozen=True)
 class TrimSpecification:
     """What a case file's condition preset and ``[trim]`` tables say, in SI (see :func:`read_trim`).
@@ -242,7 +245,7 @@ def read_trim(data: dict, path, model, condition, kind, preset_args) -> TrimSpec
         elif abs(value - targets[name]) <= 1e-12 * max(1.0, abs(value)):
             sources[name] = f"the file (the same as {preset_name})"
         else:
-            sources[name] = "the file (replacing the preset's)"
+            sources[name] = REPLACED_BY_FILE
     targets.update(tables["targets"])
     if not targets:
         raise ModelError("no trim targets: give [trim.targets] or a condition type", path, "trim.targets")
@@ -279,4 +282,4 @@ def read_trim(data: dict, path, model, condition, kind, preset_args) -> TrimSpec
     return TrimSpecification(inputs, targets, fixed, initial, tables, objective, sources, tuple(notes))
 
 
-__all__ = ["AIRCRAFT_PREFIX", "ANGULAR_OUTPUTS", "CASE_KEYS", "TrimSpecification", "apply_overrides", "case_data", "read_condition", "read_trim"]
+__all__ = ["AIRCRAFT_PREFIX", "ANGULAR_OUTPUTS", "CASE_KEYS", "REPLACED_BY_FILE", "TrimSpecification", "apply_overrides", "case_data", "read_condition", "read_trim"]

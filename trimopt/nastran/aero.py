@@ -89,15 +89,14 @@ def _checked_inverse(A: np.ndarray, model: NastranModel, boxes: np.ndarray) -> n
         The 1-norm condition number exceeds :data:`MAX_CONDITION` (or A is singular / not finite): names
         the boxes with the largest entries of the near null vector and their CAERO1 panels.
     """
-    cond = np.inf
-    Ainv = None
+    cond = np.inf  # stays so for a non-finite or singular A
     if np.all(np.isfinite(A)):
         try:
             Ainv = np.linalg.inv(A)
             cond = float(np.linalg.norm(A, 1) * np.linalg.norm(Ainv, 1))
         except np.linalg.LinAlgError:
-            cond = np.inf
-    if Ainv is not None and np.isfinite(cond) and cond <= MAX_CONDITION:
+            pass
+    if cond <= MAX_CONDITION:  # False for inf and NaN
         return Ainv
     hit = np.arange(len(boxes))
     if np.all(np.isfinite(A)):

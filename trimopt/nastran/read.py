@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trimopt.errors import ModelError
+from trimopt.errors import ModelError, TrimoptWarning
 from trimopt.nastran.model import (
     AeroPanel,
     AeroReference,
@@ -404,7 +404,7 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
 
     if structure_only:
         for note in notes:
-            warnings.warn(f"{src}: {note}", stacklevel=3)
+            warnings.warn(TrimoptWarning(note, src), stacklevel=3)
         return frame
 
     # ------------------------------------------------------------------ aerodynamics
@@ -506,8 +506,10 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
         fixed = {str(lab).upper(): float(val) for lab, val in zip(t.labels, t.uxs)}
         aeqr = float(1.0 if t.aeqr is None else t.aeqr)
         trims[int(tid)] = TrimCard(int(tid), float(t.mach), float(t.q), fixed, aeqr)
+        if int(tid) in selected:  # checked (and refused if need be) when its subcase is run
+            continue
         problem = trim_problem(trims[int(tid)], aestat, control_labels)
-        if problem and int(tid) not in selected:  # a selected one is refused when its subcase is run
+        if problem:
             notes.append(f"TRIM {tid} (selected by no subcase) ignored: {problem}")
 
     # ------------------------------------------------------------------ DMI
@@ -556,5 +558,5 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
                          w2gj=w2gj, fa2j=fa2j, wkk=wkk, aunits=aunits, grdpnt=grdpnt, title=title,
                          warnings=tuple(notes))
     for note in notes:
-        warnings.warn(f"{src}: {note}", stacklevel=2)
+        warnings.warn(TrimoptWarning(note, src), stacklevel=2)
     return model

@@ -52,6 +52,14 @@ def _relative_gradient(J_s: np.ndarray, q: np.ndarray, free: np.ndarray) -> floa
     return float(np.linalg.norm(J.T @ q)) / scale if scale > 0 else 0.0
 
 
+def _compromise(reason: str, gradient: float, k: int) -> tuple:
+    """``(status, message, solver stats)`` of a trim stopped at a least-squares stationary point: a success
+    status, which :func:`finish` reports as ``LEAST_SQUARES`` (the compromise misses a target)."""
+    return (TrimStatus.STEP_TOLERANCE,
+            f"least-squares stationary point: {reason}, ||Jᵀq||/(||J|| Q) = {gradient:.1e} after {k} iterations",
+            {"least_squares_gradient": gradient})
+
+
 @dataclass(frozen=True)
 class NewtonOptions:
     """Options of :func:`solve_newton`.
@@ -321,10 +329,7 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                                                 and previous_step is not None and newton_step >= previous_step))
                           and (gradient := _relative_gradient(J_s, q, free)) <= LSQ_GRADIENT)
             if not accepted and stationary:
-                status = TrimStatus.STEP_TOLERANCE  # finish() reports the compromise as LEAST_SQUARES
-                message = (f"least-squares stationary point: no step lowers Q = {Q:.3e}, "
-                           f"||Jᵀq||/(||J|| Q) = {gradient:.1e} after {k} iterations")
-                least_squares_stats = {"least_squares_gradient": gradient}
+                status, message, least_squares_stats = _compromise(f"no step lowers Q = {Q:.3e}", gradient, k)
                 break
             if not accepted:
                 status = TrimStatus.QUALITY_INCREASED
@@ -359,10 +364,7 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
                                f"Q = {Q:.3e} after {k} iterations")
                 break
             if stationary and Q > opts.tol_quality:
-                status = TrimStatus.STEP_TOLERANCE  # finish() reports the compromise as LEAST_SQUARES
-                message = (f"least-squares stationary point: Q = {Q:.3e} stopped decreasing, "
-                           f"||Jᵀq||/(||J|| Q) = {gradient:.1e} after {k} iterations")
-                least_squares_stats = {"least_squares_gradient": gradient}
+                status, message, least_squares_stats = _compromise(f"Q = {Q:.3e} stopped decreasing", gradient, k)
                 break
     except CouplingError as err:
         status = TrimStatus.LOADS_FAILED

@@ -75,6 +75,14 @@ class FrameSpec:
         End offsets (basic).
     elem_mass_per_length : (e,)
         Structural mass per length (lumped half to each end, translations); multiplied by wtmass.
+    GAs1, GAs2 : (e,), optional
+        Transverse shear stiffnesses ``K A G`` of planes 1 and 2 [force] (Timoshenko bending, shear
+        flexibility ``phi = 12 EI / (K A G L^2)``); ``inf`` (or None for all) is shear-rigid
+        (Euler–Bernoulli).
+    elem_polar_inertia_per_length : (e,), optional
+        Mass moment of inertia per length about the element axis [mass length] (``rho (I1 + I2)`` plus a
+        CBEAM's NSI), lumped half to each end as a rotary inertia about the axis, as Nastran lumps a
+        CBEAM's mass; multiplied by wtmass. None: none (a CBAR's or a CROD's lumped mass).
     mass_nodes : (k,) int
         Node index of each point mass.
     mass : (k,)
@@ -115,6 +123,9 @@ class FrameSpec:
     suport_dofs: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     wtmass: float = 1.0
     source: str | None = None
+    GAs1: np.ndarray | None = None
+    GAs2: np.ndarray | None = None
+    elem_polar_inertia_per_length: np.ndarray | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -232,20 +243,22 @@ class FrameModel:
                             ((3, 3), t), ((9, 9), t), ((3, 9), -t), ((9, 3), -t)):
             k[:, i, j] = val
         L2, L3 = L**2, L**3
+        # Timoshenko bending (Przemieniecki's element): phi = 12 EI / (K A G L^2), 0 for shear-rigid
+        phi1, phi2 = (self._shear_phi(GAs, EI, L2) for GAs, EI in ((s.GAs1, s.EI1), (s.GAs2, s.EI2)))
         # plane 1: v (1, 7), theta_z (5, 11), EI1
-        b1 = s.EI1[:, None, None] * np.stack([
+        b1 = (s.EI1 / (1.0 + phi1))[:, None, None] * np.stack([
             np.stack([12 / L3, 6 / L2, -12 / L3, 6 / L2], -1),
-            np.stack([6 / L2, 4 / L, -6 / L2, 2 / L], -1),
+            np.stack([6 / L2, (4 + phi1) / L, -6 / L2, (2 - phi1) / L], -1),
             np.stack([-12 / L3, -6 / L2, 12 / L3, -6 / L2], -1),
-            np.stack([6 / L2, 2 / L, -6 / L2, 4 / L], -1)], 1)
+            np.stack([6 / L2, (2 - phi1) / L, -6 / L2, (4 + phi1) / L], -1)], 1)
         idx1 = np.array([1, 5, 7, 11])
         k[:, idx1[:, None], idx1[None, :]] += b1
         # plane 2: w (2, 8), theta_y (4, 10), EI2
-        b2 = s.EI2[:, None, None] * np.stack([
+        b2 = (s.EI2 / (1.0 + phi2))[:, None, None] * np.stack([
             np.stack([12 / L3, -6 / L2, -12 / L3, -6 / L2], -1),
-            np.stack([-6 / L2, 4 / L, 6 / L2, 2 / L], -1),
+            np.stack([-6 / L2, (4 + phi2) / L, 6 / L2, (2 - phi2) / L], -1),
             np.stack([-12 / L3, 6 / L2, 12 / L3, 6 / L2], -1),
-            np.stack([-6 / L2, 2 / L, 6 / L2, 4 / L], -1)], 1)
+            np.stack([-6 / L2, (2 - phi2) / L, 6 / L2, (4 + phi2) / L], -1)], 1)
         idx2 = np.array([2, 4, 8, 10])
         k[:, idx2[:, None], idx2[None, :]] += b2
         # element -> basic (block diagonal E) -> offsets -> node displacement frames
@@ -266,6 +279,15 @@ class FrameModel:
         cols = np.tile(dofs, (1, 12)).ravel()
         return sp.csr_matrix((kg.ravel(), (rows, cols)), shape=(self.n_g, self.n_g))
 
+    @staticmethod
+    def _shear_phi(GAs, EI, L2) -> np.ndarray:
+        """Shear flexibility ``12 EI / (K A G L^2)`` of the elements (0 where shear-rigid or not bending)."""
+        if GAs is None:
+            return np.zeros_like(L2)
+        GAs = np.asarray(GAs, float)
+        ok = (EI > 0) & np.isfinite(GAs) & (GAs > 0)
+        return np.where(ok, 12.0 * EI / np.where(ok, GAs, 1.0) / L2, 0.0)
+
     def _mass(self) -> sp.csr_matrix:
         s = self.spec
         n = s.n_nodes
@@ -285,6 +307,16 @@ class FrameModel:
             half = 0.5 * s.elem_mass_per_length * L
             for node in (ia, ib):
                 np.add.at(Mn[:, 0:3, 0:3], node, half[:, None, None] * np.eye(3))
+        if len(s.elem_ids) and s.elem_polar_inertia_per_length is not None:
+            ia, ib = s.elem_nodes[:, 0], s.elem_nodes[:, 1]
+            d = s.xyz[ib] + s.offset_b - s.xyz[ia] - s.offset_a
+            L = np.linalg.norm(d, axis=1)
+            ex = d / L[:, None]
+            # half the element's polar inertia at each end, about the element axis (basic axes)
+            half_polar = (0.5 * np.asarray(s.elem_polar_inertia_per_length, float) * L)[:, None, None] \
+                * np.einsum("ei,ej->eij", ex, ex)
+            for node in (ia, ib):
+                np.add.at(Mn[:, 3:6, 3:6], node, half_polar)
         # basic -> node displacement frames
         R = np.zeros((n, 6, 6))
         R[:, 0:3, 0:3] = s.cd

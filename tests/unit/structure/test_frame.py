@@ -153,3 +153,45 @@ def test_ha144a_wing_beam_tip_deflection(ha144a):
     L = np.linalg.norm(spec.xyz[i120] - spec.xyz[i100])  # 15/cos 30° to the printed digits
     assert L == pytest.approx(15.0 / math.cos(math.radians(30.0)), rel=1e-6)
     assert u[6 * i120 + 2] == pytest.approx(1.0e3 * L**3 / (3 * 1.44e9 * 0.173611), rel=1e-9)
+
+
+def test_shear_flexible_cantilever_tip_deflection():
+    """Timoshenko elements (GAs = K A G per plane): δ = P L³/(3 EI) + P L/(K A G), exact for any number of
+    elements (1e-9); plane 1 (along v = z) takes GAs1, plane 2 GAs2; GAs = inf is Euler–Bernoulli."""
+    P, L = 1.0e3, 3.0
+    GAs1, GAs2 = 4.0e6, 9.0e6
+    for n in (1, 8):
+        base = _cantilever(n=n)
+        spec = dataclasses.replace(base, GAs1=np.full(n, GAs1), GAs2=np.full(n, GAs2))
+        fm = FrameModel(spec)
+        for comp, EI, GAs in ((2, 2.0e6, GAs1), (0, 5.0e6, GAs2)):
+            f = np.zeros(fm.n_g)
+            f[6 * n + comp] = P
+            u = fm.expand(fm.solve_clamped(fm.reduce_loads(f), fixed=np.zeros(0, int)))
+            assert u[6 * n + comp] == pytest.approx(P * L**3 / (3 * EI) + P * L / GAs, rel=1e-9)
+        # a tip moment bends the same as without shear (pure bending has no shear force): θ = M L / EI
+        f = np.zeros(fm.n_g)
+        f[6 * n + 3] = 200.0  # about basic x = the element z axis: plane 1 (EI1)
+        u = fm.expand(fm.solve_clamped(fm.reduce_loads(f), fixed=np.zeros(0, int)))
+        assert u[6 * n + 3] == pytest.approx(200.0 * L / 2.0e6, rel=1e-9)
+    rigid = dataclasses.replace(_cantilever(n=4), GAs1=np.full(4, np.inf), GAs2=np.full(4, np.inf))
+    fm0, fm1 = FrameModel(_cantilever(n=4)), FrameModel(rigid)
+    assert abs(fm1.K_g - fm0.K_g).max() == 0.0
+
+
+def test_polar_inertia_lumped_about_the_element_axis():
+    """``elem_polar_inertia_per_length`` J_p: half of J_p L at each end about the element axis (a CBEAM's
+    lumped mass in Nastran), nothing about the other axes, times wtmass; the translations unchanged."""
+    n, L, Jp = 4, 3.0, 7.5
+    base = dataclasses.replace(_cantilever(n=n), elem_mass_per_length=np.full(n, 2.0), wtmass=0.5)
+    spec = dataclasses.replace(base, elem_polar_inertia_per_length=np.full(n, Jp))
+    M0, M1 = FrameModel(base).M_g.toarray(), FrameModel(spec).M_g.toarray()
+    dM = M1 - M0
+    le = L / n
+    # the beam runs along basic y: rotary inertia on theta_y only, half an element at the ends, one inside
+    for node, share in ((0, 0.5), (1, 1.0), (n, 0.5)):
+        blk = dM[6 * node:6 * node + 6, 6 * node:6 * node + 6]
+        assert blk[4, 4] == pytest.approx(0.5 * share * Jp * le, rel=1e-12)  # wtmass 0.5
+        blk[4, 4] = 0.0
+        assert np.abs(blk).max() == 0.0
+    assert np.trace(M0[0:3, 0:3]) == pytest.approx(3 * 0.5 * 2.0 * 0.5 * le, rel=1e-12)

@@ -238,6 +238,7 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
 
     # ------------------------------------------------------------------ elements
     E_ids, E_nodes, EA, GJ, EI1, EI2, V, WA, WB, MPL = [], [], [], [], [], [], [], [], [], []
+    GA1, GA2, JP = [], [], []  # K A G of planes 1, 2 (inf: shear-rigid); lumped polar inertia per length
     for eid in sorted(bdf.elements):
         e = bdf.elements[eid]
         card = f"{e.type} {eid}"
@@ -250,6 +251,8 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
             raise ModelError(f"material {mat.type} {mat.mid} is not supported (MAT1 only)", src, card)
         E, G = float(mat.e), float(mat.g)
         rho = float(mat.rho or 0.0)
+        k1 = k2 = 0.0  # shear-rigid (CROD; a PBAR's blank K1/K2)
+        polar = 0.0
         if e.type == "CROD":
             A, J = float(p.A), float(p.j)
             i1 = i2 = 0.0
@@ -261,6 +264,7 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
                 A, i1, i2, J, nsm = float(p.A), float(p.i1), float(p.i2), float(p.j), float(p.nsm or 0.0)
                 if abs(float(p.i12 or 0.0)) > 0.0:
                     raise ModelError("PBAR I12 (product of inertia) is not supported", src, f"PBAR {p.pid}")
+                k1, k2 = float(p.k1 or 0.0), float(p.k2 or 0.0)  # pyNastran: blank = 1e8, effectively rigid
             else:
                 A, i1, i2, J = (float(np.atleast_1d(getattr(p, k))[0]) for k in ("A", "i1", "i2", "j"))
                 nsm = float(np.atleast_1d(p.nsm)[0] or 0.0)
@@ -268,6 +272,18 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
                     raise ModelError("PBEAM I12 is not supported", src, f"PBEAM {p.pid}")
                 if np.ptp(np.atleast_1d(p.A)) > 0 or np.ptp(np.atleast_1d(p.i1)) > 0:
                     notes.append(f"PBEAM {p.pid}: tapered section, end A properties used")
+                offsets = [k for k in ("m1a", "m2a", "m1b", "m2b", "n1a", "n2a", "n1b", "n2b")
+                           if abs(float(getattr(p, k, 0.0) or 0.0)) > 0.0]
+                if offsets:
+                    raise ModelError(f"{', '.join(k.upper() for k in offsets)} (offsets of the non-structural mass "
+                                     "centre or the neutral axis from the shear centre) are not supported", src,
+                                     f"PBEAM {p.pid}")
+                # Nastran's CBEAM: Timoshenko (K1, K2 default 1; 0 = shear-rigid) and, lumped, the section's
+                # polar inertia at the ends (its weight generator's second moments and its unrestrained
+                # derivatives of AEROBEAM need it, helper-42: 6e-7)
+                k1 = 1.0 if p.k1 is None else float(p.k1)
+                k2 = 1.0 if p.k2 is None else float(p.k2)
+                polar = rho * (i1 + i2) + float(p.nsia or 0.0)
             if int(e.pa or 0) or int(e.pb or 0):
                 raise ModelError("pin flags PA/PB are not supported", src, card)
             offt = str(getattr(e, "offt", "GGG") or "GGG")
@@ -295,6 +311,9 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
         WA.append(wa)
         WB.append(wb)
         MPL.append(rho * A + nsm)
+        GA1.append(k1 * A * G if k1 > 0.0 else np.inf)
+        GA2.append(k2 * A * G if k2 > 0.0 else np.inf)
+        JP.append(polar)
 
     # ------------------------------------------------------------------ masses
     m_nodes, m_val, m_off, m_I = [], [], [], []
@@ -397,6 +416,7 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
         elem_ids=np.array(E_ids, int), elem_nodes=np.array(E_nodes, int).reshape(n_el, 2),
         EA=arr(EA, n_el), GJ=arr(GJ, n_el), EI1=arr(EI1, n_el), EI2=arr(EI2, n_el), v=arr(V, (n_el, 3)),
         offset_a=arr(WA, (n_el, 3)), offset_b=arr(WB, (n_el, 3)), elem_mass_per_length=arr(MPL, n_el),
+        GAs1=arr(GA1, n_el), GAs2=arr(GA2, n_el), elem_polar_inertia_per_length=arr(JP, n_el),
         mass_nodes=np.array(m_nodes, int), mass=arr(m_val, len(m_val)), mass_offset=arr(m_off, (len(m_val), 3)),
         mass_inertia=arr(m_I, (len(m_val), 3, 3)), rigid=tuple(rigid),
         spc_dofs=np.array(sorted(spc_dofs), int), suport_dofs=np.array(sup, int), wtmass=wtmass, source=src,

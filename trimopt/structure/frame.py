@@ -8,15 +8,18 @@ Conventions
 * Degrees of freedom are node-major, six per node, ``[u1, u2, u3, r1, r2, r3]`` in each node's
   *displacement* frame (Nastran's CD system): ``u_basic = R_cd u_node`` with ``R_cd`` (3, 3) whose
   columns are the CD unit vectors in the basic frame. Units are those of the input (consistent).
-* Elements are Euler–Bernoulli (no transverse shear): axial ``E A``, torsion ``G J``, bending in
-  plane 1 (element x–y, displacement along the element y axis) ``E I1`` and in plane 2 (x–z,
-  displacement along element z) ``E I2``. The element x axis runs from end A to end B (the grids
+* Elements: axial ``E A``, torsion ``G J``, bending in plane 1 (element x–y, displacement along the
+  element y axis) ``E I1`` and in plane 2 (x–z, displacement along element z) ``E I2``; Euler–Bernoulli,
+  or Timoshenko where the shear stiffnesses ``K A G`` of the planes are given (``GAs1``, ``GAs2``:
+  ``phi = 12 E I / (K A G L^2)``, Przemieniecki's shear-flexible element). The element x axis runs from end A to end B (the grids
   plus their offsets); the y axis is the orientation vector ``v`` made perpendicular to x; z = x × y.
   A rod has axial and torsion stiffness only.
 * Offsets are rigid: the element end moves as ``u + θ × w`` of its grid.
 * A point mass ``m`` with its centre at offset ``r`` from its grid and inertia ``I_c`` (3, 3) about
   its centre (basic axes) has the grid mass matrix ``[[m 1, -m S(r)], [m S(r), I_c - m S(r)^2]]``
-  (``S(r) x = r × x``). All masses are multiplied by ``wtmass`` (Nastran PARAM WTMASS).
+  (``S(r) x = r × x``). Element mass is lumped: half of ``m' L`` to each end's translations, and half of
+  a polar inertia per length ``J' L`` about the element axis to its rotations where given (a CBEAM's, as
+  Nastran lumps it). All masses are multiplied by ``wtmass`` (Nastran PARAM WTMASS).
 * Rigid links (Nastran RBAR/RBE2): the listed components of a dependent grid follow an independent
   grid rigidly, ``u_d = u_i + θ_i × (x_d - x_i)``, ``θ_d = θ_i`` (small rotations), and are eliminated
   by a sparse transformation ``u_g = T u_n`` (chains resolved).
@@ -25,7 +28,7 @@ Conventions
 References
 ----------
 Przemieniecki, J. S., *Theory of Matrix Structural Analysis*, McGraw-Hill 1968 (element matrices);
-MSC Nastran Quick Reference Guide (CBAR, PBAR, CONM2, RBAR, RBE2, SPC1, SUPORT, PARAM WTMASS).
+MSC Nastran Quick Reference Guide (CBAR, PBAR, CBEAM, PBEAM, CONM2, RBAR, RBE2, SPC1, SUPORT, PARAM WTMASS).
 """
 
 from __future__ import annotations

@@ -7,10 +7,13 @@ AESYMXZ (AEROS SYMXZ blank), a fin in the plane of symmetry, antisymmetric trim 
 half model, unused TRIM cards, zero accelerations of unsupported dofs, plot-only cards, MDLPRM and
 pyNastran's read errors.
 
-Tolerances: the trim is within 2e-4 relative of the f06 (measured: ANGLEA -1.1e-4, ELEV +9e-6; the
-structure is Euler-Bernoulli, NX's CBEAM has the PBEAM K1/K2 shear flexibility; the whole-aircraft trim
-that ignored AESYMXZ was +66 % / +62 % off); the rigid table (no structure) within 2e-6 (measured
-<= 6.3e-7, 7 printed digits).
+Tolerances: 2e-6 relative (the f06 prints 7 digits) for the trim (measured: ANGLEA -5.2e-7, ELEV +3.3e-7;
+the whole-aircraft trim that ignored AESYMXZ was +66 % / +62 % off), the rigid table (<= 6.3e-7), the
+restrained and the unrestrained tables (<= 6.1e-7) and the weight generator's mass matrix about GRID 90
+(8 printed digits: 1e-6). The elastic figures need NX's CBEAM as NX builds it (helper-42): Timoshenko bending
+with the PBEAM's K1/K2 (before, Euler-Bernoulli: restrained 1.8e-4 off, trim -1.1e-4) and, in the lumped
+mass, the section's polar inertia rho (I1 + I2) L / 2 about the beam axis at each end (before: unrestrained
+0.07-0.37 % off, the weight generator's second moments 0.3 % off).
 """
 
 from dataclasses import replace
@@ -36,9 +39,21 @@ F06_MONITOR = {"CZ": -1.122458e-01, "CMX": -2.456733e-02, "CMY": -3.546819e-02}
 F06_RIGID = {"CZ_0": -4.210392e-03, "CMY_0": -3.004063e-03, "CZ_ANGLEA": -2.535487, "CMY_ANGLEA": -1.435465,
              "CZ_PITCH": -6.037141, "CMY_PITCH": -4.976997, "CZ_ELEV": -1.230696e-01, "CMY_ELEV": 2.857651e-01,
              "CZ_AILERON": 6.164271e-01, "CMY_AILERON": 5.421952e-01}
-F06_RESTRAINED = {"CZ_ANGLEA": -2.960280, "CMY_ANGLEA": -1.676985, "CZ_ELEV": -2.442395e-01,
-                  "CMY_ELEV": 2.086985e-01}
-TRIM_REL, RIGID_REL, RESTRAINED_REL = 2e-4, 2e-6, 3e-4
+F06_RESTRAINED = {"CZ_0": -4.740306e-03, "CMY_0": -3.291082e-03, "CZ_ANGLEA": -2.960280, "CMY_ANGLEA": -1.676985,
+                  "CZ_PITCH": -6.041092, "CMY_PITCH": -4.912075, "CZ_ELEV": -2.442395e-01, "CMY_ELEV": 2.086985e-01,
+                  "CZ_AILERON": 6.023991e-01, "CMY_AILERON": 5.262781e-01}
+F06_UNRESTRAINED = {"CZ_0": -5.761136e-03, "CMY_0": -4.004767e-03, "CZ_ANGLEA": -3.525197, "CMY_ANGLEA": -2.074703,
+                    "CZ_PITCH": -7.530925, "CMY_PITCH": -5.942733, "CZ_ELEV": -2.242539e-01, "CMY_ELEV": 2.198980e-01,
+                    "CZ_AILERON": 7.651232e-01, "CMY_AILERON": 6.378937e-01}
+#: the f06's grid point weight generator, reference point GRID 90 (page 30; weight units: the deck's masses)
+F06_GPWG_MO = np.array([
+    [8.979667e3, 0.0, 0.0, 0.0, 3.075000e2, -2.680000e4],
+    [0.0, 8.979667e3, 0.0, -3.075000e2, 0.0, 2.837455e4],
+    [0.0, 0.0, 8.979667e3, 2.680000e4, -2.837455e4, 0.0],
+    [0.0, -3.075000e2, 2.680000e4, 3.317678e5, -2.033735e5, -5.335654e3],
+    [3.075000e2, 0.0, -2.837455e4, -2.033735e5, 1.069477e6, 0.0],
+    [-2.680000e4, 2.837455e4, 0.0, -5.335654e3, 0.0, 1.394719e6]])
+TRIM_REL = RIGID_REL = RESTRAINED_REL = 2e-6
 TRIM1 = "TRIM,1,0.9,1200.0,PITCH,0.0,URDD3,-6.0,\n,URDD5,0.0,AILERON,0.0,RUDDER,0.0,SIDES,0.0\n,YAW,0.0,ROLL,0.0\n"
 
 
@@ -99,7 +114,7 @@ def test_case_control_symmetry_wins_over_aeros(tmp_path):
     m_none = read_bdf(none)
     r_none = solve_newton(build_case(m_none, 1).problem)
     assert r_asym.inputs["ANGLEA"] == pytest.approx(r_none.inputs["ANGLEA"], rel=1e-10)
-    assert r_asym.inputs["ANGLEA"] == pytest.approx(0.0400575, rel=1e-5)  # the whole-aircraft answer
+    assert r_asym.inputs["ANGLEA"] == pytest.approx(0.0400600, rel=1e-5)  # the whole-aircraft answer
     assert r_glob.inputs["ANGLEA"] == pytest.approx(F06_TRIM["ANGLEA"], rel=TRIM_REL)
 
 
@@ -130,7 +145,7 @@ def _without_fin(model):
 
 def test_fin_in_the_symmetry_plane_carries_no_symmetric_load(model, sol):
     """The fin's 16 boxes (y = 0) are out of the symmetric system: zero load, the same answer as the deck
-    without the fin (before: |Q| up to 1.5e19, CY_SIDES 4e16, divergence q 7280 instead of 5584)."""
+    without the fin (before: |Q| up to 1.5e19, CY_SIDES 4e16, divergence q 7280 instead of 5587)."""
     a = sol.aero
     fin = np.isin(model.box_ids, model.panels[-1].box_ids.ravel())
     assert model.panels[-1].eid == 3100 and np.array_equal(a.in_symmetry_plane, fin) and fin.sum() == 16
@@ -140,7 +155,7 @@ def test_fin_in_the_symmetry_plane_carries_no_symmetric_load(model, sol):
         m2, trim = subcase_model(_without_fin(model), 1)
     nofin = Sol144(m2, trim.mach)
     assert sol.divergence_q() == pytest.approx(nofin.divergence_q(), rel=1e-9)
-    assert sol.divergence_q() == pytest.approx(5584.16, rel=1e-5)
+    assert sol.divergence_q() == pytest.approx(5586.94, rel=1e-5)
     for variant in ("rigid", "restrained", "unrestrained"):
         d, d2 = sol.derivatives(1200.0, variant), nofin.derivatives(1200.0, variant)
         for k, v in d2.items():
@@ -195,9 +210,20 @@ def test_antisymmetric_variables_have_no_symmetric_effect(sol):
     rigid = sol.derivatives(1200.0, "rigid")
     for k, ref in F06_RIGID.items():
         assert rigid[k] == pytest.approx(ref, rel=RIGID_REL), k
-    restrained = sol.derivatives(1200.0, "restrained")
-    for k, ref in F06_RESTRAINED.items():
-        assert restrained[k] == pytest.approx(ref, rel=RESTRAINED_REL), k
+    for variant, table in (("restrained", F06_RESTRAINED), ("unrestrained", F06_UNRESTRAINED)):
+        d = sol.derivatives(1200.0, variant)
+        for k, ref in table.items():
+            assert d[k] == pytest.approx(ref, rel=RESTRAINED_REL), (variant, k)
+
+
+def test_weight_generator_matches_nx(sol):
+    """The rigid-body mass matrix about GRID 90 (PARAM GRDPNT 90) is NX's weight generator output to its 7
+    digits: the CBEAMs' lumped polar inertia rho (I1 + I2) L / 2 at each end included (without it the second
+    moments were 0.02-0.3 % low; with the torsion constant J instead of I1 + I2, or a consistent mass, they
+    do not match either)."""
+    fem = sol.fem
+    mo = fem.rigid_mass(fem.spec.xyz[fem.spec.node_index(90)]) / fem.spec.wtmass
+    np.testing.assert_allclose(mo, F06_GPWG_MO, rtol=1e-6, atol=1e-6 * np.abs(F06_GPWG_MO).max())
 
 
 @pytest.mark.parametrize("old,new,match", [

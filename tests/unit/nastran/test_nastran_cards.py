@@ -7,6 +7,7 @@ from calculix_check import require_module
 
 require_module("pyNastran")
 
+from trimopt.errors import ModelError  # noqa: E402
 from trimopt.nastran.read import read_frame  # noqa: E402
 from trimopt.structure.frame import FrameModel  # noqa: E402
 
@@ -54,10 +55,12 @@ def _solve(fm, loads):
 
 def test_vertical_tip_load(fm):
     """CBEAM + CBAR in series (EI1 = E I1, plane 1 vertical by v = z), the CROD adds no bending:
-    δ = P L³ / (3 E I1), L = 2 (1e-9)."""
+    δ = P L³ / (3 E I1) + P L_beam / (K1 A G), L = 2 (1e-9): the CBEAM (length 1) is shear-flexible with
+    the PBEAM's default K1 = 1, the CBAR shear-rigid with the PBAR's blank K1 (Nastran's defaults)."""
     i3 = fm.spec.node_index(3)
     u = _solve(fm, {6 * i3 + 2: 100.0})  # CD 5 z = basic z
-    assert u[6 * i3 + 2] == pytest.approx(100.0 * 8.0 / (3 * E * 2.0e-5), rel=1e-9)
+    G = E / (2 * (1 + NU))
+    assert u[6 * i3 + 2] == pytest.approx(100.0 * 8.0 / (3 * E * 2.0e-5) + 100.0 * 1.0 / (1.0e-2 * G), rel=1e-9)
 
 
 def test_axial_load_in_the_cd_frame(fm):
@@ -89,3 +92,41 @@ def test_rbe2_follows_rigidly(fm):
     r = fm.spec.xyz[i4] - fm.spec.xyz[i3]
     assert np.allclose(u[6 * i4:6 * i4 + 3], t3 + np.cross(r3, r), rtol=1e-12, atol=1e-15)
     assert np.allclose(u[6 * i4 + 3:6 * i4 + 6], r3, rtol=1e-12, atol=1e-15)
+
+
+def _cantilever_deck(pbeam: str, rho: float = 0.0) -> str:
+    """One CBEAM of length 2 along y, clamped at grid 1, plane 1 vertical (v = z)."""
+    return ("SOL 144\nCEND\nSPC = 1\nSUBCASE 1\n  TRIM = 1\nBEGIN BULK\nGRID,1,,0.0,0.0,0.0\nGRID,2,,0.0,2.0,0.0\n"
+            f"CBEAM,10,1,1,2,0.0,0.0,1.0\n{pbeam}MAT1,1,1.0+7,,0.3,{rho}\nSPC1,1,123456,1\nENDDATA\n")
+
+
+def test_pbeam_shear_factors_and_polar_inertia(tmp_path):
+    """PBEAM K1 = 0 is shear-rigid in plane 1 (Nastran: 0 means no shear flexibility), K2 = 0.5 gives
+    δ = P L³/(3 E I2) + P L/(K2 A G) in plane 2 (1e-9); the lumped polar inertia is (rho (I1 + I2) + NSIA) L/2 at
+    each end about the beam axis (1e-12)."""
+    # fields as pyNastran writes them: K1, K2 on the second continuation, NSIA in its field 6
+    pbeam = ("PBEAM          1       1     .01  .00002  .00005          .00001\n+\n"
+             "              0.      .5                      3.\n")
+    p = tmp_path / "k.bdf"
+    p.write_text(_cantilever_deck(pbeam, rho=2.0))
+    fm = FrameModel(read_frame(p))
+    u_z = _solve(fm, {6 * 1 + 2: 100.0})[6 * 1 + 2]
+    u_x = _solve(fm, {6 * 1 + 0: 100.0})[6 * 1 + 0]
+    G = E / (2 * (1 + NU))
+    assert u_z == pytest.approx(100.0 * 8.0 / (3 * E * 2.0e-5), rel=1e-9)
+    assert u_x == pytest.approx(100.0 * 8.0 / (3 * E * 5.0e-5) + 100.0 * 2.0 / (0.5 * 1.0e-2 * G), rel=1e-9)
+    M = fm.M_g.toarray()
+    polar = (2.0 * (2.0e-5 + 5.0e-5) + 3.0) * 2.0 / 2
+    assert M[6 * 1 + 4, 6 * 1 + 4] == pytest.approx(polar, rel=1e-12)  # about y, the beam axis
+    assert M[6 * 1 + 3, 6 * 1 + 3] == 0.0 and M[6 * 1 + 5, 6 * 1 + 5] == 0.0
+
+
+def test_pbeam_offsets_are_refused(tmp_path):
+    """N1A (neutral axis off the shear centre) changes the element: refused, naming the PBEAM and the field."""
+    pbeam = ("PBEAM          1       1     .01  .00002  .00005          .00001\n+\n+\n"
+             "                                              .1\n")
+    p = tmp_path / "n.bdf"
+    p.write_text(_cantilever_deck(pbeam))
+    with pytest.raises(ModelError, match="N1A") as err:
+        read_frame(p)
+    assert err.value.key == "PBEAM 1" and "n.bdf" in str(err.value)

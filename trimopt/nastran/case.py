@@ -403,7 +403,8 @@ def subcase_model(model: NastranModel, subcase: int) -> tuple[NastranModel, Trim
     Returns
     -------
     model : NastranModel
-        ``model`` with ``aero.symxz`` / ``aero.symxy`` those of the subcase.
+        ``model`` with ``aero.symxz`` / ``aero.symxy`` those of the subcase and its frame constrained as the
+        subcase selects (its SPC set; the r-set of the SUPORT cards and its SUPORT1 set).
     trim : TrimCard
 
     Raises
@@ -434,7 +435,18 @@ def subcase_model(model: NastranModel, subcase: int) -> tuple[NastranModel, Trim
                                  f"CAERO1 {pan.eid}")
     if (sym, 0) != (model.aero.symxz, model.aero.symxy):
         model = replace(model, aero=replace(model.aero, symxz=sym, symxy=0))
-    return model, trim
+    return _with_constraints(model, subcase), trim
+
+
+def _with_constraints(model: NastranModel, subcase: int) -> NastranModel:
+    """``model`` with the frame constrained as ``subcase`` selects: GRID PS and its SPC set, and the r-set of
+    every SUPORT and its SUPORT1 set (:attr:`~trimopt.nastran.model.Subcase.spc_dofs`, ``suport_dofs``)."""
+    sc, fr = model.subcases[subcase], model.frame
+    spc = fr.spc_dofs if sc.spc_dofs is None else sc.spc_dofs
+    sup = fr.suport_dofs if sc.suport_dofs is None else sc.suport_dofs
+    if np.array_equal(spc, fr.spc_dofs) and np.array_equal(sup, fr.suport_dofs):
+        return model
+    return replace(model, frame=replace(fr, spc_dofs=np.asarray(spc, int), suport_dofs=np.asarray(sup, int)))
 
 
 def build_case(model: NastranModel, subcase: int, *, rigid: bool = False, variant: str | None = None,

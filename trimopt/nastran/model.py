@@ -91,6 +91,12 @@ class Subcase:
         Case-control ``AESYMXZ`` / ``AESYMXY`` (``SYMMETRIC``, ``ASYMMETRIC``, ``ANTISYMMETRIC``; global or
         in the subcase), None if absent (then AEROS SYMXZ / SYMXY apply). When present they override AEROS,
         as in Nastran; :func:`trimopt.nastran.case.subcase_model` resolves and checks them.
+    spc, suport1 : int or None
+        The case-control SPC and SUPORT1 set ids it selects (global or in the subcase; None: none).
+    spc_dofs, suport_dofs : (s,) int and (r,) int, or None
+        Its constrained dofs (GRID PS and the SPC set) and its r-set (every SUPORT and the SUPORT1 set),
+        as ``6 node index + component``; None: those of :attr:`NastranModel.frame`.
+        :func:`trimopt.nastran.case.subcase_model` puts them into the frame the subcase is analysed with.
     """
 
     sid: int
@@ -98,6 +104,10 @@ class Subcase:
     label: str = ""
     aesymxz: str | None = None
     aesymxy: str | None = None
+    spc: int | None = None
+    suport1: int | None = None
+    spc_dofs: np.ndarray | None = None
+    suport_dofs: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,7 +136,9 @@ class NastranModel:
     source : str
         The deck's path (named in every ModelError).
     frame : FrameSpec
-        Structure (GRID, CBAR/CBEAM/CROD, CONM2, RBAR/RBE2, SPC, SUPORT, WTMASS).
+        Structure (GRID, CBAR/CBEAM/CROD, CONM2, RBAR/RBE2, SPC, SUPORT, WTMASS) with the constraints of the
+        first subcase (SPC, SUPORT + SUPORT1); each subcase's own are in :attr:`Subcase.spc_dofs` and
+        :attr:`Subcase.suport_dofs`.
     panels : tuple of AeroPanel
         CAERO1 panels in increasing id order (the j-set order of Nastran).
     splines : tuple of Spline

@@ -7,10 +7,11 @@ supported is a warning (kept in :attr:`NastranModel.warnings` and issued with :m
 ignoring it leaves the trim unchanged, and an error where it would change the answer.
 
 Cards (fields as the MSC Nastran Quick Reference Guide defines them): GRID (CP, CD, PS), CORD2R,
-CORD1R, CBAR/PBAR, CBEAM/PBEAM, CROD/PROD, MAT1, CONM2, RBAR, RBE2, SPC, SPC1, SPCADD, SUPORT,
+CORD1R, CBAR/PBAR, CBEAM/PBEAM, CROD/PROD, MAT1, CONM2, RBAR, RBE2, SPC, SPC1, SPCADD, SUPORT, SUPORT1,
 PARAM WTMASS/AUNITS/GRDPNT, AEROS, CAERO1/PAERO1/AEFACT, SPLINE1, SPLINE2, SET1, AESURF, AELIST,
 AESTAT, TRIM, DMI W2GJ/WKK/FA2J, MDLPRM (HDF5 output keys only), case control
-SUBCASE/TRIM/SPC/LABEL/AESYMXZ/AESYMXY. PLOTEL, PLOTEL3, PLOTEL4 (plot-only elements) are ignored with a
+SUBCASE/TRIM/SPC/SUPORT1/LABEL/AESYMXZ/AESYMXY (SPC and SUPORT1 per subcase: the r-set of
+a subcase is every SUPORT and the SUPORT1 set it selects). PLOTEL, PLOTEL3, PLOTEL4 (plot-only elements) are ignored with a
 note.
 
 Only the TRIM of the subcase that is run is checked (:func:`trim_problem`, called by
@@ -24,6 +25,7 @@ from __future__ import annotations
 import io
 import warnings
 from contextlib import redirect_stdout
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +46,7 @@ from trimopt.structure.frame import FrameSpec
 #: Cards translated by this reader.
 SUPPORTED = {
     "GRID", "CORD2R", "CORD1R", "CBAR", "PBAR", "CBEAM", "PBEAM", "CROD", "PROD", "MAT1", "CONM2", "RBAR", "RBE2",
-    "SPC", "SPC1", "SPCADD", "SUPORT", "PARAM", "AEROS", "CAERO1", "PAERO1", "AEFACT", "SPLINE1", "SPLINE2",
+    "SPC", "SPC1", "SPCADD", "SUPORT", "SUPORT1", "PARAM", "AEROS", "CAERO1", "PAERO1", "AEFACT", "SPLINE1", "SPLINE2",
     "SET1", "AESURF", "AELIST", "AESTAT", "TRIM", "DMI", "ENDDATA", "MDLPRM",
 }
 #: Cards that SOL 144 static trim does not use (a warning, nothing changes).
@@ -110,8 +112,9 @@ def _frame(coords, cid, src, card) -> Frame:
 
 
 def read_frame(path, *, spc: int | None = None) -> FrameSpec:
-    """Only the structure of a deck (GRID … SUPORT, PARAM WTMASS) as a :class:`FrameSpec`; no aerodynamic
-    cards needed."""
+    """Only the structure of a deck (GRID … SUPORT, SUPORT1, PARAM WTMASS) as a :class:`FrameSpec`; no
+    aerodynamic cards needed. Constrained as the first subcase selects; subcases with different SPC sets
+    need ``spc``."""
     out = _read(path, spc, structure_only=True)
     assert isinstance(out, FrameSpec)  # internal invariant, not user input
     return out
@@ -124,7 +127,7 @@ def read_bdf(path, *, spc: int | None = None) -> NastranModel:
     ----------
     path : str or Path
     spc : int, optional
-        SPC set to use (default: the case control's SPC, which must be the same in every subcase).
+        SPC set to use in every subcase (default: each subcase's case-control SPC).
 
     Raises
     ------
@@ -192,7 +195,6 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
     # ------------------------------------------------------------------ case control
     cc = bdf.case_control_deck
     subcases: dict = {}
-    spc_ids = set()
     title = ""
     def get(sc, name):
         try:
@@ -200,9 +202,14 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
         except KeyError:  # pyNastran: inherited from the global subcase but absent
             return None
 
+    # per subcase: (TRIM, LABEL, AESYMXZ, AESYMXY) and the constraint selections (SPC, SUPORT1); pyNastran
+    # reads the case-control SUPORT1 (and its abbreviation SUPORT, as AEROBEAM writes it) as SUPORT1 and
+    # returns the global subcase's value where a subcase has none (Nastran's inheritance)
+    selects: dict = {}  # sid -> (SPC id or None, SUPORT1 id or None); 0: the global subcase
     if cc is not None:
-        glob = cc.subcases.get(0)
         for sid, sc in sorted(cc.subcases.items()):
+            picked = tuple(None if get(sc, key) is None else int(get(sc, key)) for key in ("SPC", "SUPORT1"))
+            selects[int(sid)] = picked
             if sid == 0:
                 title = str(get(sc, "TITLE") or "")
                 continue
@@ -210,16 +217,14 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
             label = str(get(sc, "LABEL") or "")
             sym = [get(sc, key) for key in ("AESYMXZ", "AESYMXY")]  # inherited from the global subcase
             sym = [None if v is None else str(v).strip().upper() for v in sym]
-            subcases[int(sid)] = Subcase(int(sid), None if trim is None else int(trim), label, sym[0], sym[1])
-            if get(sc, "SPC") is not None:
-                spc_ids.add(int(get(sc, "SPC")))
-        if glob is not None and get(glob, "SPC") is not None and not spc_ids:
-            spc_ids.add(int(get(glob, "SPC")))
-    if spc is None:
-        if len(spc_ids) > 1:
-            raise ModelError(f"subcases use different SPC sets {sorted(spc_ids)}; one per deck is supported",
-                             src, "SPC")
-        spc = next(iter(spc_ids)) if spc_ids else None
+            subcases[int(sid)] = Subcase(int(sid), None if trim is None else int(trim), label, sym[0], sym[1],
+                                         spc=picked[0], suport1=picked[1])
+    if spc is not None:  # the caller's SPC set replaces every subcase's
+        selects = {sid: (int(spc), sup1) for sid, (_, sup1) in selects.items()} or {0: (int(spc), None)}
+    spc_ids = {v[0] for sid, v in selects.items() if v[0] is not None and (sid != 0 or not subcases)}
+    if structure_only and len(spc_ids) > 1:
+        raise ModelError(f"subcases use different SPC sets {sorted(spc_ids)}; pass the one to use (spc=...)",
+                         src, "SPC")
 
     # ------------------------------------------------------------------ grids
     nids = np.array(sorted(bdf.nodes), dtype=int)
@@ -346,36 +351,60 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
             raise ModelError(f"rigid element {r.type} is not supported (RBAR, RBE2)", src, card)
 
     # ------------------------------------------------------------------ SPC, SUPORT, params
-    spc_dofs = set()
-    for i, n in enumerate(nids):
-        for c in comps(bdf.nodes[n].ps):
-            spc_dofs.add(6 * i + c)
-    if spc is not None:
-        if spc not in bdf.spcs and spc not in bdf.spcadds:
-            raise ModelError(f"SPC set {spc} selected in the case control is not in the bulk data", src, f"SPC {spc}")
-        sets = [spc]
-        if spc in bdf.spcadds:
-            sets = [s for add in bdf.spcadds[spc] for s in add.ids]
-        for sid in sets:
-            for card in bdf.spcs.get(sid, []):
+    ps_dofs = {6 * i + c for i, n in enumerate(nids) for c in comps(bdf.nodes[n].ps)}
+
+    def spc_set(sid: int, key: str) -> set:
+        """The dofs of case-control SPC set ``sid`` (SPC, SPC1, through SPCADD)."""
+        if sid not in bdf.spcs and sid not in bdf.spcadds:
+            raise ModelError(f"SPC set {sid} selected in the case control is not in the bulk data", src, key)
+        sets = [s for add in bdf.spcadds[sid] for s in add.ids] if sid in bdf.spcadds else [sid]
+        dofs: set[int] = set()
+        for ssid in sets:
+            for card in bdf.spcs.get(ssid, []):
                 if card.type == "SPC1":
                     for n in card.nodes:
-                        for c in comps(card.components):
-                            spc_dofs.add(6 * node(n, f"SPC1 {sid}") + c)
+                        dofs.update(6 * node(n, f"SPC1 {ssid}") + c for c in comps(card.components))
                 elif card.type == "SPC":
                     for n, cs, enf in zip(card.nodes, card.components, card.enforced):
                         if enf:
-                            raise ModelError("enforced displacements are not supported", src, f"SPC {sid}")
-                        for c in comps(cs):
-                            spc_dofs.add(6 * node(n, f"SPC {sid}") + c)
+                            raise ModelError("enforced displacements are not supported", src, f"SPC {ssid}")
+                        dofs.update(6 * node(n, f"SPC {ssid}") + c for c in comps(cs))
                 else:
-                    raise ModelError(f"{card.type} is not supported", src, f"{card.type} {sid}")
-    sup = []
+                    raise ModelError(f"{card.type} is not supported", src, f"{card.type} {ssid}")
+        return dofs
+
+    sup_dofs: set[int] = set()  # SUPORT: in every subcase
     for s in bdf.suport:
         for n, cs in zip(s.nodes, s.Cs):
-            sup += [6 * node(n, f"SUPORT {n}") + c for c in comps(cs)]
-    if bdf.suport1:
-        raise ModelError("SUPORT1 is not supported (use SUPORT)", src, "SUPORT1")
+            sup_dofs.update(6 * node(n, f"SUPORT {n}") + c for c in comps(cs))
+
+    def suport1_set(sid: int, key: str) -> set:
+        """The dofs of the SUPORT1 set ``sid`` selected by the case-control SUPORT1 (``key``)."""
+        if sid not in bdf.suport1:
+            raise ModelError(f"SUPORT1 set {sid} selected in the case control is not in the bulk data", src, key)
+        card = bdf.suport1[sid]
+        return {6 * node(n, f"SUPORT1 {sid}") + c for n, cs in zip(card.nodes, card.Cs) for c in comps(cs)}
+
+    def constraints(sid: int) -> tuple:
+        """(spc_dofs, suport_dofs) of subcase ``sid`` (0: the global subcase) as sorted int arrays: PS and its
+        SPC set; SUPORT and its SUPORT1 set (the r-set is their union, as in Nastran)."""
+        spc_id, sup1 = selects.get(sid, (None, None))
+        key = f"SUBCASE {sid} " if sid else ""
+        spc_d = ps_dofs | (spc_set(spc_id, f"{key}SPC") if spc_id is not None else set())
+        sup_d = sup_dofs | (suport1_set(sup1, f"{key}SUPORT1") if sup1 is not None else set())
+        return np.array(sorted(spc_d), int), np.array(sorted(sup_d), int)
+
+    per_subcase = {sid: constraints(sid) for sid in sorted(subcases)}
+    subcases = {sid: replace(sc, spc_dofs=per_subcase[sid][0], suport_dofs=per_subcase[sid][1])
+                for sid, sc in subcases.items()}
+    # the deck's frame: the first subcase's constraints (the global ones without subcases); each subcase is
+    # analysed with its own (trimopt.nastran.case.subcase_model)
+    spc_arr, sup_arr = per_subcase[min(per_subcase)] if per_subcase else constraints(0)
+    used_sup1 = {v[1] for sid, v in selects.items() if v[1] is not None and (sid in subcases or not subcases)}
+    unused = sorted(set(bdf.suport1) - used_sup1)
+    if unused:
+        notes.append(f"SUPORT1 {', '.join(str(i) for i in unused)} ignored (selected by no subcase's case-control "
+                     "SUPORT1)")
 
     def param(name, default):
         p = bdf.params.get(name)
@@ -399,7 +428,7 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
         offset_a=arr(WA, (n_el, 3)), offset_b=arr(WB, (n_el, 3)), elem_mass_per_length=arr(MPL, n_el),
         mass_nodes=np.array(m_nodes, int), mass=arr(m_val, len(m_val)), mass_offset=arr(m_off, (len(m_val), 3)),
         mass_inertia=arr(m_I, (len(m_val), 3, 3)), rigid=tuple(rigid),
-        spc_dofs=np.array(sorted(spc_dofs), int), suport_dofs=np.array(sup, int), wtmass=wtmass, source=src,
+        spc_dofs=spc_arr, suport_dofs=sup_arr, wtmass=wtmass, source=src,
     )
 
     if structure_only:

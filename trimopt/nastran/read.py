@@ -7,7 +7,7 @@ supported is a warning (kept in :attr:`NastranModel.warnings` and issued with :m
 ignoring it leaves the trim unchanged, and an error where it would change the answer.
 
 Cards (fields as the MSC Nastran Quick Reference Guide defines them): GRID (CP, CD, PS), CORD2R,
-CORD1R, CBAR/PBAR, CBEAM/PBEAM, CROD/PROD, MAT1, CONM2, RBAR, RBE2, SPC, SPC1, SPCADD, SUPORT, SUPORT1,
+CORD1R, CBAR/PBAR/PBARL, CBEAM/PBEAM/PBEAML (cross-section library ROD, TUBE, BAR, BOX, I), CROD/PROD, MAT1, CONM2, RBAR, RBE2, SPC, SPC1, SPCADD, SUPORT, SUPORT1,
 PARAM WTMASS/AUNITS/GRDPNT, AEROS, CAERO1/PAERO1/AEFACT, SPLINE1, SPLINE2, SET1, AESURF, AELIST,
 AESTAT, TRIM, DMI W2GJ/WKK/FA2J, MDLPRM (HDF5 output keys only), case control
 SUBCASE/TRIM/SPC/SUPORT1/LABEL/AESYMXZ/AESYMXY (SPC and SUPORT1 per subcase: the r-set of
@@ -41,14 +41,20 @@ from trimopt.nastran.model import (
     Subcase,
     TrimCard,
 )
+from trimopt.nastran.sections import section_properties
 from trimopt.structure.frame import FrameSpec
 
+#: SOL 200 design cards that do not change the analysis model (responses, constraints, equations, the
+#: design variables and optimiser settings): ignored with a note. DVPREL1 is checked against the property
+#: it designs (:func:`_design_model`); other design-model relations are refused.
+DESIGN_IGNORED = {"DESVAR", "DRESP1", "DRESP2", "DRESP3", "DCONSTR", "DCONADD", "DEQATN", "DOPTPRM", "DSCREEN",
+                  "DTABLE"}
 #: Cards translated by this reader.
 SUPPORTED = {
-    "GRID", "CORD2R", "CORD1R", "CBAR", "PBAR", "CBEAM", "PBEAM", "CROD", "PROD", "MAT1", "CONM2", "RBAR", "RBE2",
+    "GRID", "CORD2R", "CORD1R", "CBAR", "PBAR", "PBARL", "CBEAM", "PBEAM", "PBEAML", "CROD", "PROD", "MAT1", "CONM2", "RBAR", "RBE2",
     "SPC", "SPC1", "SPCADD", "SUPORT", "SUPORT1", "PARAM", "AEROS", "CAERO1", "PAERO1", "AEFACT", "SPLINE1", "SPLINE2",
-    "SET1", "AESURF", "AELIST", "AESTAT", "TRIM", "DMI", "ENDDATA", "MDLPRM",
-}
+    "SET1", "AESURF", "AELIST", "AESTAT", "TRIM", "DMI", "ENDDATA", "MDLPRM", "DVPREL1",
+} | DESIGN_IGNORED
 #: Cards that SOL 144 static trim does not use (a warning, nothing changes).
 IGNORED = {"AERO", "MKAERO1", "MKAERO2", "FLFACT", "FLUTTER", "EIGR", "EIGRL", "DIVERG", "MONPNT1", "MONPNT2",
            "MONPNT3", "MONDSP1", "UXVEC", "CORD2C", "CORD2S", "CORD1C", "CORD1S",
@@ -109,6 +115,64 @@ def _frame(coords, cid, src, card) -> Frame:
         raise ModelError(f"coordinate system {cid} ({c.type}) is not rectangular; only CORD2R/CORD1R are "
                          "supported here", src, card)
     return Frame(int(cid), np.asarray(c.origin, float), np.asarray(c.beta(), float).T)
+
+
+def _design_model(bdf, src: str, notes: list) -> None:
+    """Check a SOL 200 design model against the analysis model it would change.
+
+    SOL 200 analyses its first design cycle with the properties of the design model (a DVPREL1 sets the
+    property field to ``C0 + Σ COEFi · XINITi``, within PMIN/PMAX) and replaces the property card's value
+    with it; trimopt trims the analysis model, as SOL 144. So every DVPREL1 must give the value the property
+    card has (as NX's "COMPARISON BETWEEN INPUT PROPERTY VALUES FROM ANALYSIS AND DESIGN MODELS", flag NONE);
+    then the design cards change nothing and are a note.
+
+    Raises
+    ------
+    ModelError
+        A DVPREL1 whose value differs from the property's (relative 1e-6), or of a field this check cannot
+        read (a field number, a property type other than PBAR/PBARL/PBEAM/PBEAML/PROD), naming the DVPREL1.
+    """
+    names = {"A": "A", "I1": "i1", "I2": "i2", "J": "j", "NSM": "nsm"}
+    for oid, d in sorted(bdf.dvprels.items()):
+        card = f"{d.type} {oid}"
+        field = str(d.pname_fid).strip().upper()
+        prop = bdf.properties.get(int(d.pid))
+        if prop is None or prop.type != d.prop_type.upper():
+            raise ModelError(f"designs {d.prop_type} {d.pid}, which is not in the bulk data", src, card)
+        if prop.type in ("PBARL", "PBEAML") and field.startswith("DIM") and field[3:].isdigit():
+            values = np.atleast_2d(np.asarray(prop.dim, float))[:, int(field[3:]) - 1]
+        elif prop.type in ("PBAR", "PBEAM", "PROD") and field in names:
+            values = np.atleast_1d(np.asarray(getattr(prop, names[field]) or 0.0, float))
+        else:
+            raise ModelError(f"DVPREL1 of {prop.type} field {field} cannot be checked against the analysis model "
+                             "(supported: DIMi of PBARL/PBEAML, A/I1/I2/J/NSM of PBAR/PBEAM/PROD)", src, card)
+        x = np.array([float(bdf.desvars[int(v)].xinit) for v in d.dvids])
+        lo = -np.inf if d.p_min is None else float(d.p_min)
+        hi = np.inf if d.p_max is None else float(d.p_max)
+        design = float(np.clip(float(d.c0 or 0.0) + np.dot(np.asarray(d.coeffs, float), x), lo, hi))
+        if not np.allclose(values, design, rtol=1e-6, atol=0.0):
+            raise ModelError(f"designs {prop.type} {prop.pid} {field} = {design:g} at the initial design, the card has "
+                             f"{values.tolist()}: SOL 200 would analyse the design value; make them agree or remove "
+                             "the design model", src, card)
+    design_cards = sorted(c for c in bdf.card_count if c in DESIGN_IGNORED or c == "DVPREL1")
+    if design_cards:
+        notes.append(f"SOL 200 design model ({', '.join(design_cards)}) ignored: every DVPREL1 gives the "
+                     "property card's value at the initial design")
+
+
+def _library_section(p, src: str, notes: list) -> tuple:
+    """``(A, I1, I2, J, NSM)`` of a PBARL or PBEAML (end A: its first station) from its TYPE and DIMi
+    (:func:`trimopt.nastran.sections.section_properties`); a tapered PBEAML is a note, as a tapered PBEAM."""
+    card = f"{p.type} {p.pid}"
+    group = str(getattr(p, "group", "MSCBML0") or "MSCBML0").strip().upper()
+    if group != "MSCBML0":
+        raise ModelError(f"GROUP {group}: only the standard cross-section library MSCBML0 is supported", src, card)
+    dims = np.atleast_2d(np.asarray(p.dim, float))
+    props = section_properties(p.beam_type, dims, source=src, card=card)
+    nsm = float(np.atleast_1d(p.nsm if p.nsm is not None else 0.0)[0] or 0.0)
+    if len(dims) > 1 and np.ptp(dims, axis=0).max() > 0.0:
+        notes.append(f"{card}: tapered section, end A properties used")
+    return tuple(float(props[k][0]) for k in ("A", "I1", "I2", "J")) + (nsm,)
 
 
 def read_frame(path, *, spc: int | None = None) -> FrameSpec:
@@ -180,6 +244,7 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
         ids = ids_of.get(c) or ([eid for eid, e in bdf.plotels.items() if e.type == c] if c in PLOT_ONLY else [])
         why = "a plot-only element: no stiffness, no mass" if c in PLOT_ONLY else "not used by a SOL 144 trim"
         notes.append(f"card {c} {', '.join(str(i) for i in ids[:10]) or ''} ignored ({why})".replace("  ", " "))
+    _design_model(bdf, src, notes)
     if "MDLPRM" in counts:
         keys = dict(getattr(bdf.mdlprm, "mdlprm_dict", None) or {})
         bad_keys = sorted(k for k in keys if not _mdlprm_output_only(str(k).upper()))
@@ -262,7 +327,9 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
             v = np.array([0.0, 0.0, 1.0])
             wa = wb = np.zeros(3)
         else:
-            if e.type == "CBAR":
+            if p.type in ("PBARL", "PBEAML"):
+                A, i1, i2, J, nsm = _library_section(p, src, notes)
+            elif e.type == "CBAR":
                 A, i1, i2, J, nsm = float(p.A), float(p.i1), float(p.i2), float(p.j), float(p.nsm or 0.0)
                 if abs(float(p.i12 or 0.0)) > 0.0:
                     raise ModelError("PBAR I12 (product of inertia) is not supported", src, f"PBAR {p.pid}")

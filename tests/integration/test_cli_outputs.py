@@ -123,6 +123,29 @@ def test_output_suffix_is_checked_before_the_trim(tmp_path, capsys):
     assert not (tmp_path / "r.txt").exists()
     code = main(["trim", str(CASES / "linear_cruise.toml"), "-q", "--vtk", str(tmp_path / "v")])
     assert code == 2 and "vortex-lattice" in capsys.readouterr().err
+    # section loads of a model without a lattice: refused before the trim (helper-44: after it, -o lost)
+    code = main(["trim", str(CASES / "linear_cruise.toml"), "-o", str(tmp_path / "r.json"),
+                 "--section-loads", str(tmp_path / "l.csv")])
+    out = capsys.readouterr()
+    assert code == 2 and "key '--section-loads'" in out.err and "vortex-lattice" in out.err
+    assert "iter" not in out.out and not (tmp_path / "r.json").exists()
+
+
+def test_result_files_record_the_overrides(tmp_path, capsys):
+    """A --set value is in the JSON (case.overrides, case.condition_given, provenance.overrides), the CSVs'
+    comment lines and the figure's title (helper-44: an n = 2.5 result read as the file's n = 1.5)."""
+    args = ["trim", str(CASES / "transport_pullup.toml"), "-q", "--set", "condition.load_factor=2.5",
+            "-o", str(tmp_path / "r.json"), "--section-loads", str(tmp_path / "l.csv")]
+    assert main(args) == 0
+    d = json.loads((tmp_path / "r.json").read_text())
+    assert d["case"]["overrides"] == {"condition.load_factor": 2.5}
+    assert d["case"]["condition_given"]["load_factor"] == 2.5 and d["case"]["condition_given"]["type"] == "pullup"
+    assert d["provenance"]["overrides"] == {"condition.load_factor": 2.5}
+    assert d["extra"]["loads"]["load_content"] == "aerodynamic"
+    text = (tmp_path / "l.csv").read_text()
+    assert "# overrides: condition.load_factor=2.5\n" in text and "# content: aerodynamic\n" in text
+    assert main(["trim", str(CASES / "transport_pullup.toml"), "-q", "-o", str(tmp_path / "f.csv")]) == 0
+    assert "overrides" not in (tmp_path / "f.csv").read_text()
 
 
 def test_version_and_help(capsys):

@@ -42,3 +42,60 @@ def test_linear_aircraft_has_no_lattice():
     case = load_case(MODELS / "cases" / "linear_cruise.toml")
     with pytest.raises(ModelError, match="no vortex lattice"):
         trimmed_state(case, case.run())
+
+
+def _half_wing_mass(beam) -> float:
+    """Σ m' L over the beam's elements [kg] (the lumped inertia's total)."""
+    nodes = np.asarray(beam.spec.nodes_g)
+    return float(np.sum(np.asarray(beam.spec.mass_per_length) * np.linalg.norm(np.diff(nodes, axis=0), axis=1)))
+
+
+@pytest.mark.parametrize("route", ["rom", "partitioned"])
+def test_inertial_relief_is_in_the_section_loads(route):
+    """With ``inertial_relief`` the beam carries the wing's inertia at n = CL q S / (m g): the section loads do too
+    (helper-44: they were the aerodynamic loads alone, the 2.5 g root shear 44 % high). The root shear of each
+    half is its panels' normal force minus n g m_half (1e-9), the content says so; without relief the panels'."""
+    over = {"condition.load_factor": 2.5, "aircraft.structure.inertial_relief": True, "model.route": route}
+    case = load_case(MODELS / "cases" / "transport_pullup_elastic_rom.toml", overrides=over)
+    st = trimmed_state(case, case.run())
+    aero = case.model.aero.inner if hasattr(case.model.aero, "inner") else case.model.aero
+    beam = aero.coupling.beam
+    n_load = float(st.coefficients[0]) * st.qbar * case.model.aircraft.reference.S / (case.model.aircraft.mass.mass
+                                                                                      * 9.80665)
+    assert 2.4 < n_load < 2.5 and st.load_content == f"aerodynamic + wing inertia (n = {n_load:.4f})"
+    m_half = _half_wing_mass(beam)
+    assert 3.0e4 < m_half < 4.0e4
+    on = st.lattice_deformed if route == "partitioned" else st.lattice
+    for side in (1, -1):
+        sec = st.section("wing", side)
+        sel = (on.surface_index == on.surface_names.index("wing")) & (on.side == side)
+        aero_shear = st.panel_force_g[sel, 2].sum()
+        assert sec.shear[0] == pytest.approx(aero_shear - n_load * 9.80665 * m_half, rel=1e-9)
+    rigid_like = trimmed_state(*(lambda c: (c, c.run()))(load_case(
+        MODELS / "cases" / "transport_pullup_elastic_rom.toml", overrides={**over, "aircraft.structure.inertial_relief":
+                                                                            False})))
+    assert rigid_like.load_content == "aerodynamic"
+
+
+def test_partitioned_moments_about_the_deformed_axis():
+    """The partitioned loop's forces act on the deformed lattice: bending and torsion about the deformed elastic
+    axis (helper-44: about the undeformed one, 2.5 g outboard bending was 14-84 % high). Brute force at every cut:
+    M = Σ_{outboard} (r_i − r_c) × F_i with r_c on the deformed axis (1e-9 of the root moment)."""
+    case = load_case(MODELS / "cases" / "transport_cruise_elastic_6dof.toml",
+                     overrides={"condition.type": "pullup", "condition.load_factor": 2.5})
+    st = trimmed_state(case, case.run())
+    for b in st.beam:
+        sec = st.section("wing", b.side)
+        axis = b.nodes_g + b.displacements_g
+        lat = st.lattice_deformed
+        sel = np.flatnonzero((lat.surface_index == lat.surface_names.index("wing")) & (lat.side == b.side))
+        r, F = st.force_points_g[sel], st.panel_force_g[sel]
+        scale = np.abs(sec.moment_g[0]).max()
+        inside = np.flatnonzero(sec.station <= (axis[:, 1] * b.side).max())  # not the tip cut beyond the last node
+        for j in inside[::3]:
+            s = sec.station[j]
+            # the cut's reference point lies on the deformed axis (interpolated along the span)
+            pd = np.array([np.interp(s, axis[:, 1] * b.side, axis[:, i]) for i in range(3)])
+            np.testing.assert_allclose(sec.point_g[j], pd, atol=1e-9 * abs(axis).max())
+            out = r @ sec.e_s > s
+            np.testing.assert_allclose(sec.moment_g[j], np.cross(r[out] - pd, F[out]).sum(axis=0), atol=1e-9 * scale)

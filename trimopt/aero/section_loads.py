@@ -135,8 +135,20 @@ def _axis_at(ax, e_s, cut):
     return point + (cut - point @ e_s)[:, None] * e_s
 
 
+def _per_side(value, side: int, axial: bool = False):
+    """The actual-side array of ``value``: a ``{+1: a, -1: b}`` dict's entry for ``side`` (None if absent), or
+    an array given for the defined half, mirrored in y for side −1 (an axial vector as (−x, y, −z))."""
+    if isinstance(value, dict):
+        got = value.get(side)
+        return None if got is None else np.asarray(got, dtype=float)
+    a = np.asarray(value, dtype=float)
+    if side == -1:
+        a = a * (np.array([-1.0, 1.0, -1.0]) if axial else np.array([1.0, -1.0, 1.0]))
+    return a
+
+
 def section_loads(lattice: Lattice, panel_force_g, force_points_g=None, axis_g=None,
-                  surfaces=None) -> tuple[SectionLoads, ...]:
+                  surfaces=None, point_loads=None) -> tuple[SectionLoads, ...]:
     """Shear, bending and torsion along the span of each surface half, cut at every strip's inboard edge
     and at the tip (zero).
 
@@ -150,9 +162,17 @@ def section_loads(lattice: Lattice, panel_force_g, force_points_g=None, axis_g=N
         Where the forces act; default the bound-vortex midpoints ``lattice.mid_g``.
     axis_g : dict of str to (p, 3) array, optional
         Load reference axis per surface name (points root to tip of the defined half, e.g. the beam's
-        elastic axis; mirrored for the other half). Default: the strips' quarter-chord centres.
+        elastic axis; mirrored for the other half), or per surface a dict ``{+1: (p, 3), -1: (p, 3)}`` of
+        both halves in actual coordinates (a deformed axis in asymmetric flight). Default: the strips'
+        quarter-chord centres.
     surfaces : sequence of str, optional
         Only these surfaces (default all).
+    point_loads : dict of str to tuple, optional
+        Further loads on a surface besides its panel forces (the wing's inertia on its beam nodes): per
+        surface name ``(points_g (p, 3) [m], force_g (p, 3) [N], moment_g (p, 3) [N m])`` of the defined half
+        (mirrored for the other half), or a dict ``{+1: (...), -1: (...)}`` of both halves in actual
+        coordinates. A load counts at every cut inboard of its point and at a cut through it; one at or inboard of
+        the root cut at the root cut only (a lumped root node's load: the root holds the whole half's inertia).
 
     Returns
     -------
@@ -177,6 +197,11 @@ def section_loads(lattice: Lattice, panel_force_g, force_points_g=None, axis_g=N
     if unknown:
         raise ModelError(f"unknown surface(s) {sorted(unknown)}; the lattice has {list(names)}", key="surfaces")
     axis_g = axis_g or {}
+    point_loads = point_loads or {}
+    unknown = (set(axis_g) | set(point_loads)) - set(names)
+    if unknown:
+        raise ModelError(f"axis or point loads for unknown surface(s) {sorted(unknown)}; the lattice has "
+                         f"{list(names)}", key="surfaces")
     rxF = np.cross(r, F)
     strip_panel = lattice.strip_index
     out = []
@@ -189,27 +214,44 @@ def section_loads(lattice: Lattice, panel_force_g, force_points_g=None, axis_g=N
                 continue
             e_s, e_n = _half_axes(lattice, k, side, strips)
             sel = np.flatnonzero(np.isin(strip_panel, strips))
-            s_i = r[sel] @ e_s
-            order = np.argsort(s_i, kind="stable")
-            s_sorted = s_i[order]
-            # reverse cumulative sums with a trailing zero: R[j] = Σ_{i >= j}
-            RF = np.vstack([np.cumsum(F[sel][order][::-1], axis=0)[::-1], np.zeros((1, 3))])
-            RM = np.vstack([np.cumsum(rxF[sel][order][::-1], axis=0)[::-1], np.zeros((1, 3))])
+            pos, force_i, moment_i = r[sel], F[sel], rxF[sel]
+            extra = point_loads.get(name)
+            if isinstance(extra, dict):
+                extra = extra.get(side)
+            if extra is not None:  # point loads join the panel forces: position, force, moment about the origin
+                if isinstance(point_loads[name], dict):
+                    p_x, f_x, m_x = (np.asarray(a, dtype=float).reshape(-1, 3) for a in extra)
+                else:
+                    p_x, f_x = (_per_side(np.asarray(a, dtype=float).reshape(-1, 3), side) for a in extra[:2])
+                    m_x = _per_side(np.asarray(extra[2], dtype=float).reshape(-1, 3), side, axial=True)
+                if not (p_x.shape == f_x.shape == m_x.shape) or not np.all(np.isfinite([p_x, f_x, m_x])):
+                    raise ModelError(f"point loads of {name!r} must be finite (p, 3) arrays of one shape",
+                                     key="point_loads")
+                pos = np.concatenate([pos, p_x])
+                force_i = np.concatenate([force_i, f_x])
+                moment_i = np.concatenate([moment_i, np.cross(p_x, f_x) + m_x])
             ends = np.concatenate([lattice.vortex_a_g[sel], lattice.vortex_b_g[sel]]) @ e_s
             edge_in = np.minimum(lattice.vortex_a_g[sel] @ e_s, lattice.vortex_b_g[sel] @ e_s)
             local = np.searchsorted(strips, strip_panel[sel])  # strip of each panel, 0 .. len(strips) - 1
             cut = np.sort(np.bincount(local, edge_in, strips.size) / np.bincount(local, minlength=strips.size))
             root, tip = float(ends.min()), float(ends.max())
             cut = np.append(cut, tip)  # the free tip: no load outboard
+            s_i = pos @ e_s
+            if extra is not None:
+                # a point load on a cut counts at that cut, one inboard of the root cut at the root (the half's
+                # beam nodes are the half's: a lumped root node's load is in the root loads)
+                s_x = np.maximum(s_i[sel.size:], cut[0])
+                s_i[sel.size:] = s_x + 1e-9 * max(tip - root, 1e-300)
+            order = np.argsort(s_i, kind="stable")
+            s_sorted = s_i[order]
+            # reverse cumulative sums with a trailing zero: R[j] = Σ_{i >= j}
+            RF = np.vstack([np.cumsum(force_i[order][::-1], axis=0)[::-1], np.zeros((1, 3))])
+            RM = np.vstack([np.cumsum(moment_i[order][::-1], axis=0)[::-1], np.zeros((1, 3))])
             idx = np.searchsorted(s_sorted, cut, side="right")
             force = RF[idx]
             # reference axis: given polyline (mirrored for side −1) or the strip quarter-chord centres
-            if name in axis_g:
-                ax = np.asarray(axis_g[name], dtype=float).reshape(-1, 3)
-                if side == -1:
-                    ax = ax * np.array([1.0, -1.0, 1.0])
-            else:
-                ax = lattice.strip_center_g[strips]
+            ax = _per_side(axis_g[name], side) if name in axis_g else None
+            ax = lattice.strip_center_g[strips] if ax is None else ax.reshape(-1, 3)
             point = _axis_at(ax, e_s, cut)
             moment = RM[idx] - np.cross(point, force)
             # local axis direction (root → tip, in the surface plane): bending and torsion about it

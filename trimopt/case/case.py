@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
@@ -82,6 +82,8 @@ class Case:
         The parsed file (for provenance in result files).
     specification : TrimSpecification or None
         What the preset and ``[trim]`` said (``describe_targets()``: which target came from where).
+    overrides : dict
+        The dotted keys and values that replaced the file's (``--set``, a sweep point), as given.
     """
 
     path: Path
@@ -94,6 +96,14 @@ class Case:
     ipopt: IpoptOptions
     data: dict
     specification: TrimSpecification | None = None
+    overrides: dict = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        """The name, with the overrides that make this case differ from its file (for titles)."""
+        if not self.overrides:
+            return self.name
+        return f"{self.name} [{', '.join(f'{k}={v}' for k, v in self.overrides.items())}]"
 
     def run(self, solver: str | None = None, callback=None, z0=None) -> TrimResult:
         """Trim with ``solver`` (default: the case's), optionally warm-started from ``z0`` [SI]."""
@@ -279,7 +289,8 @@ def load_case(path, solver: str | None = None, jacobian: str | None = None, over
         problem.set_surrogate(factory=surrogate)
     ipopt = options(IpoptOptions, dict(r.table(data, "ipopt", required=False)), path, "ipopt")
     return Case(path=path, name=r.string(data, "name", default=path.stem), model=model, condition=condition,
-                problem=problem, solver=solver_name, newton=newton, ipopt=ipopt, data=data, specification=spec)
+                problem=problem, solver=solver_name, newton=newton, ipopt=ipopt, data=data, specification=spec,
+                overrides=overrides)
 
 
 

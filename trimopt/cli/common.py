@@ -206,6 +206,12 @@ def write_result_json(result: TrimResult, case, path, derivatives=None) -> None:
                       "V": case.condition.V, "rho": case.condition.rho, "a": case.condition.a,
                       "g": case.condition.g},
     }
+    data = getattr(case, "data", None)
+    if isinstance(data, dict) and isinstance(data.get("condition"), dict):
+        # the [condition] table as solved (type, load factor, bank, targets; --set and sweep values applied)
+        payload["case"]["condition_given"] = dict(data["condition"])
+    if getattr(case, "overrides", None):
+        payload["case"]["overrides"] = dict(case.overrides)
     write_text_atomic(path, json.dumps(_finite_or_null(payload), indent=2, allow_nan=False))
 
 

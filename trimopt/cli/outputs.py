@@ -29,6 +29,10 @@ def _write_section_loads(target, case, state: TrimmedState, result, quiet: bool)
     """One ``--section-loads`` file: CSV, or a figure by its suffix."""
     if str(target).lower().endswith(".csv"):
         write_section_loads_csv(target, state.sections, {"case": case.path, "route": state.route,
+                                                         **({"overrides": ", ".join(f"{k}={v}" for k, v in
+                                                                                    case.overrides.items())}
+                                                            if getattr(case, "overrides", None) else {}),
+                                                         "content": state.load_content,
                                                          "trimopt": provenance()["trimopt_version"]})
         if not quiet:
             print(f"wrote {target}")
@@ -101,7 +105,7 @@ def _plot_sections(target, case, state, result, quiet=False):
         row[0].set_title(f"{surf}: shear")
         row[1].set_title(f"{surf}: bending moment")
         row[2].set_title(f"{surf}: torsion about the load axis")
-    fig.suptitle(f"{case.name}: section loads, defined half ({state.route}, α = "
+    fig.suptitle(f"{getattr(case, 'label', case.name)}: section loads ({state.load_content}), defined half ({state.route}, α = "
                  f"{math.degrees(result.inputs['alpha']):.3f}°, q̄ = {state.qbar:.0f} Pa)")
     fig.tight_layout()
     if quiet:

@@ -56,6 +56,10 @@ def cmd_trim(args) -> int:
         check_output(target, "--section-loads", SECTION_SUFFIXES)
     case = load_case(args.case, solver=args.solver, jacobian=args.jacobian,
                      overrides=parse_assignments(getattr(args, "set", None)) or None)
+    if (args.section_loads or args.vtk) and case.model.aircraft.aero_model != "vlm":  # before the trim, not after
+        raise ModelError("section loads and ParaView files need a vortex-lattice aircraft (this one's aerodynamics "
+                         f"are {case.model.aircraft.aero_model!r})", case.path,
+                         "--section-loads" if args.section_loads else "--vtk")
     out = sys.stdout
     table = None
     if not args.quiet:

@@ -78,10 +78,14 @@ def provenance(case=None, files=()) -> dict:
     """Where a result came from: version, date, input files with hashes (see the module docstring)."""
     paths = list(input_files(case)) if case is not None else []
     paths += [Path(f).resolve() for f in files if Path(f).resolve() not in paths]
-    return {"trimopt_version": __version__,
-            "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-            "python": platform.python_version(), "casadi": getattr(ca, "__version__", "unknown"),
-            "input_files": [{"path": str(p), "sha256": file_hash(p)} for p in paths if p.is_file()]}
+    out = {"trimopt_version": __version__,
+           "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+           "python": platform.python_version(), "casadi": getattr(ca, "__version__", "unknown"),
+           "input_files": [{"path": str(p), "sha256": file_hash(p)} for p in paths if p.is_file()]}
+    overrides = getattr(case, "overrides", None)
+    if overrides:  # the files' hashes are those of the files as written: say what replaced their values
+        out["overrides"] = {str(k): v for k, v in overrides.items()}
+    return out
 
 
 def sweep_provenance(sweep) -> dict:
@@ -161,6 +165,8 @@ def write_result_csv(result, path, case=None) -> Path:
         prov = provenance(case)
         meta = {"case": case.path, "trimopt": prov["trimopt_version"], "date": prov["date"],
                 **{f"input {i}": f"{f['path']} sha256={f['sha256']}" for i, f in enumerate(prov["input_files"])}}
+        if "overrides" in prov:
+            meta["overrides"] = ", ".join(f"{k}={v}" for k, v in prov["overrides"].items())
     return _write(path, result_csv_text(result, case.model if case is not None else None, meta))
 
 

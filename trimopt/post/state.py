@@ -123,6 +123,10 @@ class TrimmedState:
         Elastic routes only.
     coupling : tuple of CouplingFrame
         Partitioned routes: every coupling iteration of the (replayed) loop.
+    load_content : str
+        What the section loads hold: ``"aerodynamic"`` (the panel forces), or ``"aerodynamic + wing
+        inertia (n = …)"`` where the structure carries the wing's own inertia (``[structure]
+        inertial_relief``): the loads the beam is deflected by, as a loads engineer's net cutting loads.
     """
 
     route: str
@@ -140,6 +144,7 @@ class TrimmedState:
     sections: tuple = ()
     beam: tuple = ()
     coupling: tuple = field(default=())
+    load_content: str = "aerodynamic"
 
     def section(self, surface: str, side: int = 1) -> SectionLoads:
         """The section loads of one surface half."""
@@ -150,7 +155,8 @@ class TrimmedState:
 
     def summary(self) -> dict:
         """JSON-ready: section loads per surface and side, root values and the beam's tip (SI)."""
-        out: dict = {"route": self.route, "section_loads": section_loads_dict(self.sections),
+        out: dict = {"route": self.route, "load_content": self.load_content,
+                     "section_loads": section_loads_dict(self.sections),
                      "root": {f"{s.surface}{'' if s.side == 1 else '_mirror'}":
                               {"shear": float(s.shear[0]), "bending": float(s.bending[0]),
                                "torsion": float(s.torsion[0])} for s in self.sections}}
@@ -201,7 +207,8 @@ def _beam_states(coupling: ElasticCoupling, deflections) -> tuple:
     return tuple(out)
 
 
-def state_from_loads(route, lattice, deformed, loads, qbar, frames=(), beam=(), axis=None) -> TrimmedState:
+def state_from_loads(route, lattice, deformed, loads, qbar, frames=(), beam=(), axis=None,
+                     point_loads=None, load_content: str = "aerodynamic") -> TrimmedState:
     """A :class:`TrimmedState` from one loads solve (for callers with their own solve, e.g. ``analyze``).
 
     Parameters
@@ -217,12 +224,16 @@ def state_from_loads(route, lattice, deformed, loads, qbar, frames=(), beam=(), 
     frames, beam : tuples of CouplingFrame, BeamState
     axis : dict, optional
         Load reference axis per surface (see :func:`~trimopt.aero.section_loads.section_loads`).
+    point_loads : dict, optional
+        Further loads per surface in the section loads (the wing's inertia; same function).
+    load_content : str
+        What the section loads hold (:attr:`TrimmedState.load_content`).
     """
     on = deformed if deformed is not None else lattice
     F = np.asarray(loads.panel_force_g, dtype=float)
     pts = np.asarray(loads.force_points_g, dtype=float)
     fn = np.einsum("ic,ic->i", F, on.normal_g) / on.area
-    sections = section_loads(on, F, pts, axis_g=axis)
+    sections = section_loads(on, F, pts, axis_g=axis, point_loads=point_loads)
     dx = np.zeros_like(lattice.corners_g) if deformed is None else deformed.corners_g - lattice.corners_g
     # an external loads program returns forces, not circulations
     gamma = np.full(len(F), np.nan) if isinstance(loads, ExternalAeroLoads) else np.asarray(loads.gamma, dtype=float)
@@ -230,7 +241,22 @@ def state_from_loads(route, lattice, deformed, loads, qbar, frames=(), beam=(), 
         route=route, lattice=lattice, lattice_deformed=deformed, corner_displacements_g=dx, panel_force_g=F,
         force_points_g=pts, gamma=gamma, normal_force_per_area=fn,
         delta_cp=fn / qbar, control_deflection=_control_rotation(lattice, lattice.deflections), qbar=qbar,
-        coefficients=np.asarray(loads.coefficients, dtype=float), sections=sections, beam=beam, coupling=frames)
+        coefficients=np.asarray(loads.coefficients, dtype=float), sections=sections, beam=beam, coupling=frames,
+        load_content=load_content)
+
+
+def _inertia_point_loads(nodal, beam_states, surface, deformed: bool) -> dict:
+    """The wing's inertial beam loads ``nodal`` (p, 6) [N, N m] (the defined half's; the same on the mirror half,
+    mirrored) as section-load point loads on both halves at the beam nodes, deformed (``deformed``: where the
+    partitioned loop's forces act) or not (see :func:`~trimopt.aero.section_loads.section_loads`)."""
+    nodal = np.asarray(nodal, dtype=float)
+    out = {}
+    for b in beam_states:
+        m = MIRROR if b.side == -1 else np.ones(3)
+        r = -MIRROR if b.side == -1 else np.ones(3)
+        pts = b.nodes_g + (b.displacements_g if deformed else 0.0)
+        out[b.side] = (pts, nodal[:, :3] * m, nodal[:, 3:] * r)
+    return {surface: out}
 
 
 def _rigid_axis(aircraft) -> dict | None:
@@ -303,11 +329,22 @@ def trimmed_state(case, result, replay_coupling: bool = False) -> TrimmedState:
         route = "partitioned_linear" if isinstance(coupling.vlm, LinearVLM) else "partitioned"
         if not isinstance(coupling.beam.spec, BeamSpec):  # an external structure: its points, no beam nodes; the
             # section loads about the [structure] wing's axis, as the rigid routes'
+            content = "aerodynamic" if coupling.inertia is None else \
+                "aerodynamic (the structure program's inertial loads are not in them)"
             return state_from_loads(route, lattice, deformed, res.loads, qbar, tuple(frames),
-                                    axis=_rigid_axis(case.model.aircraft))
+                                    axis=_rigid_axis(case.model.aircraft), load_content=content)
         beam = _beam_states(coupling, [res.deflection if s == 1 else res.deflection_port for s in coupling.sides])
-        return state_from_loads(route, lattice, deformed, res.loads, qbar, tuple(frames), beam,
-                                axis={coupling.surface: np.asarray(coupling.beam.spec.nodes_g)})
+        # the forces act on the deformed lattice: moments about the deformed elastic axis of each half
+        axis = {coupling.surface: {b.side: b.nodes_g + b.displacements_g for b in beam}}
+        point_loads, content = None, "aerodynamic"
+        if coupling.inertia is not None:  # the beam also carries the wing's inertia at the solve's load factor
+            mass, S = coupling.inertia
+            n_load = float(res.loads.coefficients[0]) * qbar * S / (mass * 9.80665)
+            point_loads = _inertia_point_loads(coupling.beam.inertial_loads(n_load), beam, coupling.surface,
+                                               deformed=True)
+            content = f"aerodynamic + wing inertia (n = {n_load:.4f})"
+        return state_from_loads(route, lattice, deformed, res.loads, qbar, tuple(frames), beam, axis=axis,
+                                point_loads=point_loads, load_content=content)
     if isinstance(inner, ReducedOrderAeroelastic):
         coupling = inner.coupling
         lin = inner.linear
@@ -321,14 +358,19 @@ def trimmed_state(case, result, replay_coupling: bool = False) -> TrimmedState:
             loads = lin.loads(state, controls, V, mach)
         finally:
             lin.set_deformation(None)
-        nodal = None
+        nodal, content = None, "aerodynamic"
         if inner.inertial_relief:
             n_load = loads.coefficients[0] * qbar * lin.reference.S / (inner.mass_total * 9.80665)
             nodal = coupling.beam.inertial_loads(n_load)
+            content = f"aerodynamic + wing inertia (n = {n_load:.4f})"
         _, defl, _ = coupling.structural_response(loads, nodal)
-        # the linear aerodynamics act on the undeformed lattice (deformation as normal rotation only)
-        out = state_from_loads("rom", base, None, loads, qbar, (), _beam_states(coupling, defl),
-                        axis={coupling.surface: np.asarray(coupling.beam.spec.nodes_g)})
+        beam = _beam_states(coupling, defl)
+        # the linear aerodynamics act on the undeformed lattice (deformation as normal rotation only): loads
+        # and axis undeformed
+        point_loads = None if nodal is None else _inertia_point_loads(nodal, beam, coupling.surface, deformed=False)
+        out = state_from_loads("rom", base, None, loads, qbar, (), beam,
+                               axis={coupling.surface: np.asarray(coupling.beam.spec.nodes_g)},
+                               point_loads=point_loads, load_content=content)
         return replace(out, lattice=lattice, lattice_deformed=lattice.deformed(dx), corner_displacements_g=dx,
                        control_deflection=_control_rotation(lattice, lattice.deflections))
     if isinstance(inner, SymbolicVLM):

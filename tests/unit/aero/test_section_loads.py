@@ -141,3 +141,42 @@ def test_rectangular_wing_centre_of_pressure_between_elliptic_and_schrenk():
     # the chordwise load peaks at the leading edge: centre of pressure ahead of the strips' quarter-chord
     # centres, so the root torsion about them is nose-up
     assert star.torsion[0] > 0
+
+
+def test_point_loads_join_the_cuts_and_mirror():
+    """Point loads (a beam's inertia) against the direct sum: a load at s_p counts at every cut inboard of it
+    and at a cut through it (a root node's own load is in the root loads); given for the defined half they are
+    mirrored (forces in y, moments as axial vectors); a per-side dict is taken as given."""
+    lat = straight_wing(n_span=7, n_chord=3)
+    rng = np.random.default_rng(5)
+    F = rng.normal(size=(lat.n_panels, 3)) * 100.0
+    p = np.array([[0.8, 0.0, 0.1], [0.7, 3.0, 0.1], [0.6, 7.5, 0.2]])  # the first on the root cut
+    f = np.array([[0.0, 0.0, -50.0], [3.0, 1.0, -40.0], [0.0, 2.0, -30.0]])
+    m = np.array([[1.0, 2.0, 3.0], [0.0, -5.0, 0.0], [4.0, 0.0, 1.0]])
+    base = {s.side: s for s in section_loads(lat, F, surfaces=["wing"])}
+    for given in ((p, f, m), {1: (p, f, m), -1: (p * [1, -1, 1], f * [1, -1, 1], m * [-1, 1, -1])}):
+        for sec in section_loads(lat, F, surfaces=["wing"], point_loads={"wing": given}):
+            mir = np.array([1.0, -1.0, 1.0]) if sec.side == -1 else np.ones(3)
+            ax = np.array([-1.0, 1.0, -1.0]) if sec.side == -1 else np.ones(3)
+            pp, ff, mm = p * mir, f * mir, m * ax
+            for j, s in enumerate(sec.station):
+                out = pp @ sec.e_s >= s - 1e-12
+                df = ff[out].sum(axis=0)
+                dm = (np.cross(pp[out] - sec.point_g[j], ff[out]) + mm[out]).sum(axis=0)
+                np.testing.assert_allclose(sec.force_g[j] - base[sec.side].force_g[j], df, atol=1e-9)
+                np.testing.assert_allclose(sec.moment_g[j] - base[sec.side].moment_g[j], dm, atol=1e-9)
+            assert sec.force_g[0, 2] - base[sec.side].force_g[0, 2] == pytest.approx(-120.0, abs=1e-9)
+    with pytest.raises(ModelError, match="unknown surface"):
+        section_loads(lat, F, point_loads={"canard": (p, f, m)})
+    with pytest.raises(ModelError, match="finite"):
+        section_loads(lat, F, point_loads={"wing": (p, f[:2], m)})
+
+
+def test_per_side_axis_is_taken_as_given():
+    """An axis per half in actual coordinates (a deformed wing in asymmetric flight): each half about its own."""
+    lat = straight_wing(n_span=7, n_chord=3)
+    F = uniform_load(lat)
+    up = np.array([[0.8, 0.0, 0.0], [0.8, SEMI_SPAN, 2.0]])
+    loads = {s.side: s for s in section_loads(lat, F, surfaces=["wing"],
+                                              axis_g={"wing": {1: up, -1: up * [1, -1, 1] * [1, 1, 0]}})}
+    assert loads[1].point_g[-1, 2] == pytest.approx(2.0) and loads[-1].point_g[-1, 2] == pytest.approx(0.0)

@@ -339,7 +339,7 @@ def trimmed_state(case, result, replay_coupling: bool = False) -> TrimmedState:
         point_loads, content = None, "aerodynamic"
         if coupling.inertia is not None:  # the beam also carries the wing's inertia at the solve's load factor
             mass, S = coupling.inertia
-            n_load = float(res.loads.coefficients[0]) * qbar * S / (mass * 9.80665)
+            n_load = float(res.coefficients[0]) * qbar * S / (mass * 9.80665)  # of the last solve, as the loop
             point_loads = _inertia_point_loads(coupling.beam.inertial_loads(n_load), beam, coupling.surface,
                                                deformed=True)
             content = f"aerodynamic + wing inertia (n = {n_load:.4f})"

@@ -111,17 +111,38 @@ def plot_section_loads(axes, states, surface="wing", quantities=("shear", "bendi
         title, unit, scale = SECTION_LABELS[q]
         for label, st in states.items():
             sec = st.section(surface, side)
-            ax.plot(100 * sec.eta, scale * getattr(sec, q), label=label, **styles.get(label, {}))
+            root, tip = _jig_span(st, surface, side)  # a deformed wing's cuts over the jig semi-span
+            ax.plot(100 * (sec.station - root) / (tip - root), scale * getattr(sec, q), label=label,
+                    **styles.get(label, {}))
         for j, eta in enumerate(breaks):  # the loads kink at a planform break (the crank): straight lines between
             ax.axvline(100 * eta, color="0.55", linestyle=":", linewidth=1.0,  # cuts do not show where
                        label="planform break" if i == 0 and j == 0 else None)
             if i == 0:
                 ax.annotate(" planform break", xy=(100 * eta, 1.0), xycoords=("data", "axes fraction"), ha="left",
                             va="top", fontsize=8, color="0.4")
-        ax.set_xlabel("span position y/s [% semi-span]")
+        sec = next(iter(states.values())).section(surface, side)
+        if q == "torsion" and abs(sec.e_n[1]) > 0.5:  # a fin: positive leading edge towards +e_n (± y_g)
+            title = f"torsion (leading edge to {'starboard' if sec.e_n[1] > 0 else 'port'} +)"
+        ax.set_xlabel("span position y/s [% semi-span]" if abs(sec.e_n[2]) > 0.5 else "span position z/h [% height]")
         ax.set_ylabel(f"{title} [{unit}]")
         ax.axhline(0.0, color="k", linewidth=0.5)
         ax.grid(True, alpha=0.3)
+
+
+def _jig_span(st, surface: str, side: int) -> tuple[float, float]:
+    """Root and tip span coordinates [m] of a surface half on the undeformed lattice of ``st`` (a
+    :class:`~trimopt.post.state.TrimmedState`: its ``lattice``), along the half's span direction; without a
+    lattice those of its section loads' cuts (on a deformed wing the tip cut lies inboard of the jig tip)."""
+    sec = st.section(surface, side)
+    lattice = getattr(st, "lattice", None)
+    names = tuple(getattr(lattice, "surface_names", ()))
+    if surface in names:
+        k = names.index(surface)
+        sel = (lattice.surface_index == k) & (lattice.side == side)
+        if np.any(sel):
+            s = lattice.corners_g[sel].reshape(-1, 3) @ sec.e_s
+            return float(s.min()), float(s.max())
+    return float(sec.station[0]), float(sec.station[-1])
 
 
 def _planform_breaks(states, surface: str, side: int) -> list:
@@ -133,9 +154,9 @@ def _planform_breaks(states, surface: str, side: int) -> list:
         if surf is None or len(surf.sections) < 3:
             continue
         sec = st.section(surface, side)
-        span = sec.station[-1] - sec.station[0]
-        return [float((abs(np.asarray(s.le, float) @ sec.e_s) - sec.station[0]) / span)
-                for s in surf.sections[1:-1]] if span > 0 else []
+        root, tip = _jig_span(st, surface, side)
+        return [float((abs(np.asarray(s.le, float) @ sec.e_s) - root) / (tip - root))
+                for s in surf.sections[1:-1]] if tip > root else []
     return []
 
 

@@ -136,7 +136,7 @@ def _jig_span(st, surface: str, side: int) -> tuple[float, float]:
     sec = st.section(surface, side)
     lattice = getattr(st, "lattice", None)
     names = tuple(getattr(lattice, "surface_names", ()))
-    if surface in names:
+    if lattice is not None and surface in names:
         k = names.index(surface)
         sel = (lattice.surface_index == k) & (lattice.side == side)
         if np.any(sel):

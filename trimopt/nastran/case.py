@@ -56,6 +56,47 @@ VARIANTS = ("rigid", "restrained", "unrestrained")
 COEFFICIENTS = ("CX", "CY", "CZ", "CMX", "CMY", "CMZ")
 
 
+def hinge_matrix(model: NastranModel, aero) -> np.ndarray:
+    """Hinge moment of every AESURF per unit box normal force (per unit q: multiply by q for the moment).
+
+    The hinge moment of an AESURF is the moment about the y axis ``h`` of its CID1 system, through the
+    system's origin ``o``, of the normal forces of the boxes of its AELIST ALID1 (plus, for CID2/ALID2,
+    the same about CID2's y axis), each acting at its bound-vortex midpoint ``r_j`` (the box quarter-chord
+    line, where the lattice applies it; equivalently the k-set force and moment at the box centre)::
+
+        H = q Σ_j ((r_j − o) × n_j)·h  f_j
+
+    positive by the right-hand rule about ``+h`` (the sense of a positive deflection: a lift aft of the hinge
+    gives a negative hinge moment when ``h`` is the basic +y). This reproduces NX Nastran's printed hinge
+    moments of AEROBEAM (tests/unit/nastran/test_nastran_hinge.py).
+
+    Parameters
+    ----------
+    model : NastranModel
+    aero : SteadyAero
+        Its ``normal`` and ``force_point`` (n_j, 3) in basic.
+
+    Returns
+    -------
+    (n_c, n_j) ndarray
+        Row ``c`` (the order of ``model.controls``): hinge moment per unit box force [length].
+    """
+    ids = model.box_ids
+    H = np.zeros((len(model.controls), len(ids)))
+    for k, ctl in enumerate(model.controls):
+        for fr, boxes in ((ctl.frame, ctl.box_ids), (ctl.frame2, ctl.box_ids2)):
+            if fr is None:
+                continue
+            missing = np.setdiff1d(boxes, ids)
+            if missing.size:
+                raise ModelError(f"AESURF {ctl.aid} {ctl.label}: its boxes {missing[:5].tolist()} are not boxes of "
+                                 "the model (no CAERO1 defines them)", model.source, f"AESURF {ctl.aid}")
+            sel = np.isin(ids, boxes)
+            arm = np.cross(aero.force_point[sel] - fr.origin, aero.normal[sel])
+            H[k, sel] += arm @ fr.axes[:, 1]
+    return H
+
+
 class Sol144:
     """The linear static aeroelastic model of a deck at one Mach number (all matrices, per unit q).
 
@@ -115,6 +156,8 @@ class Sol144:
         self.C_table = scale @ aero.resultant_matrix(whole_aircraft=True)
         self.l, self.r = fem.l, fem.r
         self.j_index, self.image_index = aero.j_index, aero.image_index
+        self.H_box = hinge_matrix(model, aero)
+        self.hinge_ref = np.array([c.crefc * c.crefs for c in model.controls])
         c = aero.lattice.corners_g[aero.j_index]
         self.box_chord = 0.5 * (c[:, 2, 0] + c[:, 3, 0]) - 0.5 * (c[:, 0, 0] + c[:, 1, 0])
 
@@ -165,16 +208,71 @@ class Sol144:
                            ["urdd", "C", "u_l", "a_r", "f_box"])
 
     def solve(self, x, q: float, variant: str) -> dict:
-        """Numeric solution at trim variables ``x``: u_a (n_a,), a_r, URDD (6,), C (6,), box forces per q."""
+        """Numeric solution at trim variables ``x``: u_a (n_a,), a_r, URDD (6,), C (6,), box forces per q and
+        the hinge moments ``hinge`` ({label: {"H", "CH"}}, :meth:`hinge_moments`)."""
         A, B, b0 = self.system(q, variant)
         z = np.linalg.solve(A, B @ np.asarray(x, float) + b0)
         nl = len(self.l)
         u_a = np.zeros(self.fem.n_a)
         u_a[self.l] = z[:nl]
         _, f, urdd, C = (np.asarray(v).ravel() for v in self.outputs_of(ca.DM(z), ca.DM(np.asarray(x, float))))
-        return dict(u_a=u_a, a_r=z[nl:], urdd=urdd, C=C, f_box=f)
+        return dict(u_a=u_a, a_r=z[nl:], urdd=urdd, C=C, f_box=f, hinge=self.hinge_moments(f, q))
 
-    def derivatives(self, q: float, variant: str, mean_axis: bool = True) -> dict:
+    def _unit_responses(self, q: float, variant: str, accelerations: bool = False):
+        """Box forces per q of the intercept, each trim variable and (``accelerations``) each URDD label.
+
+        Returns
+        -------
+        F : (n_j, 1 + n_x [+ n_u]) ndarray
+            Box normal forces per unit q: column 0 the intercept (W2GJ/FA2J), then one per unit trim variable
+            (:attr:`labels`), then (``accelerations``) one per unit URDD of :attr:`accel_labels` [g for
+            translations, rad/s² for rotations]: the structure's deformation under the inertial loads
+            ``−(M D)_l ü_r`` of that acceleration, restrained only (rigid: 0; unrestrained: 0, as Nastran
+            prints them — the accelerations there are the trim's unknowns, not inputs).
+        rots : (6, 1 + n_x) ndarray
+            Mean-axis rotation (RCSID axes) of the deformation of each intercept / trim-variable column
+            (used by the unrestrained table's mean-axis attitude).
+        """
+        A, B, b0 = self.system(q, variant)
+        nl, nx = len(self.l), len(self.labels)
+        Z = np.linalg.solve(A, np.column_stack([b0, B]))  # (n_l + n_r, 1 + n_x)
+        TH = self.theta_u[:, self.l] @ Z[:nl]
+        TH[:, 0] += self.aero.theta0
+        TH[:, 1:] += self.Theta
+        F = self.aero.Q @ TH
+        F[:, 0] += self.aero.f0
+        U = np.zeros((self.fem.n_a, nx + 1))
+        U[self.l] = Z[:nl]
+        rots = self.accel_map @ np.linalg.solve(self.M_r, self.D.T @ (self.fem.M_aa @ U))
+        if accelerations:
+            Fu = np.zeros((F.shape[0], len(self.accel_labels)))
+            if variant == "restrained" and self.accel_labels:
+                rows = [ACCEL_LABELS.index(lab) for lab in self.accel_labels]
+                a_r = self.S_r[:, rows] / self.g_scale[rows]  # SUPORT accelerations per unit URDD
+                u_l = np.linalg.solve(A[:nl, :nl], -self.MD[self.l] @ a_r)
+                Fu = self.aero.Q @ (self.theta_u[:, self.l] @ u_l)
+            F = np.hstack([F, Fu])
+        return F, rots
+
+    def _table(self, W, q: float, variant: str, mean_axis: bool, accelerations: bool = False):
+        """``(c0, Cx)``: outputs ``W @ f`` (W: (m, n_j)) of the intercept (m,) and per unit variable (m, n)."""
+        nx = len(self.labels)
+        F, rots = self._unit_responses(q, variant, accelerations)
+        Y = W @ F
+        C0, Cx = Y[:, 0], Y[:, 1:]
+        if variant == "unrestrained" and mean_axis and nx:
+            T, t0 = np.eye(nx), np.zeros(nx)
+            for lab, comp, sign in (("ANGLEA", 4, 1.0), ("SIDES", 5, -1.0)):
+                if lab in self.labels:
+                    k = self.labels.index(lab)
+                    T[k] += sign * rots[comp, 1:]
+                    t0[k] = sign * rots[comp, 0]
+            Cx = Cx.copy()
+            Cx[:, :nx] = Cx[:, :nx] @ np.linalg.inv(T)
+            C0 = C0 - Cx[:, :nx] @ t0
+        return C0, Cx
+
+    def derivatives(self, q: float, variant: str, mean_axis: bool = True, accelerations: bool = False) -> dict:
         """Non-dimensional derivative table ``{"CZ_0": …, "CZ_ANGLEA": …}`` (RCSID axes, about its origin).
 
         ``unrestrained`` with ``mean_axis`` (default, as Nastran prints it): the attitude variables refer
@@ -182,40 +280,63 @@ class Sol144:
         with the mean-axis rotation ``θ = M_r⁻¹ Dᵀ M u`` (RCSID axes) of the deformation ``u`` measured
         from the SUPORT point; the trim itself (and ``mean_axis=False``) uses the SUPORT-point attitude.
         On a symmetric half model the coefficients are the whole aircraft's (CY, CMX, CMZ zero, as Nastran's
-        table; the trim outputs keep the half model's, as its monitor point).
+        table; the trim outputs keep the half model's, as its monitor point). ``accelerations`` adds the
+        URDD columns (``CZ_URDD3`` …, per g or rad/s², as :meth:`_unit_responses`: nonzero restrained only).
         """
-        A, B, b0 = self.system(q, variant)
-        nl, nx = len(self.l), len(self.labels)
-        M = self.fem.M_aa
-        cols = [b0] + [B[:, i] for i in range(nx)]
-        Cs, rots = [], []
-        for i, rhs in enumerate(cols):
-            z = np.linalg.solve(A, rhs)
-            th = self.theta_u[:, self.l] @ z[:nl]
-            if i == 0:
-                f = self.aero.Q @ (th + self.aero.theta0) + self.aero.f0
-            else:
-                f = self.aero.Q @ (th + self.Theta[:, i - 1])
-            Cs.append(self.C_table @ f)
-            u_a = np.zeros(self.fem.n_a)
-            u_a[self.l] = z[:nl]
-            rots.append(self.accel_map @ np.linalg.solve(self.M_r, self.D.T @ (M @ u_a)))
-        C0, Cx = Cs[0], np.stack(Cs[1:], axis=1) if nx else np.zeros((6, 0))
-        if variant == "unrestrained" and mean_axis and nx:
-            T, t0 = np.eye(nx), np.zeros(nx)
-            for lab, comp, sign in (("ANGLEA", 4, 1.0), ("SIDES", 5, -1.0)):
-                if lab in self.labels:
-                    k = self.labels.index(lab)
-                    T[k] += sign * np.array([r[comp] for r in rots[1:]])
-                    t0[k] = sign * rots[0][comp]
-            Cx = Cx @ np.linalg.inv(T)
-            C0 = C0 - Cx @ t0
+        C0, Cx = self._table(self.C_table, q, variant, mean_axis, accelerations)
+        names = self.labels + (self.accel_labels if accelerations else ())
         out = {}
         for k, cn in enumerate(COEFFICIENTS):
             out[f"{cn}_0"] = float(C0[k])
-            for i, lab in enumerate(self.labels):
+            for i, lab in enumerate(names):
                 out[f"{cn}_{lab}"] = float(Cx[k, i])
         return out
+
+    def hinge_moments(self, f_box, q: float) -> dict:
+        """Hinge moments of every AESURF for box forces ``f_box`` per unit q.
+
+        Parameters
+        ----------
+        f_box : (n_j,) array
+            Box normal forces per unit dynamic pressure [length²] (e.g. ``solve(...)["f_box"]``).
+        q : float
+            Dynamic pressure [force/length²].
+
+        Returns
+        -------
+        dict label -> {"H": float, "CH": float}
+            ``H = q Σ_j H_box[c, j] f_j`` [force·length] (:func:`hinge_matrix`: about the y axis of CID1
+            through its origin, plus CID2's for ALID2) and ``CH = H / (q CREFS CREFC)``.
+        """
+        h = self.H_box @ np.asarray(f_box, float)
+        return {c.label: {"H": float(q * v), "CH": float(v / ref)}
+                for c, v, ref in zip(self.model.controls, h, self.hinge_ref)}
+
+    def hinge_moment_derivatives(self, q: float, variant: str, mean_axis: bool = True) -> dict:
+        """Non-dimensional hinge-moment derivative table, as Nastran's "NON-DIMENSIONAL HINGE MOMENT
+        DERIVATIVE COEFFICIENTS".
+
+        Parameters
+        ----------
+        q : float
+            Dynamic pressure [force/length²].
+        variant : {"rigid", "restrained", "unrestrained"}
+        mean_axis : bool
+            Unrestrained: the attitude refers to the mean axes (as :meth:`derivatives`, as Nastran).
+
+        Returns
+        -------
+        dict label -> dict
+            Per AESURF label ``{"CH_0": …, "CH_ANGLEA": …, "CH_URDD3": …}``: ``CH = H / (q CREFS CREFC)``
+            of the intercept (Nastran's "AT REFERENCE"), per unit trim variable [1/rad, per unit rate] and per
+            unit URDD [1/g, s²/rad] (nonzero restrained only: the deformation under the inertial loads, as
+            Nastran's table). On a symmetric half model the hinge moment is the half model's surface's (its
+            image's is the same).
+        """
+        C0, Cx = self._table(self.H_box / self.hinge_ref[:, None], q, variant, mean_axis, accelerations=True)
+        names = self.labels + self.accel_labels
+        return {c.label: {"CH_0": float(C0[k]), **{f"CH_{lab}": float(Cx[k, i]) for i, lab in enumerate(names)}}
+                for k, c in enumerate(self.model.controls)}
 
     def divergence_q(self) -> float:
         """Divergence dynamic pressure of the restrained aircraft (smallest positive real q with

@@ -53,7 +53,28 @@ class Spline:
 
 @dataclass(frozen=True, eq=False)
 class ControlSurface:
-    """AESURF: boxes rotating about the y axis of ``frame`` (positive: right-hand rule about +y)."""
+    """AESURF: boxes rotating about the y axis of ``frame`` (positive: right-hand rule about +y).
+
+    Attributes
+    ----------
+    aid : int
+        AESURF id.
+    label : str
+    frame : Frame
+        CID1: its y axis is the hinge line (deflection and hinge moment positive by the right-hand rule
+        about +y, through its origin).
+    box_ids : (n,) int
+        ALID1's boxes.
+    effectiveness : float
+        EFF.
+    limits : (2,) float
+        PLLIM, PULIM [rad].
+    frame2, box_ids2 : Frame and (m,) int, or None
+        CID2 / ALID2: a second component with its own hinge line.
+    crefc, crefs : float
+        CREFC [length] and CREFS [length²]: the reference chord and area of the hinge-moment coefficient
+        ``CH = H / (q CREFS CREFC)`` (default 1.0, as Nastran).
+    """
 
     aid: int
     label: str
@@ -64,6 +85,8 @@ class ControlSurface:
     # a second surface (CID2/ALID2) with its own hinge frame
     frame2: Frame | None = None
     box_ids2: np.ndarray | None = None
+    crefc: float = 1.0
+    crefs: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)

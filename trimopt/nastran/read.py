@@ -601,28 +601,44 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
                                   dthx=float(-1.0 if s.dthx is None else s.dthx),
                                   dthy=float(-1.0 if s.dthy is None else s.dthy)))
 
-    def aelist(alid, card):
+    def aelist(alid, card, name):
         if alid not in bdf.aelists:
-            raise ModelError(f"AELIST {alid} is not defined", src, card)
+            raise ModelError(f"{name}: AELIST {alid} is not defined", src, card)
         ids = np.array(sorted(bdf.aelists[alid].elements), int)
-        missing = [b for b in ids if b not in box_set]
+        missing = [int(b) for b in ids if b not in box_set]
         if missing:
-            raise ModelError(f"AELIST {alid} names boxes {missing[:5]} that no CAERO1 defines", src, card)
+            raise ModelError(f"{name}: AELIST {alid} names boxes {missing[:5]} that no CAERO1 defines (its deflection "
+                             "and hinge moment need them)", src, card)
         return ids
+
+    def hinge_frame(cid, card, name, field):
+        if cid not in (0, None) and cid in coords and coords[cid].type not in ("CORD2R", "CORD1R"):
+            raise ModelError(f"{name}: {field} {cid} ({coords[cid].type}) is not a rectangular system; the hinge "
+                             "line is the y axis of a CORD2R/CORD1R", src, card)
+        if cid not in (0, None) and cid not in coords:
+            raise ModelError(f"{name}: {field} {cid} (the hinge-line coordinate system) is not defined", src, card)
+        return _frame(coords, cid, src, card)
 
     controls = []
     for aid in sorted(bdf.aesurf):
         s = bdf.aesurf[aid]
         card = f"AESURF {aid}"
+        name = f"AESURF {aid} {s.label}"
         raw = s.raw_fields()
         cid2, alid2 = raw[5], raw[6]
         f2 = b2 = None
         if cid2 not in (None, "") and alid2 not in (None, ""):
-            f2, b2 = _frame(coords, int(cid2), src, card), aelist(int(alid2), card)
+            f2, b2 = hinge_frame(int(cid2), card, name, "CID2"), aelist(int(alid2), card, name)
         lo = -np.pi / 2 if s.pllim is None else float(s.pllim)
         hi = np.pi / 2 if s.pulim is None else float(s.pulim)
-        controls.append(ControlSurface(int(aid), str(s.label), _frame(coords, int(s.cid1), src, card),
-                                       aelist(int(s.alid1), card), float(s.eff or 1.0), (lo, hi), f2, b2))
+        crefc = 1.0 if s.crefc is None else float(s.crefc)
+        crefs = 1.0 if s.crefs is None else float(s.crefs)
+        if not (crefc > 0.0 and crefs > 0.0):
+            raise ModelError(f"{name}: CREFC = {crefc:g} and CREFS = {crefs:g} must be positive (the hinge-moment "
+                             "coefficient's reference chord and area)", src, card)
+        controls.append(ControlSurface(int(aid), str(s.label), hinge_frame(int(s.cid1), card, name, "CID1"),
+                                       aelist(int(s.alid1), card, name), float(s.eff or 1.0), (lo, hi), f2, b2,
+                                       crefc=crefc, crefs=crefs))
     aestat = tuple(str(s.label) for _, s in sorted(bdf.aestats.items()))
 
     trims = {}

@@ -17,7 +17,7 @@ with ``D = [−K_ll⁻¹ K_lr; I]`` the SUPORT rigid-body modes, ``M_r = Dᵀ M 
 * ``rigid`` — ``u_l = 0``.
 
 The accelerations ``ü_r`` are reported as Nastran's URDD1..6 (RCSID axes, at the RCSID origin;
-translations divided by g through PARAM AUNITS: ``URDD = a · AUNITS``).
+translations and rotations divided by g through PARAM AUNITS: ``URDD = a · AUNITS``, as NX).
 
 The whole map ``x → (URDD, C)`` is one CasADi graph (matrices as constants, one linear solve), so the
 trim Jacobian is exact AD. A :class:`Sol144Model` quacks like trimopt's ``FlightModel`` for
@@ -147,7 +147,9 @@ class Sol144:
         self.S_r = D_R[fem.r]  # (n_r, 6): SUPORT accelerations per RCSID acceleration
         self.observable = np.abs(self.S_r).max(axis=0) > 1e-9
         self.accel_map = np.linalg.pinv(self.S_r)  # a_R = pinv(S) a_r
-        self.g_scale = np.array([model.aunits] * 3 + [1.0] * 3)  # URDD = a * AUNITS (translations)
+        # URDD = a * AUNITS for all six (NX prints URDD4-6 as "LOAD FACTOR" too: AEROBEAM's restrained table per
+        # unit URDD5 is 32.174 x (1/g) its response per rad/s^2, the CZ, CMY and hinge-moment entries alike)
+        self.g_scale = np.full(6, float(model.aunits))
         R6 = aero.resultant_matrix()
         S, b, c = ref.sref, ref.bref, ref.cref
         scale = np.diag([1 / S, 1 / S, 1 / S, 1 / (S * b), 1 / (S * c), 1 / (S * b)])
@@ -225,8 +227,8 @@ class Sol144:
         -------
         F : (n_j, 1 + n_x [+ n_u]) ndarray
             Box normal forces per unit q: column 0 the intercept (W2GJ/FA2J), then one per unit trim variable
-            (:attr:`labels`), then (``accelerations``) one per unit URDD of :attr:`accel_labels` [g for
-            translations, rad/s² for rotations]: the structure's deformation under the inertial loads
+            (:attr:`labels`), then (``accelerations``) one per unit URDD of :attr:`accel_labels` [URDD = a ·
+            AUNITS: translations in g, rotations in rad/s² × AUNITS]: the structure's deformation under the inertial loads
             ``−(M D)_l ü_r`` of that acceleration, restrained only (rigid: 0; unrestrained: 0, as Nastran
             prints them — the accelerations there are the trim's unknowns, not inputs).
         rots : (6, 1 + n_x) ndarray
@@ -281,7 +283,7 @@ class Sol144:
         from the SUPORT point; the trim itself (and ``mean_axis=False``) uses the SUPORT-point attitude.
         On a symmetric half model the coefficients are the whole aircraft's (CY, CMX, CMZ zero, as Nastran's
         table; the trim outputs keep the half model's, as its monitor point). ``accelerations`` adds the
-        URDD columns (``CZ_URDD3`` …, per g or rad/s², as :meth:`_unit_responses`: nonzero restrained only).
+        URDD columns (``CZ_URDD3`` …, per unit URDD, as :meth:`_unit_responses`: nonzero restrained only).
         """
         C0, Cx = self._table(self.C_table, q, variant, mean_axis, accelerations)
         names = self.labels + (self.accel_labels if accelerations else ())
@@ -329,7 +331,7 @@ class Sol144:
         dict label -> dict
             Per AESURF label ``{"CH_0": …, "CH_ANGLEA": …, "CH_URDD3": …}``: ``CH = H / (q CREFS CREFC)``
             of the intercept (Nastran's "AT REFERENCE"), per unit trim variable [1/rad, per unit rate] and per
-            unit URDD [1/g, s²/rad] (nonzero restrained only: the deformation under the inertial loads, as
+            unit URDD (``a · AUNITS``; nonzero restrained only: the deformation under the inertial loads, as
             Nastran's table). On a symmetric half model the hinge moment is the half model's surface's (its
             image's is the same).
         """
@@ -464,6 +466,38 @@ class Sol144Case:
             result = replace(result, extra={**result.extra,
                                                         "coupling": {**coupling, "acceleration": after["acceleration"]}})
         return result
+
+
+    def hinge_moment_results(self, x, solved=None) -> dict:
+        """Hinge moment of every AESURF at trim variables ``x``, as Nastran's "CONTROL SURFACE POSITION AND HINGE
+        MOMENT RESULTS" and its HINGE MOMENT monitor points.
+
+        Parameters
+        ----------
+        x : (n_x,) array
+            Trim variables in the order of ``self.sol.labels``.
+        solved : dict, optional
+            ``self.sol.solve(x, q, self.variant)`` if already computed.
+
+        Returns
+        -------
+        dict label -> dict
+            ``position`` [rad], ``limits`` (PLLIM, PULIM) [rad], ``H`` the hinge moment of the case's variant
+            [force·length, deck units] (Nastran's VALUE / "ELASTIC REST."), ``H_rigid`` the rigid aircraft's at
+            the same ``x`` ("RIGID AIR"), ``CH`` and ``CH_rigid`` = H / (q CREFS CREFC), ``crefc`` [length],
+            ``crefs`` [length²], ``cid`` (CID1: the hinge line is its y axis, positive by the right-hand rule).
+        """
+        sol, q = self.sol, self.trim.q
+        s = solved if solved is not None else sol.solve(x, q, self.variant)
+        rigid = sol.solve(x, q, "rigid")["hinge"] if self.variant != "rigid" else s["hinge"]
+        out = {}
+        for c in self.model.controls:
+            pos = float(x[sol.labels.index(c.label)]) if c.label in sol.labels else 0.0
+            h, hr = s["hinge"][c.label], rigid[c.label]
+            out[c.label] = {"position": pos, "limits": [float(v) for v in c.limits], "H": h["H"], "CH": h["CH"],
+                            "H_rigid": hr["H"], "CH_rigid": hr["CH"], "crefc": c.crefc, "crefs": c.crefs,
+                            "cid": c.frame.cid}
+        return out
 
 
 def condition_for(trim, aunits: float) -> FlightCondition:

@@ -18,7 +18,7 @@ import numpy as np
 from trimopt.cli.arguments import FORMAT_SUFFIXES, file_format
 from trimopt.cli.common import check_format_outputs, check_writable, write_text_atomic
 from trimopt.errors import ModelError
-from trimopt.nastran.case import COEFFICIENTS, Sol144, build_case, subcase_model
+from trimopt.nastran.case import COEFFICIENTS, VARIANTS, Sol144, build_case, subcase_model
 from trimopt.nastran.read import read_bdf
 
 NASTRAN_SUFFIXES = FORMAT_SUFFIXES["nastran"]
@@ -65,7 +65,8 @@ def monitor(case, x) -> dict:
     spec = fem.spec
     F = fem.element_end_forces(u_g)
     out = {"aero": {c: float(v) for c, v in zip(("CX", "CY", "CZ", "CMX", "CMY", "CMZ"), s["C"])},
-           "box_force": {int(b): float(q * f) for b, f in zip(case.model.box_ids, s["f_box"])}}
+           "box_force": {int(b): float(q * f) for b, f in zip(case.model.box_ids, s["f_box"])},
+           "hinge_moment": case.hinge_moment_results(x, s)}
     bars = {}
     for e, eid in enumerate(spec.elem_ids):
         f = F[e]
@@ -130,6 +131,13 @@ def trim(args) -> int:
         for lab, v in values.items():
             kind = "FREE" if lab in case.problem.trim_inputs else "FIXED"
             print(f"  {lab:<10} {kind:<6} {v:14.6E}", file=out)
+        if result.success and case.model.controls:
+            z = [values.get(lab, 0.0) for lab in case.sol.labels]
+            print("        CONTROL SURFACE POSITION AND HINGE MOMENT RESULTS (force x length, deck units)", file=out)
+            print(f"  {'SURFACE':<10} {'POSITION':>14} {'HINGE MOMENT':>14} {'RIGID AIR':>14} {'CH':>14}", file=out)
+            for lab, h in case.hinge_moment_results(z).items():
+                print(f"  {lab:<10} {h['position']:14.6E} {h['H']:14.6E} {h['H_rigid']:14.6E} {h['CH']:14.6E}",
+                      file=out)
     elif not result.success:
         print(f"trim failed: {result.status.value}: {result.message}", file=sys.stderr)
     if getattr(args, "output", None):
@@ -137,13 +145,18 @@ def trim(args) -> int:
         payload = result.to_dict()
         payload.update(model=model.source, subcase=sub, trim=case.trim.tid, variant=case.variant, route=case.route,
                        mach=case.trim.mach, dynamic_pressure=case.trim.q, units="as in the deck",
+                       hinge_moment_units={"H": "force x length (deck units)", "CH": "H / (q CREFS CREFC)"},
                        nastran=values, monitor=monitor(case, z) if result.success else None)
         _write(payload, args.output)
     return EXIT_OK if result.success else EXIT_FAILED
 
 
 def derivative_tables(model, sub) -> tuple:
-    """``({"rigid": {...}, "restrained": {...}, "unrestrained": {...}}, sol, trim)``; keys ``Cz_ANGLEA``, ``Cm_0`` …
+    """``({"rigid": {...}, "restrained": {...}, "unrestrained": {...}, "hinge_moment": {...}}, sol, trim)``.
+
+    The stability tables have keys ``Cz_ANGLEA``, ``Cm_0`` …; ``hinge_moment`` (decks with an AESURF) is
+    ``{variant: {AESURF label: {"CH_0", "CH_ANGLEA", …, "CH_URDD3", …}}}``
+    (:meth:`~trimopt.nastran.case.Sol144.hinge_moment_derivatives`).
 
     The subcase's TRIM and aerodynamic symmetry (AESYMXZ over AEROS SYMXZ) as the trim's
     (:func:`~trimopt.nastran.case.subcase_model`).
@@ -151,10 +164,12 @@ def derivative_tables(model, sub) -> tuple:
     model, trim = subcase_model(model, sub)
     sol = Sol144(model, trim.mach)
     names = dict(zip(COEFFICIENTS, ("Cx", "Cy", "Cz", "Cmx", "Cm", "Cmz")))
-    out = {}
+    out: dict = {}
     for variant in ("rigid", "restrained", "unrestrained"):
         d = sol.derivatives(trim.q, variant)
         out[variant] = {f"{names[k.split('_', 1)[0]]}_{k.split('_', 1)[1]}": v for k, v in d.items()}
+    if model.controls:
+        out["hinge_moment"] = {v: sol.hinge_moment_derivatives(trim.q, v) for v in ("rigid", "restrained", "unrestrained")}
     return out, sol, trim
 
 
@@ -171,7 +186,15 @@ def derivatives(args) -> int:
             for c in ("Cx", "Cy", "Cz", "Cmx", "Cm", "Cmz"):
                 key = f"{c}_{lab}"
                 name = "INTERCEPT" if lab == "0" else lab
-                print(f"  {name:<14}{c.upper():<6}" + "".join(f"{tables[v][key]:14.6E}" for v in tables))
+                print(f"  {name:<14}{c.upper():<6}" + "".join(f"{tables[v][key]:14.6E}" for v in VARIANTS))
+        hinge = tables.get("hinge_moment", {})
+        for c in model.controls:
+            print("        NON-DIMENSIONAL HINGE MOMENT DERIVATIVE COEFFICIENTS")
+            print(f"  CONTROL SURFACE = {c.label}  REFERENCE CHORD LENGTH = {c.crefc:.6E}  REFERENCE AREA = {c.crefs:.6E}")
+            print(f"  {'TRIM VARIABLE':<14}{'RIGID':>14}{'RESTRAINED':>14}{'UNRESTRAINED':>14}")
+            for lab in ("0",) + sol.labels + sol.accel_labels:
+                name = "AT REFERENCE" if lab == "0" else lab
+                print(f"  {name:<14}" + "".join(f"{hinge[v][c.label][f'CH_{lab}']:14.6E}" for v in VARIANTS))
     if getattr(args, "output", None):
         _write(dict(model=model.source, subcase=sub, mach=trim.mach, dynamic_pressure=trim.q, **tables), args.output)
     return EXIT_OK

@@ -13,7 +13,7 @@ influence ``A[j, j] + A[j, image(j)]``. On such a half model
   the centre line) take no part in the symmetric solution: a box and its image coincide with opposite
   normals, their symmetric loads cancel (their influence block vanishes, the matrix would be singular);
   they carry zero load, as Nastran's (HA144A-like aerobeam deck: the fin's RUDDER has zero derivatives
-  and hinge moment in the symmetric subcase);
+  and hinge moment at the trim in the symmetric subcase; NX's CH_RUDDER per deflection, -11.72, is not reproduced);
 * the antisymmetric motions SIDES, ROLL and YAW have no symmetric incidence (Nastran prints zero
   derivatives for them); the derivative table is the whole aircraft's (half model + image, per the half
   reference area REFS: CY, CMX, CMZ vanish, as Nastran's table), the trim's coefficients the half

@@ -209,3 +209,22 @@ def test_hinge_matrix_refuses_boxes_not_in_the_model(trimmed):
     with pytest.raises(ModelError, match=r"AESURF 505 ELEV: its boxes \[99999\] are not boxes of the model") as err:
         hinge_matrix(replace(m, controls=ctl), case.sol.aero)
     assert err.value.key == "AESURF 505"
+
+
+def test_cli_reports_hinge_moments(tmp_path, capsys):
+    import json
+
+    from trimopt.cli import main
+
+    out, der = tmp_path / "r.json", tmp_path / "d.json"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["trim", str(DECK), "--subcase", "1", "--output", str(out)]) == 0
+        assert main(["derivatives", str(DECK), "--subcase", "1", "--output", str(der)]) == 0
+    text = capsys.readouterr().out
+    assert "HINGE MOMENT RESULTS" in text and "HINGE MOMENT DERIVATIVE" in text
+    h = json.loads(out.read_text())["monitor"]["hinge_moment"]
+    assert h["ELEV"]["H"] == pytest.approx(F06_H["ELEV"], rel=REL)
+    assert h["AILERON"]["H_rigid"] == pytest.approx(F06_H_RIGID["AILERON"], rel=REL)
+    d = json.loads(der.read_text())["hinge_moment"]
+    assert d["restrained"]["ELEV"]["CH_URDD3"] == pytest.approx(F06_CH["ELEV"]["URDD3"][1], rel=REL)

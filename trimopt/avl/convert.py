@@ -61,7 +61,7 @@ from trimopt.aircraft import Aircraft
 from trimopt.avl.airfoil import naca4_camber_table
 from trimopt.avl.geometry import AVLGeometry, read_avl
 from trimopt.avl.mass import AVLMass, AVLUnits, read_mass
-from trimopt.avl.spacing import avl_span_distribution
+from trimopt.avl.spacing import avl_span_distribution, needs_raw_spacing
 from trimopt.avl.text import AVLSpacingWarning, AVLUnsupportedWarning, AVLWarning, warn_line
 from trimopt.errors import ModelError
 from trimopt.io.model_file import aircraft_from_dict
@@ -117,8 +117,10 @@ def _span_keys(surf, eta_sec, file) -> dict:
     if gaps:
         warn_line(f"surface {surf.name!r}: sections with Nspanwise = 0 leave AVL gaps without vortices; trimopt "
                   f"meshes the whole span", file, gaps[0], AVLSpacingWarning)
-    if surf.nspan:
+    if surf.nspan and not needs_raw_spacing(surf):
         return dict(n_span=int(surf.nspan), span_spacing=float(surf.sspace))
+    # per-section spacing, or a surface-wide one under a SCALE that stretches y and z differently (AVL lays
+    # the strips out before SCALE): explicit strip edges
     ypt, ycp = avl_span_distribution(surf, eta_sec, file)
     return dict(n_span=int(len(ycp)), span_spacing="uniform", span_edges=[float(v) for v in ypt],
                 span_stations=[float(v) for v in ycp])
@@ -250,9 +252,43 @@ def _surface_parts(geom: AVLGeometry, surf, units: AVLUnits):
     return [(surf.name, le, False, False), (f"{surf.name} (YDUP)", refl, True, False)]
 
 
+def _interval_hinges(cl_, cr_, chord_l, chord_r, eta_l, eta_r, strips):
+    """AVL's hinge and gain of a control over one section interval: ``[(Xhinge, gain, eta_lo, eta_hi)]``.
+
+    AVL (MAKESURF) interpolates, at each strip's control station ``f`` (fraction of the interval), the
+    hinge position ``XHD = c_l Xh_l (1 - f) + c_r Xh_r f`` (a length; < 0 a leading-edge control) and the
+    gain ``g_l (1 - f) + g_r f``, and takes the hinge as ``|XHD| / c(f)`` of the strip chord. Equal values
+    on both sections give one row over the interval; different ones one row per strip.
+
+    Parameters
+    ----------
+    cl_, cr_ : AVLControl
+        The declarations on the interval's left and right sections.
+    chord_l, chord_r : float
+        Section chords [m].
+    eta_l, eta_r : float
+        The sections' spanwise coordinates (0 .. 1).
+    strips : (edges (n+1,), stations (n,)) arrays
+        The surface's strip edges and control stations (0 .. 1).
+    """
+    if cl_.xhinge == cr_.xhinge and cl_.gain == cr_.gain:
+        return [(cl_.xhinge, cl_.gain, eta_l, eta_r)]
+    edges, stations = strips
+    w = eta_r - eta_l
+    inside = (stations > eta_l) & (stations < eta_r)
+    f = (stations[inside] - eta_l) / w
+    k = np.nonzero(inside)[0]
+    xhd = chord_l * cl_.xhinge * (1.0 - f) + chord_r * cr_.xhinge * f
+    c = chord_l * (1.0 - f) + chord_r * f
+    gain = cl_.gain * (1.0 - f) + cr_.gain * f
+    return [(float(x), float(g), float(lo), float(hi)) for x, g, lo, hi in
+            zip(xhd / c, gain, np.maximum(edges[k], eta_l), np.minimum(edges[k + 1], eta_r))]
+
+
 def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file):
     """trimopt control tables and an all-moving table (or None) for one surface part (SI ``le``, ``chord``)."""
     secs = surf.sections
+    strips = avl_span_distribution(surf, eta, file)
     k = len(secs)
     pieces: dict = {}
     for name in dict.fromkeys(c.name for s in secs for c in s.controls):
@@ -283,12 +319,6 @@ def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file):
                              f"line {items[0][1].line}")
         rows = []
         for i, cl_, cr_ in items:
-            xh = 0.5 * (cl_.xhinge + cr_.xhinge)
-            gain = 0.5 * (cl_.gain + cr_.gain)
-            if cl_.xhinge != cr_.xhinge or cl_.gain != cr_.gain:
-                warn_line(f"CONTROL {name!r}: Xhinge/gain differ between sections {cl_.xhinge:g}/{cr_.xhinge:g}, "
-                          f"{cl_.gain:g}/{cr_.gain:g}; trimopt uses the mean ({xh:g}, {gain:g}) on this interval",
-                          file, cr_.line)
             if (cl_.sgn_dup != cr_.sgn_dup) and not (geom.iysym > 0 and surf.ydup is None):
                 raise ModelError(f"CONTROL {name!r}: SgnDup differs between the sections of one surface", file,
                                  f"line {cr_.line}")
@@ -302,23 +332,24 @@ def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file):
                 h = hv / np.linalg.norm(hv)
             else:
                 h = hl / np.linalg.norm(hl)
-            g = -sgn * gain if reflect else gain
-            rows.append(dict(i=i, xh=xh, gain=g, line=cl_.line, h=h, axis=g * h))
+            for xh, gain, lo, hi in _interval_hinges(cl_, cr_, chord[i], chord[i + 1], eta[i], eta[i + 1], strips):
+                g = -sgn * gain if reflect else gain
+                rows.append(dict(i=i, xh=xh, gain=g, line=cl_.line, h=h, axis=g * h, lo=lo, hi=hi))
         # merge adjacent intervals with equal hinge, gain and axis
         merged: list[dict] = []
         for r in rows:
             last = merged[-1] if merged else None
-            if (last and last["i1"] == r["i"] and last["xh"] == r["xh"] and last["gain"] == r["gain"]
+            if (last and last["hi"] == r["lo"] and last["xh"] == r["xh"] and last["gain"] == r["gain"]
                     and np.allclose(last["h"], r["h"], rtol=0, atol=1e-12)):
-                last["i1"] = r["i"] + 1
+                last["hi"] = r["hi"]
             else:
-                merged.append(dict(i0=r["i"], i1=r["i"] + 1, **{k: r[k] for k in ("xh", "gain", "line", "h", "axis")}))
+                merged.append(dict(r))
         for mrow in merged:
             xh = mrow["xh"]
             if not -1.0 <= xh < 1.0:
                 raise ModelError(f"CONTROL {name!r}: Xhinge must lie in [-1, 1), got {xh:g}", file, f"line {mrow['line']}")
-            row = dict(name=tname, hinge_xc=float(abs(xh)), span_start=float(eta[mrow["i0"]]),
-                       span_end=float(eta[mrow["i1"]]), gain=float(mrow["gain"]),
+            row = dict(name=tname, hinge_xc=float(abs(xh)), span_start=float(mrow["lo"]),
+                       span_end=float(mrow["hi"]), gain=float(mrow["gain"]),
                        mirror_gain=float(sgn if mirror else 1.0), hinge_vector=[float(v) for v in mrow["h"]],
                        _axis=mrow["axis"])
             if xh < 0.0:

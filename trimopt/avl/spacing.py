@@ -22,16 +22,40 @@ def avl_chord_spacing(nvc: int, cspace: float, claf: float = 1.0):
     return avl_chord_fractions(nvc, cspace, claf)
 
 
+def raw_section_eta(surf) -> np.ndarray:
+    """Spanwise coordinate (0 .. 1) of the sections of ``surf`` as written, before SCALE, shape (k,).
+
+    AVL's ``YZLEN``: the cumulative y–z distance between the sections' ``Xle Yle Zle`` of the file (no
+    SCALE, no TRANSLATE), normalised by its total.
+    """
+    le = np.array([s.le for s in surf.sections], dtype=float)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(le[:, 1:], axis=0), axis=1))])
+    return s / s[-1] if s[-1] > 0.0 else s
+
+
+def needs_raw_spacing(surf) -> bool:
+    """True when SCALE stretches y and z differently, so AVL's surface-wide spacing (laid out before SCALE)
+    differs from the same spacing laid out on the scaled surface."""
+    return bool(surf.nspan) and len(surf.sections) > 2 and not np.isclose(abs(surf.scale[1]), abs(surf.scale[2]),
+                                                                          rtol=1e-12, atol=0.0)
+
+
 def avl_span_distribution(surf, eta_sec: np.ndarray, file=None):
     """AVL's spanwise strip edges (N+1,) and control stations (N,) over a surface, in trimopt's ``eta``.
 
     Surface-level ``Nspanwise Sspace``: one distribution over the whole span, nodes then moved onto the
-    interior sections (AVL's "fudge"); otherwise the sections' own ``Nspanwise Sspace`` per interval.
+    interior sections (AVL's "fudge"), both in the arc length of the sections before SCALE (AVL's ``YZLEN``),
+    mapped interval by interval onto ``eta_sec``; otherwise the sections' own ``Nspanwise Sspace`` per interval.
     """
     k = len(eta_sec)
     if surf.nspan:
+        # AVL (MAKESURF) spaces and snaps in the arc length of the sections as written, before SCALE; each
+        # interval's strips then keep their fractions of the interval on the scaled surface
+        raw = raw_section_eta(surf)
         ypt, ycp = avl_span_spacing(surf.nspan, surf.sspace)
-        return snap_to_sections(ypt, ycp, eta_sec, what=f"surface {surf.name!r}", file=file, key=f"line {surf.line}")
+        ypt, ycp = snap_to_sections(ypt, ycp, raw, what=f"surface {surf.name!r}", file=file, key=f"line {surf.line}")
+        eta = np.asarray(eta_sec, dtype=float)
+        return np.interp(ypt, raw, eta), np.interp(ycp, raw, eta)
     nodes: list[np.ndarray] = [np.array([0.0])]
     cps: list[np.ndarray] = []
     for i in range(k - 1):

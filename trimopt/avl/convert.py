@@ -322,9 +322,13 @@ def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file):
             if (cl_.sgn_dup != cr_.sgn_dup) and not (geom.iysym > 0 and surf.ydup is None):
                 raise ModelError(f"CONTROL {name!r}: SgnDup differs between the sections of one surface", file,
                                  f"line {cr_.line}")
-            # AVL's hinge axis: XYZhvec when given, else the hinge line of the interval (SI)
+            # AVL's hinge axis: XYZhvec when given, else the hinge line of the interval (SI). AVL (MAKESURF)
+            # adds the hinge offsets |c Xhinge| of the already x-scaled chords and then scales the sum by
+            # SCALE's x again: the chord part carries Xscale twice, reproduced here (1.15 on the supra fin:
+            # 1.6 % in its rudder derivatives with rates otherwise)
             d = le[i + 1] - le[i]
-            hl = np.array([d[0] + abs(chord[i + 1] * cr_.xhinge) - abs(chord[i] * cl_.xhinge), d[1], d[2]])
+            off = surf.scale[0] * (abs(chord[i + 1] * cr_.xhinge) - abs(chord[i] * cl_.xhinge))
+            hl = np.array([d[0] + off, d[1], d[2]])
             hv = cl_.hvec * surf.scale
             if np.any(hv):
                 if reflect:

@@ -555,3 +555,15 @@ def test_public_models_trim_like_avl(public_models, model):
     lines = [f" {n:<12} ->  {'Cm pitchmom' if n == 'elevator' else n:<11} =   0.00000" for n in ctl]
     avl_path.with_suffix(".run").write_text(TRIM_RUN.format(controls="\n".join(lines), V="100.000"))
     _trim_compare(avl_path, 1)
+
+
+def test_public_model_warnings_name_file_and_line(public_models):
+    """wing_body.avl: the BODY (line 51), DESIGN (line 42), the flap declared on one section (line 41) and the
+    wing given on y <= 0 (YDUPLICATE, line 27: strip cl sign) are each warned about with the file and line."""
+    path = public_models["wing_body"][0]
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        load_avl(path)
+    text = [str(w.message) for w in rec if issubclass(w.category, AVLWarning)]
+    for line, words in ((51, "BODY 'Fuselage'"), (42, "DESIGN"), (41, "CONTROL 'flap'"), (27, "opposite sign")):
+        assert any(f"line {line}:" in m and words in m for m in text), (line, words, text)

@@ -246,6 +246,11 @@ def _surface_parts(geom: AVLGeometry, surf, units: AVLUnits):
     if ydup == 0.0 and np.all(y >= -tol):
         return [(surf.name, le, False, True)]
     if ydup == 0.0 and np.all(y <= tol):
+        # trimopt mirrors surfaces from y >= 0: the reflected copy marches tip to root, so its strips' cl
+        # (in the strip's own plane, along v x span) has the opposite sign to AVL's; the forces are the same
+        warn_line(f"surface {surf.name!r} is given on y <= 0 with YDUPLICATE 0: trimopt uses its mirror image "
+                  "(same forces and moments); its strip loads cl, c cl are reported with the opposite sign to "
+                  "AVL's", geom.file, surf.ydup_line or surf.line, AVLWarning)
         return [(surf.name, le * np.array([1.0, -1.0, 1.0]), True, True)]
     refl = le.copy()
     refl[:, 1] = 2.0 * ydup * L - refl[:, 1]
@@ -302,7 +307,7 @@ def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file):
     for i, s in enumerate(secs):
         for c in s.controls:
             used = any(p[0] in (i, i - 1) for p in pieces.get(c.name, []))
-            if not used and not reflect:
+            if not used and (mirror or not reflect):
                 warn_line(f"CONTROL {c.name!r} is declared on one section only (it acts between two adjacent "
                           "sections that both declare it): no effect, as in AVL", file, c.line)
     controls, all_moving, lines = [], None, []
@@ -436,8 +441,9 @@ def model_data(geom: AVLGeometry, mass: AVLMass | None = None, camber_dir: str =
             used_names.add(name)
             isurf = len(surfaces)
             eta = _eta(le)
+            image = reflect and not mirror  # an explicit YDUPLICATE image: its warnings are its original's
             with warnings.catch_warnings():
-                if reflect:  # already reported for the surface it is the image of
+                if image:  # already reported for the surface it is the image of
                     warnings.simplefilter("ignore", AVLSpacingWarning)
                 span = _span_keys(surf, eta, file)
             sections = []
@@ -460,19 +466,19 @@ def model_data(geom: AVLGeometry, mass: AVLMass | None = None, camber_dir: str =
             polars = [s.cdcl for s in surf.sections if s.cdcl is not None]
             cd0 = cd2 = 0.0
             if polars:
-                if len(polars) != len(surf.sections) and not reflect:
+                if len(polars) != len(surf.sections) and not image:
                     warn_line(f"surface {surf.name!r}: CDCL given on some sections only; AVL's drag falls to "
                               "zero towards the others (so in the analysis and AVL run cases); the surface's "
                               "fallback polar takes the given ones", file,
                               next(s.cdcl_line for s in surf.sections if s.cdcl))
-                if reflect:
+                if image:
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore", AVLUnsupportedWarning)
                         cd0, cd2 = fit_cdcl(polars, file, None, surf.name)
                 else:
                     cd0, cd2 = fit_cdcl(polars, file, next(s.cdcl_line for s in surf.sections if s.cdcl), surf.name)
             with warnings.catch_warnings():
-                if reflect:
+                if image:
                     warnings.simplefilter("ignore")
                 chords = np.array([sec.chord for sec in surf.sections]) * surf.scale[0] * L
                 ctls, am, clines = _controls(geom, surf, le, chords, eta, reflect, mirror, cmap, file)

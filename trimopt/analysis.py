@@ -34,6 +34,7 @@ import numpy as np
 
 from trimopt import frames
 from trimopt.aero.vlm import build_system, freestream_g, solve_vlm
+from trimopt.aero.vlm.loads import strip_span_yz
 from trimopt.aero.vlm_data import VLMAeroData
 from trimopt.avl.convert import cdcl_strip_polars
 from trimopt.errors import ModelError
@@ -221,8 +222,9 @@ def _strips(lat, system, loads, V) -> dict:
     # strip lift in the strip's own plane (AVL's strip cl): along free stream x strip span
     f_s = loads.strip_force_g  # near-field strip forces, also of surfaces whose loads are left out
     u = freestream_g(1.0, loads.alpha, loads.beta)[0]
-    span = lat.strip_te_b_g - lat.strip_te_a_g
-    e_l = np.cross(u, span)  # AVL's ULIFT = UDRAG x SPN (span along the bound vortex, a -> b)
+    # AVL's ULIFT = UDRAG x SPN with SPN = (0, ENSZ, -ENSY), the strip's span in the y-z plane; the trailing
+    # edge with its x component (the strip's sweep) tilted it on tapered plates in sideslip (b737's fuselage)
+    e_l = np.cross(u, strip_span_yz(lat))
     e_l /= np.linalg.norm(e_l, axis=1, keepdims=True)
     out = {}
     for k, s in enumerate(loads.strips):

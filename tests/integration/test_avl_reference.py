@@ -434,10 +434,12 @@ PUBLIC_MODELS = {
     "wing_body_naca": ("wing_body_naca.avl", {}, {}),
     "wing_body_afile": ("wing_body_afile.avl", {"airfoils/ag40d.dat": REF.parent / "naca4412.dat"}, {}),
 }
-#: Strip loads of vertical plates whose c cl differs from AVL's although every total and derivative agrees
-#: (measured at beta 10 deg, of the largest strip load: b737 "Fuselage H" 12 %, "Fuselage V Bottom" 19x,
-#: "Fin" 1.6 %, supra "Fin" 0.28 %): cause not found (docs/avl.md); left out of the strip comparison.
-PUBLIC_STRIP_EXCEPTIONS = {"b737": {"Fuselage H", "Fuselage V Bottom", "Fin"}, "supra": {"Fin"}}
+#: Strip loads no longer left out (session 47): the strip cl of b737's fuselage plates and fins and supra's fin
+#: differed (at beta 10 deg, of the largest strip load: "Fuselage H" 12 %, "Fuselage V Bottom" 19x, "Fin"
+#: 1.6 %, supra "Fin" 0.28 %) while every strip force agreed: trimopt's strip lift direction took the
+#: trailing-edge segment with its x component (the plates' swept trailing edges) in place of AVL's span
+#: (0, ENSZ, -ENSY) in the y-z plane. Now within 1e-5 of the scale (docs/avl.md).
+PUBLIC_STRIP_EXCEPTIONS: dict = {}
 PUBLIC_STATES = dict(STATES, alpha5=dict(alpha=5.0), mixed=dict(alpha=4.0, beta=5.0, rates=(0.05, 0.03, -0.04)))
 
 
@@ -567,3 +569,61 @@ def test_public_model_warnings_name_file_and_line(public_models):
     text = [str(w.message) for w in rec if issubclass(w.category, AVLWarning)]
     for line, words in ((51, "BODY 'Fuselage'"), (42, "DESIGN"), (41, "CONTROL 'flap'"), (27, "opposite sign")):
         assert any(f"line {line}:" in m and words in m for m in text), (line, words, text)
+
+
+#: A fuselage-like vertical plate alone (sections from bottom to top, the chord growing 83 -> 124 over 6 units of
+#: height: its trailing edge runs at 82 deg sweep) and a horizontal plate tapering 124 -> 82 (b737's "Fuselage V
+#: Bottom" and "Fuselage H" without NOWAKE or other surfaces), uniform spacing.
+SWEPT_TE_AVL = """Swept trailing edges
+0.0
+0 0 0.0
+1000.0 100.0 12.0
+60.0 0.0 0.0
+SURFACE
+Plate V
+16 1.0 6 0.0
+SECTION
+12.0 0.0 -6.0 83.0 0.0
+SECTION
+5.0 0.0 -4.25 99.0 0.0
+SECTION
+0.0 0.0 0.0 124.0 0.0
+SURFACE
+Plate H
+16 1.0 6 0.0
+YDUPLICATE
+0.0
+SECTION
+0.0 0.0 0.0 124.0 0.0
+SECTION
+3.2 2.2 0.0 112.0 0.0
+SECTION
+20.0 6.0 0.0 82.0 0.0
+"""
+
+
+@pytest.mark.parametrize("surfaces", ["V", "H", "VH"])
+def test_swept_trailing_edge_strip_loads_match_avl(tmp_path, surfaces):
+    """c cl of plates whose trailing edge is strongly swept, at beta 10 deg: 0.2 % of the largest (measured
+    6e-9). AVL's strip lift direction is v_inf x (0, ENSZ, -ENSY), the strip's span in the y-z plane; with the
+    swept trailing-edge segment itself (trimopt before session 47) the vertical plate was off by 63 % of its
+    largest strip load and the horizontal one by 8.1 % (alone or together), at identical strip forces."""
+    text = SWEPT_TE_AVL
+    if surfaces == "V":
+        text = text[: text.index("SURFACE\nPlate H")]
+    elif surfaces == "H":
+        text = text[: text.index("SURFACE\nPlate V")] + text[text.index("SURFACE\nPlate H"):]
+    path = tmp_path / "swept_te.avl"
+    path.write_text(text)
+    ref = avl_reference(path, STATES["beta10"], {})
+    res, _ = trimopt_analysis(path, STATES["beta10"], {})
+    merged: dict = {}
+    for name, rows in ref["strips_raw"].items():
+        merged.setdefault(name.replace(" (YDUP)", ""), []).append(rows)
+    assert set(merged) == {f"Plate {k}" for k in surfaces}
+    for name, rows in ((k, np.vstack(v)) for k, v in merged.items()):
+        yz = np.column_stack([res.strips[name]["y"], res.strips[name]["z"]])
+        match = np.argmin(np.linalg.norm(rows[:, None, :2] - yz[None, :, :], axis=2), axis=1)
+        assert len(set(match.tolist())) == len(rows) == len(yz), name
+        ours = np.array(res.strips[name]["cl_c"])[match]
+        assert np.max(np.abs(ours - rows[:, 2])) <= 0.002 * np.max(np.abs(rows[:, 2])), name

@@ -108,10 +108,21 @@ def local_drag_geometry(lat: Lattice):
     f = lat.strip_cp_fraction[:, None]
     le = (1.0 - f) * c[first, 0] + f * c[first, 1]
     te = (1.0 - f) * c[last, 3] + f * c[last, 2]
-    span = lat.strip_te_b_g - lat.strip_te_a_g
-    span = span * np.array([0.0, 1.0, 1.0])
-    span /= np.linalg.norm(span, axis=1, keepdims=True)
-    return np.linalg.norm(te - le, axis=1) * lat.strip_width, lat.strip_quarter_g, span
+    return np.linalg.norm(te - le, axis=1) * lat.strip_width, lat.strip_quarter_g, strip_span_yz(lat)
+
+
+def strip_span_yz(lat: Lattice) -> np.ndarray:
+    """Unit spanwise direction of each strip in the y-z plane, shape (n_s, 3) [-] (x component zero).
+
+    AVL's ``SPN = (0, ENSZ, -ENSY)``: the strip's edge-``a``-to-edge-``b`` direction with its x component
+    dropped (AVL's ENSY, ENSZ come from the y-z differences of the strip's bound vortices, which are those of
+    its edges). The strip lift direction of AVL's strip cl (``CL_LSTRP``, also the cl of the CDCL drag) is
+    ``v_inf x SPN``, normalised. On a strip whose trailing edge is swept (a tapered fuselage plate: the
+    trailing-edge segment there has dx = -3.7 over dy = 1) the trailing-edge segment itself would tilt
+    that direction out of the strip's cross-flow plane in sideslip.
+    """
+    span = (lat.strip_te_b_g - lat.strip_te_a_g) * np.array([0.0, 1.0, 1.0])
+    return span / np.linalg.norm(span, axis=1, keepdims=True)
 
 
 def _local_polar(lat: Lattice, strip_polar):

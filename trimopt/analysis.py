@@ -220,7 +220,10 @@ def _strips(lat, system, loads, V) -> dict:
     w = system.M_trefftz @ gam_s / np.maximum(np.linalg.norm((lat.strip_te_b_g - lat.strip_te_a_g)[:, 1:], axis=1),
                                               1e-300)
     # strip lift in the strip's own plane (AVL's strip cl): along free stream x strip span
-    f_s = loads.strip_force_g  # near-field strip forces, also of surfaces whose loads are left out
+    # AVL's strip force: near field plus the CDCL viscous force (CL_LSTRP = ULIFT . CF with the viscous term in
+    # CF; it has a component along ULIFT only in the rotating flow: 1.4 % of the largest c cl with the rates on
+    # the left-wing test model), also of surfaces whose loads are left out
+    f_s = loads.strip_force_g + loads.strip_viscous_force_g
     u = freestream_g(1.0, loads.alpha, loads.beta)[0]
     # AVL's ULIFT = UDRAG x SPN with SPN = (0, ENSZ, -ENSY), the strip's span in the y-z plane; the trailing
     # edge with its x component (the strip's sweep) tilted it on tapered plates in sideslip (b737's fuselage)

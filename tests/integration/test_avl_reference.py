@@ -244,11 +244,14 @@ def test_avl_analytic_cdcl_control_derivative_is_its_slope():
     assert ref["derivatives"]["Cn_s"]["aileron"] == pytest.approx(fd["Cn_s"], abs=0.002 * scale)
 
 
+@pytest.mark.parametrize("state", list(STATES))
 @pytest.mark.parametrize("model", list(MODELS))
-def test_strip_loads_match_avl(model):
-    """Lift per unit span over q (c·cl, in the strip's own plane as AVL's strip cl) of every strip at
-    beta = 10 deg: 0.2 % of the largest."""
-    path, st, ctl = MODELS[model], STATES["beta10"], CONTROLS.get(model, {})
+def test_strip_loads_match_avl(model, state):
+    """Lift per unit span over q (c·cl, in the strip's own plane as AVL's strip cl) of every strip at every
+    state: 0.2 % of the largest (measured: at most 5.6e-6, the AFILE wing). AVL's strip force there includes
+    the CDCL viscous force, which has a component along the strip lift direction in the rotating flow: without
+    it uav.avl and plane.avl with the rates were off by 0.22 % (now 9e-8)."""
+    path, st, ctl = MODELS[model], STATES[state], CONTROLS.get(model, {})
     ref = avl_reference(path, st, ctl)
     res, _ = trimopt_analysis(path, st, ctl)
     # AVL's "X (YDUP)" images belong to trimopt's mirrored X, or to its own explicit image "X (YDUP)"
@@ -510,15 +513,16 @@ def test_public_models_match_avl(public_models, model, state):
             assert ours[c] == pytest.approx(avl[c], abs=0.002 * scale + 1e-9), (c, var)
 
 
+@pytest.mark.parametrize("state", list(PUBLIC_STATES))
 @pytest.mark.parametrize("model", list(PUBLIC_MODELS))
-def test_public_model_strip_loads_match_avl(public_models, model):
-    """c cl of every strip at beta 10 deg within 0.2 % of the largest (measured: b737 wing 2e-4, supra wings
-    1.2e-4), but for PUBLIC_STRIP_EXCEPTIONS. A surface given on y <= 0 with YDUPLICATE 0 (wing_body) is
-    reflected by the import and marches tip to root: its strip cl has the opposite sign to AVL's (warned)."""
+def test_public_model_strip_loads_match_avl(public_models, model, state):
+    """c cl of every strip at every state within 0.2 % of the largest (measured: at most 9e-6 of it, b737's
+    wing; b737's fuselage plates and fin and supra's fin included, see PUBLIC_STRIP_EXCEPTIONS). The wing of wing_body, given
+    on y <= 0 with YDUPLICATE 0, is its image with the sections reversed: AVL's strip cl sign (before: the
+    opposite sign, warned)."""
     path, avl_path, ctl = public_models[model]
-    ref = avl_reference(avl_path, STATES["beta10"], ctl)
-    res, _ = trimopt_analysis(path, STATES["beta10"], ctl)
-    left = model.startswith("wing_body")
+    ref = avl_reference(avl_path, PUBLIC_STATES[state], ctl)
+    res, _ = trimopt_analysis(path, PUBLIC_STATES[state], ctl)
     merged: dict = {}
     for name, rows in ref["strips_raw"].items():
         key = name if name in res.strips else name.replace(" (YDUP)", "")
@@ -529,7 +533,7 @@ def test_public_model_strip_loads_match_avl(public_models, model):
         yz = np.column_stack([res.strips[name]["y"], res.strips[name]["z"]])
         match = np.argmin(np.linalg.norm(rows[:, None, :2] - yz[None, :, :], axis=2), axis=1)
         assert len(set(match.tolist())) == len(rows) == len(yz), name
-        sign = -1.0 if (name.endswith(" (YDUP)") or left) else 1.0
+        sign = -1.0 if name.endswith(" (YDUP)") else 1.0
         ours = sign * np.array(res.strips[name]["cl_c"])[match]
         assert np.max(np.abs(ours - rows[:, 2])) <= 0.002 * np.max(np.abs(rows[:, 2])), name
 
@@ -560,15 +564,17 @@ def test_public_models_trim_like_avl(public_models, model):
 
 
 def test_public_model_warnings_name_file_and_line(public_models):
-    """wing_body.avl: the BODY (line 51), DESIGN (line 42), the flap declared on one section (line 41) and the
-    wing given on y <= 0 (YDUPLICATE, line 27: strip cl sign) are each warned about with the file and line."""
+    """wing_body.avl: the BODY (line 51), DESIGN (line 42) and the flap declared on one section (line 41) are
+    each warned about with the file and line; the wing given on y <= 0 (YDUPLICATE, line 27) no longer is (its
+    strip cl has AVL's sign)."""
     path = public_models["wing_body"][0]
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         load_avl(path)
     text = [str(w.message) for w in rec if issubclass(w.category, AVLWarning)]
-    for line, words in ((51, "BODY 'Fuselage'"), (42, "DESIGN"), (41, "CONTROL 'flap'"), (27, "opposite sign")):
+    for line, words in ((51, "BODY 'Fuselage'"), (42, "DESIGN"), (41, "CONTROL 'flap'")):
         assert any(f"line {line}:" in m and words in m for m in text), (line, words, text)
+    assert not any("line 27:" in m or "opposite sign" in m for m in text), text
 
 
 #: A fuselage-like vertical plate alone (sections from bottom to top, the chord growing 83 -> 124 over 6 units of
@@ -621,6 +627,105 @@ def test_swept_trailing_edge_strip_loads_match_avl(tmp_path, surfaces):
     for name, rows in ref["strips_raw"].items():
         merged.setdefault(name.replace(" (YDUP)", ""), []).append(rows)
     assert set(merged) == {f"Plate {k}" for k in surfaces}
+    for name, rows in ((k, np.vstack(v)) for k, v in merged.items()):
+        yz = np.column_stack([res.strips[name]["y"], res.strips[name]["z"]])
+        match = np.argmin(np.linalg.norm(rows[:, None, :2] - yz[None, :, :], axis=2), axis=1)
+        assert len(set(match.tolist())) == len(rows) == len(yz), name
+        ours = np.array(res.strips[name]["cl_c"])[match]
+        assert np.max(np.abs(ours - rows[:, 2])) <= 0.002 * np.max(np.abs(rows[:, 2])), name
+
+
+#: A wing given on y <= 0 with YDUPLICATE 0, its sections from the tip to the root (marching +y, as OptVL's
+#: wing_body): dihedral, twist, NACA camber, CLAF, CDCL on each section, per-section spacing with sine
+#: spacing (not symmetric under reversal), a flap whose hinge changes between sections (SgnDup +1), an aileron
+#: (SgnDup -1) and a slat about an explicit hinge vector; a tail on y >= 0. ``LEFT_WING_ROOT_FIRST`` is the same
+#: wing with its sections from the root to the tip (marching -y).
+LEFT_WING_AVL = """Left wing
+0.0
+0 0 0.0
+12.0 1.2 10.0
+0.3 0.0 0.0
+SURFACE
+Wing
+8 1.0
+YDUPLICATE
+0.0
+{sections}
+SURFACE
+Tail
+5 1.0 6 1.0
+YDUPLICATE
+0.0
+TRANSLATE
+4.0 0.0 0.3
+SECTION
+0.0 0.0 0.0 0.8 0.0
+CONTROL
+elevator 1.0 0.6 0 0 0 1
+SECTION
+0.3 1.8 0.0 0.5 0.0
+CONTROL
+elevator 1.0 0.6 0 0 0 1
+"""
+_LEFT_SECTIONS = [  # root to tip: (section line, keyword lines)
+    ("0.0 0.0 0.0 1.5 3.0 {n} {s}", ["NACA\n2412", "CLAF\n1.05", "CDCL\n-0.6 0.030 0.2 0.008 1.0 0.025",
+                                      "CONTROL\nflap 1.0 0.75 0 0 0 1"]),
+    ("0.3 -2.0 0.25 1.2 1.0 {n} {s}", ["NACA\n4412", "CDCL\n-0.4 0.020 0.1 0.012 0.6 0.030",
+                                        "CONTROL\nflap 1.0 0.65 0 0 0 1", "CONTROL\naileron 1.0 0.7 0 0 0 -1",
+                                        "CONTROL\nslat 1.0 -0.15 0.1 -1.0 0.05 1"]),
+    ("0.8 -5.0 0.6 0.7 -1.5 {n} {s}", ["NACA\n2412", "CLAF\n0.95", "CDCL\n-0.5 0.025 0.0 0.010 0.5 0.020",
+                                        "CONTROL\naileron 1.0 0.7 0 0 0 -1", "CONTROL\nslat 1.0 -0.15 0.1 -1.0 0.05 1"]),
+]
+
+
+def _left_wing(root_first: bool) -> str:
+    """LEFT_WING_AVL with the wing's sections root first (marching -y) or tip first (+y); the per-section
+    ``Nspanwise Sspace`` belong to the interval that follows the section (sine spacing -2 towards the root
+    section and 2 towards the tip)."""
+    secs = _LEFT_SECTIONS if root_first else _LEFT_SECTIONS[::-1]
+    spacing = [(5, -2.0), (7, 2.0)] if root_first else [(7, -2.0), (5, 2.0)]
+    spacing.append((1, 0.0))
+    blocks = ["SECTION\n" + line.format(n=n, s=s) + "\n" + "\n".join(kw) for (line, kw), (n, s) in zip(secs, spacing)]
+    return LEFT_WING_AVL.format(sections="\n".join(blocks))
+
+
+LEFT_CONTROLS = {"flap": 3.0, "aileron": 2.0, "slat": -4.0, "elevator": -2.0}
+
+
+@pytest.mark.parametrize("root_first", [False, True], ids=["tip_first", "root_first"])
+@pytest.mark.parametrize("state", list(STATES))
+def test_wing_given_on_negative_y_matches_avl(tmp_path, state, root_first):
+    """A wing given on y <= 0 with YDUPLICATE 0 (see LEFT_WING_AVL): its strip c cl at every state within 0.2 %
+    of the largest, with AVL's sign (before: the opposite sign on the tip-first wing, whose reflection marched
+    tip to root; measured now < 1e-5), totals 0.2 % of their scale, stability derivatives 0.2 % of the largest
+    of their variable and the control derivatives against AVL's central differences of its own totals (CDCL
+    drag, see CDCL_MODELS)."""
+    path = tmp_path / "left_wing.avl"
+    path.write_text(_left_wing(root_first))
+    st, ctl = STATES[state], LEFT_CONTROLS
+    ref = avl_reference(path, st, ctl)
+    res, t2a = trimopt_analysis(path, st, ctl)
+    F, M = _scales(ref)
+    for ours, avl, scale in (("CL", "CL", F), ("CY_b", "CY", F), ("Cl_s", "Cl_s", M), ("Cm", "Cm", M),
+                             ("Cn_s", "Cn_s", M)):
+        assert res.totals[ours] == pytest.approx(ref["totals"][avl], abs=0.002 * scale), ours
+    assert res.totals["CD_s"] == pytest.approx(ref["totals"]["CD"], abs=1e-5 * F)
+    coeffs = ("CL", "CY_b", "Cl_s", "Cm", "Cn_s")
+    for var in ref["derivatives"]["CL"]:
+        if var in ctl:
+            tname = next(t for t, (a, _) in t2a.items() if a == var)
+            ours_d = {c: t2a[tname][1] * res.derivatives[c][tname] for c in coeffs}
+            avl_d = avl_control_differences(path, st, ctl, var)
+        else:
+            ours_d = {c: res.derivatives[c][var] for c in coeffs}
+            avl_d = {c: ref["derivatives"][c][var] for c in coeffs}
+        scale = max(abs(v) for v in avl_d.values())
+        for c in coeffs:
+            assert ours_d[c] == pytest.approx(avl_d[c], abs=0.002 * scale + 1e-9), (c, var)
+    merged: dict = {}
+    for name, rows in ref["strips_raw"].items():
+        merged.setdefault(name.replace(" (YDUP)", ""), []).append(rows)
+    assert set(merged) == {"Wing", "Tail"}
     for name, rows in ((k, np.vstack(v)) for k, v in merged.items()):
         yz = np.column_stack([res.strips[name]["y"], res.strips[name]["z"]])
         match = np.argmin(np.linalg.norm(rows[:, None, :2] - yz[None, :, :], axis=2), axis=1)

@@ -12,10 +12,13 @@ Conversion rules (AVL → trimopt)
 * Camber: ``NACA`` → ``naca`` (or a camber table when trimopt's 4-digit parser would refuse it, e.g.
   zero thickness or an ``X1 X2`` range), ``AIRFOIL``/``AFILE`` → a camber table (``camber_file``).
 * ``YDUPLICATE 0`` → ``mirror = true`` (``mirror_gain = SgnDup``); a surface defined on the y <= 0 side
-  is reflected to y >= 0 first. ``YDUPLICATE Y`` with ``Y != 0`` (or a surface crossing y = 0) adds an
-  explicit reflected surface ``"<name> (YDUP)"``. A reflection keeps the section order, so its twist,
-  camber and control gains change sign (``gain' = -SgnDup gain``): mirror images of right-handed
-  rotations are left-handed.
+  becomes its image on y >= 0 (AVL's YDUPLICATE image) with the sections in reverse order, so that it
+  marches in the y direction of AVL's two halves (its strip cl keeps AVL's sign); twist and camber keep
+  their sign, the gains become ``SgnDup gain`` (the image's), the per-section spacing, controls, CLAF and
+  CDCL go with their sections (AVL's strip layout, reversed). ``YDUPLICATE Y`` with ``Y != 0`` (or a
+  surface crossing y = 0) adds an explicit reflected surface ``"<name> (YDUP)"``. That reflection keeps
+  the section order, so its twist, camber and control gains change sign (``gain' = -SgnDup gain``):
+  mirror images of right-handed rotations are left-handed.
 * ``IYsym = 1`` → every surface mirrored with symmetric images (AVL's symmetric half model).
 * Controls: a control acts between two adjacent sections that both declare it (AVL's rule) → one
   ``[[surfaces.controls]]`` per run of such intervals with ``span_start/span_end`` the sections'
@@ -109,19 +112,40 @@ def control_name_map(names, file=None) -> dict:
 # ----------------------------------------------------------------------------------------------
 # spacing
 # ----------------------------------------------------------------------------------------------
-def _span_keys(surf, eta_sec, file) -> dict:
+def _part_strips(surf, eta_sec, file, reverse: bool = False):
+    """AVL's strip edges (N+1,) and control stations (N,) of ``surf`` in the spanwise coordinate of its trimopt
+    part (0 .. 1, :func:`avl_span_distribution`).
+
+    Parameters
+    ----------
+    surf : AVLSurface
+        As written (AVL's section order).
+    eta_sec : (k,) array
+        The part's section coordinates, in the part's section order.
+    reverse : bool
+        The part runs through the sections in the opposite order (a surface given on y <= 0, reflected):
+        AVL's layout in AVL's order, mapped onto the reversed coordinate ``1 - eta``.
+    """
+    eta_sec = np.asarray(eta_sec, dtype=float)
+    if not reverse:
+        return avl_span_distribution(surf, eta_sec, file)
+    ypt, ycp = avl_span_distribution(surf, 1.0 - eta_sec[::-1], file)
+    return 1.0 - ypt[::-1], 1.0 - ycp[::-1]
+
+
+def _span_keys(surf, eta_sec, file, reverse: bool = False) -> dict:
     """The model-file keys of AVL's spanwise lattice: surface ``Nspan Sspace`` (AVL's spacing, strip edges
     moved onto the sections by the lattice, as AVL) or explicit strip edges/stations from the sections'
-    own ``Nspanwise Sspace``."""
+    own ``Nspanwise Sspace`` (always explicit for a ``reverse`` part, see :func:`_part_strips`)."""
     gaps = [s.line for s in surf.sections[:-1] if not surf.nspan and s.nspan < 1]
     if gaps:
         warn_line(f"surface {surf.name!r}: sections with Nspanwise = 0 leave AVL gaps without vortices; trimopt "
                   f"meshes the whole span", file, gaps[0], AVLSpacingWarning)
-    if surf.nspan and not needs_raw_spacing(surf):
+    if surf.nspan and not needs_raw_spacing(surf) and not reverse:
         return dict(n_span=int(surf.nspan), span_spacing=float(surf.sspace))
     # per-section spacing, or a surface-wide one under a SCALE that stretches y and z differently (AVL lays
-    # the strips out before SCALE): explicit strip edges
-    ypt, ycp = avl_span_distribution(surf, eta_sec, file)
+    # the strips out before SCALE), or a reversed part: explicit strip edges
+    ypt, ycp = _part_strips(surf, eta_sec, file, reverse)
     return dict(n_span=int(len(ycp)), span_spacing="uniform", span_edges=[float(v) for v in ypt],
                 span_stations=[float(v) for v in ycp])
 
@@ -232,29 +256,36 @@ def _camber(sec, reflect: bool):
 
 
 def _surface_parts(geom: AVLGeometry, surf, units: AVLUnits):
-    """[(trimopt surface name, sections LE (k,3) SI, reflect flag, mirror flag, mirror sign)]."""
+    """The trimopt surfaces of one AVL surface: ``[(name, sections' LE (k, 3) [m], reflect, mirror, reverse)]``.
+
+    ``reflect``: a reflection in y keeping the section order (an explicit YDUPLICATE image: twist, camber and
+    control gains change sign); ``mirror``: trimopt's ``mirror = true``; ``reverse``: the sections in the
+    opposite order (LE rows already reversed), see below.
+
+    A surface given on y <= 0 with ``YDUPLICATE 0`` becomes its mirror image with the sections reversed: AVL
+    marches the given surface and its image in the same y direction (the image's edges are the reflected
+    edges swapped), so the reflected, reversed surface and trimopt's mirror of it march as AVL's two halves.
+    Its strips' cl, c cl (along ``v x span``) then keep AVL's sign, and twist, camber and (with ``SgnDup``)
+    the control gains keep their sense.
+    """
     L = units.length
     le = (surf.scale[None, :] * np.array([s.le for s in surf.sections]) + surf.translate[None, :]) * L
     ydup = surf.ydup
     if geom.iysym > 0 and ydup is None:
         ydup = 0.0
     if ydup is None:
-        return [(surf.name, le, False, False)]
+        return [(surf.name, le, False, False, False)]
     y = le[:, 1]
     span = float(np.ptp(le[:, 1:], axis=0).max()) or 1.0
     tol = 1e-9 * span
     if ydup == 0.0 and np.all(y >= -tol):
-        return [(surf.name, le, False, True)]
+        return [(surf.name, le, False, True, False)]
     if ydup == 0.0 and np.all(y <= tol):
-        # trimopt mirrors surfaces from y >= 0: the reflected copy marches tip to root, so its strips' cl
-        # (in the strip's own plane, along v x span) has the opposite sign to AVL's; the forces are the same
-        warn_line(f"surface {surf.name!r} is given on y <= 0 with YDUPLICATE 0: trimopt uses its mirror image "
-                  "(same forces and moments); its strip loads cl, c cl are reported with the opposite sign to "
-                  "AVL's", geom.file, surf.ydup_line or surf.line, AVLWarning)
-        return [(surf.name, le * np.array([1.0, -1.0, 1.0]), True, True)]
+        # trimopt mirrors surfaces from y >= 0: AVL's image (y >= 0), sections reversed (see above)
+        return [(surf.name, (le * np.array([1.0, -1.0, 1.0]))[::-1], False, True, True)]
     refl = le.copy()
     refl[:, 1] = 2.0 * ydup * L - refl[:, 1]
-    return [(surf.name, le, False, False), (f"{surf.name} (YDUP)", refl, True, False)]
+    return [(surf.name, le, False, False, False), (f"{surf.name} (YDUP)", refl, True, False, False)]
 
 
 def _interval_hinges(cl_, cr_, chord_l, chord_r, eta_l, eta_r, strips):
@@ -290,10 +321,14 @@ def _interval_hinges(cl_, cr_, chord_l, chord_r, eta_l, eta_r, strips):
             zip(xhd / c, gain, np.maximum(edges[k], eta_l), np.minimum(edges[k + 1], eta_r))]
 
 
-def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file):
-    """trimopt control tables and an all-moving table (or None) for one surface part (SI ``le``, ``chord``)."""
+def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file, strips, reverse=False):
+    """trimopt control tables and an all-moving table (or None) for one surface part (SI ``le``, ``chord``).
+
+    ``surf`` has the part's section order; ``strips``: the part's strip edges and stations
+    (:func:`_part_strips`). ``reverse``: the part is the reflected, reversed copy of a surface given on
+    y <= 0 (its gains ``SgnDup gain``: the part is AVL's image; trimopt's mirror of it, AVL's given surface).
+    """
     secs = surf.sections
-    strips = avl_span_distribution(surf, eta, file)
     k = len(secs)
     pieces: dict = {}
     for name in dict.fromkeys(c.name for s in secs for c in s.controls):
@@ -338,11 +373,13 @@ def _controls(geom, surf, le, chord, eta, reflect, mirror, cmap, file):
             if np.any(hv):
                 if reflect:
                     hv = hv * np.array([1.0, -1.0, 1.0])
+                elif reverse:  # the image of a right-handed rotation about hv: right-handed about -R hv
+                    hv = hv * np.array([-1.0, 1.0, -1.0])
                 h = hv / np.linalg.norm(hv)
             else:
                 h = hl / np.linalg.norm(hl)
             for xh, gain, lo, hi in _interval_hinges(cl_, cr_, chord[i], chord[i + 1], eta[i], eta[i + 1], strips):
-                g = -sgn * gain if reflect else gain
+                g = -sgn * gain if reflect else (sgn * gain if reverse else gain)
                 rows.append(dict(i=i, xh=xh, gain=g, line=cl_.line, h=h, axis=g * h, lo=lo, hi=hi))
         # merge adjacent intervals with equal hinge, gain and axis
         merged: list[dict] = []
@@ -433,7 +470,7 @@ def model_data(geom: AVLGeometry, mass: AVLMass | None = None, camber_dir: str =
     cdcl_of: dict = {}
     _warn_unsupported(geom)
     for surf in geom.surfaces:
-        for part_name, le, reflect, mirror in _surface_parts(geom, surf, units):
+        for part_name, le, reflect, mirror, reverse in _surface_parts(geom, surf, units):
             name, k = part_name, 2
             while name in used_names:
                 name = f"{part_name} ({k})"
@@ -445,10 +482,12 @@ def model_data(geom: AVLGeometry, mass: AVLMass | None = None, camber_dir: str =
             with warnings.catch_warnings():
                 if image:  # already reported for the surface it is the image of
                     warnings.simplefilter("ignore", AVLSpacingWarning)
-                span = _span_keys(surf, eta, file)
+                span = _span_keys(surf, eta, file, reverse)
+            # the surface in the part's section order (reversed for a surface given on y <= 0)
+            part = dataclasses.replace(surf, sections=surf.sections[::-1]) if reverse else surf
             sections = []
             sgn = -1.0 if reflect else 1.0
-            for j, sec in enumerate(surf.sections):
+            for j, sec in enumerate(part.sections):
                 chord = float(sec.chord * surf.scale[0] * L)
                 row = dict(le=[float(v) for v in le[j]], chord=chord,
                            twist_deg=float(sgn * (sec.ainc + surf.angle)))
@@ -480,15 +519,16 @@ def model_data(geom: AVLGeometry, mass: AVLMass | None = None, camber_dir: str =
             with warnings.catch_warnings():
                 if image:
                     warnings.simplefilter("ignore")
-                chords = np.array([sec.chord for sec in surf.sections]) * surf.scale[0] * L
-                ctls, am, clines = _controls(geom, surf, le, chords, eta, reflect, mirror, cmap, file)
+                chords = np.array([sec.chord for sec in part.sections]) * surf.scale[0] * L
+                ctls, am, clines = _controls(geom, part, le, chords, eta, reflect, mirror, cmap, file,
+                                             _part_strips(surf, eta, file, reverse), reverse)
             tab = dict(name=name, mirror=bool(mirror), n_chord=int(surf.nchord), chord_spacing=float(surf.cspace),
                        **span, twist="normals", incidence_axis="strip", cd0=cd0, cd2=cd2, sections=sections)
             if polars:
                 tab["profile_drag"] = "local"  # AVL's CDCL: local cl, local flow, quarter chord
                 # AVL's three-point polars themselves (with its stall extensions), one per section
                 cdcl_of[name] = [[float(v) for pt in sec.cdcl for v in pt] if sec.cdcl else [0.0] * 6
-                                 for sec in surf.sections]
+                                 for sec in part.sections]
             if ctls:
                 tab["controls"] = ctls
             if am is not None:

@@ -202,6 +202,10 @@ class AeroLoads:
     strip_force_g : (n_s, 3) [N]
         Near-field (Kutta–Joukowski) force of each strip, geometry axes, also on surfaces whose loads
         are left out of the totals (``Lattice.carries_load``).
+    strip_viscous_force_g : (n_s, 3) [N]
+        AVL's CDCL viscous force of each strip (``profile_drag = "local"``; zero elsewhere), along the local
+        flow at the quarter chord of its control station, also on surfaces whose loads are left out. AVL's
+        strip force (and so its strip cl, ``CL_LSTRP``) is ``strip_force_g`` plus this.
     """
 
     CL: float
@@ -229,6 +233,7 @@ class AeroLoads:
     rho: float
     strips: tuple
     strip_force_g: np.ndarray | None = None
+    strip_viscous_force_g: np.ndarray | None = None
 
     @property
     def coefficients(self) -> np.ndarray:
@@ -329,6 +334,7 @@ def solve_vlm(
     F_prof = (D_s[lat.strip_index] * lat.area / lat.strip_area[lat.strip_index])[:, None] * u_hat
     F_strip = F_kj  # strip distributions: every strip, also those whose loads are left out
     F_visc = None
+    F_visc_strip = np.zeros((n_s, 3))
     if np.any(lat.strip_local_drag):
         # AVL's CDCL: cd(cl) with the strip's own near-field cl, along the local (rotating) flow at the
         # quarter chord of the control station, part of every total
@@ -342,6 +348,7 @@ def solve_vlm(
         v_eff = (v_inf - np.cross(omega, r4 - ref)) / V
         cd_loc = np.where(given, live * cdcl_polar_cd(polar, cl_loc), lat.strip_cd0 + lat.strip_cd2 * cl_loc**2)
         F_visc = (qbar * area_c * cd_loc * np.linalg.norm(v_eff, axis=1))[:, None] * v_eff
+        F_visc_strip = np.where(loc[:, None], F_visc, 0.0)
         F_visc = np.where((loc & lat.strip_load)[:, None], F_visc, 0.0)
         D_s = np.where(loc, F_visc @ u_hat, D_s)
         F_prof = np.where(loc[lat.strip_index][:, None], 0.0, F_prof)
@@ -417,4 +424,5 @@ def solve_vlm(
         rho=float(rho),
         strips=tuple(strips),
         strip_force_g=f_s,
+        strip_viscous_force_g=F_visc_strip,
     )

@@ -638,8 +638,9 @@ def test_swept_trailing_edge_strip_loads_match_avl(tmp_path, surfaces):
 #: A wing given on y <= 0 with YDUPLICATE 0, its sections from the tip to the root (marching +y, as OptVL's
 #: wing_body): dihedral, twist, NACA camber, CLAF, CDCL on each section, per-section spacing with sine
 #: spacing (not symmetric under reversal), a flap whose hinge changes between sections (SgnDup +1), an aileron
-#: (SgnDup -1) and a slat about an explicit hinge vector; a tail on y >= 0. ``LEFT_WING_ROOT_FIRST`` is the same
-#: wing with its sections from the root to the tip (marching -y).
+#: (SgnDup -1) and a slat about an explicit hinge vector; a tail on y >= 0. ``_left_wing(root_first=True)`` lists
+#: the same section lines from the root to the tip (marching -y; AVL's incidence and camber then act about -y,
+#: another wing: CL 0.24 against 0.59 at alpha 2 deg).
 LEFT_WING_AVL = """Left wing
 0.0
 0 0 0.0
@@ -695,11 +696,13 @@ LEFT_CONTROLS = {"flap": 3.0, "aileron": 2.0, "slat": -4.0, "elevator": -2.0}
 @pytest.mark.parametrize("root_first", [False, True], ids=["tip_first", "root_first"])
 @pytest.mark.parametrize("state", list(STATES))
 def test_wing_given_on_negative_y_matches_avl(tmp_path, state, root_first):
-    """A wing given on y <= 0 with YDUPLICATE 0 (see LEFT_WING_AVL): its strip c cl at every state within 0.2 %
-    of the largest, with AVL's sign (before: the opposite sign on the tip-first wing, whose reflection marched
-    tip to root; measured now < 1e-5), totals 0.2 % of their scale, stability derivatives 0.2 % of the largest
-    of their variable and the control derivatives against AVL's central differences of its own totals (CDCL
-    drag, see CDCL_MODELS)."""
+    """A wing given on y <= 0 with YDUPLICATE 0 (see LEFT_WING_AVL), imported as AVL's image with the sections
+    reversed: its strip c cl at every state within 0.2 % of the largest with AVL's sign (measured 1.4e-8), totals
+    0.2 % of their scale and CDtot 1e-5 (measured 6e-9 and 5e-9), stability derivatives 0.2 % of the largest of their
+    variable and the control derivatives against AVL's central differences of its own totals (CDCL drag, see
+    CDCL_MODELS). Before (the reflection kept the section order, so it marched the other way): strip cl of the
+    opposite sign, and the CDCL drag looked up at -cl: tip first, CDtot +0.060 at alpha 2 deg, Cm +5.2 %, Cn'
+    -1.5 % of the moment scale, CY -1.6 % of the force scale at beta 10 deg; root first, Cm +0.64 %."""
     path = tmp_path / "left_wing.avl"
     path.write_text(_left_wing(root_first))
     st, ctl = STATES[state], LEFT_CONTROLS

@@ -263,8 +263,8 @@ def _surface_parts(geom: AVLGeometry, surf, units: AVLUnits):
     opposite order (LE rows already reversed), see below.
 
     A surface given on y <= 0 with ``YDUPLICATE 0`` becomes its mirror image with the sections reversed: AVL
-    marches the given surface and its image in the same y direction (the image's edges are the reflected
-    edges swapped), so the reflected, reversed surface and trimopt's mirror of it march as AVL's two halves.
+    marches the given surface and its image in the same y direction (the image's strip cl has the given
+    surface's sign), so the reflected, reversed surface and trimopt's mirror of it march as AVL's two halves.
     Its strips' cl, c cl (along ``v x span``) then keep AVL's sign, and twist, camber and (with ``SgnDup``)
     the control gains keep their sense.
     """

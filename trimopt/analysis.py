@@ -13,10 +13,12 @@ solved once and around the state by central differences (the influence matrix is
   about the stability axes; the α derivative as AVL's: at non-zero p', r' their axes turn by −dα relative
   to the body while they are held): ``CL, CY_b, Cl', Cm, Cn', CD, CD_s`` with
   respect to ``alpha, beta, p', q', r'`` and each control;
-* strip loads per surface (AVL's FS): ``y, z`` of the strip's force centre, chord, width, ``cl`` and
-  ``c·cl`` (force per unit span / q along the strip's own lift direction, free stream × strip span
-  in the bound-vortex direction, as AVL's strip cl; up on a wing, to port on a fin marching upwards), ``cl_lift_c`` (the component along the aircraft's lift direction), the profile ``cd``
-  and the Trefftz-plane downwash angle ``ai`` (AVL's "downwash").
+* strip loads per surface (AVL's FS): ``y, z`` of the strip's force centre, chord (at the control station,
+  AVL's), width, ``cl`` and ``c·cl`` (force per unit span / q along the strip's own lift direction, free
+  stream × strip span in the bound-vortex direction, as AVL's strip cl; up on a wing, to port on a fin
+  marching upwards), ``cl_lift_c`` (the component along the aircraft's lift direction), ``cd`` (AVL's strip
+  cd: the strip force along the free stream, induced and profile drag together, per q c w) and the
+  Trefftz-plane downwash angle ``ai`` (AVL's "downwash").
 
 Body rates are trimopt's (x forward, y starboard, z down; see :mod:`trimopt.frames`).
 """
@@ -34,7 +36,7 @@ import numpy as np
 
 from trimopt import frames
 from trimopt.aero.vlm import build_system, freestream_g, solve_vlm
-from trimopt.aero.vlm.loads import strip_span_yz
+from trimopt.aero.vlm.loads import local_drag_geometry, strip_span_yz
 from trimopt.aero.vlm_data import VLMAeroData
 from trimopt.avl.convert import cdcl_strip_polars
 from trimopt.errors import ModelError
@@ -215,32 +217,53 @@ def _trefftz(lat, system, loads, ref, V) -> dict:
 
 
 def _strips(lat, system, loads, V) -> dict:
+    """AVL's strip table (its FS) of ``loads``: per surface, strips ordered by y.
+
+    The strip force is AVL's: near field (Kutta–Joukowski) plus the CDCL viscous force (plus, on strips
+    using their surface's ``cd0 + cd2 cl^2`` fit, that profile force), also on surfaces whose loads are left
+    out. Coefficients are per ``q c w`` with ``c`` the chord at the strip's control station and ``w`` its width
+    (AVL's ``CHORD``, ``WSTRIP``):
+
+    * ``cl`` (AVL's ``CL_LSTRP``): the strip force along AVL's ``ULIFT = v x (0, ENSZ, -ENSY)``, normalised;
+      ``cl_c = c cl`` [m] (force per unit span over q);
+    * ``cd`` (AVL's ``CD_LSTRP``): the strip force along the free stream ``v`` (AVL's ``UDRAG``): its
+      near-field (induced) drag and its profile drag together, in the strip's terms.
+
+    ``chord`` [m] is ``c``, ``width`` [m] ``w``, ``y, z`` [m] the strip's centre, ``cl_lift_c`` [m] the
+    near-field force per unit span over q along the aircraft's lift direction, ``ai`` [rad] the
+    Trefftz-plane downwash angle.
+    """
     gam_s = np.bincount(lat.strip_index, loads.gamma, minlength=lat.n_strips)
     # Trefftz-plane downwash angle of each strip: D_s = rho/2 Gamma_s (M Gamma)_s = rho Gamma_s w_s width_s / 2 ...
     w = system.M_trefftz @ gam_s / np.maximum(np.linalg.norm((lat.strip_te_b_g - lat.strip_te_a_g)[:, 1:], axis=1),
                                               1e-300)
-    # strip lift in the strip's own plane (AVL's strip cl): along free stream x strip span
     # AVL's strip force: near field plus the CDCL viscous force (CL_LSTRP = ULIFT . CF with the viscous term in
     # CF; it has a component along ULIFT only in the rotating flow: 1.4 % of the largest c cl with the rates on
-    # the left-wing test model), also of surfaces whose loads are left out
+    # the left-wing test model), also of surfaces whose loads are left out; the surface-fit profile force acts
+    # along the free stream (no lift component)
     f_s = loads.strip_force_g + loads.strip_viscous_force_g
+    if loads.strip_profile_force_g is not None:
+        f_s = f_s + loads.strip_profile_force_g
     u = freestream_g(1.0, loads.alpha, loads.beta)[0]
     # AVL's ULIFT = UDRAG x SPN with SPN = (0, ENSZ, -ENSY), the strip's span in the y-z plane; the trailing
     # edge with its x component (the strip's sweep) tilted it on tapered plates in sideslip (b737's fuselage)
     e_l = np.cross(u, strip_span_yz(lat))
     e_l /= np.linalg.norm(e_l, axis=1, keepdims=True)
+    # AVL's strip chord: at the control station (CHORD), not the panels' mean (area / width)
+    chord = local_drag_geometry(lat)[0] / lat.strip_width
+    per_span = 1.0 / (loads.qbar * lat.strip_width)
+    lift_c = np.einsum("ij,ij->i", f_s, e_l) * per_span
+    drag_c = f_s @ u * per_span
     out = {}
     for k, s in enumerate(loads.strips):
         sel = np.nonzero(lat.strip_surface == k)[0]
-        order = np.argsort(s.y, kind="stable")
-        cl_s = 2.0 * gam_s[sel] / (V * lat.strip_chord[sel])
-        cd = lat.strip_cd0[sel] + lat.strip_cd2[sel] * cl_s**2
-        local = np.einsum("ij,ij->i", f_s[sel], e_l[sel]) / (loads.qbar * lat.strip_width[sel])
+        o = sel[np.argsort(s.y, kind="stable")]
+        oi = np.argsort(s.y, kind="stable")
         out[s.surface] = {
-            "y": s.y[order].tolist(), "z": s.center_g[order, 2].tolist(), "chord": s.chord[order].tolist(),
-            "width": s.width[order].tolist(), "cl": (local / lat.strip_chord[sel])[order].tolist(),
-            "cl_c": local[order].tolist(), "cl_lift_c": s.cl_c[order].tolist(),
-            "cd": cd[order].tolist(), "ai": (w[sel] / V)[order].tolist(),
+            "y": s.y[oi].tolist(), "z": s.center_g[oi, 2].tolist(), "chord": chord[o].tolist(),
+            "width": s.width[oi].tolist(), "cl": (lift_c[o] / chord[o]).tolist(),
+            "cl_c": lift_c[o].tolist(), "cl_lift_c": s.cl_c[oi].tolist(),
+            "cd": (drag_c[o] / chord[o]).tolist(), "ai": (w[o] / V).tolist(),
         }
     return out
 

@@ -139,7 +139,10 @@ def avl_reference(path: Path, state: dict, controls: dict) -> dict:
             k = f"d{a}/d{name}"
             if k in cd:
                 derivs[c][name] = float(cd[k]) * deg  # AVL: per degree
-    strips = {surf: np.column_stack([sd["Y LE"], sd["Z LE"], sd["CL strip"] * sd["chord"]])
+    # per strip: Y, Z of its leading edge at the control station, c cl, cl, cd (AVL's FS columns: CL_LSTRP,
+    # CD_LSTRP = the strip force along the free stream, induced and viscous, per q CHORD WSTRIP)
+    strips = {surf: np.column_stack([sd["Y LE"], sd["Z LE"], sd["CL strip"] * sd["chord"], sd["CL strip"],
+                                     sd["CD strip"]])
               for surf, sd in s.get_strip_forces().items()}
     out = dict(totals={"CL": float(t["CL"]), "CY": float(t["CY"]), "Cl_s": float(t["Cl'"]), "Cm": float(t["Cm"]),
                        "Cn_s": float(t["Cn'"]), "CDff": float(t["CDff"]), "CLff": float(t["CLff"]),
@@ -169,6 +172,32 @@ def _scales(ref):
     force = max(abs(t["CL"]), abs(t["CY"]))
     moment = max(abs(t["Cl_s"]), abs(t["Cm"]), abs(t["Cn_s"]), 0.01)
     return force, moment
+
+
+def assert_strips_match(ref: dict, res, skip=()) -> None:
+    """Every strip of AVL's strip table (``ref["strips_raw"]``) against trimopt's (``res.strips``): c cl, cl and
+    cd each within 0.2 % of the largest |value| of the surface (the suite's strip tolerance).
+
+    AVL's ``"X (YDUP)"`` images belong to trimopt's mirrored ``X`` or to its explicit image ``"X (YDUP)"``;
+    strips are matched by position (AVL: leading edge at the control station; trimopt: quarter-chord centre).
+    An explicit image marches as its original, AVL's image backwards: its strip cl changes sign, its cd (along
+    the free stream) does not.
+    """
+    merged: dict = {}
+    for name, rows in ref["strips_raw"].items():
+        key = name if name in res.strips else name.replace(" (YDUP)", "")
+        merged.setdefault(key, []).append(rows)
+    for name, rows in ((k, np.vstack(v)) for k, v in merged.items()):
+        if name in skip:
+            continue
+        yz = np.column_stack([res.strips[name]["y"], res.strips[name]["z"]])
+        match = np.argmin(np.linalg.norm(rows[:, None, :2] - yz[None, :, :], axis=2), axis=1)
+        assert len(set(match.tolist())) == len(rows) == len(yz), name
+        sign = -1.0 if name.endswith(" (YDUP)") else 1.0
+        for col, key, sgn in ((2, "cl_c", sign), (3, "cl", sign), (4, "cd", 1.0)):
+            ours = sgn * np.array(res.strips[name][key])[match]
+            avl = rows[:, col]
+            assert np.max(np.abs(ours - avl)) <= 0.002 * np.max(np.abs(avl)), (name, key)
 
 
 _PAIRS = [(m, s) for m in MODELS for s in STATES if not (m in ("junction_flat", "split") and s != "alpha2")]
@@ -247,28 +276,18 @@ def test_avl_analytic_cdcl_control_derivative_is_its_slope():
 @pytest.mark.parametrize("state", list(STATES))
 @pytest.mark.parametrize("model", list(MODELS))
 def test_strip_loads_match_avl(model, state):
-    """Lift per unit span over q (c·cl, in the strip's own plane as AVL's strip cl) of every strip at every
-    state: 0.2 % of the largest (measured: at most 5.6e-6, the AFILE wing). AVL's strip force there includes
-    the CDCL viscous force, which has a component along the strip lift direction in the rotating flow: without
-    it uav.avl and plane.avl with the rates were off by 0.22 % (now 9e-8)."""
+    """Lift per unit span over q (c·cl, in the strip's own plane as AVL's strip cl), cl and cd of every strip at
+    every state: 0.2 % of the largest (measured: c·cl at most 5.6e-6, the AFILE wing; cl and cd at most 5e-7,
+    uav.avl's wing). AVL's strip force there includes the CDCL viscous force, which has a component along the
+    strip lift direction in the rotating flow: without it uav.avl and plane.avl with the rates were off by
+    0.22 % (now 9e-8). AVL's strip cd (CD_LSTRP) is that strip force along the free stream per q c w, c the
+    chord at the control station: induced and profile drag together; trimopt's cd was the profile cd0 + cd2 cl^2
+    of the circulation cl (off by 41 % to 51 % of the largest on uav.avl's wing, 100 % on every surface
+    without profile drag), its cl per the panels' mean chord (0.25 % on uav.avl's tapered tail)."""
     path, st, ctl = MODELS[model], STATES[state], CONTROLS.get(model, {})
     ref = avl_reference(path, st, ctl)
     res, _ = trimopt_analysis(path, st, ctl)
-    # AVL's "X (YDUP)" images belong to trimopt's mirrored X, or to its own explicit image "X (YDUP)"
-    merged = {}
-    for name, rows in ref["strips_raw"].items():
-        key = name if name in res.strips else name.replace(" (YDUP)", "")
-        merged.setdefault(key, []).append(rows)
-    for name, rows in ((k, np.vstack(v)) for k, v in merged.items()):
-        # strips matched by position (AVL: LE at the control station; trimopt: quarter-chord centre)
-        yz = np.column_stack([res.strips[name]["y"], res.strips[name]["z"]])
-        match = np.argmin(np.linalg.norm(rows[:, None, :2] - yz[None, :, :], axis=2), axis=1)
-        assert len(set(match.tolist())) == len(rows) == len(yz), name
-        # an explicit image surface marches as its original, AVL's image backwards: the strip cl changes sign
-        sign = -1.0 if name.endswith(" (YDUP)") else 1.0
-        ours = sign * np.array(res.strips[name]["cl_c"])[match]
-        avl = rows[:, 2]
-        assert np.max(np.abs(ours - avl)) <= 0.002 * np.max(np.abs(avl)), name
+    assert_strips_match(ref, res)
 
 
 def _avl_trim(path: Path, index: int):
@@ -516,26 +535,14 @@ def test_public_models_match_avl(public_models, model, state):
 @pytest.mark.parametrize("state", list(PUBLIC_STATES))
 @pytest.mark.parametrize("model", list(PUBLIC_MODELS))
 def test_public_model_strip_loads_match_avl(public_models, model, state):
-    """c cl of every strip at every state within 0.2 % of the largest (measured: at most 9e-6 of it, b737's
-    wing; b737's fuselage plates and fin and supra's fin included, see PUBLIC_STRIP_EXCEPTIONS). The wing of wing_body, given
+    """c cl, cl and cd of every strip at every state within 0.2 % of the largest (measured: at most 9e-6 of it,
+    b737's wing; b737's fuselage plates and fin and supra's fin included, see PUBLIC_STRIP_EXCEPTIONS). The wing of wing_body, given
     on y <= 0 with YDUPLICATE 0, is its image with the sections reversed: AVL's strip cl sign (before: the
     opposite sign, warned)."""
     path, avl_path, ctl = public_models[model]
     ref = avl_reference(avl_path, PUBLIC_STATES[state], ctl)
     res, _ = trimopt_analysis(path, PUBLIC_STATES[state], ctl)
-    merged: dict = {}
-    for name, rows in ref["strips_raw"].items():
-        key = name if name in res.strips else name.replace(" (YDUP)", "")
-        merged.setdefault(key, []).append(rows)
-    for name, rows in ((k, np.vstack(v)) for k, v in merged.items()):
-        if name in PUBLIC_STRIP_EXCEPTIONS.get(model, ()):
-            continue
-        yz = np.column_stack([res.strips[name]["y"], res.strips[name]["z"]])
-        match = np.argmin(np.linalg.norm(rows[:, None, :2] - yz[None, :, :], axis=2), axis=1)
-        assert len(set(match.tolist())) == len(rows) == len(yz), name
-        sign = -1.0 if name.endswith(" (YDUP)") else 1.0
-        ours = sign * np.array(res.strips[name]["cl_c"])[match]
-        assert np.max(np.abs(ours - rows[:, 2])) <= 0.002 * np.max(np.abs(rows[:, 2])), name
+    assert_strips_match(ref, res, skip=PUBLIC_STRIP_EXCEPTIONS.get(model, ()))
 
 
 TRIM_RUN = """
@@ -623,16 +630,8 @@ def test_swept_trailing_edge_strip_loads_match_avl(tmp_path, surfaces):
     path.write_text(text)
     ref = avl_reference(path, STATES["beta10"], {})
     res, _ = trimopt_analysis(path, STATES["beta10"], {})
-    merged: dict = {}
-    for name, rows in ref["strips_raw"].items():
-        merged.setdefault(name.replace(" (YDUP)", ""), []).append(rows)
-    assert set(merged) == {f"Plate {k}" for k in surfaces}
-    for name, rows in ((k, np.vstack(v)) for k, v in merged.items()):
-        yz = np.column_stack([res.strips[name]["y"], res.strips[name]["z"]])
-        match = np.argmin(np.linalg.norm(rows[:, None, :2] - yz[None, :, :], axis=2), axis=1)
-        assert len(set(match.tolist())) == len(rows) == len(yz), name
-        ours = np.array(res.strips[name]["cl_c"])[match]
-        assert np.max(np.abs(ours - rows[:, 2])) <= 0.002 * np.max(np.abs(rows[:, 2])), name
+    assert {n.replace(" (YDUP)", "") for n in ref["strips_raw"]} == {f"Plate {k}" for k in surfaces}
+    assert_strips_match(ref, res)
 
 
 #: A wing given on y <= 0 with YDUPLICATE 0, its sections from the tip to the root (marching +y, as OptVL's
@@ -725,13 +724,5 @@ def test_wing_given_on_negative_y_matches_avl(tmp_path, state, root_first):
         scale = max(abs(v) for v in avl_d.values())
         for c in coeffs:
             assert ours_d[c] == pytest.approx(avl_d[c], abs=0.002 * scale + 1e-9), (c, var)
-    merged: dict = {}
-    for name, rows in ref["strips_raw"].items():
-        merged.setdefault(name.replace(" (YDUP)", ""), []).append(rows)
-    assert set(merged) == {"Wing", "Tail"}
-    for name, rows in ((k, np.vstack(v)) for k, v in merged.items()):
-        yz = np.column_stack([res.strips[name]["y"], res.strips[name]["z"]])
-        match = np.argmin(np.linalg.norm(rows[:, None, :2] - yz[None, :, :], axis=2), axis=1)
-        assert len(set(match.tolist())) == len(rows) == len(yz), name
-        ours = np.array(res.strips[name]["cl_c"])[match]
-        assert np.max(np.abs(ours - rows[:, 2])) <= 0.002 * np.max(np.abs(rows[:, 2])), name
+    assert {n.replace(" (YDUP)", "") for n in ref["strips_raw"]} == {"Wing", "Tail"}
+    assert_strips_match(ref, res)

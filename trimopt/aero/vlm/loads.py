@@ -206,6 +206,10 @@ class AeroLoads:
         AVL's CDCL viscous force of each strip (``profile_drag = "local"``; zero elsewhere), along the local
         flow at the quarter chord of its control station, also on surfaces whose loads are left out. AVL's
         strip force (and so its strip cl, ``CL_LSTRP``) is ``strip_force_g`` plus this.
+    strip_profile_force_g : (n_s, 3) [N]
+        Profile force ``q S_strip (cd0 + cd2 cl^2)`` along the free stream of the strips that use their
+        surface's fit (``cl`` from the strip circulation; zero on ``profile_drag = "local"`` strips), also on
+        surfaces whose loads are left out. The strip's total force is the sum of the three.
     """
 
     CL: float
@@ -234,6 +238,7 @@ class AeroLoads:
     strips: tuple
     strip_force_g: np.ndarray | None = None
     strip_viscous_force_g: np.ndarray | None = None
+    strip_profile_force_g: np.ndarray | None = None
 
     @property
     def coefficients(self) -> np.ndarray:
@@ -335,6 +340,7 @@ def solve_vlm(
     F_strip = F_kj  # strip distributions: every strip, also those whose loads are left out
     F_visc = None
     F_visc_strip = np.zeros((n_s, 3))
+    F_prof_strip = np.where(lat.strip_local_drag[:, None], 0.0, D_s[:, None] * u_hat)
     if np.any(lat.strip_local_drag):
         # AVL's CDCL: cd(cl) with the strip's own near-field cl, along the local (rotating) flow at the
         # quarter chord of the control station, part of every total
@@ -425,4 +431,5 @@ def solve_vlm(
         strips=tuple(strips),
         strip_force_g=f_s,
         strip_viscous_force_g=F_visc_strip,
+        strip_profile_force_g=F_prof_strip,
     )

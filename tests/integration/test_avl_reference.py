@@ -726,3 +726,53 @@ def test_wing_given_on_negative_y_matches_avl(tmp_path, state, root_first):
             assert ours_d[c] == pytest.approx(avl_d[c], abs=0.002 * scale + 1e-9), (c, var)
     assert {n.replace(" (YDUP)", "") for n in ref["strips_raw"]} == {"Wing", "Tail"}
     assert_strips_match(ref, res)
+
+
+#: A wing (YDUPLICATE 0) with one interior section (nearly) halfway between two strip edges of its surface-wide
+#: ``Nspan Sspace``: (tip y, interior y, Nspan, Sspace, AVL's strips inboard of the interior section). AVL takes
+#: the edge its own arithmetic finds nearer (amake.f, first of equal distances; the edges of SPACER with its pi
+#: 3.1415926535, in the section arc lengths as written): inboard at 2.5 of 6 with 6 strips, 0.35 of 0.7 with 7,
+#: outboard at 0.3 of 0.6 with 5 cosine strips. trimopt before: the nearest edge in its normalised coordinate,
+#: the other edge in each of these (CL of the first 0.8 % off: 0.27466 against AVL's 0.27256).
+SPACING_TIES = {
+    "equal-even": (6.0, 2.5, 6, 0.0, 2), "equal-odd": (0.7, 0.35, 7, 0.0, 3),
+    "equal3-even": (0.6, 0.35, 6, 3.0, 3), "equal3-odd": (0.7, 0.49, 5, 3.0, 4),
+    "cosine-odd": (0.6, 0.3, 5, 1.0, 3), "cosine-even": (0.6, 0.095096189432, 6, 1.0, 2),
+    "sine-odd": (0.6, 0.269040674, 5, -2.0, 2), "sine-even": (0.6, 0.471939655491, 6, -2.0, 4),
+}
+SPACING_TIE_AVL = """Spacing tie
+0.0
+0 0 0.0
+{S} 1.0 {B}
+0.25 0.0 0.0
+SURFACE
+Wing
+4 1.0 {n} {s}
+YDUPLICATE
+0.0
+SECTION
+0.0 0.0 0.0 1.0 0.0
+SECTION
+0.0 {a!r} 0.0 1.0 0.0
+SECTION
+0.0 {L!r} 0.0 1.0 0.0
+"""
+
+
+@pytest.mark.parametrize("case", list(SPACING_TIES))
+def test_spacing_tie_matches_avl(tmp_path, case):
+    """The strip edge a section halfway between two edges takes: AVL's strips on each side of it (measured: the
+    same as AVL's in 450 of 450 tie cases, Nspan 5 to 8, Sspace 0, 1, 2, -2, 3; 160 differed before), CL within
+    1e-6 of AVL's and every strip's c cl, cl, cd within the suite's 0.2 %."""
+    L, a, n, s, inboard = SPACING_TIES[case]
+    path = tmp_path / "tie.avl"
+    path.write_text(SPACING_TIE_AVL.format(S=2 * L, B=2 * L, n=n, s=s, a=a, L=L))
+    st = dict(alpha=3.0)
+    ref = avl_reference(path, st, {})
+    res, _ = trimopt_analysis(path, st, {})
+    y_avl = np.concatenate([r[:, 0] for r in ref["strips_raw"].values()])
+    y_ours = np.array(res.strips["Wing"]["y"])
+    assert int(np.sum((y_avl > 0) & (y_avl < a))) == inboard
+    assert int(np.sum((y_ours > 0) & (y_ours < a))) == inboard
+    assert res.totals["CL"] == pytest.approx(ref["totals"]["CL"], rel=1e-6)
+    assert_strips_match(ref, res)

@@ -25,6 +25,12 @@ from trimopt.errors import ModelError
 
 NAMED_SPACINGS = ("uniform", "cosine")
 
+#: The value of pi in AVL's SPACER (sgutil.f: ``DATA PI / 3.1415926535 /``, 9e-11 below pi). It decides which
+#: strip edge a section takes when two are (nearly) equally far: on a cosine spacing with an odd number of
+#: strips the two edges around the middle are 4e-11 of the span off symmetric, so a section at mid-span takes
+#: the outer one in AVL.
+AVL_SPACER_PI = 3.1415926535
+
 
 def is_named(spacing) -> bool:
     """True for trimopt's named spacings ``"uniform"``/``"cosine"``."""
@@ -144,12 +150,75 @@ def named_spacing(n: int, kind: str, half: bool = False) -> np.ndarray:
     raise ModelError(f"unknown spacing {kind!r}", key="spacing")
 
 
-def snap_to_sections(edges, stations, eta_sections, what: str = "surface", file=None, key=None):
+def avl_spacer(n_points: int, p: float) -> np.ndarray:
+    """AVL's ``SPACER`` in AVL's own arithmetic: ``n_points`` fractions 0 .. 1, shape (n_points,) [-].
+
+    The same distribution as :func:`avl_spacing` evaluated as AVL evaluates it (its truncated pi,
+    :data:`AVL_SPACER_PI`, its order of operations, no end points forced), so that the strip edges AVL
+    compares with the sections are reproduced to the last bit: used only to decide which edge a section
+    takes (:func:`avl_section_nodes`), where AVL's choice between two equally near edges follows its rounding.
+    """
+    w_eq, w_cos, w_sin = blend_weights(p)
+    frac = np.arange(n_points, dtype=float) / float(n_points - 1)
+    theta = frac * AVL_SPACER_PI
+    sine = (1.0 - np.cos(theta / 2.0)) if p >= 0.0 else np.sin(theta / 2.0)
+    return w_eq * frac + w_cos * (1.0 - np.cos(theta)) / 2.0 + w_sin * sine
+
+
+def avl_section_nodes(section_lengths, n_strips: int, p: float) -> np.ndarray:
+    """The strip edge each section takes in AVL's surface-wide spanwise spacing, shape (k,) [-] (indices).
+
+    AVL's MAKESURF (amake.f): the edges ``YPT = YZLEN_1 + (YZLEN_k - YZLEN_1) F`` of ``SPACER(2 n + 1)``
+    (every other point), in the section arc lengths ``YZLEN`` themselves (not normalised); each interior
+    section takes the edge nearest to it, scanning from the root with a strict ``<`` — of two equally near
+    edges the first (inboard) one. Whether two edges *are* equally near is AVL's floating-point arithmetic:
+    a section written exactly halfway between two edges takes either, as AVL's rounding of the two distances
+    decides (sections 0, 3, 6 with 7 equal strips: the outboard one; 0, 2.5, 6 with 6: the inboard one). This
+    function repeats that arithmetic (:func:`avl_spacer`, the lengths as given) and so makes AVL's choice.
+
+    Parameters
+    ----------
+    section_lengths : (k,) array [length]
+        AVL's ``YZLEN``: cumulative y-z distance of the sections' leading edges from the first, in AVL's
+        order and units (the file's values, before SCALE).
+    n_strips : int
+        The surface's ``Nspan``.
+    p : float
+        The surface's ``Sspace``.
+
+    Returns
+    -------
+    (k,) int array
+        Index of each section's edge (0 .. n_strips; the first and last sections take the end edges).
+    """
+    yz = np.asarray(section_lengths, dtype=float)
+    f = avl_spacer(2 * n_strips + 1, p)[0::2]
+    ypt = yz[0] + (yz[-1] - yz[0]) * f
+    loc = np.zeros(len(yz), dtype=int)
+    loc[-1] = n_strips
+    if len(yz) > 2:
+        loc[1:-1] = np.argmin(np.abs(yz[1:-1, None] - ypt[None, :]), axis=1)  # the first of equal minima
+    return loc
+
+
+def nearest_nodes(edges, eta_sections) -> np.ndarray:
+    """The strip edge each section takes by distance in ``eta`` (first of equal minima), shape (k,) [-]."""
+    y = np.asarray(edges, dtype=float)
+    e = np.asarray(eta_sections, dtype=float)
+    loc = np.zeros(len(e), dtype=int)
+    loc[-1] = len(y) - 1
+    if len(e) > 2:
+        loc[1:-1] = np.argmin(np.abs(e[1:-1, None] - y[None, :]), axis=1)
+    return loc
+
+
+def snap_to_sections(edges, stations, eta_sections, what: str = "surface", file=None, key=None, nodes=None):
     """AVL's adjustment of a surface-wide spanwise distribution onto the interior sections.
 
-    Each interior section takes the nearest strip edge; the edges and control stations between two
-    sections are then stretched linearly so that the sections lie exactly on strip edges (so no strip
-    bridges a section: controls and section properties act on whole strips).
+    Each interior section takes the nearest strip edge (or the edge ``nodes`` gives it: AVL's own choice,
+    :func:`avl_section_nodes`); the edges and control stations between two sections are then stretched
+    linearly so that the sections lie exactly on strip edges (so no strip bridges a section: controls and
+    section properties act on whole strips).
 
     Parameters
     ----------
@@ -159,6 +228,8 @@ def snap_to_sections(edges, stations, eta_sections, what: str = "surface", file=
         Control stations.
     eta_sections : (k,) array
         Spanwise coordinates of the sections (0 .. 1).
+    nodes : (k,) int array, optional
+        Index of the edge each section takes; default :func:`nearest_nodes`.
 
     Raises
     ------
@@ -169,10 +240,7 @@ def snap_to_sections(edges, stations, eta_sections, what: str = "surface", file=
     c = np.array(stations, dtype=float)
     e = np.asarray(eta_sections, dtype=float)
     k = len(e)
-    loc = np.zeros(k, dtype=int)
-    loc[-1] = len(y) - 1
-    if k > 2:
-        loc[1:-1] = np.argmin(np.abs(e[1:-1, None] - y[None, :]), axis=1)
+    loc = nearest_nodes(y, e) if nodes is None else np.asarray(nodes, dtype=int)
     for i in range(1, k - 1):  # one pass per interior section (a handful), as AVL
         for i1, i2, start, stop in ((loc[i - 1], loc[i], e[i - 1], e[i]), (loc[i], loc[i + 1], e[i], None)):
             if i1 >= i2:

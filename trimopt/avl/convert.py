@@ -141,10 +141,11 @@ def _span_keys(surf, eta_sec, file, reverse: bool = False) -> dict:
     if gaps:
         warn_line(f"surface {surf.name!r}: sections with Nspanwise = 0 leave AVL gaps without vortices; trimopt "
                   f"meshes the whole span", file, gaps[0], AVLSpacingWarning)
-    if surf.nspan and not needs_raw_spacing(surf) and not reverse:
+    if surf.nspan and not needs_raw_spacing(surf, eta_sec) and not reverse:
         return dict(n_span=int(surf.nspan), span_spacing=float(surf.sspace))
     # per-section spacing, or a surface-wide one under a SCALE that stretches y and z differently (AVL lays
-    # the strips out before SCALE), or a reversed part: explicit strip edges
+    # the strips out before SCALE) or with a section halfway between two strip edges (AVL's arithmetic picks
+    # the edge it takes), or a reversed part: explicit strip edges
     ypt, ycp = _part_strips(surf, eta_sec, file, reverse)
     return dict(n_span=int(len(ycp)), span_spacing="uniform", span_edges=[float(v) for v in ypt],
                 span_stations=[float(v) for v in ycp])

@@ -8,7 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from trimopt.aero.spacing import avl_chord_fractions, avl_span_fractions, snap_to_sections
+from trimopt.aero.spacing import (
+    avl_chord_fractions,
+    avl_section_nodes,
+    avl_span_fractions,
+    nearest_nodes,
+    snap_to_sections,
+)
 from trimopt.errors import ModelError
 
 
@@ -22,29 +28,50 @@ def avl_chord_spacing(nvc: int, cspace: float, claf: float = 1.0):
     return avl_chord_fractions(nvc, cspace, claf)
 
 
+def raw_section_lengths(surf) -> np.ndarray:
+    """AVL's ``YZLEN`` of ``surf``: cumulative y–z distance of its sections as written, shape (k,) [file units].
+
+    From the sections' ``Xle Yle Zle`` of the file (no SCALE, no TRANSLATE), in AVL's order and arithmetic
+    (``YZLEN_i = YZLEN_(i-1) + sqrt(dy dy + dz dz)``).
+    """
+    le = np.array([s.le for s in surf.sections], dtype=float)
+    d = np.diff(le[:, 1:], axis=0)
+    return np.concatenate([[0.0], np.cumsum(np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]))])
+
+
 def raw_section_eta(surf) -> np.ndarray:
     """Spanwise coordinate (0 .. 1) of the sections of ``surf`` as written, before SCALE, shape (k,).
 
-    AVL's ``YZLEN``: the cumulative y–z distance between the sections' ``Xle Yle Zle`` of the file (no
-    SCALE, no TRANSLATE), normalised by its total.
+    AVL's ``YZLEN`` (:func:`raw_section_lengths`) normalised by its total.
     """
-    le = np.array([s.le for s in surf.sections], dtype=float)
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(le[:, 1:], axis=0), axis=1))])
+    s = raw_section_lengths(surf)
     return s / s[-1] if s[-1] > 0.0 else s
 
 
-def needs_raw_spacing(surf) -> bool:
-    """True when SCALE stretches y and z differently, so AVL's surface-wide spacing (laid out before SCALE)
-    differs from the same spacing laid out on the scaled surface."""
-    return bool(surf.nspan) and len(surf.sections) > 2 and not np.isclose(abs(surf.scale[1]), abs(surf.scale[2]),
-                                                                          rtol=1e-12, atol=0.0)
+def needs_raw_spacing(surf, eta_sec=None) -> bool:
+    """True when the lattice's own layout of the surface-wide ``Nspan Sspace`` on the sections ``eta_sec`` (the
+    trimopt surface's, 0 .. 1) would differ from AVL's, so the import must give AVL's strip edges explicitly.
+
+    Either SCALE stretches y and z differently (AVL lays the strips out before SCALE), or an interior
+    section lies (nearly) halfway between two strip edges and the lattice's nearest edge (in ``eta_sec``) is
+    not the one AVL's arithmetic picks (:func:`trimopt.aero.spacing.avl_section_nodes`).
+    """
+    if not surf.nspan or len(surf.sections) <= 2:
+        return False
+    if not np.isclose(abs(surf.scale[1]), abs(surf.scale[2]), rtol=1e-12, atol=0.0):
+        return True
+    if eta_sec is None:
+        return False
+    avl = avl_section_nodes(raw_section_lengths(surf), surf.nspan, surf.sspace)
+    own = nearest_nodes(avl_span_spacing(surf.nspan, surf.sspace)[0], eta_sec)
+    return bool(np.any(avl != own))
 
 
 def avl_span_distribution(surf, eta_sec: np.ndarray, file=None):
     """AVL's spanwise strip edges (N+1,) and control stations (N,) over a surface, in trimopt's ``eta``.
 
     Surface-level ``Nspanwise Sspace``: one distribution over the whole span, nodes then moved onto the
-    interior sections (AVL's "fudge"), both in the arc length of the sections before SCALE (AVL's ``YZLEN``),
+    interior sections (AVL's "fudge"; each section takes the node AVL's arithmetic picks), both in the arc length of the sections before SCALE (AVL's ``YZLEN``),
     mapped interval by interval onto ``eta_sec``; otherwise the sections' own ``Nspanwise Sspace`` per interval.
     """
     k = len(eta_sec)
@@ -53,7 +80,10 @@ def avl_span_distribution(surf, eta_sec: np.ndarray, file=None):
         # interval's strips then keep their fractions of the interval on the scaled surface
         raw = raw_section_eta(surf)
         ypt, ycp = avl_span_spacing(surf.nspan, surf.sspace)
-        ypt, ycp = snap_to_sections(ypt, ycp, raw, what=f"surface {surf.name!r}", file=file, key=f"line {surf.line}")
+        # each section takes the edge AVL's own arithmetic picks (a section halfway between two edges)
+        nodes = avl_section_nodes(raw_section_lengths(surf), surf.nspan, surf.sspace)
+        ypt, ycp = snap_to_sections(ypt, ycp, raw, what=f"surface {surf.name!r}", file=file, key=f"line {surf.line}",
+                                    nodes=nodes)
         eta = np.asarray(eta_sec, dtype=float)
         return np.interp(ypt, raw, eta), np.interp(ycp, raw, eta)
     nodes: list[np.ndarray] = [np.array([0.0])]

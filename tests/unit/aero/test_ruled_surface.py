@@ -143,3 +143,19 @@ def test_closed_ring_surface_is_valid_and_backtracking_is_not():
     back = [Section([0, 0, 0], 1.0), Section([0, 2, 0], 1.0), Section([0, 1, 0.1], 1.0)]
     with pytest.raises(ModelError, match=r"sections\[2\]"):
         LiftingSurface("w", back)
+
+
+def test_avl_section_nodes_follow_avl_arithmetic():
+    """AVL's edge for a section halfway between two: its own rounding decides (first of equal distances, SPACER's
+    pi 3.1415926535, in the arc lengths as written) -- inboard at 2.5 of 6 with 6 equal strips, outboard at 3 of
+    6 with 7, outboard at mid-span with 5 cosine strips (measured with AVL, tests/integration); the nearest edge
+    in the normalised coordinate took the other one at 2.5 of 6 and on the cosine spacing."""
+    from trimopt.aero.spacing import avl_section_nodes, avl_spacer, avl_spacing, nearest_nodes
+    assert avl_section_nodes([0.0, 2.5, 6.0], 6, 0.0).tolist() == [0, 2, 6]
+    assert avl_section_nodes([0.0, 3.0, 6.0], 7, 0.0).tolist() == [0, 4, 7]
+    assert avl_section_nodes([0.0, 0.3, 0.6], 5, 1.0).tolist() == [0, 3, 5]
+    assert nearest_nodes(avl_spacing(13, 0.0)[0::2], [0.0, 2.5 / 6.0, 1.0]).tolist() == [0, 3, 6]
+    assert nearest_nodes(avl_spacing(11, 1.0)[0::2], [0.0, 0.5, 1.0]).tolist() == [0, 2, 5]
+    # AVL's SPACER is the same distribution to 1e-10 (its pi)
+    for p in (0.0, 1.0, -1.5, 2.0, 2.5, -3.0):
+        assert np.allclose(avl_spacer(17, p), avl_spacing(17, p), atol=1e-10)

@@ -277,7 +277,7 @@ def test_avl_analytic_cdcl_control_derivative_is_its_slope():
 @pytest.mark.parametrize("model", list(MODELS))
 def test_strip_loads_match_avl(model, state):
     """Lift per unit span over q (c·cl, in the strip's own plane as AVL's strip cl), cl and cd of every strip at
-    every state: 0.2 % of the largest (measured: c·cl at most 5.6e-6, the AFILE wing; cl and cd at most 5e-7,
+    every state: 0.2 % of the largest (measured: c·cl at most 5.6e-6, cl and cd 7.5e-6, the AFILE wing; 6e-7 on
     uav.avl's wing). AVL's strip force there includes the CDCL viscous force, which has a component along the
     strip lift direction in the rotating flow: without it uav.avl and plane.avl with the rates were off by
     0.22 % (now 9e-8). AVL's strip cd (CD_LSTRP) is that strip force along the free stream per q c w, c the

@@ -14,7 +14,8 @@ with ``D = [−K_ll⁻¹ K_lr; I]`` the SUPORT rigid-body modes, ``M_r = Dᵀ M 
 * ``unrestrained`` — the equations above (what SOL 144 trims; its derivative table refers the
   attitude to the mean axes, :meth:`Sol144.derivatives`);
 * ``restrained`` — the structure held at the SUPORT dofs, no inertia relief (``(M D)_l ü_r`` dropped);
-* ``rigid`` — ``u_l = 0``.
+* ``rigid`` — ``u_l = 0`` in the aerodynamic loads (TRIM AEQR = 0); the structure's displacements and
+  element forces are then those under the rigid loads with the inertia relief (:meth:`Sol144.rigid_structure`).
 
 The accelerations ``ü_r`` are reported as Nastran's URDD1..6 (RCSID axes, at the RCSID origin;
 translations and rotations divided by g through PARAM AUNITS: ``URDD = a · AUNITS``, as NX).
@@ -40,11 +41,11 @@ from trimopt.aero.base import AeroModelBase
 from trimopt.errors import ModelError, TrimoptWarning
 from trimopt.flight.conditions import FlightCondition
 from trimopt.nastran.aero import ACCEL_LABELS, ANTISYMMETRIC_LABELS, MOTION_LABELS, steady_aero
-from trimopt.nastran.model import NastranModel
+from trimopt.nastran.model import MonitorPoint, NastranModel
 from trimopt.nastran.partitioned import PartitionedOptions, partitioned_function
 from trimopt.nastran.read import trim_problem
 from trimopt.nastran.splines import spline_matrix
-from trimopt.structure.frame import FrameModel
+from trimopt.structure.frame import FrameModel, rigid_body_modes
 from trimopt.trim.problem import TrimProblem
 from trimopt.trim.result import TrimResult
 from trimopt.trim.solve import solve as solve_trim
@@ -210,15 +211,65 @@ class Sol144:
                            ["urdd", "C", "u_l", "a_r", "f_box"])
 
     def solve(self, x, q: float, variant: str) -> dict:
-        """Numeric solution at trim variables ``x``: u_a (n_a,), a_r, URDD (6,), C (6,), box forces per q and
-        the hinge moments ``hinge`` ({label: {"H", "CH"}}, :meth:`hinge_moments`)."""
+        """Numeric solution at trim variables ``x``.
+
+        Parameters
+        ----------
+        x : (n_x,) array
+            Trim variables in the order of :attr:`labels` [rad, non-dimensional rates].
+        q : float
+            Dynamic pressure [force/length², deck units].
+        variant : {"rigid", "restrained", "unrestrained"}
+
+        Returns
+        -------
+        dict
+            ``u_a`` (n_a,) a-set displacements relative to the SUPORT dofs [deck length, rad]; ``a_r`` (n_r,)
+            SUPORT accelerations; ``urdd`` (6,); ``C`` (6,) coefficients; ``f_box`` (n_j,) box forces per q
+            [length²]; ``hinge`` ({label: {"H", "CH"}}, :meth:`hinge_moments`). For ``rigid`` (TRIM AEQR = 0)
+            the aerodynamics ignore the deformation (``u_l = 0`` in the loads) but ``u_a`` is the structure's
+            response to the rigid loads with the inertia relief (:meth:`rigid_structure`), as Nastran's rigid
+            trim prints its displacements and element forces.
+        """
+        x = np.asarray(x, float)
         A, B, b0 = self.system(q, variant)
-        z = np.linalg.solve(A, B @ np.asarray(x, float) + b0)
+        z = np.linalg.solve(A, B @ x + b0)
         nl = len(self.l)
         u_a = np.zeros(self.fem.n_a)
         u_a[self.l] = z[:nl]
-        _, f, urdd, C = (np.asarray(v).ravel() for v in self.outputs_of(ca.DM(z), ca.DM(np.asarray(x, float))))
+        _, f, urdd, C = (np.asarray(v).ravel() for v in self.outputs_of(ca.DM(z), ca.DM(x)))
+        if variant == "rigid":
+            u_a = self.rigid_structure(x, q, z[nl:])
         return dict(u_a=u_a, a_r=z[nl:], urdd=urdd, C=C, f_box=f, hinge=self.hinge_moments(f, q))
+
+    def rigid_structure(self, x, q: float, a_r) -> np.ndarray:
+        """Displacements of the structure under the rigid aerodynamic loads and the inertia relief.
+
+        A rigid trim (TRIM AEQR = 0, ``--rigid``) ignores the effect of the deformation on the loads (MSC QRG,
+        TRIM), not the deformation: the structure still carries the rigid loads, balanced by the SUPORT
+        accelerations of the rigid trim::
+
+            K_ll u_l = q (Q_lx x + F0_l) − (M D)_l ü_r
+
+        Parameters
+        ----------
+        x : (n_x,) array
+            Trim variables (:attr:`labels`).
+        q : float
+            Dynamic pressure [force/length²].
+        a_r : (n_r,) array
+            SUPORT accelerations of the rigid trim (deck units: length/s², rad/s²).
+
+        Returns
+        -------
+        (n_a,) ndarray
+            a-set displacements relative to the SUPORT dofs (``u_r = 0``) [deck length, rad].
+        """
+        l = self.l
+        rhs = q * (self.Q_ax[l] @ np.asarray(x, float) + self.F0[l]) - self.MD[l] @ np.asarray(a_r, float)
+        u_a = np.zeros(self.fem.n_a)
+        u_a[l] = self.fem.lu_ll().solve(rhs)
+        return u_a
 
     def _unit_responses(self, q: float, variant: str, accelerations: bool = False):
         """Box forces per q of the intercept, each trim variable and (``accelerations``) each URDD label.
@@ -339,6 +390,46 @@ class Sol144:
         names = self.labels + self.accel_labels
         return {c.label: {"CH_0": float(C0[k]), **{f"CH_{lab}": float(Cx[k, i]) for i, lab in enumerate(names)}}
                 for k, c in enumerate(self.model.controls)}
+
+    def monitor_matrix(self, mp) -> np.ndarray:
+        """Integrated loads of a monitor point per unit load (Nastran's MONPNT1 and its AECOMP).
+
+        Parameters
+        ----------
+        mp : MonitorPoint
+            ``aerodynamic``: its boxes; ``structural``: its grids (:class:`~trimopt.nastran.model.MonitorPoint`).
+
+        Returns
+        -------
+        (6, n_j) or (6, 6 n_grid) ndarray
+            Rows CX, CY, CZ (force) and CMX, CMY, CMZ (moment about ``mp.point``), in the axes of ``mp.frame``
+            (its CD system). Aerodynamic: per unit box normal force (``q f_box`` [force] gives force and
+            force·length), each force at its box's quarter-chord point (where the lattice applies it, as the
+            coefficients and the hinge moments). Structural: per unit g-set load (the grids' six dofs, in their
+            CD systems), zero columns for the grids outside the component.
+        """
+        R = mp.frame.axes
+        if mp.kind == "aerodynamic":
+            sel = np.isin(self.model.box_ids, mp.box_ids)
+            n = self.aero.normal * sel[:, None]
+            m = np.cross(self.aero.force_point - mp.point, n)
+            return np.vstack([R.T @ n.T, R.T @ m.T])
+        spec = self.fem.spec
+        Dg = rigid_body_modes(spec.xyz, mp.point, spec.cd)  # (6 n, 6): basic translations, rotations
+        rows = np.repeat(np.isin(spec.node_ids, mp.grid_ids), 6)
+        W = (Dg * rows[:, None]).T
+        return np.vstack([R.T @ W[:3], R.T @ W[3:]])
+
+    def grid_loads(self, f_box, q: float) -> np.ndarray:
+        """g-set aerodynamic loads ``F_g = q G_kgᵀ S_k f`` (6 n_grid,) [force, force·length; node CD systems] of
+        box forces ``f_box`` per unit q [length²] (the splines' virtual work, WKK included)."""
+        return q * (self.G_kg.T @ (self.aero.S_k @ np.asarray(f_box, float)))
+
+    def inertial_loads(self, a_r) -> np.ndarray:
+        """g-set inertial loads ``M_g (D ü_r)_g`` (6 n_grid,) of the SUPORT accelerations ``a_r`` (deck units):
+        the mass times the rigid-body acceleration, the term the structure's equations subtract from the
+        aerodynamic loads (Nastran's INERTIAL column, same sign as the loads it balances)."""
+        return self.fem.M_g @ (self.fem.T_a @ (self.D @ np.asarray(a_r, float)))
 
     def divergence_q(self) -> float:
         """Divergence dynamic pressure of the restrained aircraft (smallest positive real q with
@@ -498,6 +589,77 @@ class Sol144Case:
                             "H_rigid": hr["H"], "CH_rigid": hr["CH"], "crefc": c.crefc, "crefs": c.crefs,
                             "cid": c.frame.cid}
         return out
+
+
+    def whole_vehicle_monitor_points(self) -> tuple:
+        """Nastran's automatic whole-vehicle monitor points, named by the case-control AECONFIG (default
+        AEROSG2D; AEROBEAM's FSWHALF): every grid (structural) and every box (aerodynamic), about the RCSID
+        origin in RCSID axes ("Full Vehicle Integrated Loads"; on a half model the half model's)."""
+        m, rc = self.model, self.model.aero.rcsid
+        common = dict(name=m.aeconfig, label="Full Vehicle Integrated Loads", axes=tuple(range(1, 7)), component="",
+                      cp=rc.cid, xyz=np.zeros(3), point=rc.origin, frame=rc)
+        empty = np.zeros(0, int)
+        return (MonitorPoint(kind="structural", grid_ids=m.frame.node_ids, box_ids=empty, **common),
+                MonitorPoint(kind="aerodynamic", grid_ids=empty, box_ids=m.box_ids, **common))
+
+    def monitor_point_results(self, x, solved=None) -> dict:
+        """Integrated loads of every monitor point at trim variables ``x``, as Nastran's "STRUCTURAL MONITOR
+        POINT INTEGRATED LOADS" and "AERODYNAMIC MONITOR POINT INTEGRATED LOADS".
+
+        The whole vehicle's (:meth:`whole_vehicle_monitor_points`) and every MONPNT1 of the deck. Columns:
+        ``rigid_air`` (Nastran's RIGID AIR: the rigid aircraft's aerodynamic loads at the same ``x``),
+        ``elastic_rest`` (ELASTIC REST.: the loads of the case's variant, the trim's) and, structural only,
+        ``inertial`` (INERTIAL: the mass times the trim's rigid-body acceleration on the component's grids;
+        at a trim the whole vehicle's equals its ``elastic_rest``), ``rigid_applied`` and ``rest_applied``
+        (no applied loads in a SOL 144 trim here: 0). Structural air loads are the splined loads on the
+        component's grids (:meth:`Sol144.grid_loads`), aerodynamic ones the component's box forces.
+
+        Parameters
+        ----------
+        x : (n_x,) array
+            Trim variables in the order of ``self.sol.labels``.
+        solved : dict, optional
+            ``self.sol.solve(x, q, self.variant)`` if already computed.
+
+        Returns
+        -------
+        dict
+            ``{"structural": {name: entry}, "aerodynamic": {name: entry}}``, each entry ``{"label",
+            "component", "cid" (CD), "cp", "xyz" (in CP), "axes" (the AXES digits), "rigid_air",
+            "elastic_rest", ["inertial", "rigid_applied", "rest_applied"]}`` with the columns ``{CX, CY, CZ, CMX,
+            CMY, CMZ}`` of the AXES only [force; force·length, deck units; CD axes, moments about the point].
+        """
+        sol, q = self.sol, self.trim.q
+        s = solved if solved is not None else sol.solve(x, q, self.variant)
+        f_rigid = sol.solve(x, q, "rigid")["f_box"] if self.variant != "rigid" else s["f_box"]
+        loads = {"rigid_air": f_rigid, "elastic_rest": s["f_box"]}
+        grid = {k: sol.grid_loads(f, q) for k, f in loads.items()}
+        inertial = sol.inertial_loads(s["a_r"])
+        out: dict = {"structural": {}, "aerodynamic": {}}
+        for mp in self.whole_vehicle_monitor_points() + tuple(self.model.monitor_points):
+            W = sol.monitor_matrix(mp)
+            comps = [COEFFICIENTS[a - 1] for a in mp.axes]
+            column = _columns(W, comps)
+            entry = {"label": mp.label, "component": mp.component, "cid": mp.frame.cid, "cp": mp.cp,
+                     "xyz": [float(v) for v in mp.xyz], "axes": "".join(str(a) for a in mp.axes)}
+            if mp.kind == "aerodynamic":
+                entry.update({k: column(q * f) for k, f in loads.items()})
+            else:
+                entry.update({k: column(g) for k, g in grid.items()})
+                entry.update(inertial=column(inertial), rigid_applied=dict.fromkeys(comps, 0.0),
+                             rest_applied=dict.fromkeys(comps, 0.0))
+            out[mp.kind][mp.name] = entry
+        return out
+
+
+def _columns(W, comps):
+    """``v -> {component: (W @ v)[component]}`` for the components ``comps`` (of :data:`COEFFICIENTS`)."""
+    rows = [COEFFICIENTS.index(c) for c in comps]
+
+    def column(v) -> dict:
+        y = W[rows] @ v
+        return {c: float(w) for c, w in zip(comps, y)}
+    return column
 
 
 def condition_for(trim, aunits: float) -> FlightCondition:

@@ -57,7 +57,26 @@ def nastran_values(case, result) -> dict:
 
 
 def monitor(case, x) -> dict:
-    """Aerodynamic and structural monitor results at trim variables ``x`` (deck units)."""
+    """Aerodynamic and structural monitor results at trim variables ``x`` (deck units).
+
+    Parameters
+    ----------
+    case : Sol144Case
+    x : (n_x,) array
+        Trim variables in the order of ``case.sol.labels``.
+
+    Returns
+    -------
+    dict
+        ``aero`` (the half model's coefficients), ``box_force`` [force], ``hinge_moment``, ``bar_end_a``
+        (CBAR/CBEAM end-A forces, Nastran's signs) [force, force·length], ``wing_root``, ``displacements``
+        (``{grid: {T1, T2, T3, R1, R2, R3}}`` in each grid's CD system, as Nastran's DISPLACEMENT VECTOR)
+        and ``displacements_basic`` (the same in basic axes) [length, rad], ``displacements_T3`` (T3 in CD),
+        ``tip_displacement`` (T3 in CD of the grids at the largest span), ``monitor_points`` (``{"structural",
+        "aerodynamic"}``: :meth:`~trimopt.nastran.case.Sol144Case.monitor_point_results`). Displacements are
+        relative to the SUPORT point (``u_r = 0``). A rigid trim's structure carries the rigid loads
+        (:meth:`~trimopt.nastran.case.Sol144.rigid_structure`).
+    """
     sol, q = case.sol, case.trim.q
     s = sol.solve(x, q, case.variant)
     fem = sol.fem
@@ -84,10 +103,17 @@ def monitor(case, x) -> dict:
         eid = int(spec.elem_ids[e])
         b = bars[eid]
         out["wing_root"] = {"element": eid, "shear": b["shear_1"], "bending": b["bending_1"], "torsion": b["torque"]}
+    u_cd = u_g.reshape(-1, 6)  # each grid's CD system (the frame's dofs)
+    u_basic = np.concatenate([np.einsum("nij,nj->ni", spec.cd, u_cd[:, :3]),
+                              np.einsum("nij,nj->ni", spec.cd, u_cd[:, 3:])], axis=1)
+    names = ("T1", "T2", "T3", "R1", "R2", "R3")
+    ids = [int(n) for n in spec.node_ids]
+    out["displacements"] = {n: dict(zip(names, map(float, u))) for n, u in zip(ids, u_cd)}
+    out["displacements_basic"] = {n: dict(zip(names, map(float, u))) for n, u in zip(ids, u_basic)}
+    out["displacements_T3"] = {n: float(u[2]) for n, u in zip(ids, u_cd)}
     tip = np.nonzero(np.abs(np.abs(y) - np.abs(y).max()) <= tol)[0]
-    out["tip_displacement"] = {int(spec.node_ids[i]): float(u_g[6 * i + 2] * (spec.cd[i][2] @ [0, 0, 1]))
-                               for i in tip}
-    out["displacements_T3"] = {int(n): float((spec.cd[i] @ u_g[6 * i:6 * i + 3])[2]) for i, n in enumerate(spec.node_ids)}
+    out["tip_displacement"] = {ids[i]: float(u_cd[i, 2]) for i in tip}
+    out["monitor_points"] = case.monitor_point_results(x, s)
     return out
 
 

@@ -90,6 +90,49 @@ class ControlSurface:
 
 
 @dataclass(frozen=True, eq=False)
+class MonitorPoint:
+    """MONPNT1 with its AECOMP (or AECOMPL) component: an integrated-load monitor point.
+
+    Attributes
+    ----------
+    name : str
+        MONPNT1 NAME (Nastran's MONITOR POINT NAME).
+    label : str
+    axes : tuple of int
+        The AXES components, 1..6 (CX, CY, CZ, CMX, CMY, CMZ in the CD system).
+    component : str
+        The AECOMP / AECOMPL name.
+    kind : {"structural", "aerodynamic"}
+        ``structural``: an AECOMP of LISTTYPE SET1 (structural grids: the aerodynamic and inertial loads on
+        those grids); ``aerodynamic``: of LISTTYPE CAERO or AELIST (the forces of those boxes).
+    grid_ids : (n,) int
+        The component's grids (structural), else empty.
+    box_ids : (m,) int
+        The component's boxes (aerodynamic), else empty.
+    cp : int
+        CP: the system of ``xyz``.
+    xyz : (3,) float
+        The point in CP [length].
+    point : (3,) float
+        The point in basic [length].
+    frame : Frame
+        CD: the axes of the integrated loads (its origin is not used: the moments are about ``point``).
+    """
+
+    name: str
+    label: str
+    axes: tuple
+    component: str
+    kind: str
+    grid_ids: np.ndarray
+    box_ids: np.ndarray
+    cp: int
+    xyz: np.ndarray
+    point: np.ndarray
+    frame: Frame
+
+
+@dataclass(frozen=True, eq=False)
 class TrimCard:
     """TRIM: Mach, dynamic pressure and the prescribed labels ``{label: value}`` (accelerations in g units)."""
 
@@ -181,6 +224,10 @@ class NastranModel:
         PARAM AUNITS (accelerations in g: value / AUNITS).
     grdpnt : int
         PARAM GRDPNT (-1 if absent).
+    monitor_points : tuple of MonitorPoint
+        MONPNT1 cards with their AECOMP components (in name order).
+    aeconfig : str
+        Case-control AECONFIG (default ``AEROSG2D``, Nastran's): the name of the whole-vehicle monitor points.
     warnings : tuple of str
         Cards that are present but ignored (each names the card and its id).
     """
@@ -201,6 +248,8 @@ class NastranModel:
     grdpnt: int = -1
     title: str = ""
     warnings: tuple = field(default_factory=tuple)
+    monitor_points: tuple = field(default_factory=tuple)
+    aeconfig: str = "AEROSG2D"
 
     @property
     def box_ids(self) -> np.ndarray:

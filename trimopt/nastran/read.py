@@ -36,6 +36,7 @@ from trimopt.nastran.model import (
     AeroReference,
     ControlSurface,
     Frame,
+    MonitorPoint,
     NastranModel,
     Spline,
     Subcase,
@@ -53,11 +54,11 @@ DESIGN_IGNORED = {"DESVAR", "DRESP1", "DRESP2", "DRESP3", "DCONSTR", "DCONADD", 
 SUPPORTED = {
     "GRID", "CORD2R", "CORD1R", "CBAR", "PBAR", "PBARL", "CBEAM", "PBEAM", "PBEAML", "CROD", "PROD", "MAT1", "CONM2", "RBAR", "RBE2",
     "SPC", "SPC1", "SPCADD", "SUPORT", "SUPORT1", "PARAM", "AEROS", "CAERO1", "PAERO1", "AEFACT", "SPLINE1", "SPLINE2",
-    "SET1", "AESURF", "AELIST", "AESTAT", "TRIM", "DMI", "ENDDATA", "MDLPRM", "DVPREL1",
+    "SET1", "AESURF", "AELIST", "AESTAT", "TRIM", "DMI", "ENDDATA", "MDLPRM", "DVPREL1", "MONPNT1", "AECOMP",
+    "AECOMPL",
 } | DESIGN_IGNORED
 #: Cards that SOL 144 static trim does not use (a warning, nothing changes).
-IGNORED = {"AERO", "MKAERO1", "MKAERO2", "FLFACT", "FLUTTER", "EIGR", "EIGRL", "DIVERG", "MONPNT1", "MONPNT2",
-           "MONPNT3", "MONDSP1", "UXVEC", "CORD2C", "CORD2S", "CORD1C", "CORD1S",
+IGNORED = {"AERO", "MKAERO1", "MKAERO2", "FLFACT", "FLUTTER", "EIGR", "EIGRL", "DIVERG", "MONPNT2", "MONPNT3", "MONDSP1", "UXVEC", "CORD2C", "CORD2S", "CORD1C", "CORD1S",
            "PLOTEL", "PLOTEL3", "PLOTEL4"}
 #: Plot-only elements: no stiffness, no mass (ignored with a note).
 PLOT_ONLY = {"PLOTEL", "PLOTEL3", "PLOTEL4"}
@@ -181,6 +182,97 @@ def _library_section(p, src: str, notes: list) -> tuple:
         else:
             notes.append(f"{card}: TYPE {p.beam_type} shear factors not known, the beam is shear-rigid")
     return tuple(float(props[k][0]) for k in ("A", "I1", "I2", "J")) + (nsm, k1, k2)
+
+
+def _component(bdf, name: str, panels, src: str, card: str, seen=()) -> tuple:
+    """``(kind, ids)`` of the AECOMP or AECOMPL ``name``: ``("structural", grid ids)`` for LISTTYPE SET1,
+    ``("aerodynamic", box ids)`` for CAERO (every box of the panels) or AELIST (its boxes); an AECOMPL is the
+    union of its components, which must be of one kind.
+
+    Raises
+    ------
+    ModelError
+        A missing component, list or box, an unknown LISTTYPE, an AECOMPL mixing structural and aerodynamic
+        components or naming itself (naming ``card``, the MONPNT1, and the AECOMP).
+    """
+    comp = bdf.aecomps.get(name)
+    if comp is None or name in seen:
+        why = "is not in the bulk data" if comp is None else "refers to itself"
+        raise ModelError(f"component {name} {why} (AECOMP or AECOMPL)", src, card)
+    key = f"{comp.type} {name}"
+    if comp.type == "AECOMPL":
+        parts = [_component(bdf, str(lab).strip().upper(), panels, src, key, seen + (name,)) for lab in comp.labels]
+        kinds = {k for k, _ in parts}
+        if len(kinds) > 1:
+            raise ModelError("mixes structural (SET1) and aerodynamic (CAERO, AELIST) components", src, key)
+        return kinds.pop(), np.unique(np.concatenate([ids for _, ids in parts]))
+    kind = str(comp.list_type).strip().upper()
+    lists = [int(i) for i in comp.lists]
+    if kind == "SET1":
+        missing = [i for i in lists if i not in bdf.sets]
+        if missing:
+            raise ModelError(f"SET1 {missing[0]} is not defined", src, key)
+        grids = np.unique(np.array([g for i in lists for g in bdf.sets[i].ids], int))
+        undefined = [int(g) for g in grids if int(g) not in bdf.nodes]
+        if undefined:
+            raise ModelError(f"grid {undefined[0]} of its SET1 is not defined", src, key)
+        return "structural", grids
+    by_panel = {p.eid: p.box_ids.ravel() for p in panels}
+    if kind == "CAERO":
+        missing = [i for i in lists if i not in by_panel]
+        if missing:
+            raise ModelError(f"CAERO {missing[0]} is not a CAERO1 of the model", src, key)
+        return "aerodynamic", np.unique(np.concatenate([by_panel[i] for i in lists]))
+    if kind == "AELIST":
+        missing = [i for i in lists if i not in bdf.aelists]
+        if missing:
+            raise ModelError(f"AELIST {missing[0]} is not defined", src, key)
+        boxes = np.unique(np.array([b for i in lists for b in bdf.aelists[i].elements], int))
+        unknown = np.setdiff1d(boxes, np.concatenate(list(by_panel.values())))
+        if unknown.size:
+            raise ModelError(f"its AELIST names boxes {unknown[:5].tolist()} that no CAERO1 defines", src, key)
+        return "aerodynamic", boxes
+    raise ModelError(f"LISTTYPE {kind}: expected SET1, CAERO or AELIST", src, key)
+
+
+def _monitor_points(bdf, coords, panels, src: str) -> tuple:
+    """The MONPNT1 cards as :class:`~trimopt.nastran.model.MonitorPoint` (name order); the other monitor cards
+    (MONPNT2, MONPNT3, MONDSP1) are notes (:data:`IGNORED`).
+
+    pyNastran reads a free-field (comma) MONPNT1 first line in 8-character fields (its NAME then holds
+    ``NAME,LABEL``): split at the first comma.
+
+    Raises
+    ------
+    ModelError
+        AXES without a component 1..6, a component that is not defined (:func:`_component`), a CP or CD
+        that is not a rectangular system, two MONPNT1 of one name (naming the MONPNT1).
+    """
+    out = {}
+    for m in bdf.monitor_points:
+        if m.type != "MONPNT1":
+            continue
+        name, label = str(m.name), str(m.label or "")
+        if "," in name:
+            name, rest = (name + label).split(",", 1)
+            label = rest.split(",", 1)[0]
+        name = name.strip().upper()
+        card = f"MONPNT1 {name}"
+        if name in out:
+            raise ModelError("two MONPNT1 cards of this name", src, card)
+        axes = tuple(sorted({int(c) for c in str(m.axes or "") if c in "123456"}))
+        if not axes:
+            raise ModelError(f"AXES {m.axes!r}: expected components 1..6", src, card)
+        comp = str(m.comp).strip().upper()
+        kind, ids = _component(bdf, comp, panels, src, card)
+        cp = _frame(coords, int(m.cp or 0), src, card)
+        cd = _frame(coords, int(m.cd or 0), src, card)
+        xyz = np.asarray(m.xyz, float)
+        empty = np.zeros(0, int)
+        out[name] = MonitorPoint(name, label.strip(), axes, comp, kind, ids if kind == "structural" else empty,
+                                 ids if kind == "aerodynamic" else empty, int(m.cp or 0), xyz,
+                                 cp.origin + cp.axes @ xyz, cd)
+    return tuple(out[k] for k in sorted(out))
 
 
 def read_frame(path, *, spc: int | None = None) -> FrameSpec:
@@ -641,6 +733,11 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
                                        crefc=crefc, crefs=crefs))
     aestat = tuple(str(s.label) for _, s in sorted(bdf.aestats.items()))
 
+    monitor_points = _monitor_points(bdf, coords, panels, src)
+    aeconfig = "AEROSG2D"
+    if cc is not None and 0 in cc.subcases and get(cc.subcases[0], "AECONFIG") is not None:
+        aeconfig = str(get(cc.subcases[0], "AECONFIG")).strip().upper()
+
     trims = {}
     selected = {s.trim for s in subcases.values()}
     control_labels = tuple(c.label for c in controls)
@@ -698,7 +795,7 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
     model = NastranModel(source=src, frame=frame, panels=tuple(panels), splines=tuple(splines),
                          controls=tuple(controls), aestat=aestat, trims=trims, subcases=subcases, aero=aero,
                          w2gj=w2gj, fa2j=fa2j, wkk=wkk, aunits=aunits, grdpnt=grdpnt, title=title,
-                         warnings=tuple(notes))
+                         warnings=tuple(notes), monitor_points=monitor_points, aeconfig=aeconfig)
     for note in notes:
         warnings.warn(TrimoptWarning(note, src), stacklevel=2)
     return model

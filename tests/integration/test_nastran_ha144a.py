@@ -11,6 +11,7 @@ tests/data/nastran/ha144a_reference.toml (with sources).
 """
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from helpers import HA144A_DECK, HA144A_REFERENCE
 
 require_module("pyNastran")
 
+from trimopt.errors import ModelError  # noqa: E402
 from trimopt.nastran.case import Sol144, build_case  # noqa: E402
 from trimopt.nastran.read import read_bdf  # noqa: E402
 from trimopt.trim.newton import solve_newton  # noqa: E402
@@ -190,7 +192,7 @@ def test_partitioned_loop_is_the_aircraft_loop(model):
         capped.solve(x)
     assert (capped.n_loops, capped.n_iterations) == (0, 2)  # a failed loop's solves count, as the aircraft's
     # IQN-ILS solves the linear coupled problem whatever its stability: above q_D it finds the (unstable)
-    # monolithic solution; static divergence is the trim's precheck (test_trim_above_divergence_is_refused)
+    # monolithic solution, above the divergence pressure too (test_trim_above_divergence_is_trimmed_with_a_warning)
     above = CouplingLoop(sol, 5000.0, "restrained").solve(x)
     assert np.allclose(above["u_a"], sol.solve(x, 5000.0, "restrained")["u_a"], rtol=0,
                        atol=1e-10 * np.abs(above["u_a"]).max())
@@ -280,22 +282,61 @@ def test_cli_derivatives_and_divergence(tmp_path, capsys):
     assert json.loads(out2.read_text())["divergence_dynamic_pressure"] == pytest.approx(4074.845, rel=1e-5)
 
 
-def test_trim_above_divergence_is_refused(model, tmp_path):
-    """A TRIM above the restrained divergence pressure fails with status 'divergence' (exit 1)."""
+def _deck_at(tmp_path, q, name):
+    p = tmp_path / name
+    p.write_text(DECK.read_text().replace("TRIM,2,0.9,1200.0,", f"TRIM,2,0.9,{q},"))
+    return p
+
+
+def test_trim_above_divergence_is_trimmed_with_a_warning(model, tmp_path):
+    """Above the restrained divergence pressure (q 5000 psf > q_D 4074.84) the linear SOL 144 equations have their
+    solution (Nastran trims there): trimmed, ROM = partitioned, with a warning naming q_D in the deck's units and
+    the statically unstable restrained structure (before: refused with "… Pa … no static aeroelastic equilibrium
+    exists", wrong on both counts). The derivative tables warn the same way (restrained CZα +14.11)."""
+    p = _deck_at(tmp_path, "5000.0", "high_q.bdf")
+    m = read_bdf(p)
+    for variant in ("unrestrained", "restrained"):
+        with pytest.warns(UserWarning, match=r"q = 5000 is at or above the divergence dynamic pressure of the "
+                          r"restrained aircraft, q_D = 4074\.84.*\(deck units.*statically unstable"):
+            case = build_case(m, 2, variant=variant)
+        r = solve_newton(case.problem)
+        assert r.success and r.outputs["URDD3"] == pytest.approx(-1.0, abs=1e-9)
+        assert "Pa" not in str(r.message)
+        with pytest.warns(UserWarning, match="q_D"):
+            part = solve_newton(build_case(m, 2, variant=variant, route="partitioned").problem)
+        assert part.success
+        assert part.inputs["ANGLEA"] == pytest.approx(r.inputs["ANGLEA"], abs=1e-9)
+    with pytest.warns(UserWarning, match=r"q_D = 4074\.84"):
+        d = Sol144(m, 0.9).derivatives(5000.0, "restrained")
+    assert d["CZ_ANGLEA"] == pytest.approx(14.108, rel=1e-4)  # past divergence: the sign flips
+    # the rigid aircraft has no divergence: no warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert solve_newton(build_case(m, 2, rigid=True).problem).success
+
+
+def test_trim_at_divergence_is_refused(model, tmp_path):
+    """At q_D the restrained system is singular (condition number 8e15; restrained CZα -1.4e9 was printed): the
+    restrained trim fails with status 'divergence' (exit 1) naming q_D, before any coupling loop, and the
+    derivative tables are refused (ModelError, exit 2); the unrestrained trim is regular there and trims, with the
+    warning."""
     from trimopt.cli import main
     from trimopt.trim.status import TrimStatus
 
-    text = DECK.read_text().replace("TRIM,2,0.9,1200.0,", "TRIM,2,0.9,5000.0,")
-    p = tmp_path / "high_q.bdf"
-    p.write_text(text)
-    r = solve_newton(build_case(read_bdf(p), 2).problem)
+    p = _deck_at(tmp_path, "4074.8446", "at_qd.bdf")
+    m = read_bdf(p)
+    r = solve_newton(build_case(m, 2, variant="restrained").problem)
     assert not r.success and r.status == TrimStatus.DIVERGENCE
-    partitioned = build_case(read_bdf(p), 2, route="partitioned")
+    assert "is the divergence dynamic pressure of the restrained aircraft" in r.message and "(deck units)" in r.message
+    partitioned = build_case(m, 2, variant="restrained", route="partitioned")
     assert solve_newton(partitioned.problem).status == TrimStatus.DIVERGENCE
     assert partitioned.flight._fn.loop.n_loops == 0  # refused before any coupling loop
-    assert main(["trim", str(p), "--subcase", "2", "-q"]) == 1
-    # the rigid aircraft has no divergence
-    assert solve_newton(build_case(read_bdf(p), 2, rigid=True).problem).success
+    assert main(["trim", str(p), "--subcase", "2", "--variant", "restrained", "-q"]) == 1
+    with pytest.raises(ModelError, match="K_ll - q Q_ll is singular"):
+        Sol144(m, 0.9).derivatives(4074.8446, "restrained")
+    assert main(["derivatives", str(p), "--subcase", "2", "-q"]) == 2
+    with pytest.warns(UserWarning, match="q_D"):
+        assert solve_newton(build_case(m, 2).problem).success
 
 
 def test_rom_jacobian_is_exact_ad(model):

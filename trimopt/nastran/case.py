@@ -55,6 +55,8 @@ if TYPE_CHECKING:  # types only
 
 VARIANTS = ("rigid", "restrained", "unrestrained")
 COEFFICIENTS = ("CX", "CY", "CZ", "CMX", "CMY", "CMZ")
+#: 1-norm condition number above which a variant's system A(q) is singular (restrained: at q_D)
+SINGULAR_COND = 1e12
 
 
 def hinge_matrix(model: NastranModel, aero) -> np.ndarray:
@@ -336,6 +338,7 @@ class Sol144:
         table; the trim outputs keep the half model's, as its monitor point). ``accelerations`` adds the
         URDD columns (``CZ_URDD3`` …, per unit URDD, as :meth:`_unit_responses`: nonzero restrained only).
         """
+        self.check_divergence(q, (variant,))
         C0, Cx = self._table(self.C_table, q, variant, mean_axis, accelerations)
         names = self.labels + (self.accel_labels if accelerations else ())
         out = {}
@@ -386,6 +389,7 @@ class Sol144:
             Nastran's table). On a symmetric half model the hinge moment is the half model's surface's (its
             image's is the same).
         """
+        self.check_divergence(q, (variant,))
         C0, Cx = self._table(self.H_box / self.hinge_ref[:, None], q, variant, mean_axis, accelerations=True)
         names = self.labels + self.accel_labels
         return {c.label: {"CH_0": float(C0[k]), **{f"CH_{lab}": float(Cx[k, i]) for i, lab in enumerate(names)}}
@@ -431,6 +435,74 @@ class Sol144:
         aerodynamic loads (Nastran's INERTIAL column, same sign as the loads it balances)."""
         return self.fem.M_g @ (self.fem.T_a @ (self.D @ np.asarray(a_r, float)))
 
+    def singular_message(self, q: float, variant: str) -> str | None:
+        """Why the linear system of ``variant`` at ``q`` cannot be solved (None if it can).
+
+        The system ``A(q) [u_l; ü_r] = B x + b0`` (:meth:`system`) is singular when its 1-norm condition
+        number exceeds :data:`SINGULAR_COND`: for ``restrained`` at the divergence pressure ``q_D``
+        (``K_ll − q Q_ll`` singular); for ``unrestrained`` where the elastic equations with the inertia relief
+        are singular at fixed trim variables (HA144A: q = 3086.4, below q_D; SOL 144's trim, which solves for
+        the free trim variables at once, is regular there, trimopt's map from the trim variables is not).
+
+        Parameters
+        ----------
+        q : float
+            Dynamic pressure [force/length², deck units].
+        variant : {"rigid", "restrained", "unrestrained"}
+
+        Returns
+        -------
+        str or None
+        """
+        if variant == "rigid":
+            return None
+        A, _, _ = self.system(q, variant)
+        cond = float(np.linalg.cond(A, 1))
+        if np.isfinite(cond) and cond <= SINGULAR_COND:
+            return None
+        if variant == "restrained":
+            return (f"q = {q:.8g} (deck units) is the divergence dynamic pressure of the restrained aircraft, q_D = "
+                    f"{self.divergence_q():.8g} at Mach {self.mach:g}: K_ll - q Q_ll is singular (condition number "
+                    f"{cond:.3g}), so the restrained aircraft has no static aeroelastic solution there; move TRIM Q "
+                    "away from q_D")
+        return (f"q = {q:.8g} (deck units): the unrestrained elastic equations at fixed trim variables are singular "
+                f"there (condition number {cond:.3g}, Mach {self.mach:g}); trimopt solves them for given trim "
+                "variables and cannot trim or tabulate at this q (Nastran's trim solves for the free variables at "
+                "once); move TRIM Q slightly")
+
+    def divergence_warning(self, q: float) -> str | None:
+        """A note when ``q`` is at or above the restrained divergence pressure ``q_D`` (None below it).
+
+        Above ``q_D`` the linear SOL 144 equations still have their solution (Nastran trims there): it is a
+        statically unstable equilibrium of the structure held at its SUPORT, and the restrained derivatives
+        change sign. At ``q_D`` the restrained system is singular (:meth:`singular_message`).
+        """
+        qd = self.divergence_q()
+        if not q >= qd * (1.0 - 1e-6):  # at (within 1e-6) or above
+            return None
+        return (f"q = {q:.8g} is at or above the divergence dynamic pressure of the restrained aircraft, q_D = "
+                f"{qd:.8g} (deck units, Mach {self.mach:g}): held at its SUPORT the structure is statically "
+                "unstable; the linear SOL 144 solution exists and is computed as Nastran computes it (an unstable "
+                "equilibrium: restrained derivatives change sign above q_D)")
+
+    def check_divergence(self, q: float, variants) -> None:
+        """Warn (:meth:`divergence_warning`) and refuse (:meth:`singular_message`) for the elastic ``variants``.
+
+        Raises
+        ------
+        ModelError
+            A variant's system is singular at ``q`` (key ``TRIM Q``).
+        """
+        elastic = [v for v in variants if v != "rigid"]
+        for v in elastic:
+            msg = self.singular_message(q, v)
+            if msg:
+                raise ModelError(msg, self.model.source, "TRIM Q")
+        note = self.divergence_warning(q) if elastic else None
+        if note:
+            # stacklevel 1: one location, so the tables of every variant (and the hinge moments) warn once
+            warnings.warn(TrimoptWarning(note, self.model.source, "TRIM Q"), stacklevel=1)
+
     def divergence_q(self) -> float:
         """Divergence dynamic pressure of the restrained aircraft (smallest positive real q with
         ``det(K_ll − q Q_ll) = 0``); ``inf`` if none."""
@@ -462,8 +534,15 @@ class Sol144Aero(AeroModelBase):
         """SOL 144 matrices are built at the TRIM Mach number and dynamic pressure (ρ = 2q with V = 1)."""
         return {"mach": float(self.sol.mach), "rho": 2.0 * self.q}
 
+    def divergence_message(self, qbar: float) -> str | None:
+        """The trim's precheck (:meth:`trimopt.trim.problem.TrimProblem.precheck`): why the variant's system
+        cannot be solved at ``qbar`` (:meth:`Sol144.singular_message`), else None. Above the restrained
+        divergence pressure the trim proceeds, as Nastran's (:func:`build_case` warns)."""
+        return self.sol.singular_message(float(qbar), self.variant)
+
     def divergence_qbar(self) -> float:
-        """Divergence q of the restrained aircraft (the trim prechecks it); inf for the rigid variant."""
+        """Divergence q of the restrained aircraft (informative: the trim's precheck is
+        :meth:`divergence_message`); inf for the rigid variant."""
         if self.variant == "rigid":
             return float("inf")
         if self._qd is None:
@@ -819,6 +898,10 @@ def build_case(model: NastranModel, subcase: int, *, rigid: bool = False, varian
                          f"{len(free)} variables free ({free})", src, f"TRIM {tid}")
     if not free:
         raise ModelError(f"TRIM {tid} leaves no variable free", src, f"TRIM {tid}")
+    if variant != "rigid":
+        note = sol.divergence_warning(trim.q)
+        if note:
+            warnings.warn(TrimoptWarning(note, src, f"TRIM {tid}"), stacklevel=2)
     if route == "partitioned" and variant != "rigid":
         fn = partitioned_function(sol, trim.q, variant, options=partitioned_options)
         flight = Sol144Model(sol, trim.q, variant, fn=fn, expensive=True)

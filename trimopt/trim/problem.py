@@ -492,10 +492,16 @@ class TrimProblem:
     def precheck(self):
         """``(TrimStatus, message)`` when the problem cannot have a trimmed state, else None.
 
-        Checks the aeroelastic divergence pressure of providers that know it (reduced-order model).
+        Checks the aeroelastic divergence pressure of providers that know it (reduced-order model); a
+        provider with its own check (``aero.divergence_message(qbar)``: a message or None, e.g. a Nastran
+        deck's, in the deck's units) replaces the comparison with ``divergence_qbar``.
         """
-        q_D = self.model.aero.divergence_qbar()
         qbar = self.condition.qbar
+        own = getattr(self.model.aero, "divergence_message", None)
+        if callable(own):
+            message = own(qbar)
+            return None if message is None else (TrimStatus.DIVERGENCE, message)
+        q_D = self.model.aero.divergence_qbar()
         if qbar >= q_D:
             return (TrimStatus.DIVERGENCE,
                     f"dynamic pressure {qbar:.6g} Pa is at or above the divergence pressure {q_D:.6g} Pa of "

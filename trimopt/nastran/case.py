@@ -675,11 +675,14 @@ class Sol144Case:
         AEROSG2D; AEROBEAM's FSWHALF): every grid (structural) and every box (aerodynamic), about the RCSID
         origin in RCSID axes ("Full Vehicle Integrated Loads"; on a half model the half model's)."""
         m, rc = self.model, self.model.aero.rcsid
-        common = dict(name=m.aeconfig, label="Full Vehicle Integrated Loads", axes=tuple(range(1, 7)), component="",
-                      cp=rc.cid, xyz=np.zeros(3), point=rc.origin, frame=rc)
         empty = np.zeros(0, int)
-        return (MonitorPoint(kind="structural", grid_ids=m.frame.node_ids, box_ids=empty, **common),
-                MonitorPoint(kind="aerodynamic", grid_ids=empty, box_ids=m.box_ids, **common))
+
+        def point(kind, grid_ids, box_ids):
+            return MonitorPoint(name=m.aeconfig, label="Full Vehicle Integrated Loads", axes=tuple(range(1, 7)),
+                                component="", kind=kind, grid_ids=grid_ids, box_ids=box_ids, cp=rc.cid,
+                                xyz=np.zeros(3), point=rc.origin, frame=rc)
+
+        return point("structural", m.frame.node_ids, empty), point("aerodynamic", empty, m.box_ids)
 
     def monitor_point_results(self, x, solved=None) -> dict:
         """Integrated loads of every monitor point at trim variables ``x``, as Nastran's "STRUCTURAL MONITOR

@@ -273,8 +273,8 @@ def test_cli_derivatives_and_divergence(tmp_path, capsys):
     assert "RESTRAINED" in text and "ANGLEA" in text
     d = json.loads(out.read_text())
     assert set(d) >= {"rigid", "restrained", "unrestrained"}
-    assert d["rigid"]["Cz_ANGLEA"] == pytest.approx(REF["rigid"]["CZ_ANGLEA"], rel=TABLE_REL)
-    assert d["unrestrained"]["Cm_0"] == pytest.approx(REF["unrestrained"]["q40"]["CMY_0"], rel=TABLE_REL)
+    assert d["rigid"]["CZ_ANGLEA"] == pytest.approx(REF["rigid"]["CZ_ANGLEA"], rel=TABLE_REL)
+    assert d["unrestrained"]["CMY_0"] == pytest.approx(REF["unrestrained"]["q40"]["CMY_0"], rel=TABLE_REL)
     out2 = tmp_path / "q.json"
     assert main(["divergence", str(DECK), "--subcase", "2", "-q", "-o", str(out2)]) == 0
     assert json.loads(out2.read_text())["divergence_dynamic_pressure"] == pytest.approx(4074.845, rel=1e-5)

@@ -6,6 +6,7 @@ Exit codes (the same for every command): 0 success (trimmed), 1 the trim failed 
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -40,21 +41,87 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 _PYTHON_SHOWWARNING = warnings.showwarning
 
 
+class ClosedPipeGuard(io.TextIOBase):
+    """A console stream that goes quiet when its reader closes the pipe (``trimopt trim … | head``).
+
+    The first :class:`BrokenPipeError` of a write or flush sets :attr:`broken` and every later write is
+    dropped: the command runs on and writes its files, as without the reader, instead of stopping with an
+    ``OSError`` that is no bad input. :meth:`release` points the standard output file descriptor at the null
+    device, so that the interpreter's final flush of the buffered text does not report the pipe either.
+
+    Parameters
+    ----------
+    stream : text stream
+        The stream to guard (``sys.stdout``).
+    """
+
+    def __init__(self, stream):
+        super().__init__()
+        self.stream, self.broken = stream, False
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, text) -> int:
+        if not self.broken:
+            try:
+                self.stream.write(text)
+            except BrokenPipeError:
+                self.broken = True
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.broken:
+            try:
+                self.stream.flush()
+            except BrokenPipeError:
+                self.broken = True
+
+    def fileno(self) -> int:
+        return self.stream.fileno()
+
+    def isatty(self) -> bool:
+        return bool(getattr(self.stream, "isatty", lambda: False)())
+
+    @property
+    def encoding(self):  # type: ignore[override]
+        return getattr(self.stream, "encoding", "utf-8")
+
+    def release(self):
+        """The guarded stream, after a final flush; if the pipe closed, its descriptor now writes to the null
+        device (when it has one: a real file, not a test's capture)."""
+        self.flush()
+        if self.broken:
+            try:
+                fd = self.stream.fileno()
+            except (AttributeError, OSError, ValueError):
+                return self.stream
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, fd)
+            os.close(devnull)
+        return self.stream
+
+
 def dispatch(args) -> int:
     """Run ``args.func(args)``; bad input → exit 2 with the file and key, other trimopt errors → 1.
 
     :class:`~trimopt.errors.TrimoptWarning` s are printed as ``trimopt: warning: …`` on stderr as
-    they happen (once per message).
+    they happen (once per message). The standard output is a :class:`ClosedPipeGuard` while the command
+    runs: a reader that closes it (``| head``) silences the console output, not the command.
     """
     saved = os.environ.get(NO_EXTERNAL_ENV)
     if getattr(args, "no_external", False):  # inherited by sweep worker processes
         os.environ[NO_EXTERNAL_ENV] = "1"
+    guard = ClosedPipeGuard(sys.stdout)
+    sys.stdout = guard
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default", TrimoptWarning)
             warnings.showwarning = _show_warning
             return _dispatch(args)
     finally:
+        if sys.stdout is guard:
+            sys.stdout = guard.release()
         if saved is None:
             os.environ.pop(NO_EXTERNAL_ENV, None)
         else:

@@ -147,7 +147,8 @@ def add_nastran_arguments(parser, command: str = "trim") -> None:
     g = parser.add_argument_group("Nastran SOL 144 decks (.bdf)")
     g.add_argument("--subcase", type=int, help="case-control SUBCASE to run (default: the first)")
     if command == "trim":
-        g.add_argument("--rigid", action="store_true", help="trim the rigid aircraft")
+        g.add_argument("--rigid", action="store_true",
+                       help="trim the rigid aircraft (not with --variant or --route partitioned)")
         g.add_argument("--route", choices=["rom", "partitioned"], default=None,
                        help="elastic route: one CasADi graph (rom) or the FE/lattice coupling loop (partitioned); "
                             "default rom")
@@ -165,16 +166,19 @@ def add_trim_parsers(sub) -> dict[str, argparse.ArgumentParser]:
     p.add_argument("--solver", choices=["newton", "ipopt"], help="override the case's solver")
     p.add_argument("--jacobian", choices=["fd", "ad"], help="Newton Jacobian: finite differences or exact AD")
     p.add_argument("--output", "-o", help="write the result to this file: .json (everything, with provenance, "
-                   "units and section loads) or .csv (name, value, unit)")
+                   "units and section loads) or .csv (group, name, value, unit); Nastran decks: .json (with the "
+                   "monitor loads) or .csv; AVL models: .json only")
     add_set_argument(p)
     p.add_argument("--derivatives", "-d", action="store_true",
-                   help="also print (and write) stability and control derivatives at the trimmed state")
+                   help="also print (and write) stability and control derivatives at the trimmed state (Nastran "
+                        "decks: the derivative tables of `trimopt derivatives`)")
     p.add_argument("--section-loads", action="append", metavar="FILE",
                    help="shear, bending moment and torsion along the span of every surface: .csv table or "
-                        ".png/.pdf/.svg plot (repeatable)")
+                        ".png/.pdf/.svg plot (repeatable; case files only: a deck's loads are in -o R.json)")
     p.add_argument("--vtk", metavar="DIR",
                    help="write ParaView files (lattice with ΔCp, deformed lattice, beam, section loads, FSI "
-                        "iterations as a .pvd series) into DIR (needs meshio: pip install 'trimopt[vtk]')")
+                        "iterations as a .pvd series) into DIR (needs meshio: pip install 'trimopt[vtk]'; case files "
+                        "only)")
     verbosity = p.add_mutually_exclusive_group()
     verbosity.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     verbosity.add_argument("--verbose", "-v", action="store_true", help="print solver details")
@@ -192,7 +196,7 @@ def add_trim_parsers(sub) -> dict[str, argparse.ArgumentParser]:
         if name == "derivatives":
             d.add_argument("--jacobian", choices=["fd", "ad"], help="Newton Jacobian: finite differences or exact AD")
             add_set_argument(d)
-        d.add_argument("--output", "-o", help="write the result as JSON to this file")
+        d.add_argument("--output", "-o", help="write the result as JSON to this file (.json)")
         d.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
         add_no_external(d)
         add_nastran_arguments(d, name)

@@ -51,6 +51,9 @@ FORMAT_HELP = {
     "avl": ("AVL models", ("analyze",),
             "to use it here, convert it with `trimopt convert {path}` (a trimopt model file) and name that "
             "file as `aircraft` in a case file (TOML)"),
+    "nastran": ("Nastran decks", (),
+                "a deck's aerodynamic coefficients at any state are its linear tables, `trimopt derivatives {path}` "
+                "(intercept plus derivative x variable, RCSID axes)"),
 }
 
 
@@ -61,9 +64,10 @@ def implementation(command: str, path=None) -> str:
 
 
 def check_format(command: str, path=None) -> None:
-    """Refuse a CASE file of a format (:data:`FORMAT_SUFFIXES`) that does not implement ``command``, a command
-    that reads a case file (TOML) otherwise (``trimopt derivatives MODEL.avl``), before the TOML reader
-    would report a syntax error in it.
+    """Refuse a CASE file of a format (:data:`FORMAT_SUFFIXES`) that neither implements ``command``
+    (:data:`FORMAT_COMMANDS`) nor is read by it (:data:`FORMAT_HELP`: ``trimopt analyze MODEL.avl``), before
+    the TOML reader would report a syntax error in it (``trimopt derivatives MODEL.avl``, ``trimopt analyze
+    DECK.bdf``).
 
     Raises
     ------
@@ -72,12 +76,16 @@ def check_format(command: str, path=None) -> None:
     """
     fmt = file_format(path) if path is not None else None
     table = FORMAT_COMMANDS.get(fmt or "", {})
-    if fmt is None or command in table or not any(command in t for t in FORMAT_COMMANDS.values()):
+    name, others, how = FORMAT_HELP.get(fmt or "", (f"{fmt} files", (), ""))
+    if fmt is None or command in table or command in others:
         return
-    name, others, how = FORMAT_HELP.get(fmt, (f"{fmt} files", (), ""))
+    accepted = ["case files (TOML)"] + [FORMAT_HELP.get(f, (f"{f} files",))[0] for f in FORMAT_SUFFIXES
+                                        if command in FORMAT_COMMANDS.get(f, {}) or
+                                        command in FORMAT_HELP.get(f, ("", ()))[1]]
     takes = " and ".join(f"`trimopt {c} {path}`" for c in dict.fromkeys((*table, *others)))
-    raise ModelError(f"`trimopt {command}` does not take {name} ({', '.join(FORMAT_SUFFIXES[fmt])}), only case "
-                     f"files (TOML); {name} go to {takes}" + (f"; {how.format(path=path)}" if how else ""), path)
+    raise ModelError(f"`trimopt {command}` does not take {name} ({', '.join(FORMAT_SUFFIXES[fmt])}), only "
+                     f"{' and '.join(accepted)}; {name} go to {takes}" + (f"; {how.format(path=path)}" if how else ""),
+                     path)
 
 
 @dataclass(frozen=True)

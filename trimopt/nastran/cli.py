@@ -78,8 +78,9 @@ def _check_rigid_trim(args, case) -> None:
     given = [flag for flag, on in ((f"--variant {getattr(args, 'variant', None)}", getattr(args, "variant", None)),
                                    ("--route partitioned", getattr(args, "route", None) == "partitioned")) if on]
     if given:
-        raise ModelError(f"TRIM {case.trim.tid} has AEQR = 0 (a rigid trim): {' and '.join(given)} apply to the "
-                         "elastic aircraft only; drop them, or set AEQR = 1 in the TRIM for an elastic trim",
+        verb, it = ("apply", "them") if len(given) > 1 else ("applies", "it")
+        raise ModelError(f"TRIM {case.trim.tid} has AEQR = 0 (a rigid trim): {' and '.join(given)} {verb} to the "
+                         f"elastic aircraft only; drop {it}, or set AEQR = 1 in the TRIM for an elastic trim",
                          args.case, given[0].split()[0])
 
 
@@ -168,7 +169,7 @@ def deck_units(model) -> dict:
         accel = (f"URDD1-3 in g (PARAM AUNITS = {aunits:g}: 1 g = {1 / aunits:g} length/s^2), URDD4-6 in rad/s^2 "
                  f"x AUNITS (as Nastran prints them)")
     else:
-        accel = "URDD1-3 in length/s^2, URDD4-6 in rad/s^2 (no PARAM AUNITS)"
+        accel = "URDD1-3 in length/s^2, URDD4-6 in rad/s^2 (PARAM AUNITS 1 or absent)"
     return {
         "system": "the deck's own: length, force and time as its cards give them (Nastran has no units)",
         "length": "deck length", "force": "deck force",

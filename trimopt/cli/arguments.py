@@ -162,7 +162,7 @@ def add_trim_parsers(sub) -> dict[str, argparse.ArgumentParser]:
     returns their parsers by name."""
     p = sub.add_parser("trim", help="trim one case file", epilog=presets_help(),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("case", help="case file (TOML)")
+    p.add_argument("case", help="case file (TOML), AVL model (.avl) or Nastran SOL 144 deck (.bdf, .dat, .nas, .blk)")
     p.add_argument("--solver", choices=["newton", "ipopt"], help="override the case's solver")
     p.add_argument("--jacobian", choices=["fd", "ad"], help="Newton Jacobian: finite differences or exact AD")
     p.add_argument("--output", "-o", help="write the result to this file: .json (everything, with provenance, "
@@ -189,7 +189,7 @@ def add_trim_parsers(sub) -> dict[str, argparse.ArgumentParser]:
     for name, helptext in (("derivatives", "trim, then print rigid / restrained / unrestrained derivatives"),
                            ("divergence", "divergence dynamic pressure of the elastic aircraft")):
         d = sub.add_parser(name, help=helptext, description=helptext)
-        d.add_argument("case", help="case file (TOML)")
+        d.add_argument("case", help="case file (TOML) or Nastran SOL 144 deck (.bdf, .dat, .nas, .blk)")
         d.add_argument("--solver", choices=["newton", "ipopt"],
                        help="override the case's solver" if name == "derivatives" else
                        "also trim the case with this solver and report its margin to divergence")

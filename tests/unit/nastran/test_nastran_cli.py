@@ -5,6 +5,7 @@ a failed trim, the errors for a TRIM pyNastran refuses, and a closed standard ou
 import csv
 import io
 import json
+import os
 import subprocess
 import sys
 import warnings
@@ -228,7 +229,7 @@ def test_closed_stdout_pipe_in_a_process(tmp_path):
     code = "import sys; from trimopt.cli import main; sys.exit(main(sys.argv[1:]))"
     env_path = str(ROOT)
     p = subprocess.Popen([sys.executable, "-c", code, "trim", str(HA144A_DECK), "--subcase", "2", "-o", str(out)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={"PYTHONPATH": env_path, "PATH": ""})
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, "PYTHONPATH": env_path})
     p.stdout.close()  # the reader closes the pipe at once
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 0, err

@@ -14,7 +14,8 @@ with ``D = [−K_ll⁻¹ K_lr; I]`` the SUPORT rigid-body modes, ``M_r = Dᵀ M 
 * ``unrestrained`` — the equations above (what SOL 144 trims; its derivative table refers the
   attitude to the mean axes, :meth:`Sol144.derivatives`);
 * ``restrained`` — the structure held at the SUPORT dofs, no inertia relief (``(M D)_l ü_r`` dropped);
-* ``rigid`` — ``u_l = 0``.
+* ``rigid`` — ``u_l = 0`` in the aerodynamic loads (TRIM AEQR = 0); the structure's displacements and
+  element forces are then those under the rigid loads with the inertia relief (:meth:`Sol144.rigid_structure`).
 
 The accelerations ``ü_r`` are reported as Nastran's URDD1..6 (RCSID axes, at the RCSID origin;
 translations and rotations divided by g through PARAM AUNITS: ``URDD = a · AUNITS``, as NX).
@@ -40,11 +41,11 @@ from trimopt.aero.base import AeroModelBase
 from trimopt.errors import ModelError, TrimoptWarning
 from trimopt.flight.conditions import FlightCondition
 from trimopt.nastran.aero import ACCEL_LABELS, ANTISYMMETRIC_LABELS, MOTION_LABELS, steady_aero
-from trimopt.nastran.model import NastranModel
+from trimopt.nastran.model import MonitorPoint, NastranModel
 from trimopt.nastran.partitioned import PartitionedOptions, partitioned_function
 from trimopt.nastran.read import trim_problem
 from trimopt.nastran.splines import spline_matrix
-from trimopt.structure.frame import FrameModel
+from trimopt.structure.frame import FrameModel, rigid_body_modes
 from trimopt.trim.problem import TrimProblem
 from trimopt.trim.result import TrimResult
 from trimopt.trim.solve import solve as solve_trim
@@ -54,6 +55,8 @@ if TYPE_CHECKING:  # types only
 
 VARIANTS = ("rigid", "restrained", "unrestrained")
 COEFFICIENTS = ("CX", "CY", "CZ", "CMX", "CMY", "CMZ")
+#: 1-norm condition number above which a variant's system A(q) is singular (restrained: at q_D)
+SINGULAR_COND = 1e12
 
 
 def hinge_matrix(model: NastranModel, aero) -> np.ndarray:
@@ -210,15 +213,65 @@ class Sol144:
                            ["urdd", "C", "u_l", "a_r", "f_box"])
 
     def solve(self, x, q: float, variant: str) -> dict:
-        """Numeric solution at trim variables ``x``: u_a (n_a,), a_r, URDD (6,), C (6,), box forces per q and
-        the hinge moments ``hinge`` ({label: {"H", "CH"}}, :meth:`hinge_moments`)."""
+        """Numeric solution at trim variables ``x``.
+
+        Parameters
+        ----------
+        x : (n_x,) array
+            Trim variables in the order of :attr:`labels` [rad, non-dimensional rates].
+        q : float
+            Dynamic pressure [force/length², deck units].
+        variant : {"rigid", "restrained", "unrestrained"}
+
+        Returns
+        -------
+        dict
+            ``u_a`` (n_a,) a-set displacements relative to the SUPORT dofs [deck length, rad]; ``a_r`` (n_r,)
+            SUPORT accelerations; ``urdd`` (6,); ``C`` (6,) coefficients; ``f_box`` (n_j,) box forces per q
+            [length²]; ``hinge`` ({label: {"H", "CH"}}, :meth:`hinge_moments`). For ``rigid`` (TRIM AEQR = 0)
+            the aerodynamics ignore the deformation (``u_l = 0`` in the loads) but ``u_a`` is the structure's
+            response to the rigid loads with the inertia relief (:meth:`rigid_structure`), as Nastran's rigid
+            trim prints its displacements and element forces.
+        """
+        x = np.asarray(x, float)
         A, B, b0 = self.system(q, variant)
-        z = np.linalg.solve(A, B @ np.asarray(x, float) + b0)
+        z = np.linalg.solve(A, B @ x + b0)
         nl = len(self.l)
         u_a = np.zeros(self.fem.n_a)
         u_a[self.l] = z[:nl]
-        _, f, urdd, C = (np.asarray(v).ravel() for v in self.outputs_of(ca.DM(z), ca.DM(np.asarray(x, float))))
+        _, f, urdd, C = (np.asarray(v).ravel() for v in self.outputs_of(ca.DM(z), ca.DM(x)))
+        if variant == "rigid":
+            u_a = self.rigid_structure(x, q, z[nl:])
         return dict(u_a=u_a, a_r=z[nl:], urdd=urdd, C=C, f_box=f, hinge=self.hinge_moments(f, q))
+
+    def rigid_structure(self, x, q: float, a_r) -> np.ndarray:
+        """Displacements of the structure under the rigid aerodynamic loads and the inertia relief.
+
+        A rigid trim (TRIM AEQR = 0, ``--rigid``) ignores the effect of the deformation on the loads (MSC QRG,
+        TRIM), not the deformation: the structure still carries the rigid loads, balanced by the SUPORT
+        accelerations of the rigid trim::
+
+            K_ll u_l = q (Q_lx x + F0_l) − (M D)_l ü_r
+
+        Parameters
+        ----------
+        x : (n_x,) array
+            Trim variables (:attr:`labels`).
+        q : float
+            Dynamic pressure [force/length²].
+        a_r : (n_r,) array
+            SUPORT accelerations of the rigid trim (deck units: length/s², rad/s²).
+
+        Returns
+        -------
+        (n_a,) ndarray
+            a-set displacements relative to the SUPORT dofs (``u_r = 0``) [deck length, rad].
+        """
+        l = self.l
+        rhs = q * (self.Q_ax[l] @ np.asarray(x, float) + self.F0[l]) - self.MD[l] @ np.asarray(a_r, float)
+        u_a = np.zeros(self.fem.n_a)
+        u_a[l] = self.fem.lu_ll().solve(rhs)
+        return u_a
 
     def _unit_responses(self, q: float, variant: str, accelerations: bool = False):
         """Box forces per q of the intercept, each trim variable and (``accelerations``) each URDD label.
@@ -285,6 +338,7 @@ class Sol144:
         table; the trim outputs keep the half model's, as its monitor point). ``accelerations`` adds the
         URDD columns (``CZ_URDD3`` …, per unit URDD, as :meth:`_unit_responses`: nonzero restrained only).
         """
+        self.check_divergence(q, (variant,))
         C0, Cx = self._table(self.C_table, q, variant, mean_axis, accelerations)
         names = self.labels + (self.accel_labels if accelerations else ())
         out = {}
@@ -335,10 +389,119 @@ class Sol144:
             Nastran's table). On a symmetric half model the hinge moment is the half model's surface's (its
             image's is the same).
         """
+        self.check_divergence(q, (variant,))
         C0, Cx = self._table(self.H_box / self.hinge_ref[:, None], q, variant, mean_axis, accelerations=True)
         names = self.labels + self.accel_labels
         return {c.label: {"CH_0": float(C0[k]), **{f"CH_{lab}": float(Cx[k, i]) for i, lab in enumerate(names)}}
                 for k, c in enumerate(self.model.controls)}
+
+    def monitor_matrix(self, mp) -> np.ndarray:
+        """Integrated loads of a monitor point per unit load (Nastran's MONPNT1 and its AECOMP).
+
+        Parameters
+        ----------
+        mp : MonitorPoint
+            ``aerodynamic``: its boxes; ``structural``: its grids (:class:`~trimopt.nastran.model.MonitorPoint`).
+
+        Returns
+        -------
+        (6, n_j) or (6, 6 n_grid) ndarray
+            Rows CX, CY, CZ (force) and CMX, CMY, CMZ (moment about ``mp.point``), in the axes of ``mp.frame``
+            (its CD system). Aerodynamic: per unit box normal force (``q f_box`` [force] gives force and
+            force·length), each force at its box's quarter-chord point (where the lattice applies it, as the
+            coefficients and the hinge moments). Structural: per unit g-set load (the grids' six dofs, in their
+            CD systems), zero columns for the grids outside the component.
+        """
+        R = mp.frame.axes
+        if mp.kind == "aerodynamic":
+            sel = np.isin(self.model.box_ids, mp.box_ids)
+            n = self.aero.normal * sel[:, None]
+            m = np.cross(self.aero.force_point - mp.point, n)
+            return np.vstack([R.T @ n.T, R.T @ m.T])
+        spec = self.fem.spec
+        Dg = rigid_body_modes(spec.xyz, mp.point, spec.cd)  # (6 n, 6): basic translations, rotations
+        rows = np.repeat(np.isin(spec.node_ids, mp.grid_ids), 6)
+        W = (Dg * rows[:, None]).T
+        return np.vstack([R.T @ W[:3], R.T @ W[3:]])
+
+    def grid_loads(self, f_box, q: float) -> np.ndarray:
+        """g-set aerodynamic loads ``F_g = q G_kgᵀ S_k f`` (6 n_grid,) [force, force·length; node CD systems] of
+        box forces ``f_box`` per unit q [length²] (the splines' virtual work, WKK included)."""
+        return q * (self.G_kg.T @ (self.aero.S_k @ np.asarray(f_box, float)))
+
+    def inertial_loads(self, a_r) -> np.ndarray:
+        """g-set inertial loads ``M_g (D ü_r)_g`` (6 n_grid,) of the SUPORT accelerations ``a_r`` (deck units):
+        the mass times the rigid-body acceleration, the term the structure's equations subtract from the
+        aerodynamic loads (Nastran's INERTIAL column, same sign as the loads it balances)."""
+        return self.fem.M_g @ (self.fem.T_a @ (self.D @ np.asarray(a_r, float)))
+
+    def singular_message(self, q: float, variant: str) -> str | None:
+        """Why the linear system of ``variant`` at ``q`` cannot be solved (None if it can).
+
+        The system ``A(q) [u_l; ü_r] = B x + b0`` (:meth:`system`) is singular when its 1-norm condition
+        number exceeds :data:`SINGULAR_COND`: for ``restrained`` at the divergence pressure ``q_D``
+        (``K_ll − q Q_ll`` singular); for ``unrestrained`` where the elastic equations with the inertia relief
+        are singular at fixed trim variables (HA144A: q = 3086.4, below q_D; SOL 144's trim, which solves for
+        the free trim variables at once, is regular there, trimopt's map from the trim variables is not).
+
+        Parameters
+        ----------
+        q : float
+            Dynamic pressure [force/length², deck units].
+        variant : {"rigid", "restrained", "unrestrained"}
+
+        Returns
+        -------
+        str or None
+        """
+        if variant == "rigid":
+            return None
+        A, _, _ = self.system(q, variant)
+        cond = float(np.linalg.cond(A, 1))
+        if np.isfinite(cond) and cond <= SINGULAR_COND:
+            return None
+        if variant == "restrained":
+            return (f"q = {q:.8g} (deck units) is the divergence dynamic pressure of the restrained aircraft, q_D = "
+                    f"{self.divergence_q():.8g} at Mach {self.mach:g}: K_ll - q Q_ll is singular (condition number "
+                    f"{cond:.3g}), so the restrained aircraft has no static aeroelastic solution there; move TRIM Q "
+                    "away from q_D")
+        return (f"q = {q:.8g} (deck units): the unrestrained elastic equations at fixed trim variables are singular "
+                f"there (condition number {cond:.3g}, Mach {self.mach:g}); trimopt solves them for given trim "
+                "variables and cannot trim or tabulate at this q (Nastran's trim solves for the free variables at "
+                "once); move TRIM Q slightly")
+
+    def divergence_warning(self, q: float) -> str | None:
+        """A note when ``q`` is at or above the restrained divergence pressure ``q_D`` (None below it).
+
+        Above ``q_D`` the linear SOL 144 equations still have their solution (Nastran trims there): it is a
+        statically unstable equilibrium of the structure held at its SUPORT, and the restrained derivatives
+        change sign. At ``q_D`` the restrained system is singular (:meth:`singular_message`).
+        """
+        qd = self.divergence_q()
+        if not q >= qd * (1.0 - 1e-6):  # at (within 1e-6) or above
+            return None
+        return (f"q = {q:.8g} is at or above the divergence dynamic pressure of the restrained aircraft, q_D = "
+                f"{qd:.8g} (deck units, Mach {self.mach:g}): held at its SUPORT the structure is statically "
+                "unstable; the linear SOL 144 solution exists and is computed as Nastran computes it (an unstable "
+                "equilibrium: restrained derivatives change sign above q_D)")
+
+    def check_divergence(self, q: float, variants) -> None:
+        """Warn (:meth:`divergence_warning`) and refuse (:meth:`singular_message`) for the elastic ``variants``.
+
+        Raises
+        ------
+        ModelError
+            A variant's system is singular at ``q`` (key ``TRIM Q``).
+        """
+        elastic = [v for v in variants if v != "rigid"]
+        for v in elastic:
+            msg = self.singular_message(q, v)
+            if msg:
+                raise ModelError(msg, self.model.source, "TRIM Q")
+        note = self.divergence_warning(q) if elastic else None
+        if note:
+            # stacklevel 1: one location, so the tables of every variant (and the hinge moments) warn once
+            warnings.warn(TrimoptWarning(note, self.model.source, "TRIM Q"), stacklevel=1)
 
     def divergence_q(self) -> float:
         """Divergence dynamic pressure of the restrained aircraft (smallest positive real q with
@@ -371,8 +534,15 @@ class Sol144Aero(AeroModelBase):
         """SOL 144 matrices are built at the TRIM Mach number and dynamic pressure (ρ = 2q with V = 1)."""
         return {"mach": float(self.sol.mach), "rho": 2.0 * self.q}
 
+    def divergence_message(self, qbar: float) -> str | None:
+        """The trim's precheck (:meth:`trimopt.trim.problem.TrimProblem.precheck`): why the variant's system
+        cannot be solved at ``qbar`` (:meth:`Sol144.singular_message`), else None. Above the restrained
+        divergence pressure the trim proceeds, as Nastran's (:func:`build_case` warns)."""
+        return self.sol.singular_message(float(qbar), self.variant)
+
     def divergence_qbar(self) -> float:
-        """Divergence q of the restrained aircraft (the trim prechecks it); inf for the rigid variant."""
+        """Divergence q of the restrained aircraft (informative: the trim's precheck is
+        :meth:`divergence_message`); inf for the rigid variant."""
         if self.variant == "rigid":
             return float("inf")
         if self._qd is None:
@@ -498,6 +668,77 @@ class Sol144Case:
                             "H_rigid": hr["H"], "CH_rigid": hr["CH"], "crefc": c.crefc, "crefs": c.crefs,
                             "cid": c.frame.cid}
         return out
+
+
+    def whole_vehicle_monitor_points(self) -> tuple:
+        """Nastran's automatic whole-vehicle monitor points, named by the case-control AECONFIG (default
+        AEROSG2D; AEROBEAM's FSWHALF): every grid (structural) and every box (aerodynamic), about the RCSID
+        origin in RCSID axes ("Full Vehicle Integrated Loads"; on a half model the half model's)."""
+        m, rc = self.model, self.model.aero.rcsid
+        common = dict(name=m.aeconfig, label="Full Vehicle Integrated Loads", axes=tuple(range(1, 7)), component="",
+                      cp=rc.cid, xyz=np.zeros(3), point=rc.origin, frame=rc)
+        empty = np.zeros(0, int)
+        return (MonitorPoint(kind="structural", grid_ids=m.frame.node_ids, box_ids=empty, **common),
+                MonitorPoint(kind="aerodynamic", grid_ids=empty, box_ids=m.box_ids, **common))
+
+    def monitor_point_results(self, x, solved=None) -> dict:
+        """Integrated loads of every monitor point at trim variables ``x``, as Nastran's "STRUCTURAL MONITOR
+        POINT INTEGRATED LOADS" and "AERODYNAMIC MONITOR POINT INTEGRATED LOADS".
+
+        The whole vehicle's (:meth:`whole_vehicle_monitor_points`) and every MONPNT1 of the deck. Columns:
+        ``rigid_air`` (Nastran's RIGID AIR: the rigid aircraft's aerodynamic loads at the same ``x``),
+        ``elastic_rest`` (ELASTIC REST.: the loads of the case's variant, the trim's) and, structural only,
+        ``inertial`` (INERTIAL: the mass times the trim's rigid-body acceleration on the component's grids;
+        at a trim the whole vehicle's equals its ``elastic_rest``), ``rigid_applied`` and ``rest_applied``
+        (no applied loads in a SOL 144 trim here: 0). Structural air loads are the splined loads on the
+        component's grids (:meth:`Sol144.grid_loads`), aerodynamic ones the component's box forces.
+
+        Parameters
+        ----------
+        x : (n_x,) array
+            Trim variables in the order of ``self.sol.labels``.
+        solved : dict, optional
+            ``self.sol.solve(x, q, self.variant)`` if already computed.
+
+        Returns
+        -------
+        dict
+            ``{"structural": {name: entry}, "aerodynamic": {name: entry}}``, each entry ``{"label",
+            "component", "cid" (CD), "cp", "xyz" (in CP), "axes" (the AXES digits), "rigid_air",
+            "elastic_rest", ["inertial", "rigid_applied", "rest_applied"]}`` with the columns ``{CX, CY, CZ, CMX,
+            CMY, CMZ}`` of the AXES only [force; force·length, deck units; CD axes, moments about the point].
+        """
+        sol, q = self.sol, self.trim.q
+        s = solved if solved is not None else sol.solve(x, q, self.variant)
+        f_rigid = sol.solve(x, q, "rigid")["f_box"] if self.variant != "rigid" else s["f_box"]
+        loads = {"rigid_air": f_rigid, "elastic_rest": s["f_box"]}
+        grid = {k: sol.grid_loads(f, q) for k, f in loads.items()}
+        inertial = sol.inertial_loads(s["a_r"])
+        out: dict = {"structural": {}, "aerodynamic": {}}
+        for mp in self.whole_vehicle_monitor_points() + tuple(self.model.monitor_points):
+            W = sol.monitor_matrix(mp)
+            comps = [COEFFICIENTS[a - 1] for a in mp.axes]
+            column = _columns(W, comps)
+            entry = {"label": mp.label, "component": mp.component, "cid": mp.frame.cid, "cp": mp.cp,
+                     "xyz": [float(v) for v in mp.xyz], "axes": "".join(str(a) for a in mp.axes)}
+            if mp.kind == "aerodynamic":
+                entry.update({k: column(q * f) for k, f in loads.items()})
+            else:
+                entry.update({k: column(g) for k, g in grid.items()})
+                entry.update(inertial=column(inertial), rigid_applied=dict.fromkeys(comps, 0.0),
+                             rest_applied=dict.fromkeys(comps, 0.0))
+            out[mp.kind][mp.name] = entry
+        return out
+
+
+def _columns(W, comps):
+    """``v -> {component: (W @ v)[component]}`` for the components ``comps`` (of :data:`COEFFICIENTS`)."""
+    rows = [COEFFICIENTS.index(c) for c in comps]
+
+    def column(v) -> dict:
+        y = W[rows] @ v
+        return {c: float(w) for c, w in zip(comps, y)}
+    return column
 
 
 def condition_for(trim, aunits: float) -> FlightCondition:
@@ -657,6 +898,10 @@ def build_case(model: NastranModel, subcase: int, *, rigid: bool = False, varian
                          f"{len(free)} variables free ({free})", src, f"TRIM {tid}")
     if not free:
         raise ModelError(f"TRIM {tid} leaves no variable free", src, f"TRIM {tid}")
+    if variant != "rigid":
+        note = sol.divergence_warning(trim.q)
+        if note:
+            warnings.warn(TrimoptWarning(note, src, f"TRIM {tid}"), stacklevel=2)
     if route == "partitioned" and variant != "rigid":
         fn = partitioned_function(sol, trim.q, variant, options=partitioned_options)
         flight = Sol144Model(sol, trim.q, variant, fn=fn, expensive=True)

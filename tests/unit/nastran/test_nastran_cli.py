@@ -160,10 +160,11 @@ def test_derivatives_urdd_rows_match_the_f06(tmp_path, capsys):
 
 # ------------------------------------------------------------------ item 6: a failed trim's reason
 def test_failed_trim_prints_its_message(tmp_path, capsys):
-    p = _deck(tmp_path, "TRIM,2,0.9,1200.0,", "TRIM,2,0.9,5000.0,")
-    assert _run("trim", p, "--subcase", "2") == 1
+    """ELEV limited to 0.1 rad (PULIM) where subcase 1 needs 0.49: the trim fails on the bound and says so."""
+    p = _deck(tmp_path, "AESURF,505,ELEV,1,1000", "AESURF,505,ELEV,1,1000,,,,,\n,,,-0.1,0.1")
+    assert _run("trim", p, "--subcase", "1") == 1
     out = capsys.readouterr().out
-    assert "status : divergence (FAILED)" in out and "message: " in out and "divergence" in out.split("message: ")[1]
+    assert "(FAILED)" in out and "message: " in out and "ELEV" in out.split("message: ")[1]
 
 
 # ------------------------------------------------------------------ item 7: errors and contradictions

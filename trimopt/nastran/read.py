@@ -384,6 +384,13 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
             sym = [None if v is None else str(v).strip().upper() for v in sym]
             subcases[int(sid)] = Subcase(int(sid), None if trim is None else int(trim), label, sym[0], sym[1],
                                          spc=picked[0], suport1=picked[1])
+        if not subcases and 0 in cc.subcases:  # only global case control: Nastran runs it as subcase 1
+            sc = cc.subcases[0]
+            trim = get(sc, "TRIM")
+            sym = [None if get(sc, key) is None else str(get(sc, key)).strip().upper() for key in ("AESYMXZ", "AESYMXY")]
+            subcases[1] = Subcase(1, None if trim is None else int(trim), str(get(sc, "LABEL") or ""), sym[0], sym[1],
+                                  spc=selects[0][0], suport1=selects[0][1])
+            selects[1] = selects[0]
     if spc is not None:  # the caller's SPC set replaces every subcase's
         selects = {sid: (int(spc), sup1) for sid, (_, sup1) in selects.items()} or {0: (int(spc), None)}
     spc_ids = {v[0] for sid, v in selects.items() if v[0] is not None and (sid != 0 or not subcases)}

@@ -40,8 +40,6 @@ def _run(*argv):
 
 
 # ------------------------------------------------------------------ item 1: global case control only
-@pytest.mark.xfail(strict=True, reason="needs trimopt/nastran/read.py to read the global case control as "
-                   "subcase 1 when a deck has no SUBCASE (owned by the loads work; see the report)")
 def test_deck_without_subcase_is_subcase_1(tmp_path, capsys):
     """Nastran runs a deck with only global case control as one subcase, its id 1."""
     text = HA144A_DECK.read_text()

@@ -25,6 +25,7 @@ checked.
 
 from __future__ import annotations
 
+import math
 import os
 import time
 import traceback
@@ -41,6 +42,12 @@ from trimopt.threads import available_cpus, limit_threads
 EXECUTORS = ("local", "dask")
 #: Most tasks of one local worker written to its pipe at a time (the next one is queued while a point runs).
 PIPE_TASKS = 2
+#: [s] The driver of local workers reads their pipes at most this often: the outcomes sent meanwhile wait in
+#: the pipes (a worker that dies leaves them there) and are read together. On the 2-CPU test machine the
+#: driver is a third runnable process beside two workers; woken by each of the transport's 2-3 ms points
+#: (100 wakeups a sweep), it took ~0.65 ms of a worker's CPU each and preempted that worker at every send.
+#: A finished point is recorded at most this much later; a driver idle for longer reads at once.
+READ_INTERVAL = 0.02
 
 
 def _failure(status: str, err: BaseException, t0: float) -> dict:
@@ -303,8 +310,9 @@ class ProcessExecutor:
         self._owed: list[deque] = []  # point tasks written to the pipe (those of a walk too), in order
         self._backlog: list[deque] = []  # tasks not yet written
         self._checking: int | None = None  # the worker running the sweep's check
-        self._early: deque = deque()  # (worker, point, outcome) read while waiting for the check
+        self._ready: deque = deque()  # (worker, point, outcome) read from the pipes, not yet taken
         self._stashed: list[int] = [0] * workers  # of them, per worker
+        self._read_at = -math.inf  # [s] time.perf_counter() of the last read (READ_INTERVAL)
         self._gone: dict[int, WorkerLost] = {}  # workers whose pipe closed while the driver waited for the check
         self._released: set[int] = set()  # workers told to end (release)
         try:
@@ -328,7 +336,7 @@ class ProcessExecutor:
     def _feed(self, w: int) -> None:
         """Write backlog tasks of worker ``w`` to its pipe while fewer than :data:`PIPE_TASKS` are in it (none
         while it checks the sweep: a walk larger than the pipe would block the driver until the check ends)."""
-        if w == self._checking or w in self._gone:
+        if w == self._checking or (w in self._gone and self._stashed[w]):  # reported once they are taken
             return
         while self._backlog[w] and len(self._owed[w]) - self._stashed[w] < PIPE_TASKS:
             task = self._backlog[w][0]
@@ -366,15 +374,7 @@ class ProcessExecutor:
             ready = wait([self._conns[w], *(self._conns[v] for v in others)])
             for v in others:
                 if self._conns[v] in ready:
-                    try:
-                        point, outcome = self._conns[v].recv()
-                    except (EOFError, OSError):
-                        self._gone[v] = self._lost(v, f"ended before point {self._owed[v][self._stashed[v]].point} "
-                                                      "was done")
-                        continue
-                    self._early.append((v, point, outcome))
-                    self._stashed[v] += 1
-                    self._feed(v)
+                    self._read(v)
             if self._conns[w] in ready:
                 try:
                     reply = self._conns[w].recv()
@@ -397,30 +397,47 @@ class ProcessExecutor:
             return "still running"
         return f"killed by signal {-code}" if code < 0 else f"exit code {code}"
 
+    def _read(self, w: int) -> bool:
+        """Read one outcome of worker ``w`` into the ready queue and write its next tasks; False when its pipe
+        closed: the worker is gone, and :meth:`next_done` reports it once its points that did finish are
+        taken."""
+        try:
+            point, outcome = self._conns[w].recv()
+        except (EOFError, OSError):
+            self._gone[w] = self._lost(w, f"ended before point {self._owed[w][self._stashed[w]].point} was done")
+            return False
+        self._ready.append((w, point, outcome))
+        self._stashed[w] += 1
+        self._feed(w)
+        return True
+
     def next_done(self) -> tuple[PointTask, dict]:
         from multiprocessing.connection import wait
 
-        if self._early:  # read while the driver waited for the check
-            w, point, outcome = self._early.popleft()
-            self._stashed[w] -= 1
-        else:
+        while not self._ready:
             for v, lost in self._gone.items():  # its finished points are all taken: now it is missed
                 if self._owed[v]:
                     raise lost
             busy = [w for w in range(self.workers) if self._owed[w]]
             if not busy:
                 raise WorkerLost("no task is running")
+            pause = self._read_at + READ_INTERVAL - time.perf_counter()
+            if pause > 0:  # let the outcomes of fast points gather in the pipes (READ_INTERVAL)
+                time.sleep(pause)
             ready = wait([self._conns[w] for w in busy])
-            # the lowest point of those done first (a deterministic order when several finish together)
-            w = min((w for w in busy if self._conns[w] in ready), key=lambda w: self._owed[w][0].point)
-            try:
-                point, outcome = self._conns[w].recv()
-            except (EOFError, OSError) as err:
-                raise self._lost(w, f"ended before point {self._owed[w][0].point} was done") from err
+            self._read_at = time.perf_counter()
+            # every outcome waiting, the workers in the order of their next points (deterministic when several
+            # finish together)
+            for w in sorted((w for w in busy if self._conns[w] in ready), key=lambda w: self._owed[w][0].point):
+                while self._read(w) and len(self._owed[w]) > self._stashed[w] and self._conns[w].poll():
+                    pass
+        w, point, outcome = self._ready.popleft()
+        self._stashed[w] -= 1
         task = self._owed[w].popleft()
         if point != task.point:  # the pipe is ordered: anything else is a bug
             raise WorkerLost(f"worker {self._procs[w].pid} answered point {point} for point {task.point}")
-        self._feed(w)
+        if w not in self._gone:  # a gone worker's write would raise before its finished points are taken
+            self._feed(w)
         return task, outcome
 
     def release(self) -> None:
@@ -456,7 +473,7 @@ class ProcessExecutor:
             conn.close()
         for queue in (*self._owed, *self._backlog):
             queue.clear()
-        self._early.clear()
+        self._ready.clear()
         self._stashed = [0] * self.workers
         self._gone.clear()
         self._released.clear()

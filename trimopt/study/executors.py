@@ -46,7 +46,8 @@ PIPE_TASKS = 2
 #: the pipes (a worker that dies leaves them there) and are read together. On the 2-CPU test machine the
 #: driver is a third runnable process beside two workers; woken by each of the transport's 2-3 ms points
 #: (100 wakeups a sweep), it took ~0.65 ms of a worker's CPU each and preempted that worker at every send.
-#: A finished point is recorded at most this much later; a driver idle for longer reads at once.
+#: A finished point is recorded at most this much later; a driver idle for longer reads at once, and so does
+#: one whose workers have tasks waiting to be written or are on their last point.
 READ_INTERVAL = 0.02
 
 
@@ -411,6 +412,16 @@ class ProcessExecutor:
         self._feed(w)
         return True
 
+    def _may_pause(self) -> bool:
+        """Whether reading the pipes can wait (:data:`READ_INTERVAL`): no worker is on its last point owed (the
+        end of its chunks: its outcome is read at once) or has tasks waiting to be written (a worker whose
+        pipe has room would wait for them)."""
+        for w in range(self.workers):
+            running = len(self._owed[w]) - self._stashed[w]
+            if running and (running <= 1 or self._backlog[w]):
+                return False
+        return True
+
     def next_done(self) -> tuple[PointTask, dict]:
         from multiprocessing.connection import wait
 
@@ -422,7 +433,7 @@ class ProcessExecutor:
             if not busy:
                 raise WorkerLost("no task is running")
             pause = self._read_at + READ_INTERVAL - time.perf_counter()
-            if pause > 0:  # let the outcomes of fast points gather in the pipes (READ_INTERVAL)
+            if pause > 0 and self._may_pause():  # let the outcomes of fast points gather in the pipes
                 time.sleep(pause)
             ready = wait([self._conns[w] for w in busy])
             self._read_at = time.perf_counter()

@@ -281,7 +281,9 @@ class ProcessExecutor:
 
     Each worker is one process with a pipe to the driver: ``submit`` writes the task to the pipe from
     the calling thread and ``next_done`` waits on the pipes, so no executor threads in the driver compete
-    for the GIL with the driver's own work between two points. At most :data:`PIPE_TASKS` tasks of a
+    for the GIL with the driver's own work between two points; it reads them at most every
+    :data:`READ_INTERVAL`, all the outcomes waiting at once, so that the driver does not wake (and take a
+    worker's CPU) for every fast point. At most :data:`PIPE_TASKS` tasks of a
     worker are in its pipe; the others wait in the driver (a full pipe would block the driver's write
     while the worker blocks on writing its results). The points of a chunk — neighbours solved in
     sequence — run where the previous one ran and find its case in the worker's cache

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 import traceback
 import warnings
@@ -210,6 +211,31 @@ def _init_worker(parent: int, threads: int = 1) -> None:
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True, name="trimopt-parent-watch").start()
 
 
+def _free_heap_before_fork() -> None:
+    """Give the free pages of this process's heap back to the kernel (glibc's ``malloc_trim``) before forking
+    workers. A forked worker allocates its first case from the heap it shares with the driver: every page of
+    it that the worker writes is copied first (copy-on-write, ~4 us a fault here against ~1.6 us for a fresh
+    page). In a driver that has run sweeps before (its freed graphs: free heap) the first case load of a worker
+    took 68-83 ms against 53-71 ms with the free pages returned (the same ~4200 faults; the later loads
+    40-55 ms either way); the trim takes 1-3 ms. Nothing elsewhere (another C library, no ``fork``)."""
+    global _malloc_trim
+    if _malloc_trim is None:
+        _malloc_trim = False
+        if sys.platform.startswith("linux"):
+            try:
+                import ctypes
+
+                _malloc_trim = ctypes.CDLL(None).malloc_trim
+                _malloc_trim.argtypes = [ctypes.c_size_t]
+            except (OSError, AttributeError):  # not glibc
+                _malloc_trim = False
+    if _malloc_trim:
+        _malloc_trim(0)
+
+
+_malloc_trim = None  # glibc's malloc_trim, False where there is none (_free_heap_before_fork)
+
+
 def _threads_per_worker(workers: int) -> int:
     """CPUs per worker process (at least 1)."""
     return max(1, available_cpus() // max(1, workers))
@@ -306,6 +332,8 @@ class ProcessExecutor:
         import multiprocessing
 
         ctx = multiprocessing.get_context()
+        if ctx.get_start_method() == "fork":
+            _free_heap_before_fork()
         self.workers = workers
         threads = _threads_per_worker(workers)
         self._conns: list = []

@@ -217,7 +217,8 @@ def _free_heap_before_fork() -> None:
     it that the worker writes is copied first (copy-on-write, ~4 us a fault here against ~1.6 us for a fresh
     page). In a driver that has run sweeps before (its freed graphs: free heap) the first case load of a worker
     took 68-83 ms against 53-71 ms with the free pages returned (the same ~4200 faults; the later loads
-    40-55 ms either way); the trim takes 1-3 ms. Nothing elsewhere (another C library, no ``fork``)."""
+    40-55 ms either way; in the 2-worker transport sweep 69-111 ms, median 89, against 64-91 ms, median 70);
+    the trim takes 1-3 ms. Nothing elsewhere (another C library, no ``fork``)."""
     global _malloc_trim
     if _malloc_trim is None:
         _malloc_trim = False

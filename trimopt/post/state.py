@@ -153,13 +153,19 @@ class TrimmedState:
                 return s
         raise KeyError((surface, side))
 
+    def root_loads(self) -> dict:
+        """The root cut's loads of every surface half: ``{half: {"shear": [N], "bending": [N m], "torsion":
+        [N m]}}``, ``half`` the surface name, with ``_mirror`` for the mirror image (see
+        :mod:`trimopt.aero.section_loads` for the signs)."""
+        return {f"{s.surface}{'' if s.side == 1 else '_mirror'}":
+                {"shear": float(s.shear[0]), "bending": float(s.bending[0]), "torsion": float(s.torsion[0])}
+                for s in self.sections}
+
     def summary(self) -> dict:
-        """JSON-ready: section loads per surface and side, root values and the beam's tip (SI)."""
+        """JSON-ready: section loads per surface and side, root values (:meth:`root_loads`) and the beam's
+        tip (SI)."""
         out: dict = {"route": self.route, "load_content": self.load_content,
-                     "section_loads": section_loads_dict(self.sections),
-                     "root": {f"{s.surface}{'' if s.side == 1 else '_mirror'}":
-                              {"shear": float(s.shear[0]), "bending": float(s.bending[0]),
-                               "torsion": float(s.torsion[0])} for s in self.sections}}
+                     "section_loads": section_loads_dict(self.sections), "root": self.root_loads()}
         if self.beam:
             out["beam"] = [{"side": b.side, "nodes_y": b.nodes_g[:, 1].tolist(),
                             "deflection_z": b.displacements_g[:, 2].tolist(), "twist": b.twist.tolist()}

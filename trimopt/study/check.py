@@ -28,6 +28,7 @@ from trimopt.case import load_case
 from trimopt.errors import ModelError, TrimoptError
 from trimopt.flight.eom import is_angular
 from trimopt.io.case_file import AIRCRAFT_PREFIX, ANGULAR_OUTPUTS, case_data
+from trimopt.study.loads import loads_columns
 from trimopt.study.reuse import CaseCache, is_retargetable
 from trimopt.study.sweep import SweepSpec, resolve_overrides
 from trimopt.tables import read_toml
@@ -46,7 +47,9 @@ def _input_columns(case) -> tuple[list[str], set]:
 
 
 def columns_for(spec: SweepSpec, case) -> tuple[list[str], list[str]]:
-    """CSV columns and the names whose ``_deg`` columns derive from radians, from a loaded base case."""
+    """CSV columns and the names whose ``_deg`` columns derive from radians, from a loaded base case (with
+    ``loads = true`` the root-load columns of :func:`~trimopt.study.loads.loads_columns` and ``loads_error``
+    before ``message``; its ModelError for a case without a vortex lattice)."""
     inputs, angular = _input_columns(case)
     angular |= set(ANGULAR_OUTPUTS)
     outputs = list(spec.outputs) or [o for o in DEFAULT_OUTPUTS if o in case.model.output_names]
@@ -61,6 +64,8 @@ def columns_for(spec: SweepSpec, case) -> tuple[list[str], list[str]]:
         for col in (name, f"{name}_deg") if name in angular else (name,):
             if col not in params and col not in cols:
                 cols.append(col)
+    if spec.loads:
+        cols += [*loads_columns(spec, case), "loads_error"]
     cols.append("message")
     return cols, sorted(angular)
 
@@ -216,6 +221,8 @@ class CheckedSweep:
     trim_inputs : list of str
     input_files : list of Path
         Every file the points read (:func:`input_files`).
+    loads : list of str
+        The root-load columns (:func:`~trimopt.study.loads.loads_columns`; empty without ``loads = true``).
     """
 
     columns: list
@@ -223,13 +230,15 @@ class CheckedSweep:
     solver: str
     trim_inputs: list
     input_files: list
+    loads: list = field(default_factory=list)
 
 
 def checked_sweep(spec: SweepSpec, case, points=()) -> CheckedSweep:
     """The :class:`CheckedSweep` of a loaded base case (``check_sweep``'s)."""
     columns, angular = columns_for(spec, case)
     return CheckedSweep(columns=columns, angular=angular, solver=case.solver,
-                        trim_inputs=list(case.problem.trim_inputs), input_files=input_files(spec, case, points))
+                        trim_inputs=list(case.problem.trim_inputs), input_files=input_files(spec, case, points),
+                        loads=loads_columns(spec, case) if spec.loads else [])
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ from typing import Any
 from trimopt.case import load_case
 from trimopt.errors import ModelError, TrimoptError, TrimoptWarning
 from trimopt.study.check import CheckReply, SweepCheck
+from trimopt.study.loads import point_loads
 from trimopt.study.reuse import worker_cache
 from trimopt.study.tasks import ChunkWalk, PointTask
 from trimopt.threads import available_cpus, limit_threads
@@ -123,7 +124,8 @@ def _solve_point(task: PointTask) -> dict:
         ``reused`` (the case was retargeted, not loaded), ``sensitivity`` (see
         :class:`~trimopt.study.tasks.PointTask`;
         None when not asked or not available) and ``sensitivity_evaluations`` (residual evaluations it
-        took), ``wall_time`` [s], ``worker`` (pid); with :func:`solve_point` also ``warnings``, ``warm_from``
+        took), with ``task.loads`` the keys of :func:`~trimopt.study.loads.point_loads` (a failed loads
+        evaluation keeps the trim), ``wall_time`` [s] (the loads included), ``worker`` (pid); with :func:`solve_point` also ``warnings``, ``warm_from``
         and ``finished_at`` [s since the epoch, the worker's clock].
     """
     if task.delay > 0:
@@ -158,6 +160,8 @@ def _solve_point(task: PointTask) -> dict:
                "iterations_cold": cold_iterations, "start": start,
                "warm_start": start not in ("cold", "cold_retry"), "result": result.to_dict(), "error": None,
                "reused": reused, "sensitivity": None, "sensitivity_evaluations": 0, "wall_time": None}
+        if task.loads:  # before the sensitivity, which moves the reused case off this point
+            out.update(point_loads(case, result))
         if task.reuse:  # the sensitivity moves the reused case: never on a case that is not kept
             counter = {"evaluations": 0}
             out["sensitivity"] = _sensitivity(cache, task, case, result, counter)

@@ -32,6 +32,7 @@ from trimopt.study.continuation import (
     plan,
 )
 from trimopt.study.executors import SerialExecutor, make_executor
+from trimopt.study.loads import loads_summary
 from trimopt.study.progress import Progress
 from trimopt.study.reuse import is_retargetable, lines_change_case, worker_cache
 from trimopt.study.store import ResultStore, file_hashes, results_stem, write_atomic
@@ -76,6 +77,8 @@ class SweepSummary:
     executor : str
     workers : int
     chunks : int
+    loads : dict or None
+        With ``loads = true``: the loads envelope over every point (:func:`~trimopt.study.loads.loads_summary`).
     """
 
     name: str
@@ -96,6 +99,7 @@ class SweepSummary:
     executor: str = "serial"
     workers: int = 1
     chunks: int = 1
+    loads: dict | None = None
 
     @property
     def success(self) -> bool:
@@ -147,7 +151,8 @@ def summarise(spec: SweepSpec, store: ResultStore, n_resumed: int, n_run: int, w
         iterations_cold=sum(int(r["iterations_cold"]) for r in compared) if compared else None,
         iterations_warm_compared=sum(int(r["iterations_spent"]) for r in compared) if compared else None,
         n_warm=sum(1 for r in recs if r.get("warm_start")), wall_time=wall, time_to_first=first,
-        steady_rate=steady, executor=executor.name, workers=executor.workers, chunks=n_chunks)
+        steady_rate=steady, executor=executor.name, workers=executor.workers, chunks=n_chunks,
+        loads=loads_summary(recs, store.meta["loads"]) if store.meta.get("loads") else None)
 
 
 def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", scheduler: str | None = None,
@@ -239,6 +244,7 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
             "chunks": chunk_plan, "columns": columns, "angular": angular,
             "continuation": {"warm_start": warm, "predictor": pred, "compare_cold": cold_ref},
             "trimopt_version": __version__, "input_files": file_hashes(checked.input_files),
+            "loads": checked.loads,
         }
         store = ResultStore(results_stem(output, spec.name), meta, resume=resume, overwrite=overwrite, fsync=fsync)
         stored = store.meta.get("continuation", meta["continuation"])  # a resumed sweep keeps its plan
@@ -307,7 +313,7 @@ def _walks(spec, points, chunks, done, warm, pred, cold_ref, delay, reuse) -> li
         todo = {i: PointTask(point=i, case=str(spec.case), overrides=points[i].overrides, solver=spec.solver,
                              jacobian=spec.jacobian, compare_cold=cold_ref, delay=delay,
                              sensitivity=sensitivity_steps(spec, points[i]) if want_slopes else (), reuse=reuse,
-                             chunk=c)
+                             chunk=c, loads=spec.loads)
                 for i in chunk if i not in done}
         walks.append(ChunkWalk(chunk=c, order=list(chunk), x=x[list(chunk)], todo=todo, warm=warm, predictor=pred,
                                spans=spans, done={i: (solved_inputs(done[i]), solved_slopes(spans, done[i]))
@@ -407,6 +413,20 @@ def _point_line(rec: dict) -> str:
             f"{cold}), {rec['wall_time'] * 1e3:.1f} ms" + ("" if rec["success"] else f": {rec['message']}"))
 
 
+def _loads_lines(loads: dict) -> list[str]:
+    """The loads envelope of :func:`format_summary`: one line per root-load column."""
+    def at(entry, which):
+        params = " ".join(f"{k}={v}" for k, v in entry[f"{which}_parameters"].items())
+        return f"{entry[which]:.6g} at point {entry[f'{which}_point']} [{params}]"
+
+    content = "; ".join(loads["content"]) or "none"
+    lines = [f"loads envelope of {loads['n_points']} point(s) ({content}); {loads['n_failed']} loads evaluation(s) "
+             "failed"]
+    lines += [f"  {col}: min {at(e, 'min')}, max {at(e, 'max')}" for col, e in loads["envelope"].items()]
+    lines += [f"  LOADS FAILED point {f['point']}: {f['message']}" for f in loads["failed"][:20]]
+    return lines
+
+
 def format_summary(summary: SweepSummary) -> str:
     """A few human-readable lines about a finished sweep."""
     s = summary
@@ -427,6 +447,8 @@ def format_summary(summary: SweepSummary) -> str:
         lines.append(f"  FAILED point {f['point']} [{params}]: {f['status']}: {f['message']}")
     if len(s.failed) > 20:
         lines.append(f"  … and {len(s.failed) - 20} more failed points")
+    if s.loads is not None:
+        lines.extend(_loads_lines(s.loads))
     lines.append(f"results: {s.paths['csv']}, {s.paths['jsonl']}")
     return "\n".join(lines)
 

@@ -153,13 +153,17 @@ def _fmt(value) -> str:
 
 
 def record_value(record: dict, name: str, angular=()):
-    """A value of one record by column name: a parameter, a record field, a trim input or output [SI],
-    or ``name_deg`` (degrees) for a name in ``angular``; None when absent."""
+    """A value of one record by column name: a parameter, a record field, a root load
+    (:mod:`trimopt.study.loads`), a trim input or output [SI], or ``name_deg`` (degrees) for a name in
+    ``angular``; None when absent."""
     params = record.get("parameters", {})
     if name in params:
         return params[name]
-    if name in record and name not in ("result", "parameters"):
+    if name in record and name not in ("result", "parameters", "loads"):
         return record[name]
+    loads = record.get("loads") or {}
+    if name in loads:
+        return loads[name]
     result = record.get("result") or {}
     inputs, outputs = result.get("inputs", {}), result.get("outputs", {})
     if name.endswith("_deg") and name[:-4] in angular:
@@ -286,8 +290,8 @@ class ResultStore:
             raise ModelError(f"cannot read the sweep plan: {err}", path) from err
         if stored.get("format") != FORMAT:
             raise ModelError(f"unknown results format {stored.get('format')!r}", path, "format")
-        for key in ("parameters", "points", "case", "overrides"):
-            if key == "overrides" and key not in stored:  # a plan of an older trimopt: not recorded
+        for key in ("parameters", "points", "case", "overrides", "loads"):
+            if key in ("overrides", "loads") and key not in stored:  # a plan of an older trimopt: not recorded
                 continue
             if json.loads(json.dumps(meta.get(key))) != stored.get(key):
                 raise ModelError("these results come from a different sweep; use another --output or "

@@ -9,6 +9,9 @@ Layout (paths relative to the sweep file)::
     jacobian = "ad" | "fd"                   # optional, overrides newton.jacobian
     mode = "grid" | "list"                   # Cartesian product (default) or zipped lists
     outputs = ["CL", "CD", "D"]              # optional: trim outputs written as CSV columns
+    loads = true                             # optional: the root loads of every surface half at every
+                                             #   point and their envelope (trimopt.study.loads; a
+                                             #   vortex-lattice aircraft only; one more lattice solve a point)
 
     [overrides]                              # dotted case keys set for every point
     "newton.max_iterations" = 30
@@ -53,13 +56,14 @@ PREDICTORS = ("hermite", "tangent", "quadratic", "secant", "nearest")
 DEFAULT_PREDICTOR = "hermite"
 SOLVERS = ("newton", "ipopt")
 JACOBIANS = ("ad", "fd")
-SWEEP_KEYS = {"name", "description", "case", "solver", "jacobian", "mode", "outputs", "overrides",
+SWEEP_KEYS = {"name", "description", "case", "solver", "jacobian", "mode", "outputs", "loads", "overrides",
               "continuation", "parameters"}
 CONTINUATION_KEYS = {"warm_start", "predictor", "compare_cold", "along", "chunks"}
 PARAMETER_KEYS = {"name", "key", "values", "range"}
 #: Column names of the results CSV that a parameter may not take.
 RESERVED_NAMES = {"point", "chunk", "success", "status", "iterations", "iterations_cold", "iterations_spent",
-                  "warm_start", "start", "warm_from", "quality", "wall_time", "message", "solver"}
+                  "warm_start", "start", "warm_from", "quality", "wall_time", "message", "solver", "loads",
+                  "loads_error", "load_content"}
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _INDEXED = re.compile(r"^(?P<base>[A-Za-z_][\w.]*)\[(?P<index>\d+)\]$")
 
@@ -156,6 +160,9 @@ class SweepSpec:
         Dotted key -> value applied to every point.
     parameters : tuple of Parameter
     continuation : Continuation
+    loads : bool
+        Record the root loads of every surface half at every point and their envelope
+        (:mod:`trimopt.study.loads`).
     """
 
     path: Path
@@ -169,6 +176,7 @@ class SweepSpec:
     overrides: dict
     parameters: tuple
     continuation: Continuation = field(default_factory=Continuation)
+    loads: bool = False
 
     @property
     def shape(self) -> tuple:
@@ -358,9 +366,49 @@ def load_sweep(path) -> SweepSpec:
                 raise ModelError(f"mode 'list' zips the parameters: {p.name!r} has {len(p.values)} values, "
                                  f"{parameters[0].name!r} has {n}", path, f"parameters[{i}].values")
     continuation = _continuation(data.get("continuation", {}), parameters, path)
-    return SweepSpec(path=path, name=data.get("name", path.stem), description=data.get("description", ""),
+    spec = SweepSpec(path=path, name=data.get("name", path.stem), description=data.get("description", ""),
                      case=case, solver=solver, jacobian=jacobian, mode=mode, outputs=tuple(outputs),
-                     overrides=overrides, parameters=parameters, continuation=continuation)
+                     overrides=overrides, parameters=parameters, continuation=continuation,
+                     loads=tables.boolean(data.get("loads", False), path, "loads"))
+    if spec.loads:
+        check_loads_aircraft(spec)
+    return spec
+
+
+AERO_MODEL_KEY = "aircraft.aero.model"
+
+
+def check_loads_aircraft(spec: SweepSpec) -> None:
+    """Refuse ``loads = true`` on an aircraft without a vortex lattice, from the files alone (before any case
+    is loaded or point solved): the aircraft file's ``aero.model``, or the values the sweep gives it.
+
+    An aircraft that is not a TOML model file, a swept aircraft file, or a file that does not read are left
+    to the check of the loaded case (:func:`trimopt.study.loads.loads_columns`), which applies the same rule.
+
+    Raises
+    ------
+    ModelError
+        Naming the sweep file and ``loads``.
+    """
+    swept = next((p for p in spec.parameters if p.key == AERO_MODEL_KEY), None)
+    if swept is not None:
+        models = list(swept.values)
+    elif AERO_MODEL_KEY in spec.overrides:
+        models = [spec.overrides[AERO_MODEL_KEY]]
+    elif any(p.key == "aircraft" for p in spec.parameters):
+        return
+    else:
+        try:
+            rel = spec.overrides.get("aircraft", _file_value(spec, "aircraft", {}))
+            if not isinstance(rel, str) or not rel.lower().endswith(".toml"):
+                return
+            models = [_file_value(spec, AERO_MODEL_KEY, {})]
+        except ModelError:  # an unreadable file: the check reports it, naming it
+            return
+    bad = [m for m in models if m is not None and m != "vlm"]
+    if bad:
+        raise ModelError("loads = true needs a vortex-lattice aircraft for its section loads (aero.model = 'vlm'); "
+                         f"this sweep's aircraft has aero.model = {bad[0]!r}", spec.path, "loads")
 
 
 def expand(spec: SweepSpec) -> list[Point]:
@@ -434,4 +482,5 @@ def _file_value(spec: SweepSpec, dotted: str, cache: dict):
     return data
 
 
-__all__ = ["Continuation", "Parameter", "Point", "SweepSpec", "expand", "load_sweep", "resolve_overrides"]
+__all__ = ["Continuation", "Parameter", "Point", "SweepSpec", "check_loads_aircraft", "expand", "load_sweep",
+           "resolve_overrides"]

@@ -60,6 +60,8 @@ class PointTask:
         The chunk of the point (local processes run a chunk on one worker).
     warm_from : tuple of int
         The solved points ``z0`` was predicted from (nearest first; ``()`` for a cold start).
+    loads : bool
+        Also evaluate the root loads of a trimmed point (:func:`~trimopt.study.loads.point_loads`).
     """
 
     point: int
@@ -75,6 +77,7 @@ class PointTask:
     reuse: bool = True
     chunk: int = 0
     warm_from: tuple = ()
+    loads: bool = False
 
 
 def solved_inputs(record: dict) -> dict | None:

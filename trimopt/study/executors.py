@@ -160,7 +160,7 @@ def _solve_point(task: PointTask) -> dict:
                "iterations_cold": cold_iterations, "start": start,
                "warm_start": start not in ("cold", "cold_retry"), "result": result.to_dict(), "error": None,
                "reused": reused, "sensitivity": None, "sensitivity_evaluations": 0, "wall_time": None}
-        if task.loads:  # before the sensitivity, which moves the reused case off this point
+        if task.loads:  # on the point's own case, at its trimmed inputs
             out.update(point_loads(case, result))
         if task.reuse:  # the sensitivity moves the reused case: never on a case that is not kept
             counter = {"evaluations": 0}

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import trimopt.post.state
+import trimopt.study.loads
 from trimopt.case import load_case
 from trimopt.errors import ModelError
 from trimopt.post.state import trimmed_state
@@ -124,7 +124,7 @@ def test_two_workers_record_the_same_loads(serial, tmp_path):
 
 def test_a_failed_loads_evaluation_keeps_the_trim(serial, tmp_path, monkeypatch):
     path, _, records, _ = serial
-    real = trimopt.post.state.trimmed_state
+    real = trimopt.study.loads.trimmed_state
 
     def flaky(case, result, *args, **kwargs):
         if abs(case.condition.altitude - 10000.0) < 1e-6 and abs(result.inputs["thrust"] - records[5]["result"]["inputs"][
@@ -132,7 +132,7 @@ def test_a_failed_loads_evaluation_keeps_the_trim(serial, tmp_path, monkeypatch)
             raise RuntimeError("no loads here")
         return real(case, result, *args, **kwargs)
 
-    monkeypatch.setattr(trimopt.post.state, "trimmed_state", flaky)
+    monkeypatch.setattr(trimopt.study.loads, "trimmed_state", flaky)
     summary = run_sweep(path, tmp_path / "flaky", chunks=2)
     got = {r["point"]: r for r in load_records(tmp_path / "flaky")}
     assert summary.success and summary.n_ok == 12  # the trims stand

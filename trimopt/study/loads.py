@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from trimopt.errors import ModelError
+from trimopt.post.state import trimmed_state
 
 #: The root loads recorded per surface half: (quantity of :meth:`TrimmedState.root_loads`, unit in the column
 #: name).
@@ -92,8 +93,6 @@ def point_loads(case, result) -> dict:
         in them), ``loads_error`` (``"Type: message"`` of a failed evaluation, else None) and
         ``loads_wall_time`` [s].
     """
-    from trimopt.post.state import trimmed_state
-
     out: dict = {"loads": None, "load_content": None, "loads_error": None, "loads_wall_time": 0.0}
     if not result.success:
         return out

@@ -170,3 +170,21 @@ def test_the_loaded_case_is_checked_too(tmp_path, workers):
         run_sweep(spec, tmp_path / "out", workers=workers)
     assert info.value.key == "loads" and info.value.file == str(spec.path)
     assert not result_paths(tmp_path / "out")["jsonl"].exists()
+
+
+def test_a_resumed_sweep_keeps_the_envelope_of_every_stored_point(serial, tmp_path):
+    path, summary, _, _ = serial
+    first = run_sweep(path, tmp_path / "r", chunks=2)  # the plan of the fixture: the same starts
+    again = run_sweep(path, tmp_path / "r", resume=True)
+    assert again.n_resumed == 12 and again.n_run == 0
+    assert again.loads == first.loads and again.loads["envelope"] == summary.loads["envelope"]
+
+
+def test_resuming_with_loads_switched_is_refused(tmp_path):
+    path = sweep_file(tmp_path, SWEEP.replace("range = [1.0, 2.5, 4]", "values = [1.0]").replace(
+        "[8000.0, 9000.0, 10000.0]", "[10000.0]"))
+    spec = load_sweep(path)
+    run_sweep(dataclasses.replace(spec, loads=False), tmp_path / "r")
+    with pytest.raises(ModelError) as info:
+        run_sweep(spec, tmp_path / "r", resume=True)
+    assert info.value.key == "loads"

@@ -237,3 +237,40 @@ def test_coarse_level_is_left_out_for_few_chordwise_panels():
     x = g.solve(rhs)
     assert g._coarse is None and g.iterations
     assert np.allclose(x, np.linalg.solve(M, rhs), rtol=1e-9, atol=1e-12)
+
+
+def test_a_system_with_turned_normals_gives_a_new_systems_loads():
+    """``with_normals``: the system of the undeflected lattice with the rows of the turned control normals
+    updated (Woodbury) gives the loads of a system built for the deflected lattice, symmetric (flap) and
+    antisymmetric (aileron, fin's rudder) deflections, to 1e-10, and a symmetric one in symmetric flight with no fin
+    circulation, as a new system; a lattice whose geometry moved is refused."""
+    from trimopt.aero.geometry import ControlSurface
+
+    w = LiftingSurface("wing", [Section([0, 0, 0], 2.0), Section([1.0, 8.0, 0.5], 1.0, twist=-0.04)], n_chord=6,
+                       n_span=16, controls=[ControlSurface("flap", 0.7, 0.1, 0.5),
+                                            ControlSurface("aileron", 0.75, 0.6, 1.0, 1.0, -1.0)])
+    fin = LiftingSurface("fin", [Section([4, 0, 0], 1.5), Section([5, 0, 3.0], 1.0)], mirror=False, n_chord=4,
+                         n_span=6, controls=[ControlSurface("rudder", 0.6, 0.0, 1.0)])
+    lat = build_lattice([w, fin])
+    ref = Reference(S=24.0, cbar=1.6, b=16.0, point_g=(0.8, 0.0, 0.0))
+    base = build_system(lat, mach=0.4)
+    state = (0.06, 0.05, 0.1, 0.03, -0.05)
+    for d in ({"flap": 0.2}, {"flap": 0.1, "aileron": -0.15, "rudder": 0.1}, {"aileron": 0.15}):
+        turned = lat.deflect(d, rotate_geometry=False)
+        system = base.with_normals(turned)
+        assert system is not None and system.lattice is turned and system.turned is not None
+        a = solve_vlm(turned, ref, 60.0, *state, mach=0.4)
+        b = solve_vlm(turned, ref, 60.0, *state, mach=0.4, system=system)
+        assert np.allclose(b.gamma, a.gamma, rtol=1e-10, atol=1e-10 * np.abs(a.gamma).max())
+        assert np.allclose(b.panel_force_g, a.panel_force_g, rtol=1e-10, atol=1e-10 * np.abs(a.panel_force_g).max())
+        assert np.allclose(b.coefficients, a.coefficients, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(system.A, build_system(turned, mach=0.4, symmetry=False).A, rtol=1e-12,
+                                   atol=1e-12 * np.abs(base.A).max())
+    # a symmetric deflection in symmetric flight: the fin carries no circulation, bit for bit, as a new system's
+    flap = lat.deflect({"flap": 0.2}, rotate_geometry=False)
+    fin_panels = lat.surface_index == lat.surface_names.index("fin")
+    for system in (None, base.with_normals(flap)):
+        g = solve_vlm(flap, ref, 60.0, 0.06, mach=0.4, system=system).gamma
+        assert np.all(g[fin_panels] == 0.0) and np.any(g != 0.0)
+    assert base.with_normals(lat).turned is None
+    assert base.with_normals(lat.deflect({"flap": 0.1})) is None  # panels rotated: another geometry

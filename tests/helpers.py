@@ -39,6 +39,17 @@ max_thrust = 20000.0
 PRESET_ARGUMENTS = ("gamma", "rate_of_climb", "acceleration", "CL", "load_factor", "phi", "beta")
 
 
+def edited_copy(src: Path, path: Path, *pairs) -> Path:
+    """``src`` written to ``path`` with each ``(old, new)`` of ``pairs`` replaced once (each ``old`` must be
+    in the text): a deck or model file with a card or a line changed."""
+    text = Path(src).read_text()
+    for old, new in pairs:
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    path.write_text(text)
+    return path
+
+
 def make_problem(model, condition, kind="cruise", **overrides):
     """A TrimProblem from a condition preset, with keyword overrides."""
     preset_kw = {k: overrides.pop(k) for k in PRESET_ARGUMENTS if k in overrides}

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from calculix_check import require_module
+from helpers import edited_copy
 
 require_module("pyNastran")
 
@@ -58,13 +59,7 @@ TRIM1 = "TRIM,1,0.9,1200.0,PITCH,0.0,URDD3,-6.0,\n,URDD5,0.0,AILERON,0.0,RUDDER,
 
 
 def _edit(tmp_path, *pairs, name="deck.bdf"):
-    text = DECK.read_text()
-    for old, new in pairs:
-        assert old in text, old
-        text = text.replace(old, new, 1)
-    p = tmp_path / name
-    p.write_text(text)
-    return p
+    return edited_copy(DECK, tmp_path / name, *pairs)
 
 
 def _trim(path, sub=1):

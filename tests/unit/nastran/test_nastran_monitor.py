@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from calculix_check import require_module
+from helpers import edited_copy
 
 require_module("pyNastran")
 
@@ -43,13 +44,7 @@ F06_DISPLACEMENT = {
 
 
 def _edit(tmp_path, name, *pairs, src=HA144A):
-    text = src.read_text()
-    for old, new in pairs:
-        assert old in text, old
-        text = text.replace(old, new, 1)
-    p = tmp_path / name
-    p.write_text(text)
-    return p
+    return edited_copy(src, tmp_path / name, *pairs)
 
 
 def _monitor(path, sub, **kw):

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from calculix_check import require_module
+from helpers import edited_copy
 
 require_module("pyNastran")
 
@@ -27,13 +28,7 @@ CC_SUB1 = "  TRIM    = 1 $\n"
 
 
 def _edit(tmp_path, *pairs, name="deck.bdf"):
-    text = DECK.read_text()
-    for old, new in pairs:
-        assert old in text, old
-        text = text.replace(old, new, 1)
-    p = tmp_path / name
-    p.write_text(text)
-    return p
+    return edited_copy(DECK, tmp_path / name, *pairs)
 
 
 def _anglea(path, sub=1):

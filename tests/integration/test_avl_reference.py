@@ -413,15 +413,9 @@ aileron 1.0 0.7 0 0 0 -1
 """
 
 
-@pytest.mark.parametrize("state", list(STATES))
-def test_section_cdcl_polars_match_avl(tmp_path, state):
-    """Per-section CDCL polars, interpolated per strip at its control station as AVL's CLCD (also towards the
-    zeros of a section without CDCL): totals 0.2 % of their scale (measured < 1e-7), stability and control
-    derivatives 0.2 % (measured < 1e-6; 0.02 % for d/dalpha and d/dq' with the rates, a strip near a polar
-    kink), the aileron against AVL's differences of its totals (see CDCL_MODELS)."""
-    path = tmp_path / "section_polars.avl"
-    path.write_text(SECTION_POLARS_AVL)
-    st, ctl = STATES[state], {"aileron": 3.0}
+def _assert_totals_and_derivatives_match(path, st, ctl):
+    """Totals within 0.2 % of their scale, stability derivatives within 0.2 % of the largest of their variable
+    and the control derivatives against AVL's central differences of its own totals; returns ``(ref, res)``."""
     ref = avl_reference(path, st, ctl)
     res, t2a = trimopt_analysis(path, st, ctl)
     F, M = _scales(ref)
@@ -440,6 +434,19 @@ def test_section_cdcl_polars_match_avl(tmp_path, state):
         scale = max(abs(v) for v in avl_d.values())
         for c in coeffs:
             assert ours_d[c] == pytest.approx(avl_d[c], abs=0.002 * scale + 1e-9), (c, var)
+    return ref, res
+
+
+@pytest.mark.parametrize("state", list(STATES))
+def test_section_cdcl_polars_match_avl(tmp_path, state):
+    """Per-section CDCL polars, interpolated per strip at its control station as AVL's CLCD (also towards the
+    zeros of a section without CDCL): totals 0.2 % of their scale (measured < 1e-7), stability and control
+    derivatives 0.2 % (measured < 1e-6; 0.02 % for d/dalpha and d/dq' with the rates, a strip near a polar
+    kink), the aileron against AVL's differences of its totals (see CDCL_MODELS)."""
+    path = tmp_path / "section_polars.avl"
+    path.write_text(SECTION_POLARS_AVL)
+    st, ctl = STATES[state], {"aileron": 3.0}
+    _assert_totals_and_derivatives_match(path, st, ctl)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -705,25 +712,8 @@ def test_wing_given_on_negative_y_matches_avl(tmp_path, state, root_first):
     path = tmp_path / "left_wing.avl"
     path.write_text(_left_wing(root_first))
     st, ctl = STATES[state], LEFT_CONTROLS
-    ref = avl_reference(path, st, ctl)
-    res, t2a = trimopt_analysis(path, st, ctl)
-    F, M = _scales(ref)
-    for ours, avl, scale in (("CL", "CL", F), ("CY_b", "CY", F), ("Cl_s", "Cl_s", M), ("Cm", "Cm", M),
-                             ("Cn_s", "Cn_s", M)):
-        assert res.totals[ours] == pytest.approx(ref["totals"][avl], abs=0.002 * scale), ours
-    assert res.totals["CD_s"] == pytest.approx(ref["totals"]["CD"], abs=1e-5 * F)
-    coeffs = ("CL", "CY_b", "Cl_s", "Cm", "Cn_s")
-    for var in ref["derivatives"]["CL"]:
-        if var in ctl:
-            tname = next(t for t, (a, _) in t2a.items() if a == var)
-            ours_d = {c: t2a[tname][1] * res.derivatives[c][tname] for c in coeffs}
-            avl_d = avl_control_differences(path, st, ctl, var)
-        else:
-            ours_d = {c: res.derivatives[c][var] for c in coeffs}
-            avl_d = {c: ref["derivatives"][c][var] for c in coeffs}
-        scale = max(abs(v) for v in avl_d.values())
-        for c in coeffs:
-            assert ours_d[c] == pytest.approx(avl_d[c], abs=0.002 * scale + 1e-9), (c, var)
+    ref, res = _assert_totals_and_derivatives_match(path, st, ctl)
+    assert res.totals["CD_s"] == pytest.approx(ref["totals"]["CD"], abs=1e-5 * _scales(ref)[0])
     assert {n.replace(" (YDUP)", "") for n in ref["strips_raw"]} == {"Wing", "Tail"}
     assert_strips_match(ref, res)
 

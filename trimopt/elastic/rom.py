@@ -31,7 +31,7 @@ from trimopt import frames
 from trimopt.aero.base import AeroModelBase, aero_function_symbols
 from trimopt.elastic.linear_vlm import C_G2B
 from trimopt.errors import ModelError
-from trimopt.fsi.coupling import MIRROR
+from trimopt.fsi.coupling import MIRROR, relief_load_factor
 
 
 def _side_columns(Phi_i: np.ndarray) -> np.ndarray:
@@ -413,7 +413,7 @@ class ReducedOrderAeroelastic(AeroModelBase):
                 CL_xi = coefficients(xi_s)[0]
                 dCL = ca.jacobian(CL_xi, xi_s)
                 CL0 = ca.substitute(CL_xi, xi_s, ca.DM.zeros(N))
-                n_per_CL = 0.5 * self.rho * V**2 * self.linear.reference.S / (self.mass_total * 9.80665)
+                n_per_CL = relief_load_factor(1.0, 0.5 * self.rho * V**2, self.linear.reference.S, self.mass_total)
                 b = ca.DM(self.xi_1g) * n_per_CL
                 system = system - ca.mtimes(b, dCL)
                 rhs = rhs + b * CL0

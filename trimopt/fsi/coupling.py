@@ -32,6 +32,7 @@ from trimopt.fsi.deform import inverted_panels  # noqa: F401  (quality check for
 from trimopt.fsi.interfaces import AeroLoadsLike, DeflectionLike, LoadsSolver, StructureSolver
 from trimopt.fsi.iteration import CouplingOptions, LoopMemory, fixed_point
 from trimopt.fsi.transfer import NearestNeighbourForceMap, VolumeSpline
+from trimopt.structure.beam import STANDARD_GRAVITY
 
 MIRROR = np.array([1.0, -1.0, 1.0])
 #: Mirrored port point forces within this fraction of the starboard ones (their largest entry) are the same
@@ -84,6 +85,24 @@ class CouplingResult:
                 "history": [{"k": h.k, "CL": float(h.coefficients[0]), "Cm": float(h.coefficients[4]),
                              "max_displacement": h.max_displacement, "residual": h.residual,
                              "relaxation": h.relaxation, "time": h.time} for h in self.history]}
+
+
+def relief_load_factor(CL, qbar, S, mass):
+    """Load factor of inertial relief, ``n = CL q̄ S / (m g)`` [-]: the wing's inertia at the lift of a solve
+    (the one definition the loop, the ROM and the shown loads use; numbers or CasADi expressions).
+
+    Parameters
+    ----------
+    CL : float
+        Lift coefficient of the solve.
+    qbar : float
+        Dynamic pressure [Pa].
+    S : float
+        Reference area [m^2].
+    mass : float
+        Aircraft mass [kg].
+    """
+    return CL * qbar * S / (mass * STANDARD_GRAVITY)
 
 
 class ElasticCoupling:
@@ -196,7 +215,7 @@ class ElasticCoupling:
         nodal = extra_nodal_loads
         if self.inertia is not None:
             mass, S = self.inertia
-            n_load = loads.coefficients[0] * 0.5 * self.vlm.rho * V**2 * S / (mass * 9.80665)
+            n_load = relief_load_factor(loads.coefficients[0], 0.5 * self.vlm.rho * V**2, S, mass)
             relief = self.beam.inertial_loads(n_load)
             nodal = relief if nodal is None else nodal + relief
         u_new, defl, cons = self.structural_response(loads, nodal)

@@ -35,7 +35,7 @@ from trimopt.elastic.rom import ReducedOrderAeroelastic
 from trimopt.errors import ModelError
 from trimopt.external.loads import ExternalAeroLoads
 from trimopt.fsi.callback import ElasticVLM
-from trimopt.fsi.coupling import ElasticCoupling
+from trimopt.fsi.coupling import ElasticCoupling, relief_load_factor
 from trimopt.structure.beam import BeamSpec
 from trimopt.structure.wing import build_wing_beam
 
@@ -346,7 +346,7 @@ def trimmed_state(case, result, replay_coupling: bool = False) -> TrimmedState:
         point_loads, content = None, "aerodynamic"
         if coupling.inertia is not None:  # the beam also carries the wing's inertia at the solve's load factor
             mass, S = coupling.inertia
-            n_load = float(res.coefficients[0]) * qbar * S / (mass * 9.80665)  # of the last solve, as the loop
+            n_load = float(relief_load_factor(res.coefficients[0], qbar, S, mass))  # the last solve's, as the loop
             point_loads = _inertia_point_loads(coupling.beam.inertial_loads(n_load), beam, coupling.surface,
                                                deformed=True)
             content = f"aerodynamic + wing inertia (n = {n_load:.4f})"
@@ -367,7 +367,7 @@ def trimmed_state(case, result, replay_coupling: bool = False) -> TrimmedState:
             lin.set_deformation(None)
         nodal, content = None, "aerodynamic"
         if inner.inertial_relief:
-            n_load = loads.coefficients[0] * qbar * lin.reference.S / (inner.mass_total * 9.80665)
+            n_load = float(relief_load_factor(loads.coefficients[0], qbar, lin.reference.S, inner.mass_total))
             nodal = coupling.beam.inertial_loads(n_load)
             content = f"aerodynamic + wing inertia (n = {n_load:.4f})"
         _, defl, _ = coupling.structural_response(loads, nodal)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from trimopt.cli.common import write_json, write_result_json
-from trimopt.errors import ModelError, TrimoptError
+from trimopt.errors import TrimoptError
 from trimopt.plots import plot_section_loads, save_figure
 from trimopt.post.output import UNITS, provenance, write_result_csv, write_section_loads_csv
 from trimopt.post.state import TrimmedState, trimmed_state
@@ -41,12 +41,11 @@ def _write_section_loads(target, case, state: TrimmedState, result, quiet: bool)
 
 
 def write_trim_outputs(result, case, args, derivatives=None):
-    """``--output`` (JSON or CSV), ``--section-loads`` and ``--vtk`` of a finished trim."""
+    """``--output`` (JSON or CSV), ``--section-loads`` and ``--vtk`` of a finished trim (:func:`~trimopt.cli.trim.cmd_trim`
+    refuses the last two for a model without a lattice before the trim)."""
     state, failure = None, None
     requested = bool(args.section_loads or args.vtk)
     want_state = requested or (args.output and str(args.output).lower().endswith(".json"))
-    if requested and case.model.aircraft.aero_model != "vlm":
-        raise ModelError("section loads and ParaView files need a vortex-lattice aircraft", case.path, "aircraft")
     if want_state and case.model.aircraft.aero_model == "vlm":
         if not all(map(math.isfinite, result.inputs.values())):
             failure = TrimoptError("the trim returned non-finite inputs: no loads to evaluate")

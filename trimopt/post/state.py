@@ -266,16 +266,26 @@ def _inertia_point_loads(nodal, beam_states, surface, deformed: bool) -> dict:
     return {surface: out}
 
 
+#: The last aircraft whose rigid load axis was built, and the axis (a sweep's points share one aircraft: the
+#: wing beam was built again at every point, 2.5 ms of a loads evaluation's 7.7 ms on the transport).
+_AXIS_OF: list = []
+
+
 def _rigid_axis(aircraft) -> dict | None:
     """Elastic axis of the aircraft's ``[structure]`` wing, so that rigid and elastic section loads of an
-    aircraft are taken about the same axis (None without a structure)."""
+    aircraft are taken about the same axis (None without a structure); kept for the last aircraft (frozen)."""
+    if _AXIS_OF and _AXIS_OF[0] is aircraft:
+        return _AXIS_OF[1]
     spec = aircraft.extra.get("structure")
-    if spec is None or aircraft.aero_model != "vlm":
-        return None
-    surface = next((s for s in aircraft.aero.surfaces if s.name == spec.surface), None)
-    if surface is None:
-        return None
-    return {spec.surface: np.asarray(build_wing_beam(spec, surface).spec.nodes_g)}
+    axis = None
+    if spec is not None and aircraft.aero_model == "vlm":
+        surface = next((s for s in aircraft.aero.surfaces if s.name == spec.surface), None)
+        if surface is not None:
+            nodes = np.asarray(build_wing_beam(spec, surface).spec.nodes_g).copy()
+            nodes.flags.writeable = False
+            axis = {spec.surface: nodes}
+    _AXIS_OF[:] = [aircraft, axis]
+    return axis
 
 
 def trimmed_state(case, result, replay_coupling: bool = False) -> TrimmedState:

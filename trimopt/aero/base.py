@@ -138,6 +138,18 @@ class AeroModel(Protocol):
         """Free what the model rebuilds on demand (a model kept idle: a sweep worker's loaded cases)."""
         ...
 
+    def coefficient_accuracy(self) -> Any:
+        """Coupled models: the error (6,) of the last evaluation's coefficients its inner loop allows; None if exact."""
+        ...
+
+    def tighten_tolerances(self, factor: float) -> str | None:
+        """Tighten an inner loop's tolerances by ``factor``; what changed, or None."""
+        ...
+
+    def reset_tolerances(self) -> None:
+        """Undo :meth:`tighten_tolerances`."""
+        ...
+
 
 class AeroModelBase:
     """Base class of every aerodynamic model: the :class:`AeroModel` contract with its defaults.
@@ -202,6 +214,23 @@ class AeroModelBase:
     def release_memory(self) -> None:
         """Free what the model can rebuild on demand, its Function and results unchanged; called on the cases
         a sweep worker keeps (:class:`trimopt.study.reuse.CaseCache`). Default: no-op."""
+
+    def tighten_tolerances(self, factor: float) -> str | None:
+        """Coupled models whose every evaluation converges an inner loop to tolerances: multiply them by
+        ``factor`` (< 1) for the evaluations from now on (an equilibrium solved to the looser ones is then
+        refined when asked for again) and return what changed, in words; None where nothing can be tightened
+        (the default: a model whose evaluations are exact, or whose accuracy is not its to choose). The Newton
+        trim asks for this to check that a trimmed residual is not the loop's noise
+        (:func:`trimopt.trim.newton.solve_newton`)."""
+        return None
+
+    def reset_tolerances(self) -> None:
+        """Undo :meth:`tighten_tolerances` (the tolerances the model was made with). Default: no-op."""
+
+    def coefficient_accuracy(self):
+        """Coupled models: a bound on the error of each of the last evaluation's six coefficients (6,) that
+        the inner loop's tolerances allow; None (the default) where an evaluation is exact to round-off."""
+        return None
 
     def simultaneous_loop(self):
         """Coupled models whose loop can be iterated together with the trim inputs: an object with

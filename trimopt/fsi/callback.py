@@ -23,6 +23,7 @@ predictor, a nested trim's start and the stand-in's equilibria of the warm start
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import OrderedDict
 
@@ -65,6 +66,7 @@ class ElasticVLM(AeroModelBase):
         self.vlm = vlm
         self.coupling = coupling
         self.options = options or CouplingOptions()
+        self._given_options = self.options  # what reset_tolerances returns to
         self.control_names = tuple(vlm.control_names)
         self.body_terms = tuple(float(b) for b in body_terms)
         self.fd_step = float(fd_step)
@@ -84,6 +86,7 @@ class ElasticVLM(AeroModelBase):
         self._cache = SolvedStates(self.cache_size)  # solved states -> CouplingResult
         self._linear_states = SolvedStates(self.cache_size)  # the stand-in's equilibria (linear_equilibrium)
         self._linear_failed: set = set()  # inputs where the stand-in gave none
+        self._solved_to: dict = {}  # inputs -> (tol_coefficients, tol_displacement) their equilibrium was solved to
         self._hints: dict = {}  # inputs -> a first deformation for the solve there (simultaneous trim)
         self._linear_hints: dict = {}  # the same for the stand-in's solve there (linear_equilibrium)
         self._callback: AeroCallback | None = None
@@ -158,12 +161,14 @@ class ElasticVLM(AeroModelBase):
         """The coupling result at one state (cached); raises CouplingError on failure."""
         key = self._key(state, controls, V, mach)
         kept = self._cache.get(key)
-        if kept is not None:
+        solved_to = self._solved_to.get(key)
+        if kept is not None and solved_to is not None and all(a <= b for a, b in zip(solved_to, self._tolerances())):
             self.n_cache_hits += 1
             self.last_result = kept
             return kept
         self.last_error = None
-        u0 = self._hints.pop(key, None)
+        # an equilibrium solved to looser tolerances (before tighten_tolerances) is refined from where it ended
+        u0 = self._hints.pop(key, None) if kept is None else kept.point_displacements_g
         if u0 is None:
             u0 = self._warm_start(key)
         if u0 is None and self.options.method == "iqn-ils":
@@ -180,11 +185,65 @@ class ElasticVLM(AeroModelBase):
         return result
 
     def _store(self, key, result: CouplingResult) -> None:
-        """Count and keep an FSI equilibrium at inputs ``key``."""
+        """Count and keep an FSI equilibrium at inputs ``key`` (solved to the present tolerances)."""
         self.n_loads_evaluations += 1
         self.last_result = result
         self.results.append(result)
         self._cache.put(key, result.point_displacements_g, result)
+        self._solved_to[key] = self._tolerances()
+        if len(self._solved_to) > 2 * self.cache_size:  # forget the tolerances of states the cache let go
+            self._solved_to = {k: t for k, t in self._solved_to.items() if k in self._cache}
+
+    def _tolerances(self) -> tuple[float, float]:
+        return self.options.tol_coefficients, self.options.tol_displacement
+
+    #: Latest FSI solves whose coupling iterations :meth:`coefficient_accuracy` reads.
+    ACCURACY_SOLVES = 8
+
+    def coefficient_accuracy(self) -> np.ndarray | None:
+        """An estimate of the error (6,) of the last equilibrium's coefficients, from how its solve ended: the
+        coefficients' change in its last coupling iteration (criterion B ends a solve on it) and its last
+        coupling residual [m] times the coefficients' change per metre of deformation change seen in the
+        coupling iterations of the latest :attr:`ACCURACY_SOLVES` solves (criterion C ends a solve on the
+        residual), whichever is larger, per coefficient. None before any solve.
+
+        On the transport 2x2 cruise (tolerances 1e-10, 1e-8 m) the per-metre changes are 0.042 (CL) and 0.031
+        (Cm); tightening both tolerances 100x moves its trimmed residual by 3.1e-11.
+        """
+        last = self.last_result
+        if last is None:
+            return None
+        per_metre = np.zeros(6)
+        for result in self.results[-self.ACCURACY_SOLVES:]:
+            h = result.history
+            for a, b in zip(h[:-1], h[1:]):
+                du = float(np.linalg.norm(b.point_displacements_g - a.point_displacements_g))
+                if du > 0:
+                    per_metre = np.maximum(per_metre, np.abs(np.asarray(b.coefficients) - a.coefficients) / du)
+        h = last.history
+        change = np.abs(np.asarray(h[-1].coefficients) - h[-2].coefficients) if len(h) > 1 else np.zeros(6)
+        return np.maximum(change, per_metre * h[-1].residual)
+
+    #: Smallest tolerances :meth:`tighten_tolerances` sets: coefficients, displacement [m] (round-off of the
+    #: coefficients of a lattice solve is ~1e-15; the coupling residual of a ~1-10 m deformation ~1e-14 m).
+    TOLERANCE_FLOOR = (1e-14, 1e-12)
+
+    def reset_tolerances(self) -> None:
+        """The loop's tolerances as given again (equilibria solved tighter stay valid)."""
+        self.options = self._given_options
+
+    def tighten_tolerances(self, factor: float) -> str | None:
+        """Multiply the loop's ``tol_coefficients`` and ``tol_displacement`` by ``factor`` (< 1), down to
+        :attr:`TOLERANCE_FLOOR`, for every solve from now on: a state solved before is solved on from its
+        deformation when it is evaluated again. Returns the new tolerances in words, or None at the floor.
+        """
+        (tol_c, tol_d), (floor_c, floor_d) = self._tolerances(), self.TOLERANCE_FLOOR
+        new_c, new_d = max(tol_c * factor, floor_c), max(tol_d * factor, floor_d)
+        if new_c >= tol_c and new_d >= tol_d:
+            return None
+        self.options = dataclasses.replace(self.options, tol_coefficients=new_c, tol_displacement=new_d)
+        return (f"coupling tolerances tightened from tol_coefficients {tol_c:.1e}, tol_displacement {tol_d:.1e} m "
+                f"to {new_c:.1e}, {new_d:.1e} m")
 
     def with_body_terms(self, C, state) -> np.ndarray:
         """The lattice's coefficients (6,) plus the unmodelled body's drag and pitching moment."""

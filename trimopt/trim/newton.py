@@ -43,6 +43,10 @@ from trimopt.trim.step import step_scale, svd_step
 LSQ_STAGNATION = 1e-12
 #: Relative gradient ``||Jᵀq|| / (||J||₂ Q)`` (free inputs, fresh Jacobian) of a least-squares stationary point.
 LSQ_GRADIENT = 1e-6
+#: Factor by which a trim of a model with an inner loop (the partitioned FSI loop) tightens the loop's
+#: tolerances to check a trimmed residual, or to go on where its noise stops the descent; and how often.
+LOOP_TIGHTENING = 0.01
+MAX_LOOP_TIGHTENINGS = 2
 
 
 def _relative_gradient(J_s: np.ndarray, q: np.ndarray, free: np.ndarray) -> float:
@@ -208,6 +212,18 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
         ``problem.z0`` (:func:`~trimopt.trim.simultaneous.linear_start`; its iterations and message in the
         result's ``solver_stats``: ``linear_start_iterations``, ``linear_start_message``).
 
+    Notes
+    -----
+    A model with an inner loop (the partitioned FSI loop) gives residuals only as exact as the loop is
+    converged. Where Q falls to ``tol_quality`` but the loop's accuracy there
+    (:meth:`~trimopt.trim.problem.TrimProblem.loads_noise`) could move Q by more, and where no step lowers Q,
+    the loop's tolerances are tightened by :data:`LOOP_TIGHTENING` (at most :data:`MAX_LOOP_TIGHTENINGS`
+    times), the same inputs evaluated again (the equilibrium solved on from where it ended) and the trim goes
+    on; ``solver_stats["loop_tightenings"]`` says when, why and what Q became. On the transport 2x2 cruise with
+    the loop 10 000x looser than its case file's, a "trim" at Q = 3.3e-10 was Q = 5.1e-9 with the loop
+    converged; the engine-out trim by the nested method with the default loop tolerances stopped at its noise
+    (Q = 8.5e-10 > 1e-10). The shipped cases' loops bound Q below their tolerance: nothing changes there.
+
     Returns
     -------
     TrimResult
@@ -233,6 +249,27 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
 
     phase_stats: dict = {}
     phase_error = None  # the simultaneous phase's failure (its rows kept)
+    tightenings: list[str] = []  # the inner loop's tolerances tightened (tighten_loop)
+    q: np.ndarray = np.zeros(0)  # the residual, outputs and quality at z (set by the first evaluation)
+    y: np.ndarray = np.zeros(0)
+    Q = math.inf
+
+    def tighten_loop(why: str) -> bool:
+        """Tighten the model's inner loop (if it has one and may still be tightened) and re-evaluate at z."""
+        nonlocal q, y, Q
+        if len(tightenings) >= MAX_LOOP_TIGHTENINGS or not problem.model.expensive:
+            return False
+        note = problem.tighten_loads_tolerance(LOOP_TIGHTENING)
+        if note is None:
+            return False
+        q_new, y_new = problem.evaluate(z)
+        if not np.all(np.isfinite(q_new)):
+            raise FloatingPointError
+        change = float(np.linalg.norm(q_new - q))
+        tightenings.append(f"{why}: {note}; Q = {Q:.3e} -> {float(np.linalg.norm(q_new)):.3e} at the same inputs "
+                           f"(|change| {change:.1e})")
+        q, y, Q = q_new, y_new, float(np.linalg.norm(q_new))
+        return True
 
     def record(z, q, y, **kw):  # row k: the simultaneous phase's rows first, then one per Newton iteration
         it = TrimIteration(
@@ -277,6 +314,13 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
             raise FloatingPointError
         Q = float(np.linalg.norm(q))
         while True:
+            # a residual within tolerance from a model with an inner loop whose tolerances do not bound Q to
+            # tol_quality: is it the loop's noise? The loop is tightened and the same inputs evaluated again
+            # (the equilibrium solved on from where it ended)
+            if Q <= opts.tol_quality and (noise := problem.loads_noise(z)) is not None \
+                    and noise > opts.tol_quality \
+                    and tighten_loop(f"the loop's tolerances bound Q to {noise:.1e} only, above tol_quality"):
+                continue
             if Q <= opts.tol_quality:
                 status = TrimStatus.QUALITY_TOLERANCE
                 message = f"trimmed: Q = {Q:.3e} <= tol_quality {opts.tol_quality:.1e} after {k} iterations"
@@ -345,6 +389,9 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
             if not accepted and stationary:
                 status, message, least_squares_stats = _compromise(f"no step lowers Q = {Q:.3e}", gradient, k)
                 break
+            if not accepted and tighten_loop("no step lowered Q"):
+                J_s = None  # its finite differences were taken at the looser tolerances
+                continue
             if not accepted:
                 status = TrimStatus.QUALITY_INCREASED
                 message = (f"quality would increase from {Q:.3e} (to {Q_new:.3e} even after "
@@ -389,9 +436,17 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
         status = TrimStatus.NUMERICAL_ERROR
         message = f"a model evaluation returned NaN/Inf at z = {dict(zip(problem.trim_inputs, z.tolist()))}"
 
+    if tightenings and status is not None:
+        o = getattr(problem.model.aero, "options", None)
+        problem.model.aero.reset_tolerances()  # the check was this trim's: the next one starts as given
+        to = (f" to tol_coefficients {o.tol_coefficients:.1e}, tol_displacement {o.tol_displacement:.1e} m"
+              if o is not None and hasattr(o, "tol_coefficients") else "")
+        message = (f"{message} (the loads loop's tolerances tightened {len(tightenings)}x{to} on the way, "
+                   "where they bound Q above tol_quality or no step lowered Q: solver_stats['loop_tightenings'])")
     return finish(problem, z, status, message, history, "newton", t0, iterations=k, rcond=opts.rcond,
                   solver_stats={"full_jacobians": n_full_jacobians, "jacobian_update": opts.jacobian_update,
-                                **phase_stats, **least_squares_stats},
+                                **phase_stats, **least_squares_stats,
+                                **({"loop_tightenings": tightenings} if tightenings else {})},
                   tol_quality=opts.tol_quality)
 
 

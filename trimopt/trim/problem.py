@@ -445,6 +445,25 @@ class TrimProblem:
         q, y = self._call(self.residual_function, z)
         return np.asarray(q).ravel(), np.asarray(y).ravel()
 
+    def tighten_loads_tolerance(self, factor: float) -> str | None:
+        """Tighten the inner loop of an aerodynamic model that converges one (the partitioned FSI loop) by
+        ``factor`` for the evaluations from now on; what changed, or None where nothing can be tightened
+        (:meth:`~trimopt.aero.base.AeroModelBase.tighten_tolerances`)."""
+        return self.model.aero.tighten_tolerances(factor)
+
+    def loads_noise(self, z) -> float | None:
+        """The largest change of Q at trim inputs ``z`` that the aerodynamic model's accuracy allows
+        (:meth:`~trimopt.aero.base.AeroModelBase.coefficient_accuracy`: each coefficient off by its bound, in
+        the direction that adds up), or None for a model whose evaluations are exact. The residual is linear
+        in the coefficients (forces and moments are ``q S C``), so its change per unit coefficient is the
+        difference of two evaluations with given coefficients: no loads solve."""
+        accuracy = self.model.aero.coefficient_accuracy()
+        if accuracy is None:
+            return None
+        q0, _ = self.residual_given_coefficients(z, np.zeros(6))
+        per_unit = np.stack([self.residual_given_coefficients(z, e)[0] - q0 for e in np.eye(6)], axis=1)  # (m, 6)
+        return float(np.linalg.norm(np.abs(per_unit) @ np.asarray(accuracy, float)))
+
     def residual(self, z) -> np.ndarray:
         """Scaled residual ``q(z)`` (m,)."""
         return self.evaluate(z)[0]

@@ -1,0 +1,117 @@
+"""A trimmed residual is not the partitioned loop's noise: the Newton trim checks it against the loop's accuracy
+(``TrimProblem.loads_noise``) and tightens the loop (``ElasticVLM.tighten_tolerances``) where the loop's
+tolerances do not bound Q to ``tol_quality``, or where its noise stops the descent."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trimopt.case import load_case
+from trimopt.trim import newton
+
+CASES = Path(__file__).resolve().parents[3] / "models" / "cases"
+ELASTIC = CASES / "transport_cruise_elastic.toml"
+NESTED = {"newton.fsi": "nested"}
+#: 10 000x looser than the case file's (1e-10, 1e-8 m), with the case's tol_quality 1e-9
+LOOSE = {**NESTED, "coupling.tol_coefficients": 1e-6, "coupling.tol_displacement": 1e-4}
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """The nested trim with the case file's tolerances (its loop bounds Q well below tol_quality: no check)."""
+    case = load_case(ELASTIC, overrides=NESTED)
+    return case.run("newton"), case
+
+
+def _tight_quality(result, case) -> float:
+    """Q at the result's inputs with the loop converged to 1e-13 / 1e-11 m (a fresh case)."""
+    check = load_case(ELASTIC, overrides={**NESTED, "coupling.tol_coefficients": 1e-13,
+                                          "coupling.tol_displacement": 1e-11, "coupling.max_iterations": 60})
+    z = np.array([result.inputs[name] for name in check.problem.trim_inputs])
+    return float(np.linalg.norm(check.problem.residual(z)))
+
+
+def test_tight_loop_is_not_checked(reference):
+    """The case file's loop: no tightening, the same 5 FSI solves and 17 coupling iterations as before."""
+    result, case = reference
+    assert result.success, result.message
+    assert "loop_tightenings" not in result.solver_stats
+    assert result.extra["coupling"]["fsi_solves"] == 5 and result.extra["coupling"]["coupling_iterations"] == 17
+    noise = case.problem.loads_noise(np.array([result.inputs[n] for n in case.problem.trim_inputs]))
+    assert 0 < noise < case.newton.tol_quality == 1e-9
+
+
+def test_loose_loop_success_is_checked_and_true(reference, monkeypatch):
+    """With a loop 10 000x looser the trim used to stop at Q = 3.3e-10 <= 1e-9 on the loop's noise: at the same
+    inputs the loop converged tightly gives Q = 5.1e-9 (the targets not met). Now the residual is checked (the
+    loop's own accuracy bounds Q to 7.5e-9 only), the loop tightened twice (100x each) and the trim goes on: Q
+    stays below tol_quality with the loop converged tightly."""
+    ref, _ = reference
+    unchecked_case = load_case(ELASTIC, overrides=LOOSE)
+    monkeypatch.setattr(newton, "MAX_LOOP_TIGHTENINGS", 0)
+    unchecked = unchecked_case.run("newton")
+    monkeypatch.undo()
+    assert unchecked.success and unchecked.quality <= 1e-9  # what it claimed
+    assert _tight_quality(unchecked, unchecked_case) > 2e-9  # and what held
+
+    case = load_case(ELASTIC, overrides=LOOSE)
+    result = case.run("newton")
+    assert result.success, result.message
+    notes = result.solver_stats["loop_tightenings"]
+    assert len(notes) == 2 and all("tightened" in n and "above tol_quality" in n for n in notes)
+    assert "to tol_coefficients 1.0e-10, tol_displacement 1.0e-08 m" in result.message
+    # the check was this trim's: the next trim of the case (a sweep's next point) starts as given
+    assert (case.model.aero.options.tol_coefficients, case.model.aero.options.tol_displacement) == (1e-6, 1e-4)
+    # both trims within tol_quality 1e-9 of the targets: their inputs agree to about that (2.4e-11, 2.0e-10 rad)
+    assert abs(result.inputs["alpha"] - ref.inputs["alpha"]) < 1e-9
+    assert abs(result.inputs["eta"] - ref.inputs["eta"]) < 1e-9
+    assert _tight_quality(result, case) <= 1e-9
+
+
+def test_tightening_refines_a_kept_state_and_stops_at_the_floor(reference):
+    """After tighten_tolerances a state solved before is solved on from its deformation (an FSI solve, not a
+    cache hit) to the new tolerances; at TOLERANCE_FLOOR nothing is tightened (None)."""
+    case = load_case(ELASTIC, overrides=LOOSE)
+    aero = case.model.aero
+    z = case.problem.start_point()
+    q_loose = case.problem.residual(z)
+    solves, hits = aero.n_loads_evaluations, aero.n_cache_hits
+    case.problem.residual(z)
+    assert (aero.n_loads_evaluations, aero.n_cache_hits) == (solves, hits + 1)
+    note = case.problem.tighten_loads_tolerance(1e-3)
+    assert "1.0e-06" in note and "1.0e-09" in note
+    q_tight = case.problem.residual(z)
+    assert aero.n_loads_evaluations == solves + 1 and aero.n_cache_hits == hits + 1
+    assert aero.results[-1].history[0].residual < 1e-4  # started where the loose solve ended
+    assert np.max(np.abs(q_tight - q_loose)) < 1e-5
+    while aero.tighten_tolerances(1e-3) is not None:
+        pass
+    assert (aero.options.tol_coefficients, aero.options.tol_displacement) == aero.TOLERANCE_FLOOR
+
+
+def test_rigid_model_has_no_loop_noise():
+    """An exact model: loads_noise None, nothing to tighten (the rigid trim unchanged)."""
+    case = load_case(CASES / "transport_cruise.toml")
+    z = case.problem.start_point()
+    assert case.problem.loads_noise(z) is None and case.problem.tighten_loads_tolerance(0.01) is None
+    result = case.run("newton")
+    assert result.success and "loop_tightenings" not in result.solver_stats
+
+
+@pytest.mark.slow
+def test_engine_out_nested_trim_goes_on_below_the_loops_noise():
+    """The engine-out trim on the partitioned route by the paper's nested method with the default coupling
+    tolerances (1e-9, 1e-7 m) and the case's tol_quality 1e-10 stopped at Q = 8.5e-10 (quality_increased:
+    the loop's noise); now the loop is tightened where no step lowers Q and the trim ends trimmed, at the
+    simultaneous route's inputs to 5e-10 rad (1.1e-10 in the aileron)."""
+    over = {"model.route": "partitioned"}
+    simultaneous = load_case(CASES / "transport_engine_out.toml", overrides=over).run("newton")
+    case = load_case(CASES / "transport_engine_out.toml", overrides={**over, "newton.fsi": "nested"})
+    result = case.run("newton")
+    assert result.success, result.message
+    assert any(n.startswith("no step lowered Q") for n in result.solver_stats["loop_tightenings"])
+    for name in case.problem.trim_inputs:
+        if name != "thrust":
+            assert abs(result.inputs[name] - simultaneous.inputs[name]) < 5e-10, name
+    assert abs(result.inputs["thrust"] - simultaneous.inputs["thrust"]) < 1e-5 * simultaneous.inputs["thrust"]

@@ -1,6 +1,8 @@
 """Unique-segment influence machinery of the VLM: against a direct per-horseshoe Biot–Savart sum,
 segment counts, mirror symmetry, Trefftz matrix, memory layout of the symbolic model."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -380,12 +382,16 @@ def test_weights_and_trefftz():
 
 def test_symbolic_model_keeps_no_n_by_n_by_3_arrays():
     """Reference: memory contract — SymbolicVLM keeps only the projected midpoint velocities (2 x rows x n) and
-    no control-point velocity field (W_cp is None)."""
+    no (n, n, 3) velocity field, in the system's fields or its lazily built store."""
     surfaces, ref = small_aircraft()
     lat = build_lattice(surfaces)
     sym = SymbolicVLM(lat, ref, mach=0.3)
-    assert sym.system.W_cp is None
-    assert sym.system.W_mid_perp.shape == (2, sym.system.rows.size, lat.n_panels)
+    n = lat.n_panels
+    assert sym.system.W_mid_perp.shape == (2, sym.system.rows.size, n)
+    held = [getattr(sym.system, f.name) for f in dataclasses.fields(sym.system)] + list(sym.system._store.values())
+    arrays = [a for a in held if isinstance(a, np.ndarray)]
+    assert arrays  # the check looks at something
+    assert not [a.shape for a in arrays if a.ndim == 3 and a.shape[-1] == 3 and a.size >= n * n * 3]
 
 
 def test_surfaces_that_did_not_move_keep_their_blocks():

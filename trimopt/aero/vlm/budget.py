@@ -4,8 +4,7 @@
 (``n_r = n`` without symmetry, about ``n / 2`` with a mirror image), the normal-wash rows ``A``
 (``n_r × n`` doubles), the half-size systems (factored by LU, or kept for GMRES: about as much again)
 and, on first use, the two projected midpoint-velocity rows ``W_mid_perp`` (``2 n_r × n``):
-:data:`MATRICES_PER_ROW_BLOCK` ``= 4`` blocks of ``8 n_r n`` bytes, plus ``24 n²`` for
-``keep_cp_velocity``. The time is the influence evaluation (``c_inf n_r n``) plus the solver set-up:
+:data:`MATRICES_PER_ROW_BLOCK` ``= 4`` blocks of ``8 n_r n`` bytes. The time is the influence evaluation (``c_inf n_r n``) plus the solver set-up:
 the LU factorisation (``c_lu n_r³``) for systems up to
 :data:`~trimopt.aero.vlm.solvers.DIRECT_LIMIT` unknowns, else about :data:`GMRES_PRODUCTS`
 matrix–vector products (``c_mv n_r²`` each). The constants were measured on one core (the transport
@@ -74,14 +73,13 @@ class Budget:
     seconds: float
 
 
-def estimate(n_panels: int, n_rows: int | None = None, keep_cp_velocity: bool = False,
-             solver: str = "auto") -> Budget:
+def estimate(n_panels: int, n_rows: int | None = None, solver: str = "auto") -> Budget:
     """The :class:`Budget` of a system of ``n_panels`` panels and ``n_rows`` influence rows (default
     all) with the linear ``solver`` of :func:`~trimopt.aero.vlm.solvers.make_solver`."""
     n = int(n_panels)
     r = n if n_rows is None else int(n_rows)
-    blocks = MATRICES_PER_ROW_BLOCK - (1 if FOLD_DIRECT_ROWS < r < n and not keep_cp_velocity else 0)
-    nbytes = 8.0 * blocks * r * n + (24.0 * n * n if keep_cp_velocity else 0.0)
+    blocks = MATRICES_PER_ROW_BLOCK - (1 if FOLD_DIRECT_ROWS < r < n else 0)
+    nbytes = 8.0 * blocks * r * n
     direct = solver == "lu" or (solver == "auto" and r <= DIRECT_LIMIT)
     if not direct:  # the preconditioner's coarse level keeps M R: at most COARSE_FRACTION of the half systems
         nbytes += 8.0 * COARSE_FRACTION * r * n
@@ -132,8 +130,7 @@ def describe_surfaces(lattice) -> tuple[str, str | None]:
             f"lattice's {lattice.n_panels} panels", f"surfaces[{i}]")
 
 
-def check_budget(lattice, n_rows: int, keep_cp_velocity: bool = False, solver: str = "auto",
-                 stream=None) -> Budget:
+def check_budget(lattice, n_rows: int, solver: str = "auto", stream=None) -> Budget:
     """Refuse a system that cannot fit in memory; announce a long build. Called by ``build_system``.
 
     Parameters
@@ -141,8 +138,6 @@ def check_budget(lattice, n_rows: int, keep_cp_velocity: bool = False, solver: s
     lattice : Lattice
     n_rows : int
         Influence rows that will be built.
-    keep_cp_velocity : bool
-        The (n, n, 3) control-point velocities are kept as well.
     solver : {"auto", "lu", "gmres"}
         The linear solver ``build_system`` will use.
     stream : file, optional
@@ -154,7 +149,7 @@ def check_budget(lattice, n_rows: int, keep_cp_velocity: bool = False, solver: s
         The estimated memory exceeds the available memory: names the largest surface and the panel
         counts, and what to do.
     """
-    b = estimate(lattice.n_panels, n_rows, keep_cp_velocity, solver)
+    b = estimate(lattice.n_panels, n_rows, solver)
     # reading /proc/meminfo costs ~0.2 ms, a tenth of a small build: only sizes that could matter ask
     free = available_memory() if b.bytes > SMALL_BYTES else None
     if free is not None and b.bytes > free:

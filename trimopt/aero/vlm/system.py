@@ -86,8 +86,6 @@ class VLMSystem:
         lazily on first use (property) and then kept: repeated single solves with this system reuse
         it, one-off and batch evaluations go without it (see :meth:`mid_velocity_perp`).
     M_trefftz : (n_s, n_s) Trefftz drag matrix (see :func:`trefftz_matrix`)
-    W_cp : (n, n, 3) or None
-        Velocity at the control points per unit circulation [1/m] (kept on request only).
     timings : dict
         Wall-clock seconds: ``influence`` (normal-wash rows), ``trefftz``, ``factor`` (LU) and, once
         built, ``midpoint`` (W_mid_perp); a deferred antisymmetric part adds to ``influence`` and ``factor``
@@ -102,7 +100,6 @@ class VLMSystem:
     lu: Any  # DenseLU | BlockJacobiGMRES, or a pair of them (the second possibly a _DeferredHalf)
     mid_basis_g: np.ndarray
     M_trefftz: np.ndarray
-    W_cp: np.ndarray | None = None
     timings: dict = field(default_factory=dict)
     _store: dict = field(default_factory=dict, repr=False)  # lazily built W_mid_perp
     #: panels whose equation is a zero net strip circulation (no-wake strips' trailing-edge panels)
@@ -349,7 +346,7 @@ def _kept_influence(previous: VLMSystem | None, lattice: Lattice, mach: float, r
     keeps the block of a surface that did not move): the tail and fin of a deforming wing. Not with AVL's
     vortex cores between components or no-wake strips (their rows are not plain influence).
     """
-    if previous is None or previous.mach != mach or previous.W_cp is not None or previous.rows_A is None:
+    if previous is None or previous.mach != mach or previous.rows_A is None:
         return None
     old = previous.lattice
     if old.n_panels != lattice.n_panels or not np.array_equal(previous.rows, rows) \
@@ -607,12 +604,11 @@ def _rows_keeping(lattice: Lattice, mach: float, rows: np.ndarray, out: np.ndarr
     return still.size * cols.size
 
 
-def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = False,
-                 symmetry: bool = True, solver: str = "auto", previous: VLMSystem | None = None) -> VLMSystem:
+def build_system(lattice: Lattice, mach: float = 0.0, symmetry: bool = True, solver: str = "auto",
+                 previous: VLMSystem | None = None) -> VLMSystem:
     """Build and factor (or precondition) the influence matrix and build the Trefftz matrix.
 
     The midpoint velocities :attr:`VLMSystem.W_mid_perp` are built on first use.
-    ``keep_cp_velocity=True`` also keeps the (n, n, 3) control-point velocities ``W_cp``.
     ``symmetry=False`` ignores a mirror symmetry of the lattice (full rows, one system).
     ``solver``: ``"auto"`` (dense LU up to :data:`~trimopt.aero.vlm.solvers.DIRECT_LIMIT` unknowns per
     system, block-Jacobi GMRES beyond), ``"lu"`` or ``"gmres"``.
@@ -625,44 +621,37 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     m = _check_mach(mach)
     t0 = time.perf_counter()
     n = lattice.n_panels
-    W_cp = None
     kept_fraction = 0.0
     kept = None
     deferred = None
     halves = None
     timings: dict[str, float] = {}
-    mir = mirror_map(lattice) if symmetry and not keep_cp_velocity else None
-    check_budget(lattice, n if mir is None else len(mir.rows), keep_cp_velocity, solver)  # before allocating
+    mir = mirror_map(lattice) if symmetry else None
+    check_budget(lattice, n if mir is None else len(mir.rows), solver)  # before allocating
     core = has_core_pairs(lattice)
-    if keep_cp_velocity:
-        W_cp = induced_velocity(lattice.control_g, lattice, m)
-        if core:
-            W_cp += core_correction(lattice.control_g, lattice.component, lattice, m)
-        rows, A = np.arange(n), np.einsum("ijk,ik->ij", W_cp, lattice.normal_g)
+    rows = np.arange(n) if mir is None else mir.rows
+    kept = _kept_influence(previous, lattice, m, rows)
+    folded = (mir is not None and kept is None and not core and rows.size > FOLD_DIRECT_ROWS
+              and bool(np.all(lattice.sheds_wake)))
+    # panels in the plane of symmetry (fins): their rows and columns wait for the antisymmetric system
+    defer = (mir is not None and not folded and not core and bool(np.all(lattice.sheds_wake))
+             and mir.self_.size > 0 and mir.pair.size > 0)
+    if folded:
+        A = None
+        halves = _folded_influence(lattice, m, mir)
+    elif defer:
+        A, kept_fraction = _pair_rows(lattice, m, cast(_Mirror, mir), kept, previous)
+        deferred = _DeferredRows(lattice, m, rows, cast(_Mirror, mir).pair.size, A, timings)
+    elif kept is None:
+        A = _normalwash_rows(lattice, rows, m)
     else:
-        rows = np.arange(n) if mir is None else mir.rows
-        kept = _kept_influence(previous, lattice, m, rows)
-        folded = (mir is not None and kept is None and not core and rows.size > FOLD_DIRECT_ROWS
-                  and bool(np.all(lattice.sheds_wake)))
-        # panels in the plane of symmetry (fins): their rows and columns wait for the antisymmetric system
-        defer = (mir is not None and not folded and not core and bool(np.all(lattice.sheds_wake))
-                 and mir.self_.size > 0 and mir.pair.size > 0)
-        if folded:
-            A = None
-            halves = _folded_influence(lattice, m, mir)
-        elif defer:
-            A, kept_fraction = _pair_rows(lattice, m, cast(_Mirror, mir), kept, previous)
-            deferred = _DeferredRows(lattice, m, rows, cast(_Mirror, mir).pair.size, A, timings)
-        elif kept is None:
-            A = _normalwash_rows(lattice, rows, m)
-        else:
-            A = np.empty((1, rows.size, n))
-            old_rows = cast(np.ndarray, cast(VLMSystem, previous).rows_A)  # kept: previous and its rows exist
-            kept_fraction = _rows_keeping(lattice, m, rows, A, kept[0], kept[1], old_rows) / (rows.size * n)
-            A = A[0]
-        if core:  # AVL's finite vortex core between COMPONENTs
-            A += core_correction(lattice.control_g[rows], lattice.component[rows], lattice, m,
-                                 directions_g=lattice.normal_g[rows, None, :])[0]
+        A = np.empty((1, rows.size, n))
+        old_rows = cast(np.ndarray, cast(VLMSystem, previous).rows_A)  # kept: previous and its rows exist
+        kept_fraction = _rows_keeping(lattice, m, rows, A, kept[0], kept[1], old_rows) / (rows.size * n)
+        A = A[0]
+    if core:  # AVL's finite vortex core between COMPONENTs
+        A += core_correction(lattice.control_g[rows], lattice.component[rows], lattice, m,
+                             directions_g=lattice.normal_g[rows, None, :])[0]
     constrained = None
     if not np.all(lattice.sheds_wake):
         # AVL's NOWAKE: the trailing-edge panel of each no-wake strip carries sum(Gamma_strip) = 0 instead of
@@ -706,7 +695,7 @@ def build_system(lattice: Lattice, mach: float = 0.0, keep_cp_velocity: bool = F
     timings.update(influence=t1 - t0, trefftz=t2 - t1, factor=t3 - t2)
     return VLMSystem(
         lattice=lattice, mach=m, mirror=mir, rows=rows, rows_A=A, lu=lu, mid_basis_g=basis,
-        M_trefftz=M, W_cp=W_cp, timings=timings, kept_fraction=float(kept_fraction),
+        M_trefftz=M, timings=timings, kept_fraction=float(kept_fraction),
         _store=store, constrained=constrained,
     )
 

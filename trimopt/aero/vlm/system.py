@@ -636,6 +636,7 @@ def build_system(lattice: Lattice, mach: float = 0.0, symmetry: bool = True, sol
     # panels in the plane of symmetry (fins): their rows and columns wait for the antisymmetric system
     defer = (mir is not None and not folded and not core and bool(np.all(lattice.sheds_wake))
              and mir.self_.size > 0 and mir.pair.size > 0)
+    A: Any  # (n_r, n) normal-wash rows; None when folded (never with no-wake strips or vortex cores)
     if folded:
         A = None
         halves = _folded_influence(lattice, m, mir)

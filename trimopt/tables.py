@@ -11,12 +11,19 @@ Two layers:
   dotted key;
 * :class:`TableReader` — the same checks addressed by dotted key into a parsed file, with
   defaults and "missing value" errors.
+
+Tables of options (``[coupling]``, ``[newton]``, ``[ipopt]``) become their dataclasses through
+:func:`options`, which checks every given value against the field's annotation first
+(:func:`annotated`): the dataclass's type annotations are the one statement of what each option takes.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+import types
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -58,10 +65,20 @@ def get(data: dict, dotted: str, default=None):
 
 
 # ---------------------------------------------------------------------- value checks
+def _got(value) -> str:
+    """``value`` as an error message quotes it: its repr, and what it is when that is easily mistaken
+    (``'1e-6' (a string)``, ``True (a boolean)``)."""
+    if isinstance(value, str):
+        return f"{value!r} (a string)"
+    if isinstance(value, bool):
+        return f"{value!r} (a boolean)"
+    return repr(value)
+
+
 def number(value, file, key, positive: bool = False, nonnegative: bool = False, allow_inf: bool = False) -> float:
     """A real number (not a bool), finite unless ``allow_inf``; optionally > 0 or >= 0."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ModelError(f"expected a number, got {value!r}", file, key)
+        raise ModelError(f"expected a number, got {_got(value)}", file, key)
     v = float(value)
     if math.isnan(v) or (math.isinf(v) and not allow_inf):
         raise ModelError(f"expected a finite number, got {value!r}", file, key)
@@ -75,7 +92,7 @@ def number(value, file, key, positive: bool = False, nonnegative: bool = False, 
 def integer(value, file, key, minimum: int | None = None) -> int:
     """An integer (not a bool), optionally ``>= minimum``."""
     if isinstance(value, bool) or not isinstance(value, int):
-        raise ModelError(f"expected an integer, got {value!r}", file, key)
+        raise ModelError(f"expected an integer, got {_got(value)}", file, key)
     if minimum is not None and value < minimum:
         raise ModelError(f"expected an integer >= {minimum}, got {value!r}", file, key)
     return value
@@ -84,14 +101,14 @@ def integer(value, file, key, minimum: int | None = None) -> int:
 def boolean(value, file, key) -> bool:
     """``true`` or ``false``."""
     if not isinstance(value, bool):
-        raise ModelError(f"expected true or false, got {value!r}", file, key)
+        raise ModelError(f"expected true or false, got {_got(value)}", file, key)
     return value
 
 
 def string(value, file, key, choices=None) -> str:
     """A string, optionally one of ``choices``."""
     if not isinstance(value, str):
-        raise ModelError(f"expected a string, got {value!r}", file, key)
+        raise ModelError(f"expected a string, got {_got(value)}", file, key)
     if choices is not None and value not in choices:
         raise ModelError(f"expected one of {list(choices)}, got {value!r}", file, key)
     return value
@@ -154,18 +171,158 @@ def require(tab: dict, name: str, file, key: str):
     return tab[name]
 
 
-def options(cls, tab: dict, file, key: str):
-    """An options dataclass ``cls(**tab)``: unknown fields and the dataclass's own checks name the key."""
-    fields = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(tab) - fields)
+def _integral(value, file, key) -> int:
+    """An integer; a float without fractional part (``30.0``, as a sweep's ``range`` gives) or a numpy
+    integer becomes one."""
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    if isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_)):
+        return int(value)
+    if isinstance(value, float):
+        raise ModelError(f"expected an integer, got {value!r} (with a fractional part)", file, key)
+    return integer(value, file, key)
+
+
+def _sequence(value, hint, file, key) -> tuple | list:
+    """A list or tuple whose elements match ``tuple[X, ...]``, ``tuple[X, Y]`` or ``list[X]``."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if isinstance(value, str) or not isinstance(value, (list, tuple)):
+        raise ModelError(f"expected a list, got {_got(value)}", file, key)
+    if origin is tuple and args and args[-1] is not Ellipsis:
+        if len(value) != len(args):
+            raise ModelError(f"expected a list of {len(args)} values, got {value!r}", file, key)
+        element_hints = list(args)
+    else:
+        element_hints = [args[0] if args else typing.Any] * len(value)
+    items = [annotated(v, h, file, f"{key}[{i}]") for i, (v, h) in enumerate(zip(value, element_hints))]
+    return tuple(items) if origin is tuple else items
+
+
+def annotated(value, hint, file, key):
+    """``value`` checked against the type annotation ``hint`` of an option; the value as the field holds it.
+
+    ``float`` takes a number that is not a bool (an int becomes a float; ``inf`` is allowed, ``nan`` is not);
+    ``int`` an integer that is not a bool (a float without fractional part becomes one); ``bool`` true or
+    false; ``str`` a string; ``Literal[...]`` one of its values (named in the message); ``X | None`` None
+    or an ``X``; ``dict`` a table; ``tuple[X, ...]``, ``tuple[X, Y]`` and ``list[X]`` lists whose elements
+    are checked one by one (keys ``key[i]``). Other annotations (``Any``, classes) are not checked here.
+
+    Raises
+    ------
+    ModelError
+        Naming ``file`` and ``key``: what the field expects and what it got.
+    """
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        rest = [a for a in args if a is not type(None)]
+        if len(rest) == 1:
+            return annotated(value, rest[0], file, key)
+        for a in rest:  # a union of several types: the first that takes the value
+            try:
+                return annotated(value, a, file, key)
+            except ModelError:
+                continue
+        raise ModelError(f"expected {' or '.join(_what(a) for a in rest)}, got {_got(value)}", file, key)
+    if origin is typing.Literal:
+        if isinstance(value, bool) and not any(isinstance(a, bool) for a in args):
+            raise ModelError(f"expected one of {list(args)}, got {_got(value)}", file, key)
+        return choice(value, args, file, key)
+    if origin in (tuple, list) or hint in (tuple, list):
+        return _sequence(value, hint, file, key)
+    if hint is bool:
+        return boolean(value, file, key)
+    if hint is int:
+        return _integral(value, file, key)
+    if hint is float:
+        return number(value, file, key, allow_inf=True)
+    if hint is str:
+        return string(value, file, key)
+    if hint is dict or origin is dict:
+        return table(value, file, key)
+    return value
+
+
+def _what(hint) -> str:
+    """A few words for what ``hint`` takes (messages of unions)."""
+    names = {bool: "true or false", int: "an integer", float: "a number", str: "a string", dict: "a table"}
+    if typing.get_origin(hint) is typing.Literal:
+        return f"one of {list(typing.get_args(hint))}"
+    return names.get(hint, "a list" if typing.get_origin(hint) in (tuple, list) else str(hint))
+
+
+def option_values(cls, tab: dict, file, key: str) -> dict:
+    """The values of ``tab`` checked against the fields of the dataclass ``cls`` (:func:`annotated`).
+
+    Parameters
+    ----------
+    cls : dataclass type
+    tab : dict
+        Field name -> value (a parsed TOML table, with any overrides); not modified.
+    file : str or path-like or None
+        Named in errors.
+    key : str
+        Dotted key of the table (``"coupling"``); errors name ``key.field``.
+
+    Returns
+    -------
+    dict
+        A new dict: field name -> the value as the field holds it.
+
+    Raises
+    ------
+    ModelError
+        An unknown field, a missing one without default, or a value its field's annotation does not take.
+    """
+    table(tab, file, key)
+    hints = typing.get_type_hints(cls)
+    fields = [f.name for f in dataclasses.fields(cls) if f.init]
+    unknown = sorted(set(tab) - set(fields))
     if unknown:
         raise ModelError(f"unknown option; expected one of {sorted(fields)}", file, f"{key}.{unknown[0]}")
+    for f in dataclasses.fields(cls):
+        if f.init and f.name not in tab and f.default is dataclasses.MISSING \
+                and f.default_factory is dataclasses.MISSING:
+            raise ModelError(f"missing required key '{f.name}'", file, f"{key}.{f.name}")
+    return {name: annotated(tab[name], hints[name], file, f"{key}.{name}") for name in fields if name in tab}
+
+
+def check_fields(obj, key: str) -> None:
+    """Every field of the dataclass instance ``obj`` checked against its annotation (:func:`annotated`) and set
+    to the value as the field holds it (``1`` -> ``1.0`` for a float): the ``__post_init__`` of an options
+    dataclass built from Python. Errors name ``key.field`` (no file)."""
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        held = annotated(value, hints[f.name], None, f"{key}.{f.name}")
+        if held is not value:
+            object.__setattr__(obj, f.name, held)  # frozen dataclasses too
+
+
+def options(cls, tab: dict, file, key: str):
+    """An options dataclass ``cls(**tab)``, every value checked against its field first
+    (:func:`option_values`); the dataclass's own checks name the file and the key too.
+
+    Parameters
+    ----------
+    cls : dataclass type
+    tab : dict
+        The table (not modified).
+    file : str or path-like or None
+    key : str
+        The table's dotted key (``"coupling"``, ``"newton"``).
+
+    Raises
+    ------
+    ModelError
+        Naming ``file`` and ``key.field``.
+    """
+    values = option_values(cls, tab, file, key)
     try:
-        return cls(**tab)
+        return cls(**values)
     except ModelError as err:
         raise ModelError(err.detail, file, err.key or key) from err
-    except TypeError as err:
-        raise ModelError(str(err), file, key) from err
 
 
 # ---------------------------------------------------------------------- dotted access
@@ -234,6 +391,6 @@ class TableReader:
 
 
 __all__ = [
-    "TableReader", "boolean", "choice", "get", "integer", "number", "only", "options", "read_toml", "require",
-    "string", "string_list", "table", "table_list", "vector",
+    "TableReader", "annotated", "boolean", "check_fields", "choice", "get", "integer", "number", "only", "option_values",
+    "options", "read_toml", "require", "string", "string_list", "table", "table_list", "vector",
 ]

@@ -32,19 +32,24 @@ def warn_if_degrees(name: str, value, file=None, key: str | None = None) -> None
                                      f"'{name}_deg'?", file, key), stacklevel=3)
 
 
-def _convert(value, factor, file, key, allow_inf=False):
-    if isinstance(value, (list, tuple)):
-        return [None if v is None else number(v, file, key, allow_inf=allow_inf) * factor for v in value]
-    return number(value, file, key) * factor
+def _convert(value, factor, file, key, allow_inf=False, pairs=False):
+    """``value`` [file units] times ``factor``: a number, or with ``pairs`` a ``[lower, upper]`` pair (None
+    entries kept); errors name ``key`` and quote the value as written."""
+    if not pairs:
+        return number(value, file, key) * factor
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ModelError(f"expected [lower, upper], got {value!r}", file, key)
+    return [None if v is None else number(v, file, key, allow_inf=allow_inf) * factor for v in value]
 
 
-def si_table(table: dict, is_angular, file=None, prefix: str = "", allow_inf: bool = False) -> dict:
+def si_table(table: dict, is_angular, file=None, prefix: str = "", allow_inf: bool = False,
+             pairs: bool = False) -> dict:
     """Convert a table of ``name`` / ``name_deg`` entries to SI names and values.
 
     Parameters
     ----------
     table : dict
-        File entries; values are numbers or ``[lo, hi]`` pairs.
+        File entries; values are numbers, or ``[lo, hi]`` pairs with ``pairs``.
     is_angular : callable
         ``is_angular(name) -> bool``: whether ``name_deg`` is allowed.
     file : str, optional
@@ -53,6 +58,8 @@ def si_table(table: dict, is_angular, file=None, prefix: str = "", allow_inf: bo
         Dotted key of the table (``"trim.bounds"``) for error messages.
     allow_inf : bool
         Accept ``inf``/``-inf`` inside pairs (one-sided bounds, ``[-inf, 0.3]``).
+    pairs : bool
+        Values are ``[lo, hi]`` pairs (bounds, limits), not numbers.
 
     Returns
     -------
@@ -74,5 +81,5 @@ def si_table(table: dict, is_angular, file=None, prefix: str = "", allow_inf: bo
                 warn_if_degrees(name, value, file, full)
         if name in out:
             raise ModelError(f"'{name}' given twice (with and without '_deg')", file, full)
-        out[name] = _convert(value, factor, file, full, allow_inf)
+        out[name] = _convert(value, factor, file, full, allow_inf, pairs)
     return out

@@ -19,11 +19,12 @@ from __future__ import annotations
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from trimopt.errors import CouplingError, ModelError
+from trimopt.tables import check_fields
 
 
 @dataclass(frozen=True)
@@ -69,23 +70,22 @@ class CouplingOptions:
     tol_displacement: float = 1e-7
     relaxation: float = 1.0
     aitken: bool = True
-    acceleration: str | None = None
+    acceleration: Literal["aitken", "iqn-ils", "none"] | None = None
     reuse: int = 4
     divergence_factor: float = 1e3
     accept_unconverged: bool = False
-    predictor: str = "linear"
+    predictor: Literal["linear", "none"] = "linear"
 
     def __post_init__(self):
+        check_fields(self, "coupling")  # the types and choices of the annotations (trimopt.tables.annotated)
         if not 0 < self.relaxation <= 1:
-            raise ModelError("relaxation must lie in (0, 1]", key="coupling.relaxation")
-        if self.max_iterations < 1 or self.tol_coefficients <= 0 or self.tol_displacement <= 0:
-            raise ModelError("max_iterations >= 1 and positive tolerances required", key="coupling")
-        if self.acceleration not in (None, "aitken", "iqn-ils", "none"):
-            raise ModelError(f"expected one of ['aitken', 'iqn-ils', 'none'], got {self.acceleration!r}",
-                             key="coupling.acceleration")
-        if self.predictor not in ("linear", "none"):
-            raise ModelError(f"expected one of ['linear', 'none'], got {self.predictor!r}", key="coupling.predictor")
-        if isinstance(self.reuse, bool) or not isinstance(self.reuse, int) or self.reuse < 0:
+            raise ModelError(f"relaxation must lie in (0, 1], got {self.relaxation!r}", key="coupling.relaxation")
+        if self.max_iterations < 1:
+            raise ModelError(f"expected an integer >= 1, got {self.max_iterations!r}", key="coupling.max_iterations")
+        for name in ("tol_coefficients", "tol_displacement", "divergence_factor"):
+            if not getattr(self, name) > 0:
+                raise ModelError(f"must be positive, got {getattr(self, name)!r}", key=f"coupling.{name}")
+        if self.reuse < 0:
             raise ModelError(f"expected an integer >= 0, got {self.reuse!r}", key="coupling.reuse")
 
     @property

@@ -243,7 +243,7 @@ def read_trim(data: dict, path, model, condition, kind, preset_args) -> TrimSpec
                          ("initial", angular_input), ("bounds", angular_input), ("max_step", angular_input),
                          ("output_scale", lambda n: n in ANGULAR_OUTPUTS), ("input_scale", angular_input)):
         t = r.table(data, f"trim.{key}", required=False)
-        tables[key] = si_table(t, angular, path, f"trim.{key}", allow_inf=key == "bounds")
+        tables[key] = si_table(t, angular, path, f"trim.{key}", allow_inf=key == "bounds", pairs=key == "bounds")
         if key in ("max_step", "output_scale", "input_scale"):  # quoted as written (degrees for _deg)
             for k, value in t.items():
                 if not tables[key][k[:-4] if k.endswith("_deg") else k] > 0:

@@ -145,7 +145,7 @@ def aircraft_from_dict(data: dict, file=None) -> Aircraft:
     limits_t = r.table(data, "limits", required=False)
     validity = _validity(limits_t, file)
     limits = si_table({k: v for k, v in limits_t.items() if k not in VALIDITY_KEYS}, lambda n: n in controls, file,
-                      "limits")
+                      "limits", pairs=True)
     control_limits = {}
     for control, pair in limits.items():
         file_key = control + "_deg" if control + "_deg" in limits_t else control

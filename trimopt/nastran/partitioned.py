@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 from types import SimpleNamespace
+from typing import Literal
 
 import casadi as ca
 import numpy as np
@@ -68,7 +69,7 @@ class PartitionedOptions:
     relaxation: float = 1.0
     fd_step: float = 1e-6
     tol_coefficients: float = 1e-14
-    acceleration: str = "iqn-ils"
+    acceleration: Literal["aitken", "iqn-ils", "none"] = "iqn-ils"
 
     def coupling(self) -> CouplingOptions:
         """The loop's options (:func:`~trimopt.fsi.iteration.fixed_point`); ``tol`` is passed beside them.

@@ -63,7 +63,6 @@ SOLVERS = ("newton", "ipopt")
 JACOBIANS = ("ad", "fd")
 SWEEP_KEYS = {"name", "description", "case", "solver", "jacobian", "mode", "outputs", "loads", "overrides",
               "continuation", "parameters"}
-CONTINUATION_KEYS = {"warm_start", "predictor", "compare_cold", "along", "chunks"}
 PARAMETER_KEYS = {"name", "key", "values", "range"}
 #: Column names of the results CSV that a parameter may not take.
 RESERVED_NAMES = {"point", "chunk", "success", "status", "iterations", "iterations_cold", "iterations_spent",
@@ -360,26 +359,17 @@ def _range(spec, file, key) -> list:
 
 
 def _continuation(table, parameters, file) -> Continuation:
-    if not isinstance(table, dict):
-        raise ModelError("expected a table", file, "continuation")
-    unknown = sorted(set(table) - CONTINUATION_KEYS)
-    if unknown:
-        raise ModelError(f"unknown key; expected one of {sorted(CONTINUATION_KEYS)}", file,
-                         f"continuation.{unknown[0]}")
-    predictor = table.get("predictor", DEFAULT_PREDICTOR)
-    if predictor not in PREDICTORS:
-        raise ModelError(f"expected one of {list(PREDICTORS)}, got {predictor!r}", file, "continuation.predictor")
-    along = table.get("along")
+    values = tables.option_values(Continuation, table, file, "continuation")  # types of its fields
+    predictor = values.get("predictor", DEFAULT_PREDICTOR)
+    tables.choice(predictor, PREDICTORS, file, "continuation.predictor")
+    along = values.get("along")
     if along is not None and along not in [p.name for p in parameters]:
         raise ModelError(f"expected a parameter name {[p.name for p in parameters]}, got {along!r}", file,
                          "continuation.along")
-    chunks = table.get("chunks")
-    if chunks is not None and (isinstance(chunks, bool) or not isinstance(chunks, int) or chunks < 1):
+    chunks = values.get("chunks")
+    if chunks is not None and chunks < 1:
         raise ModelError(f"expected a positive integer, got {chunks!r}", file, "continuation.chunks")
-    return Continuation(
-        warm_start=tables.boolean(table.get("warm_start", True), file, "continuation.warm_start"),
-        predictor=predictor, along=along, chunks=chunks,
-        compare_cold=tables.boolean(table.get("compare_cold", False), file, "continuation.compare_cold"))
+    return Continuation(**values)
 
 
 def load_sweep(path) -> SweepSpec:

@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Literal
 
 import casadi as ca
 import numpy as np
 
 from trimopt.aero.base import call_numeric
 from trimopt.errors import CouplingError, ModelError
+from trimopt.tables import check_fields
 from trimopt.trim.newton import failed_before_start, finish
 from trimopt.trim.problem import TrimProblem
 from trimopt.trim.result import TrimIteration, TrimResult
@@ -59,31 +61,18 @@ class IpoptOptions:
     tol: float = 1e-12
     tol_quality: float = 1e-10
     max_iterations: int = 200
-    hessian: str | None = None
+    hessian: Literal["exact", "limited-memory"] | None = None
     print_level: int = 0
     ipopt: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        for name in ("max_iterations", "print_level"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ModelError(f"{name} must be an integer, got {value!r}", key=f"ipopt.{name}")
-        for name in ("tol", "tol_quality"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ModelError(f"{name} must be a number, got {value!r}", key=f"ipopt.{name}")
-        if self.objective is not None and not isinstance(self.objective, str):
-            raise ModelError(f"objective must be a string, got {self.objective!r}", key="ipopt.objective")
-        if not isinstance(self.ipopt, dict):
-            raise ModelError(f"expected a table of Ipopt options, got {self.ipopt!r}", key="ipopt.ipopt")
+        check_fields(self, "ipopt")  # the types and choices of the annotations (trimopt.tables.annotated)
         for k, v in self.ipopt.items():
             if isinstance(v, bool) or not isinstance(v, (int, float, str)):
                 raise ModelError(f"Ipopt option values are numbers or strings, got {v!r}", key=f"ipopt.ipopt.{k}")
-        if self.hessian not in (None, "exact", "limited-memory"):
-            raise ModelError(f"hessian must be 'exact' or 'limited-memory', got {self.hessian!r}",
-                             key="ipopt.hessian")
-        if not (self.tol > 0 and self.tol_quality > 0 and self.max_iterations > 0):
-            raise ModelError("tol, tol_quality and max_iterations must be positive", key="ipopt")
+        for name in ("tol", "tol_quality", "max_iterations"):
+            if not getattr(self, name) > 0:
+                raise ModelError(f"must be positive, got {getattr(self, name)!r}", key=f"ipopt.{name}")
 
 
 def objective_expression(problem: TrimProblem, name: str | None, zs, x, y, zs_ref=None):

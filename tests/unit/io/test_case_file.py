@@ -48,7 +48,7 @@ def test_deg_keys_convert(tmp_path):
         ("[trim.initial]\nalpha = 0.1\nalpha_deg = 2.0\n", "trim.initial.alpha_deg"),
         ("[trim]\ninputs = ['alpha', 'flaps']\n", "trim.inputs"),
         ("[trim.targets]\nlift = 1.0\n", "trim.targets"),
-        ("[trim.bounds]\nalpha_deg = [10.0]\n", "trim.bounds.alpha"),
+        ("[trim.bounds]\nalpha_deg = [10.0]\n", "trim.bounds.alpha_deg"),  # the key as written
         ("[newton]\nmax_iter = 3\n", "newton.max_iter"),
         ("[newton]\njacobian = 'symbolic'\n", "newton.jacobian"),
         ("[trim.max_step]\nV = 3.0\n", "trim.max_step.V"),

@@ -111,5 +111,5 @@ def test_rigid_case_still_validates_its_coupling_table():
 
     with pytest.raises(ModelError, match="coupling.bogus"):
         load_case(MODELS / "cases" / "linear_cruise.toml", overrides={"coupling.bogus": 1})
-    with pytest.raises(ModelError, match="max_iterations >= 1"):
+    with pytest.raises(ModelError, match=r"coupling.max_iterations.: expected an integer >= 1"):
         load_case(MODELS / "cases" / "linear_cruise.toml", overrides={"coupling.max_iterations": 0})

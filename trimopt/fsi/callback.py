@@ -86,6 +86,7 @@ class ElasticVLM(AeroModelBase):
         self._cache = SolvedStates(self.cache_size)  # solved states -> CouplingResult
         self._linear_states = SolvedStates(self.cache_size)  # the stand-in's equilibria (linear_equilibrium)
         self._linear_failed: set = set()  # inputs where the stand-in gave none
+        self._last_key: tuple | None = None  # inputs of the last evaluation (coefficient_accuracy)
         self._solved_to: dict = {}  # inputs -> (tol_coefficients, tol_displacement) their equilibrium was solved to
         self._hints: dict = {}  # inputs -> a first deformation for the solve there (simultaneous trim)
         self._linear_hints: dict = {}  # the same for the stand-in's solve there (linear_equilibrium)
@@ -160,6 +161,7 @@ class ElasticVLM(AeroModelBase):
     def solve(self, state, controls, V, mach):
         """The coupling result at one state (cached); raises CouplingError on failure."""
         key = self._key(state, controls, V, mach)
+        self._last_key = key
         kept = self._cache.get(key)
         solved_to = self._solved_to.get(key)
         if kept is not None and solved_to is not None and all(a <= b for a, b in zip(solved_to, self._tolerances())):
@@ -187,7 +189,7 @@ class ElasticVLM(AeroModelBase):
     def _store(self, key, result: CouplingResult) -> None:
         """Count and keep an FSI equilibrium at inputs ``key`` (solved to the present tolerances)."""
         self.n_loads_evaluations += 1
-        self.last_result = result
+        self.last_result, self._last_key = result, key
         self.results.append(result)
         self._cache.put(key, result.point_displacements_g, result)
         self._solved_to[key] = self._tolerances()
@@ -197,32 +199,50 @@ class ElasticVLM(AeroModelBase):
     def _tolerances(self) -> tuple[float, float]:
         return self.options.tol_coefficients, self.options.tol_displacement
 
-    #: Latest FSI solves whose coupling iterations :meth:`coefficient_accuracy` reads.
-    ACCURACY_SOLVES = 8
+    #: Latest FSI solves whose coupling iterations :meth:`coefficient_accuracy` reads where there is no stand-in.
+    ACCURACY_SOLVES = 64
 
     def coefficient_accuracy(self) -> np.ndarray | None:
-        """An estimate of the error (6,) of the last equilibrium's coefficients, from how its solve ended: the
-        coefficients' change in its last coupling iteration (criterion B ends a solve on it) and its last
-        coupling residual [m] times the coefficients' change per metre of deformation change seen in the
-        coupling iterations of the latest :attr:`ACCURACY_SOLVES` solves (criterion C ends a solve on the
-        residual), whichever is larger, per coefficient. None before any solve.
+        """An estimate of the error (6,) of the last equilibrium's coefficients, from how its solve ended: its
+        coefficients are those of the aerodynamic solve on the deformation ``u`` of its last coupling iteration,
+        and the structure answered ``u_new``. The estimate is the larger, per coefficient, of the coefficients'
+        change in that last iteration (criterion B ends a solve on it) and the change ``u -> u_new`` makes in
+        the coefficients (criterion C ends a solve on that residual): the loop's linear stand-in evaluated at
+        both (two back-substitutions), or, without a stand-in, the coefficients' change per metre of
+        deformation change seen in the latest :attr:`ACCURACY_SOLVES` solves' coupling iterations times
+        ``||u_new - u||`` (infinite where no solve has taken two iterations). None before any solve.
 
-        On the transport 2x2 cruise (tolerances 1e-10, 1e-8 m) the per-metre changes are 0.042 (CL) and 0.031
-        (Cm); tightening both tolerances 100x moves its trimmed residual by 3.1e-11.
+        The transport 2x2 cruise (tolerances 1e-10, 1e-8 m): 1.4e-10 of Q, well below its tol_quality 1e-9
+        (tightening the loop 100x then moves Q by 3.1e-11); with the loop 10 000x looser, 7.5e-9 (it moves Q
+        by 5.4e-9).
         """
-        last = self.last_result
-        if last is None:
+        last, key = self.last_result, self._last_key
+        if last is None or key is None:
             return None
-        per_metre = np.zeros(6)
+        h = last.history
+        change = np.abs(np.asarray(h[-1].coefficients) - h[-2].coefficients) if len(h) > 1 else np.zeros(6)
+        u, u_new = h[-1].point_displacements_g, last.point_displacements_g
+        step = float(np.linalg.norm(u_new - u))
+        if step == 0.0:
+            return change
+        link = self.stand_in(key[-1])
+        if link is not None:
+            n_c = len(self.control_names)
+            state, controls = np.array(key[:5]), np.array(key[5:5 + n_c])
+            C_u, C_new = (np.asarray(link.aero_loads(state, controls, key[-2], key[-1], x).coefficients)
+                          for x in (u, u_new))
+            link.vlm.set_deformation(None)
+            return np.maximum(change, np.abs(C_new - C_u))
+        per_metre = np.full(6, -1.0)
         for result in self.results[-self.ACCURACY_SOLVES:]:
-            h = result.history
-            for a, b in zip(h[:-1], h[1:]):
+            hist = result.history
+            for a, b in zip(hist[:-1], hist[1:]):
                 du = float(np.linalg.norm(b.point_displacements_g - a.point_displacements_g))
                 if du > 0:
                     per_metre = np.maximum(per_metre, np.abs(np.asarray(b.coefficients) - a.coefficients) / du)
-        h = last.history
-        change = np.abs(np.asarray(h[-1].coefficients) - h[-2].coefficients) if len(h) > 1 else np.zeros(6)
-        return np.maximum(change, per_metre * h[-1].residual)
+        if np.any(per_metre < 0):
+            return np.full(6, np.inf)
+        return np.maximum(change, per_metre * step)
 
     #: Smallest tolerances :meth:`tighten_tolerances` sets: coefficients, displacement [m] (round-off of the
     #: coefficients of a lattice solve is ~1e-15; the coupling residual of a ~1-10 m deformation ~1e-14 m).

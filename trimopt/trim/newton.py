@@ -223,6 +223,7 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
     the loop 10 000x looser than its case file's, a "trim" at Q = 3.3e-10 was Q = 5.1e-9 with the loop
     converged; the engine-out trim by the nested method with the default loop tolerances stopped at its noise
     (Q = 8.5e-10 > 1e-10). The shipped cases' loops bound Q below their tolerance: nothing changes there.
+    :func:`~trimopt.trim.nlp.solve_ipopt` checks its returned point the same way.
 
     Returns
     -------
@@ -259,16 +260,14 @@ def solve_newton(problem: TrimProblem, options: NewtonOptions | None = None, cal
         nonlocal q, y, Q
         if len(tightenings) >= MAX_LOOP_TIGHTENINGS or not problem.model.expensive:
             return False
-        note = problem.tighten_loads_tolerance(LOOP_TIGHTENING)
-        if note is None:
+        tightened = problem.tightened_evaluation(z, q, LOOP_TIGHTENING, why)
+        if tightened is None:
             return False
-        q_new, y_new = problem.evaluate(z)
-        if not np.all(np.isfinite(q_new)):
+        q, y, note = tightened
+        if not np.all(np.isfinite(q)):
             raise FloatingPointError
-        change = float(np.linalg.norm(q_new - q))
-        tightenings.append(f"{why}: {note}; Q = {Q:.3e} -> {float(np.linalg.norm(q_new)):.3e} at the same inputs "
-                           f"(|change| {change:.1e})")
-        q, y, Q = q_new, y_new, float(np.linalg.norm(q_new))
+        tightenings.append(note)
+        Q = float(np.linalg.norm(q))
         return True
 
     def record(z, q, y, **kw):  # row k: the simultaneous phase's rows first, then one per Newton iteration

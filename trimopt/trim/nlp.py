@@ -27,7 +27,7 @@ import numpy as np
 from trimopt.aero.base import call_numeric
 from trimopt.errors import CouplingError, ModelError
 from trimopt.tables import check_fields
-from trimopt.trim.newton import failed_before_start, finish
+from trimopt.trim.newton import LOOP_TIGHTENING, MAX_LOOP_TIGHTENINGS, failed_before_start, finish
 from trimopt.trim.problem import TrimProblem
 from trimopt.trim.result import TrimIteration, TrimResult
 from trimopt.trim.status import TrimStatus, ipopt_status
@@ -219,6 +219,26 @@ def solve_ipopt(problem: TrimProblem, options: IpoptOptions | None = None, z0=No
                       history, "ipopt", t0, iterations=int(stats.get("iter_count", 0)),
                       solver_stats={"return_status": return_status, "formulation": kind})
     Q = float(np.linalg.norm(q))
+    # a model with an inner loop (the partitioned FSI loop): is a residual within tolerance the loop's noise?
+    # (as the Newton trim checks it; here the answer only confirms or refuses Ipopt's point)
+    tightenings: list[str] = []
+    while status.success and Q <= opts.tol_quality and len(tightenings) < MAX_LOOP_TIGHTENINGS \
+            and (noise := problem.loads_noise(z)) is not None and noise > opts.tol_quality:
+        try:
+            tightened = problem.tightened_evaluation(
+                z, q, LOOP_TIGHTENING, f"the loop's tolerances bound Q to {noise:.1e} only, above tol_quality")
+        except CouplingError as err:
+            problem.model.aero.reset_tolerances()
+            return finish(problem, z, TrimStatus.LOADS_FAILED, f"re-evaluation at Ipopt's point failed: {err}",
+                          history, "ipopt", t0, iterations=int(stats.get("iter_count", 0)),
+                          solver_stats={"return_status": return_status, "formulation": kind})
+        if tightened is None:
+            break
+        q, _, note = tightened
+        tightenings.append(note)
+        Q = float(np.linalg.norm(q))
+    if tightenings:
+        problem.model.aero.reset_tolerances()
     if status.success and problem.m <= problem.n and not Q <= opts.tol_quality:
         status = TrimStatus.RESIDUAL_NOT_MET
     if status is TrimStatus.OPTIMAL and kind == "feasibility":
@@ -227,12 +247,18 @@ def solve_ipopt(problem: TrimProblem, options: IpoptOptions | None = None, z0=No
         message = f"trimmed by Ipopt ({kind}): {return_status}, Q = {Q:.3e} after {stats.get('iter_count')} iterations"
     else:
         message = f"Ipopt {return_status} ({kind}), Q = {Q:.3e}: " + problem.diagnose(z, q)
+    if tightenings:
+        message += (f" (checked with the loads loop's tolerances tightened {len(tightenings)}x: "
+                    "solver_stats['loop_tightenings']"
+                    + ("" if status.success else "; Ipopt's residual was the loop's noise: tighten the [coupling] "
+                       "tolerances or run the Newton trim, which goes on from there") + ")")
     solver_stats = {
         "return_status": return_status,
         "formulation": kind,
         "iterations": int(stats.get("iter_count", 0)),
         "t_wall_total": stats.get("t_wall_total"),
         "objective": float(sol["f"]),
+        **({"loop_tightenings": tightenings} if tightenings else {}),
     }
     history = history[:-1] if history else history  # the last Ipopt row is the returned point
     return finish(problem, z, status, message, history, "ipopt", t0,

@@ -451,6 +451,18 @@ class TrimProblem:
         (:meth:`~trimopt.aero.base.AeroModelBase.tighten_tolerances`)."""
         return self.model.aero.tighten_tolerances(factor)
 
+    def tightened_evaluation(self, z, q, factor: float, why: str):
+        """Tighten the aerodynamic model's inner loop by ``factor`` (:meth:`tighten_loads_tolerance`) and evaluate
+        at ``z`` again: ``(q, y, note)``, the note saying why, what was tightened and how Q at ``z`` moved from
+        that of ``q``; None where nothing can be tightened (nothing evaluated)."""
+        note = self.tighten_loads_tolerance(factor)
+        if note is None:
+            return None
+        q_new, y_new = self.evaluate(z)
+        Q, Q_new = float(np.linalg.norm(q)), float(np.linalg.norm(q_new))
+        change = float(np.linalg.norm(np.asarray(q_new) - np.asarray(q)))
+        return q_new, y_new, f"{why}: {note}; Q = {Q:.3e} -> {Q_new:.3e} at the same inputs (|change| {change:.1e})"
+
     def loads_noise(self, z) -> float | None:
         """The largest change of Q at trim inputs ``z`` that the aerodynamic model's accuracy allows
         (:meth:`~trimopt.aero.base.AeroModelBase.coefficient_accuracy`: each coefficient off by its bound, in

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from trimopt.case import load_case
-from trimopt.trim import newton
+from trimopt.trim import newton, nlp
+from trimopt.trim.status import TrimStatus
 
 CASES = Path(__file__).resolve().parents[3] / "models" / "cases"
 ELASTIC = CASES / "transport_cruise_elastic.toml"
@@ -115,3 +116,21 @@ def test_engine_out_nested_trim_goes_on_below_the_loops_noise():
         if name != "thrust":
             assert abs(result.inputs[name] - simultaneous.inputs[name]) < 5e-10, name
     assert abs(result.inputs["thrust"] - simultaneous.inputs["thrust"]) < 1e-5 * simultaneous.inputs["thrust"]
+
+
+def test_ipopt_success_on_the_loops_noise_is_refused(monkeypatch):
+    """Ipopt on the 2x2 cruise with the loop at 1e-5 / 1e-3 m and tol_quality 1e-8 returned 'trimmed' at Q =
+    4.9e-9, where the loop converged tightly gives Q = 1.1e-6. Its point is now checked as the Newton trim's is
+    (the loop's accuracy bounds Q to 2.1e-6 only): the loop tightened, Q re-evaluated, RESIDUAL_NOT_MET naming
+    the cause."""
+    over = {"coupling.tol_coefficients": 1e-5, "coupling.tol_displacement": 1e-3, "ipopt.tol_quality": 1e-8}
+    monkeypatch.setattr(nlp, "MAX_LOOP_TIGHTENINGS", 0)
+    unchecked = load_case(ELASTIC, overrides=over).run("ipopt")
+    monkeypatch.undo()
+    assert unchecked.success and unchecked.quality <= 1e-8  # what it claimed
+    case = load_case(ELASTIC, overrides=over)
+    result = case.run("ipopt")
+    assert not result.success and result.status is TrimStatus.RESIDUAL_NOT_MET
+    assert "the loop's noise" in result.message and len(result.solver_stats["loop_tightenings"]) >= 1
+    assert result.quality > 1e-7
+    assert (case.model.aero.options.tol_coefficients, case.model.aero.options.tol_displacement) == (1e-5, 1e-3)

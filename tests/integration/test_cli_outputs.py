@@ -67,6 +67,14 @@ def test_rom_section_loads_csv_and_json(rom_run):
     shear = np.array([float(r["shear_N"]) for r in wing])
     # the largest shear at the root, zero at the tip (the washed-out elastic tip lifts slightly downwards)
     assert shear[-1] == 0.0 and shear[0] == shear.max() and shear.min() > -1e-3 * shear[0]
+    # each cut's load-axis direction, a unit vector in the wing plane; at the crank (the elastic axis's kink at
+    # y = 10.2835 m) the cut twice, about the inboard then the outboard segment (more swept: larger x part)
+    t = np.array([[float(r[f"axis_{c}"]) for c in "xyz"] for r in wing])
+    np.testing.assert_allclose(np.linalg.norm(t, axis=1), 1.0, rtol=1e-12)
+    assert np.all(t[:, 2] == 0.0)
+    y = np.array([float(r["station_m"]) for r in wing])
+    (j,) = np.flatnonzero(np.diff(y) == 0.0)
+    assert y[j] == pytest.approx(10.2835, abs=1e-9) and t[j + 1, 0] > t[j, 0] + 0.05
     result = json.loads((out / "r.json").read_text())
     # the root shears of wing and tail halves add up to the lift (z_g force = L cos α + D sin α, α ≈ 1.5°)
     loads = result["extra"]["loads"]
@@ -106,6 +114,10 @@ def test_rigid_vtk_and_csv_output(tmp_path, capsys):
     assert code == 0
     assert sorted(p.name for p in (tmp_path / "v").iterdir()) == ["transport_cruise_lattice.vtu",
                                                                    "transport_cruise_sections.vtu"]
+    sections = meshio.read(tmp_path / "v" / "transport_cruise_sections.vtu")
+    axis = sections.point_data["axis"]  # the direction each cut's bending and torsion are taken about
+    assert axis.shape == (sections.points.shape[0], 3)
+    np.testing.assert_allclose(np.linalg.norm(axis, axis=1), 1.0, rtol=1e-12)
     text = (tmp_path / "r.csv").read_text()
     assert "# trimopt: " in text and "sha256=" in text
     rows = {(r["group"], r["name"]): r for r in csv.DictReader(ln for ln in text.splitlines() if ln[0] != "#")}

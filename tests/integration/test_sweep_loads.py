@@ -239,9 +239,13 @@ def test_station_loads_equal_the_trimmed_state_of_the_point_alone(example):
 def test_a_station_cut_of_a_trimmed_point_equals_a_direct_sum_of_its_panel_forces():
     """The transport at 2.5 g, Mach 0.85 (the point of the highest root bending): the loads at the wing's
     stations against a loop over the panels of the half whose force points lie outboard of the station's plane,
-    about the point of the wing's elastic axis on it; to 1e-9 of the root loads. Regression values of the
-    trimmed state at eta = 0.35 and 0.7 (this code, 2e-6: the trim's tolerance; moved by the control model, AVL's
-    linear one in the symbolic VLM: shear -1.1e-6, bending -1.3e-6 at eta 0.35)."""
+    about the point of the wing's elastic axis on it, bending and torsion about the direction of the axis segment
+    the station lies in (the outboard one at the crank, eta 0.35 lying 0.03 mm outboard of it); to 1e-9 of the
+    root loads. Regression values of the trimmed state at eta = 0.35 and 0.7 (this code, 2e-6: the trim's
+    tolerance; moved by the control model, AVL's linear one in the symbolic VLM: shear -1.1e-6, bending -1.3e-6 at
+    eta 0.35). At eta 0.35 the torsion was -174 702 N m and the bending 12 891 921 N m while the axis direction
+    was blended over the strips either side of the crank (eta 0.26-0.44); about the outboard segment's axis they
+    are +432 241 and 12 885 857 N m (eta 0.7, in the outboard segment, unchanged)."""
     case = load_case(CASES / "transport_pullup.toml", overrides={"condition.load_factor": 2.5, "condition.mach": 0.85})
     result = case.run()
     assert result.success
@@ -250,6 +254,7 @@ def test_a_station_cut_of_a_trimmed_point_equals_a_direct_sum_of_its_panel_force
     F, r = state.panel_force_g, state.force_points_g
     k = lattice.surface_names.index("wing")
     root = state.section("wing", 1)
+    axis = state.section_inputs["axis_g"]["wing"]  # the elastic axis's nodes, starboard
     for cut in state.station_loads({"wing": [0.0, 0.35, 0.7]}):
         sel = [i for i in range(lattice.n_panels) if lattice.surface_index[i] == k and lattice.side[i] == cut.side]
         semi = max(abs(lattice.corners_g[sel, :, 1]).max(), 1.0)
@@ -266,10 +271,18 @@ def test_a_station_cut_of_a_trimmed_point_equals_a_direct_sum_of_its_panel_force
             assert cut.shear[j] == pytest.approx(force[2], abs=1e-9 * abs(root.shear[0]))
             assert cut.bending[j] ** 2 + cut.torsion[j] ** 2 + cut.bending_inplane[j] ** 2 == pytest.approx(
                 moment @ moment, rel=1e-9)
+            # about the direction of the elastic-axis segment the station lies in (its planform part)
+            nodes = axis * [1.0, cut.side, 1.0]
+            i = min(int(np.searchsorted(nodes[:, 1] * cut.side, s, side="right")) - 1, len(nodes) - 2)
+            t = (nodes[i + 1] - nodes[i]) * [1.0, 1.0, 0.0]
+            t /= np.linalg.norm(t)
+            np.testing.assert_allclose(cut.direction_g[j], t, atol=1e-12)
+            assert cut.bending[j] == pytest.approx(moment @ np.cross(t, [0.0, 0.0, 1.0]), abs=1e-9 * abs(root.bending[0]))
+            assert cut.torsion[j] == pytest.approx(moment @ t * cut.side, abs=1e-9 * abs(root.bending[0]))
         assert (cut.shear[0], cut.bending[0], cut.torsion[0]) == (root.shear[0], root.bending[0], root.torsion[0])
         # regression: shear [N], bending, torsion [N m] at eta = 0.35 and 0.7
         np.testing.assert_allclose([cut.shear[1], cut.bending[1], cut.torsion[1]],
-                                   [1539591.8565, 12891920.870, -174702.07840], rtol=2e-6)
+                                   [1539591.8565, 12885857.057, 432241.18819], rtol=2e-6)
         np.testing.assert_allclose([cut.shear[2], cut.bending[2], cut.torsion[2]],
                                    [435281.69628, 1875345.0339, 111660.71136], rtol=2e-6)
 

@@ -16,8 +16,21 @@ so both halves of a symmetric load give the same values):
 * ``e_s`` span direction, root → tip (``±y_g`` on a wing or tail, ``±z_g`` on a fin);
 * ``e_n`` the surface normal: ``z_g`` on a wing or tail, ``side · y_g`` on a fin;
 * ``e_x = x_g`` (aft);
-* ``t`` the local direction of the load reference axis at the cut (root → tip, its ``e_n`` part removed):
-  on a swept wing bending and torsion are taken about the swept axis, as a structure carries them.
+* ``t`` the direction of the load reference axis at the cut (root → tip, its ``e_n`` part removed): on a swept
+  wing bending and torsion are taken about the swept axis, as a structure carries them.
+
+The load reference axis is a polyline: the points given (the ``[structure]`` wing's elastic-axis nodes, straight
+between its defining sections, so kinked only at a planform break such as a crank), or the strips' area-weighted
+quarter-chord centres. It is piecewise straight, and a cut takes the direction of the segment it lies in, with no
+blending across a vertex; beyond the ends, the end segments extended. A cut on a vertex (within 1e-9 of the span)
+takes the segment outboard of it: the axes of the part outboard of the cut, whose loads the cut carries (the root
+cut of that segment). Where the axis kinks (turns in the surface plane by more than :data:`KINK_ANGLE`) the
+table of cuts has the cut there twice, at the same station, point, force and moment: first about the inboard
+segment, then about the outboard one; bending and torsion jump there by the moment turned through the kink
+angle ``Δ`` (on a wing, positive where the outboard segment is swept further aft): ``T_out = T_in cos Δ + B_in sin Δ``, ``B_out = B_in cos Δ − T_in sin Δ`` (the moment reference
+point, on both segments, is the vertex). A monitor station is one cut and takes the segment rule (outboard on a
+kink). Every cut carries its own point and direction (:attr:`SectionLoads.point_g`, :attr:`SectionLoads.direction_g`),
+as a Nastran monitor point (MONPNT1) carries its own point and coordinate system.
 
 Reported components: ``shear = F · e_n`` [N] (lift-wise shear), ``shear_chordwise = F · e_x`` [N]
 (drag-wise, aft positive), ``bending = M · (t × e_n)`` [N m] (positive when a positive normal load
@@ -39,7 +52,13 @@ from trimopt.errors import ModelError
 #: Column names and units of :meth:`SectionLoads.rows` (CSV and JSON).
 SECTION_COLUMNS = (("surface", ""), ("side", ""), ("station", "m"), ("eta", "-"), ("x", "m"), ("y", "m"),
                    ("z", "m"), ("shear", "N"), ("shear_chordwise", "N"), ("bending", "N m"),
-                   ("bending_inplane", "N m"), ("torsion", "N m"))
+                   ("bending_inplane", "N m"), ("torsion", "N m"), ("axis_x", "-"), ("axis_y", "-"), ("axis_z", "-"))
+
+#: A vertex of the load reference axis where its direction in the surface plane turns by more than this [rad]
+#: (0.1°) is a kink: the section-load table has the cut there twice, about the inboard and the outboard segment.
+#: (A deformed beam's nodes turn by 0.003° on the transport at 1 g: a cut still takes its own segment's
+#: direction there, but without a second row.)
+KINK_ANGLE = float(np.radians(0.1))
 
 
 def half_name(surface: str, side: int) -> str:
@@ -67,6 +86,9 @@ class SectionLoads:
         Span and normal directions of the half (see the module docstring).
     force_g, moment_g : (k, 3) [N], [N m]
         Resultant of the load outboard of each cut, geometry axes, moment about ``point_g``.
+    direction_g : (k, 3) [-]
+        Unit direction ``t`` of the load reference axis at each cut, root → tip in the surface plane (that of the
+        axis segment the cut lies in): bending about ``t × e_n``, torsion about ``±t``.
     shear, shear_chordwise, bending, bending_inplane, torsion : (k,) [N], [N], [N m], [N m], [N m]
         The components of the module docstring.
     """
@@ -80,6 +102,7 @@ class SectionLoads:
     e_n: np.ndarray
     force_g: np.ndarray
     moment_g: np.ndarray
+    direction_g: np.ndarray
     shear: np.ndarray
     shear_chordwise: np.ndarray
     bending: np.ndarray
@@ -97,7 +120,9 @@ class SectionLoads:
                 "station": self.station.tolist(), "eta": self.eta.tolist(),
                 "x": self.point_g[:, 0].tolist(), "y": self.point_g[:, 1].tolist(), "z": self.point_g[:, 2].tolist(),
                 **{k: getattr(self, k).tolist()
-                   for k in ("shear", "shear_chordwise", "bending", "bending_inplane", "torsion")}}
+                   for k in ("shear", "shear_chordwise", "bending", "bending_inplane", "torsion")},
+                "axis_x": self.direction_g[:, 0].tolist(), "axis_y": self.direction_g[:, 1].tolist(),
+                "axis_z": self.direction_g[:, 2].tolist()}
 
     def rows(self) -> list[tuple]:
         """One tuple per station in the order of :data:`SECTION_COLUMNS`."""
@@ -106,7 +131,8 @@ class SectionLoads:
                 for i in range(self.station.size)]
 
     def at(self, station) -> dict:
-        """The components interpolated (linearly) at span stations ``station`` [m], dict of arrays."""
+        """The components interpolated (linearly) at span stations ``station`` [m], dict of arrays (at the station
+        of a kink's two cuts, the outboard one's; 0 beyond the tip)."""
         s = np.asarray(station, dtype=float)
         return {k: np.interp(s, self.station, getattr(self, k), right=0.0)
                 for k in ("shear", "shear_chordwise", "bending", "bending_inplane", "torsion")}
@@ -130,20 +156,47 @@ def _half_axes(lattice: Lattice, k: int, side: int, strips: np.ndarray):
     return e_s, e_n
 
 
-def _axis_at(ax, e_s, cut):
-    """Points of the polyline ``ax`` (p, 3) at span stations ``cut`` (k,), extended linearly beyond its
-    ends (the strip centres stop half a strip short of root and tip), exactly on the cut planes."""
+def _axis_polyline(ax, e_s, e_n, name):
+    """The load reference axis ``ax`` (p, 3) ordered root to tip: its vertices, their span stations (p,), the
+    direction of each segment (p − 1, 3) (per unit span, ``e_s`` component 1) and the interior vertices where its
+    planform direction (``e_n`` part removed) turns by more than :data:`KINK_ANGLE` (the kinks).
+
+    Raises
+    ------
+    ModelError
+        When two points of the axis lie at one span station (the axis must advance along the span).
+    """
     s_ax = ax @ e_s
-    o = np.argsort(s_ax)
+    o = np.argsort(s_ax, kind="stable")
     s_ax, ax = s_ax[o], ax[o]
+    ds = np.diff(s_ax)
+    if np.any(ds <= 0.0):
+        raise ModelError(f"the load reference axis of {name!r} must advance along the span: two of its points lie "
+                         f"at one span station ({s_ax[np.flatnonzero(ds <= 0.0)[0]]:.6g} m)", key="axis_g")
+    seg = np.diff(ax, axis=0) / ds[:, None]
+    plan = seg - (seg @ e_n)[:, None] * e_n
+    plan /= np.linalg.norm(plan, axis=1, keepdims=True)
+    cos_turn = np.einsum("ic,ic->i", plan[:-1], plan[1:])  # (unit vectors: the cosine of the turn at each vertex)
+    return ax, s_ax, seg, 1 + np.flatnonzero(cos_turn < np.cos(KINK_ANGLE))
+
+
+def _axis_at(ax, s_ax, seg, e_s, cut):
+    """Points of the polyline ``ax`` (p, 3) (ordered, span stations ``s_ax``, segment directions ``seg``) at span
+    stations ``cut`` (k,), extended linearly beyond its ends (the strip centres stop half a strip short of root
+    and tip), exactly on the cut planes."""
     point = np.stack([np.interp(cut, s_ax, ax[:, i]) for i in range(3)], axis=-1)
     if s_ax.size > 1:
         lo, hi = cut < s_ax[0], cut > s_ax[-1]
-        d0 = (ax[1] - ax[0]) / (s_ax[1] - s_ax[0])
-        d1 = (ax[-1] - ax[-2]) / (s_ax[-1] - s_ax[-2])
-        point[lo] = ax[0] + (cut[lo] - s_ax[0])[:, None] * d0
-        point[hi] = ax[-1] + (cut[hi] - s_ax[-1])[:, None] * d1
+        point[lo] = ax[0] + (cut[lo] - s_ax[0])[:, None] * seg[0]
+        point[hi] = ax[-1] + (cut[hi] - s_ax[-1])[:, None] * seg[-1]
     return point + (cut - point @ e_s)[:, None] * e_s
+
+
+def _segment_of(s_ax, cut, tol):
+    """The segment (0 .. p − 2) of the axis each cut (k,) lies in: the one outboard of a vertex the cut is on
+    (within ``tol`` [m]), the end segments beyond the ends."""
+    j = np.searchsorted(s_ax, cut + tol, side="right") - 1
+    return np.clip(j, 0, max(s_ax.size - 2, 0))
 
 
 def _per_side(value, side: int, axial: bool = False):
@@ -160,8 +213,9 @@ def _per_side(value, side: int, axial: bool = False):
 
 def section_loads(lattice: Lattice, panel_force_g, force_points_g=None, axis_g=None,
                   surfaces=None, point_loads=None, eta=None) -> tuple[SectionLoads, ...]:
-    """Shear, bending and torsion along the span of each surface half, cut at every strip's inboard edge
-    and at the tip (zero), or at given monitor stations ``eta``.
+    """Shear, bending and torsion along the span of each surface half, cut at every strip's inboard edge, at
+    every kink of the load reference axis (twice: about the inboard, then the outboard segment) and at the tip
+    (zero), or at given monitor stations ``eta``.
 
     Parameters
     ----------
@@ -188,9 +242,9 @@ def section_loads(lattice: Lattice, panel_force_g, force_points_g=None, axis_g=N
         Monitor stations: cut every half only at these fractions of its span, ``s = s_root + eta (s_tip −
         s_root)`` from its root cut (``eta = 0``: the first cut of the default, bit for bit) to its tip (1), in
         [0, 1]; per surface name, only the surfaces named. The same sums as the default cuts: the panels whose
-        force points lie outboard of the station, about the point of the load reference axis on it, the axis
-        direction interpolated linearly between the default cuts' (a station on a strip edge gives that cut's
-        loads exactly). A station inside a strip holds the strip's load while it lies inboard of the strip's
+        force points lie outboard of the station, about the point of the load reference axis on it and the
+        direction of the axis segment it lies in (the outboard one on a kink; a station on a strip edge gives that
+        cut's loads exactly). A station inside a strip holds the strip's load while it lies inboard of the strip's
         force points: the loads are resolved strip by strip.
 
     Returns
@@ -202,8 +256,8 @@ def section_loads(lattice: Lattice, panel_force_g, force_points_g=None, axis_g=N
     Raises
     ------
     ModelError
-        For forces of the wrong shape or non-finite values, an unknown surface name, or stations outside
-        [0, 1].
+        For forces of the wrong shape or non-finite values, an unknown surface name, stations outside [0, 1],
+        or a load reference axis two of whose points lie at one span station (key ``axis_g``).
     """
     sections, stations = section_and_station_loads(lattice, panel_force_g, force_points_g, axis_g, surfaces,
                                                    point_loads, eta)
@@ -237,7 +291,7 @@ def _components(name, side, cut, root, tip, point, e_s, e_n, force, moment, t) -
     e_t = t * np.sign(t @ np.cross(e_n, np.array([1.0, 0.0, 0.0])))[:, None]
     return SectionLoads(
         surface=name, side=side, station=cut, eta=(cut - root) / (tip - root), point_g=point,
-        e_s=e_s, e_n=e_n, force_g=force, moment_g=moment, shear=force @ e_n,
+        e_s=e_s, e_n=e_n, force_g=force, moment_g=moment, direction_g=t, shear=force @ e_n,
         shear_chordwise=force[:, 0], bending=np.einsum("ic,ic->i", moment, e_b),
         bending_inplane=moment @ e_n, torsion=np.einsum("ic,ic->i", moment, e_t))
 
@@ -250,7 +304,7 @@ def section_and_station_loads(lattice: Lattice, panel_force_g, force_points_g=No
     Returns
     -------
     sections : tuple of SectionLoads
-        The default cuts of every surface half (lattice order, defined half first).
+        The default cuts of every surface half (lattice order, defined half first; the kinks' pairs included).
     stations : tuple of SectionLoads
         The cuts at the stations of every half that has them (empty without ``eta``).
     """
@@ -321,18 +375,36 @@ def section_and_station_loads(lattice: Lattice, panel_force_g, force_points_g=No
             # reference axis: given polyline (mirrored for side −1) or the strip quarter-chord centres
             ax = _per_side(axis_g[name], side) if name in axis_g else None
             ax = lattice.strip_center_g[strips] if ax is None else ax.reshape(-1, 3)
+            tol = 1e-9 * max(tip - root, 1e-300)  # a cut this close to a vertex is on it
+            if ax.shape[0] > 1:
+                ax, s_ax, seg, kinks = _axis_polyline(ax, e_s, e_n, name)
+                s_k = s_ax[kinks]
+                kinks = kinks[(s_k > cut[0] + tol) & (s_k < tip - tol)]
+            else:  # one point: no direction of its own, the span direction
+                s_ax, seg, kinks = ax @ e_s, e_s[None, :], np.zeros(0, dtype=int)
+            # each cut about the segment it lies in (the outboard one on a vertex); at a kink the cut twice:
+            # about the inboard segment, then the outboard one (a strip edge on a kink becomes that pair)
+            if kinks.size:
+                on = np.abs(cut[:, None] - s_ax[kinks][None, :]) <= tol  # (cuts, kinks)
+                at_kink = np.where(on.any(axis=0), cut[np.argmax(on, axis=0)], s_ax[kinks])
+                keep = ~on.any(axis=1)
+                cut = np.concatenate([cut[keep], at_kink, at_kink])
+                segment = np.concatenate([_segment_of(s_ax, cut[:keep.sum()], tol), kinks - 1, kinks])
+                rank = np.concatenate([np.ones(keep.sum()), np.zeros(kinks.size), np.ones(kinks.size)])
+                rows = np.lexsort((rank, cut))
+                cut, segment = cut[rows], segment[rows]
+            else:
+                segment = _segment_of(s_ax, cut, tol)
             m = cut.size
             if name in at:  # the monitor stations after the default cuts
-                cut = np.concatenate([cut, cut[0] + at[name] * (tip - cut[0])])
-            point = _axis_at(ax, e_s, cut)
-            # local axis direction (root → tip, in the surface plane): bending and torsion about it; at the
-            # stations that of the default cuts interpolated
-            t = np.gradient(point[:m], cut[:m], axis=0) if m > 1 else np.tile(e_s, (m, 1))
-            if cut.size > m:
-                t = np.vstack([t, np.stack([np.interp(cut[m:], cut[:m], t[:, i]) for i in range(3)], axis=-1)])
+                stations = cut[0] + at[name] * (tip - cut[0])
+                cut = np.concatenate([cut, stations])
+                segment = np.concatenate([segment, _segment_of(s_ax, stations, tol)])
+            point = _axis_at(ax, s_ax, seg, e_s, cut)
             idx = np.searchsorted(s_sorted, cut, side="right")
             force = RF[idx]
-            both = _components(name, side, cut, root, tip, point, e_s, e_n, force, RM[idx] - np.cross(point, force), t)
+            both = _components(name, side, cut, root, tip, point, e_s, e_n, force, RM[idx] - np.cross(point, force),
+                               seg[segment])
             out.append(_part(both, slice(0, m)) if cut.size > m else both)
             if cut.size > m:
                 out_stations.append(_part(both, slice(m, None)))
@@ -342,7 +414,8 @@ def section_and_station_loads(lattice: Lattice, panel_force_g, force_points_g=No
 def _part(s: SectionLoads, cuts: slice) -> SectionLoads:
     """The cuts ``cuts`` of ``s``."""
     return SectionLoads(surface=s.surface, side=s.side, station=s.station[cuts], eta=s.eta[cuts], point_g=s.point_g[cuts],
-                        e_s=s.e_s, e_n=s.e_n, force_g=s.force_g[cuts], moment_g=s.moment_g[cuts], shear=s.shear[cuts],
+                        e_s=s.e_s, e_n=s.e_n, force_g=s.force_g[cuts], moment_g=s.moment_g[cuts],
+                        direction_g=s.direction_g[cuts], shear=s.shear[cuts],
                         shear_chordwise=s.shear_chordwise[cuts], bending=s.bending[cuts],
                         bending_inplane=s.bending_inplane[cuts], torsion=s.torsion[cuts])
 
@@ -356,5 +429,5 @@ def section_loads_dict(loads: tuple[SectionLoads, ...]) -> dict:
     return out
 
 
-__all__ = ["SECTION_COLUMNS", "SectionLoads", "half_name", "section_and_station_loads", "section_loads",
+__all__ = ["KINK_ANGLE", "SECTION_COLUMNS", "SectionLoads", "half_name", "section_and_station_loads", "section_loads",
            "section_loads_dict"]

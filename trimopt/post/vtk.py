@@ -11,9 +11,11 @@ meshio is optional (``pip install trimopt[vtk]``); without it :func:`write_vtk` 
 * ``NAME_lattice_deformed.vtu`` — elastic routes: the deformed lattice with the same fields;
 * ``NAME_beam.vtu`` — elastic routes: the beam of each side as a polyline. Point data
   ``displacement`` [m], ``rotation`` [rad] (vectors), ``twist`` [rad], ``shear`` [N], ``bending`` [N m],
-  ``torsion`` [N m] (section loads interpolated at the nodes);
+  ``torsion`` [N m] (section loads interpolated at the nodes; a node on a kink of the load axis takes the
+  outboard segment's);
 * ``NAME_sections.vtu`` — the section-load cut points of every surface half as polylines with
-  ``shear``, ``shear_chordwise``, ``bending``, ``bending_inplane``, ``torsion``;
+  ``shear``, ``shear_chordwise``, ``bending``, ``bending_inplane``, ``torsion`` and ``axis`` (the unit
+  direction the cut's bending and torsion are taken about; a kink's two cuts are two points at one place);
 * ``NAME_fsi_KKK.vtu`` and ``NAME_fsi.pvd`` — partitioned routes: the lattice each coupling iteration's
   aerodynamic solve used (``displacement``; cell data ``delta_cp`` of that solve, ``coupling_iteration``,
   ``residual`` [m]), a series
@@ -153,6 +155,7 @@ def _write_sections(path, state, meshio) -> Path:
     secs = [s for s in state.sections if s.station.size > 1]
     points, cells = _polylines([s.point_g for s in secs])
     data = {k: np.concatenate([getattr(s, k) for s in secs]) for k in SECTION_FIELDS}
+    data["axis"] = np.concatenate([s.direction_g for s in secs])  # each cut's load-axis direction t
     data["surface"] = np.concatenate([np.full(s.station.size, state.lattice.surface_names.index(s.surface), np.int32)
                                       for s in secs])
     meshio.write(path, meshio.Mesh(points, cells, point_data=data))

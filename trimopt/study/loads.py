@@ -10,7 +10,8 @@ At each successful point of a vortex-lattice case the worker evaluates the trimm
 (:func:`trimopt.post.state.trimmed_state`: one more lattice solve, or on the elastic routes one more
 structural solve at the trimmed state) with the cuts at the stations in the same pass
 (:attr:`~trimopt.post.state.TrimmedState.stations`: the panel forces outboard of the cut about the load
-reference axis, the root cut bit for bit that of :meth:`~trimopt.post.state.TrimmedState.root_loads`); only the
+reference axis, bending and torsion about the direction of the axis segment the station lies in, the outboard
+one on a kink; the root cut bit for bit that of :meth:`~trimopt.post.state.TrimmedState.root_loads`); only the
 shear, bending and torsion of every station cross the worker pipes, as a few floats under ``"loads"`` in the
 point's outcome. The columns carry the station and their units: ``wing_root_shear_N``,
 ``wing_root_bending_Nm``, ``wing_root_torsion_Nm`` at the root (the columns of ``loads = true``),

@@ -5,7 +5,7 @@ import pytest
 
 from trimopt.aero.geometry import LiftingSurface, Reference, Section
 from trimopt.aero.lattice import build_lattice
-from trimopt.aero.section_loads import section_loads
+from trimopt.aero.section_loads import KINK_ANGLE, section_loads
 from trimopt.aero.vlm import solve_vlm
 from trimopt.errors import ModelError
 
@@ -265,3 +265,180 @@ def test_stations_outside_the_span_are_refused(eta):
     with pytest.raises(ModelError, match="monitor stations") as info:
         section_loads(lat, np.zeros((lat.n_panels, 3)), eta=eta)
     assert info.value.key == "eta"
+
+
+# --------------------------------------------------------------------------- a cranked wing: the axis kinks
+Y_KINK, SWEEP_IN, SWEEP_OUT = 4.0, np.radians(10.0), np.radians(35.0)  # m, rad, rad (leading edges)
+KINK_SECTIONS = ((0.0, 0.0, 3.0), (Y_KINK * np.tan(SWEEP_IN), Y_KINK, 2.0),
+                 (Y_KINK * np.tan(SWEEP_IN) + (SEMI_SPAN - Y_KINK) * np.tan(SWEEP_OUT), SEMI_SPAN, 0.8))  # x_le, y, c
+X_AXIS = 0.4  # the load reference axis at 40 % chord of the defining sections
+
+
+def cranked_wing(spacing="uniform", n_span=10):
+    """A flat, untwisted wing with a crank at y = 4 m (leading-edge sweep 10° inboard, 35° outboard), its load
+    reference axis the polyline through the sections' 40 % chord points (kinked at the crank)."""
+    wing = LiftingSurface("wing", [Section([x, y, 0.0], c) for x, y, c in KINK_SECTIONS], n_chord=4, n_span=n_span,
+                          span_spacing=spacing, chord_spacing="cosine")
+    axis = np.array([[x + X_AXIS * c, y, 0.0] for x, y, c in KINK_SECTIONS])
+    return build_lattice([wing]), {"wing": axis}
+
+
+def _planform_outboard(y_c):
+    """Area A [m²] and first moments ∫∫ x dA, ∫∫ y dA [m³] of the cranked planform outboard of y = y_c (each
+    segment a trapezoid: x_le and c linear in y, so the integrands c, c (x_le + c/2), y c are at most quadratic
+    in y and two-point Gauss–Legendre is exact)."""
+    A = Sx = Sy = 0.0
+    g, w = np.polynomial.legendre.leggauss(2)
+    for (x0, y0, c0), (x1, y1, c1) in zip(KINK_SECTIONS[:-1], KINK_SECTIONS[1:]):
+        a, b = max(y0, y_c), y1
+        if b <= a:
+            continue
+        y = 0.5 * (a + b) + 0.5 * (b - a) * g
+        f = (y - y0) / (y1 - y0)
+        x_le, c = x0 + f * (x1 - x0), c0 + f * (c1 - c0)
+        A += 0.5 * (b - a) * np.sum(w * c)
+        Sx += 0.5 * (b - a) * np.sum(w * c * (x_le + 0.5 * c))
+        Sy += 0.5 * (b - a) * np.sum(w * c * y)
+    return A, Sx, Sy
+
+
+def _axis_direction(y):
+    """Unit direction (3,) of the starboard axis segment at span station y (the outboard one at the crank)."""
+    axis = np.array([[x + X_AXIS * c, yy, 0.0] for x, yy, c in KINK_SECTIONS])
+    i = 0 if y < Y_KINK else 1
+    d = axis[i + 1] - axis[i]
+    return d / np.linalg.norm(d)
+
+
+def _panel_pressure(lat, p):
+    """Forces p A_i z_g at the panel centroids (a uniform pressure p [Pa] on the flat planform, exactly)."""
+    c = lat.corners_g
+    t1, t2 = (c[:, 0], c[:, 1], c[:, 2]), (c[:, 0], c[:, 2], c[:, 3])
+    area = [0.5 * np.linalg.norm(np.cross(b - a, d - a), axis=1) for a, b, d in (t1, t2)]
+    centroid = sum(ar[:, None] * (a + b + d) / 3.0 for ar, (a, b, d) in zip(area, (t1, t2))) / (area[0] + area[1])[:, None]
+    F = np.zeros((lat.n_panels, 3))
+    F[:, 2] = p * (area[0] + area[1])
+    return F, centroid
+
+
+def test_cranked_wing_under_uniform_pressure_gives_the_planform_integrals_about_each_segment():
+    """Uniform pressure p on a flat cranked wing (forces p A_i at the panel centroids: the panels tile the
+    planform, whose strip edges include the crank): at every cut y_c the shear p A_out, and about the axis point
+    r_c = (x_a(y_c), y_c, 0) the moment M = p (S_y − y_c A, −(S_x − x_a A), 0) of the planform outboard of the cut;
+    bending M · (t × z) and torsion M · t about the direction t of the axis segment the cut lies in (no blending
+    across the crank). At the crank the table holds the cut twice, about the inboard then the outboard segment:
+    the same moment, turned by the kink angle Δ = Λ_out − Λ_in of the axis, T_out = T_in cos Δ + B_in sin Δ,
+    B_out = B_in cos Δ − T_in sin Δ. Both halves (mirror images). Exact to round-off: 1e-12 of p A s."""
+    p = 2500.0  # Pa
+    lat, axis = cranked_wing()
+    F, points = _panel_pressure(lat, p)
+    A_half = _planform_outboard(0.0)[0]
+    scale = p * A_half * SEMI_SPAN
+    x_axis = axis["wing"][:, 0]
+    sweep = np.arctan2(np.diff(x_axis), np.diff(axis["wing"][:, 1]))  # of the axis segments
+    kink = sweep[1] - sweep[0]
+    for sec in section_loads(lat, F, points, axis_g=axis):
+        y = sec.station
+        assert y.size == 10 + 1 + 1  # strip edges, the tip, and the crank's second row
+        (j_in, j_out), = [np.flatnonzero(np.abs(y - Y_KINK) < 1e-9)]
+        assert j_out == j_in + 1 and sec.eta[j_in] == sec.eta[j_out] == pytest.approx(0.4, abs=1e-12)
+        for j, y_c in enumerate(y):
+            A, Sx, Sy = _planform_outboard(y_c)
+            x_a = np.interp(y_c, axis["wing"][:, 1], x_axis)
+            M = p * np.array([Sy - y_c * A, -(Sx - x_a * A), 0.0])
+            t = _axis_direction(y_c - (1e-6 if j == j_in else 0.0))
+            np.testing.assert_allclose(sec.direction_g[j], t * [1.0, sec.side, 1.0], atol=1e-14)
+            assert sec.shear[j] == pytest.approx(p * A, abs=1e-12 * p * A_half)
+            assert sec.bending[j] == pytest.approx(M @ np.cross(t, [0.0, 0.0, 1.0]), abs=1e-12 * scale)
+            assert sec.torsion[j] == pytest.approx(M @ t, abs=1e-12 * scale)
+            assert sec.bending_inplane[j] == pytest.approx(0.0, abs=1e-12 * scale)
+        T_in, B_in, T_out, B_out = sec.torsion[j_in], sec.bending[j_in], sec.torsion[j_out], sec.bending[j_out]
+        assert T_out == pytest.approx(T_in * np.cos(kink) + B_in * np.sin(kink), abs=1e-12 * scale)
+        assert B_out == pytest.approx(B_in * np.cos(kink) - T_in * np.sin(kink), abs=1e-12 * scale)
+        # the jump is the bending turned into torsion: large against the torsion either side (25° of kink)
+        assert T_out - T_in > 0.3 * B_in and np.array_equal(sec.point_g[j_in], sec.point_g[j_out])
+
+
+def test_loads_on_the_outboard_axis_are_bending_outboard_and_turned_torsion_inboard():
+    """Point loads f_k on the outboard axis segment at distances l_k along it from the crank (no panel forces):
+    at the crank's outboard row torsion 0 and bending Σ f_k l_k; its inboard row the same moment about the inboard
+    axis, torsion −Σ f_k l_k sin Δ and bending Σ f_k l_k cos Δ (Δ the kink angle). A cut inside the outboard
+    segment: torsion 0, bending Σ_{outboard} f_k (l_k − l_c). To 1e-12."""
+    lat, axis = cranked_wing()
+    a = axis["wing"]
+    t_out = (a[2] - a[1]) / np.linalg.norm(a[2] - a[1])
+    l = np.array([1.0, 2.5, 4.0, 6.0])  # m along the outboard axis from the crank
+    f = np.array([-300.0, 800.0, 500.0, 200.0])  # N, up
+    pts = a[1] + l[:, None] * t_out
+    loads = (pts, np.outer(f, [0.0, 0.0, 1.0]), np.zeros((4, 3)))
+    kink = np.arccos(np.dot(a[1] - a[0], a[2] - a[1]) / np.linalg.norm(a[1] - a[0]) / np.linalg.norm(a[2] - a[1]))
+    B = float(f @ l)
+    for sec in section_loads(lat, np.zeros((lat.n_panels, 3)), axis_g=axis, point_loads={"wing": loads}):
+        j_in, j_out = np.flatnonzero(np.abs(sec.station - Y_KINK) < 1e-9)
+        assert sec.torsion[j_out] == pytest.approx(0.0, abs=1e-12 * B)
+        assert sec.bending[j_out] == pytest.approx(B, rel=1e-12)
+        assert sec.torsion[j_in] == pytest.approx(-B * np.sin(kink), rel=1e-12)
+        assert sec.bending[j_in] == pytest.approx(B * np.cos(kink), rel=1e-12)
+        for j in np.flatnonzero(sec.station > Y_KINK + 1e-9):
+            l_c = (sec.station[j] - Y_KINK) / t_out[1]
+            out = l > l_c
+            assert sec.torsion[j] == pytest.approx(0.0, abs=1e-12 * B)
+            assert sec.bending[j] == pytest.approx(float(f[out] @ (l[out] - l_c)), abs=1e-12 * B)
+
+
+def test_a_kink_inside_a_strip_gets_its_own_pair_of_cuts_and_stations_take_their_own_segment():
+    """Cosine spacing puts no strip edge on the crank: the table gains the pair at the crank's station (inboard,
+    outboard axis) between the strip edges; each strip edge keeps its own segment's direction. A monitor station
+    on the crank (eta 0.4) is the pair's outboard row bit for bit; one 1e-7 of the span inboard of it the inboard
+    row to 1e-6 of the root bending (its reference point 1 µm away). Random panel forces."""
+    lat, axis = cranked_wing(spacing="cosine", n_span=9)
+    F = np.random.default_rng(7).normal(size=(lat.n_panels, 3)) * 100.0
+    star, port = section_loads(lat, F, axis_g=axis)
+    for sec in (star, port):
+        j_in, j_out = np.flatnonzero(sec.station == Y_KINK)
+        assert j_out == j_in + 1 and sec.station.size == 9 + 1 + 2  # strip edges, tip, the crank's pair
+        assert np.all(np.diff(sec.station) >= 0.0) and np.count_nonzero(np.diff(sec.station) == 0.0) == 1
+        in_seg = sec.station < Y_KINK
+        np.testing.assert_allclose(sec.direction_g[in_seg], np.tile(_axis_direction(0.0) * [1, sec.side, 1],
+                                                                    (in_seg.sum(), 1)), atol=1e-14)
+        np.testing.assert_allclose(sec.direction_g[j_in], _axis_direction(0.0) * [1, sec.side, 1], atol=1e-14)
+        np.testing.assert_allclose(sec.direction_g[j_out:], np.tile(_axis_direction(SEMI_SPAN) * [1, sec.side, 1],
+                                                                    (sec.station.size - j_out, 1)), atol=1e-14)
+    # the default axis, the strip centres, cuts the corner over the strip across the crank: it turns at the centres
+    # of that strip and of its neighbours, each a pair of cuts there
+    plain = section_loads(lat, F)[0]
+    pairs = plain.station[1:][np.diff(plain.station) == 0.0]
+    centres = lat.strip_center_g[lat.strip_side == 1, 1]
+    assert pairs.size == 3 and np.all(np.isin(pairs, centres)) and pairs[0] < Y_KINK < pairs[-1]
+    at = section_loads(lat, F, axis_g=axis, eta=[Y_KINK / SEMI_SPAN, Y_KINK / SEMI_SPAN - 1e-7])
+    for cut, sec in zip(at, (star, port)):
+        j_in, j_out = np.flatnonzero(sec.station == Y_KINK)
+        for q in ("shear", "bending", "torsion", "bending_inplane"):
+            assert getattr(cut, q)[0] == getattr(sec, q)[j_out], q
+            assert getattr(cut, q)[1] == pytest.approx(getattr(sec, q)[j_in], abs=1e-6 * abs(sec.bending[0])), q
+
+
+def test_small_turns_take_their_own_segment_without_a_second_row():
+    """An axis whose vertices turn by less than KINK_ANGLE (a deformed beam's nodes): no rows are added, and every
+    cut is taken about its own segment's direction (against the direct sum of the moment on that direction)."""
+    lat = straight_wing(n_span=7, n_chord=3)
+    F = uniform_load(lat)
+    y = np.linspace(0.0, SEMI_SPAN, 6)
+    x = 0.8 + 0.5 * np.radians(0.05) * (y / SEMI_SPAN) ** 2 * SEMI_SPAN  # turns by 0.02° at each vertex
+    assert np.degrees(np.abs(np.diff(np.arctan(np.diff(x) / np.diff(y))))).max() < np.degrees(KINK_ANGLE)
+    axis = np.stack([x, y, np.zeros_like(y)], axis=1)
+    star = section_loads(lat, F, axis_g={"wing": axis}, surfaces=["wing"])[0]
+    assert star.station.size == 8
+    for j, s in enumerate(star.station):
+        i = min(int(np.searchsorted(y, s, side="right")) - 1, 4)
+        t = (axis[i + 1] - axis[i]) / np.linalg.norm(axis[i + 1] - axis[i])
+        np.testing.assert_allclose(star.direction_g[j], t, atol=1e-14)
+        assert star.torsion[j] == pytest.approx(star.moment_g[j] @ t, abs=1e-9 * W * SEMI_SPAN**2)
+
+
+def test_an_axis_that_does_not_advance_along_the_span_is_refused():
+    lat = straight_wing(n_span=4, n_chord=2)
+    bad = np.array([[0.8, 0.0, 0.0], [0.8, 5.0, 0.0], [1.2, 5.0, 0.0], [0.8, SEMI_SPAN, 0.0]])
+    with pytest.raises(ModelError, match="advance along the span") as info:
+        section_loads(lat, uniform_load(lat), axis_g={"wing": bad})
+    assert info.value.key == "axis_g"

@@ -114,8 +114,8 @@ def plot_section_loads(axes, states, surface="wing", quantities=("shear", "bendi
             root, tip = _jig_span(st, surface, side)  # a deformed wing's cuts over the jig semi-span
             ax.plot(100 * (sec.station - root) / (tip - root), scale * getattr(sec, q), label=label,
                     **styles.get(label, {}))
-        for j, eta in enumerate(breaks):  # the loads kink at a planform break (the crank): straight lines between
-            ax.axvline(100 * eta, color="0.55", linestyle=":", linewidth=1.0,  # cuts do not show where
+        for j, eta in enumerate(breaks):  # a planform break (the crank): the load axis turns there, so torsion and
+            ax.axvline(100 * eta, color="0.55", linestyle=":", linewidth=1.0,  # bending jump (two cuts, in and out)
                        label="planform break" if i == 0 and j == 0 else None)
             if i == 0:
                 ax.annotate(" planform break", xy=(100 * eta, 1.0), xycoords=("data", "axes fraction"), ha="left",

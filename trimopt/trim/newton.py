@@ -29,10 +29,12 @@ import math
 import time
 import warnings
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from trimopt.errors import CouplingError, ModelError, TrimoptWarning
+from trimopt.tables import check_fields
 from trimopt.trim.problem import TrimProblem
 from trimopt.trim.result import TrimIteration, TrimResult
 from trimopt.trim.simultaneous import linear_start, simultaneous_start
@@ -119,36 +121,18 @@ class NewtonOptions:
     tol_step: float = 1e-12
     max_quality_increase: float = 0.0
     max_backtracks: int = 4
-    jacobian: str = "ad"
-    fd_scheme: str = "forward"
+    jacobian: Literal["ad", "fd", "surrogate"] = "ad"
+    fd_scheme: Literal["forward", "central"] = "forward"
     fd_step: float = 1e-7
     rcond: float = 1e-10
-    jacobian_update: str = "none"
+    jacobian_update: Literal["none", "broyden"] = "none"
     broyden_restart: float = 0.5
-    fsi: str = "auto"
+    fsi: Literal["auto", "nested", "simultaneous"] = "auto"
 
     def __post_init__(self):
-        for name in ("max_iterations", "max_backtracks"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ModelError(f"{name} must be an integer, got {value!r}", key=f"newton.{name}")
-        for name in ("tol_quality", "tol_step", "max_quality_increase", "fd_step", "rcond", "broyden_restart"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value:
-                raise ModelError(f"{name} must be a number, got {value!r}", key=f"newton.{name}")
+        check_fields(self, "newton")  # the types and choices of the annotations (trimopt.tables.annotated)
         if not 0 < self.broyden_restart < 1:
             raise ModelError("broyden_restart must lie in (0, 1)", key="newton.broyden_restart")
-        if self.jacobian_update not in ("none", "broyden"):
-            raise ModelError(f"jacobian_update must be 'none' or 'broyden', got {self.jacobian_update!r}",
-                             key="newton.jacobian_update")
-        if self.jacobian not in ("ad", "fd", "surrogate"):
-            raise ModelError(f"jacobian must be 'ad', 'fd' or 'surrogate', got {self.jacobian!r}",
-                             key="newton.jacobian")
-        if self.fsi not in ("auto", "nested", "simultaneous"):
-            raise ModelError(f"fsi must be 'auto', 'nested' or 'simultaneous', got {self.fsi!r}", key="newton.fsi")
-        if self.fd_scheme not in ("forward", "central"):
-            raise ModelError(f"fd_scheme must be 'forward' or 'central', got {self.fd_scheme!r}",
-                             key="newton.fd_scheme")
         for name in ("tol_quality", "tol_step", "fd_step", "rcond"):
             if not getattr(self, name) > 0:
                 raise ModelError(f"{name} must be positive", key=f"newton.{name}")

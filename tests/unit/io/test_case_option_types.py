@@ -69,8 +69,8 @@ def test_coupling_table(overrides, key, detail):
 @pytest.mark.parametrize("overrides, key, detail", [
     ({"newton.tol_quality": "1e-6"}, "newton.tol_quality", "expected a number, got '1e-6' (a string)"),
     ({"newton.max_iterations": 2.5}, "newton.max_iterations", "fractional part"),
-    ({"newton.jacobian": 1}, "newton.jacobian", "expected a string"),
-    ({"newton.jacobian": "exact"}, "newton.jacobian", "'ad', 'fd' or 'surrogate'"),
+    ({"newton.jacobian": 1}, "newton.jacobian", "expected one of ['ad', 'fd', 'surrogate'], got 1"),
+    ({"newton.jacobian": "exact"}, "newton.jacobian", "expected one of ['ad', 'fd', 'surrogate'], got 'exact'"),
     ({"ipopt.tol": "1e-8"}, "ipopt.tol", "(a string)"),
     ({"ipopt.hessian": "bfgs"}, "ipopt.hessian", "['exact', 'limited-memory']"),
     ({"ipopt.objective": 3}, "ipopt.objective", "expected a string"),

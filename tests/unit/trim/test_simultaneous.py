@@ -442,7 +442,7 @@ def test_auto_takes_the_simultaneous_start_where_the_model_opens_its_loop():
     for path in ("transport_cruise_6dof.toml", "transport_cruise_elastic_rom.toml"):
         r = load_case(MODELS / "cases" / path).run()
         assert r.success and "fsi" not in r.solver_stats, path
-    with pytest.raises(ModelError, match="'auto', 'nested' or 'simultaneous'"):
+    with pytest.raises(ModelError, match=r"newton.fsi.*expected one of \['auto', 'nested', 'simultaneous'\]"):
         NewtonOptions(fsi="both")
 
 

@@ -225,8 +225,8 @@ class ElasticVLM(AeroModelBase):
         step = float(np.linalg.norm(u_new - u))
         if step == 0.0:
             return change
-        link = self.stand_in(key[-1])
-        if link is not None:
+        link = None if self.options.predictor == "none" else self._stand_ins.get(float(key[-1]))
+        if link is not None:  # (a stand-in already built for this Mach number: none is built for the estimate)
             n_c = len(self.control_names)
             state, controls = np.array(key[:5]), np.array(key[5:5 + n_c])
             C_u, C_new = (np.asarray(link.aero_loads(state, controls, key[-2], key[-1], x).coefficients)

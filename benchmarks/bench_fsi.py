@@ -154,7 +154,12 @@ def iteration_cost(repeat: int = 7):
            bound=floor, bound_kind="its Biot-Savart work, symmetric flight")
     record("coupling iteration / (influence build + LU of the undeformed lattice: sessions 5-6)",
            ratio("iteration", "old"), 1.3, bound=med("old_floor"), bound_kind="its Biot-Savart work, symmetric flight")
-    record("partitioned elastic trim / rigid trim, nested", ratio("nested", "rigid"), 5.0)
+    # the nested trim's coupling iterations alone (no load, stand-in, Newton or transfer work besides): what its
+    # count of FSI solves and iterations allows at best against the rigid trim at this run's iteration time
+    iterations_only = float(np.median([r["iteration"] * r["r_nested"].extra["coupling"]["coupling_iterations"]
+                                       / r["rigid"] for r in rounds]))
+    record("partitioned elastic trim / rigid trim, nested", ratio("nested", "rigid"), 5.0, bound=iterations_only,
+           bound_kind="its coupling iterations alone")
     record("partitioned elastic trim / rigid trim, simultaneous", ratio("sim", "rigid"), 5.0)
 
 

@@ -46,15 +46,15 @@ _RATE_INPUT = {"pb/2V": "p", "qc/2V": "q", "rb/2V": "r"}
 # ----------------------------------------------------------------------------------------------
 # flight model with AVL's stability-axis outputs
 # ----------------------------------------------------------------------------------------------
-AVL_EXTRA_OUTPUTS = ("CY_b", "Cl_s", "Cn_s", "p_s", "r_s")
+AVL_EXTRA_OUTPUTS = ("CY_b", "Cl_s", "Cn_s")
 
 
 class AVLFlightModel(FlightModel):
     """6-DoF :class:`~trimopt.flight.eom.FlightModel` with AVL's constraint quantities as extra outputs.
 
     ``CY_b`` body-axis side-force coefficient; ``Cl_s = Cl cos α + Cn sin α`` and
-    ``Cn_s = Cn cos α − Cl sin α`` stability-axis roll and yaw moments; ``p_s = p cos α + r sin α``,
-    ``r_s = r cos α − p sin α`` stability-axis roll and yaw rates [rad/s].
+    ``Cn_s = Cn cos α − Cl sin α`` stability-axis roll and yaw moments (the stability-axis roll and yaw
+    rates ``p_s``, ``r_s`` [rad/s] are outputs of every 6-DoF :class:`~trimopt.flight.eom.FlightModel`).
     """
 
     def _build(self) -> ca.Function:
@@ -68,8 +68,7 @@ class AVLFlightModel(FlightModel):
         a, b = xi["alpha"], xi["beta"]
         ca_, sa = ca.cos(a), ca.sin(a)
         C_b = frames.wind_coefficients_to_body_force(yo["CL"], yo["CD"], yo["CY"], a, b)
-        extra = [C_b[1], yo["Cl"] * ca_ + yo["Cn"] * sa, yo["Cn"] * ca_ - yo["Cl"] * sa,
-                 xi["p"] * ca_ + xi["r"] * sa, xi["r"] * ca_ - xi["p"] * sa]
+        extra = [C_b[1], yo["Cl"] * ca_ + yo["Cn"] * sa, yo["Cn"] * ca_ - yo["Cl"] * sa]
         self.output_names = names + AVL_EXTRA_OUTPUTS
         return ca.Function(base.name() + "_avl", [x, env], [ca.vertcat(y, *extra)], ["x", "env"], ["y"])
 

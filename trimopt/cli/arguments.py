@@ -52,10 +52,13 @@ PRESET_DESCRIPTIONS = {
     "turn": "steady level turn at bank phi_deg (6-DoF): turn rate g tan(phi) / V, p, q, r trimmed",
     "sideslip": "steady sideslip at beta_deg (6-DoF): bank and lateral controls trimmed",
     "engine_out": "one engine out ([model] engines_out = [NAME], 6-DoF), optional bank phi_deg",
+    "roll": "steady roll about the flight path, wings level (6-DoF): roll_rate_deg [deg/s] or pb_2V, load_factor",
+    "abrupt_roll": "abrupt aileron_deg (default: its upper stop) at p = r = 0 (6-DoF), load_factor: pdot reported",
 }
 #: File keys of the preset arguments (angles in degrees in files).
 _PRESET_KEYS = {"gamma": "gamma_deg", "phi": "phi_deg", "beta": "beta_deg", "rate_of_climb": "rate_of_climb",
-                "acceleration": "acceleration", "CL": "CL", "load_factor": "load_factor"}
+                "acceleration": "acceleration", "CL": "CL", "load_factor": "load_factor",
+                "roll_rate": "roll_rate_deg", "pb_2V": "pb_2V", "aileron": "aileron_deg"}
 
 
 def presets_help() -> str:
@@ -66,7 +69,7 @@ def presets_help() -> str:
         lines.append(f"  {name:<13} {PRESET_DESCRIPTIONS.get(name, '')}")
         lines.append(f"  {'':<13} parameters: {keys}")
     lines.append("examples: models/cases/*.toml (transport_turn*, transport_pullup*, transport_sideslip*, "
-                 "transport_engine_out*)")
+                 "transport_engine_out*, transport_roll*)")
     return "\n".join(lines) + "\n"
 
 

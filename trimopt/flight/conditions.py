@@ -16,6 +16,10 @@ Presets
 ``turn``          steady level turn at bank φ (6-DoF): n = 1/cos φ, ψ̇ = g tan φ / V, body rates trimmed
 ``sideslip``      steady sideslip at β (6-DoF): bank, aileron and rudder trimmed
 ``engine_out``    one (or more) engines out (6-DoF): sideslip, aileron and rudder trimmed at a bank φ
+``roll``          steady roll about the flight path (6-DoF) at a stability-axis roll rate p̂_s (or p̂_s b / 2V),
+                  wings level, load factor n: aileron, rudder, pitch control, α, β, Θ, T, p, r trimmed
+``abrupt_roll``   the first instant of an abrupt aileron deflection (6-DoF): p = r = 0, the aileron fixed,
+                  load factor n; the roll acceleration ṗ is the result
 """
 
 from __future__ import annotations
@@ -103,7 +107,7 @@ class TrimSpec:
 
 
 PRESETS = ("cruise", "climb", "descent", "acceleration", "simplified", "pullup", "turn", "sideslip",
-           "engine_out")
+           "engine_out", "roll", "abrupt_roll")
 
 
 _PATH = {"gamma", "rate_of_climb"}
@@ -116,6 +120,8 @@ PRESET_ARGUMENTS = {
     "turn": _PATH | {"phi"},
     "sideslip": _PATH | {"beta"},
     "engine_out": _PATH | {"phi"},
+    "roll": _PATH | {"load_factor", "roll_rate", "pb_2V"},
+    "abrupt_roll": _PATH | {"load_factor", "aileron"},
 }
 
 
@@ -181,6 +187,51 @@ def turn_rate(phi: float, V: float, g: float) -> float:
     return g * math.tan(phi) / V
 
 
+def stability_roll_rate(condition: FlightCondition, span: float, roll_rate=None, pb_2V=None) -> float:
+    """The stability-axis roll rate p̂_s [rad/s] of a ``roll``: given (``roll_rate`` [rad/s]) or from the
+    non-dimensional rate ``pb_2V`` = p̂_s b / (2 V) [-] with the reference span ``span`` = b [m]: exactly one.
+
+    Raises
+    ------
+    ModelError
+        Neither or both given (naming ``condition.roll_rate`` / ``condition.pb_2V``), or not finite.
+    """
+    if roll_rate is not None and pb_2V is not None:
+        raise ModelError("give the roll rate once: either roll_rate (roll_rate_deg in deg/s in a file) or pb_2V, "
+                         "not both", key="condition.pb_2V")
+    if roll_rate is None and pb_2V is None:
+        raise ModelError("a steady roll needs its stability-axis roll rate: roll_rate (roll_rate_deg in deg/s in a "
+                         "file) or pb_2V = p b / (2 V)", key="condition.roll_rate")
+    key, value = ("condition.roll_rate", roll_rate) if roll_rate is not None else ("condition.pb_2V", pb_2V)
+    if not math.isfinite(value):
+        raise ModelError(f"the roll rate must be a finite number, got {value!r}", key=key)
+    return float(roll_rate) if roll_rate is not None else float(pb_2V) * 2.0 * condition.V / span
+
+
+def abrupt_aileron(model, aileron=None) -> float:
+    """The aileron deflection [rad] of an ``abrupt_roll``: ``aileron`` if given (within the aircraft's stops,
+    if it has them), else the upper stop of the aircraft's ``[limits] aileron_deg`` (positive: starboard
+    trailing edge down, a roll to port, docs/conventions.md).
+
+    Raises
+    ------
+    ModelError
+        Not given and the aircraft has no aileron limits, not finite, or beyond the stops (``condition.aileron``).
+    """
+    stops = model.aircraft.control_limits.get("aileron")
+    if aileron is None:
+        if stops is None:
+            raise ModelError("an abrupt roll needs the aileron deflection: aileron (aileron_deg in a file), or "
+                             "[limits] aileron_deg in the aircraft file for its stop", key="condition.aileron")
+        return float(stops[1])
+    if not math.isfinite(aileron):
+        raise ModelError(f"the aileron deflection must be a finite number, got {aileron!r}", key="condition.aileron")
+    if stops is not None and not stops[0] <= aileron <= stops[1]:
+        raise ModelError(f"aileron {math.degrees(aileron):.6g} deg lies beyond the aircraft's stops "
+                         f"[{math.degrees(stops[0]):.6g}, {math.degrees(stops[1]):.6g}] deg", key="condition.aileron")
+    return float(aileron)
+
+
 def preset(
     name: str,
     model,
@@ -192,6 +243,9 @@ def preset(
     load_factor=None,
     phi=None,
     beta=None,
+    roll_rate=None,
+    pb_2V=None,
+    aileron=None,
 ) -> TrimSpec:
     """Fill a :class:`TrimSpec` for a named trimmed state.
 
@@ -209,6 +263,30 @@ def preset(
         * ``sideslip`` (6-DoF): β fixed; z̃ = [α, Θ, T, η, φ, ξ, ζ], ỹ = six accelerations and γ;
         * ``engine_out`` (6-DoF, a model with ``engines_out``): bank φ fixed (default 0);
           z̃ = [α, β, Θ, T, η, ξ, ζ], ỹ = six accelerations and γ.
+        * ``roll`` (6-DoF): a steady roll about the flight path at the stability-axis roll rate p̂_s, at the
+          instant the wings pass level, load factor n (default 1). Fixed φ = 0, ``q = g (n − cos γ̂) / V``
+          (as ``pullup``); z̃ = [α, β, Θ, T, η, ξ, ζ, p, r],
+          ỹ = [u̇, v̇, ẇ, ṗ, q̇, ṙ, γ, p_s, r_s] = [0, 0, 0, 0, 0, 0, γ̂, p̂_s, 0] (9 × 9), so that
+          ``p = p̂_s cos α``, ``r = p̂_s sin α`` (``p_s = p cos α + r sin α``, ``r_s = r cos α − p sin α``).
+          With ω̇ = 0 the moment equations ``I ω̇ = M − ω × I ω`` (Ixy = Iyz = 0) read::
+
+              0 = L + (Iy − Iz) q r + Ixz p q            (aileron ξ)
+              0 = M + (Iz − Ix) p r + Ixz (r² − p²)      (pitch control η)
+              0 = N + (Ix − Iy) p q − Ixz q r            (rudder ζ)
+
+          (the 6-DoF equations keep the full tensor), and the force equations ``v̇_b = F/m + g_b − ω × v_b``::
+
+              0 = X/m − g sin Θ − q w + r v              (thrust T)
+              0 = Y/m − r u + p w = Y/m                  (β; at φ = 0, r u = p w on the stability axis)
+              0 = Z/m + g cos Θ − p v + q u              (α)
+
+          with γ (Θ): at β = 0 the load factor perpendicular to the path is ``n = cos γ̂ + q V / g``.
+        * ``abrupt_roll`` (6-DoF): the initial response to an abrupt aileron deflection ξ̂ (``aileron``, or the
+          upper stop of the aircraft's aileron limits), wings level, at load factor n (default 1). Fixed φ = 0,
+          p = r = 0, ``q = g (n − cos γ̂) / V``, ξ = ξ̂; z̃ = [α, β, Θ, T, η, ζ],
+          ỹ = [u̇, v̇, ẇ, q̇, ṙ, γ] = [0, 0, 0, 0, 0, γ̂] (6 × 6); the roll acceleration ṗ (output ``pdot``)
+          is the result: with ω = (0, q, 0) the gyroscopic term ``ω × I ω`` vanishes (Ixy = Iyz = 0), so
+          ``Ix ṗ = L`` while the rudder holds ``N = −Ixz ṗ`` (ṙ = 0) and β the side force (v̇ = 0).
     model : FlightModel
         Supplies the aircraft (mass, reference area, thrust limit) and the control names.
     condition : FlightCondition
@@ -224,11 +302,17 @@ def preset(
         Bank angle [rad] for ``turn`` (required) and ``engine_out``.
     beta : float, optional
         Sideslip angle [rad] for ``sideslip`` (required).
+    roll_rate, pb_2V : float, optional
+        The stability-axis roll rate of a ``roll``: p̂_s [rad/s] (positive starboard wing down) or
+        p̂_s b / (2 V) [-]; exactly one (:func:`stability_roll_rate`).
+    aileron : float, optional
+        Aileron deflection [rad] of an ``abrupt_roll`` (default: the upper stop, :func:`abrupt_aileron`).
     """
     if name not in PRESETS:
         raise ModelError(f"unknown condition type {name!r}; expected one of {PRESETS}", key="condition.type")
     given = {"gamma": gamma, "rate_of_climb": rate_of_climb, "CL": CL, "load_factor": load_factor, "phi": phi,
-             "beta": beta, "acceleration": acceleration if acceleration else None}
+             "beta": beta, "acceleration": acceleration if acceleration else None, "roll_rate": roll_rate,
+             "pb_2V": pb_2V, "aileron": aileron}
     for arg, value in given.items():
         if value is not None and arg not in PRESET_ARGUMENTS[name]:
             raise ModelError(f"'{arg}' does not apply to a '{name}' condition (it takes "
@@ -274,6 +358,25 @@ def preset(
         targets = {**six, "phidot": 0.0, "thetadot": 0.0, "psidot": psidot}
         init = {**initial, "alpha": alpha0 / math.cos(phi), "beta": 0.0, **lat_init, "p": p0, "q": q0, "r": r0}
         return TrimSpec(inputs, targets, init, {**fixed, "phi": float(phi)})
+    if name in ("roll", "abrupt_roll"):
+        n = 1.0 if load_factor is None else float(load_factor)
+        if not math.isfinite(n):
+            raise ModelError(f"the load factor must be a finite number, got {load_factor!r}",
+                             key="condition.load_factor")
+        level = {**fixed, "phi": 0.0}
+        init = {**initial, "alpha": alpha0 * n, "theta": alpha0 * n + gam, "beta": 0.0, **lat_init,
+                "q": pullup_pitch_rate(n, gam, V, g)}
+        if name == "roll":
+            p_s = stability_roll_rate(condition, ac.reference.b, roll_rate=roll_rate, pb_2V=pb_2V)
+            inputs = ("alpha", "beta", "theta", "thrust", eta, *lateral, "p", "q", "r")
+            targets = {**six, "nz_s": n, "p_s": p_s, "r_s": 0.0}
+            init.update(p=p_s * math.cos(init["alpha"]), r=p_s * math.sin(init["alpha"]))
+            return TrimSpec(inputs, targets, init, level)
+        delta = abrupt_aileron(model, aileron)
+        inputs = ("alpha", "beta", "theta", "thrust", eta, "rudder", "q")
+        targets = {**{k: v for k, v in six.items() if k != "pdot"}, "nz_s": n}
+        init.pop("aileron")
+        return TrimSpec(inputs, targets, init, {**level, "p": 0.0, "r": 0.0, "aileron": delta})
     if name == "sideslip":
         if beta is None or not abs(beta) < math.pi / 2:
             raise ModelError("a steady sideslip needs a sideslip angle beta", key="condition.beta")

@@ -20,7 +20,11 @@ Derived outputs: ``gamma`` (flight-path angle), ``chi`` (track), load factors ``
 (non-gravitational force over weight, ``nz`` positive up), ``Vdot, alphadot, betadot``, Euler-angle
 rates, aerodynamic coefficients, ``L, D`` [N], ``qbar`` [Pa], ``mach``, the weight coefficient
 ``CW = m g / (qbar S)``, and the paper's simplified equilibrium ``L_minus_W = L − m g`` [N],
-``M_aero = M_y`` [N m] (aerodynamic pitching moment about the CG).
+``M_aero = M_y`` [N m] (aerodynamic pitching moment about the CG); 6-DoF also the stability-axis roll and yaw
+rates ``p_s = p cos α + r sin α``, ``r_s = r cos α − p sin α`` [rad/s] (the body rates about the stability
+axes x_s, z_s: :func:`trimopt.frames.dcm_body_to_stability`) and the normal load factor in the plane of
+symmetry ``nz_s = nz cos α + nx sin α`` (the non-gravitational force along −z_s over the weight: lift and the
+thrust's normal part, ``(L + T sin α) / W`` for thrust along x_b at β = 0).
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ _OUTPUTS_6DOF = (
     "gamma", "chi", "nx", "ny", "nz", "Vdot", "alphadot", "betadot",
     "phidot", "thetadot", "psidot",
     *COEFFICIENT_NAMES,
-    "L", "D", "qbar", "mach", "CW", "L_minus_W", "M_aero",
+    "L", "D", "qbar", "mach", "CW", "L_minus_W", "M_aero", "p_s", "r_s", "nz_s",
 )  # fmt: skip
 _OUTPUTS_3DOF = (
     "udot", "wdot", "qdot", "gamma", "nx", "nz", "Vdot", "alphadot", "thetadot",
@@ -62,8 +66,8 @@ ANGULAR_STATE_INPUTS = ("alpha", "beta", "theta", "phi", "psi", "p", "q", "r")
 
 #: Outputs in radians, rad/s or rad/s² (their file keys may end in ``_deg``).
 ANGULAR_OUTPUTS = frozenset({"gamma", "chi", "alphadot", "betadot", "phidot", "thetadot", "psidot", "pdot", "qdot",
-                             "rdot"})
-_RATES = frozenset({"p", "q", "r", "alphadot", "betadot", "phidot", "thetadot", "psidot"})
+                             "rdot", "p_s", "r_s"})
+_RATES = frozenset({"p", "q", "r", "alphadot", "betadot", "phidot", "thetadot", "psidot", "p_s", "r_s"})
 _ACCELERATIONS = frozenset({"pdot", "qdot", "rdot"})
 
 
@@ -333,4 +337,7 @@ def _outputs(dof, input_names, output_names, x, env, C, p):
     }  # fmt: skip
     if dof == 6:
         out["chi"] = chi
+        C_sb = frames.dcm_body_to_stability(alpha)
+        rates_s, load_s = ca.mtimes(C_sb, omega), ca.mtimes(C_sb, load)  # [p_s, q, r_s], [nx_s, ny, −nz_s]
+        out["p_s"], out["r_s"], out["nz_s"] = rates_s[0], rates_s[2], -load_s[2]
     return ca.vertcat(*[out[name] for name in output_names])

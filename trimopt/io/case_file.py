@@ -5,8 +5,10 @@ Layout (SI and radians; ``*_deg`` keys for angles)::
     aircraft = "../linear_demo.toml"     # relative to the case file
     solver = "newton"                    # or "ipopt"
     [model]      dof = 3 | 6
-    [condition]  type = "cruise" | "climb" | "descent" | "acceleration" | "simplified" (optional),
-                 mach or V [m/s], altitude [m], gamma_deg | rate_of_climb [m/s], acceleration [m/s²], CL
+    [condition]  type = "cruise" | "climb" | "descent" | "acceleration" | "simplified" | "pullup" | "turn"
+                 | "sideslip" | "engine_out" | "roll" | "abrupt_roll" (optional),
+                 mach or V [m/s], altitude [m], gamma_deg | rate_of_climb [m/s], acceleration [m/s²], CL,
+                 load_factor, phi_deg, beta_deg, roll_rate_deg [deg/s] | pb_2V, aileron_deg
     [trim]       inputs = [...], objective = "..." (Ipopt, m < n)
     [trim.targets] [trim.fixed] [trim.initial] [trim.bounds] [trim.max_step]
     [trim.output_scale] [trim.input_scale]
@@ -33,8 +35,12 @@ from trimopt.units import si_table
 CASE_KEYS = {"name", "description", "aircraft", "solver", "model", "condition", "trim", "newton", "ipopt",
              "coupling"}
 CONDITION_KEYS = {"type", "mach", "V", "altitude", "gamma", "gamma_deg", "rate_of_climb", "acceleration", "CL",
-                  "load_factor", "phi", "phi_deg", "beta", "beta_deg"}
-PRESET_ARGUMENTS = ("gamma", "rate_of_climb", "acceleration", "CL", "load_factor", "phi", "beta")
+                  "load_factor", "phi", "phi_deg", "beta", "beta_deg", "roll_rate", "roll_rate_deg", "pb_2V",
+                  "aileron", "aileron_deg"}
+PRESET_ARGUMENTS = ("gamma", "rate_of_climb", "acceleration", "CL", "load_factor", "phi", "beta", "roll_rate",
+                    "pb_2V", "aileron")
+#: ``[condition]`` arguments in radians or rad/s (``NAME_deg`` in degrees or deg/s in a file).
+ANGULAR_CONDITION_ARGUMENTS = ("gamma", "phi", "beta", "roll_rate", "aileron")
 TRIM_KEYS = {"inputs", "targets", "fixed", "initial", "bounds", "max_step", "output_scale", "input_scale",
              "objective"}
 
@@ -49,7 +55,7 @@ AIRCRAFT_PREFIX = "aircraft."
 #: ``[condition]`` keys that say one thing in different ways: an override of one of a group replaces the file's
 #: others (``--set condition.V=200`` on a file with ``mach``, ``condition.gamma_deg`` on one with ``rate_of_climb``)
 CONDITION_ALTERNATIVES = (("mach", "V"), ("gamma", "gamma_deg", "rate_of_climb"), ("phi", "phi_deg"),
-                          ("beta", "beta_deg"))
+                          ("beta", "beta_deg"), ("roll_rate", "roll_rate_deg", "pb_2V"), ("aileron", "aileron_deg"))
 
 
 def case_data(data: dict, overrides: dict, file) -> dict:
@@ -171,7 +177,7 @@ def read_condition(data: dict, path):
     cond_t = r.table(data, "condition")
     r.only(cond_t, CONDITION_KEYS, "condition")
     kind = r.string(data, "condition.type", default="") or None
-    cond_t = si_table({k: v for k, v in cond_t.items() if k != "type"}, lambda n: n in ("gamma", "phi", "beta"),
+    cond_t = si_table({k: v for k, v in cond_t.items() if k != "type"}, lambda n: n in ANGULAR_CONDITION_ARGUMENTS,
                       path, "condition")
     altitude = r.number(data, "condition.altitude", nonnegative=True)
     if ("mach" in cond_t) == ("V" in cond_t):

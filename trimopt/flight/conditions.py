@@ -17,7 +17,7 @@ Presets
 ``sideslip``      steady sideslip at β (6-DoF): bank, aileron and rudder trimmed
 ``engine_out``    one (or more) engines out (6-DoF): sideslip, aileron and rudder trimmed at a bank φ
 ``roll``          steady roll about the flight path (6-DoF) at a stability-axis roll rate p̂_s (or p̂_s b / 2V),
-                  wings level, load factor n: aileron, rudder, pitch control, α, β, Θ, T, p, r trimmed
+                  wings level, load factor n: aileron, rudder, pitch control, α, β, Θ, T, p, q, r trimmed
 ``abrupt_roll``   the first instant of an abrupt aileron deflection (6-DoF): p = r = 0, the aileron fixed,
                   load factor n; the roll acceleration ṗ is the result
 """
@@ -264,9 +264,9 @@ def preset(
         * ``engine_out`` (6-DoF, a model with ``engines_out``): bank φ fixed (default 0);
           z̃ = [α, β, Θ, T, η, ξ, ζ], ỹ = six accelerations and γ.
         * ``roll`` (6-DoF): a steady roll about the flight path at the stability-axis roll rate p̂_s, at the
-          instant the wings pass level, load factor n (default 1). Fixed φ = 0, ``q = g (n − cos γ̂) / V``
-          (as ``pullup``); z̃ = [α, β, Θ, T, η, ξ, ζ, p, r],
-          ỹ = [u̇, v̇, ẇ, ṗ, q̇, ṙ, γ, p_s, r_s] = [0, 0, 0, 0, 0, 0, γ̂, p̂_s, 0] (9 × 9), so that
+          instant the wings pass level, normal load factor n (default 1). Fixed φ = 0;
+          z̃ = [α, β, Θ, T, η, ξ, ζ, p, q, r],
+          ỹ = [u̇, v̇, ẇ, ṗ, q̇, ṙ, γ, nz_s, p_s, r_s] = [0, 0, 0, 0, 0, 0, γ̂, n, p̂_s, 0] (10 × 10), so that
           ``p = p̂_s cos α``, ``r = p̂_s sin α`` (``p_s = p cos α + r sin α``, ``r_s = r cos α − p sin α``).
           With ω̇ = 0 the moment equations ``I ω̇ = M − ω × I ω`` (Ixy = Iyz = 0) read::
 
@@ -278,15 +278,21 @@ def preset(
 
               0 = X/m − g sin Θ − q w + r v              (thrust T)
               0 = Y/m − r u + p w = Y/m                  (β; at φ = 0, r u = p w on the stability axis)
-              0 = Z/m + g cos Θ − p v + q u              (α)
+              0 = Z/m + g cos Θ − p v + q u              (α; with γ: Θ)
 
-          with γ (Θ): at β = 0 the load factor perpendicular to the path is ``n = cos γ̂ + q V / g``.
+          The load factor enters as in ``pullup``, as the normal force: ``nz_s = n`` (lift and the thrust's normal
+          part over the weight). Along z_s the centripetal acceleration is ``V (q cos β − p_s sin β)``, so
+          ``q = [g (n − cos(Θ − α)) / V + p_s sin β] / cos β``: the pull-up's ``g (n − cos γ̂) / V`` at β = 0, and
+          ``p_s tan β`` in level flight at n = 1, where ω is parallel to the velocity (a roll about the flight
+          path). A pitch rate fixed at the pull-up's value would leave the roll about the stability axis, whose
+          ``ω × v = p_s V sin β z_s`` curves the path (the transport at pb/2V = 0.05 trimmed so with q = 0: β =
+          −1.03°, a normal load factor of 1.18 for n = 1).
         * ``abrupt_roll`` (6-DoF): the initial response to an abrupt aileron deflection ξ̂ (``aileron``, or the
-          upper stop of the aircraft's aileron limits), wings level, at load factor n (default 1). Fixed φ = 0,
-          p = r = 0, ``q = g (n − cos γ̂) / V``, ξ = ξ̂; z̃ = [α, β, Θ, T, η, ζ],
-          ỹ = [u̇, v̇, ẇ, q̇, ṙ, γ] = [0, 0, 0, 0, 0, γ̂] (6 × 6); the roll acceleration ṗ (output ``pdot``)
-          is the result: with ω = (0, q, 0) the gyroscopic term ``ω × I ω`` vanishes (Ixy = Iyz = 0), so
-          ``Ix ṗ = L`` while the rudder holds ``N = −Ixz ṗ`` (ṙ = 0) and β the side force (v̇ = 0).
+          upper stop of the aircraft's aileron limits), wings level, at normal load factor n (default 1). Fixed
+          φ = 0, p = r = 0, ξ = ξ̂; z̃ = [α, β, Θ, T, η, ζ, q],
+          ỹ = [u̇, v̇, ẇ, q̇, ṙ, γ, nz_s] = [0, 0, 0, 0, 0, γ̂, n] (7 × 7); the roll acceleration ṗ (output
+          ``pdot``) is the result: with ω = (0, q, 0) the gyroscopic term ``ω × I ω`` vanishes (Ixy = Iyz = 0),
+          so ``Ix ṗ = L`` while the rudder holds ``N = −Ixz ṗ`` (ṙ = 0) and β the side force (v̇ = 0).
     model : FlightModel
         Supplies the aircraft (mass, reference area, thrust limit) and the control names.
     condition : FlightCondition
@@ -297,7 +303,7 @@ def preset(
     CL : float, optional
         Lift-coefficient target for ``simplified`` (default: weight balance).
     load_factor : float, optional
-        Load factor n [-] for ``pullup``.
+        Load factor n [-] for ``pullup`` (required), ``roll`` and ``abrupt_roll`` (default 1).
     phi : float, optional
         Bank angle [rad] for ``turn`` (required) and ``engine_out``.
     beta : float, optional

@@ -29,9 +29,10 @@ ACC6 = ("udot", "vdot", "wdot", "pdot", "qdot", "rdot")
 ROLL_REGRESSION = {"alpha": 0.44696275600308183, "beta": -0.952674181104804, "eta": 1.7852914780003708,
                    "aileron": -10.0907779514237, "rudder": -1.6644313002193403, "p": 23.358172174900993,
                    "q": -0.38843097793566295, "r": 0.18222013706861026, "thrust": 141676.4512508245}
-#: the abrupt roll at the aileron's upper stop (25 deg), n = 1, same condition: [deg, deg/s^2].
-ABRUPT_REGRESSION = {"alpha": 0.6034035984400008, "beta": -7.434180181540277, "rudder": -9.802280941068918,
-                     "eta": 2.1383943600115605, "pdot": -25.419758543996398}
+#: the abrupt roll at the aileron's upper stop (25 deg) from symmetric flight at n = 1, same condition: [deg,
+#: deg/s^2, N].
+ABRUPT_REGRESSION = {"alpha": 0.42147381683126195, "eta": 1.8958195632283608, "pdot": -44.05980863083921,
+                     "rdot": -0.5599162156093298, "thrust": 190442.9051463753}
 
 
 @pytest.fixture(scope="module")
@@ -92,10 +93,11 @@ def test_transport_steady_roll(roll_case):
 
 
 def test_transport_abrupt_roll(roll_case):
-    """The transport at the same condition with the aileron at its upper stop (25 deg), p = r = 0, n = 1: trimmed
-    (u̇ = v̇ = ẇ = q̇ = ṙ = 0, γ = 0, nz_s = 1), the roll acceleration ṗ = L / Ix (no gyroscopic moment, thrust
-    symmetric) and the rudder holding N = −Ixz ṗ, both to 1e-10 relative; −25.4 deg/s² (a roll to port: positive
-    aileron is starboard trailing edge down); regression values to 1e-7."""
+    """The transport at the same condition, the aileron moved to its upper stop (25 deg) from symmetric level
+    flight (β = p = r = 0, rudder 0; α, Θ, T, η, q for u̇ = ẇ = q̇ = 0, γ = 0, nz_s = 1): the roll and yaw
+    accelerations from [Ix, −Ixz; −Ixz, Iz] [ṗ, ṙ] = [L, N] about the CG to 1e-10 relative: ṗ = −44.1 deg/s² (a
+    roll to port: positive aileron is starboard trailing edge down), ṙ = −0.56 deg/s² (the aileron's adverse yaw,
+    Cn > 0, against Ixz ṗ); regression values to 1e-7."""
     case, _ = roll_case
     spec = preset("abrupt_roll", case.model, case.condition)
     problem = TrimProblem(case.model, case.condition, spec.inputs, spec.targets, fixed=spec.fixed,
@@ -104,14 +106,17 @@ def test_transport_abrupt_roll(roll_case):
     assert r.success, r.message
     z, y = r.inputs, r.outputs
     assert z["aileron"] == pytest.approx(math.radians(25.0), rel=1e-15)
-    assert max(abs(y[k]) for k in ACC6 if k != "pdot") < 1e-8 and y["nz_s"] == pytest.approx(1.0, rel=1e-12)
+    assert z["beta"] == z["p"] == z["r"] == z["rudder"] == 0.0
+    assert max(abs(y[k]) for k in ("udot", "wdot", "qdot")) < 1e-8 and y["nz_s"] == pytest.approx(1.0, rel=1e-12)
     I = case.model.aircraft.mass.inertia_b
     L, _, N = moments_about_cg(case, r)
-    assert y["pdot"] == pytest.approx(L / I[0, 0], rel=1e-10)
-    assert N == pytest.approx(I[0, 2] * y["pdot"], rel=1e-10)  # I[0, 2] = −Ixz
+    pdot, rdot = np.linalg.solve(np.array([[I[0, 0], I[0, 2]], [I[2, 0], I[2, 2]]]), [L, N])  # I[0, 2] = −Ixz
+    assert y["pdot"] == pytest.approx(pdot, rel=1e-10) and y["rdot"] == pytest.approx(rdot, rel=1e-10)
+    assert y["Cn"] > 0 > y["pdot"]  # adverse yaw
     for name, value in ABRUPT_REGRESSION.items():
-        got = y[name] if name == "pdot" else z[name]
-        assert math.degrees(got) == pytest.approx(value, rel=1e-7), name
+        got = y[name] if name in ("pdot", "rdot") else z[name]
+        shown = got if name == "thrust" else math.degrees(got)
+        assert shown == pytest.approx(value, rel=1e-7), name
 
 
 def test_roll_rate_in_degrees_per_second_is_pb_2V(roll_case):

@@ -18,8 +18,8 @@ Presets
 ``engine_out``    one (or more) engines out (6-DoF): sideslip, aileron and rudder trimmed at a bank φ
 ``roll``          steady roll about the flight path (6-DoF) at a stability-axis roll rate p̂_s (or p̂_s b / 2V),
                   wings level, load factor n: aileron, rudder, pitch control, α, β, Θ, T, p, q, r trimmed
-``abrupt_roll``   the first instant of an abrupt aileron deflection (6-DoF): p = r = 0, the aileron fixed,
-                  load factor n; the roll acceleration ṗ is the result
+``abrupt_roll``   the first instant of an abrupt aileron deflection (6-DoF) from symmetric flight at load factor
+                  n: the symmetric trim with the aileron moved (β = p = r = 0, rudder 0); ṗ, ṙ, v̇ are the result
 """
 
 from __future__ import annotations
@@ -287,12 +287,14 @@ def preset(
           path). A pitch rate fixed at the pull-up's value would leave the roll about the stability axis, whose
           ``ω × v = p_s V sin β z_s`` curves the path (the transport at pb/2V = 0.05 trimmed so with q = 0: β =
           −1.03°, a normal load factor of 1.18 for n = 1).
-        * ``abrupt_roll`` (6-DoF): the initial response to an abrupt aileron deflection ξ̂ (``aileron``, or the
-          upper stop of the aircraft's aileron limits), wings level, at normal load factor n (default 1). Fixed
-          φ = 0, p = r = 0, ξ = ξ̂; z̃ = [α, β, Θ, T, η, ζ, q],
-          ỹ = [u̇, v̇, ẇ, q̇, ṙ, γ, nz_s] = [0, 0, 0, 0, 0, γ̂, n] (7 × 7); the roll acceleration ṗ (output
-          ``pdot``) is the result: with ω = (0, q, 0) the gyroscopic term ``ω × I ω`` vanishes (Ixy = Iyz = 0),
-          so ``Ix ṗ = L`` while the rudder holds ``N = −Ixz ṗ`` (ṙ = 0) and β the side force (v̇ = 0).
+        * ``abrupt_roll`` (6-DoF): the first instant of an abrupt aileron deflection ξ̂ (``aileron``, or the
+          upper stop of the aircraft's aileron limits) from symmetric flight at normal load factor n (default 1):
+          the state is that of the symmetric trim, the aileron has moved and nothing else has yet. Fixed φ = 0,
+          β = 0, p = r = 0, ζ = 0, ξ = ξ̂; z̃ = [α, Θ, T, η, q], ỹ = [u̇, ẇ, q̇, γ, nz_s] = [0, 0, 0, γ̂, n]
+          (5 × 5); the lateral accelerations are the result (outputs ``pdot``, ``rdot``, ``vdot``): with
+          ω = (0, q, 0) the gyroscopic term ``ω × I ω`` vanishes (Ixy = Iyz = 0), so
+          ``[Ix, −Ixz; −Ixz, Iz] [ṗ, ṙ] = [L, N]``: the aileron's rolling moment and its adverse yaw, coupled by
+          the product of inertia, and v̇ = Y/m from its side force.
     model : FlightModel
         Supplies the aircraft (mass, reference area, thrust limit) and the control names.
     condition : FlightCondition
@@ -379,10 +381,12 @@ def preset(
             init.update(p=p_s * math.cos(init["alpha"]), r=p_s * math.sin(init["alpha"]))
             return TrimSpec(inputs, targets, init, level)
         delta = abrupt_aileron(model, aileron)
-        inputs = ("alpha", "beta", "theta", "thrust", eta, "rudder", "q")
-        targets = {**{k: v for k, v in six.items() if k != "pdot"}, "nz_s": n}
-        init.pop("aileron")
-        return TrimSpec(inputs, targets, init, {**level, "p": 0.0, "r": 0.0, "aileron": delta})
+        inputs = ("alpha", "theta", "thrust", eta, "q")
+        targets = {"udot": 0.0, "wdot": 0.0, "qdot": 0.0, "gamma": gam, "nz_s": n}
+        symmetric = {k: v for k, v in init.items() if k in inputs}
+        still = {c: 0.0 for c in lateral if c != "aileron"}  # the other lateral controls as in symmetric flight
+        return TrimSpec(inputs, targets, symmetric,
+                        {**level, "beta": 0.0, "p": 0.0, "r": 0.0, **still, "aileron": delta})
     if name == "sideslip":
         if beta is None or not abs(beta) < math.pi / 2:
             raise ModelError("a steady sideslip needs a sideslip angle beta", key="condition.beta")

@@ -204,25 +204,28 @@ def test_roll_rate_and_pb_2V_agree(flight6, cruise_condition):
 
 @pytest.mark.parametrize("n", [1.0, 2.0])
 def test_abrupt_roll(flight6, cruise_condition, n):
-    """The initial response to the aileron at its upper stop (25°, the linear demo's [limits]), wings level,
-    p = r = 0: ṗ = L / Ix (ω = (0, q, 0) has no gyroscopic moment), the rudder holding N = −Ixz ṗ (ṙ = 0) and β
-    the side force, both to 1e-10 relative; nz_s = n; the aileron fixed, not trimmed."""
+    """The first instant of the aileron at its upper stop (25°, the linear demo's [limits]) from symmetric flight
+    at n: the symmetric trim (α, Θ, T, η, q for u̇ = ẇ = q̇ = 0, γ, nz_s = n) with β = p = r = 0 and the rudder
+    at 0; the lateral accelerations are the result: [Ix, −Ixz; −Ixz, Iz] [ṗ, ṙ] = [L, N] (ω = (0, q, 0): no
+    gyroscopic moment) and v̇ = Y/m, to 1e-10 relative; the aileron fixed, not trimmed."""
     spec, r = solve(flight6, cruise_condition, "abrupt_roll", load_factor=n)
     assert r.success, r.message
-    assert "aileron" not in spec.inputs and spec.fixed["aileron"] == pytest.approx(math.radians(25.0), rel=1e-15)
-    assert "pdot" not in spec.targets
+    assert set(spec.inputs) == {"alpha", "theta", "thrust", "eta", "q"}
+    assert spec.fixed["aileron"] == pytest.approx(math.radians(25.0), rel=1e-15)
+    assert not {"pdot", "rdot", "vdot"} & set(spec.targets)
     z, y = r.inputs, r.outputs
-    assert z["p"] == z["r"] == 0.0 and z["aileron"] == spec.fixed["aileron"]
-    assert max(abs(y[k]) for k in ("udot", "vdot", "wdot", "qdot", "rdot")) < 1e-8
+    assert z["p"] == z["r"] == z["beta"] == z["rudder"] == 0.0 and z["aileron"] == spec.fixed["aileron"]
+    assert max(abs(y[k]) for k in ("udot", "wdot", "qdot")) < 1e-8
     assert y["nz_s"] == pytest.approx(n, rel=1e-12)
     ac = flight6.aircraft
     I = ac.mass.inertia_b
-    qSb = cruise_condition.qbar * ac.reference.S * ac.reference.b
-    assert y["pdot"] == pytest.approx(y["Cl"] * qSb / I[0, 0], rel=1e-10)
-    assert y["Cn"] * qSb == pytest.approx(I[0, 2] * y["pdot"], rel=1e-10)  # I[0, 2] = −Ixz
+    qS = cruise_condition.qbar * ac.reference.S
+    L, N = y["Cl"] * qS * ac.reference.b, y["Cn"] * qS * ac.reference.b
+    pdot, rdot = np.linalg.solve(np.array([[I[0, 0], I[0, 2]], [I[2, 0], I[2, 2]]]), [L, N])  # I[0, 2] = −Ixz
+    assert y["pdot"] == pytest.approx(pdot, rel=1e-10)
+    assert y["rdot"] == pytest.approx(rdot, rel=1e-10)
     c = ac.aero.coefficients
-    Cl_by_hand = c["Cl_beta"] * z["beta"] + c["Cl_aileron"] * z["aileron"] + c["Cl_rudder"] * z["rudder"]
-    assert y["Cl"] == pytest.approx(Cl_by_hand, rel=1e-12)
+    assert y["Cl"] == pytest.approx(c["Cl_aileron"] * z["aileron"], rel=1e-12)  # β = ζ = p = r = 0
     assert y["pdot"] > 0.5  # Cl_aileron > 0 in this model: the positive stop rolls to starboard
     other = preset("abrupt_roll", flight6, cruise_condition, aileron=math.radians(-10.0))
     assert other.fixed["aileron"] == pytest.approx(math.radians(-10.0), rel=1e-15)

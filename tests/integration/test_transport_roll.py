@@ -168,3 +168,19 @@ def test_roll_presets_in_the_help():
     text = presets_help()
     for word in ("roll ", "abrupt_roll", "roll_rate_deg", "pb_2V", "aileron_deg"):
         assert word in text
+
+
+def test_shipped_abrupt_roll_case_shows_its_result(capsys):
+    """models/cases/transport_abrupt_roll.toml trims (the symmetric trim) and the console shows the result, the
+    accelerations it does not trim (ṗ, ṙ, v̇), equal to the regression values; a trim that balances every
+    acceleration (the 6-DoF cruise) prints no such line."""
+    from trimopt.cli import main
+
+    assert main(["trim", str(MODELS / "cases" / "transport_abrupt_roll.toml")]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if "accelerations not trimmed" in x)
+    shown = dict(part.split(" = ") for part in line.split(": ", 1)[1].split("  "))
+    assert float(shown["pdot[deg/s^2]"]) == pytest.approx(ABRUPT_REGRESSION["pdot"], rel=1e-5)
+    assert float(shown["rdot[deg/s^2]"]) == pytest.approx(ABRUPT_REGRESSION["rdot"], rel=1e-5)
+    assert main(["trim", str(MODELS / "cases" / "transport_cruise_6dof.toml")]) == 0
+    assert "accelerations not trimmed" not in capsys.readouterr().out

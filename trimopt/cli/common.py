@@ -18,7 +18,7 @@ import numpy as np
 
 from trimopt.case.case import NO_EXTERNAL_ENV
 from trimopt.errors import ModelError, TrimoptError, TrimoptWarning
-from trimopt.flight.eom import ANGULAR_OUTPUTS, degree_unit, is_angular
+from trimopt.flight.eom import ANGULAR_OUTPUTS, BODY_ACCELERATIONS, degree_unit, is_angular
 from trimopt.trim.result import TrimIteration, TrimResult
 
 try:
@@ -238,6 +238,13 @@ def print_summary(result: TrimResult, problem, stream):
         else:
             print(f"  {name:>14} = {result.outputs[name]: .6e} / {target: .6e}", file=stream)
     o = result.outputs
+    # body accelerations a trim of the equations of motion leaves free: its result (an abrupt roll's pdot, rdot)
+    free = [n for n in BODY_ACCELERATIONS if n in o and n not in result.targets]
+    if any(n in result.targets for n in BODY_ACCELERATIONS) and any(abs(o[n]) > 1e-9 for n in free):
+        shown = [(f"{n}[{degree_unit(n)}]", math.degrees(o[n])) if n in ANGULAR_OUTPUTS else (f"{n}[m/s^2]", o[n])
+                 for n in free]
+        print("  accelerations not trimmed: " + "  ".join(f"{label} = {v:.6g}" for label, v in shown),
+              file=stream)
     print(f"  CL = {o['CL']:.6f}  CD = {o['CD']:.6f}  Cm = {o['Cm']:.3e}  nz = {o['nz']:.4f}  "
           f"gamma = {math.degrees(o['gamma']):.4f} deg", file=stream)
     ev = result.evaluations

@@ -204,6 +204,26 @@ class DisplacementMonitor:
 
 
 @dataclass(frozen=True, eq=False)
+class ControlLink:
+    """AELINK: the deflection of the AESURF ``dependent`` is ``Σ c_i u_i`` of its independent labels (MSC QRG,
+    AELINK: ``u_D = Σ C_i u_Ii``).
+
+    Attributes
+    ----------
+    sid : int
+        0 for ``ALWAYS`` (every TRIM), else the id of the TRIM it belongs to.
+    dependent : str
+        An AESURF label.
+    terms : tuple of (str, float)
+        ``(label, coefficient)``: AESURF, AEPARM or AESTAT motion labels (LABLi, Ci).
+    """
+
+    sid: int
+    dependent: str
+    terms: tuple
+
+
+@dataclass(frozen=True, eq=False)
 class TrimCard:
     """TRIM: Mach, dynamic pressure and the prescribed labels ``{label: value}`` (accelerations in g units)."""
 
@@ -311,6 +331,15 @@ class NastranModel:
         Case-control AECONFIG (default ``AEROSG2D``, Nastran's): the name of the whole-vehicle monitor points.
     warnings : tuple of str
         Cards that are present but ignored (each names the card and its id).
+    aeparm : tuple of str
+        AEPARM labels: user trim variables (general controls), in id order.
+    aelinks : tuple of ControlLink
+        AELINK cards (``ALWAYS`` and TRIM-specific; :func:`trimopt.nastran.case.subcase_model` keeps those of the
+        subcase's TRIM).
+    mass_only : tuple of str
+        Element cards read for their mass only (CQUAD4/CTRIA3 shells: their stiffness is not modelled), e.g.
+        ``("CQUAD4 1", "2592 CQUAD4")`` (the first card, a count); empty when every element's stiffness is in
+        :attr:`frame`. Such a model trims rigid only (AEQR = 0), through geometric rigid-body modes.
     """
 
     source: str
@@ -334,6 +363,9 @@ class NastranModel:
     grid_force_monitors: tuple = field(default_factory=tuple)
     displacement_monitors: tuple = field(default_factory=tuple)
     divergs: dict = field(default_factory=dict)
+    aeparm: tuple = field(default_factory=tuple)
+    aelinks: tuple = field(default_factory=tuple)
+    mass_only: tuple = field(default_factory=tuple)
 
     @property
     def box_ids(self) -> np.ndarray:

@@ -9,11 +9,12 @@ ignoring it leaves the trim unchanged, and an error where it would change the an
 Cards (fields as the MSC Nastran Quick Reference Guide defines them): GRID (CP, CD, PS), CORD2R,
 CORD1R, CBAR/PBAR/PBARL, CBEAM/PBEAM/PBEAML (cross-section library ROD, TUBE, BAR, BOX, I), CROD/PROD, MAT1, CONM2, RBAR, RBE2, SPC, SPC1, SPCADD, SUPORT, SUPORT1,
 PARAM WTMASS/AUNITS/GRDPNT, AEROS, CAERO1/PAERO1/AEFACT, SPLINE1, SPLINE2, SET1, AESURF, AELIST,
-AESTAT, TRIM, DMI W2GJ/WKK/FA2J, MDLPRM (HDF5 output keys only), MONPNT1/MONPNT3/MONDSP1 with
+AESTAT, AEPARM, AELINK, TRIM, DMI W2GJ/WKK/FA2J, MDLPRM (HDF5 output keys only), MONPNT1/MONPNT3/MONDSP1 with
 AECOMP/AECOMPL (monitor results only), case control
 SUBCASE/TRIM/SPC/SUPORT1/LABEL/AESYMXZ/AESYMXY (SPC and SUPORT1 per subcase: the r-set of
 a subcase is every SUPORT and the SUPORT1 set it selects). PLOTEL, PLOTEL3, PLOTEL4 (plot-only elements) are ignored with a
-note.
+note. CQUAD4 / CTRIA3 with PSHELL are read for their lumped mass only (:func:`_shell_masses`; their stiffness is not
+modelled: such a deck trims rigid, :attr:`NastranModel.mass_only`).
 
 Only the TRIM of the subcase that is run is checked (:func:`trim_problem`, called by
 :func:`trimopt.nastran.case.subcase_model`); a TRIM no subcase selects is a note when it is not valid. The
@@ -35,6 +36,7 @@ from trimopt.errors import ModelError, TrimoptWarning
 from trimopt.nastran.model import (
     AeroPanel,
     AeroReference,
+    ControlLink,
     ControlSurface,
     DisplacementMonitor,
     Frame,
@@ -56,13 +58,15 @@ DESIGN_IGNORED = {"DESVAR", "DRESP1", "DRESP2", "DRESP3", "DCONSTR", "DCONADD", 
 #: Elements and masses given as matrices on grid components (their g-set stiffness / mass: _matrix_elements).
 MATRIX_ELEMENTS = {"CELAS1", "CELAS2", "GENEL"}
 MATRIX_MASSES = {"CMASS1", "CMASS2", "CONM1"}
+#: Shells read for their (lumped) mass only: their stiffness is not modelled (a rigid trim only).
+SHELLS = {"CQUAD4", "CTRIA3"}
 #: Cards translated by this reader.
 SUPPORTED = {
     "GRID", "CORD2R", "CORD1R", "CBAR", "PBAR", "PBARL", "CBEAM", "PBEAM", "PBEAML", "CROD", "PROD", "MAT1", "CONM2", "RBAR", "RBE2",
     "SPC", "SPC1", "SPCADD", "SUPORT", "SUPORT1", "PARAM", "AEROS", "CAERO1", "PAERO1", "AEFACT", "SPLINE1", "SPLINE2",
     "SET1", "AESURF", "AELIST", "AESTAT", "TRIM", "DMI", "ENDDATA", "MDLPRM", "DVPREL1", "MONPNT1", "AECOMP",
-    "AECOMPL", "MONPNT3", "MONDSP1", "PELAS", "PMASS", "MPC", "MPCADD", "DIVERG",
-} | DESIGN_IGNORED | MATRIX_ELEMENTS | MATRIX_MASSES
+    "AECOMPL", "MONPNT3", "MONDSP1", "PELAS", "PMASS", "MPC", "MPCADD", "DIVERG", "PSHELL", "AEPARM", "AELINK",
+} | DESIGN_IGNORED | SHELLS | MATRIX_ELEMENTS | MATRIX_MASSES
 #: Cards that SOL 144 static trim does not use (a warning, nothing changes).
 IGNORED = {"AERO", "MKAERO1", "MKAERO2", "FLFACT", "FLUTTER", "EIGR", "EIGRL", "EIGC", "MONPNT2", "UXVEC", "CORD2C", "CORD2S", "CORD1C", "CORD1S",
            "PLOTEL", "PLOTEL3", "PLOTEL4"}
@@ -76,7 +80,8 @@ def _mdlprm_output_only(key: str) -> bool:
     return key == "HDF5" or key.startswith("H5")
 
 
-def trim_problem(trim: TrimCard, aestat: tuple, control_labels: tuple) -> str | None:
+def trim_problem(trim: TrimCard, aestat: tuple, control_labels: tuple, aeparm: tuple = (),
+                 links: tuple = ()) -> str | None:
     """What makes ``trim`` unusable for a SOL 144 trim here (None if nothing).
 
     Parameters
@@ -86,16 +91,33 @@ def trim_problem(trim: TrimCard, aestat: tuple, control_labels: tuple) -> str | 
         The deck's AESTAT labels.
     control_labels : tuple of str
         The deck's AESURF labels.
+    aeparm : tuple of str
+        The deck's AEPARM labels.
+    links : tuple of ControlLink
+        The AELINKs that apply to ``trim`` (``ALWAYS`` and its own).
 
     Returns
     -------
     str or None
-        A label that is neither an AESTAT nor an AESURF label, AEQR other than 0 or 1, or a Mach number
-        outside [0, 1) (the vortex lattice is subsonic).
+        A label that is neither an AESTAT, an AESURF nor an AEPARM label, a prescribed AELINK dependent (its
+        deflection follows its independent labels), an AESURF linked twice or a chained link (a dependent that is
+        another link's independent), AEQR other than 0 or 1, or a Mach number outside [0, 1) (the vortex lattice
+        is subsonic).
     """
+    dependents = [lk.dependent for lk in links]
+    for lab in sorted(set(dependents)):
+        if dependents.count(lab) > 1:
+            return f"AESURF {lab} is the dependent of {dependents.count(lab)} AELINKs of this TRIM (one is allowed)"
+    for lk in links:
+        chained = [lab for lab, _ in lk.terms if lab in dependents]
+        if chained:
+            return (f"AELINK {lk.dependent} has the linked AESURF {chained[0]} as an independent label (chained links "
+                    "are not supported: link both to the same independent labels)")
     for lab in trim.fixed:
-        if lab not in aestat and lab not in control_labels:
-            return f"label {lab} is neither an AESTAT nor an AESURF label"
+        if lab not in aestat and lab not in control_labels and lab not in aeparm:
+            return f"label {lab} is neither an AESTAT, an AESURF nor an AEPARM label"
+        if lab in dependents:
+            return f"label {lab} is the dependent of an AELINK: its deflection follows the AELINK's labels, it cannot be fixed"
     if trim.aeqr not in (0.0, 1.0):
         return f"AEQR = {trim.aeqr}: only 0 (rigid) and 1 (elastic) are supported"
     if not (0.0 <= trim.mach < 1.0):
@@ -418,6 +440,154 @@ def _matrix_elements(cards, n_nodes: int, node, cd, coords, src: str) -> tuple:
     return tuple(out)
 
 
+#: 2 x 2 Gauss points of the bilinear quadrilateral (exact for its lumped masses: ∫ N_i dA).
+_GAUSS2 = np.array([-1.0, 1.0]) / np.sqrt(3.0)
+
+
+def _quad_lumping(P) -> tuple:
+    """Areas and lumped-mass shares of CQUAD4s with corners ``P`` (n, 4, 3) [length].
+
+    Nastran's element lies in its mean plane (through the corners' average, normal ``(x3 − x1) × (x4 − x2)``): the
+    area is that of the corners projected on it, ``|(x3 − x1) × (x4 − x2)| / 2`` (a warped quad's), and its lumped mass
+    goes to the grids in proportion to ``∫ N_i dA`` of the bilinear shape functions over the projected element (the
+    row sums of its consistent mass). This reproduces MSC's weight generator of the ILC-8 deck to its 7 digits (an
+    equal split, m/4 to each grid, puts the CG 1.3e-2 length units off in x and 5.8e-3 in z).
+
+    Returns
+    -------
+    area : (n,) ndarray
+    share : (n, 4) ndarray
+        Fractions of the element's mass at its grids (rows sum to 1).
+    """
+    c = P.mean(axis=1)
+    nrm = np.cross(P[:, 2] - P[:, 0], P[:, 3] - P[:, 1])
+    area = 0.5 * np.linalg.norm(nrm, axis=1)
+    n = nrm / np.where(area > 0.0, 2.0 * area, 1.0)[:, None]
+    h = np.einsum("nkj,nj->nk", P - c[:, None], n)  # the corners' heights above the mean plane (warp)
+    Pp = P - h[..., None] * n[:, None, :]
+    w = np.zeros((len(P), 4))
+    for xi in _GAUSS2:
+        for eta in _GAUSS2:
+            N = 0.25 * np.array([(1 - xi) * (1 - eta), (1 + xi) * (1 - eta), (1 + xi) * (1 + eta), (1 - xi) * (1 + eta)])
+            dN = 0.25 * np.array([[-(1 - eta), 1 - eta, 1 + eta, -(1 + eta)], [-(1 - xi), -(1 + xi), 1 + xi, 1 - xi]])
+            J = np.einsum("ak,nkj->naj", dN, Pp)  # (n, 2, 3)
+            dA = np.linalg.norm(np.cross(J[:, 0], J[:, 1]), axis=1)
+            w += N[None, :] * dA[:, None]
+    total = w.sum(axis=1)
+    return area, w / np.where(total > 0.0, total, 1.0)[:, None]
+
+
+def _shell_masses(cards, n_nodes: int, node, xyz, src: str) -> tuple:
+    """The lumped g-set mass (before WTMASS) of CQUAD4 / CTRIA3 shells with PSHELL, and their description.
+
+    Element mass ``(ρ t + NSM) A`` (MSC QRG, PSHELL: ρ of MID1, or of MID2 when MID1 is blank; NSM per unit area),
+    translational only, lumped at the grids: a CTRIA3's in thirds, a CQUAD4's by :func:`_quad_lumping` (Nastran's
+    default, PARAM COUPMASS absent). The stiffness is not modelled.
+
+    Returns
+    -------
+    M : scipy.sparse.csr_matrix (6 n, 6 n) or None
+        None without shells.
+    mass_only : tuple of str
+        ``(first card, count)``, e.g. ``("CQUAD4 1", "2592 CQUAD4")``; empty without shells.
+
+    Raises
+    ------
+    ModelError
+        A property other than PSHELL, a material other than MAT1, corner thicknesses T1..T4 other than the
+        PSHELL's T, a ZOFFS offset, a degenerate element (naming the card).
+    """
+    import scipy.sparse as sp
+
+    if not cards:
+        return None, ()
+    per_area, conn = [], {"CQUAD4": [], "CTRIA3": []}
+    for e in cards:
+        card = f"{e.type} {e.eid}"
+        p = e.pid_ref
+        if p.type != "PSHELL":
+            raise ModelError(f"property {p.type} {p.pid} is not supported for a shell (PSHELL only)", src, card)
+        mat = p.mid1_ref if p.mid1_ref is not None else p.mid2_ref
+        if mat is not None and mat.type != "MAT1":
+            raise ModelError(f"material {mat.type} {mat.mid} of PSHELL {p.pid} is not supported (MAT1 only)", src, card)
+        t = float(p.t or 0.0)
+        corners = [getattr(e, f"T{i}", None) for i in range(1, 5 if e.type == "CQUAD4" else 4)]
+        given = [float(v) for v in corners if v is not None]
+        scale = t if int(e.tflag or 0) == 1 else 1.0
+        if any(abs(v * scale - t) > 1e-12 * max(1.0, t) for v in given):
+            raise ModelError(f"corner thicknesses T1..T4 {given} other than PSHELL {p.pid} T = {t:g} are not supported",
+                             src, card)
+        if abs(float(e.zoffset or 0.0)) > 0.0:
+            raise ModelError("ZOFFS (an offset of the element from its grids) is not supported", src, card)
+        rho = 0.0 if mat is None else float(mat.rho or 0.0)
+        per_area.append(rho * t + float(p.nsm or 0.0))
+        conn[e.type].append([node(g, card) for g in e.node_ids])
+    first = cards[0]
+    mass = np.zeros(n_nodes)
+    mpa = np.asarray(per_area)
+    kinds = np.array([e.type for e in cards])
+    for kind in ("CQUAD4", "CTRIA3"):
+        if not conn[kind]:
+            continue
+        idx = np.asarray(conn[kind], int)
+        P = xyz[idx]
+        if kind == "CQUAD4":
+            area, share = _quad_lumping(P)
+        else:
+            area = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+            share = np.full((len(idx), 3), 1.0 / 3.0)
+        bad = np.nonzero(area <= 1e-12 * max(1.0, float(np.abs(P).max()) ** 2))[0]
+        if bad.size:
+            which = [e for e in cards if e.type == kind][int(bad[0])]
+            raise ModelError("degenerate element (zero area)", src, f"{kind} {which.eid}")
+        np.add.at(mass, idx, (mpa[kinds == kind] * area)[:, None] * share)
+    dofs = (6 * np.arange(n_nodes)[:, None] + np.arange(3)).ravel()
+    M = sp.csr_matrix((np.repeat(mass, 3), (dofs, dofs)), shape=(6 * n_nodes, 6 * n_nodes))
+    counts = ", ".join(f"{len(conn[k])} {k}" for k in ("CQUAD4", "CTRIA3") if conn[k])
+    return M, (f"{first.type} {first.eid}", counts)
+
+
+def _control_links(bdf, control_labels: tuple, aestat: tuple, src: str) -> tuple:
+    """AEPARM labels and AELINK cards as ``(aeparm, links)``.
+
+    Raises
+    ------
+    ModelError
+        An AEPARM label that is also an AESURF or AESTAT label, an AELINK dependent that is not an AESURF (a linked
+        AEPARM is not supported), an independent label that is none of the AESURF, AEPARM and AESTAT rigid-body
+        motion labels, an AELINK of a TRIM that does not exist (naming the card).
+    """
+    from trimopt.nastran.aero import MOTION_LABELS
+
+    aeparm = []
+    for pid, p in sorted(bdf.aeparams.items()):
+        lab = str(p.label).strip().upper()
+        if lab in control_labels or lab in aestat or lab in aeparm:
+            raise ModelError(f"label {lab} is also an AESURF, AESTAT or another AEPARM label", src, f"AEPARM {pid}")
+        aeparm.append(lab)
+    motions = [lab for lab in aestat if lab in MOTION_LABELS]
+    links = []
+    for sid, cards in sorted(bdf.aelinks.items()):
+        for a in cards:
+            dep = str(a.label).strip().upper()
+            card = f"AELINK {'ALWAYS' if int(sid) == 0 else sid} {dep}"
+            if int(sid) != 0 and int(sid) not in bdf.trims:
+                raise ModelError(f"ID {sid} is neither ALWAYS nor a TRIM of the deck", src, card)
+            if dep not in control_labels:
+                raise ModelError(f"the dependent label {dep} is not an AESURF label (a linked AEPARM or AESTAT is not "
+                                 "supported)", src, card)
+            terms = tuple((str(lab).strip().upper(), float(c)) for lab, c in zip(a.independent_labels,
+                                                                                 a.linking_coefficients))
+            for lab, _ in terms:
+                if lab not in control_labels and lab not in aeparm and lab not in motions:
+                    raise ModelError(f"the independent label {lab} is none of the AESURF, AEPARM and AESTAT rigid-body "
+                                     "motion labels", src, card)
+                if lab == dep:
+                    raise ModelError(f"{dep} is linked to itself", src, card)
+            links.append(ControlLink(int(sid), dep, terms))
+    return tuple(aeparm), tuple(links)
+
+
 def _mpc_equations(bdf, sid, node, src: str) -> tuple:
     """The case-control MPC set ``sid`` (MPC cards, through MPCADD) as ``(dependent dof, ((dof, coefficient), …),
     sid)``: ``Σ A_j u_j = 0`` solved for its first term, ``u_1 = -Σ_{j>1} (A_j / A_1) u_j``.
@@ -484,7 +654,12 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
     try:
         with redirect_stdout(io.StringIO()), warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            bdf.read_bdf(src, xref=True, punch=False)
+            bdf.read_bdf(src, xref=False, punch=False)
+            # pyNastran 1.4's AELINK cross-reference refuses an AEPARM as independent label (MSC allows it, the
+            # ILC-8 deck uses it): the AELINKs are checked here (_control_links), the rest cross-referenced as usual
+            aelinks, bdf.aelinks = bdf.aelinks, {}
+            bdf.cross_reference(xref=True)
+            bdf.aelinks = aelinks
     except Exception as err:  # pyNastran raises many types (SyntaxError, KeyError, RuntimeError, ...)
         if not crash_existed:
             crash.unlink(missing_ok=True)  # its dump, not the user's file
@@ -587,12 +762,16 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
     # ------------------------------------------------------------------ elements
     E_ids, E_nodes, EA, GJ, EI1, EI2, V, WA, WB, MPL = [], [], [], [], [], [], [], [], [], []
     matrix_elements: list = []  # CELAS1/2, GENEL: their g-set stiffness (_matrix_elements)
+    shells: list = []  # CQUAD4, CTRIA3: their lumped mass only (_shell_masses)
     GA1, GA2, JP = [], [], []  # K A G of planes 1, 2 (inf: shear-rigid); lumped polar inertia per length
     for eid in sorted(bdf.elements):
         e = bdf.elements[eid]
         card = f"{e.type} {eid}"
         if e.type in MATRIX_ELEMENTS:
             matrix_elements.append(e)
+            continue
+        if e.type in SHELLS:
+            shells.append(e)
             continue
         if e.type not in ("CBAR", "CBEAM", "CROD"):
             raise ModelError(f"element type {e.type} is not supported", src, card)
@@ -724,6 +903,11 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
             raise ModelError(f"rigid element {r.type} is not supported (RBAR, RBE2)", src, card)
 
     extra_K, extra_M = _matrix_elements(matrix_elements, len(nids), node, cd, coords, src)
+    shell_M, mass_only = _shell_masses(shells, len(nids), node, xyz, src)
+    if shell_M is not None:
+        extra_M = shell_M if extra_M is None else (extra_M + shell_M).tocsr()
+        notes.append(f"{mass_only[1]} (PSHELL) read for their lumped mass only: shell stiffness is not modelled, the "
+                     "deck trims rigid (TRIM AEQR = 0) through geometric rigid-body modes")
     mpc_ids = {v[2] for sid, v in selects.items() if v[2] is not None and (sid in subcases or not subcases)}
     if len(mpc_ids) > 1:
         raise ModelError(f"subcases select different MPC sets {sorted(mpc_ids)}: trimopt analyses one structure; "
@@ -936,6 +1120,7 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
                                        aelist(int(s.alid1), card, name), float(s.eff or 1.0), (lo, hi), f2, b2,
                                        crefc=crefc, crefs=crefs))
     aestat = tuple(str(s.label) for _, s in sorted(bdf.aestats.items()))
+    aeparm, aelinks = _control_links(bdf, tuple(c.label for c in controls), aestat, src)
 
     monitor_points, grid_force_monitors, displacement_monitors = _monitor_points(
         bdf, coords, panels, set(bdf.elements), src, notes)
@@ -952,7 +1137,8 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
         trims[int(tid)] = TrimCard(int(tid), float(t.mach), float(t.q), fixed, aeqr)
         if int(tid) in selected:  # checked (and refused if need be) when its subcase is run
             continue
-        problem = trim_problem(trims[int(tid)], aestat, control_labels)
+        problem = trim_problem(trims[int(tid)], aestat, control_labels, aeparm,
+                               tuple(lk for lk in aelinks if lk.sid in (0, int(tid))))
         if problem:
             notes.append(f"TRIM {tid} (selected by no subcase) ignored: {problem}")
 
@@ -1003,7 +1189,7 @@ def _read(path, spc: int | None, structure_only: bool) -> NastranModel | FrameSp
                          w2gj=w2gj, fa2j=fa2j, wkk=wkk, aunits=aunits, grdpnt=grdpnt, title=title,
                          warnings=tuple(notes), monitor_points=monitor_points, aeconfig=aeconfig,
                          grid_force_monitors=grid_force_monitors, displacement_monitors=displacement_monitors,
-                         divergs=divergs)
+                         divergs=divergs, aeparm=aeparm, aelinks=aelinks, mass_only=mass_only)
     for note in notes:
         warnings.warn(TrimoptWarning(note, src), stacklevel=2)
     return model

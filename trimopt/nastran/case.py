@@ -125,26 +125,45 @@ class Sol144:
                              "SUPORT")
         self.aero = aero = steady_aero(model, mach)
         self.G_kg = spline_matrix(model, aero)
-        self.G_ka = self.G_kg @ fem.T_a.toarray()
-        self.labels = tuple(lab for lab in model.aestat if lab in MOTION_LABELS) + model.control_labels
+        self.G_ka = np.asarray((fem.T_a.T @ self.G_kg.T).T)  # (2 n_j, n_a); T_a sparse (large decks)
+        links = {lk.dependent: lk.terms for lk in model.aelinks}
+        #: AESURF labels whose deflection an AELINK sets (not trim variables: :attr:`link_matrix`)
+        self.dependents = tuple(lab for lab in model.control_labels if lab in links)
+        self.labels = (tuple(lab for lab in model.aestat if lab in MOTION_LABELS)
+                       + tuple(lab for lab in model.control_labels if lab not in links) + tuple(model.aeparm))
         unknown = [lab for lab in model.aestat if lab not in MOTION_LABELS and lab not in ACCEL_LABELS]
         if unknown:
             raise ModelError(f"AESTAT label {unknown[0]} is not a SOL 144 trim variable", model.source,
                              f"AESTAT {unknown[0]}")
         self.accel_labels = tuple(lab for lab in model.aestat if lab in ACCEL_LABELS)
         nj = len(aero.normal)
-        self.Theta = np.stack([aero.theta_labels[lab] for lab in self.labels], axis=1) if self.labels \
+        # the deflection of every AESURF per trim variable: 1 for its own label, the AELINK coefficients of a
+        # dependent (u_D = sum C_i u_Ii, MSC QRG AELINK)
+        self.link_matrix = np.zeros((len(model.controls), len(self.labels)))
+        for k, c in enumerate(model.controls):
+            for lab, coef in links.get(c.label, ((c.label, 1.0),)):
+                if lab in self.labels:
+                    self.link_matrix[k, self.labels.index(lab)] += coef
+        th = aero.theta_labels
+        self.Theta = np.zeros((nj, len(self.labels)))
+        for i, lab in enumerate(self.labels):
+            if lab in th and lab not in model.control_labels:
+                self.Theta[:, i] = th[lab]  # a rigid-body motion (its own incidence; linked surfaces below)
+        for k, c in enumerate(model.controls):
+            self.Theta += np.outer(th[c.label], self.link_matrix[k])
+        #: incidence per unit deflection of each AELINK dependent alone (the derivative tables' rows, as Nastran's)
+        self.Theta_dep = np.stack([th[lab] for lab in self.dependents], axis=1) if self.dependents \
             else np.zeros((nj, 0))
         Dth = np.zeros((nj, 2 * nj))
         Dth[np.arange(nj), 2 * np.arange(nj) + 1] = 1.0
         self.theta_u = Dth @ self.G_ka  # box incidence per a-set displacement (n_j, n_a)
-        SQ = aero.S_k @ aero.Q
-        self.Q_aa = self.G_ka.T @ SQ @ self.theta_u
+        SQ = self._SQ = aero.S_k @ aero.Q
+        self._Q_aa: np.ndarray | None = None
         self.Q_ax = self.G_ka.T @ SQ @ self.Theta
+        self.Q_ax_dep = self.G_ka.T @ SQ @ self.Theta_dep
         self.F0 = self.G_ka.T @ (SQ @ aero.theta0 + aero.S_k @ aero.f0)
-        self.D = fem.support_modes()
-        M = fem.M_aa.toarray()
-        self.MD = M @ self.D
+        self.D = self._geometric_support_modes() if model.mass_only else fem.support_modes()
+        self.MD = np.asarray(fem.M_aa @ self.D)
         self.M_r = self.D.T @ self.MD
         if np.linalg.matrix_rank(self.M_r) < len(fem.r):
             raise ModelError("the SUPORT rigid-body mass matrix is singular (massless rigid-body motion)",
@@ -155,6 +174,10 @@ class Sol144:
         D_R = np.hstack([Dg[:, :3] @ R, Dg[:, 3:] @ R])  # rigid modes about the RCSID origin, RCSID axes
         self.S_r = D_R[fem.r]  # (n_r, 6): SUPORT accelerations per RCSID acceleration
         self.observable = np.abs(self.S_r).max(axis=0) > 1e-9
+        #: URDD labels a SUPORT dof carries but no AESTAT defines: no trim variable, so held at 0 (the rigid-body
+        #: equation of that dof is a trim equation; MSC's ILC-8 print, SUPORT 123456 without URDD5, balances so)
+        self.implicit_accel = tuple(lab for k, lab in enumerate(ACCEL_LABELS)
+                                    if self.observable[k] and lab not in self.accel_labels)
         self.accel_map = np.linalg.pinv(self.S_r)  # a_R = pinv(S) a_r
         # URDD = a * AUNITS for all six (NX prints URDD4-6 as "LOAD FACTOR" too: AEROBEAM's restrained table per
         # unit URDD5 is 32.174 x (1/g) its response per rad/s^2, the CZ, CMY and hinge-moment entries alike)
@@ -175,37 +198,107 @@ class Sol144:
         #: system at fixed trim variables is singular, solutions take them as given (:meth:`_prescribed_map`)
         self.prescribed: dict = {}
 
+    def _geometric_support_modes(self) -> np.ndarray:
+        """``D`` (n_a, n_r) of a model whose stiffness is incomplete (:attr:`NastranModel.mass_only`): the rigid
+        motion of every a-set dof per unit SUPORT dof from the geometry, ``D = D_g (D_g[r])⁻¹`` (what
+        ``−K_ll⁻¹ K_lr`` gives for a connected structure).
+
+        Raises
+        ------
+        ModelError
+            The SUPORT does not carry the six rigid-body motions (naming the SUPORT).
+        """
+        fem, model = self.fem, self.model
+        Dg = fem.geometric_modes(np.zeros(3))
+        Dr = Dg[fem.r]
+        if len(fem.r) != 6 or np.linalg.matrix_rank(Dr) < 6:
+            raise ModelError(f"{model.mass_only[1]} are read for their mass only (no stiffness): the rigid-body modes "
+                             "come from the geometry and need a SUPORT of the six rigid-body motions (r-set has "
+                             f"{len(fem.r)} dofs of rank {np.linalg.matrix_rank(Dr)})", model.source, "SUPORT")
+        return Dg @ np.linalg.inv(Dr)
+
+    def stiffness_problem(self, variant: str) -> str | None:
+        """Why ``variant`` cannot be analysed for want of stiffness (a model with shells read for their mass only:
+        elastic variants, divergence), else None."""
+        if variant == "rigid" or not self.model.mass_only:
+            return None
+        first, count = self.model.mass_only
+        return (f"the stiffness of the {count} shells is not modelled (they are read for their mass only): the "
+                f"{variant} aircraft cannot be analysed; trim it rigid (TRIM AEQR = 0 or --rigid)")
+
+    def _require_stiffness(self, variant: str) -> None:
+        msg = self.stiffness_problem(variant)
+        if msg:
+            raise ModelError(msg, self.model.source, self.model.mass_only[0])
+
+    def _rhs(self, q: float, variant: str, Qx) -> np.ndarray:
+        """The right-hand side columns of :meth:`system` for the aerodynamic loads ``Qx`` (n_a, m) per unit variable."""
+        nl, nr = self._n_l(variant), len(self.r)
+        B = np.zeros((nl + nr, Qx.shape[1]))
+        if variant != "rigid":
+            B[:nl] = q * Qx[self.l]
+        B[nl:] = q * self.D.T @ Qx
+        return B
+
     # ------------------------------------------------------------------ linear algebra
     def system(self, q: float, variant: str):
-        """``(A, B, b0)`` of ``A [u_l; ü_r] = B x + b0`` (dense) for one variant at dynamic pressure ``q``."""
+        """``(A, B, b0)`` of ``A [u_l; ü_r] = B x + b0`` (dense) for one variant at dynamic pressure ``q``; rigid: the
+        rigid-body equations alone, ``M_r ü_r = q Dᵀ (Q_ax x + F0)`` (``u_l = 0`` in the loads)."""
         if variant not in VARIANTS:
             raise ModelError(f"unknown variant {variant!r}; one of {VARIANTS}", key="variant")
+        self._require_stiffness(variant)
+        if variant == "rigid":
+            return self.M_r.copy(), q * self.D.T @ self.Q_ax, q * self.D.T @ self.F0
         l, r = self.l, self.r
         nl, nr = len(l), len(r)
         A = np.zeros((nl + nr, nl + nr))
-        if variant == "rigid":
-            A[:nl, :nl] = np.eye(nl)
-        else:
-            A[:nl, :nl] = self.fem.K_ll.toarray() - q * self.Q_aa[np.ix_(l, l)]
-            if variant == "unrestrained":
-                A[:nl, nl:] = self.MD[l]
-            A[nl:, :nl] = -q * self.D.T @ self.Q_aa[:, l]
+        A[:nl, :nl] = self.fem.K_ll.toarray() - q * self.Q_aa[np.ix_(l, l)]
+        if variant == "unrestrained":
+            A[:nl, nl:] = self.MD[l]
+        A[nl:, :nl] = -q * self.D.T @ self.Q_aa[:, l]
         A[nl:, nl:] = self.M_r
-        B = np.zeros((nl + nr, len(self.labels)))
-        b0 = np.zeros(nl + nr)
-        if variant != "rigid":
-            B[:nl] = q * self.Q_ax[l]
-            b0[:nl] = q * self.F0[l]
-        B[nl:] = q * self.D.T @ self.Q_ax
-        b0[nl:] = q * self.D.T @ self.F0
+        B = self._rhs(q, variant, self.Q_ax)
+        b0 = self._rhs(q, variant, self.F0[:, None])[:, 0]
         return A, B, b0
 
-    def outputs_of(self, z, x):
-        """Box incidences, URDD (6,) and coefficients (6,) from the solution ``z = [u_l; ü_r]`` (numeric or CasADi)."""
-        nl = len(self.l)
+    @property
+    def Q_aa(self) -> np.ndarray:
+        """Aerodynamic stiffness per unit q on the a-set, ``G_kaᵀ S_k Q_jj θ_u`` (n_a, n_a), built when an elastic
+        variant first needs it (a dense n_a² matrix: a rigid trim of a large deck never builds it)."""
+        if self._Q_aa is None:
+            self._Q_aa = self.G_ka.T @ self._SQ @ self.theta_u
+        return self._Q_aa
+
+    def _n_l(self, variant: str) -> int:
+        """Rows of ``u_l`` in the solution vector of :meth:`system` (0 rigid: the r-set alone)."""
+        return 0 if variant == "rigid" else len(self.l)
+
+    @property
+    def control_inputs(self) -> tuple:
+        """The trim variables that are controls: the AESURF labels no AELINK sets, the AEPARM labels."""
+        m = self.model
+        return tuple(lab for lab in self.labels if lab in m.control_labels or lab in m.aeparm)
+
+    @property
+    def table_labels(self) -> tuple:
+        """The derivative tables' variable rows: the trim variables (:attr:`labels`; an AEPARM's row is its linked
+        surfaces' sum, Nastran prints 0 there), then each AELINK dependent alone (Nastran's AESURF rows)."""
+        return self.labels + self.dependents
+
+    def control_positions(self, x) -> dict:
+        """Deflection of every AESURF at trim variables ``x`` (:attr:`labels` order) [rad]: its own label's value, an
+        AELINK dependent's ``Σ C_i u_Ii``."""
+        d = self.link_matrix @ np.asarray(x, float)
+        return {c.label: float(v) for c, v in zip(self.model.controls, d)}
+
+    def outputs_of(self, z, x, nl: int | None = None):
+        """Box incidences, URDD (6,) and coefficients (6,) from the solution ``z = [u_l; ü_r]`` (numeric or CasADi;
+        ``nl`` rows of ``u_l``, default all of the l-set, 0 for a rigid solution)."""
+        nl = len(self.l) if nl is None else nl
         u_l, a_r = z[:nl], z[nl:]
-        theta_l = self.theta_u[:, self.l]
-        th = ca.mtimes(ca.DM(self.Theta), x) + ca.DM(self.aero.theta0) + ca.mtimes(ca.DM(theta_l), u_l)
+        th = ca.mtimes(ca.DM(self.Theta), x) + ca.DM(self.aero.theta0)
+        if nl:
+            th = th + ca.mtimes(ca.DM(self.theta_u[:, self.l]), u_l)
         f = ca.mtimes(ca.DM(self.aero.Q), th) + ca.DM(self.aero.f0)
         C = ca.mtimes(ca.DM(self.C_box), f)
         urdd = ca.mtimes(ca.DM(self.g_scale[:, None] * self.accel_map), a_r)
@@ -268,9 +361,10 @@ class Sol144:
         else:
             A, B, b0 = self.system(q, variant)
             z = ca.solve(ca.DM(A), ca.mtimes(ca.DM(B), x) + ca.DM(b0))
-        _, f, urdd, C = self.outputs_of(z, x)
-        nl = len(self.l)
-        return ca.Function(f"sol144_{variant}", [x], [urdd, C, z[:nl], z[nl:], f], ["x"],
+        nl = self._n_l(variant)
+        _, f, urdd, C = self.outputs_of(z, x, nl)
+        u_l = z[:nl] if nl else ca.DM.zeros(len(self.l))  # rigid: no deformation in the loads
+        return ca.Function(f"sol144_{variant}", [x], [urdd, C, u_l, z[nl:], f], ["x"],
                            ["urdd", "C", "u_l", "a_r", "f_box"])
 
     def solve(self, x, q: float, variant: str) -> dict:
@@ -292,7 +386,8 @@ class Sol144:
             [length²]; ``hinge`` ({label: {"H", "CH"}}, :meth:`hinge_moments`). For ``rigid`` (TRIM AEQR = 0)
             the aerodynamics ignore the deformation (``u_l = 0`` in the loads) but ``u_a`` is the structure's
             response to the rigid loads with the inertia relief (:meth:`rigid_structure`), as Nastran's rigid
-            trim prints its displacements and element forces.
+            trim prints its displacements and element forces; None for a model without its stiffness
+            (:attr:`NastranModel.mass_only`).
         """
         x = np.asarray(x, float)
         alt = self._uses_prescribed(q, variant)
@@ -301,12 +396,13 @@ class Sol144:
         else:
             A, B, b0 = self.system(q, variant)
             z = np.linalg.solve(A, B @ x + b0)
-        nl = len(self.l)
+        nl = self._n_l(variant)
         u_a = np.zeros(self.fem.n_a)
-        u_a[self.l] = z[:nl]
-        _, f, urdd, C = (np.asarray(v).ravel() for v in self.outputs_of(ca.DM(z), ca.DM(x)))
+        if nl:
+            u_a[self.l] = z[:nl]
+        _, f, urdd, C = (np.asarray(v).ravel() for v in self.outputs_of(ca.DM(z), ca.DM(x), nl))
         if variant == "rigid":
-            u_a = self.rigid_structure(x, q, z[nl:])
+            u_a = None if self.model.mass_only else self.rigid_structure(x, q, z[nl:])
         return dict(u_a=u_a, a_r=z[nl:], urdd=urdd, C=C, f_box=f, hinge=self.hinge_moments(f, q))
 
     def rigid_structure(self, x, q: float, a_r) -> np.ndarray:
@@ -343,26 +439,28 @@ class Sol144:
 
         Returns
         -------
-        F : (n_j, 1 + n_x [+ n_u]) ndarray
+        F : (n_j, 1 + n_x + n_d [+ n_u]) ndarray
             Box normal forces per unit q: column 0 the intercept (W2GJ/FA2J), then one per unit trim variable
-            (:attr:`labels`), then (``accelerations``) one per unit URDD of :attr:`accel_labels` [URDD = a ·
+            (:attr:`labels`), one per unit deflection of each AELINK dependent alone (:attr:`dependents`, as
+            Nastran's table rows), then (``accelerations``) one per unit URDD of :attr:`accel_labels` [URDD = a ·
             AUNITS: translations in g, rotations in rad/s² × AUNITS]: the structure's deformation under the inertial loads
             ``−(M D)_l ü_r`` of that acceleration, restrained only (rigid: 0; unrestrained: 0, as Nastran
             prints them — the accelerations there are the trim's unknowns, not inputs).
-        rots : (6, 1 + n_x) ndarray
-            Mean-axis rotation (RCSID axes) of the deformation of each intercept / trim-variable column
+        rots : (6, 1 + n_x + n_d) ndarray
+            Mean-axis rotation (RCSID axes) of the deformation of each intercept / variable column
             (used by the unrestrained table's mean-axis attitude).
         """
         A, B, b0 = self.system(q, variant)
-        nl, nx = len(self.l), len(self.labels)
-        Z = np.linalg.solve(A, np.column_stack([b0, B]))  # (n_l + n_r, 1 + n_x)
-        TH = self.theta_u[:, self.l] @ Z[:nl]
+        nl, nx = self._n_l(variant), len(self.labels) + len(self.dependents)
+        Z = np.linalg.solve(A, np.column_stack([b0, B, self._rhs(q, variant, self.Q_ax_dep)]))
+        TH = self.theta_u[:, self.l] @ Z[:nl] if nl else np.zeros((len(self.aero.normal), nx + 1))
         TH[:, 0] += self.aero.theta0
-        TH[:, 1:] += self.Theta
+        TH[:, 1:] += np.hstack([self.Theta, self.Theta_dep])
         F = self.aero.Q @ TH
         F[:, 0] += self.aero.f0
         U = np.zeros((self.fem.n_a, nx + 1))
-        U[self.l] = Z[:nl]
+        if nl:
+            U[self.l] = Z[:nl]
         rots = self.accel_map @ np.linalg.solve(self.M_r, self.D.T @ (self.fem.M_aa @ U))
         if accelerations:
             Fu = np.zeros((F.shape[0], len(self.accel_labels)))
@@ -375,8 +473,9 @@ class Sol144:
         return F, rots
 
     def _table(self, W, q: float, variant: str, mean_axis: bool, accelerations: bool = False):
-        """``(c0, Cx)``: outputs ``W @ f`` (W: (m, n_j)) of the intercept (m,) and per unit variable (m, n)."""
-        nx = len(self.labels)
+        """``(c0, Cx)``: outputs ``W @ f`` (W: (m, n_j)) of the intercept (m,) and per unit variable (m, n): the trim
+        variables, the AELINK dependents, the URDDs (``accelerations``)."""
+        nx = len(self.labels) + len(self.dependents)
         F, rots = self._unit_responses(q, variant, accelerations)
         Y = W @ F
         C0, Cx = Y[:, 0], Y[:, 1:]
@@ -405,7 +504,7 @@ class Sol144:
         """
         self.check_divergence(q, (variant,))
         C0, Cx = self._table(self.C_table, q, variant, mean_axis, accelerations)
-        names = self.labels + (self.accel_labels if accelerations else ())
+        names = self.table_labels + (self.accel_labels if accelerations else ())
         out = {}
         for k, cn in enumerate(COEFFICIENTS):
             out[f"{cn}_0"] = float(C0[k])
@@ -456,7 +555,7 @@ class Sol144:
         """
         self.check_divergence(q, (variant,))
         C0, Cx = self._table(self.H_box / self.hinge_ref[:, None], q, variant, mean_axis, accelerations=True)
-        names = self.labels + self.accel_labels
+        names = self.table_labels + self.accel_labels
         return {c.label: {"CH_0": float(C0[k]), **{f"CH_{lab}": float(Cx[k, i]) for i, lab in enumerate(names)}}
                 for k, c in enumerate(self.model.controls)}
 
@@ -682,6 +781,7 @@ class Sol144:
         (k,) ndarray
             [force/length², deck units]; empty if none.
         """
+        self._require_stiffness("restrained")
         K = self.fem.K_ll.toarray()
         Qll = self.Q_aa[np.ix_(self.l, self.l)]
         mu = sla.eigvals(Qll, K)  # Q phi = mu K phi, q = 1 / mu
@@ -706,7 +806,7 @@ class Sol144Aero(AeroModelBase):
 
     def __init__(self, sol: Sol144, q: float, variant: str, fn, expensive: bool):
         self.sol, self.q, self.variant, self._fn = sol, float(q), variant, fn
-        self.control_names = sol.model.control_labels
+        self.control_names = sol.control_inputs
         self.expensive = bool(expensive)
         self.coupled = bool(expensive)
         self.prefer_limited_memory_hessian = bool(expensive)
@@ -760,16 +860,16 @@ class Sol144Model:
     def __init__(self, sol: Sol144, q: float, variant: str, fn: ca.Function | None = None, expensive=False):
         self.sol, self.q, self.variant = sol, float(q), variant
         model = sol.model
-        self.control_names = model.control_labels
+        self.control_names = sol.control_inputs
         self.input_names = sol.labels + ("V",)
-        self.output_names = sol.accel_labels + COEFFICIENTS
+        self.output_names = sol.accel_labels + sol.implicit_accel + COEFFICIENTS
         self.expensive = bool(expensive)
         total_mass = float(sol.fem.rigid_mass(model.aero.rcsid.origin)[2, 2])
         self.aircraft = SimpleNamespace(
             control_limits={c.label: c.limits for c in model.controls}, mass=SimpleNamespace(mass=total_mass),
             engines=(), name=model.title or model.source)
         self._fn = fn if fn is not None else sol.function(q, variant)
-        self._accel_rows = [ACCEL_LABELS.index(lab) for lab in sol.accel_labels]
+        self._accel_rows = [ACCEL_LABELS.index(lab) for lab in sol.accel_labels + sol.implicit_accel]
         self.aero = Sol144Aero(sol, q, variant, self._fn, expensive)
 
     def input_index(self, name):
@@ -847,8 +947,9 @@ class Sol144Case:
         s = solved if solved is not None else sol.solve(x, q, self.variant)
         rigid = sol.solve(x, q, "rigid")["hinge"] if self.variant != "rigid" else s["hinge"]
         out = {}
+        positions = sol.control_positions(x)
         for c in self.model.controls:
-            pos = float(x[sol.labels.index(c.label)]) if c.label in sol.labels else 0.0
+            pos = positions[c.label]
             h, hr = s["hinge"][c.label], rigid[c.label]
             out[c.label] = {"position": pos, "limits": [float(v) for v in c.limits], "H": h["H"], "CH": h["CH"],
                             "H_rigid": hr["H"], "CH_rigid": hr["CH"], "crefc": c.crefc, "crefs": c.crefs,
@@ -918,6 +1019,11 @@ class Sol144Case:
                              rest_applied=dict.fromkeys(comps, 0.0))
             out[mp.kind][mp.name] = entry
         if self.model.grid_force_monitors or self.model.displacement_monitors:
+            if s["u_a"] is None:
+                first = (self.model.grid_force_monitors + self.model.displacement_monitors)[0]
+                raise ModelError(f"needs the structure's displacements, which a model with {self.model.mass_only[1]} "
+                                 "read for their mass only does not have", self.model.source,
+                                 f"{'MONPNT3' if first in self.model.grid_force_monitors else 'MONDSP1'} {first.name}")
             out.update(self.structural_monitor_results(s))
         return out
 
@@ -1046,9 +1152,12 @@ def subcase_model(model: NastranModel, subcase: int, need_trim: bool = True) -> 
     if tid not in model.trims:
         raise ModelError(f"TRIM {tid} selected by subcase {subcase} is not in the bulk data", src, f"TRIM {tid}")
     trim = model.trims[tid]
-    problem = trim_problem(trim, model.aestat, model.control_labels)
+    links = tuple(lk for lk in model.aelinks if lk.sid in (0, tid))
+    problem = trim_problem(trim, model.aestat, model.control_labels, model.aeparm, links)
     if problem:
         raise ModelError(problem, src, f"TRIM {tid}")
+    if links != model.aelinks:
+        model = replace(model, aelinks=links)
     return _subcase_structure(model, subcase), trim
 
 
@@ -1105,6 +1214,7 @@ def build_case(model: NastranModel, subcase: int, *, rigid: bool = False, varian
         variant = "rigid"
     variant = variant or "unrestrained"
     sol = Sol144(model, trim.mach)
+    sol._require_stiffness(variant)
     given_acc = {}
     for lab, v in trim.fixed.items():
         if lab not in ACCEL_LABELS:
@@ -1117,6 +1227,11 @@ def build_case(model: NastranModel, subcase: int, *, rigid: bool = False, varian
                                  "an unsupported acceleration is accepted)", src, f"TRIM {tid}")
             continue  # zero and not a SUPORT dof: no trim equation (as in Nastran)
         given_acc[lab] = v
+    if sol.implicit_accel:
+        warnings.warn(TrimoptWarning(f"{', '.join(sol.implicit_accel)}: a SUPORT dof carries it but no AESTAT defines "
+                                     "it, so it is no trim variable: held at 0 (its rigid-body equation is a trim "
+                                     "equation)", src, f"TRIM {tid}"), stacklevel=2)
+        given_acc.update(dict.fromkeys(sol.implicit_accel, 0.0))
     if model.aero.symxz in (1, -1):
         sym = model.aero.symxz == 1
         other, kind, half = ((ANTISYMMETRIC_LABELS, "antisymmetric", "symmetric") if sym else

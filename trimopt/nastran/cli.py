@@ -230,13 +230,18 @@ def deck_context(model, trim, subcase: int, what: str) -> dict:
 
 
 def nastran_values(case, result) -> dict:
-    """``{LABEL: value}``: every AESTAT and AESURF label of the TRIM in Nastran's units (rad, g)."""
+    """``{LABEL: value}``: every AESTAT, AESURF and AEPARM label of the TRIM in Nastran's units (rad, g); an AELINK
+    dependent's deflection from its linked labels."""
     out = {}
-    for lab in case.model.aestat + case.model.control_labels:
+    m, sol = case.model, case.sol
+    for lab in m.aestat + m.control_labels + m.aeparm:
         if lab in result.inputs:
             out[lab] = float(result.inputs[lab])
         elif lab in result.outputs:
             out[lab] = float(result.outputs[lab])
+    if sol.dependents:
+        pos = sol.control_positions([out.get(lab, 0.0) for lab in sol.labels])
+        out.update({lab: pos[lab] for lab in sol.dependents})
     return out
 
 
@@ -264,12 +269,17 @@ def monitor(case, x) -> dict:
     sol, q = case.sol, case.trim.q
     s = sol.solve(x, q, case.variant)
     fem = sol.fem
-    u_g = fem.expand(s["u_a"])
-    spec = fem.spec
-    F = fem.element_end_forces(u_g)
     out = {"aero": {c: float(v) for c, v in zip(("CX", "CY", "CZ", "CMX", "CMY", "CMZ"), s["C"])},
            "box_force": {int(b): float(q * f) for b, f in zip(case.model.box_ids, s["f_box"])},
            "hinge_moment": case.hinge_moment_results(x, s)}
+    if s["u_a"] is None:  # shells read for their mass only: no displacements, no element forces
+        out["structure"] = (f"not computed: {case.model.mass_only[1]} are read for their mass only (their stiffness "
+                            "is not modelled)")
+        out["monitor_points"] = case.monitor_point_results(x, s)
+        return out
+    u_g = fem.expand(s["u_a"])
+    spec = fem.spec
+    F = fem.element_end_forces(u_g)
     bars = {}
     for e, eid in enumerate(spec.elem_ids):
         f = F[e]
@@ -438,9 +448,10 @@ def trim(args) -> int:
 
 def _tables(sol, q) -> dict:
     """The derivative tables of :func:`derivative_tables` of a built :class:`~trimopt.nastran.case.Sol144`."""
-    out: dict = {v: sol.derivatives(q, v, accelerations=True) for v in VARIANTS}
+    variants = [v for v in VARIANTS if sol.stiffness_problem(v) is None]  # rigid only without the stiffness
+    out: dict = {v: sol.derivatives(q, v, accelerations=True) for v in variants}
     if sol.model.controls:
-        out["hinge_moment"] = {v: sol.hinge_moment_derivatives(q, v) for v in VARIANTS}
+        out["hinge_moment"] = {v: sol.hinge_moment_derivatives(q, v) for v in variants}
     return out
 
 
@@ -466,21 +477,23 @@ def print_derivative_tables(tables, sol, out) -> None:
     """Print the tables of :func:`derivative_tables` as the f06's ("NON-DIMENSIONAL STABILITY AND CONTROL
     DERIVATIVE COEFFICIENTS", one row per intercept, trim variable and URDD; the hinge-moment tables)."""
     model = sol.model
+    variants = [v for v in VARIANTS if v in tables]
+    head = "".join(f"{v.upper():>14}" for v in variants)
     print("        NON-DIMENSIONAL STABILITY AND CONTROL DERIVATIVE COEFFICIENTS", file=out)
-    print(f"  {'TRIM VARIABLE':<14}{'COEFF':<6}{'RIGID':>14}{'RESTRAINED':>14}{'UNRESTRAINED':>14}", file=out)
-    for lab in ("0",) + sol.labels + sol.accel_labels:
+    print(f"  {'TRIM VARIABLE':<14}{'COEFF':<6}{head}", file=out)
+    for lab in ("0",) + sol.table_labels + sol.accel_labels:
         for c in COEFFICIENTS:
             name = "INTERCEPT" if lab == "0" else lab
-            print(f"  {name:<14}{c:<6}" + "".join(f"{tables[v][f'{c}_{lab}']:14.6E}" for v in VARIANTS), file=out)
+            print(f"  {name:<14}{c:<6}" + "".join(f"{tables[v][f'{c}_{lab}']:14.6E}" for v in variants), file=out)
     hinge = tables.get("hinge_moment", {})
     for c in model.controls:
         print("        NON-DIMENSIONAL HINGE MOMENT DERIVATIVE COEFFICIENTS", file=out)
         print(f"  CONTROL SURFACE = {c.label}  REFERENCE CHORD LENGTH = {c.crefc:.6E}  REFERENCE AREA = {c.crefs:.6E}",
               file=out)
-        print(f"  {'TRIM VARIABLE':<14}{'RIGID':>14}{'RESTRAINED':>14}{'UNRESTRAINED':>14}", file=out)
-        for lab in ("0",) + sol.labels + sol.accel_labels:
+        print(f"  {'TRIM VARIABLE':<14}{head}", file=out)
+        for lab in ("0",) + sol.table_labels + sol.accel_labels:
             name = "AT REFERENCE" if lab == "0" else lab
-            print(f"  {name:<14}" + "".join(f"{hinge[v][c.label][f'CH_{lab}']:14.6E}" for v in VARIANTS), file=out)
+            print(f"  {name:<14}" + "".join(f"{hinge[v][c.label][f'CH_{lab}']:14.6E}" for v in variants), file=out)
 
 
 def derivatives(args) -> int:

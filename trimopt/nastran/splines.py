@@ -7,9 +7,12 @@ Eq. 2-25: the same matrix both ways).
 
 SPLINE1 (surface spline)
     Nastran's infinite-plate spline ``w = Σ λ r² ln r² + a₀ + a₁ x + a₂ y`` in the plane of the panel is
-    the thin-plate spline of :class:`trimopt.fsi.transfer.VolumeSpline` on the (planar) grid set:
-    ``w`` from the grids' normal translations, the box rotation from the spline slope
-    (``θ_p = −∂w/∂s`` along the streamwise direction). DZ is the smoothing.
+    the thin-plate spline of :class:`trimopt.fsi.transfer.VolumeSpline` on the grids projected on the
+    CAERO1 panel's plane: ``w`` from the grids' translations along the panel normal, the box rotation from
+    the spline slope (``θ_p = −∂w/∂s`` along the streamwise direction). DZ is the smoothing. The plane is the
+    panel's, not one fitted to the grids: ILC-8's wing splines to the upper and lower corners of its box
+    (z from 476 to 670 mm), whose fitted plane tilts; through it the box normal forces gave the structure a
+    spurious axial force (URDD1 4.7e-3 g at trim) and a pitching moment (ANGLEA +1.4 %).
 
 SPLINE2 (beam spline, Rodden & Johnson 1994 §2.2.3)
     A beam along the y axis of the spline's coordinate system (bending ``EI = 1``, torsion
@@ -126,6 +129,12 @@ def _spline2(model: NastranModel, sp: Spline, aero: SteadyAero, rows_k: np.ndarr
 def _spline1(model: NastranModel, sp: Spline, aero: SteadyAero, rows_k: np.ndarray) -> np.ndarray:
     spec = model.frame
     xyz = np.array([spec.xyz[spec.node_index(int(g))] for g in sp.grid_ids])
+    # the plane of the panel (every box of one CAERO1 has its normal), the grids projected on it (as Nastran's)
+    n_pan = aero.normal[rows_k[0]] / np.linalg.norm(aero.normal[rows_k[0]])
+    if not np.allclose(np.abs(aero.normal[rows_k] @ n_pan), 1.0, atol=1e-9):
+        raise ModelError("its boxes are not in one plane", model.source, f"SPLINE1 {sp.eid}")
+    o = aero.center[rows_k].mean(axis=0)
+    xyz = xyz - ((xyz - o) @ n_pan)[:, None] * n_pan[None, :]
     try:
         vs = VolumeSpline(xyz, smoothing=sp.dz)
     except (ModelError, np.linalg.LinAlgError) as err:
@@ -133,17 +142,18 @@ def _spline1(model: NastranModel, sp: Spline, aero: SteadyAero, rows_k: np.ndarr
     if vs.dim < 2:
         raise ModelError("SPLINE1 needs grids that span a plane (at least three non-collinear)", model.source,
                          f"SPLINE1 {sp.eid}")
-    n_plane = np.cross(vs.basis[0], vs.basis[1])
-    n_plane = n_plane * np.sign(n_plane[2] if abs(n_plane[2]) > 1e-12 else 1.0)
+    n_plane = n_pan * np.sign(n_pan[2] if abs(n_pan[2]) > 1e-12 else 1.0)
     xi_t, _ = vs._local(aero.center[rows_k])  # local plane coordinates of the targets
     h, grad = vs._rows(xi_t, True)  # (nt, ns), (d, nt, ns)
     Uw = _grid_rows(model, sp.grid_ids, np.broadcast_to(n_plane, (len(sp.grid_ids), 3)), rotation=False)
     nt = len(rows_k)
     out = np.zeros((2 * nt, 6 * spec.n_nodes))
-    out[0::2] = (aero.normal[rows_k] @ n_plane)[:, None] * (h @ Uw)
-    # streamwise slope: d w / d x_basic = sum_k grad_k (basis_k . x);  rotation about p = -dw/dx
+    s = (aero.normal[rows_k] @ n_plane)[:, None]  # +1, or -1 for a panel whose normal points down (P4 at -y)
+    out[0::2] = s * (h @ Uw)  # along the box normal
+    # streamwise slope: d w / d x_basic = sum_k grad_k (basis_k . x); rotation about p = n x x: -d(s w)/dx (a box
+    # normal pointing down reverses p; ILC-8's left wing and tail: their splined pitching moment was 50 % off)
     dwdx = np.einsum("k,kts->ts", vs.basis[:, 0], grad)
-    out[1::2] = -(dwdx @ Uw)
+    out[1::2] = -s * (dwdx @ Uw)
     return out
 
 

@@ -150,10 +150,13 @@ def _spline1(model: NastranModel, sp: Spline, aero: SteadyAero, rows_k: np.ndarr
     out = np.zeros((2 * nt, 6 * spec.n_nodes))
     s = (aero.normal[rows_k] @ n_plane)[:, None]  # +1, or -1 for a panel whose normal points down (P4 at -y)
     out[0::2] = s * (h @ Uw)  # along the box normal
-    # streamwise slope: d w / d x_basic = sum_k grad_k (basis_k . x); rotation about p = n x x: -d(s w)/dx (a box
-    # normal pointing down reverses p; ILC-8's left wing and tail: their splined pitching moment was 50 % off)
-    dwdx = np.einsum("k,kts->ts", vs.basis[:, 0], grad)
-    out[1::2] = -s * (dwdx @ Uw)
+    # streamwise slope: d w / d s along the flow (ACSID x in basic) = sum_k grad_k (basis_k . x_acs); rotation about
+    # the box pitch axis p = n x x_acs: -d(s w)/ds. Both signs matter: a box normal pointing down reverses p (ILC-8's
+    # left wing and tail: their splined pitching moment was 50 % off without s), and so does a flow along -x basic
+    # (HA144B's ACSID); together they cancel
+    x_acs = model.aero.acsid.axes[:, 0]
+    dwds = np.einsum("k,kts->ts", vs.basis @ x_acs, grad)
+    out[1::2] = -s * (dwds @ Uw)
     return out
 
 

@@ -397,10 +397,11 @@ class Sol144:
             A, B, b0 = self.system(q, variant)
             z = np.linalg.solve(A, B @ x + b0)
         nl = self._n_l(variant)
-        u_a = np.zeros(self.fem.n_a)
+        u = np.zeros(self.fem.n_a)
         if nl:
-            u_a[self.l] = z[:nl]
+            u[self.l] = z[:nl]
         _, f, urdd, C = (np.asarray(v).ravel() for v in self.outputs_of(ca.DM(z), ca.DM(x), nl))
+        u_a: np.ndarray | None = u
         if variant == "rigid":
             u_a = None if self.model.mass_only else self.rigid_structure(x, q, z[nl:])
         return dict(u_a=u_a, a_r=z[nl:], urdd=urdd, C=C, f_box=f, hinge=self.hinge_moments(f, q))

@@ -431,7 +431,9 @@ def trim(args) -> int:
         print("        AEROELASTIC TRIM VARIABLES", file=out)
         print(f"  {'LABEL':<10} {'KIND':<6} {'VALUE':>14}", file=out)
         for lab, v in values.items():
-            kind = "FREE" if lab in case.problem.trim_inputs else "FIXED"
+            # as the f06's TRIM STATUS: a free URDD is the trim's output, an AELINK dependent follows its labels
+            kind = ("LINKED" if lab in case.sol.dependents else
+                    "FIXED" if lab in case.trim.fixed and lab not in case.problem.trim_inputs else "FREE")
             print(f"  {lab:<10} {kind:<6} {v:14.6E}", file=out)
         if result.success and case.model.controls:
             print("        CONTROL SURFACE POSITION AND HINGE MOMENT RESULTS (force x length, deck units)", file=out)

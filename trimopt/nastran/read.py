@@ -501,7 +501,8 @@ def _shell_masses(cards, n_nodes: int, node, xyz, src: str) -> tuple:
 
     if not cards:
         return None, ()
-    per_area, conn = [], {"CQUAD4": [], "CTRIA3": []}
+    per_area: list[float] = []
+    conn: dict[str, list[list[int]]] = {"CQUAD4": [], "CTRIA3": []}
     for e in cards:
         card = f"{e.type} {e.eid}"
         p = e.pid_ref

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from trimopt.errors import ModelError, TrimoptWarning
+from trimopt.nastran.aero import MOTION_LABELS
 from trimopt.nastran.model import (
     AeroPanel,
     AeroReference,
@@ -558,8 +559,6 @@ def _control_links(bdf, control_labels: tuple, aestat: tuple, src: str) -> tuple
         AEPARM is not supported), an independent label that is none of the AESURF, AEPARM and AESTAT rigid-body
         motion labels, an AELINK of a TRIM that does not exist (naming the card).
     """
-    from trimopt.nastran.aero import MOTION_LABELS
-
     aeparm = []
     for pid, p in sorted(bdf.aeparams.items()):
         lab = str(p.label).strip().upper()

@@ -232,6 +232,8 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     pool = make_executor(executor, workers, scheduler, client)
     store = None
     walks = None
+    summary = None
+    beyond: list = []  # the points of this run trimmed beyond the validity limits (_drive): one warning for all
     try:
         n_chunks = chunks or cont.chunks or pool.workers
         chunk_plan = plan(spec, points, n_chunks, cut_lines=lines_change_case(spec, points))
@@ -265,7 +267,7 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
                 walks = _walks(spec, points, store.meta["chunks"], store.done, warm, pred, cold_ref, point_delay,
                                reuse)
                 _start(pool, walks, warm)
-            summary = _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_start)
+            summary = _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_start, beyond)
     finally:
         release = getattr(pool, "release", None)
         if release is not None and store is not None:
@@ -275,8 +277,38 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
                 store.close()
         finally:
             pool.close()
+            if summary is None and beyond and store is not None:  # a failed sweep: its records say it
+                _warn_beyond_validity(beyond, None, store.paths["jsonl"])
     write_atomic(Path(summary.paths["summary"]), json.dumps(summary.to_dict(), indent=1, allow_nan=True))
+    if beyond:
+        _warn_beyond_validity(beyond, summary, summary.paths["summary"])
     return summary
+
+
+def _validity_warnings(outcome: dict) -> tuple[list, list]:
+    """``(beyond, others)``: a point's warnings split into those that repeat a sentence of its result's
+    ``extra.validity`` (the trimmed state beyond the aircraft's ``[limits]``) and the rest."""
+    notes = (((outcome.get("result") or {}).get("extra") or {}).get("validity")) or ()
+    beyond, others = [], []
+    for text in outcome.get("warnings") or ():
+        (beyond if any(text.endswith(note) for note in notes) else others).append(text)
+    return beyond, others
+
+
+def _warn_beyond_validity(beyond: list, summary: SweepSummary | None, where) -> None:
+    """One :class:`~trimopt.errors.TrimoptWarning` for the points of a sweep trimmed beyond the aircraft's validity
+    limits, instead of one per point (a single trim warns per point): how many, the first of them, and where they
+    are listed (``where``: the summary file, or the results file of a sweep that failed). ``beyond``: ``(point,
+    parameters, warnings)`` of each such point solved in this run."""
+    point, params, texts = min(beyond, key=lambda b: b[0])
+    shown = " ".join(f"{k}={v}" for k, v in params.items())
+    listed = ("listed under this key" if summary is not None
+              else "each record's result.extra.validity says what lies outside")
+    total = len(summary.outside_validity) if summary is not None else len(beyond)
+    also = f" ({len(beyond)} solved in this run)" if total != len(beyond) else ""
+    warnings.warn(TrimoptWarning(f"{total} trimmed point(s) lie beyond the aircraft's validity limits{also}, "
+                                 f"{listed}; the first: point {point} [{shown}]: {'; '.join(texts)}", where,
+                                 "outside_validity" if summary is not None else None), stacklevel=3)
 
 
 def _submit_check(pool, check: SweepCheck) -> None:
@@ -353,9 +385,14 @@ def _advance(pool, walk: ChunkWalk, warm: bool, depth: int | None = None) -> int
     return walk.in_flight
 
 
-def _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_start):
+def _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_start, beyond=None):
     """Collect every point's outcome and append its record to the store; with an executor that does
-    not run walks, submit each chunk's next point when its last one is done (:func:`_advance`)."""
+    not run walks, submit each chunk's next point when its last one is done (:func:`_advance`).
+
+    A point's warnings are shown once per distinct message, except those that a trimmed point's result's
+    ``extra.validity`` holds (its state beyond the aircraft's ``[limits]``): ``(point, parameters, those warnings)`` is
+    appended to ``beyond`` for one warning of the whole sweep (:func:`_warn_beyond_validity`; the summary lists
+    the points). Without ``beyond`` they are shown as the others."""
     chunk_of = {p: w.chunk for w in walks for p in w.order}
     n_resumed = len(store.done)
     owed = sum(len(w.todo) for w in walks)  # the tasks of this run: one outcome each
@@ -389,7 +426,12 @@ def _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_
             finally:  # written even when the executor failed on the next one
                 store.append(record)
                 n_run += 1
-            for text in outcome.get("warnings") or ():  # once per distinct message (the warnings filter)
+            outside, others = _validity_warnings(outcome)
+            if outside and beyond is not None and outcome.get("success"):  # as the summary lists them
+                beyond.append((i, points[i].values, outside))
+            else:
+                others = outcome.get("warnings") or ()
+            for text in others:  # once per distinct message (the warnings filter)
                 warnings.warn(TrimoptWarning(text), stacklevel=2)
             bar.update(record)
             if verbose:

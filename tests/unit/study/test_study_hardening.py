@@ -99,6 +99,75 @@ def test_point_warnings_are_recorded_and_shown_once(tmp_path):
     assert any("Mach 0.95" in str(w.message) for w in caught)
 
 
+@pytest.mark.parametrize("workers", [1, 2])
+def test_points_beyond_the_validity_limits_give_one_warning_for_the_sweep(tmp_path, workers):
+    """The transport's [limits] CL_max is 0.78 at Mach 0.85 [ASSUMED]: of CL = 0.5, 0.9, 1.0 and 1.1 the last three
+    trim beyond it. A single trim warns per point; the sweep records each point's warning and lists the points in
+    its summary, and shows one warning for all of them (their count, where they are listed, the first one),
+    beside its other warnings (shown as before)."""
+    import json
+    import warnings
+
+    from trimopt.case import load_case
+    from trimopt.errors import TrimoptWarning
+    from trimopt.study import load_records
+    from trimopt.study.runner import format_summary
+
+    case = MODELS / "cases" / "transport_cruise.toml"
+    with pytest.warns(TrimoptWarning, match="CL 1.1 exceeds the model's CL_max 0.78 at Mach 0.85"):
+        load_case(case, overrides={"condition.CL": 1.1}).run()  # `trimopt trim`: its own warning
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'case = "{case.as_posix()}"\n[[parameters]]\nkey = "condition.CL"\n'
+                     'values = [0.5, 0.9, 1.0, 1.1]\n')
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        summary = run_sweep(sweep, tmp_path / "out" / "s", workers=workers, chunks=2)
+    records = {r["point"]: r for r in load_records(tmp_path / "out" / "s")}
+    assert summary.success and [o["point"] for o in summary.outside_validity] == [1, 2, 3]
+    for p in (1, 2, 3):  # each point's record keeps its own warning
+        (note,) = records[p]["result"]["extra"]["validity"]
+        assert [w for w in records[p]["warnings"] if w.endswith(note)] == [w for w in records[p]["warnings"]
+                                                                           if "CL_max" in w] != []
+    assert not any("CL_max" in w for w in records[0]["warnings"])
+    shown = [str(w.message) for w in caught if issubclass(w.category, TrimoptWarning)]
+    limits = [w for w in shown if "CL_max" in w]
+    assert len(limits) == 1, shown
+    (one,) = limits
+    assert one.startswith(f"{summary.paths['summary']}, key 'outside_validity': 3 trimmed point(s) lie beyond "
+                          "the aircraft's validity limits, listed under this key; the first: point 1 [CL=0.9]: ")
+    assert one.endswith(records[1]["result"]["extra"]["validity"][0])
+    assert json.loads(Path(summary.paths["summary"]).read_text())["outside_validity"] == summary.outside_validity
+    assert "3 trimmed point(s) lie beyond the aircraft's validity limits" in format_summary(summary)
+
+
+def test_a_resumed_sweep_counts_every_point_beyond_the_validity_limits(tmp_path):
+    """The one warning counts the points of the summary, those solved before the resume included, and says how
+    many of them this run solved."""
+    import warnings
+
+    from trimopt.errors import TrimoptWarning
+
+    case = MODELS / "cases" / "transport_cruise.toml"
+    sweep = tmp_path / "s.toml"
+    body = f'case = "{case.as_posix()}"\n[[parameters]]\nkey = "condition.CL"\nvalues = [0.9, 1.0, 1.1]\n'
+    sweep.write_text(body)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run_sweep(sweep, tmp_path / "out" / "s")
+    first = [str(w.message) for w in caught if "CL_max" in str(w.message)]
+    assert len(first) == 1 and ": 3 trimmed point(s) lie beyond" in first[0]
+    jsonl = result_paths(tmp_path / "out" / "s")["jsonl"]
+    lines = jsonl.read_text().splitlines(keepends=True)
+    jsonl.write_text("".join(lines[:2]))  # the last point lost: resumed
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        summary = run_sweep(sweep, tmp_path / "out" / "s", resume=True)
+    again = [str(w.message) for w in caught if issubclass(w.category, TrimoptWarning) and "CL_max" in str(w.message)]
+    assert summary.n_resumed == 2 and len(summary.outside_validity) == 3
+    assert len(again) == 1 and ": 3 trimmed point(s) lie beyond the aircraft's validity limits (1 solved in this " \
+        "run), listed under this key; the first: point 2 [CL=1.1]: " in again[0]
+
+
 def test_results_folder_blocked_by_a_file(tmp_path):
     (tmp_path / "afile").write_text("x")
     with pytest.raises(ModelError, match="is a file, not a folder") as info:

@@ -217,6 +217,13 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         Bad sweep file, base case, options, or results from a different sweep.
     TrimError
         The executor failed (a worker process crashed, the cluster went away); finished points are saved.
+
+    Warns
+    -----
+    TrimoptWarning
+        The points' warnings, once per distinct message; for the trimmed points beyond the aircraft's validity
+        limits (``[limits]``) one for the sweep instead of one per point: their count, the first, and the summary
+        file that lists them (``outside_validity``).
     """
     t_start = time.perf_counter()
     stream = stream or sys.stderr

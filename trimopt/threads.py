@@ -114,16 +114,29 @@ def blas_beside_the_pool():
     return single_threaded_blas() if requested_threads() != 1 else nullcontext()
 
 
-def limit_threads(n: int) -> None:
+def limit_threads(n: int, blas: bool = True) -> None:
     """Limit this process to ``n`` threads: the VLM pool (``TRIMOPT_NUM_THREADS``) and BLAS.
 
-    Used by sweep workers (``n = CPUs / workers``) and by ``trimopt --threads N``.
+    Used by sweep workers (``n = CPUs / workers``) and by ``trimopt --threads N``. ``blas=False``: the VLM pool
+    only, in a process forked under :func:`blas_limit` (its BLAS libraries keep the limit they were forked with).
     """
     n = max(1, int(n))
     os.environ["TRIMOPT_NUM_THREADS"] = str(n)
-    _PROCESS_LIMIT[:] = [threadpool_limits(limits=n, user_api="blas")]
+    if blas:
+        _PROCESS_LIMIT[:] = [threadpool_limits(limits=n, user_api="blas")]
 
 
-__all__ = ["MAX_VLM_THREADS", "POOL_VARIABLES", "available_cpus", "blas_beside_the_pool", "idle_cpus", "limit_threads",
+def blas_limit(n: int):
+    """BLAS limited to ``n`` threads in this process until the returned limit's ``restore_original_limits()``.
+
+    A child forked meanwhile keeps the libraries' setting: it needs no look-up of its own (``limit_threads(n,
+    blas=False)``), which took a forked sweep worker 3 ms (9 ms where the parent had not looked its libraries up
+    yet) before its first point.
+    """
+    return _controller().limit(limits=max(1, int(n)), user_api="blas")
+
+
+__all__ = ["MAX_VLM_THREADS", "POOL_VARIABLES", "available_cpus", "blas_beside_the_pool", "blas_limit", "idle_cpus",
+           "limit_threads",
            "pools_sized", "requested_threads",
            "single_threaded_blas", "vlm_threads"]

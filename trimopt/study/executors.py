@@ -40,7 +40,7 @@ from trimopt.study.check import CheckReply, SweepCheck
 from trimopt.study.loads import point_loads
 from trimopt.study.reuse import worker_cache
 from trimopt.study.tasks import ChunkWalk, PointTask
-from trimopt.threads import available_cpus, limit_threads
+from trimopt.threads import available_cpus, blas_limit, limit_threads
 
 EXECUTORS = ("local", "dask")
 #: Most tasks of one local worker written to its pipe at a time (the next one is queued while a point runs).
@@ -207,12 +207,15 @@ def _watch_parent(parent: int, period: float = 0.5) -> None:
             os._exit(1)
 
 
-def _init_worker(parent: int, threads: int = 1) -> None:
+def _init_worker(parent: int, threads: int = 1, blas: bool = True) -> None:
+    """Set up a worker process: its heap kept (:func:`_keep_worker_heap`), its threads limited, a thread that ends it
+    with its parent. ``blas=False``: forked under the driver's BLAS limit (:meth:`ProcessExecutor._start`), which
+    its libraries keep."""
     import threading
 
     _keep_worker_heap()
     # processes x (VLM threads, BLAS threads) = CPUs: without this two workers oversubscribe
-    limit_threads(threads)
+    limit_threads(threads, blas=blas)
 
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True, name="trimopt-parent-watch").start()
 
@@ -284,7 +287,7 @@ def _threads_per_worker(workers: int) -> int:
     return max(1, available_cpus() // max(1, workers))
 
 
-def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
+def _worker_loop(conn, parent: int, threads: int, others=(), blas: bool = True) -> None:
     """Body of a :class:`ProcessExecutor` worker: solve the tasks read from ``conn`` in order and send
     back ``(point, outcome)`` of each point (a :class:`~trimopt.study.tasks.ChunkWalk`: of each of its
     points in turn, each started from those before it), or the :class:`~trimopt.study.check.CheckReply` of
@@ -292,7 +295,7 @@ def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
     or on SIGTERM.
 
     ``others``: the driver's ends of the pipes, inherited by a forked child, closed here so that the
-    driver closing its end is seen as the end of the pipe. Ctrl-C is the driver's (it stops the workers
+    driver closing its end is seen as the end of the pipe; ``blas``: as :func:`_init_worker`. Ctrl-C is the driver's (it stops the workers
     when the sweep ends); SIGTERM, by which it stops a worker with a point still running, raises
     ``SystemExit``, so an external program the point runs is killed by its runner's own clean-up. A
     ``SystemExit`` raised inside compiled code can be swallowed there (CasADi's wrappers turn it into
@@ -316,7 +319,7 @@ def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _stop)
-    _init_worker(parent, threads)
+    _init_worker(parent, threads, blas)
     try:
         while True:
             try:
@@ -377,7 +380,8 @@ class ProcessExecutor:
 
         self._ctx = multiprocessing.get_context()
         self.workers = workers
-        threads = _threads_per_worker(workers)
+        self._threads = threads = _threads_per_worker(workers)
+        self._fork = self._ctx.get_start_method() == "fork"  # a forked worker keeps the driver's BLAS limit
         self._conns: list = []  # the driver's end of each worker's pipe
         self._theirs: list = []  # the worker's end, held here until the worker is started
         self._procs: list = []
@@ -401,7 +405,7 @@ class ProcessExecutor:
             for w in range(workers):  # the ends a child closes: filled when it starts (_start)
                 self._others.append([])
                 self._procs.append(self._ctx.Process(target=_worker_loop, args=(self._theirs[w], os.getpid(), threads,
-                                                                                self._others[w]),
+                                                                                self._others[w], not self._fork),
                                                      daemon=True, name="trimopt-sweep-worker"))
         except BaseException:
             self.close()
@@ -415,11 +419,17 @@ class ProcessExecutor:
         written: the plan had been made after both forks)."""
         if self._started[w]:
             return
-        if not any(self._started) and self._ctx.get_start_method() == "fork":
-            _free_heap_before_fork()
-        self._others[w][:] = [c for c in (*self._conns, *(t for v, t in enumerate(self._theirs) if v != w))
-                              if not c.closed]  # every end of the pool's pipes but its own, as they are now
-        self._procs[w].start()
+        # the child keeps the driver's BLAS limit: no look-up of the libraries of its own
+        limit = blas_limit(self._threads) if self._fork else None
+        try:
+            if not any(self._started) and self._fork:
+                _free_heap_before_fork()
+            self._others[w][:] = [c for c in (*self._conns, *(t for v, t in enumerate(self._theirs) if v != w))
+                                  if not c.closed]  # every end of the pool's pipes but its own, as they are now
+            self._procs[w].start()
+        finally:
+            if limit is not None:
+                limit.restore_original_limits()
         self._theirs[w].close()
         self._started[w] = True
 

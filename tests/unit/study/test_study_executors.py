@@ -113,6 +113,46 @@ def test_many_tasks_for_one_worker_do_not_fill_its_pipe(monkeypatch):
     assert not any(p.is_alive() for p in pool._procs)
 
 
+def _blas_of_the_worker(task):
+    """A stand-in for solve_point: the thread counts of this process's BLAS libraries and its VLM pool."""
+    import os
+
+    from threadpoolctl import threadpool_info
+
+    return {"blas": [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"],
+            "vlm": os.environ.get("TRIMOPT_NUM_THREADS")}
+
+
+@pytest.mark.parametrize("driver_limit", [None, 1])
+def test_a_forked_worker_runs_its_share_of_the_cpus_and_the_driver_keeps_its_own(monkeypatch, driver_limit):
+    """A worker forked under the driver's BLAS limit (no look-up of its own) runs CPUs / workers BLAS and VLM
+    threads, whatever the driver runs (here also a driver limited to one inside single_threaded_blas, as a
+    resumed sweep forks its workers); the driver's own BLAS threads are what they were."""
+    import contextlib
+
+    import numpy as np
+    from threadpoolctl import threadpool_info
+
+    import trimopt.study.executors as executors
+    from trimopt.threads import single_threaded_blas
+
+    np.dot(np.ones((4, 4)), np.ones((4, 4)))  # BLAS loaded
+    monkeypatch.setattr(executors, "solve_point", _blas_of_the_worker)  # forked workers inherit it
+    monkeypatch.setattr(executors, "available_cpus", lambda: 4)  # 2 threads a worker, even on a 1-CPU machine
+    with single_threaded_blas() if driver_limit else contextlib.nullcontext():
+        before = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+        pool = executors.ProcessExecutor(2)
+        try:
+            for i in range(2):
+                pool.submit(PointTask(point=i, case=CASE, overrides={}, chunk=i))
+            outs = [pool.next_done()[1] for _ in range(2)]
+        finally:
+            pool.close()
+        assert [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"] == before
+    for out in outs:
+        assert out["blas"] and set(out["blas"]) == {2} and out["vlm"] == "2"
+
+
 def test_closing_with_points_running_terminates_the_workers_at_once(monkeypatch):
     """close() with tasks still owed (an interrupted sweep) does not wait for them and leaves no process."""
     import time

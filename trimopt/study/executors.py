@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import os
+import statistics
 import sys
 import time
 import traceback
@@ -50,8 +51,13 @@ PIPE_TASKS = 2
 #: driver is a third runnable process beside two workers; woken by each of the transport's 2-3 ms points
 #: (100 wakeups a sweep), it took ~0.65 ms of a worker's CPU each and preempted that worker at every send.
 #: A finished point is recorded at most this much later; a driver idle for longer reads at once, and so does
-#: one whose workers have tasks waiting to be written or are on their last point.
+#: one whose workers have tasks waiting to be written or are on their last point, or one with a CPU of its own
+#: (fewer workers busy than CPUs), and it waits no longer than until a worker is expected to have finished the
+#: points it owes (the end of a sweep, whose last outcome it had read up to this much late).
 READ_INTERVAL = 0.02
+#: A worker's pace, for when it will have finished the points it owes (:meth:`ProcessExecutor._pause`): the
+#: median time of its last this many points.
+PACE_POINTS = 9
 
 
 def _failure(status: str, err: BaseException, t0: float) -> dict:
@@ -393,6 +399,9 @@ class ProcessExecutor:
         self._ready: deque = deque()  # (worker, point, outcome) read from the pipes, not yet taken
         self._stashed: list[int] = [0] * workers  # of them, per worker
         self._read_at = -math.inf  # [s] time.perf_counter() of the last read (READ_INTERVAL)
+        self._cpus = available_cpus()  # (_may_pause)
+        self._last = [0.0] * workers  # [s] finished_at of each worker's last outcome read (_pause)
+        self._took: list[deque] = [deque(maxlen=PACE_POINTS) for _ in range(workers)]  # their wall_time [s]
         self._gone: dict[int, WorkerLost] = {}  # workers whose pipe closed while the driver waited for the check
         self._released: set[int] = set()  # workers told to end (release)
         try:
@@ -515,18 +524,42 @@ class ProcessExecutor:
             return False
         self._ready.append((w, point, outcome))
         self._stashed[w] += 1
+        finished, took = outcome.get("finished_at"), outcome.get("wall_time")
+        if finished is not None and took is not None:
+            self._last[w] = finished
+            self._took[w].append(took)
         self._feed(w)
         return True
 
     def _may_pause(self) -> bool:
-        """Whether reading the pipes can wait (:data:`READ_INTERVAL`): no worker is on its last point owed (the
-        end of its chunks: its outcome is read at once) or has tasks waiting to be written (a worker whose
-        pipe has room would wait for them)."""
+        """Whether reading the pipes can wait (:data:`READ_INTERVAL`): every CPU has a busy worker (a driver woken
+        beside fewer takes no worker's CPU: at the end of a sweep, one worker still on its chunk, the outcome of
+        its last point had waited up to the whole interval: 15-20 ms of the 0.40 s 2-worker transport sweep),
+        and no worker is on its last point owed (the end of its chunks: its outcome is read at once) or has
+        tasks waiting to be written (a worker whose pipe has room would wait for them)."""
+        busy = 0
         for w in range(self.workers):
             running = len(self._owed[w]) - self._stashed[w]
             if running and (running <= 1 or self._backlog[w]):
                 return False
-        return True
+            busy += running > 0
+        return busy >= self._cpus
+
+    def _pause(self) -> float:
+        """[s] How long reading the pipes waits now: what is left of :data:`READ_INTERVAL` since the last read where
+        it can wait (:meth:`_may_pause`), but no longer than until the first busy worker is expected to have
+        finished the points it owes (its last outcome's ``finished_at`` and as many of its recent points' median
+        time, :data:`PACE_POINTS`: a load among them makes that early, and its outcomes are then read as they
+        come), so that the end of its chunks is read when it comes."""
+        pause = self._read_at + READ_INTERVAL - time.perf_counter()
+        if pause <= 0 or not self._may_pause():
+            return 0.0
+        now = time.time()
+        for w in range(self.workers):
+            running = len(self._owed[w]) - self._stashed[w]
+            if running and self._took[w]:
+                pause = min(pause, self._last[w] + running * statistics.median(self._took[w]) - now)
+        return max(0.0, pause)
 
     def next_done(self) -> tuple[PointTask, dict]:
         from multiprocessing.connection import wait
@@ -538,8 +571,8 @@ class ProcessExecutor:
             busy = [w for w in range(self.workers) if self._owed[w]]
             if not busy:
                 raise WorkerLost("no task is running")
-            pause = self._read_at + READ_INTERVAL - time.perf_counter()
-            if pause > 0 and self._may_pause():  # let the outcomes of fast points gather in the pipes
+            pause = self._pause()
+            if pause > 0:  # let the outcomes of fast points gather in the pipes
                 time.sleep(pause)
             ready = wait([self._conns[w] for w in busy])
             self._read_at = time.perf_counter()

@@ -158,12 +158,14 @@ def lines_change_case(spec, points) -> bool:
     path = Path(spec.case)
     try:
         raw = read_toml(path)
-        machs = []
-        for pt in line:
-            machs.append(read_condition(case_data(raw, pt.overrides, path), path)[0].mach)
+        first = read_condition(case_data(raw, line[0].overrides, path), path)[0].mach
+        for pt in line[1:]:  # up to the first other Mach number (0.14 ms a point, before any worker starts)
+            mach = read_condition(case_data(raw, pt.overrides, path), path)[0].mach
+            if abs(mach - first) > MACH_ROUND_OFF * abs(first):
+                return True
     except Exception:  # noqa: BLE001 - the sweep's check reports it
         return False
-    return any(abs(m - machs[0]) > MACH_ROUND_OFF * abs(machs[0]) for m in machs[1:])
+    return False
 
 
 def aero_condition_dependence(aero):

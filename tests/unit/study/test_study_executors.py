@@ -1,5 +1,6 @@
 """The worker function: warm starts by name, failures recorded instead of raised."""
 
+from collections import deque
 from pathlib import Path
 
 import pytest
@@ -151,6 +152,44 @@ def test_a_forked_worker_runs_its_share_of_the_cpus_and_the_driver_keeps_its_own
         assert [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"] == before
     for out in outs:
         assert out["blas"] and set(out["blas"]) == {2} and out["vlm"] == "2"
+
+
+def test_the_driver_pauses_its_reads_only_while_every_cpu_has_a_busy_worker_far_from_its_end():
+    """The driver lets outcomes gather in the pipes (READ_INTERVAL) only while every CPU has a busy worker, none of
+    them on its last point, and no longer than until the first of them is expected to be done (its last outcome
+    and its pace): the end of a chunk is read when it comes. No worker is started here."""
+    import time
+
+    import trimopt.study.executors as executors
+
+    pool = executors.ProcessExecutor(2)
+    try:
+        pool._cpus = 2
+        now = time.time()
+
+        def state(*owed, pace=0.003):
+            for w, n in enumerate(owed):
+                pool._owed[w] = deque(PointTask(point=100 * w + i, case=CASE, overrides={}, chunk=w) for i in range(n))
+                pool._stashed[w] = 0
+                pool._last[w] = now
+                pool._took[w] = deque([pace, 0.04, pace, pace], maxlen=executors.PACE_POINTS)  # a load among them
+            pool._read_at = time.perf_counter()
+            return pool._pause()
+
+        interval = executors.READ_INTERVAL
+        assert interval * 0.9 < state(50, 50) <= interval  # both far from their ends: the whole interval
+        assert state(5, 50) == pytest.approx(5 * 0.003 - (time.time() - now), abs=2e-3)  # worker 0 ends first
+        assert state(0, 50) == 0.0  # one worker left: a CPU of the driver's own
+        assert state(1, 50) == 0.0  # on its last point
+        pool._cpus = 1
+        assert interval * 0.9 < state(0, 50) <= interval  # the one CPU is the busy worker's
+        pool._took[1].clear()  # no outcome yet: no pace
+        pool._read_at = time.perf_counter()
+        assert interval * 0.9 < pool._pause() <= interval
+    finally:
+        for queue in pool._owed:
+            queue.clear()
+        pool.close()
 
 
 def test_closing_with_points_running_terminates_the_workers_at_once(monkeypatch):

@@ -400,6 +400,8 @@ class ProcessExecutor:
         self._stashed: list[int] = [0] * workers  # of them, per worker
         self._read_at = -math.inf  # [s] time.perf_counter() of the last read (READ_INTERVAL)
         self._cpus = available_cpus()  # (_may_pause)
+        self._holding = False  # tasks pickled and held in _unsent (hold, launch)
+        self._unsent: list[list] = [[] for _ in range(workers)]
         self._last = [0.0] * workers  # [s] finished_at of each worker's last outcome read (_pause)
         self._took: list[deque] = [deque(maxlen=PACE_POINTS) for _ in range(workers)]  # their wall_time [s]
         self._gone: dict[int, WorkerLost] = {}  # workers whose pipe closed while the driver waited for the check
@@ -452,26 +454,43 @@ class ProcessExecutor:
             return
         while self._backlog[w] and len(self._owed[w]) - self._stashed[w] < PIPE_TASKS:
             task = self._backlog[w][0]
-            data = _pickled(task)  # before a fork (_start): not on pages shared with a child
-            self._start(w)
-            try:
-                self._conns[w].send_bytes(data)
-            except (BrokenPipeError, OSError) as err:  # Python ignores SIGPIPE (gmsh's reset is undone at its source)
-                raise self._lost(w, "is gone") from err
+            self._write(w, _pickled(task))  # pickled before a fork (_start): not on pages shared with a child
             self._backlog[w].popleft()
             self._owed[w].extend(task.remaining() if isinstance(task, ChunkWalk) else (task,))
+
+    def _write(self, w: int, data: bytes) -> None:
+        """Write a pickled task to worker ``w``, forked first where it is not running (after :meth:`hold`: held
+        until :meth:`launch`)."""
+        if self._holding:
+            self._unsent[w].append(data)
+            return
+        self._start(w)
+        try:
+            self._conns[w].send_bytes(data)
+        except (BrokenPipeError, OSError) as err:  # Python ignores SIGPIPE (gmsh's reset is undone at its source)
+            raise self._lost(w, "is gone") from err
+
+    def hold(self) -> None:
+        """Pickle the tasks (and the check) submitted from now on, but write none until :meth:`launch`."""
+        self._holding = True
+
+    def launch(self) -> None:
+        """Fork the workers given work since :meth:`hold` one right after the other, the worker checking the sweep
+        first, each written its tasks at once. Made between two forks, the second worker's tasks had been pickled on
+        pages shared with the first (the driver's copy-on-write faults), and it started a walk's planning and
+        pickling later: 7-8 instead of 3 ms after the first on the 2-worker transport sweep."""
+        self._holding = False
+        for w in sorted(range(self.workers), key=lambda v: (v != self._checking, v)):
+            held, self._unsent[w] = self._unsent[w], []
+            for data in held:
+                self._write(w, data)
 
     def submit_check(self, check: SweepCheck) -> None:
         """Give the sweep's check to the worker of ``check.chunk``, before any task of that worker."""
         w = check.chunk % self.workers
         if self._owed[w] or self._backlog[w] or self._checking is not None:
             raise RuntimeError("the sweep's check goes to a worker before any of its tasks, and only once")
-        data = _pickled(check)
-        self._start(w)
-        try:
-            self._conns[w].send_bytes(data)
-        except (BrokenPipeError, OSError) as err:
-            raise self._lost(w, "is gone") from err
+        self._write(w, _pickled(check))
         self._checking = w
 
     def check_result(self) -> CheckReply:
@@ -624,8 +643,9 @@ class ProcessExecutor:
                 proc.join(timeout=5.0)
         for conn in (*self._conns, *self._theirs):
             conn.close()
-        for queue in (*self._owed, *self._backlog):
+        for queue in (*self._owed, *self._backlog, *self._unsent):
             queue.clear()
+        self._holding = False
         self._ready.clear()
         self._stashed = [0] * self.workers
         self._gone.clear()

@@ -244,11 +244,19 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     try:
         n_chunks = chunks or cont.chunks or pool.workers
         chunk_plan = plan(spec, points, n_chunks, cut_lines=lines_change_case(spec, points))
+        launch = getattr(pool, "launch", None)  # local workers: forked one right after the other, once the check
+        if launch is not None:  # and the walks are made and pickled
+            pool.hold()
         if pool.runs_checks:  # local workers: the worker of the chunk at the base case's Mach number, first
             _submit_check(pool, SweepCheck(spec, tuple(points), check_chunk(spec, points, chunk_plan)))
         if not resume:  # nothing is done yet: the chunks start while the sweep is checked
             walks = _walks(spec, points, chunk_plan, {}, warm, pred, cold_ref, point_delay, reuse)
             _start(pool, walks, warm)
+        if launch is not None:
+            try:
+                launch()
+            except Exception as err:
+                raise _check_failed(pool, err) from err
         checked = _checked(pool, spec, points, reuse)
         columns, angular = checked.columns, checked.angular
         meta = {

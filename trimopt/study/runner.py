@@ -239,7 +239,7 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     pool = make_executor(executor, workers, scheduler, client)
     store = None
     walks = None
-    summary = None
+    summary: SweepSummary | None = None
     beyond: list = []  # the points of this run trimmed beyond the validity limits (_drive): one warning for all
     try:
         n_chunks = chunks or cont.chunks or pool.workers
@@ -294,6 +294,8 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
             pool.close()
             if summary is None and beyond and store is not None:  # a failed sweep: its records say it
                 _warn_beyond_validity(beyond, None, store.paths["jsonl"])
+    if summary is None:  # (the drive raised)
+        raise TrimError("the sweep ended without a summary")
     write_atomic(Path(summary.paths["summary"]), json.dumps(summary.to_dict(), indent=1, allow_nan=True))
     if beyond:
         _warn_beyond_validity(beyond, summary, summary.paths["summary"])
@@ -304,7 +306,8 @@ def _validity_warnings(outcome: dict) -> tuple[list, list]:
     """``(beyond, others)``: a point's warnings split into those that repeat a sentence of its result's
     ``extra.validity`` (the trimmed state beyond the aircraft's ``[limits]``) and the rest."""
     notes = (((outcome.get("result") or {}).get("extra") or {}).get("validity")) or ()
-    beyond, others = [], []
+    beyond: list[str] = []
+    others: list[str] = []
     for text in outcome.get("warnings") or ():
         (beyond if any(text.endswith(note) for note in notes) else others).append(text)
     return beyond, others
@@ -445,7 +448,7 @@ def _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_
             if outside and beyond is not None and outcome.get("success"):  # as the summary lists them
                 beyond.append((i, points[i].values, outside))
             else:
-                others = outcome.get("warnings") or ()
+                others = list(outcome.get("warnings") or ())
             for text in others:  # once per distinct message (the warnings filter)
                 warnings.warn(TrimoptWarning(text), stacklevel=2)
             bar.update(record)

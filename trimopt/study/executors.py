@@ -14,8 +14,8 @@ its walk, in its own case cache, and the driver waits for its answer (:meth:`Pro
 before it opens the store; the others check in the driver.
 
 An executor whose ``runs_walks`` is True (local processes) is submitted a whole
-:class:`~trimopt.study.tasks.ChunkWalk` per chunk, while the sweep is checked (after the check, on the
-worker that runs it), and its worker walks the chunk itself (a resumed sweep's walks: once its store is
+:class:`~trimopt.study.tasks.ChunkWalk` per chunk, while the sweep is checked (on the worker that runs the
+check: behind it in its pipe where the pipe takes it, else once it has answered), and its worker walks the chunk itself (a resumed sweep's walks: once its store is
 open). The others are submitted one
 :class:`~trimopt.study.tasks.PointTask` at a time by the driver, which walks the chunks: with warm starts one
 task per chunk in flight, so the warm start of the next point is known when it is submitted (without them
@@ -401,6 +401,8 @@ class ProcessExecutor:
         self._read_at = -math.inf  # [s] time.perf_counter() of the last read (READ_INTERVAL)
         self._cpus = available_cpus()  # (_may_pause)
         self._holding = False  # tasks pickled and held in _unsent (hold, launch)
+        self._pickles: dict[int, bytes] = {}  # id(task) -> its pickle, of a task kept back behind the check (_feed)
+        self._behind: int | None = None  # (_behind_check)
         self._unsent: list[list] = [[] for _ in range(workers)]
         self._last = [0.0] * workers  # [s] finished_at of each worker's last outcome read (_pause)
         self._took: list[deque] = [deque(maxlen=PACE_POINTS) for _ in range(workers)]  # their wall_time [s]
@@ -448,15 +450,42 @@ class ProcessExecutor:
         return WorkerLost(f"worker {self._procs[w].pid} {what} ({self._exit(w)})")
 
     def _feed(self, w: int) -> None:
-        """Write backlog tasks of worker ``w`` to its pipe while fewer than :data:`PIPE_TASKS` are in it (none
-        while it checks the sweep: a walk larger than the pipe would block the driver until the check ends)."""
-        if w == self._checking or (w in self._gone and self._stashed[w]):  # reported once they are taken
+        """Write backlog tasks of worker ``w`` to its pipe while fewer than :data:`PIPE_TASKS` are in it; while it
+        checks the sweep, its first task only, and only when the pipe surely takes it (:meth:`_behind_check`:
+        written behind the check, a larger one would block the driver until the check ends)."""
+        if w in self._gone and self._stashed[w]:  # reported once they are taken
+            return
+        checking = w == self._checking
+        if checking and self._owed[w]:
             return
         while self._backlog[w] and len(self._owed[w]) - self._stashed[w] < PIPE_TASKS:
             task = self._backlog[w][0]
-            self._write(w, _pickled(task))  # pickled before a fork (_start): not on pages shared with a child
+            # pickled before a fork (_start): not on pages shared with a child
+            data = self._pickles.pop(id(task), None) or _pickled(task)
+            if checking and len(data) > self._behind_check():
+                self._pickles[id(task)] = data  # written when the check has answered
+                return
+            self._write(w, data)
             self._backlog[w].popleft()
             self._owed[w].extend(task.remaining() if isinstance(task, ChunkWalk) else (task,))
+            if checking:
+                return
+
+    def _behind_check(self) -> int:
+        """Bytes of a task written to a worker's pipe behind the sweep's check (so that the worker starts on it as
+        soon as it has answered, not when the driver has read the answer and written it: 1.5-2 ms of the worker
+        that checks the 2-worker transport sweep): a quarter of the socket's send buffer (its skb overhead and the
+        check's own bytes leave room), 0 where that is unknown."""
+        if self._behind is None:
+            self._behind = 0
+            try:
+                import socket
+
+                with socket.socket(fileno=os.dup(self._conns[0].fileno())) as sock:
+                    self._behind = max(0, sock.getsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF) // 4)
+            except (OSError, ValueError, AttributeError):  # not a socket (Windows' pipes)
+                pass
+        return self._behind
 
     def _write(self, w: int, data: bytes) -> None:
         """Write a pickled task to worker ``w``, forked first where it is not running (after :meth:`hold`: held
@@ -645,6 +674,7 @@ class ProcessExecutor:
             conn.close()
         for queue in (*self._owed, *self._backlog, *self._unsent):
             queue.clear()
+        self._pickles.clear()
         self._holding = False
         self._ready.clear()
         self._stashed = [0] * self.workers

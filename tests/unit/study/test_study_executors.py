@@ -3,9 +3,11 @@
 from collections import deque
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from trimopt.errors import ModelError
+from trimopt.study.check import CheckReply, SweepCheck
 from trimopt.study.executors import PointTask, SerialExecutor, make_executor, solve_point
 
 CASE = str(Path(__file__).resolve().parents[3] / "models" / "cases" / "linear_cruise.toml")
@@ -189,6 +191,48 @@ def test_the_driver_pauses_its_reads_only_while_every_cpu_has_a_busy_worker_far_
     finally:
         for queue in pool._owed:
             queue.clear()
+        pool.close()
+
+
+class _SlowCheck(SweepCheck):
+    """A stand-in for the sweep's check: answers after a while, with nothing checked."""
+
+    def run(self, cache=None):
+        import time
+
+        time.sleep(0.3)
+        return CheckReply(checked=None)
+
+
+def _walk(chunk: int, n: int):
+    from trimopt.study.tasks import ChunkWalk
+
+    tasks = {i: PointTask(point=i, case=CASE, overrides={}, chunk=chunk) for i in range(n)}
+    return ChunkWalk(chunk=chunk, order=list(tasks), x=np.zeros((n, 1)), todo=tasks, warm=False)
+
+
+@pytest.mark.parametrize("fits", [True, False])
+def test_the_first_walk_of_the_checking_worker_waits_behind_the_check_where_its_pipe_takes_it(monkeypatch, fits):
+    """The worker that checks the sweep is written its walk behind the check (it starts on it when it has answered)
+    when the pipe surely takes it, else once the check has answered; either way its points come back in order."""
+    import trimopt.study.executors as executors
+
+    monkeypatch.setattr(executors, "solve_point", _big_outcome)  # forked workers inherit it
+    pool = executors.ProcessExecutor(2)
+    try:
+        if not fits:
+            pool._behind = 100  # bytes: less than the walk's pickle
+        elif pool._behind_check() < len(executors._pickled(_walk(1, 5))):
+            pytest.skip("this platform's pipes take no walk behind the check")
+        pool.hold()
+        pool.submit_check(_SlowCheck(spec=None, points=(), chunk=1))
+        pool.submit(_walk(1, 5))
+        pool.launch()
+        assert bool(pool._owed[1]) == fits and bool(pool._backlog[1]) != fits  # (the check is still running)
+        assert pool.check_result().checked is None
+        assert len(pool._owed[1]) == 5 and not pool._backlog[1]
+        assert [pool.next_done()[0].point for _ in range(5)] == list(range(5))
+    finally:
         pool.close()
 
 

@@ -15,8 +15,8 @@ before it opens the store; the others check in the driver.
 
 An executor whose ``runs_walks`` is True (local processes) is submitted a whole
 :class:`~trimopt.study.tasks.ChunkWalk` per chunk, while the sweep is checked (on the worker that runs the
-check: behind it in its pipe where the pipe takes it, else once it has answered), and its worker walks the chunk itself (a resumed sweep's walks: once its store is
-open). The others are submitted one
+check: behind it in its pipe where the pipe takes it, else once it has answered), and its worker walks the
+chunk itself (a resumed sweep's walks: once its store is open). The others are submitted one
 :class:`~trimopt.study.tasks.PointTask` at a time by the driver, which walks the chunks: with warm starts one
 task per chunk in flight, so the warm start of the next point is known when it is submitted (without them
 two); the first task of every chunk, then the second of every chunk, are submitted before the sweep is
@@ -301,8 +301,8 @@ def _worker_loop(conn, parent: int, threads: int, others=(), blas: bool = True) 
     or on SIGTERM.
 
     ``others``: the driver's ends of the pipes, inherited by a forked child, closed here so that the
-    driver closing its end is seen as the end of the pipe; ``blas``: as :func:`_init_worker`. Ctrl-C is the driver's (it stops the workers
-    when the sweep ends); SIGTERM, by which it stops a worker with a point still running, raises
+    driver closing its end is seen as the end of the pipe; ``blas``: as :func:`_init_worker`. Ctrl-C is the
+    driver's (it stops the workers when the sweep ends); SIGTERM, by which it stops a worker with a point still running, raises
     ``SystemExit``, so an external program the point runs is killed by its runner's own clean-up. A
     ``SystemExit`` raised inside compiled code can be swallowed there (CasADi's wrappers turn it into
     a ``SystemError``, which the point records as an error): the worker then stops after that point,
@@ -507,7 +507,7 @@ class ProcessExecutor:
         """Fork the workers given work since :meth:`hold` one right after the other, the worker checking the sweep
         first, each written its tasks at once. Made between two forks, the second worker's tasks had been pickled on
         pages shared with the first (the driver's copy-on-write faults), and it started a walk's planning and
-        pickling later: 7-8 instead of 3 ms after the first on the 2-worker transport sweep."""
+        pickling later: 7 instead of 3.3 ms after the first on the 2-worker transport sweep."""
         self._holding = False
         for w in sorted(range(self.workers), key=lambda v: (v != self._checking, v)):
             held, self._unsent[w] = self._unsent[w], []

@@ -302,8 +302,9 @@ def _worker_loop(conn, parent: int, threads: int, others=(), blas: bool = True) 
 
     ``others``: the driver's ends of the pipes, inherited by a forked child, closed here so that the
     driver closing its end is seen as the end of the pipe; ``blas``: as :func:`_init_worker`. Ctrl-C is the
-    driver's (it stops the workers when the sweep ends); SIGTERM, by which it stops a worker with a point still running, raises
-    ``SystemExit``, so an external program the point runs is killed by its runner's own clean-up. A
+    driver's (it stops the workers when the sweep ends); SIGTERM, by which it stops a worker with a point
+    still running, raises ``SystemExit``, so an external program the point runs is killed by its runner's own
+    clean-up. A
     ``SystemExit`` raised inside compiled code can be swallowed there (CasADi's wrappers turn it into
     a ``SystemError``, which the point records as an error): the worker then stops after that point,
     before sending it or starting the next.

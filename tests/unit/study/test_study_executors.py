@@ -214,7 +214,8 @@ def _walk(chunk: int, n: int):
 @pytest.mark.parametrize("fits", [True, False])
 def test_the_first_walk_of_the_checking_worker_waits_behind_the_check_where_its_pipe_takes_it(monkeypatch, fits):
     """The worker that checks the sweep is written its walk behind the check (it starts on it when it has answered)
-    when the pipe surely takes it, else once the check has answered; either way its points come back in order."""
+    when the pipe surely takes it, else once the check has answered; either way its points come back in order. The
+    workers are forked when the held tasks are launched."""
     import trimopt.study.executors as executors
 
     monkeypatch.setattr(executors, "solve_point", _big_outcome)  # forked workers inherit it
@@ -227,11 +228,15 @@ def test_the_first_walk_of_the_checking_worker_waits_behind_the_check_where_its_
         pool.hold()
         pool.submit_check(_SlowCheck(spec=None, points=(), chunk=1))
         pool.submit(_walk(1, 5))
+        pool.submit(_walk(0, 3))
+        assert not any(pool._started)  # held: pickled, no worker forked yet
         pool.launch()
+        assert all(pool._started)
         assert bool(pool._owed[1]) == fits and bool(pool._backlog[1]) != fits  # (the check is still running)
         assert pool.check_result().checked is None
         assert len(pool._owed[1]) == 5 and not pool._backlog[1]
-        assert [pool.next_done()[0].point for _ in range(5)] == list(range(5))
+        got = [(t.chunk, t.point) for t, _ in (pool.next_done() for _ in range(8))]
+        assert [p for c, p in got if c == 1] == list(range(5)) and [p for c, p in got if c == 0] == list(range(3))
     finally:
         pool.close()
 

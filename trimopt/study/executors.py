@@ -14,9 +14,9 @@ its walk, in its own case cache, and the driver waits for its answer (:meth:`Pro
 before it opens the store; the others check in the driver.
 
 An executor whose ``runs_walks`` is True (local processes) is submitted a whole
-:class:`~trimopt.study.tasks.ChunkWalk` per chunk, while the sweep is checked (after the check, on the
-worker that runs it), and its worker walks the chunk itself (a resumed sweep's walks: once its store is
-open). The others are submitted one
+:class:`~trimopt.study.tasks.ChunkWalk` per chunk, while the sweep is checked (on the worker that runs the
+check: behind it in its pipe where the pipe takes it, else once it has answered), and its worker walks the
+chunk itself (a resumed sweep's walks: once its store is open). The others are submitted one
 :class:`~trimopt.study.tasks.PointTask` at a time by the driver, which walks the chunks: with warm starts one
 task per chunk in flight, so the warm start of the next point is known when it is submitted (without them
 two); the first task of every chunk, then the second of every chunk, are submitted before the sweep is
@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import os
+import statistics
 import sys
 import time
 import traceback
@@ -40,7 +41,7 @@ from trimopt.study.check import CheckReply, SweepCheck
 from trimopt.study.loads import point_loads
 from trimopt.study.reuse import worker_cache
 from trimopt.study.tasks import ChunkWalk, PointTask
-from trimopt.threads import available_cpus, limit_threads
+from trimopt.threads import available_cpus, blas_limit, limit_threads
 
 EXECUTORS = ("local", "dask")
 #: Most tasks of one local worker written to its pipe at a time (the next one is queued while a point runs).
@@ -50,8 +51,13 @@ PIPE_TASKS = 2
 #: driver is a third runnable process beside two workers; woken by each of the transport's 2-3 ms points
 #: (100 wakeups a sweep), it took ~0.65 ms of a worker's CPU each and preempted that worker at every send.
 #: A finished point is recorded at most this much later; a driver idle for longer reads at once, and so does
-#: one whose workers have tasks waiting to be written or are on their last point.
+#: one whose workers have tasks waiting to be written or are on their last point, or one with a CPU of its own
+#: (fewer workers busy than CPUs), and it waits no longer than until a worker is expected to have finished the
+#: points it owes (the end of a sweep, whose last outcome it had read up to this much late).
 READ_INTERVAL = 0.02
+#: A worker's pace, for when it will have finished the points it owes (:meth:`ProcessExecutor._pause`): the
+#: median time of its last this many points.
+PACE_POINTS = 9
 
 
 def _failure(status: str, err: BaseException, t0: float) -> dict:
@@ -207,12 +213,15 @@ def _watch_parent(parent: int, period: float = 0.5) -> None:
             os._exit(1)
 
 
-def _init_worker(parent: int, threads: int = 1) -> None:
+def _init_worker(parent: int, threads: int = 1, blas: bool = True) -> None:
+    """Set up a worker process: its heap kept (:func:`_keep_worker_heap`), its threads limited, a thread that ends it
+    with its parent. ``blas=False``: forked under the driver's BLAS limit (:meth:`ProcessExecutor._start`), which
+    its libraries keep."""
     import threading
 
     _keep_worker_heap()
     # processes x (VLM threads, BLAS threads) = CPUs: without this two workers oversubscribe
-    limit_threads(threads)
+    limit_threads(threads, blas=blas)
 
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True, name="trimopt-parent-watch").start()
 
@@ -284,7 +293,7 @@ def _threads_per_worker(workers: int) -> int:
     return max(1, available_cpus() // max(1, workers))
 
 
-def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
+def _worker_loop(conn, parent: int, threads: int, others=(), blas: bool = True) -> None:
     """Body of a :class:`ProcessExecutor` worker: solve the tasks read from ``conn`` in order and send
     back ``(point, outcome)`` of each point (a :class:`~trimopt.study.tasks.ChunkWalk`: of each of its
     points in turn, each started from those before it), or the :class:`~trimopt.study.check.CheckReply` of
@@ -292,9 +301,10 @@ def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
     or on SIGTERM.
 
     ``others``: the driver's ends of the pipes, inherited by a forked child, closed here so that the
-    driver closing its end is seen as the end of the pipe. Ctrl-C is the driver's (it stops the workers
-    when the sweep ends); SIGTERM, by which it stops a worker with a point still running, raises
-    ``SystemExit``, so an external program the point runs is killed by its runner's own clean-up. A
+    driver closing its end is seen as the end of the pipe; ``blas``: as :func:`_init_worker`. Ctrl-C is the
+    driver's (it stops the workers when the sweep ends); SIGTERM, by which it stops a worker with a point
+    still running, raises ``SystemExit``, so an external program the point runs is killed by its runner's own
+    clean-up. A
     ``SystemExit`` raised inside compiled code can be swallowed there (CasADi's wrappers turn it into
     a ``SystemError``, which the point records as an error): the worker then stops after that point,
     before sending it or starting the next.
@@ -316,7 +326,7 @@ def _worker_loop(conn, parent: int, threads: int, others=()) -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _stop)
-    _init_worker(parent, threads)
+    _init_worker(parent, threads, blas)
     try:
         while True:
             try:
@@ -377,7 +387,8 @@ class ProcessExecutor:
 
         self._ctx = multiprocessing.get_context()
         self.workers = workers
-        threads = _threads_per_worker(workers)
+        self._threads = threads = _threads_per_worker(workers)
+        self._fork = self._ctx.get_start_method() == "fork"  # a forked worker keeps the driver's BLAS limit
         self._conns: list = []  # the driver's end of each worker's pipe
         self._theirs: list = []  # the worker's end, held here until the worker is started
         self._procs: list = []
@@ -389,6 +400,13 @@ class ProcessExecutor:
         self._ready: deque = deque()  # (worker, point, outcome) read from the pipes, not yet taken
         self._stashed: list[int] = [0] * workers  # of them, per worker
         self._read_at = -math.inf  # [s] time.perf_counter() of the last read (READ_INTERVAL)
+        self._cpus = available_cpus()  # (_may_pause)
+        self._holding = False  # tasks pickled and held in _unsent (hold, launch)
+        self._pickles: dict[int, bytes] = {}  # id(task) -> its pickle, of a task kept back behind the check (_feed)
+        self._behind: int | None = None  # (_behind_check)
+        self._unsent: list[list] = [[] for _ in range(workers)]
+        self._last = [0.0] * workers  # [s] finished_at of each worker's last outcome read (_pause)
+        self._took: list[deque] = [deque(maxlen=PACE_POINTS) for _ in range(workers)]  # their wall_time [s]
         self._gone: dict[int, WorkerLost] = {}  # workers whose pipe closed while the driver waited for the check
         self._released: set[int] = set()  # workers told to end (release)
         try:
@@ -401,7 +419,7 @@ class ProcessExecutor:
             for w in range(workers):  # the ends a child closes: filled when it starts (_start)
                 self._others.append([])
                 self._procs.append(self._ctx.Process(target=_worker_loop, args=(self._theirs[w], os.getpid(), threads,
-                                                                                self._others[w]),
+                                                                                self._others[w], not self._fork),
                                                      daemon=True, name="trimopt-sweep-worker"))
         except BaseException:
             self.close()
@@ -415,11 +433,17 @@ class ProcessExecutor:
         written: the plan had been made after both forks)."""
         if self._started[w]:
             return
-        if not any(self._started) and self._ctx.get_start_method() == "fork":
-            _free_heap_before_fork()
-        self._others[w][:] = [c for c in (*self._conns, *(t for v, t in enumerate(self._theirs) if v != w))
-                              if not c.closed]  # every end of the pool's pipes but its own, as they are now
-        self._procs[w].start()
+        # the child keeps the driver's BLAS limit: no look-up of the libraries of its own
+        limit = blas_limit(self._threads) if self._fork else None
+        try:
+            if not any(self._started) and self._fork:
+                _free_heap_before_fork()
+            self._others[w][:] = [c for c in (*self._conns, *(t for v, t in enumerate(self._theirs) if v != w))
+                                  if not c.closed]  # every end of the pool's pipes but its own, as they are now
+            self._procs[w].start()
+        finally:
+            if limit is not None:
+                limit.restore_original_limits()
         self._theirs[w].close()
         self._started[w] = True
 
@@ -427,32 +451,76 @@ class ProcessExecutor:
         return WorkerLost(f"worker {self._procs[w].pid} {what} ({self._exit(w)})")
 
     def _feed(self, w: int) -> None:
-        """Write backlog tasks of worker ``w`` to its pipe while fewer than :data:`PIPE_TASKS` are in it (none
-        while it checks the sweep: a walk larger than the pipe would block the driver until the check ends)."""
-        if w == self._checking or (w in self._gone and self._stashed[w]):  # reported once they are taken
+        """Write backlog tasks of worker ``w`` to its pipe while fewer than :data:`PIPE_TASKS` are in it; while it
+        checks the sweep, its first task only, and only when the pipe surely takes it (:meth:`_behind_check`:
+        written behind the check, a larger one would block the driver until the check ends)."""
+        if w in self._gone and self._stashed[w]:  # reported once they are taken
+            return
+        checking = w == self._checking
+        if checking and self._owed[w]:
             return
         while self._backlog[w] and len(self._owed[w]) - self._stashed[w] < PIPE_TASKS:
             task = self._backlog[w][0]
-            data = _pickled(task)  # before a fork (_start): not on pages shared with a child
-            self._start(w)
-            try:
-                self._conns[w].send_bytes(data)
-            except (BrokenPipeError, OSError) as err:  # Python ignores SIGPIPE (gmsh's reset is undone at its source)
-                raise self._lost(w, "is gone") from err
+            # pickled before a fork (_start): not on pages shared with a child
+            data = self._pickles.pop(id(task), None) or _pickled(task)
+            if checking and len(data) > self._behind_check():
+                self._pickles[id(task)] = data  # written when the check has answered
+                return
+            self._write(w, data)
             self._backlog[w].popleft()
             self._owed[w].extend(task.remaining() if isinstance(task, ChunkWalk) else (task,))
+            if checking:
+                return
+
+    def _behind_check(self) -> int:
+        """Bytes of a task written to a worker's pipe behind the sweep's check (so that the worker starts on it as
+        soon as it has answered, not when the driver has read the answer and written it: 1.5-2 ms of the worker
+        that checks the 2-worker transport sweep): a quarter of the socket's send buffer (its skb overhead and the
+        check's own bytes leave room), 0 where that is unknown."""
+        if self._behind is None:
+            self._behind = 0
+            try:
+                import socket
+
+                with socket.socket(fileno=os.dup(self._conns[0].fileno())) as sock:
+                    self._behind = max(0, sock.getsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF) // 4)
+            except (OSError, ValueError, AttributeError):  # not a socket (Windows' pipes)
+                pass
+        return self._behind
+
+    def _write(self, w: int, data: bytes) -> None:
+        """Write a pickled task to worker ``w``, forked first where it is not running (after :meth:`hold`: held
+        until :meth:`launch`)."""
+        if self._holding:
+            self._unsent[w].append(data)
+            return
+        self._start(w)
+        try:
+            self._conns[w].send_bytes(data)
+        except (BrokenPipeError, OSError) as err:  # Python ignores SIGPIPE (gmsh's reset is undone at its source)
+            raise self._lost(w, "is gone") from err
+
+    def hold(self) -> None:
+        """Pickle the tasks (and the check) submitted from now on, but write none until :meth:`launch`."""
+        self._holding = True
+
+    def launch(self) -> None:
+        """Fork the workers given work since :meth:`hold` one right after the other, the worker checking the sweep
+        first, each written its tasks at once. Made between two forks, the second worker's tasks had been pickled on
+        pages shared with the first (the driver's copy-on-write faults), and it started a walk's planning and
+        pickling later: 7 instead of 3.3 ms after the first on the 2-worker transport sweep."""
+        self._holding = False
+        for w in sorted(range(self.workers), key=lambda v: (v != self._checking, v)):
+            held, self._unsent[w] = self._unsent[w], []
+            for data in held:
+                self._write(w, data)
 
     def submit_check(self, check: SweepCheck) -> None:
         """Give the sweep's check to the worker of ``check.chunk``, before any task of that worker."""
         w = check.chunk % self.workers
         if self._owed[w] or self._backlog[w] or self._checking is not None:
             raise RuntimeError("the sweep's check goes to a worker before any of its tasks, and only once")
-        data = _pickled(check)
-        self._start(w)
-        try:
-            self._conns[w].send_bytes(data)
-        except (BrokenPipeError, OSError) as err:
-            raise self._lost(w, "is gone") from err
+        self._write(w, _pickled(check))
         self._checking = w
 
     def check_result(self) -> CheckReply:
@@ -505,18 +573,42 @@ class ProcessExecutor:
             return False
         self._ready.append((w, point, outcome))
         self._stashed[w] += 1
+        finished, took = outcome.get("finished_at"), outcome.get("wall_time")
+        if finished is not None and took is not None:
+            self._last[w] = finished
+            self._took[w].append(took)
         self._feed(w)
         return True
 
     def _may_pause(self) -> bool:
-        """Whether reading the pipes can wait (:data:`READ_INTERVAL`): no worker is on its last point owed (the
-        end of its chunks: its outcome is read at once) or has tasks waiting to be written (a worker whose
-        pipe has room would wait for them)."""
+        """Whether reading the pipes can wait (:data:`READ_INTERVAL`): every CPU has a busy worker (a driver woken
+        beside fewer takes no worker's CPU: at the end of a sweep, one worker still on its chunk, the outcome of
+        its last point had waited up to the whole interval: 15-20 ms of the 0.40 s 2-worker transport sweep),
+        and no worker is on its last point owed (the end of its chunks: its outcome is read at once) or has
+        tasks waiting to be written (a worker whose pipe has room would wait for them)."""
+        busy = 0
         for w in range(self.workers):
             running = len(self._owed[w]) - self._stashed[w]
             if running and (running <= 1 or self._backlog[w]):
                 return False
-        return True
+            busy += running > 0
+        return busy >= self._cpus
+
+    def _pause(self) -> float:
+        """[s] How long reading the pipes waits now: what is left of :data:`READ_INTERVAL` since the last read where
+        it can wait (:meth:`_may_pause`), but no longer than until the first busy worker is expected to have
+        finished the points it owes (its last outcome's ``finished_at`` and as many of its recent points' median
+        time, :data:`PACE_POINTS`: a load among them makes that early, and its outcomes are then read as they
+        come), so that the end of its chunks is read when it comes."""
+        pause = self._read_at + READ_INTERVAL - time.perf_counter()
+        if pause <= 0 or not self._may_pause():
+            return 0.0
+        now = time.time()
+        for w in range(self.workers):
+            running = len(self._owed[w]) - self._stashed[w]
+            if running and self._took[w]:
+                pause = min(pause, self._last[w] + running * statistics.median(self._took[w]) - now)
+        return max(0.0, pause)
 
     def next_done(self) -> tuple[PointTask, dict]:
         from multiprocessing.connection import wait
@@ -528,8 +620,8 @@ class ProcessExecutor:
             busy = [w for w in range(self.workers) if self._owed[w]]
             if not busy:
                 raise WorkerLost("no task is running")
-            pause = self._read_at + READ_INTERVAL - time.perf_counter()
-            if pause > 0 and self._may_pause():  # let the outcomes of fast points gather in the pipes
+            pause = self._pause()
+            if pause > 0:  # let the outcomes of fast points gather in the pipes
                 time.sleep(pause)
             ready = wait([self._conns[w] for w in busy])
             self._read_at = time.perf_counter()
@@ -581,8 +673,10 @@ class ProcessExecutor:
                 proc.join(timeout=5.0)
         for conn in (*self._conns, *self._theirs):
             conn.close()
-        for queue in (*self._owed, *self._backlog):
+        for queue in (*self._owed, *self._backlog, *self._unsent):
             queue.clear()
+        self._pickles.clear()
+        self._holding = False
         self._ready.clear()
         self._stashed = [0] * self.workers
         self._gone.clear()

@@ -217,6 +217,13 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
         Bad sweep file, base case, options, or results from a different sweep.
     TrimError
         The executor failed (a worker process crashed, the cluster went away); finished points are saved.
+
+    Warns
+    -----
+    TrimoptWarning
+        The points' warnings, once per distinct message; for the trimmed points beyond the aircraft's validity
+        limits (``[limits]``) one for the sweep instead of one per point: their count, the first, and the summary
+        file that lists them (``outside_validity``).
     """
     t_start = time.perf_counter()
     stream = stream or sys.stderr
@@ -232,14 +239,24 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
     pool = make_executor(executor, workers, scheduler, client)
     store = None
     walks = None
+    summary: SweepSummary | None = None
+    beyond: list = []  # the points of this run trimmed beyond the validity limits (_drive): one warning for all
     try:
         n_chunks = chunks or cont.chunks or pool.workers
         chunk_plan = plan(spec, points, n_chunks, cut_lines=lines_change_case(spec, points))
+        launch = getattr(pool, "launch", None)  # local workers: forked one right after the other, once the check
+        if launch is not None:  # and the walks are made and pickled
+            pool.hold()
         if pool.runs_checks:  # local workers: the worker of the chunk at the base case's Mach number, first
             _submit_check(pool, SweepCheck(spec, tuple(points), check_chunk(spec, points, chunk_plan)))
         if not resume:  # nothing is done yet: the chunks start while the sweep is checked
             walks = _walks(spec, points, chunk_plan, {}, warm, pred, cold_ref, point_delay, reuse)
             _start(pool, walks, warm)
+        if launch is not None:
+            try:
+                launch()
+            except Exception as err:
+                raise _check_failed(pool, err) from err
         checked = _checked(pool, spec, points, reuse)
         columns, angular = checked.columns, checked.angular
         meta = {
@@ -265,7 +282,7 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
                 walks = _walks(spec, points, store.meta["chunks"], store.done, warm, pred, cold_ref, point_delay,
                                reuse)
                 _start(pool, walks, warm)
-            summary = _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_start)
+            summary = _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_start, beyond)
     finally:
         release = getattr(pool, "release", None)
         if release is not None and store is not None:
@@ -275,8 +292,41 @@ def run_sweep(sweep, output=None, *, workers: int = 1, executor: str = "local", 
                 store.close()
         finally:
             pool.close()
+            if summary is None and beyond and store is not None:  # a failed sweep: its records say it
+                _warn_beyond_validity(beyond, None, store.paths["jsonl"])
+    if summary is None:  # (the drive raised)
+        raise TrimError("the sweep ended without a summary")
     write_atomic(Path(summary.paths["summary"]), json.dumps(summary.to_dict(), indent=1, allow_nan=True))
+    if beyond:
+        _warn_beyond_validity(beyond, summary, summary.paths["summary"])
     return summary
+
+
+def _validity_warnings(outcome: dict) -> tuple[list, list]:
+    """``(beyond, others)``: a point's warnings split into those that repeat a sentence of its result's
+    ``extra.validity`` (the trimmed state beyond the aircraft's ``[limits]``) and the rest."""
+    notes = (((outcome.get("result") or {}).get("extra") or {}).get("validity")) or ()
+    beyond: list[str] = []
+    others: list[str] = []
+    for text in outcome.get("warnings") or ():
+        (beyond if any(text.endswith(note) for note in notes) else others).append(text)
+    return beyond, others
+
+
+def _warn_beyond_validity(beyond: list, summary: SweepSummary | None, where) -> None:
+    """One :class:`~trimopt.errors.TrimoptWarning` for the points of a sweep trimmed beyond the aircraft's validity
+    limits, instead of one per point (a single trim warns per point): how many, the first of them, and where they
+    are listed (``where``: the summary file, or the results file of a sweep that failed). ``beyond``: ``(point,
+    parameters, warnings)`` of each such point solved in this run."""
+    point, params, texts = min(beyond, key=lambda b: b[0])
+    shown = " ".join(f"{k}={v}" for k, v in params.items())
+    listed = ("listed under this key" if summary is not None
+              else "each record's result.extra.validity says what lies outside")
+    total = len(summary.outside_validity) if summary is not None else len(beyond)
+    also = f" ({len(beyond)} solved in this run)" if total != len(beyond) else ""
+    warnings.warn(TrimoptWarning(f"{total} trimmed point(s) lie beyond the aircraft's validity limits{also}, "
+                                 f"{listed}; the first: point {point} [{shown}]: {'; '.join(texts)}", where,
+                                 "outside_validity" if summary is not None else None), stacklevel=3)
 
 
 def _submit_check(pool, check: SweepCheck) -> None:
@@ -353,9 +403,14 @@ def _advance(pool, walk: ChunkWalk, warm: bool, depth: int | None = None) -> int
     return walk.in_flight
 
 
-def _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_start):
+def _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_start, beyond=None):
     """Collect every point's outcome and append its record to the store; with an executor that does
-    not run walks, submit each chunk's next point when its last one is done (:func:`_advance`)."""
+    not run walks, submit each chunk's next point when its last one is done (:func:`_advance`).
+
+    A point's warnings are shown once per distinct message, except those that a trimmed point's result's
+    ``extra.validity`` holds (its state beyond the aircraft's ``[limits]``): ``(point, parameters, those warnings)`` is
+    appended to ``beyond`` for one warning of the whole sweep (:func:`_warn_beyond_validity`; the summary lists
+    the points). Without ``beyond`` they are shown as the others."""
     chunk_of = {p: w.chunk for w in walks for p in w.order}
     n_resumed = len(store.done)
     owed = sum(len(w.todo) for w in walks)  # the tasks of this run: one outcome each
@@ -389,7 +444,12 @@ def _drive(spec, points, store, pool, walks, warm, progress, verbose, stream, t_
             finally:  # written even when the executor failed on the next one
                 store.append(record)
                 n_run += 1
-            for text in outcome.get("warnings") or ():  # once per distinct message (the warnings filter)
+            outside, others = _validity_warnings(outcome)
+            if outside and beyond is not None and outcome.get("success"):  # as the summary lists them
+                beyond.append((i, points[i].values, outside))
+            else:
+                others = list(outcome.get("warnings") or ())
+            for text in others:  # once per distinct message (the warnings filter)
                 warnings.warn(TrimoptWarning(text), stacklevel=2)
             bar.update(record)
             if verbose:

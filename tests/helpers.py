@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 from pathlib import Path
 
 from trimopt.flight.conditions import preset
@@ -84,3 +86,14 @@ def tol_digits(value: float) -> float:
     import math
 
     return 1.0e-6 * 10.0 ** math.floor(math.log10(abs(value))) if value else 1e-15
+
+
+@contextlib.contextmanager
+def in_dir(path: Path):
+    """Run the block in the directory ``path`` (AVL's files are read relative to it), then return."""
+    old = Path.cwd()
+    os.chdir(path)
+    try:
+        yield
+    finally:
+        os.chdir(old)

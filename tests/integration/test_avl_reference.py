@@ -35,7 +35,6 @@ from __future__ import annotations
 import contextlib
 import io
 import math
-import os
 import warnings
 from pathlib import Path
 
@@ -43,6 +42,7 @@ import casadi as ca
 import numpy as np
 import pytest
 from calculix_check import require_module
+from helpers import in_dir
 
 from trimopt.aero.vlm_model import SymbolicVLM
 from trimopt.analysis import analyze_state
@@ -116,16 +116,6 @@ BODY_MODELS = {"bodies", "wing_body", "wing_body_naca", "wing_body_afile", "supr
 _CACHE: dict = {}
 
 
-@contextlib.contextmanager
-def _in_dir(path: Path):
-    old = Path.cwd()
-    os.chdir(path)
-    try:
-        yield
-    finally:
-        os.chdir(old)
-
-
 def avl_reference(path: Path, state: dict, controls: dict) -> dict:
     """optvl at ``state``: totals, stability-axis derivatives (per rad), strip loads by surface."""
     key = (str(path), tuple(sorted(state.items())), tuple(sorted(controls.items())))
@@ -133,7 +123,7 @@ def avl_reference(path: Path, state: dict, controls: dict) -> dict:
         return _CACHE[key]
     # no mass file: optvl would take the mass file's CG as the moment reference (AVL's MSET); AVL resolves
     # AFILE names against the working directory, so it runs in the model's directory
-    with contextlib.redirect_stdout(io.StringIO()), _in_dir(path.parent):
+    with contextlib.redirect_stdout(io.StringIO()), in_dir(path.parent):
         s = optvl.OVLSolver(geo_file=str(path))
         s.set_constraint("alpha", "alpha", float(state.get("alpha", 0.0)))
         s.set_constraint("beta", "beta", float(state.get("beta", 0.0)))
@@ -388,7 +378,7 @@ def _avl_trim(path: Path, index: int):
     names = {"alpha": "alpha", "beta": "beta", "pb/2V": "roll rate", "qc/2V": "pitch rate", "rb/2V": "yaw rate"}
     cons = {"CL": "CL", "CY": "CY", "Cl roll mom": "Cl", "Cm pitchmom": "Cm", "Cn yaw  mom": "Cn"}
     mass = path.with_suffix(".mass")
-    with contextlib.redirect_stdout(io.StringIO()), _in_dir(path.parent):
+    with contextlib.redirect_stdout(io.StringIO()), in_dir(path.parent):
         s = optvl.OVLSolver(geo_file=str(path), mass_file=str(mass) if mass.exists() else None)
         for k in ("X_cg", "Y_cg", "Z_cg"):  # the run file's CG (AVL's moment reference), as AVL reading the file
             if k in case.parameters:  # (optvl reads no run file: the mass file's CG otherwise, uav's 3.115)
@@ -986,7 +976,7 @@ elevator 1.0 0.6 0 0 0 1
 
 
 def _avl_control_names(path: Path) -> list:
-    with contextlib.redirect_stdout(io.StringIO()), _in_dir(path.parent):
+    with contextlib.redirect_stdout(io.StringIO()), in_dir(path.parent):
         return list(optvl.OVLSolver(geo_file=str(path)).get_control_names())
 
 

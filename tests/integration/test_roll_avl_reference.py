@@ -25,13 +25,13 @@ import contextlib
 import dataclasses
 import io
 import math
-import os
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from calculix_check import require_module
+from helpers import in_dir
 
 from trimopt import frames
 from trimopt.aircraft import Engine, MassProperties
@@ -49,16 +49,6 @@ ROOT = Path(__file__).resolve().parents[2]
 UAV = ROOT / "models" / "avl" / "uav.avl"
 #: AVL's length unit of uav.avl (uav.mass: Lunit = 0.0254 m).
 LUNIT = 0.0254
-
-
-@contextlib.contextmanager
-def _in_dir(path: Path):
-    old = Path.cwd()
-    os.chdir(path)
-    try:
-        yield
-    finally:
-        os.chdir(old)
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +70,7 @@ def uav_model():
 
 def avl_roll(state: dict) -> optvl.OVLSolver:
     """optvl's steady-roll trim of uav.avl (no mass file: moments and rotation about Xref)."""
-    with contextlib.redirect_stdout(io.StringIO()), _in_dir(UAV.parent):
+    with contextlib.redirect_stdout(io.StringIO()), in_dir(UAV.parent):
         s = optvl.OVLSolver(geo_file=UAV.name)
         s.set_constraint("alpha", "CL", state["CL"])
         s.set_constraint("beta", "beta", state["beta_deg"])

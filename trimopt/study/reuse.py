@@ -8,7 +8,8 @@ fixed inputs, targets, the initial guess), and :meth:`TrimProblem.retarget` appl
 A point's overrides are split (:func:`split_overrides`) into
 
 * *retargetable* keys: ``condition.`` mach / V / altitude / gamma(_deg) / rate_of_climb / acceleration /
-  CL / load_factor and ``trim.fixed.*``, ``trim.targets.*``, ``trim.initial.*``;
+  CL / load_factor / pb_2V / roll_rate_deg / aileron_deg (the rolling conditions) and ``trim.fixed.*``,
+  ``trim.targets.*``, ``trim.initial.*``;
 * *structural* keys: everything else (``aircraft.*``, ``model.*``, ``condition.type``, ``trim.inputs`` …).
 
 The worker keeps the loaded cases that can be moved to other points (:class:`CaseCache`), by (case file,
@@ -60,7 +61,7 @@ from trimopt.tables import read_toml
 
 #: ``condition.`` keys whose change ``retarget`` can apply (through the preset).
 RETARGET_CONDITION_KEYS = frozenset({"mach", "V", "altitude", "gamma", "gamma_deg", "rate_of_climb",
-                                     "acceleration", "CL", "load_factor"})
+                                     "acceleration", "CL", "load_factor", "pb_2V", "roll_rate_deg", "aileron_deg"})
 #: Tables of ``[trim]`` whose entries ``retarget`` can apply.
 RETARGET_TRIM_TABLES = ("fixed", "targets", "initial")
 #: Loaded cases kept per thread (each holds a compiled CasADi graph: about 1.1 MB for the 6-DoF transport

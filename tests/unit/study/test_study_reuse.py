@@ -256,3 +256,26 @@ def test_lines_change_case_where_a_step_along_them_changes_the_mach_number_or_th
     both = tmp_path / "both.toml"  # unreadable condition: no cut, the sweep's check reports it
     both.write_text(CRUISE.read_text().replace("mach = 0.6", "mach = 0.6\nV = 190.0"))
     assert not _sweep(tmp_path, both, "first", ("condition.altitude", [4000.0, 6000.0, 8000.0]))
+
+
+@pytest.mark.parametrize("stem, key, values", [
+    ("transport_roll", "condition.pb_2V", [0.02, 0.05, 0.08]),
+    ("transport_roll", "condition.roll_rate_deg", [5.0, 15.0]),
+    ("transport_abrupt_roll", "condition.aileron_deg", [10.0, -20.0, 25.0]),
+])
+def test_rolling_conditions_are_retargeted(stem, key, values):
+    """A sweep over a rolling condition's roll rate or aileron moves the loaded case (one load) and trims as a
+    fresh load does."""
+    path = Path(__file__).resolve().parents[3] / "models" / "cases" / f"{stem}.toml"
+    cache = CaseCache()
+    for k, value in enumerate(values):
+        over = {key: value}
+        reused_case, reused = cache.case_for(path, overrides=over)
+        assert reused == (k > 0)
+        fresh = load_case(path, overrides=over)
+        assert reused_case.problem.targets == fresh.problem.targets
+        np.testing.assert_array_equal(reused_case.problem.x_base, fresh.problem.x_base)
+        a, b = reused_case.run(), fresh.run()
+        assert a.success
+        _assert_close(_numbers(a.to_dict()), _numbers(b.to_dict()))
+    assert cache.n_loaded == 1

@@ -64,9 +64,9 @@ _OUTPUTS_3DOF = (
 ANGULAR_STATE_INPUTS = ("alpha", "beta", "theta", "phi", "psi", "p", "q", "r")
 
 
-#: Outputs in radians, rad/s or rad/s² (their file keys may end in ``_deg``).
 #: The body-axis accelerations among the outputs (the 3-DoF model has udot, wdot, qdot of them).
 BODY_ACCELERATIONS = ("udot", "vdot", "wdot", "pdot", "qdot", "rdot")
+#: Outputs in radians, rad/s or rad/s² (their file keys may end in ``_deg``).
 ANGULAR_OUTPUTS = frozenset({"gamma", "chi", "alphadot", "betadot", "phidot", "thetadot", "psidot", "pdot", "qdot",
                              "rdot", "p_s", "r_s"})
 _RATES = frozenset({"p", "q", "r", "alphadot", "betadot", "phidot", "thetadot", "psidot", "p_s", "r_s"})
